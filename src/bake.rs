@@ -1,0 +1,200 @@
+//! One bake from a loaded scene to a lightmap, whichever backend, with its statistics.
+
+use crate::cpu::{self, CpuParams, CpuScene};
+use crate::error::{Error, Result};
+use crate::lightmap::Lightmap;
+use crate::scene::Scene;
+use crate::terrain::Terrain;
+use serde::Serialize;
+use std::time::Instant;
+
+/// Which baker runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Backend {
+    /// The CPU ray tracer (method A).
+    Cpu,
+    /// The Vulkan texel-mapping baker (method B).
+    Vulkan,
+    /// Vulkan when a device is there, else cpu.
+    Auto,
+}
+
+/// Where the Vulkan baker counts pixels.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Reduce {
+    /// A compute shader counts on the device; only the lightmap is read back.
+    Gpu,
+    /// Every pass's index image is copied to the host and counted there (2007).
+    Readback,
+}
+
+/// Everything a bake needs besides the scene; flags already merged with `[bake]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BakeOptions {
+    /// Lightmap size W×H.
+    pub size: (u32, u32),
+    /// K sky directions.
+    pub sky_samples: u32,
+    /// The cpu baker's N.
+    pub supersample: u32,
+    /// Blur σ in lumels.
+    pub blur: f32,
+    /// Sky-set rotation seed (cpu).
+    pub seed: Option<u64>,
+    /// The requested backend.
+    pub backend: Backend,
+    /// Vulkan: where to count.
+    pub reduce: Reduce,
+    /// Vulkan: device index or name.
+    pub device: Option<String>,
+    /// Vulkan: jittered passes per light direction.
+    pub passes: u32,
+    /// Vulkan: enable the validation layer.
+    pub validate: bool,
+}
+
+impl BakeOptions {
+    /// The scene's own settings, with the vulkan defaults.
+    pub fn from_scene(scene: &Scene) -> Self {
+        BakeOptions {
+            size: scene.terrain.lightmap_size,
+            sky_samples: scene.bake.sky_samples,
+            supersample: scene.bake.supersample,
+            blur: scene.bake.blur,
+            seed: scene.bake.seed,
+            backend: Backend::Auto,
+            reduce: Reduce::Gpu,
+            device: None,
+            passes: 4,
+            validate: false,
+        }
+    }
+}
+
+/// The `--stats` record (SPEC §6), phases in the order they ran.
+#[derive(Debug, Clone, Serialize)]
+pub struct BakeStats {
+    /// "cpu" or "vulkan".
+    pub backend: &'static str,
+    /// The device's name, or null for cpu.
+    pub device: Option<String>,
+    /// [W, H].
+    pub lightmap: [u32; 2],
+    /// Phase name → milliseconds.
+    pub phases_ms: serde_json::Map<String, serde_json::Value>,
+    /// Wall time of the whole bake in ms.
+    pub total_ms: f64,
+    /// cpu: rays traced.
+    pub rays: Option<u64>,
+    /// cpu: rays per second in the trace phase.
+    pub rays_per_s: Option<f64>,
+    /// Worker threads.
+    pub threads: usize,
+    /// vulkan: framebuffer pixels counted.
+    pub pixels: Option<u64>,
+    /// vulkan: passes per light direction.
+    pub passes: Option<u32>,
+    /// vulkan: framebuffer size [w, h] of one tile.
+    pub framebuffer: Option<[u32; 2]>,
+    /// vulkan: bytes copied from device to host.
+    pub bytes_read_back: Option<u64>,
+    /// vulkan: "gpu" or "readback".
+    pub reduce: Option<Reduce>,
+    /// K.
+    pub sky_samples: u32,
+    /// cpu: N.
+    pub supersample: Option<u32>,
+    /// Validation messages of warning or error severity (vulkan with validation).
+    pub validation_messages: Option<u64>,
+}
+
+impl BakeStats {
+    fn new(backend: &'static str, opts: &BakeOptions) -> Self {
+        BakeStats {
+            backend,
+            device: None,
+            lightmap: [opts.size.0, opts.size.1],
+            phases_ms: serde_json::Map::new(),
+            total_ms: 0.0,
+            rays: None,
+            rays_per_s: None,
+            threads: rayon::current_num_threads(),
+            pixels: None,
+            passes: None,
+            framebuffer: None,
+            bytes_read_back: None,
+            reduce: None,
+            sky_samples: opts.sky_samples,
+            supersample: None,
+            validation_messages: None,
+        }
+    }
+
+    /// Records a phase's duration.
+    pub fn phase(&mut self, name: &str, ms: f64) {
+        self.phases_ms.insert(name.to_string(), serde_json::json!(ms));
+    }
+
+    /// Milliseconds recorded for `name`, if any.
+    pub fn phase_ms(&self, name: &str) -> Option<f64> {
+        self.phases_ms.get(name).and_then(|v| v.as_f64())
+    }
+}
+
+/// A finished bake.
+#[derive(Debug, Clone)]
+pub struct BakeOutput {
+    /// The lightmap after blur.
+    pub lightmap: Lightmap,
+    /// Timings and counts (the `write` phase is added by whoever writes the file).
+    pub stats: BakeStats,
+}
+
+/// Milliseconds since `t`.
+pub fn ms_since(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+/// Bakes with the cpu baker. `load_ms` is the time spent loading the scene.
+pub fn bake_cpu(
+    scene: &Scene,
+    opts: &BakeOptions,
+    load_ms: f64,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<BakeOutput> {
+    if !scene.meshes.is_empty() {
+        return Err(Error::input(
+            &scene.path,
+            scene.meshes[0].line,
+            "[mesh] sections are parsed but neither baker draws meshes yet; remove them to bake",
+        ));
+    }
+    let start = Instant::now();
+    let mut stats = BakeStats::new("cpu", opts);
+    stats.phase("load", load_ms);
+    let t = Instant::now();
+    let cpu_scene = CpuScene::new(Terrain::from_spec(&scene.terrain));
+    stats.phase("prepare", ms_since(t));
+    let params = CpuParams {
+        width: opts.size.0,
+        height: opts.size.1,
+        sky_samples: opts.sky_samples,
+        supersample: opts.supersample,
+        seed: opts.seed,
+    };
+    let t = Instant::now();
+    let baked = cpu::bake(&cpu_scene, &scene.lights, &params, progress);
+    let trace_ms = ms_since(t);
+    stats.phase("trace", trace_ms);
+    let t = Instant::now();
+    let mut lightmap = baked.lightmap;
+    lightmap.blur(opts.blur);
+    stats.phase("blur", ms_since(t));
+    stats.rays = Some(baked.rays);
+    stats.rays_per_s = Some(baked.rays as f64 / (trace_ms / 1e3).max(1e-9));
+    stats.supersample = Some(opts.supersample);
+    stats.total_ms = load_ms + ms_since(start);
+    Ok(BakeOutput { lightmap, stats })
+}

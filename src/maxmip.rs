@@ -1,0 +1,236 @@
+//! A maximum mipmap over the terrain's cells and the any-hit ray walk through it
+//! (Tevs, Ihrke, Seidel 2008, "Maximum Mipmaps for Fast, Accurate, and Scalable
+//! Dynamic Height Field Rendering").
+
+use crate::terrain::Terrain;
+use glam::Vec3;
+
+/// Level 0 holds each cell's highest vertex; each further level halves both sides
+/// (rounding up) and holds the maximum of its up to four children, down to one node.
+#[derive(Debug, Clone)]
+pub struct MaxMip {
+    /// Per level: (nodes along x, nodes along z, maxima row-major).
+    levels: Vec<(usize, usize, Vec<f32>)>,
+}
+
+/// A slack, in cell units, that keeps a ray through a shared edge or corner from
+/// slipping between neighbouring cells and triangles.
+const EDGE_SLACK: f32 = 1e-4;
+
+impl MaxMip {
+    /// Builds the pyramid for `terrain`.
+    pub fn build(terrain: &Terrain) -> Self {
+        let (cx, cz) = (terrain.cells_x(), terrain.cells_z());
+        let mut base = Vec::with_capacity(cx * cz);
+        for j in 0..cz {
+            for i in 0..cx {
+                base.push(
+                    terrain
+                        .h(i, j)
+                        .max(terrain.h(i + 1, j))
+                        .max(terrain.h(i, j + 1))
+                        .max(terrain.h(i + 1, j + 1)),
+                );
+            }
+        }
+        let mut levels = vec![(cx, cz, base)];
+        while {
+            let (w, h, _) = levels.last().expect("level 0 exists");
+            *w > 1 || *h > 1
+        } {
+            let (w, h, prev) = levels.last().expect("level exists");
+            let (nw, nh) = (w.div_ceil(2), h.div_ceil(2));
+            let mut next = vec![f32::NEG_INFINITY; nw * nh];
+            for j in 0..*h {
+                for i in 0..*w {
+                    let n = &mut next[(j / 2) * nw + i / 2];
+                    *n = n.max(prev[j * w + i]);
+                }
+            }
+            levels.push((nw, nh, next));
+        }
+        MaxMip { levels }
+    }
+
+    /// Number of levels (level 0 = cells; the last has one node).
+    pub fn level_count(&self) -> usize {
+        self.levels.len()
+    }
+
+    /// The maximum stored for node (i, j) of `level`.
+    pub fn node_max(&self, level: usize, i: usize, j: usize) -> f32 {
+        let (w, _, v) = &self.levels[level];
+        v[j * w + i]
+    }
+
+    /// True when the ray `origin + t·dir`, t > 0, hits the terrain surface.
+    ///
+    /// The walk of Tevs et al.: the ray steps through the nodes it crosses, at the
+    /// coarsest level whose node it stays above; where it dips below a node's maximum
+    /// it descends, and at level 0 it is intersected exactly with the cell's two
+    /// triangles. After each node it passes, it climbs one level again.
+    pub fn occluded(&self, terrain: &Terrain, origin: Vec3, dir: Vec3) -> bool {
+        // Cell units along x and z, so node bounds are integers.
+        let ox = origin.x / terrain.dx;
+        let oz = origin.z / terrain.dz;
+        let rx = dir.x / terrain.dx;
+        let rz = dir.z / terrain.dz;
+        let inv_x = 1.0 / rx;
+        let inv_z = 1.0 / rz;
+        let (cx, cz) = (terrain.cells_x() as i64, terrain.cells_z() as i64);
+        let top = self.levels.len() - 1;
+        let global_max = self.levels[top].2[0];
+        if !(ox >= 0.0 && oz >= 0.0 && ox <= cx as f32 && oz <= cz as f32) {
+            return false;
+        }
+        let mut i0 = (ox as i64).min(cx - 1);
+        let mut j0 = (oz as i64).min(cz - 1);
+        let mut t = 0.0f32;
+        let mut level = 0usize;
+        loop {
+            let (ni, nj) = (i0 >> level, j0 >> level);
+            let x0 = ni << level;
+            let x1 = ((ni + 1) << level).min(cx);
+            let z0 = nj << level;
+            let z1 = ((nj + 1) << level).min(cz);
+            let tx = if rx > 0.0 {
+                (x1 as f32 - ox) * inv_x
+            } else if rx < 0.0 {
+                (x0 as f32 - ox) * inv_x
+            } else {
+                f32::INFINITY
+            };
+            let tz = if rz > 0.0 {
+                (z1 as f32 - oz) * inv_z
+            } else if rz < 0.0 {
+                (z0 as f32 - oz) * inv_z
+            } else {
+                f32::INFINITY
+            };
+            let t_exit = tx.min(tz).max(t);
+            let y_low = origin.y + dir.y * if dir.y >= 0.0 { t } else { t_exit };
+            let (w, _, maxima) = &self.levels[level];
+            if y_low <= maxima[nj as usize * w + ni as usize] {
+                if level > 0 {
+                    level -= 1;
+                    continue;
+                }
+                if hits_cell(terrain, i0 as usize, j0 as usize, origin, dir, t, t_exit) {
+                    return true;
+                }
+            }
+            if !t_exit.is_finite() {
+                return false;
+            }
+            // Step into the neighbour across the face the ray leaves by; the other
+            // index comes from the exit point, clamped into this node.
+            if tx <= tz {
+                i0 = if rx > 0.0 { x1 } else { x0 - 1 };
+                let z = (oz + rz * t_exit).floor() as i64;
+                j0 = z.clamp(z0, z1 - 1);
+            } else {
+                j0 = if rz > 0.0 { z1 } else { z0 - 1 };
+                let x = (ox + rx * t_exit).floor() as i64;
+                i0 = x.clamp(x0, x1 - 1);
+            }
+            if i0 < 0 || j0 < 0 || i0 >= cx || j0 >= cz {
+                return false;
+            }
+            t = t_exit;
+            if dir.y > 0.0 && origin.y + dir.y * t > global_max {
+                return false;
+            }
+            level = (level + 1).min(top);
+        }
+    }
+}
+
+/// Exact ray test against the two triangles of cell (i, j) for t in (0, ∞) and near
+/// the cell's interval [t_in, t_out].
+#[inline]
+fn hits_cell(
+    terrain: &Terrain,
+    i: usize,
+    j: usize,
+    origin: Vec3,
+    dir: Vec3,
+    t_in: f32,
+    t_out: f32,
+) -> bool {
+    let x0 = i as f32 * terrain.dx;
+    let z0 = j as f32 * terrain.dz;
+    let lx = origin.x - x0;
+    let lz = origin.z - z0;
+    for (k, p) in terrain.cell_planes(i, j).iter().enumerate() {
+        let denom = dir.y - p.gx * dir.x - p.gz * dir.z;
+        if denom == 0.0 {
+            continue;
+        }
+        let t = (p.base + p.gx * lx + p.gz * lz - origin.y) / denom;
+        if !(t > 0.0) || t < t_in - 1e-3 || t > t_out + 1e-3 {
+            continue;
+        }
+        let fx = (lx + dir.x * t) / terrain.dx;
+        let fz = (lz + dir.z * t) / terrain.dz;
+        let inside_cell = (-EDGE_SLACK..=1.0 + EDGE_SLACK).contains(&fx)
+            && (-EDGE_SLACK..=1.0 + EDGE_SLACK).contains(&fz);
+        let inside_half = if k == 0 {
+            fz <= fx + EDGE_SLACK
+        } else {
+            fz + EDGE_SLACK >= fx
+        };
+        if inside_cell && inside_half {
+            return true;
+        }
+    }
+    false
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Brute force: every triangle of every cell.
+    fn brute(t: &Terrain, o: Vec3, d: Vec3) -> bool {
+        (0..t.cells_z())
+            .any(|j| (0..t.cells_x()).any(|i| hits_cell(t, i, j, o, d, f32::MIN, f32::MAX)))
+    }
+
+    #[test]
+    fn pyramid_reaches_one_node_and_holds_maxima() {
+        let heights: Vec<f32> = (0..7 * 5).map(|k| ((k * 37) % 11) as f32).collect();
+        let t = Terrain::from_heights(7, 5, 10.0, heights.clone());
+        let m = MaxMip::build(&t);
+        let top = m.level_count() - 1;
+        assert_eq!(m.levels[top].0 * m.levels[top].1, 1);
+        let global = heights.iter().cloned().fold(f32::MIN, f32::max);
+        assert_eq!(m.node_max(top, 0, 0), global);
+    }
+
+    #[test]
+    fn walk_agrees_with_brute_force() {
+        let n = 23;
+        let heights: Vec<f32> = (0..n * n)
+            .map(|k| {
+                let (i, j) = ((k % n) as f32, (k / n) as f32);
+                3.0 * (i * 0.7).sin() * (j * 0.45).cos() + 0.2 * ((k * 7919) % 13) as f32
+            })
+            .collect();
+        let t = Terrain::from_heights(n, n, 44.0, heights);
+        let m = MaxMip::build(&t);
+        let mut disagreements = 0;
+        let mut hits = 0;
+        for k in 0..4000u32 {
+            let f = |s: u32| ((k.wrapping_mul(2654435761).wrapping_add(s * 40503)) % 10007) as f32 / 10007.0;
+            let o = Vec3::new(f(1) * 44.0, 2.0 + f(2) * 4.0, f(3) * 44.0);
+            let d = Vec3::new(f(4) - 0.5, f(5) * 0.6 - 0.2, f(6) - 0.5).normalize();
+            let a = m.occluded(&t, o, d);
+            hits += a as u32;
+            if a != brute(&t, o, d) {
+                disagreements += 1;
+            }
+        }
+        assert!(hits > 200 && hits < 3800, "hits {hits}");
+        assert_eq!(disagreements, 0);
+    }
+}

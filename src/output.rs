@@ -1,0 +1,130 @@
+//! Writing and reading lightmap files: PNG 8-bit, PNG 16-bit, EXR 32-bit float (SPEC §4).
+
+use crate::error::{Error, Result};
+use crate::lightmap::Lightmap;
+use image::{ImageBuffer, Rgb};
+use std::path::{Path, PathBuf};
+
+/// Output file formats.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Format {
+    /// 8-bit RGB PNG: round(clamp(E, 0, 1)·255).
+    Png8,
+    /// 16-bit RGB PNG: round(clamp(E, 0, 1)·65535).
+    Png16,
+    /// OpenEXR, 32-bit float RGB, unclamped.
+    Exr,
+}
+
+impl Format {
+    /// The format a path's extension implies: `.exr` → EXR, anything else → PNG 8-bit.
+    pub fn from_path(path: &Path) -> Format {
+        match path.extension().and_then(|e| e.to_str()) {
+            Some(e) if e.eq_ignore_ascii_case("exr") => Format::Exr,
+            _ => Format::Png8,
+        }
+    }
+}
+
+fn quantize(v: f32, max: f32) -> f32 {
+    (v.clamp(0.0, 1.0) * max).round()
+}
+
+/// Encodes `lm` as `format` into `path` atomically: a temporary file beside it is written
+/// and renamed, so `path` is either the whole new file or untouched.
+pub fn write(lm: &Lightmap, path: &Path, format: Format) -> Result<()> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let name = path
+        .file_name()
+        .ok_or_else(|| Error::Usage(format!("output path {} has no file name", path.display())))?;
+    let tmp = dir.join(format!(
+        ".{}.{}.tmp",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    let encoded = encode(lm, &tmp, format);
+    if let Err(e) = encoded {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
+    }
+    std::fs::rename(&tmp, path).map_err(|source| {
+        let _ = std::fs::remove_file(&tmp);
+        Error::Io {
+            context: format!("renaming {} to {}", tmp.display(), path.display()),
+            source,
+        }
+    })
+}
+
+fn encode(lm: &Lightmap, path: &Path, format: Format) -> Result<()> {
+    let (w, h) = (lm.width, lm.height);
+    let fmt = match format {
+        Format::Exr => image::ImageFormat::OpenExr,
+        _ => image::ImageFormat::Png,
+    };
+    let result = match format {
+        Format::Png8 => {
+            let raw: Vec<u8> = lm.data.iter().flatten().map(|&v| quantize(v, 255.0) as u8).collect();
+            ImageBuffer::<Rgb<u8>, _>::from_raw(w, h, raw)
+                .expect("buffer matches size")
+                .save_with_format(path, fmt)
+        }
+        Format::Png16 => {
+            let raw: Vec<u16> = lm.data.iter().flatten().map(|&v| quantize(v, 65535.0) as u16).collect();
+            ImageBuffer::<Rgb<u16>, _>::from_raw(w, h, raw)
+                .expect("buffer matches size")
+                .save_with_format(path, fmt)
+        }
+        Format::Exr => {
+            let raw: Vec<f32> = lm.data.iter().flatten().copied().collect();
+            ImageBuffer::<Rgb<f32>, _>::from_raw(w, h, raw)
+                .expect("buffer matches size")
+                .save_with_format(path, fmt)
+        }
+    };
+    result.map_err(|source| match source {
+        image::ImageError::IoError(source) => Error::Io {
+            context: format!("writing {}", path.display()),
+            source,
+        },
+        source => Error::Encode {
+            path: path.to_path_buf(),
+            source,
+        },
+    })
+}
+
+/// Reads a lightmap file (PNG 8/16-bit or EXR) as linear floats (PNG: value / max).
+pub fn read(path: &Path) -> Result<Lightmap> {
+    let img = image::open(path).map_err(|e| {
+        Error::input(path, 0, format!("cannot read lightmap: {e}; expected a PNG or EXR file"))
+    })?;
+    let (w, h) = (img.width(), img.height());
+    let data: Vec<[f32; 3]> = match img {
+        image::DynamicImage::ImageRgb32F(_) | image::DynamicImage::ImageRgba32F(_) => {
+            img.to_rgb32f().pixels().map(|p| p.0).collect()
+        }
+        image::DynamicImage::ImageRgb8(_)
+        | image::DynamicImage::ImageRgba8(_)
+        | image::DynamicImage::ImageLuma8(_)
+        | image::DynamicImage::ImageLumaA8(_) => img
+            .to_rgb8()
+            .pixels()
+            .map(|p| p.0.map(|c| c as f32 / 255.0))
+            .collect(),
+        _ => img
+            .to_rgb16()
+            .pixels()
+            .map(|p| p.0.map(|c| c as f32 / 65535.0))
+            .collect(),
+    };
+    Ok(Lightmap {
+        width: w,
+        height: h,
+        data,
+    })
+}

@@ -1,0 +1,531 @@
+//! Scene files (SPEC §5): parsing, checking and the scene model both bakers share.
+
+use crate::error::{Error, Result};
+use crate::heightmap::Heightmap;
+use crate::ini::{self, Entry, Section};
+use crate::lighting::{travel_from_angles, Light, LightKind};
+use glam::Vec3;
+use std::path::{Path, PathBuf};
+
+/// The largest lightmap side accepted, in lumels.
+pub const MAX_LIGHTMAP_SIDE: u32 = 16384;
+
+/// The `[terrain]` section, with its heightmap decoded.
+#[derive(Debug, Clone)]
+pub struct TerrainSpec {
+    /// Side length S in world units: the terrain covers x, z ∈ [0, S].
+    pub size: f32,
+    /// Height scale H (default S): y = v·H.
+    pub height: f32,
+    /// The heightmap file (resolved against the scene's folder).
+    pub heightmap_path: PathBuf,
+    /// The decoded heightmap.
+    pub heightmap: Heightmap,
+    /// The material texture, if given (checked to decode; used by `preview`).
+    pub material: Option<PathBuf>,
+    /// How often the material repeats across the terrain.
+    pub material_scale: f32,
+    /// Output path from the `lightmap` key.
+    pub lightmap: Option<PathBuf>,
+    /// Lightmap size W×H in lumels (default 256×256).
+    pub lightmap_size: (u32, u32),
+}
+
+/// One `[mesh]` section. The bakers do not draw meshes yet (see README, "Status").
+#[derive(Debug, Clone)]
+pub struct MeshSpec {
+    /// The `name` key.
+    pub name: String,
+    /// The mesh file, resolved against the scene's folder.
+    pub file: PathBuf,
+    /// Translation `x y z`.
+    pub position: Vec3,
+    /// `pitch yaw roll` in degrees.
+    pub rotation_deg: Vec3,
+    /// Scale per axis.
+    pub scale: Vec3,
+    /// Line of the `[mesh]` header.
+    pub line: usize,
+}
+
+/// The `[bake]` section: defaults that command-line flags override.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BakeSettings {
+    /// K, the number of sky directions (default 32; 0 = plain ambient).
+    pub sky_samples: u32,
+    /// N, the cpu baker's N×N samples per lumel (default 2).
+    pub supersample: u32,
+    /// Gaussian blur σ in lumels (default 0 = off).
+    pub blur: f32,
+    /// With a seed, the cpu baker rotates the sky set about y per lumel, pseudo-randomly.
+    pub seed: Option<u64>,
+}
+
+impl Default for BakeSettings {
+    fn default() -> Self {
+        BakeSettings {
+            sky_samples: 32,
+            supersample: 2,
+            blur: 0.0,
+            seed: None,
+        }
+    }
+}
+
+/// A loaded, checked scene.
+#[derive(Debug, Clone)]
+pub struct Scene {
+    /// The scene file.
+    pub path: PathBuf,
+    /// The terrain.
+    pub terrain: TerrainSpec,
+    /// All lights in file order.
+    pub lights: Vec<Light>,
+    /// All meshes in file order.
+    pub meshes: Vec<MeshSpec>,
+    /// `[bake]` settings.
+    pub bake: BakeSettings,
+    /// Warnings (unknown keys, colour heightmaps), each starting with `file:line:`.
+    pub warnings: Vec<String>,
+}
+
+impl Scene {
+    /// Reads, parses and checks a scene file, decoding its heightmap.
+    pub fn load(path: &Path) -> Result<Scene> {
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            Error::input(path, 0, format!("cannot read scene file: {e}"))
+        })?;
+        Self::parse(path, &text)
+    }
+
+    /// Parses scene text as if it were the file `path` (paths resolve against its folder).
+    pub fn parse(path: &Path, text: &str) -> Result<Scene> {
+        let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        let sections = ini::parse(path, text)?;
+        let mut cx = Cx {
+            file: path,
+            dir: &dir,
+            warnings: Vec::new(),
+        };
+        let mut terrain: Option<TerrainSpec> = None;
+        let mut terrain_line = 0;
+        let mut lights = Vec::new();
+        let mut meshes = Vec::new();
+        let mut bake: Option<BakeSettings> = None;
+        for section in &sections {
+            match section.name.as_str() {
+                "terrain" => {
+                    if terrain.is_some() {
+                        return Err(Error::input(
+                            path,
+                            section.line,
+                            format!(
+                                "a second [terrain] section; expected exactly one (the first is on line {terrain_line})"
+                            ),
+                        ));
+                    }
+                    terrain_line = section.line;
+                    terrain = Some(cx.terrain(section)?);
+                }
+                "light" => lights.push(cx.light(section)?),
+                "mesh" => meshes.push(cx.mesh(section)?),
+                "bake" => {
+                    if bake.is_some() {
+                        return Err(Error::input(
+                            path,
+                            section.line,
+                            "a second [bake] section; expected at most one",
+                        ));
+                    }
+                    bake = Some(cx.bake(section)?);
+                }
+                other => {
+                    return Err(Error::input(
+                        path,
+                        section.line,
+                        format!(
+                            "unknown section [{other}]; expected [terrain], [light], [mesh] or [bake]"
+                        ),
+                    ))
+                }
+            }
+        }
+        let Some(terrain) = terrain else {
+            return Err(Error::input(
+                path,
+                0,
+                "no [terrain] section; expected exactly one",
+            ));
+        };
+        Ok(Scene {
+            path: path.to_path_buf(),
+            terrain,
+            lights,
+            meshes,
+            bake: bake.unwrap_or_default(),
+            warnings: cx.warnings,
+        })
+    }
+}
+
+/// Parsing context: the file for messages, its folder for paths, collected warnings.
+struct Cx<'a> {
+    file: &'a Path,
+    dir: &'a Path,
+    warnings: Vec<String>,
+}
+
+impl Cx<'_> {
+    fn err(&self, line: usize, message: impl Into<String>) -> Error {
+        Error::input(self.file, line, message)
+    }
+
+    /// Checks that every key is known and given once; warns about unknown keys.
+    fn keys<'s>(&mut self, section: &'s Section, known: &[&str]) -> Result<Keys<'s>> {
+        let mut seen: Vec<&Entry> = Vec::new();
+        for e in &section.entries {
+            if !known.contains(&e.key.as_str()) {
+                self.warnings.push(format!(
+                    "{}:{}: unknown key `{}` in [{}] (ignored)",
+                    self.file.display(),
+                    e.line,
+                    e.key,
+                    section.name
+                ));
+                continue;
+            }
+            if let Some(first) = seen.iter().find(|s| s.key == e.key) {
+                return Err(self.err(
+                    e.line,
+                    format!(
+                        "key `{}` given twice in [{}]; expected it once (first on line {})",
+                        e.key, section.name, first.line
+                    ),
+                ));
+            }
+            seen.push(e);
+        }
+        Ok(Keys(seen))
+    }
+
+    fn number(&self, e: &Entry, what: &str) -> Result<f64> {
+        match e.value.parse::<f64>() {
+            Ok(v) if v.is_finite() => Ok(v),
+            _ => Err(self.err(
+                e.line,
+                format!("`{} = {}`: expected {what}", e.key, e.value),
+            )),
+        }
+    }
+
+    fn positive(&self, e: &Entry) -> Result<f64> {
+        let v = self.number(e, "a positive number")?;
+        if v > 0.0 {
+            Ok(v)
+        } else {
+            Err(self.err(
+                e.line,
+                format!("`{} = {}`: expected a positive number", e.key, e.value),
+            ))
+        }
+    }
+
+    fn non_negative(&self, e: &Entry) -> Result<f64> {
+        let v = self.number(e, "a number ≥ 0")?;
+        if v >= 0.0 {
+            Ok(v)
+        } else {
+            Err(self.err(
+                e.line,
+                format!("`{} = {}`: expected a number ≥ 0", e.key, e.value),
+            ))
+        }
+    }
+
+    fn integer(&self, e: &Entry, min: u64, max: u64) -> Result<u64> {
+        match e.value.parse::<u64>() {
+            Ok(v) if (min..=max).contains(&v) => Ok(v),
+            _ => Err(self.err(
+                e.line,
+                format!(
+                    "`{} = {}`: expected a whole number from {min} to {max}",
+                    e.key, e.value
+                ),
+            )),
+        }
+    }
+
+    fn vector(&self, e: &Entry, what: &str) -> Result<Vec<f64>> {
+        e.value
+            .split(|c: char| c == ',' || c.is_whitespace())
+            .filter(|s| !s.is_empty())
+            .map(|s| s.parse::<f64>().ok().filter(|v| v.is_finite()))
+            .collect::<Option<Vec<f64>>>()
+            .ok_or_else(|| self.err(e.line, format!("`{} = {}`: expected {what}", e.key, e.value)))
+    }
+
+    fn file(&self, e: &Entry, what: &str) -> Result<PathBuf> {
+        if e.value.is_empty() {
+            return Err(self.err(e.line, format!("`{}` is empty; expected a path to {what}", e.key)));
+        }
+        let p = self.dir.join(&e.value);
+        match std::fs::File::open(&p) {
+            Ok(_) if p.is_file() => Ok(p),
+            Ok(_) => Err(self.err(
+                e.line,
+                format!("{} is not a file; expected {what}", p.display()),
+            )),
+            Err(err) => Err(self.err(
+                e.line,
+                format!("cannot open {}: {err}; expected {what}", p.display()),
+            )),
+        }
+    }
+
+    fn terrain(&mut self, s: &Section) -> Result<TerrainSpec> {
+        let keys = self.keys(
+            s,
+            &[
+                "size",
+                "heightmap",
+                "material",
+                "materialscale",
+                "lightmap",
+                "height",
+                "lightmapsize",
+                "name",
+            ],
+        )?;
+        let size_entry = keys
+            .get("size")
+            .ok_or_else(|| self.err(s.line, "[terrain] has no `size`; expected a positive number"))?;
+        let size = self.positive(size_entry)?;
+        let height = match keys.get("height") {
+            Some(e) => self.non_negative(e)?,
+            None => size,
+        };
+        let hm = keys.get("heightmap").ok_or_else(|| {
+            self.err(s.line, "[terrain] has no `heightmap`; expected a path to a grey image")
+        })?;
+        let heightmap_path = self.file(hm, "a heightmap image")?;
+        let heightmap = Heightmap::load(&heightmap_path, self.file, hm.line, &mut self.warnings)?;
+        let material = match keys.get("material") {
+            Some(e) => {
+                let p = self.file(e, "a material image")?;
+                image::ImageReader::open(&p)
+                    .and_then(|r| r.with_guessed_format())
+                    .map_err(|err| self.err(e.line, format!("cannot read material {}: {err}", p.display())))?
+                    .decode()
+                    .map_err(|err| {
+                        self.err(
+                            e.line,
+                            format!("cannot decode material {}: {err}; expected an image", p.display()),
+                        )
+                    })?;
+                Some(p)
+            }
+            None => None,
+        };
+        let material_scale = match keys.get("materialscale") {
+            Some(e) => self.positive(e)? as f32,
+            None => 1.0,
+        };
+        let lightmap = match keys.get("lightmap") {
+            Some(e) if e.value.is_empty() => {
+                return Err(self.err(e.line, "`lightmap` is empty; expected an output path"))
+            }
+            Some(e) => Some(self.dir.join(&e.value)),
+            None => None,
+        };
+        let lightmap_size = match keys.get("lightmapsize") {
+            Some(e) => parse_size(&e.value).ok_or_else(|| {
+                self.err(
+                    e.line,
+                    format!(
+                        "`lightmapsize = {}`: expected N or WxH, whole numbers from 1 to {MAX_LIGHTMAP_SIDE}",
+                        e.value
+                    ),
+                )
+            })?,
+            None => (256, 256),
+        };
+        Ok(TerrainSpec {
+            size: size as f32,
+            height: height as f32,
+            heightmap_path,
+            heightmap,
+            material,
+            material_scale,
+            lightmap,
+            lightmap_size,
+        })
+    }
+
+    fn light(&mut self, s: &Section) -> Result<Light> {
+        let keys = self.keys(
+            s,
+            &[
+                "name", "x", "y", "z", "pitch", "yaw", "roll", "type", "red", "green", "blue",
+                "direction",
+            ],
+        )?;
+        for k in ["x", "y", "z", "roll"] {
+            if let Some(e) = keys.get(k) {
+                self.number(e, "a number")?;
+            }
+        }
+        let ty = keys
+            .get("type")
+            .ok_or_else(|| self.err(s.line, "[light] has no `type`; expected 1 (ambient) or 2 (directional)"))?;
+        let mut color = [1.0f32; 3];
+        for (i, k) in ["red", "green", "blue"].iter().enumerate() {
+            if let Some(e) = keys.get(k) {
+                let v = self.number(e, "a colour value from 0 to 255")?;
+                if !(0.0..=255.0).contains(&v) {
+                    return Err(self.err(
+                        e.line,
+                        format!("`{k} = {}`: expected a colour value from 0 to 255", e.value),
+                    ));
+                }
+                color[i] = (v / 255.0) as f32;
+            }
+        }
+        let angle = |k: &str| -> Result<f64> {
+            keys.get(k).map(|e| self.number(e, "an angle in degrees")).unwrap_or(Ok(0.0))
+        };
+        let (pitch, yaw) = (angle("pitch")?, angle("yaw")?);
+        let kind = match ty.value.as_str() {
+            "1" => LightKind::Ambient,
+            "2" => {
+                let travel = match keys.get("direction") {
+                    Some(e) => {
+                        let v = self.vector(e, "three numbers dx, dy, dz")?;
+                        let d = match v[..] {
+                            [x, y, z] => Vec3::new(x as f32, y as f32, z as f32),
+                            _ => {
+                                return Err(self.err(
+                                    e.line,
+                                    format!("`direction = {}`: expected three numbers dx, dy, dz", e.value),
+                                ))
+                            }
+                        };
+                        if !(d.length() > 1e-12) || !d.is_finite() {
+                            return Err(self.err(
+                                e.line,
+                                format!("`direction = {}`: expected a non-zero vector", e.value),
+                            ));
+                        }
+                        d.normalize()
+                    }
+                    None => travel_from_angles(pitch, yaw),
+                };
+                LightKind::Directional { travel }
+            }
+            "3" => {
+                return Err(self.err(
+                    ty.line,
+                    "`type = 3` (point light) is reserved and not supported; expected 1 or 2",
+                ))
+            }
+            _ => {
+                return Err(self.err(
+                    ty.line,
+                    format!("`type = {}`: expected 1 (ambient) or 2 (directional)", ty.value),
+                ))
+            }
+        };
+        Ok(Light {
+            name: keys.get("name").map(|e| e.value.clone()).unwrap_or_default(),
+            kind,
+            color,
+        })
+    }
+
+    fn mesh(&mut self, s: &Section) -> Result<MeshSpec> {
+        let keys = self.keys(
+            s,
+            &["name", "x", "y", "z", "pitch", "yaw", "roll", "file", "scale"],
+        )?;
+        let num = |k: &str| -> Result<f32> {
+            keys.get(k).map(|e| self.number(e, "a number")).unwrap_or(Ok(0.0)).map(|v| v as f32)
+        };
+        let position = Vec3::new(num("x")?, num("y")?, num("z")?);
+        let rotation_deg = Vec3::new(num("pitch")?, num("yaw")?, num("roll")?);
+        let scale = match keys.get("scale") {
+            Some(e) => {
+                let v = self.vector(e, "a scale s or sx, sy, sz")?;
+                let s = match v[..] {
+                    [s] => Vec3::splat(s as f32),
+                    [x, y, z] => Vec3::new(x as f32, y as f32, z as f32),
+                    _ => {
+                        return Err(self.err(
+                            e.line,
+                            format!("`scale = {}`: expected s or sx, sy, sz", e.value),
+                        ))
+                    }
+                };
+                if s.min_element() <= 0.0 {
+                    return Err(self.err(
+                        e.line,
+                        format!("`scale = {}`: expected positive scale factors", e.value),
+                    ));
+                }
+                s
+            }
+            None => Vec3::ONE,
+        };
+        let f = keys
+            .get("file")
+            .ok_or_else(|| self.err(s.line, "[mesh] has no `file`; expected a path to a mesh"))?;
+        let file = self.file(f, "a mesh file (.obj, .gltf, .glb or .b3d)")?;
+        Ok(MeshSpec {
+            name: keys.get("name").map(|e| e.value.clone()).unwrap_or_default(),
+            file,
+            position,
+            rotation_deg,
+            scale,
+            line: s.line,
+        })
+    }
+
+    fn bake(&mut self, s: &Section) -> Result<BakeSettings> {
+        let keys = self.keys(s, &["skysamples", "supersample", "blur", "seed"])?;
+        let mut b = BakeSettings::default();
+        if let Some(e) = keys.get("skysamples") {
+            b.sky_samples = self.integer(e, 0, 4096)? as u32;
+        }
+        if let Some(e) = keys.get("supersample") {
+            b.supersample = self.integer(e, 1, 64)? as u32;
+        }
+        if let Some(e) = keys.get("blur") {
+            b.blur = self.non_negative(e)? as f32;
+        }
+        if let Some(e) = keys.get("seed") {
+            b.seed = Some(self.integer(e, 0, u64::MAX)?);
+        }
+        Ok(b)
+    }
+}
+
+/// The checked keys of one section.
+struct Keys<'s>(Vec<&'s Entry>);
+
+impl<'s> Keys<'s> {
+    fn get(&self, key: &str) -> Option<&'s Entry> {
+        self.0.iter().copied().find(|e| e.key == key)
+    }
+}
+
+/// Parses `N` or `WxH` (each 1..=[`MAX_LIGHTMAP_SIDE`]).
+pub fn parse_size(s: &str) -> Option<(u32, u32)> {
+    let s = s.trim();
+    let (w, h) = match s.split_once(['x', 'X']) {
+        Some((w, h)) => (w.trim().parse().ok()?, h.trim().parse().ok()?),
+        None => {
+            let n = s.parse().ok()?;
+            (n, n)
+        }
+    };
+    let ok = |v: u32| (1..=MAX_LIGHTMAP_SIDE).contains(&v);
+    (ok(w) && ok(h)).then_some((w, h))
+}

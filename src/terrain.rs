@@ -1,0 +1,163 @@
+//! The terrain surface of SPEC §1: a triangle mesh over the heightmap's vertex grid.
+
+use crate::scene::TerrainSpec;
+use glam::Vec3;
+
+/// The exact terrain surface: vertex heights on a regular grid, two flat triangles a cell,
+/// split along the diagonal from (i, j) to (i+1, j+1).
+#[derive(Debug, Clone)]
+pub struct Terrain {
+    /// Vertices along x (heightmap columns), at least 2.
+    pub nx: usize,
+    /// Vertices along z (heightmap rows), at least 2.
+    pub nz: usize,
+    /// Side length S: the terrain covers x, z ∈ [0, S].
+    pub size: f32,
+    /// Cell width along x: S/(nx−1).
+    pub dx: f32,
+    /// Cell depth along z: S/(nz−1).
+    pub dz: f32,
+    /// World heights y, row-major (row j = z index).
+    pub heights: Vec<f32>,
+}
+
+/// Where a point of the surface lies and how it faces.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SurfacePoint {
+    /// The point on the surface.
+    pub position: Vec3,
+    /// The flat normal of its triangle (unit, y > 0).
+    pub normal: Vec3,
+}
+
+/// The plane of one triangle over a cell: y = base + gx·(x − x0) + gz·(z − z0).
+#[derive(Debug, Clone, Copy)]
+pub struct TrianglePlane {
+    /// Height at the cell's (x0, z0) corner.
+    pub base: f32,
+    /// Slope along x (world units per world unit).
+    pub gx: f32,
+    /// Slope along z.
+    pub gz: f32,
+}
+
+impl TrianglePlane {
+    /// The unit normal, pointing up.
+    pub fn normal(&self) -> Vec3 {
+        Vec3::new(-self.gx, 1.0, -self.gz).normalize()
+    }
+}
+
+impl Terrain {
+    /// Builds the surface from a scene's terrain section (y = v·H).
+    pub fn from_spec(spec: &TerrainSpec) -> Self {
+        let hm = &spec.heightmap;
+        let heights = hm.values.iter().map(|v| v * spec.height).collect();
+        Self::from_heights(hm.width, hm.height, spec.size, heights)
+    }
+
+    /// Builds the surface from world heights (`nx × nz`, row-major).
+    ///
+    /// # Panics
+    /// If `heights.len() != nx·nz` or the grid is smaller than 2×2; scene loading
+    /// rejects such input before it gets here.
+    pub fn from_heights(nx: usize, nz: usize, size: f32, heights: Vec<f32>) -> Self {
+        assert!(nx >= 2 && nz >= 2 && heights.len() == nx * nz);
+        Terrain {
+            nx,
+            nz,
+            size,
+            dx: size / (nx - 1) as f32,
+            dz: size / (nz - 1) as f32,
+            heights,
+        }
+    }
+
+    /// Cells along x.
+    pub fn cells_x(&self) -> usize {
+        self.nx - 1
+    }
+
+    /// Cells along z.
+    pub fn cells_z(&self) -> usize {
+        self.nz - 1
+    }
+
+    /// Height of vertex (i, j).
+    #[inline]
+    pub fn h(&self, i: usize, j: usize) -> f32 {
+        self.heights[j * self.nx + i]
+    }
+
+    /// The two triangle planes of cell (i, j): `[lower, upper]`, where lower holds the
+    /// points with fz ≤ fx (vertices (i,j), (i+1,j), (i+1,j+1)) and upper those with fz > fx.
+    #[inline]
+    pub fn cell_planes(&self, i: usize, j: usize) -> [TrianglePlane; 2] {
+        let h00 = self.h(i, j);
+        let h10 = self.h(i + 1, j);
+        let h01 = self.h(i, j + 1);
+        let h11 = self.h(i + 1, j + 1);
+        [
+            TrianglePlane {
+                base: h00,
+                gx: (h10 - h00) / self.dx,
+                gz: (h11 - h10) / self.dz,
+            },
+            TrianglePlane {
+                base: h00,
+                gx: (h11 - h01) / self.dx,
+                gz: (h01 - h00) / self.dz,
+            },
+        ]
+    }
+
+    /// The surface point above (x, z), clamped into the terrain.
+    pub fn surface(&self, x: f32, z: f32) -> SurfacePoint {
+        let x = x.clamp(0.0, self.size);
+        let z = z.clamp(0.0, self.size);
+        let i = ((x / self.dx) as usize).min(self.cells_x() - 1);
+        let j = ((z / self.dz) as usize).min(self.cells_z() - 1);
+        let (x0, z0) = (i as f32 * self.dx, j as f32 * self.dz);
+        let fx = (x - x0) / self.dx;
+        let fz = (z - z0) / self.dz;
+        let planes = self.cell_planes(i, j);
+        let p = if fz <= fx { planes[0] } else { planes[1] };
+        let y = p.base + p.gx * (x - x0) + p.gz * (z - z0);
+        SurfacePoint {
+            position: Vec3::new(x, y, z),
+            normal: p.normal(),
+        }
+    }
+
+    /// The lowest and highest vertex heights.
+    pub fn height_range(&self) -> (f32, f32) {
+        self.heights
+            .iter()
+            .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &h| {
+                (lo.min(h), hi.max(h))
+            })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn triangles_interpolate_their_vertices_and_face_up() {
+        let t = Terrain::from_heights(2, 2, 2.0, vec![0.0, 1.0, 3.0, 7.0]);
+        for (x, z, y) in [(0.0, 0.0, 0.0), (2.0, 0.0, 1.0), (0.0, 2.0, 3.0), (2.0, 2.0, 7.0)] {
+            let s = t.surface(x, z);
+            assert!((s.position.y - y).abs() < 1e-5, "{x},{z}: {}", s.position.y);
+        }
+        // Midpoint of the diagonal lies on both planes.
+        let lower = t.surface(1.0, 0.999);
+        let upper = t.surface(0.999, 1.0);
+        assert!((lower.position.y - 3.5).abs() < 0.01 && (upper.position.y - 3.5).abs() < 0.01);
+        assert!(lower.normal.y > 0.0 && upper.normal.y > 0.0);
+        // The lower triangle's normal is perpendicular to its edges.
+        let e1 = Vec3::new(2.0, 1.0, 0.0);
+        let e2 = Vec3::new(0.0, 6.0, 2.0);
+        assert!(lower.normal.dot(e1).abs() < 1e-5 && lower.normal.dot(e2).abs() < 1e-5);
+    }
+}
