@@ -1,7 +1,7 @@
 //! `lumel generate`: deterministic fractal heightmaps and ready-to-bake scene files.
 
 use crate::error::{Error, Result};
-use noise::{Fbm, MultiFractal, NoiseFn, Perlin, RidgedMulti};
+use noise::{Fbm, MultiFractal, NoiseFn, Perlin, RidgedMulti, SuperSimplex};
 use std::path::Path;
 
 /// The look of a generated terrain.
@@ -17,14 +17,20 @@ pub enum Style {
 
 /// Grey values in [0, 1], `n × n`, row-major; the same for the same arguments.
 pub fn heights(n: usize, seed: u32, style: Style) -> Vec<f32> {
-    let freq = 4.0 / n as f64;
+    // Features per terrain side and octaves, chosen by eye for each style.
+    let (features, octaves) = match style {
+        Style::Hills => (3.0, 5),
+        Style::Ridged => (2.0, 5),
+        Style::Terraces => (2.0, 3),
+    };
+    let freq = features / n as f64;
     let raw: Vec<f64> = match style {
         Style::Hills | Style::Terraces => {
-            let f = Fbm::<Perlin>::new(seed).set_octaves(6).set_persistence(0.5);
+            let f = Fbm::<Perlin>::new(seed).set_octaves(octaves).set_persistence(0.45);
             sample(n, freq, |p| f.get(p))
         }
         Style::Ridged => {
-            let f = RidgedMulti::<Perlin>::new(seed).set_octaves(6);
+            let f = RidgedMulti::<SuperSimplex>::new(seed).set_octaves(octaves);
             sample(n, freq, |p| f.get(p))
         }
     };
