@@ -1,0 +1,70 @@
+//! Helpers shared by the integration tests: writing heightmaps and scenes, running the
+//! binary, reading lightmaps.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// The built `lumel` binary.
+pub fn lumel() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_lumel"))
+}
+
+/// Runs `lumel` with `args`, returning its output.
+pub fn run(args: &[&str]) -> Output {
+    lumel().args(args).output().expect("lumel runs")
+}
+
+/// Runs `lumel` and panics with its stderr unless it exits 0.
+pub fn run_ok(args: &[&str]) -> Output {
+    let out = run(args);
+    assert!(
+        out.status.success(),
+        "lumel {args:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+/// Writes an n×m 16-bit grey PNG from `f(i, j)` in [0, 1].
+pub fn write_heightmap(path: &Path, n: u32, m: u32, f: impl Fn(u32, u32) -> f64) {
+    let raw: Vec<u16> = (0..n * m)
+        .map(|k| (f(k % n, k / n).clamp(0.0, 1.0) * 65535.0).round() as u16)
+        .collect();
+    image::ImageBuffer::<image::Luma<u16>, _>::from_raw(n, m, raw)
+        .unwrap()
+        .save(path)
+        .unwrap();
+}
+
+/// A sun `[light]` section.
+pub fn sun(pitch: f64, yaw: f64, rgb: [u8; 3]) -> String {
+    format!(
+        "[light]\ntype = 2\npitch = {pitch}\nyaw = {yaw}\nred = {}\ngreen = {}\nblue = {}\n",
+        rgb[0], rgb[1], rgb[2]
+    )
+}
+
+/// An ambient `[light]` section.
+pub fn sky(rgb: [u8; 3]) -> String {
+    format!(
+        "[light]\ntype = 1\nred = {}\ngreen = {}\nblue = {}\n",
+        rgb[0], rgb[1], rgb[2]
+    )
+}
+
+/// Writes `dir/name.ini` with a terrain section and `rest`, returning its path.
+pub fn write_scene(dir: &Path, name: &str, terrain: &str, rest: &str) -> PathBuf {
+    let p = dir.join(format!("{name}.ini"));
+    std::fs::write(&p, format!("[terrain]\n{terrain}\n{rest}")).unwrap();
+    p
+}
+
+/// Bakes `scene` to an EXR with extra flags and reads it back.
+pub fn bake_exr(scene: &Path, extra: &[&str]) -> lumel::lightmap::Lightmap {
+    let out = scene.with_extension(format!("{}.exr", extra.join("_").replace(['-', ' ', '/', '.'], "")));
+    let mut args = vec!["bake", scene.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"];
+    args.extend_from_slice(extra);
+    run_ok(&args);
+    lumel::output::read(&out).unwrap()
+}
