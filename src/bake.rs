@@ -3,6 +3,7 @@
 use crate::cpu::{self, CpuParams, CpuScene};
 use crate::error::{Error, Result};
 use crate::lightmap::Lightmap;
+use crate::progress::Progress;
 use crate::scene::Scene;
 use crate::terrain::Terrain;
 use serde::Serialize;
@@ -53,6 +54,10 @@ pub struct BakeOptions {
     pub passes: u32,
     /// Vulkan: enable the validation layer.
     pub validate: bool,
+    /// Vulkan: largest light-view tile side in pixels (default 4096, capped by the device).
+    pub tile_max: Option<u32>,
+    /// Vulkan: light-camera pixels along a lumel's side (default 4).
+    pub pixels_per_lumel: Option<f64>,
 }
 
 impl BakeOptions {
@@ -69,6 +74,8 @@ impl BakeOptions {
             device: None,
             passes: 4,
             validate: false,
+            tile_max: None,
+            pixels_per_lumel: None,
         }
     }
 }
@@ -98,6 +105,12 @@ pub struct BakeStats {
     pub passes: Option<u32>,
     /// vulkan: framebuffer size [w, h] of one tile.
     pub framebuffer: Option<[u32; 2]>,
+    /// vulkan: most tiles one light view was cut into.
+    pub tiles: Option<u32>,
+    /// vulkan: light directions rasterised (suns and sky).
+    pub directions: Option<u32>,
+    /// vulkan: wall time of the light passes and reduction.
+    pub bake_wall_ms: Option<f64>,
     /// vulkan: bytes copied from device to host.
     pub bytes_read_back: Option<u64>,
     /// vulkan: "gpu" or "readback".
@@ -111,7 +124,8 @@ pub struct BakeStats {
 }
 
 impl BakeStats {
-    fn new(backend: &'static str, opts: &BakeOptions) -> Self {
+    /// Empty stats for `backend`.
+    pub fn new(backend: &'static str, opts: &BakeOptions) -> Self {
         BakeStats {
             backend,
             device: None,
@@ -124,6 +138,9 @@ impl BakeStats {
             pixels: None,
             passes: None,
             framebuffer: None,
+            tiles: None,
+            directions: None,
+            bake_wall_ms: None,
             bytes_read_back: None,
             reduce: None,
             sky_samples: opts.sky_samples,
@@ -162,7 +179,7 @@ pub fn bake_cpu(
     scene: &Scene,
     opts: &BakeOptions,
     load_ms: f64,
-    progress: &(dyn Fn(u64) + Sync),
+    progress: &dyn Progress,
 ) -> Result<BakeOutput> {
     if !scene.meshes.is_empty() {
         return Err(Error::input(

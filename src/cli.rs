@@ -4,6 +4,8 @@ use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use lumel::bake::{self, Backend, BakeOptions, BakeOutput, Reduce};
+use lumel::compare;
+use lumel::heatmap;
 use lumel::generate::{self, Style};
 use lumel::output::{self, Format};
 use lumel::scene::{parse_size, Scene};
@@ -26,6 +28,44 @@ enum Command {
     Bake(BakeArgs),
     /// Generate a deterministic fractal heightmap (and optionally a scene file).
     Generate(GenerateArgs),
+    /// List the Vulkan devices.
+    Devices(DevicesArgs),
+    /// Compare two lightmaps (PNG 8/16-bit or EXR).
+    Compare(CompareArgs),
+}
+
+#[derive(Args, Debug)]
+struct CompareArgs {
+    /// The reference lightmap.
+    a: PathBuf,
+    /// The lightmap compared with it.
+    b: PathBuf,
+    /// Write a heatmap of |Δ| (largest over channels) to this PNG.
+    #[arg(long, value_name = "HEATMAP.png")]
+    diff: Option<PathBuf>,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    json: bool,
+    /// Exit 1 when mean |Δ| exceeds this.
+    #[arg(long, value_parser = bound_arg)]
+    max_mae: Option<f64>,
+    /// Exit 1 when the 99th percentile of |Δ| exceeds this.
+    #[arg(long, value_parser = bound_arg)]
+    max_p99: Option<f64>,
+}
+
+fn bound_arg(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        _ => Err("expected a number ≥ 0".into()),
+    }
+}
+
+#[derive(Args, Debug)]
+struct DevicesArgs {
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args, Debug)]
@@ -77,6 +117,19 @@ struct BakeArgs {
     /// vulkan: enable the validation layer (also LUMEL_VALIDATION=1).
     #[arg(long)]
     validate: bool,
+    /// vulkan: largest light-view tile side in pixels [default: 4096, capped by the device].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(16..=65536))]
+    tile_max: Option<u32>,
+    /// vulkan: light-camera pixels along the side of a lumel [default: 4].
+    #[arg(long, value_parser = ppl_arg)]
+    pixels_per_lumel: Option<f64>,
+}
+
+fn ppl_arg(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && (0.25..=64.0).contains(&v) => Ok(v),
+        _ => Err("expected a number from 0.25 to 64".into()),
+    }
 }
 
 #[derive(Args, Debug)]
@@ -115,9 +168,12 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Bake(args) => run_bake(args),
         Command::Generate(args) => run_generate(args),
+        Command::Devices(args) => run_devices(args),
+        Command::Compare(args) => run_compare(args),
     };
     match result {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(true) => ExitCode::SUCCESS,
+        Ok(false) => ExitCode::from(1),
         Err(e) => {
             eprintln!("error: {e:#}");
             let input = e
@@ -129,7 +185,7 @@ pub fn main() -> ExitCode {
     }
 }
 
-fn run_bake(args: BakeArgs) -> Result<()> {
+fn run_bake(args: BakeArgs) -> Result<bool> {
     let start = Instant::now();
     if let Some(n) = args.threads {
         rayon::ThreadPoolBuilder::new()
@@ -163,6 +219,8 @@ fn run_bake(args: BakeArgs) -> Result<()> {
     opts.backend = args.backend;
     opts.reduce = args.reduce;
     opts.device = args.device.clone();
+    opts.tile_max = args.tile_max;
+    opts.pixels_per_lumel = args.pixels_per_lumel;
     opts.validate = args.validate || std::env::var("LUMEL_VALIDATION").is_ok_and(|v| v == "1");
 
     let out = args
@@ -189,33 +247,45 @@ fn run_bake(args: BakeArgs) -> Result<()> {
     } else {
         let b = ProgressBar::with_draw_target(Some(rows), ProgressDrawTarget::stderr());
         b.set_style(
-            ProgressStyle::with_template("{spinner} {msg} [{bar:40}] {pos}/{len} rows, {eta}")
+            ProgressStyle::with_template("{spinner} {msg} [{bar:40}] {pos}/{len} {eta}")
                 .expect("valid template")
                 .progress_chars("=> "),
         );
         b.set_message("baking");
         b
     };
-    let progress = |n: u64| bar.inc(n);
     let backend = match opts.backend {
-        Backend::Auto | Backend::Cpu => {
-            if opts.backend == Backend::Auto && !args.quiet {
-                eprintln!("note: using the cpu baker: the Vulkan baker is not built yet");
+        Backend::Auto => match lumel::gpu::list_devices() {
+            Ok(devs) if devs.iter().any(|d| d.queue_family.is_some()) => {
+                if !args.quiet {
+                    eprintln!("note: using the vulkan baker (use --backend cpu for the ray tracer)");
+                }
+                Backend::Vulkan
             }
-            Backend::Cpu
-        }
-        Backend::Vulkan => {
-            return Err(lumel::Error::Usage(
-                "--backend vulkan: the Vulkan baker is not built yet; use --backend cpu".into(),
-            )
-            .into())
-        }
+            Ok(_) => {
+                if !args.quiet {
+                    eprintln!("note: using the cpu baker: no Vulkan device found");
+                }
+                Backend::Cpu
+            }
+            Err(e) => {
+                if !args.quiet {
+                    eprintln!("note: using the cpu baker: {e}");
+                }
+                Backend::Cpu
+            }
+        },
+        b => b,
     };
-    let BakeOutput {
-        lightmap,
-        mut stats,
-    } = match backend {
-        _ => bake::bake_cpu(&scene, &opts, load_ms, &progress).context("baking")?,
+    let BakeOutput { lightmap, mut stats } = match backend {
+        Backend::Vulkan => {
+            let out = lumel::gpu::bake(&scene, &opts, load_ms, &bar).context("baking with vulkan")?;
+            if !args.quiet && opts.backend == Backend::Auto {
+                bar.suspend(|| eprintln!("note: device {}", out.stats.device.as_deref().unwrap_or("?")));
+            }
+            out
+        }
+        _ => bake::bake_cpu(&scene, &opts, load_ms, &bar).context("baking")?,
     };
     bar.finish_and_clear();
 
@@ -228,14 +298,28 @@ fn run_bake(args: BakeArgs) -> Result<()> {
         write_atomic(path, json.as_bytes()).context("writing the stats")?;
     }
     if args.verbose {
+        if let Some(dev) = &stats.device {
+            eprintln!("{:>10} {dev}", "device");
+            eprintln!("{:>10} {:?}", "reduce", stats.reduce.unwrap_or(Reduce::Gpu));
+            eprintln!("{:>10} {} per direction, {} directions", "passes", stats.passes.unwrap_or(0), stats.directions.unwrap_or(0));
+            let fbs = stats.framebuffer.unwrap_or([0, 0]);
+            eprintln!("{:>10} {}x{} ({} tiles at most)", "fb", fbs[0], fbs[1], stats.tiles.unwrap_or(1));
+            eprintln!("{:>10} {}", "pixels", stats.pixels.unwrap_or(0));
+            eprintln!("{:>10} {} bytes", "read back", stats.bytes_read_back.unwrap_or(0));
+        }
         for (name, ms) in &stats.phases_ms {
             eprintln!("{name:>10} {:>10.1} ms", ms.as_f64().unwrap_or(0.0));
         }
         eprintln!("{:>10} {:>10.1} ms", "total", stats.total_ms);
     }
-    let extra = match stats.rays {
-        Some(r) => format!(", {r} rays, {:.2} M rays/s", stats.rays_per_s.unwrap_or(0.0) / 1e6),
-        None => String::new(),
+    let extra = match (stats.rays, &stats.device) {
+        (Some(r), _) => format!(", {r} rays, {:.2} M rays/s", stats.rays_per_s.unwrap_or(0.0) / 1e6),
+        (None, Some(dev)) => format!(
+            " on {dev}, {} pixels counted, {} bytes read back",
+            stats.pixels.unwrap_or(0),
+            stats.bytes_read_back.unwrap_or(0)
+        ),
+        _ => String::new(),
     };
     println!(
         "{}: {}x{} lumels, {} backend, {:.0} ms{extra}",
@@ -245,7 +329,7 @@ fn run_bake(args: BakeArgs) -> Result<()> {
         stats.backend,
         stats.total_ms
     );
-    Ok(())
+    Ok(true)
 }
 
 /// A missing output folder is the user's mistake: say so before baking.
@@ -272,7 +356,22 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     std::fs::rename(&tmp, path).with_context(|| format!("renaming to {}", path.display()))
 }
 
-fn run_generate(args: GenerateArgs) -> Result<()> {
+fn run_devices(args: DevicesArgs) -> Result<bool> {
+    let devices = lumel::gpu::list_devices().context("listing Vulkan devices")?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&devices).context("encoding devices")?);
+        return Ok(true);
+    }
+    if devices.is_empty() {
+        println!("no Vulkan devices (install a driver, e.g. mesa-vulkan-drivers for lavapipe)");
+    }
+    for d in &devices {
+        println!("{}", d.line());
+    }
+    Ok(true)
+}
+
+fn run_generate(args: GenerateArgs) -> Result<bool> {
     check_output_dir(&args.output)?;
     if let Some(s) = &args.scene {
         check_output_dir(s)?;
@@ -303,5 +402,63 @@ fn run_generate(args: GenerateArgs) -> Result<()> {
         write_atomic(scene_path, text.as_bytes()).context("writing the scene")?;
         println!("{}: scene", scene_path.display());
     }
-    Ok(())
+    Ok(true)
+}
+
+/// Prints the metrics and checks the bounds; `Ok(false)` when a bound is exceeded.
+fn run_compare(args: CompareArgs) -> Result<bool> {
+    let a = output::read(&args.a).context("reading A")?;
+    let b = output::read(&args.b).context("reading B")?;
+    let m = compare::compare(&a, &b, &args.a.display().to_string(), &args.b.display().to_string())?;
+    let mut scale = None;
+    if let Some(path) = &args.diff {
+        check_output_dir(path)?;
+        let d = compare::abs_diff_map(&a, &b);
+        let top = d.iter().copied().fold(0.0f32, f32::max).max(1.0 / 255.0);
+        let img = heatmap::render(&d, a.width, a.height, top);
+        let tmp = path.with_extension(format!("{}.tmp", std::process::id()));
+        img.save_with_format(&tmp, image::ImageFormat::Png)
+            .with_context(|| format!("writing {}", tmp.display()))?;
+        std::fs::rename(&tmp, path).with_context(|| format!("renaming to {}", path.display()))?;
+        scale = Some(top);
+    }
+    let mut failed = Vec::new();
+    if let Some(x) = args.max_mae {
+        if m.all.mae > x {
+            failed.push(format!("mean |Δ| {:.6} > {x}", m.all.mae));
+        }
+    }
+    if let Some(x) = args.max_p99 {
+        if m.all.p99 > x {
+            failed.push(format!("p99 |Δ| {:.6} > {x}", m.all.p99));
+        }
+    }
+    if args.json {
+        let mut v = serde_json::to_value(&m).context("encoding metrics")?;
+        v["pass"] = serde_json::json!(failed.is_empty());
+        if let Some(s) = scale {
+            v["diff_scale_max"] = serde_json::json!(s);
+        }
+        println!("{}", serde_json::to_string_pretty(&v).context("encoding metrics")?);
+    } else {
+        println!("{:<8} {:>10} {:>10} {:>8} {:>10} {:>10} {:>9} {:>9}", "", "mean|Δ|", "RMSE", "PSNR dB", "max|Δ|", "p99|Δ|", ">1/255", ">0.02");
+        let row = |name: &str, s: &compare::Stats| {
+            let psnr = s.psnr.map(|p| format!("{p:.2}")).unwrap_or_else(|| "inf".into());
+            println!(
+                "{name:<8} {:>10.6} {:>10.6} {psnr:>8} {:>10.6} {:>10.6} {:>8.3}% {:>8.3}%",
+                s.mae, s.rmse, s.max, s.p99, 100.0 * s.frac_over_1_255, 100.0 * s.frac_over_0_02
+            );
+        };
+        row("all", &m.all);
+        for (name, s) in ["red", "green", "blue"].iter().zip(&m.channels) {
+            row(name, s);
+        }
+        if let (Some(s), Some(p)) = (scale, &args.diff) {
+            println!("heatmap {}: black = 0, white = {s:.6} (max |Δ|), colour map inferno", p.display());
+        }
+    }
+    for f in &failed {
+        eprintln!("bound exceeded: {f}");
+    }
+    Ok(failed.is_empty())
 }

@@ -3,6 +3,7 @@
 use crate::lighting::{sky_directions, sky_weight, Light, LightKind};
 use crate::lightmap::Lightmap;
 use crate::maxmip::MaxMip;
+use crate::progress::Progress;
 use crate::terrain::Terrain;
 use glam::Vec3;
 use rayon::prelude::*;
@@ -66,7 +67,7 @@ pub fn bake(
     scene: &CpuScene,
     lights: &[Light],
     params: &CpuParams,
-    progress: &(dyn Fn(u64) + Sync),
+    progress: &dyn Progress,
 ) -> CpuBake {
     let (w, h) = (params.width as usize, params.height as usize);
     let n = params.supersample.max(1);
@@ -90,6 +91,7 @@ pub fn bake(
             }
         }
     }
+    progress.set_total(h as u64);
     let t = &scene.terrain;
     let eps = lift(t);
     let (su, sv) = (t.size / w as f32, t.size / h as f32);
@@ -159,7 +161,7 @@ pub fn bake(
                 }
                 *out = acc.map(|a| (a / weight) as f32);
             }
-            progress(1);
+            progress.inc(1);
             rays
         })
         .sum();

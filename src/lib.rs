@@ -7,16 +7,20 @@
 #![warn(missing_docs)]
 
 pub mod bake;
+pub mod compare;
 pub mod cpu;
 pub mod error;
 pub mod generate;
 pub mod gpu;
+pub mod heatmap;
 pub mod heightmap;
 pub mod ini;
+pub mod light_camera;
 pub mod lighting;
 pub mod lightmap;
 pub mod maxmip;
 pub mod output;
+pub mod progress;
 pub mod scene;
 pub mod terrain;
 

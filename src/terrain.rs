@@ -161,3 +161,91 @@ mod tests {
         assert!(lower.normal.dot(e1).abs() < 1e-5 && lower.normal.dot(e2).abs() < 1e-5);
     }
 }
+
+/// The surface area of each lumel's patch (SPEC §2): the terrain whose horizontal
+/// projection lies in lumel (u, v), summed exactly over the triangle pieces (horizontal
+/// area / N.y). Row-major, W×H.
+pub fn patch_areas(t: &Terrain, w: u32, h: u32) -> Vec<f64> {
+    let (su, sv) = (t.size as f64 / w as f64, t.size as f64 / h as f64);
+    let (dx, dz) = (t.dx as f64, t.dz as f64);
+    // Per cell: 1/N.y of both triangles.
+    let inv_ny = |i: usize, j: usize| -> [f64; 2] {
+        t.cell_planes(i, j).map(|p| {
+            let (gx, gz) = (p.gx as f64, p.gz as f64);
+            (1.0 + gx * gx + gz * gz).sqrt()
+        })
+    };
+    let mut out = vec![0.0; w as usize * h as usize];
+    for v in 0..h as usize {
+        let (z0, z1) = (v as f64 * sv, (v + 1) as f64 * sv);
+        let j0 = ((z0 / dz).floor() as usize).min(t.cells_z() - 1);
+        let j1 = ((z1 / dz).ceil() as usize).min(t.cells_z());
+        for u in 0..w as usize {
+            let (x0, x1) = (u as f64 * su, (u + 1) as f64 * su);
+            let i0 = ((x0 / dx).floor() as usize).min(t.cells_x() - 1);
+            let i1 = ((x1 / dx).ceil() as usize).min(t.cells_x());
+            let mut area = 0.0;
+            for j in j0..j1 {
+                for i in i0..i1 {
+                    // The lumel rectangle in this cell's unit square.
+                    let a = ((x0 - i as f64 * dx) / dx).clamp(0.0, 1.0);
+                    let b = ((x1 - i as f64 * dx) / dx).clamp(0.0, 1.0);
+                    let c = ((z0 - j as f64 * dz) / dz).clamp(0.0, 1.0);
+                    let d = ((z1 - j as f64 * dz) / dz).clamp(0.0, 1.0);
+                    if b <= a || d <= c {
+                        continue;
+                    }
+                    let rect = (b - a) * (d - c);
+                    let lower = lower_area(a, b, c, d);
+                    let k = inv_ny(i, j);
+                    area += (lower * k[0] + (rect - lower) * k[1]) * dx * dz;
+                }
+            }
+            out[v * w as usize + u] = area;
+        }
+    }
+    out
+}
+
+/// Area of {(fx, fz) ∈ [a, b]×[c, d] : fz ≤ fx}: ∫ₐᵇ (clamp(x, c, d) − c) dx.
+fn lower_area(a: f64, b: f64, c: f64, d: f64) -> f64 {
+    let f = |x: f64| {
+        if x <= c {
+            0.0
+        } else if x <= d {
+            (x - c) * (x - c) / 2.0
+        } else {
+            (d - c) * (d - c) / 2.0 + (d - c) * (x - d)
+        }
+    };
+    f(b) - f(a)
+}
+
+#[cfg(test)]
+mod patch_tests {
+    use super::*;
+
+    #[test]
+    fn patch_areas_sum_to_the_surface_area() {
+        let heights: Vec<f32> = (0..9 * 7).map(|k| ((k * 13) % 7) as f32 * 0.8).collect();
+        let t = Terrain::from_heights(9, 7, 12.0, heights);
+        // Total surface area, triangle by triangle.
+        let mut total = 0.0f64;
+        for j in 0..t.cells_z() {
+            for i in 0..t.cells_x() {
+                for p in t.cell_planes(i, j) {
+                    total += 0.5 * t.dx as f64 * t.dz as f64 / p.normal().y as f64;
+                }
+            }
+        }
+        for (w, h) in [(5, 3), (16, 16), (37, 11)] {
+            let a = patch_areas(&t, w, h);
+            let sum: f64 = a.iter().sum();
+            assert!((sum - total).abs() < 1e-3 * total, "{w}x{h}: {sum} vs {total}");
+        }
+        // Flat ground: each patch is its horizontal area.
+        let flat = Terrain::from_heights(4, 4, 6.0, vec![1.0; 16]);
+        assert!(patch_areas(&flat, 4, 2).iter().all(|a| (a - 4.5).abs() < 1e-9));
+        assert!((lower_area(0.0, 1.0, 0.0, 1.0) - 0.5).abs() < 1e-12);
+    }
+}

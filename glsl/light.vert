@@ -1,0 +1,17 @@
+#version 450
+// Light pass: terrain vertices in world space, projected by the orthographic light
+// camera; the lightmap UV is the vertex's horizontal position over the terrain side.
+
+layout(location = 0) in vec3 position;
+
+layout(push_constant) uniform Push {
+    mat4 clip_from_world;
+    float inv_size; // 1 / S
+} pc;
+
+layout(location = 0) out vec2 lightmap_uv;
+
+void main() {
+    gl_Position = pc.clip_from_world * vec4(position, 1.0);
+    lightmap_uv = position.xz * pc.inv_size;
+}

@@ -1,0 +1,13 @@
+#version 450
+// Occluder pass: like light.vert, without the lightmap UV the occluders do not use.
+
+layout(location = 0) in vec3 position;
+
+layout(push_constant) uniform Push {
+    mat4 clip_from_world;
+    float inv_size;
+} pc;
+
+void main() {
+    gl_Position = pc.clip_from_world * vec4(position, 1.0);
+}

@@ -1,0 +1,394 @@
+//! The headless Vulkan context: loader, instance, optional validation messenger,
+//! device, queue, allocator and command pool, torn down in reverse order.
+
+use super::{GpuError, VkCall};
+use ash::vk;
+use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
+use std::ffi::{c_void, CStr};
+use std::mem::ManuallyDrop;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Mutex;
+
+const VALIDATION_LAYER: &CStr = c"VK_LAYER_KHRONOS_validation";
+
+/// What `lumel devices` shows of one physical device.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct DeviceInfo {
+    /// Position in the loader's enumeration (what `--device INDEX` means).
+    pub index: usize,
+    /// The device's name.
+    pub name: String,
+    /// "discrete", "integrated", "virtual", "cpu" or "other".
+    pub device_type: &'static str,
+    /// Driver name and info (VkPhysicalDeviceDriverProperties).
+    pub driver: String,
+    /// Supported Vulkan version, "major.minor.patch".
+    pub api_version: String,
+    /// Largest 2D image side.
+    pub max_image_dimension_2d: u32,
+    /// Whether the chosen queue family writes timestamps.
+    pub timestamps: bool,
+    /// Nanoseconds per timestamp tick.
+    pub timestamp_period: f32,
+    /// Valid bits of the queue family's timestamps.
+    pub timestamp_valid_bits: u32,
+    /// The queue family with graphics and compute, if any.
+    pub queue_family: Option<u32>,
+}
+
+impl DeviceInfo {
+    fn rank(&self) -> u32 {
+        match self.device_type {
+            "discrete" => 0,
+            "integrated" => 1,
+            "virtual" => 2,
+            "cpu" => 3,
+            _ => 4,
+        }
+    }
+
+    /// One line for listings.
+    pub fn line(&self) -> String {
+        format!(
+            "{}: {} ({}, driver {}, Vulkan {}, maxImageDimension2D {}, timestamps {})",
+            self.index,
+            self.name,
+            self.device_type,
+            self.driver,
+            self.api_version,
+            self.max_image_dimension_2d,
+            if self.timestamps { "yes" } else { "no" }
+        )
+    }
+}
+
+/// Counts validation messages of warning or error severity.
+#[derive(Debug, Default)]
+struct MessageCounter {
+    warnings_and_errors: AtomicU64,
+}
+
+/// Owns every long-lived Vulkan object of a bake. Resources borrow it, so they are
+/// dropped before it; its own `Drop` waits for the device and then destroys in reverse
+/// order of creation.
+pub struct Context {
+    /// The loader; kept alive for as long as the instance.
+    _entry: ash::Entry,
+    /// The instance.
+    pub instance: ash::Instance,
+    /// Debug-utils instance functions and the messenger, when validation is on.
+    debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
+    /// The counter the messenger writes to; boxed so its address is stable.
+    counter: Box<MessageCounter>,
+    /// Whether the validation layer is active.
+    pub validation: bool,
+    /// The chosen physical device.
+    pub physical: vk::PhysicalDevice,
+    /// Its description.
+    pub info: DeviceInfo,
+    /// Its memory properties.
+    pub memory: vk::PhysicalDeviceMemoryProperties,
+    /// The logical device.
+    pub device: ash::Device,
+    /// The graphics+compute queue.
+    pub queue: vk::Queue,
+    /// The memory allocator; dropped before the device.
+    allocator: ManuallyDrop<Mutex<Allocator>>,
+    /// The command pool for the queue's family.
+    pub command_pool: vk::CommandPool,
+}
+
+unsafe extern "system" fn on_message(
+    severity: vk::DebugUtilsMessageSeverityFlagsEXT,
+    _types: vk::DebugUtilsMessageTypeFlagsEXT,
+    data: *const vk::DebugUtilsMessengerCallbackDataEXT<'_>,
+    user: *mut c_void,
+) -> vk::Bool32 {
+    // SAFETY: `user` is the `MessageCounter` boxed in the Context, which outlives the
+    // messenger; `data` is valid for the duration of the callback per the spec.
+    let counter = unsafe { &*(user as *const MessageCounter) };
+    let message = unsafe {
+        data.as_ref()
+            .and_then(|d| d.message_as_c_str())
+            .map(|m| m.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    };
+    let serious = severity.intersects(
+        vk::DebugUtilsMessageSeverityFlagsEXT::WARNING | vk::DebugUtilsMessageSeverityFlagsEXT::ERROR,
+    );
+    if serious {
+        counter.warnings_and_errors.fetch_add(1, Ordering::Relaxed);
+        eprintln!("vulkan validation {severity:?}: {message}");
+    }
+    vk::FALSE
+}
+
+fn load_entry() -> Result<ash::Entry, GpuError> {
+    // SAFETY: loading the system's Vulkan loader library; nothing else is assumed.
+    unsafe { ash::Entry::load() }.map_err(|e| GpuError::NoLoader(e.to_string()))
+}
+
+fn create_instance(entry: &ash::Entry, layers: &[*const i8], debug: bool) -> Result<ash::Instance, GpuError> {
+    let app = vk::ApplicationInfo::default()
+        .application_name(c"lumel")
+        .engine_name(c"lumel")
+        .api_version(vk::API_VERSION_1_2);
+    let mut extensions = Vec::new();
+    if debug {
+        extensions.push(ash::ext::debug_utils::NAME.as_ptr());
+    }
+    let info = vk::InstanceCreateInfo::default()
+        .application_info(&app)
+        .enabled_layer_names(layers)
+        .enabled_extension_names(&extensions);
+    // SAFETY: all pointers in `info` refer to locals that outlive the call.
+    match unsafe { entry.create_instance(&info, None) } {
+        Err(vk::Result::ERROR_INCOMPATIBLE_DRIVER) => Err(GpuError::NoDevice),
+        r => r.call("vkCreateInstance"),
+    }
+}
+
+fn describe(instance: &ash::Instance, index: usize, pd: vk::PhysicalDevice) -> DeviceInfo {
+    let mut driver = vk::PhysicalDeviceDriverProperties::default();
+    let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut driver);
+    // SAFETY: `pd` comes from this instance; the chain holds a driver-properties struct.
+    unsafe { instance.get_physical_device_properties2(pd, &mut props2) };
+    let props = props2.properties;
+    // SAFETY: as above.
+    let families = unsafe { instance.get_physical_device_queue_family_properties(pd) };
+    let want = vk::QueueFlags::GRAPHICS | vk::QueueFlags::COMPUTE;
+    let family = families.iter().position(|f| f.queue_flags.contains(want));
+    let valid_bits = family.map(|f| families[f].timestamp_valid_bits).unwrap_or(0);
+    let v = props.api_version;
+    let cstr = |s: &[i8]| -> String {
+        let bytes: Vec<u8> = s.iter().take_while(|&&c| c != 0).map(|&c| c as u8).collect();
+        String::from_utf8_lossy(&bytes).into_owned()
+    };
+    let driver_name = cstr(&driver.driver_name);
+    let driver_info = cstr(&driver.driver_info);
+    DeviceInfo {
+        index,
+        name: cstr(&props.device_name),
+        device_type: match props.device_type {
+            vk::PhysicalDeviceType::DISCRETE_GPU => "discrete",
+            vk::PhysicalDeviceType::INTEGRATED_GPU => "integrated",
+            vk::PhysicalDeviceType::VIRTUAL_GPU => "virtual",
+            vk::PhysicalDeviceType::CPU => "cpu",
+            _ => "other",
+        },
+        driver: if driver_info.is_empty() { driver_name } else { format!("{driver_name} {driver_info}") },
+        api_version: format!(
+            "{}.{}.{}",
+            vk::api_version_major(v),
+            vk::api_version_minor(v),
+            vk::api_version_patch(v)
+        ),
+        max_image_dimension_2d: props.limits.max_image_dimension2_d,
+        timestamps: props.limits.timestamp_compute_and_graphics == vk::TRUE && valid_bits > 0,
+        timestamp_period: props.limits.timestamp_period,
+        timestamp_valid_bits: valid_bits,
+        queue_family: family.map(|f| f as u32),
+    }
+}
+
+/// Lists every Vulkan device the loader sees, without creating a logical device.
+pub fn list_devices() -> Result<Vec<DeviceInfo>, GpuError> {
+    let entry = load_entry()?;
+    let instance = create_instance(&entry, &[], false)?;
+    // SAFETY: the instance is valid and destroyed right after use.
+    let result = unsafe { instance.enumerate_physical_devices() }
+        .call("vkEnumeratePhysicalDevices")
+        .map(|pds| pds.iter().enumerate().map(|(i, &pd)| describe(&instance, i, pd)).collect());
+    // SAFETY: no objects created from the instance remain.
+    unsafe { instance.destroy_instance(None) };
+    result
+}
+
+fn choose(infos: &[DeviceInfo], wanted: Option<&str>) -> Result<usize, GpuError> {
+    let usable: Vec<&DeviceInfo> = infos.iter().filter(|d| d.queue_family.is_some()).collect();
+    if usable.is_empty() {
+        return Err(GpuError::NoDevice);
+    }
+    match wanted {
+        Some(w) => {
+            let found = match w.parse::<usize>() {
+                Ok(i) => usable.iter().find(|d| d.index == i),
+                Err(_) => {
+                    let lw = w.to_lowercase();
+                    usable.iter().find(|d| d.name.to_lowercase().contains(&lw))
+                }
+            };
+            found.map(|d| d.index).ok_or_else(|| GpuError::NoSuchDevice {
+                wanted: w.to_string(),
+                list: infos.iter().map(|d| format!("  {}", d.line())).collect::<Vec<_>>().join("\n"),
+            })
+        }
+        None => Ok(usable.iter().min_by_key(|d| (d.rank(), d.index)).map(|d| d.index).expect("non-empty")),
+    }
+}
+
+impl Context {
+    /// Starts Vulkan headless on the device `wanted` names (index or part of the name),
+    /// else the best one: discrete > integrated > virtual > CPU. With `validate`, the
+    /// Khronos validation layer and a messenger are enabled when the layer is installed.
+    pub fn new(wanted: Option<&str>, validate: bool) -> Result<Context, GpuError> {
+        let entry = load_entry()?;
+        let mut validation = false;
+        let mut layers = Vec::new();
+        if validate {
+            // SAFETY: plain enumeration through a loaded entry.
+            let available = unsafe { entry.enumerate_instance_layer_properties() }
+                .call("vkEnumerateInstanceLayerProperties")?;
+            validation = available
+                .iter()
+                .any(|l| l.layer_name_as_c_str().is_ok_and(|n| n == VALIDATION_LAYER));
+            if validation {
+                layers.push(VALIDATION_LAYER.as_ptr());
+            } else {
+                eprintln!("warning: --validate: the Vulkan validation layer is not installed (apt-get install vulkan-validationlayers)");
+            }
+        }
+        let instance = create_instance(&entry, &layers, validation)?;
+        // From here on, a failure must destroy what was made: build a partial Context
+        // whose Drop handles null handles.
+        let counter = Box::new(MessageCounter::default());
+        let debug = if validation {
+            let du = ash::ext::debug_utils::Instance::new(&entry, &instance);
+            let info = vk::DebugUtilsMessengerCreateInfoEXT::default()
+                .message_severity(
+                    vk::DebugUtilsMessageSeverityFlagsEXT::WARNING | vk::DebugUtilsMessageSeverityFlagsEXT::ERROR,
+                )
+                .message_type(
+                    vk::DebugUtilsMessageTypeFlagsEXT::GENERAL
+                        | vk::DebugUtilsMessageTypeFlagsEXT::VALIDATION
+                        | vk::DebugUtilsMessageTypeFlagsEXT::PERFORMANCE,
+                )
+                .pfn_user_callback(Some(on_message))
+                .user_data(&*counter as *const MessageCounter as *mut c_void);
+            // SAFETY: the counter outlives the messenger (both owned by the Context,
+            // messenger destroyed first).
+            match unsafe { du.create_debug_utils_messenger(&info, None) } {
+                Ok(m) => Some((du, m)),
+                Err(result) => {
+                    // SAFETY: nothing else was created from the instance.
+                    unsafe { instance.destroy_instance(None) };
+                    return Err(GpuError::Vk { call: "vkCreateDebugUtilsMessengerEXT", result });
+                }
+            }
+        } else {
+            None
+        };
+        let destroy_early = |debug: &Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>| {
+            // SAFETY: only the messenger and the instance exist at this point.
+            unsafe {
+                if let Some((du, m)) = debug {
+                    du.destroy_debug_utils_messenger(*m, None);
+                }
+                instance.destroy_instance(None);
+            }
+        };
+        // SAFETY: valid instance.
+        let pds = match unsafe { instance.enumerate_physical_devices() } {
+            Ok(p) => p,
+            Err(result) => {
+                destroy_early(&debug);
+                return Err(GpuError::Vk { call: "vkEnumeratePhysicalDevices", result });
+            }
+        };
+        let infos: Vec<DeviceInfo> = pds.iter().enumerate().map(|(i, &pd)| describe(&instance, i, pd)).collect();
+        let chosen = match choose(&infos, wanted) {
+            Ok(c) => c,
+            Err(e) => {
+                destroy_early(&debug);
+                return Err(e);
+            }
+        };
+        let physical = pds[chosen];
+        let info = infos[chosen].clone();
+        let family = info.queue_family.expect("chosen devices have a queue family");
+        let priorities = [1.0f32];
+        let queues = [vk::DeviceQueueCreateInfo::default()
+            .queue_family_index(family)
+            .queue_priorities(&priorities)];
+        let device_info = vk::DeviceCreateInfo::default().queue_create_infos(&queues);
+        // SAFETY: `physical` belongs to `instance`; the create info points at locals.
+        let device = match unsafe { instance.create_device(physical, &device_info, None) } {
+            Ok(d) => d,
+            Err(result) => {
+                destroy_early(&debug);
+                return Err(GpuError::Vk { call: "vkCreateDevice", result });
+            }
+        };
+        // SAFETY: family index was used to create the device with one queue.
+        let queue = unsafe { device.get_device_queue(family, 0) };
+        // SAFETY: valid physical device.
+        let memory = unsafe { instance.get_physical_device_memory_properties(physical) };
+        let allocator = match Allocator::new(&AllocatorCreateDesc {
+            instance: instance.clone(),
+            device: device.clone(),
+            physical_device: physical,
+            debug_settings: Default::default(),
+            buffer_device_address: false,
+            allocation_sizes: Default::default(),
+        }) {
+            Ok(a) => a,
+            Err(source) => {
+                // SAFETY: the device has no child objects yet.
+                unsafe { device.destroy_device(None) };
+                destroy_early(&debug);
+                return Err(GpuError::Alloc { what: "the allocator".into(), source });
+            }
+        };
+        let pool_info = vk::CommandPoolCreateInfo::default()
+            .queue_family_index(family)
+            .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
+        let mut ctx = Context {
+            _entry: entry,
+            instance,
+            debug,
+            counter,
+            validation,
+            physical,
+            info,
+            memory,
+            device,
+            queue,
+            allocator: ManuallyDrop::new(Mutex::new(allocator)),
+            command_pool: vk::CommandPool::null(),
+        };
+        // SAFETY: valid device; on failure Drop tears down what exists.
+        ctx.command_pool = unsafe { ctx.device.create_command_pool(&pool_info, None) }.call("vkCreateCommandPool")?;
+        Ok(ctx)
+    }
+
+    /// Validation messages of warning or error severity so far.
+    pub fn validation_messages(&self) -> u64 {
+        self.counter.warnings_and_errors.load(Ordering::Relaxed)
+    }
+
+    /// The allocator, locked.
+    pub(crate) fn allocator(&self) -> std::sync::MutexGuard<'_, Allocator> {
+        // A poisoned lock only means another thread panicked mid-allocation; the
+        // allocator's own state is still consistent for freeing.
+        self.allocator.lock().unwrap_or_else(|p| p.into_inner())
+    }
+}
+
+impl Drop for Context {
+    fn drop(&mut self) {
+        // SAFETY: every resource borrowing the context has been dropped (the borrow
+        // checker ensures it); wait for the device, then destroy in reverse order.
+        unsafe {
+            let _ = self.device.device_wait_idle();
+            if self.command_pool != vk::CommandPool::null() {
+                self.device.destroy_command_pool(self.command_pool, None);
+            }
+            ManuallyDrop::drop(&mut self.allocator);
+            self.device.destroy_device(None);
+            if let Some((du, m)) = self.debug.take() {
+                du.destroy_debug_utils_messenger(m, None);
+            }
+            self.instance.destroy_instance(None);
+        }
+    }
+}

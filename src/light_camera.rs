@@ -1,0 +1,243 @@
+//! The orthographic light camera of the texel-mapping baker: a view along the light's
+//! travel direction, fitted to the scene's bounds in light space, cut into tiles.
+
+use crate::terrain::Terrain;
+use glam::{DVec3, Mat4, Vec3, Vec4};
+
+/// A light-space basis: `right × up = forward`, forward = travel direction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LightBasis {
+    /// Framebuffer x grows along this.
+    pub right: DVec3,
+    /// Framebuffer y grows along this.
+    pub up: DVec3,
+    /// The travel direction: depth grows along it, so the nearest surface to the
+    /// light has the smallest depth.
+    pub forward: DVec3,
+}
+
+impl LightBasis {
+    /// The basis for light travelling along `travel` (any length).
+    pub fn new(travel: Vec3) -> Self {
+        let f = travel.as_dvec3().normalize();
+        let helper = if f.y.abs() < 0.99 { DVec3::Y } else { DVec3::X };
+        let right = helper.cross(f).normalize();
+        let up = f.cross(right);
+        LightBasis { right, up, forward: f }
+    }
+}
+
+/// One orthographic view of the whole scene along a light direction, sized so that
+/// a pixel is `pitch` world units on a side, and split into tiles of at most
+/// `max_tile` pixels a side.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LightView {
+    /// The light-space basis.
+    pub basis: LightBasis,
+    /// Pixel side in world units (perpendicular to the light).
+    pub pitch: f64,
+    /// Light-space x and y of the view's corner, and the depth range.
+    pub origin: [f64; 2],
+    /// Depth range [near, far] along `forward`.
+    pub depth: [f64; 2],
+    /// Pixels needed along x and y for the whole view (one pixel of margin for jitter).
+    pub extent: [u32; 2],
+    /// Tiles along x and y.
+    pub tiles: [u32; 2],
+    /// Pixels of one tile along x and y (the last tile may use fewer).
+    pub tile_size: [u32; 2],
+}
+
+impl LightView {
+    /// Fits the view along `travel` tightly around `points` (world positions: the
+    /// terrain's vertices and any occluder's bounds).
+    pub fn fit(travel: Vec3, points: &[Vec3], pitch: f64, max_tile: u32) -> Self {
+        let basis = LightBasis::new(travel);
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for p in points {
+            let p = p.as_dvec3();
+            let c = [p.dot(basis.right), p.dot(basis.up), p.dot(basis.forward)];
+            for k in 0..3 {
+                lo[k] = lo[k].min(c[k]);
+                hi[k] = hi[k].max(c[k]);
+            }
+        }
+        // One pixel of margin on every side keeps jittered passes inside the view.
+        let origin = [lo[0] - pitch, lo[1] - pitch];
+        let extent = [0, 1].map(|k| (((hi[k] - lo[k]) / pitch).ceil() as u32 + 2).max(1));
+        let tiles = extent.map(|e| e.div_ceil(max_tile.max(1)));
+        let tile_size = [0, 1].map(|k| extent[k].div_ceil(tiles[k]));
+        let margin = 1e-3 * (hi[2] - lo[2]).max(1e-6);
+        LightView {
+            basis,
+            pitch,
+            origin,
+            depth: [lo[2] - margin, hi[2] + margin],
+            extent,
+            tiles,
+            tile_size,
+        }
+    }
+
+    /// Pixels of tile (tx, ty) actually inside the view.
+    pub fn tile_extent(&self, tx: u32, ty: u32) -> [u32; 2] {
+        [
+            self.tile_size[0].min(self.extent[0] - tx * self.tile_size[0]),
+            self.tile_size[1].min(self.extent[1] - ty * self.tile_size[1]),
+        ]
+    }
+
+    /// World units² of one pixel.
+    pub fn pixel_area(&self) -> f64 {
+        self.pitch * self.pitch
+    }
+
+    /// The clip-space matrix for tile (tx, ty) of a framebuffer `fb` pixels wide and
+    /// high, with the scene shifted by `jitter` pixels (each in [−0.5, 0.5)).
+    ///
+    /// Framebuffer x grows with `right`, y with `up`, depth with `forward` over [0, 1].
+    pub fn clip_matrix(&self, tx: u32, ty: u32, fb: [u32; 2], jitter: [f64; 2]) -> Mat4 {
+        let b = &self.basis;
+        let x0 = self.origin[0] + (tx * self.tile_size[0]) as f64 * self.pitch + jitter[0] * self.pitch;
+        let y0 = self.origin[1] + (ty * self.tile_size[1]) as f64 * self.pitch + jitter[1] * self.pitch;
+        let w = fb[0] as f64 * self.pitch;
+        let h = fb[1] as f64 * self.pitch;
+        let (d0, d1) = (self.depth[0], self.depth[1]);
+        // ndc = A·p + t per row; computed in f64, stored as f32 columns.
+        let rows = [
+            (b.right * (2.0 / w), -2.0 * x0 / w - 1.0),
+            (b.up * (2.0 / h), -2.0 * y0 / h - 1.0),
+            (b.forward / (d1 - d0), -d0 / (d1 - d0)),
+        ];
+        let col = |k: usize| -> Vec4 {
+            let pick = |r: &(DVec3, f64)| -> f32 {
+                (match k {
+                    0 => r.0.x,
+                    1 => r.0.y,
+                    2 => r.0.z,
+                    _ => r.1,
+                }) as f32
+            };
+            Vec4::new(pick(&rows[0]), pick(&rows[1]), pick(&rows[2]), if k == 3 { 1.0 } else { 0.0 })
+        };
+        Mat4::from_cols(col(0), col(1), col(2), col(3))
+    }
+}
+
+/// The jitter of pass `p` of `passes`, in pixels, from the R2 low-discrepancy sequence
+/// (Roberts 2018); pass 0 of 1 is unjittered.
+pub fn jitter(p: u32, passes: u32) -> [f64; 2] {
+    if passes <= 1 {
+        return [0.0, 0.0];
+    }
+    const A: [f64; 2] = [0.754_877_666_246_692_8, 0.569_840_290_998_053_3];
+    [0, 1].map(|k| (0.5 + A[k] * p as f64).fract() - 0.5)
+}
+
+/// Skirts: vertical walls hanging from the terrain's border down to below its lowest
+/// point, wound to face outward. The surface alone is open at its sides, so a ray that
+/// enters the ground under a slope could leave through the border unseen by a light
+/// camera that culls back faces; with the skirts the ground is a closed solid, and a
+/// light camera sees an occluder wherever the ray tracer's ray would hit the surface.
+///
+/// Returns vertices and triangle indices (into the returned vertices).
+pub fn terrain_skirts(t: &Terrain) -> (Vec<Vec3>, Vec<u32>) {
+    let (lo, hi) = t.height_range();
+    let bottom = lo - 1.0 - 0.01 * (hi - lo);
+    // The border, counter-clockwise seen from above (+y), as (i, j) vertices.
+    let mut ring: Vec<(usize, usize)> = Vec::new();
+    ring.extend((0..t.nx - 1).map(|i| (i, 0)));
+    ring.extend((0..t.nz - 1).map(|j| (t.nx - 1, j)));
+    ring.extend((1..t.nx).rev().map(|i| (i, t.nz - 1)));
+    ring.extend((1..t.nz).rev().map(|j| (0, j)));
+    let mut verts = Vec::with_capacity(ring.len() * 2);
+    for &(i, j) in &ring {
+        let (x, z) = (i as f32 * t.dx, j as f32 * t.dz);
+        verts.push(Vec3::new(x, t.h(i, j), z));
+        verts.push(Vec3::new(x, bottom, z));
+    }
+    let n = ring.len() as u32;
+    let mut idx = Vec::with_capacity(ring.len() * 6);
+    for k in 0..n {
+        let (a, b) = (2 * k, 2 * ((k + 1) % n));
+        // Same handedness as the surface's triangles, so outward faces are front faces.
+        idx.extend_from_slice(&[a, a + 1, b + 1, a, b + 1, b]);
+    }
+    (verts, idx)
+}
+
+/// The world positions the light views must contain: every terrain vertex.
+pub fn terrain_points(t: &Terrain) -> Vec<Vec3> {
+    let mut pts = Vec::with_capacity(t.nx * t.nz);
+    for j in 0..t.nz {
+        for i in 0..t.nx {
+            pts.push(Vec3::new(i as f32 * t.dx, t.h(i, j), j as f32 * t.dz));
+        }
+    }
+    pts
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn basis_is_orthonormal_and_right_handed() {
+        for d in [Vec3::new(0.3, -0.8, 0.2), Vec3::new(0.0, -1.0, 0.0), Vec3::new(-1.0, -0.01, 0.0)] {
+            let b = LightBasis::new(d);
+            assert!((b.right.cross(b.up) - b.forward).length() < 1e-12);
+            assert!(b.right.dot(b.up).abs() < 1e-12 && (b.up.length() - 1.0).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn clip_matrix_maps_the_view_onto_the_tiles() {
+        let pts: Vec<Vec3> = (0..8)
+            .map(|k| Vec3::new((k & 1) as f32 * 10.0, ((k >> 1) & 1) as f32 * 3.0, ((k >> 2) & 1) as f32 * 10.0))
+            .collect();
+        let v = LightView::fit(Vec3::new(0.4, -0.7, 0.3), &pts, 0.05, 128);
+        assert!(v.tiles[0] > 1 && v.tiles[1] > 1);
+        for p in &pts {
+            // Find the tile holding the point and check it lands inside [-1, 1]² × [0, 1].
+            let b = &v.basis;
+            let q = p.as_dvec3();
+            let px = (q.dot(b.right) - v.origin[0]) / v.pitch;
+            let py = (q.dot(b.up) - v.origin[1]) / v.pitch;
+            let (tx, ty) = ((px as u32) / v.tile_size[0], (py as u32) / v.tile_size[1]);
+            let m = v.clip_matrix(tx, ty, v.tile_size, [0.0, 0.0]);
+            let c = m * p.extend(1.0);
+            assert!(c.x.abs() <= 1.0 + 1e-4 && c.y.abs() <= 1.0 + 1e-4, "{c:?}");
+            assert!(c.z >= 0.0 && c.z <= 1.0, "{c:?}");
+            let fx = (c.x as f64 + 1.0) / 2.0 * v.tile_size[0] as f64 + (tx * v.tile_size[0]) as f64;
+            assert!((fx - px).abs() < 1e-2, "{fx} vs {px}");
+        }
+    }
+
+    #[test]
+    fn skirts_face_outward() {
+        let t = Terrain::from_heights(3, 4, 6.0, vec![1.0, 2.0, 1.5, 0.5, 3.0, 1.0, 2.0, 0.0, 1.0, 1.0, 2.0, 0.7]);
+        let (v, idx) = terrain_skirts(&t);
+        let centre = Vec3::new(3.0, 0.0, 3.0);
+        for tri in idx.chunks(3) {
+            let (a, b, c) = (v[tri[0] as usize], v[tri[1] as usize], v[tri[2] as usize]);
+            // The surface's winding has a downward geometric normal for an upward face;
+            // likewise the skirt's geometric normal must point inward.
+            let n = (b - a).cross(c - a);
+            let out = ((a + b + c) / 3.0 - centre) * Vec3::new(1.0, 0.0, 1.0);
+            assert!(n.dot(out) < 0.0, "{tri:?}");
+        }
+        // A surface triangle's geometric normal points down for the same convention.
+        let (a, b, c) = (Vec3::new(0.0, 0.0, 0.0), Vec3::new(1.0, 0.0, 0.0), Vec3::new(1.0, 0.0, 1.0));
+        assert!((b - a).cross(c - a).y < 0.0);
+    }
+
+    #[test]
+    fn jitter_stays_inside_a_pixel() {
+        for p in 0..16 {
+            let j = jitter(p, 16);
+            assert!(j.iter().all(|v| (-0.5..0.5).contains(v)));
+        }
+        assert_eq!(jitter(0, 1), [0.0, 0.0]);
+    }
+}
