@@ -151,7 +151,8 @@ impl BakeStats {
 
     /// Records a phase's duration.
     pub fn phase(&mut self, name: &str, ms: f64) {
-        self.phases_ms.insert(name.to_string(), serde_json::json!(ms));
+        self.phases_ms
+            .insert(name.to_string(), serde_json::json!(ms));
     }
 
     /// Milliseconds recorded for `name`, if any.

@@ -5,8 +5,8 @@ use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use lumel::bake::{self, Backend, BakeOptions, BakeOutput, Reduce};
 use lumel::compare;
-use lumel::heatmap;
 use lumel::generate::{self, Style};
+use lumel::heatmap;
 use lumel::output::{self, Format};
 use lumel::scene::{parse_size, Scene};
 use std::io::IsTerminal;
@@ -120,7 +120,7 @@ struct BakeArgs {
     /// vulkan: largest light-view tile side in pixels [default: 4096, capped by the device].
     #[arg(long, value_parser = clap::value_parser!(u32).range(16..=65536))]
     tile_max: Option<u32>,
-    /// vulkan: light-camera pixels along the side of a lumel [default: 4].
+    /// vulkan: light-camera pixels along the side of a lumel for the sky at K = 32 (scaled by √(32/K)); suns get four times as many [default: 4].
     #[arg(long, value_parser = ppl_arg)]
     pixels_per_lumel: Option<f64>,
 }
@@ -152,12 +152,17 @@ struct GenerateArgs {
 }
 
 fn size_arg(s: &str) -> Result<(u32, u32), String> {
-    parse_size(s).ok_or_else(|| format!("expected N or WxH, whole numbers from 1 to {}", lumel::scene::MAX_LIGHTMAP_SIDE))
+    parse_size(s).ok_or_else(|| {
+        format!(
+            "expected N or WxH, whole numbers from 1 to {}",
+            lumel::scene::MAX_LIGHTMAP_SIDE
+        )
+    })
 }
 
 fn sigma_arg(s: &str) -> Result<f32, String> {
     match s.parse::<f32>() {
-        Ok(v) if v.is_finite() && v >= 0.0 && v <= 256.0 => Ok(v),
+        Ok(v) if v.is_finite() && (0.0..=256.0).contains(&v) => Ok(v),
         _ => Err("expected a blur σ from 0 to 256 lumels".into()),
     }
 }
@@ -258,7 +263,9 @@ fn run_bake(args: BakeArgs) -> Result<bool> {
         Backend::Auto => match lumel::gpu::list_devices() {
             Ok(devs) if devs.iter().any(|d| d.queue_family.is_some()) => {
                 if !args.quiet {
-                    eprintln!("note: using the vulkan baker (use --backend cpu for the ray tracer)");
+                    eprintln!(
+                        "note: using the vulkan baker (use --backend cpu for the ray tracer)"
+                    );
                 }
                 Backend::Vulkan
             }
@@ -277,11 +284,20 @@ fn run_bake(args: BakeArgs) -> Result<bool> {
         },
         b => b,
     };
-    let BakeOutput { lightmap, mut stats } = match backend {
+    let BakeOutput {
+        lightmap,
+        mut stats,
+    } = match backend {
         Backend::Vulkan => {
-            let out = lumel::gpu::bake(&scene, &opts, load_ms, &bar).context("baking with vulkan")?;
+            let out =
+                lumel::gpu::bake(&scene, &opts, load_ms, &bar).context("baking with vulkan")?;
             if !args.quiet && opts.backend == Backend::Auto {
-                bar.suspend(|| eprintln!("note: device {}", out.stats.device.as_deref().unwrap_or("?")));
+                bar.suspend(|| {
+                    eprintln!(
+                        "note: device {}",
+                        out.stats.device.as_deref().unwrap_or("?")
+                    )
+                });
             }
             out
         }
@@ -301,11 +317,26 @@ fn run_bake(args: BakeArgs) -> Result<bool> {
         if let Some(dev) = &stats.device {
             eprintln!("{:>10} {dev}", "device");
             eprintln!("{:>10} {:?}", "reduce", stats.reduce.unwrap_or(Reduce::Gpu));
-            eprintln!("{:>10} {} per direction, {} directions", "passes", stats.passes.unwrap_or(0), stats.directions.unwrap_or(0));
+            eprintln!(
+                "{:>10} {} per direction, {} directions",
+                "passes",
+                stats.passes.unwrap_or(0),
+                stats.directions.unwrap_or(0)
+            );
             let fbs = stats.framebuffer.unwrap_or([0, 0]);
-            eprintln!("{:>10} {}x{} ({} tiles at most)", "fb", fbs[0], fbs[1], stats.tiles.unwrap_or(1));
+            eprintln!(
+                "{:>10} {}x{} ({} tiles at most)",
+                "fb",
+                fbs[0],
+                fbs[1],
+                stats.tiles.unwrap_or(1)
+            );
             eprintln!("{:>10} {}", "pixels", stats.pixels.unwrap_or(0));
-            eprintln!("{:>10} {} bytes", "read back", stats.bytes_read_back.unwrap_or(0));
+            eprintln!(
+                "{:>10} {} bytes",
+                "read back",
+                stats.bytes_read_back.unwrap_or(0)
+            );
         }
         for (name, ms) in &stats.phases_ms {
             eprintln!("{name:>10} {:>10.1} ms", ms.as_f64().unwrap_or(0.0));
@@ -313,7 +344,10 @@ fn run_bake(args: BakeArgs) -> Result<bool> {
         eprintln!("{:>10} {:>10.1} ms", "total", stats.total_ms);
     }
     let extra = match (stats.rays, &stats.device) {
-        (Some(r), _) => format!(", {r} rays, {:.2} M rays/s", stats.rays_per_s.unwrap_or(0.0) / 1e6),
+        (Some(r), _) => format!(
+            ", {r} rays, {:.2} M rays/s",
+            stats.rays_per_s.unwrap_or(0.0) / 1e6
+        ),
         (None, Some(dev)) => format!(
             " on {dev}, {} pixels counted, {} bytes read back",
             stats.pixels.unwrap_or(0),
@@ -359,7 +393,10 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 fn run_devices(args: DevicesArgs) -> Result<bool> {
     let devices = lumel::gpu::list_devices().context("listing Vulkan devices")?;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&devices).context("encoding devices")?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&devices).context("encoding devices")?
+        );
         return Ok(true);
     }
     if devices.is_empty() {
@@ -379,10 +416,21 @@ fn run_generate(args: GenerateArgs) -> Result<bool> {
     let n = args.size as usize;
     let values = generate::heights(n, args.seed, args.style);
     generate::write_heightmap(&args.output, n, &values).context("writing the heightmap")?;
-    println!("{}: {n}x{n} heightmap, seed {}", args.output.display(), args.seed);
+    println!(
+        "{}: {n}x{n} heightmap, seed {}",
+        args.output.display(),
+        args.seed
+    );
     if let Some(scene_path) = &args.scene {
-        let same_dir = args.output.parent().map(Path::to_path_buf).unwrap_or_default()
-            == scene_path.parent().map(Path::to_path_buf).unwrap_or_default();
+        let same_dir = args
+            .output
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_default()
+            == scene_path
+                .parent()
+                .map(Path::to_path_buf)
+                .unwrap_or_default();
         let hm = if same_dir {
             args.output
                 .file_name()
@@ -409,7 +457,12 @@ fn run_generate(args: GenerateArgs) -> Result<bool> {
 fn run_compare(args: CompareArgs) -> Result<bool> {
     let a = output::read(&args.a).context("reading A")?;
     let b = output::read(&args.b).context("reading B")?;
-    let m = compare::compare(&a, &b, &args.a.display().to_string(), &args.b.display().to_string())?;
+    let m = compare::compare(
+        &a,
+        &b,
+        &args.a.display().to_string(),
+        &args.b.display().to_string(),
+    )?;
     let mut scale = None;
     if let Some(path) = &args.diff {
         check_output_dir(path)?;
@@ -439,14 +492,28 @@ fn run_compare(args: CompareArgs) -> Result<bool> {
         if let Some(s) = scale {
             v["diff_scale_max"] = serde_json::json!(s);
         }
-        println!("{}", serde_json::to_string_pretty(&v).context("encoding metrics")?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&v).context("encoding metrics")?
+        );
     } else {
-        println!("{:<8} {:>10} {:>10} {:>8} {:>10} {:>10} {:>9} {:>9}", "", "mean|Δ|", "RMSE", "PSNR dB", "max|Δ|", "p99|Δ|", ">1/255", ">0.02");
+        println!(
+            "{:<8} {:>10} {:>10} {:>8} {:>10} {:>10} {:>9} {:>9}",
+            "", "mean|Δ|", "RMSE", "PSNR dB", "max|Δ|", "p99|Δ|", ">1/255", ">0.02"
+        );
         let row = |name: &str, s: &compare::Stats| {
-            let psnr = s.psnr.map(|p| format!("{p:.2}")).unwrap_or_else(|| "inf".into());
+            let psnr = s
+                .psnr
+                .map(|p| format!("{p:.2}"))
+                .unwrap_or_else(|| "inf".into());
             println!(
                 "{name:<8} {:>10.6} {:>10.6} {psnr:>8} {:>10.6} {:>10.6} {:>8.3}% {:>8.3}%",
-                s.mae, s.rmse, s.max, s.p99, 100.0 * s.frac_over_1_255, 100.0 * s.frac_over_0_02
+                s.mae,
+                s.rmse,
+                s.max,
+                s.p99,
+                100.0 * s.frac_over_1_255,
+                100.0 * s.frac_over_0_02
             );
         };
         row("all", &m.all);
@@ -454,7 +521,10 @@ fn run_compare(args: CompareArgs) -> Result<bool> {
             row(name, s);
         }
         if let (Some(s), Some(p)) = (scale, &args.diff) {
-            println!("heatmap {}: black = 0, white = {s:.6} (max |Δ|), colour map inferno", p.display());
+            println!(
+                "heatmap {}: black = 0, white = {s:.6} (max |Δ|), colour map inferno",
+                p.display()
+            );
         }
     }
     for f in &failed {

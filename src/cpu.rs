@@ -80,9 +80,7 @@ pub fn bake(
         match l.kind {
             LightKind::Ambient => {
                 has_ambient = true;
-                for c in 0..3 {
-                    ambient[c] += l.color[c];
-                }
+                add_scaled(&mut ambient, l.color, 1.0);
             }
             LightKind::Directional { .. } => {
                 if let Some(s) = l.toward_light() {
@@ -116,46 +114,43 @@ pub fn bake(
                     for a in 0..n {
                         let x = (u as f32 + (a as f32 + 0.5) / n as f32) * su;
                         let z = (v as f32 + (b as f32 + 0.5) / n as f32) * sv;
-                        let sp = t.surface(x, z);
-                        let nrm = sp.normal;
-                        let origin = sp.position + nrm * eps;
-                        let mut e = [0.0f32; 3];
-                        if has_ambient {
-                            let a_vis = if params.sky_samples == 0 {
-                                1.0
-                            } else {
-                                let mut sum = 0.0f32;
-                                for d in &dirs {
-                                    let c = nrm.dot(*d);
-                                    if c > 0.0 {
-                                        rays += 1;
-                                        if !scene.occluded(origin, *d) {
-                                            sum += c;
+                        for (sp, share) in t.surface_pieces(x, z).as_slice() {
+                            let nrm = sp.normal;
+                            let origin = sp.position + nrm * eps;
+                            let mut e = [0.0f32; 3];
+                            if has_ambient {
+                                let a_vis = if params.sky_samples == 0 {
+                                    1.0
+                                } else {
+                                    let mut sum = 0.0f32;
+                                    for d in &dirs {
+                                        let c = nrm.dot(*d);
+                                        if c > 0.0 {
+                                            rays += 1;
+                                            if !scene.occluded(origin, *d) {
+                                                sum += c;
+                                            }
                                         }
                                     }
-                                }
-                                sum * sky_w
-                            };
-                            for c in 0..3 {
-                                e[c] += ambient[c] * a_vis;
+                                    sum * sky_w
+                                };
+                                add_scaled(&mut e, ambient, a_vis);
                             }
-                        }
-                        for (s, col) in &suns {
-                            let c = nrm.dot(*s);
-                            if c > 0.0 {
-                                rays += 1;
-                                if !scene.occluded(origin, *s) {
-                                    for k in 0..3 {
-                                        e[k] += col[k] * c;
+                            for (s, col) in &suns {
+                                let c = nrm.dot(*s);
+                                if c > 0.0 {
+                                    rays += 1;
+                                    if !scene.occluded(origin, *s) {
+                                        add_scaled(&mut e, *col, c);
                                     }
                                 }
                             }
-                        }
-                        // Each sample stands for a surface area proportional to 1/N.y.
-                        let wgt = 1.0 / nrm.y as f64;
-                        weight += wgt;
-                        for c in 0..3 {
-                            acc[c] += e[c] as f64 * wgt;
+                            // The sample stands for a surface area ∝ share / N.y.
+                            let wgt = *share as f64 / nrm.y as f64;
+                            weight += wgt;
+                            for (a, e) in acc.iter_mut().zip(e) {
+                                *a += e as f64 * wgt;
+                            }
                         }
                     }
                 }
@@ -175,9 +170,18 @@ pub fn bake(
     }
 }
 
+/// `acc += c · s`, per channel.
+#[inline]
+fn add_scaled(acc: &mut [f32; 3], c: [f32; 3], s: f32) {
+    for (a, c) in acc.iter_mut().zip(c) {
+        *a += c * s;
+    }
+}
+
 /// A pseudo-random angle in [0, 2π) from (seed, u, v) (SplitMix64 finaliser).
 fn hash_angle(seed: u64, u: u64, v: u64) -> f32 {
-    let mut z = seed ^ u.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ v.wrapping_mul(0xC2B2_AE3D_27D4_EB4F);
+    let mut z =
+        seed ^ u.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ v.wrapping_mul(0xC2B2_AE3D_27D4_EB4F);
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
     z ^= z >> 31;

@@ -26,7 +26,9 @@ pub fn heights(n: usize, seed: u32, style: Style) -> Vec<f32> {
     let freq = features / n as f64;
     let raw: Vec<f64> = match style {
         Style::Hills | Style::Terraces => {
-            let f = Fbm::<Perlin>::new(seed).set_octaves(octaves).set_persistence(0.45);
+            let f = Fbm::<Perlin>::new(seed)
+                .set_octaves(octaves)
+                .set_persistence(0.45);
             sample(n, freq, |p| f.get(p))
         }
         Style::Ridged => {
@@ -36,7 +38,9 @@ pub fn heights(n: usize, seed: u32, style: Style) -> Vec<f32> {
     };
     let (lo, hi) = raw
         .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
     let span = (hi - lo).max(1e-12);
     raw.into_iter()
         .map(|v| {
@@ -57,7 +61,10 @@ fn sample(n: usize, freq: f64, f: impl Fn([f64; 2]) -> f64) -> Vec<f64> {
 
 /// Writes `values` (`n × n`, 0..1) as a 16-bit grey PNG.
 pub fn write_heightmap(path: &Path, n: usize, values: &[f32]) -> Result<()> {
-    let raw: Vec<u16> = values.iter().map(|v| (v.clamp(0.0, 1.0) * 65535.0).round() as u16).collect();
+    let raw: Vec<u16> = values
+        .iter()
+        .map(|v| (v.clamp(0.0, 1.0) * 65535.0).round() as u16)
+        .collect();
     let img = image::ImageBuffer::<image::Luma<u16>, _>::from_raw(n as u32, n as u32, raw)
         .expect("buffer matches size");
     img.save_with_format(path, image::ImageFormat::Png)

@@ -23,19 +23,23 @@ impl LightBasis {
         let helper = if f.y.abs() < 0.99 { DVec3::Y } else { DVec3::X };
         let right = helper.cross(f).normalize();
         let up = f.cross(right);
-        LightBasis { right, up, forward: f }
+        LightBasis {
+            right,
+            up,
+            forward: f,
+        }
     }
 }
 
-/// One orthographic view of the whole scene along a light direction, sized so that
-/// a pixel is `pitch` world units on a side, and split into tiles of at most
-/// `max_tile` pixels a side.
+/// One orthographic view of the whole scene along a light direction, with pixels
+/// `pitch[0]` × `pitch[1]` world units (along `right` and `up`), split into tiles of at
+/// most `max_tile` pixels a side.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LightView {
     /// The light-space basis.
     pub basis: LightBasis,
-    /// Pixel side in world units (perpendicular to the light).
-    pub pitch: f64,
+    /// Pixel size in world units along `right` and `up` (perpendicular to the light).
+    pub pitch: [f64; 2],
     /// Light-space x and y of the view's corner, and the depth range.
     pub origin: [f64; 2],
     /// Depth range [near, far] along `forward`.
@@ -50,22 +54,43 @@ pub struct LightView {
 
 impl LightView {
     /// Fits the view along `travel` tightly around `points` (world positions: the
-    /// terrain's vertices and any occluder's bounds).
-    pub fn fit(travel: Vec3, points: &[Vec3], pitch: f64, max_tile: u32) -> Self {
+    /// terrain's vertices and any occluder's bounds), for ground lumels of side
+    /// `lumel_side` to be about `pixels_per_lumel` pixels a side.
+    ///
+    /// Seen from a light at elevation e, horizontal ground is foreshortened by sin e
+    /// along `up`; pixels are made shorter by that factor along `up`, so a lumel covers
+    /// about as many pixels from a low light as from a high one and its counting error
+    /// shrinks with its contribution. Where relief makes the view tall, the view is held
+    /// to `budget` times the pixels along `up` that the ground alone would need.
+    pub fn fit(
+        travel: Vec3,
+        points: &[Vec3],
+        lumel_side: f64,
+        pixels_per_lumel: f64,
+        budget: f64,
+        max_tile: u32,
+    ) -> Self {
+        let along = lumel_side / pixels_per_lumel;
+        let f = travel.as_dvec3().normalize();
         let basis = LightBasis::new(travel);
         let mut lo = [f64::INFINITY; 3];
         let mut hi = [f64::NEG_INFINITY; 3];
         for p in points {
             let p = p.as_dvec3();
             let c = [p.dot(basis.right), p.dot(basis.up), p.dot(basis.forward)];
-            for k in 0..3 {
-                lo[k] = lo[k].min(c[k]);
-                hi[k] = hi[k].max(c[k]);
+            for ((l, h), c) in lo.iter_mut().zip(hi.iter_mut()).zip(c) {
+                *l = l.min(c);
+                *h = h.max(c);
             }
         }
+        let ground = points
+            .iter()
+            .fold(0.0f32, |m, p| m.max(p.x.abs()).max(p.z.abs())) as f64;
+        let tall = (hi[1] - lo[1]) * along / (budget * ground.max(1e-9));
+        let pitch = [along, (along * f.y.abs()).max(tall).min(along)];
         // One pixel of margin on every side keeps jittered passes inside the view.
-        let origin = [lo[0] - pitch, lo[1] - pitch];
-        let extent = [0, 1].map(|k| (((hi[k] - lo[k]) / pitch).ceil() as u32 + 2).max(1));
+        let origin = [lo[0] - pitch[0], lo[1] - pitch[1]];
+        let extent = [0, 1].map(|k| (((hi[k] - lo[k]) / pitch[k]).ceil() as u32 + 2).max(1));
         let tiles = extent.map(|e| e.div_ceil(max_tile.max(1)));
         let tile_size = [0, 1].map(|k| extent[k].div_ceil(tiles[k]));
         let margin = 1e-3 * (hi[2] - lo[2]).max(1e-6);
@@ -90,7 +115,7 @@ impl LightView {
 
     /// World units² of one pixel.
     pub fn pixel_area(&self) -> f64 {
-        self.pitch * self.pitch
+        self.pitch[0] * self.pitch[1]
     }
 
     /// The clip-space matrix for tile (tx, ty) of a framebuffer `fb` pixels wide and
@@ -99,10 +124,11 @@ impl LightView {
     /// Framebuffer x grows with `right`, y with `up`, depth with `forward` over [0, 1].
     pub fn clip_matrix(&self, tx: u32, ty: u32, fb: [u32; 2], jitter: [f64; 2]) -> Mat4 {
         let b = &self.basis;
-        let x0 = self.origin[0] + (tx * self.tile_size[0]) as f64 * self.pitch + jitter[0] * self.pitch;
-        let y0 = self.origin[1] + (ty * self.tile_size[1]) as f64 * self.pitch + jitter[1] * self.pitch;
-        let w = fb[0] as f64 * self.pitch;
-        let h = fb[1] as f64 * self.pitch;
+        let [px, py] = self.pitch;
+        let x0 = self.origin[0] + (tx * self.tile_size[0]) as f64 * px + jitter[0] * px;
+        let y0 = self.origin[1] + (ty * self.tile_size[1]) as f64 * py + jitter[1] * py;
+        let w = fb[0] as f64 * px;
+        let h = fb[1] as f64 * py;
         let (d0, d1) = (self.depth[0], self.depth[1]);
         // ndc = A·p + t per row; computed in f64, stored as f32 columns.
         let rows = [
@@ -119,7 +145,12 @@ impl LightView {
                     _ => r.1,
                 }) as f32
             };
-            Vec4::new(pick(&rows[0]), pick(&rows[1]), pick(&rows[2]), if k == 3 { 1.0 } else { 0.0 })
+            Vec4::new(
+                pick(&rows[0]),
+                pick(&rows[1]),
+                pick(&rows[2]),
+                if k == 3 { 1.0 } else { 0.0 },
+            )
         };
         Mat4::from_cols(col(0), col(1), col(2), col(3))
     }
@@ -184,7 +215,11 @@ mod tests {
 
     #[test]
     fn basis_is_orthonormal_and_right_handed() {
-        for d in [Vec3::new(0.3, -0.8, 0.2), Vec3::new(0.0, -1.0, 0.0), Vec3::new(-1.0, -0.01, 0.0)] {
+        for d in [
+            Vec3::new(0.3, -0.8, 0.2),
+            Vec3::new(0.0, -1.0, 0.0),
+            Vec3::new(-1.0, -0.01, 0.0),
+        ] {
             let b = LightBasis::new(d);
             assert!((b.right.cross(b.up) - b.forward).length() < 1e-12);
             assert!(b.right.dot(b.up).abs() < 1e-12 && (b.up.length() - 1.0).abs() < 1e-12);
@@ -194,29 +229,41 @@ mod tests {
     #[test]
     fn clip_matrix_maps_the_view_onto_the_tiles() {
         let pts: Vec<Vec3> = (0..8)
-            .map(|k| Vec3::new((k & 1) as f32 * 10.0, ((k >> 1) & 1) as f32 * 3.0, ((k >> 2) & 1) as f32 * 10.0))
+            .map(|k| {
+                Vec3::new(
+                    (k & 1) as f32 * 10.0,
+                    ((k >> 1) & 1) as f32 * 3.0,
+                    ((k >> 2) & 1) as f32 * 10.0,
+                )
+            })
             .collect();
-        let v = LightView::fit(Vec3::new(0.4, -0.7, 0.3), &pts, 0.05, 128);
+        let v = LightView::fit(Vec3::new(0.4, -0.7, 0.3), &pts, 0.2, 4.0, 2.0, 128);
         assert!(v.tiles[0] > 1 && v.tiles[1] > 1);
         for p in &pts {
             // Find the tile holding the point and check it lands inside [-1, 1]² × [0, 1].
             let b = &v.basis;
             let q = p.as_dvec3();
-            let px = (q.dot(b.right) - v.origin[0]) / v.pitch;
-            let py = (q.dot(b.up) - v.origin[1]) / v.pitch;
+            let px = (q.dot(b.right) - v.origin[0]) / v.pitch[0];
+            let py = (q.dot(b.up) - v.origin[1]) / v.pitch[1];
             let (tx, ty) = ((px as u32) / v.tile_size[0], (py as u32) / v.tile_size[1]);
             let m = v.clip_matrix(tx, ty, v.tile_size, [0.0, 0.0]);
             let c = m * p.extend(1.0);
             assert!(c.x.abs() <= 1.0 + 1e-4 && c.y.abs() <= 1.0 + 1e-4, "{c:?}");
             assert!(c.z >= 0.0 && c.z <= 1.0, "{c:?}");
-            let fx = (c.x as f64 + 1.0) / 2.0 * v.tile_size[0] as f64 + (tx * v.tile_size[0]) as f64;
+            let fx =
+                (c.x as f64 + 1.0) / 2.0 * v.tile_size[0] as f64 + (tx * v.tile_size[0]) as f64;
             assert!((fx - px).abs() < 1e-2, "{fx} vs {px}");
         }
     }
 
     #[test]
     fn skirts_face_outward() {
-        let t = Terrain::from_heights(3, 4, 6.0, vec![1.0, 2.0, 1.5, 0.5, 3.0, 1.0, 2.0, 0.0, 1.0, 1.0, 2.0, 0.7]);
+        let t = Terrain::from_heights(
+            3,
+            4,
+            6.0,
+            vec![1.0, 2.0, 1.5, 0.5, 3.0, 1.0, 2.0, 0.0, 1.0, 1.0, 2.0, 0.7],
+        );
         let (v, idx) = terrain_skirts(&t);
         let centre = Vec3::new(3.0, 0.0, 3.0);
         for tri in idx.chunks(3) {
@@ -228,7 +275,11 @@ mod tests {
             assert!(n.dot(out) < 0.0, "{tri:?}");
         }
         // A surface triangle's geometric normal points down for the same convention.
-        let (a, b, c) = (Vec3::new(0.0, 0.0, 0.0), Vec3::new(1.0, 0.0, 0.0), Vec3::new(1.0, 0.0, 1.0));
+        let (a, b, c) = (
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(1.0, 0.0, 0.0),
+            Vec3::new(1.0, 0.0, 1.0),
+        );
         assert!((b - a).cross(c - a).y < 0.0);
     }
 

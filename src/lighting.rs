@@ -89,7 +89,9 @@ mod tests {
             let dirs = sky_directions(k);
             let a: f32 = dirs.iter().map(|d| d.y.max(0.0)).sum::<f32>() * sky_weight(k);
             assert!((a - 1.0).abs() < 1e-5, "k={k} a={a}");
-            assert!(dirs.iter().all(|d| d.y > 0.0 && (d.length() - 1.0).abs() < 1e-5));
+            assert!(dirs
+                .iter()
+                .all(|d| d.y > 0.0 && (d.length() - 1.0).abs() < 1e-5));
         }
     }
 }

@@ -53,8 +53,8 @@ impl Lightmap {
                             (x, (y + off).clamp(0, h - 1))
                         };
                         let s = src[(sy * w + sx) as usize];
-                        for c in 0..3 {
-                            acc[c] += kw * s[c];
+                        for (a, s) in acc.iter_mut().zip(s) {
+                            *a += kw * s;
                         }
                     }
                     out[(y * w + x) as usize] = acc;
@@ -75,7 +75,10 @@ mod tests {
     fn blur_keeps_constants_and_mass() {
         let mut c = Lightmap::filled(9, 7, [0.3, 0.5, 0.7]);
         c.blur(1.5);
-        assert!(c.data.iter().all(|p| (p[0] - 0.3).abs() < 1e-5 && (p[2] - 0.7).abs() < 1e-5));
+        assert!(c
+            .data
+            .iter()
+            .all(|p| (p[0] - 0.3).abs() < 1e-5 && (p[2] - 0.7).abs() < 1e-5));
         let mut d = Lightmap::filled(31, 31, [0.0; 3]);
         d.data[15 * 31 + 15] = [1.0; 3];
         d.blur(2.0);

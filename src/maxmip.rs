@@ -167,7 +167,7 @@ fn hits_cell(
             continue;
         }
         let t = (p.base + p.gx * lx + p.gz * lz - origin.y) / denom;
-        if !(t > 0.0) || t < t_in - 1e-3 || t > t_out + 1e-3 {
+        if t.is_nan() || t <= 0.0 || t < t_in - 1e-3 || t > t_out + 1e-3 {
             continue;
         }
         let fx = (lx + dir.x * t) / terrain.dx;
@@ -221,7 +221,9 @@ mod tests {
         let mut disagreements = 0;
         let mut hits = 0;
         for k in 0..4000u32 {
-            let f = |s: u32| ((k.wrapping_mul(2654435761).wrapping_add(s * 40503)) % 10007) as f32 / 10007.0;
+            let f = |s: u32| {
+                ((k.wrapping_mul(2654435761).wrapping_add(s * 40503)) % 10007) as f32 / 10007.0
+            };
             let o = Vec3::new(f(1) * 44.0, 2.0 + f(2) * 4.0, f(3) * 44.0);
             let d = Vec3::new(f(4) - 0.5, f(5) * 0.6 - 0.2, f(6) - 0.5).normalize();
             let a = m.occluded(&t, o, d);

@@ -68,13 +68,23 @@ fn encode(lm: &Lightmap, path: &Path, format: Format) -> Result<()> {
     };
     let result = match format {
         Format::Png8 => {
-            let raw: Vec<u8> = lm.data.iter().flatten().map(|&v| quantize(v, 255.0) as u8).collect();
+            let raw: Vec<u8> = lm
+                .data
+                .iter()
+                .flatten()
+                .map(|&v| quantize(v, 255.0) as u8)
+                .collect();
             ImageBuffer::<Rgb<u8>, _>::from_raw(w, h, raw)
                 .expect("buffer matches size")
                 .save_with_format(path, fmt)
         }
         Format::Png16 => {
-            let raw: Vec<u16> = lm.data.iter().flatten().map(|&v| quantize(v, 65535.0) as u16).collect();
+            let raw: Vec<u16> = lm
+                .data
+                .iter()
+                .flatten()
+                .map(|&v| quantize(v, 65535.0) as u16)
+                .collect();
             ImageBuffer::<Rgb<u16>, _>::from_raw(w, h, raw)
                 .expect("buffer matches size")
                 .save_with_format(path, fmt)
@@ -101,7 +111,11 @@ fn encode(lm: &Lightmap, path: &Path, format: Format) -> Result<()> {
 /// Reads a lightmap file (PNG 8/16-bit or EXR) as linear floats (PNG: value / max).
 pub fn read(path: &Path) -> Result<Lightmap> {
     let img = image::open(path).map_err(|e| {
-        Error::input(path, 0, format!("cannot read lightmap: {e}; expected a PNG or EXR file"))
+        Error::input(
+            path,
+            0,
+            format!("cannot read lightmap: {e}; expected a PNG or EXR file"),
+        )
     })?;
     let (w, h) = (img.width(), img.height());
     let data: Vec<[f32; 3]> = match img {

@@ -92,9 +92,8 @@ pub struct Scene {
 impl Scene {
     /// Reads, parses and checks a scene file, decoding its heightmap.
     pub fn load(path: &Path) -> Result<Scene> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            Error::input(path, 0, format!("cannot read scene file: {e}"))
-        })?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| Error::input(path, 0, format!("cannot read scene file: {e}")))?;
         Self::parse(path, &text)
     }
 
@@ -144,8 +143,8 @@ impl Scene {
                         path,
                         section.line,
                         format!(
-                            "unknown section [{other}]; expected [terrain], [light], [mesh] or [bake]"
-                        ),
+                        "unknown section [{other}]; expected [terrain], [light], [mesh] or [bake]"
+                    ),
                     ))
                 }
             }
@@ -261,12 +260,20 @@ impl Cx<'_> {
             .filter(|s| !s.is_empty())
             .map(|s| s.parse::<f64>().ok().filter(|v| v.is_finite()))
             .collect::<Option<Vec<f64>>>()
-            .ok_or_else(|| self.err(e.line, format!("`{} = {}`: expected {what}", e.key, e.value)))
+            .ok_or_else(|| {
+                self.err(
+                    e.line,
+                    format!("`{} = {}`: expected {what}", e.key, e.value),
+                )
+            })
     }
 
     fn file(&self, e: &Entry, what: &str) -> Result<PathBuf> {
         if e.value.is_empty() {
-            return Err(self.err(e.line, format!("`{}` is empty; expected a path to {what}", e.key)));
+            return Err(self.err(
+                e.line,
+                format!("`{}` is empty; expected a path to {what}", e.key),
+            ));
         }
         let p = self.dir.join(&e.value);
         match std::fs::File::open(&p) {
@@ -296,16 +303,22 @@ impl Cx<'_> {
                 "name",
             ],
         )?;
-        let size_entry = keys
-            .get("size")
-            .ok_or_else(|| self.err(s.line, "[terrain] has no `size`; expected a positive number"))?;
+        let size_entry = keys.get("size").ok_or_else(|| {
+            self.err(
+                s.line,
+                "[terrain] has no `size`; expected a positive number",
+            )
+        })?;
         let size = self.positive(size_entry)?;
         let height = match keys.get("height") {
             Some(e) => self.non_negative(e)?,
             None => size,
         };
         let hm = keys.get("heightmap").ok_or_else(|| {
-            self.err(s.line, "[terrain] has no `heightmap`; expected a path to a grey image")
+            self.err(
+                s.line,
+                "[terrain] has no `heightmap`; expected a path to a grey image",
+            )
         })?;
         let heightmap_path = self.file(hm, "a heightmap image")?;
         let heightmap = Heightmap::load(&heightmap_path, self.file, hm.line, &mut self.warnings)?;
@@ -314,12 +327,20 @@ impl Cx<'_> {
                 let p = self.file(e, "a material image")?;
                 image::ImageReader::open(&p)
                     .and_then(|r| r.with_guessed_format())
-                    .map_err(|err| self.err(e.line, format!("cannot read material {}: {err}", p.display())))?
+                    .map_err(|err| {
+                        self.err(
+                            e.line,
+                            format!("cannot read material {}: {err}", p.display()),
+                        )
+                    })?
                     .decode()
                     .map_err(|err| {
                         self.err(
                             e.line,
-                            format!("cannot decode material {}: {err}; expected an image", p.display()),
+                            format!(
+                                "cannot decode material {}: {err}; expected an image",
+                                p.display()
+                            ),
                         )
                     })?;
                 Some(p)
@@ -365,7 +386,17 @@ impl Cx<'_> {
         let keys = self.keys(
             s,
             &[
-                "name", "x", "y", "z", "pitch", "yaw", "roll", "type", "red", "green", "blue",
+                "name",
+                "x",
+                "y",
+                "z",
+                "pitch",
+                "yaw",
+                "roll",
+                "type",
+                "red",
+                "green",
+                "blue",
                 "direction",
             ],
         )?;
@@ -374,9 +405,12 @@ impl Cx<'_> {
                 self.number(e, "a number")?;
             }
         }
-        let ty = keys
-            .get("type")
-            .ok_or_else(|| self.err(s.line, "[light] has no `type`; expected 1 (ambient) or 2 (directional)"))?;
+        let ty = keys.get("type").ok_or_else(|| {
+            self.err(
+                s.line,
+                "[light] has no `type`; expected 1 (ambient) or 2 (directional)",
+            )
+        })?;
         let mut color = [1.0f32; 3];
         for (i, k) in ["red", "green", "blue"].iter().enumerate() {
             if let Some(e) = keys.get(k) {
@@ -391,7 +425,9 @@ impl Cx<'_> {
             }
         }
         let angle = |k: &str| -> Result<f64> {
-            keys.get(k).map(|e| self.number(e, "an angle in degrees")).unwrap_or(Ok(0.0))
+            keys.get(k)
+                .map(|e| self.number(e, "an angle in degrees"))
+                .unwrap_or(Ok(0.0))
         };
         let (pitch, yaw) = (angle("pitch")?, angle("yaw")?);
         let kind = match ty.value.as_str() {
@@ -405,11 +441,14 @@ impl Cx<'_> {
                             _ => {
                                 return Err(self.err(
                                     e.line,
-                                    format!("`direction = {}`: expected three numbers dx, dy, dz", e.value),
+                                    format!(
+                                        "`direction = {}`: expected three numbers dx, dy, dz",
+                                        e.value
+                                    ),
                                 ))
                             }
                         };
-                        if !(d.length() > 1e-12) || !d.is_finite() {
+                        if !d.is_finite() || d.length() <= 1e-12 {
                             return Err(self.err(
                                 e.line,
                                 format!("`direction = {}`: expected a non-zero vector", e.value),
@@ -430,12 +469,18 @@ impl Cx<'_> {
             _ => {
                 return Err(self.err(
                     ty.line,
-                    format!("`type = {}`: expected 1 (ambient) or 2 (directional)", ty.value),
+                    format!(
+                        "`type = {}`: expected 1 (ambient) or 2 (directional)",
+                        ty.value
+                    ),
                 ))
             }
         };
         Ok(Light {
-            name: keys.get("name").map(|e| e.value.clone()).unwrap_or_default(),
+            name: keys
+                .get("name")
+                .map(|e| e.value.clone())
+                .unwrap_or_default(),
             kind,
             color,
         })
@@ -444,10 +489,15 @@ impl Cx<'_> {
     fn mesh(&mut self, s: &Section) -> Result<MeshSpec> {
         let keys = self.keys(
             s,
-            &["name", "x", "y", "z", "pitch", "yaw", "roll", "file", "scale"],
+            &[
+                "name", "x", "y", "z", "pitch", "yaw", "roll", "file", "scale",
+            ],
         )?;
         let num = |k: &str| -> Result<f32> {
-            keys.get(k).map(|e| self.number(e, "a number")).unwrap_or(Ok(0.0)).map(|v| v as f32)
+            keys.get(k)
+                .map(|e| self.number(e, "a number"))
+                .unwrap_or(Ok(0.0))
+                .map(|v| v as f32)
         };
         let position = Vec3::new(num("x")?, num("y")?, num("z")?);
         let rotation_deg = Vec3::new(num("pitch")?, num("yaw")?, num("roll")?);
@@ -479,7 +529,10 @@ impl Cx<'_> {
             .ok_or_else(|| self.err(s.line, "[mesh] has no `file`; expected a path to a mesh"))?;
         let file = self.file(f, "a mesh file (.obj, .gltf, .glb or .b3d)")?;
         Ok(MeshSpec {
-            name: keys.get("name").map(|e| e.value.clone()).unwrap_or_default(),
+            name: keys
+                .get("name")
+                .map(|e| e.value.clone())
+                .unwrap_or_default(),
             file,
             position,
             rotation_deg,

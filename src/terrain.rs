@@ -30,6 +30,72 @@ pub struct SurfacePoint {
     pub normal: Vec3,
 }
 
+/// Up to eight surface points sharing one (x, z), each with its share (summing to 1).
+#[derive(Debug, Clone, Copy)]
+pub struct SurfacePieces {
+    pieces: [(SurfacePoint, f32); 8],
+    len: usize,
+}
+
+impl SurfacePieces {
+    fn push(&mut self, p: SurfacePoint, share: f32) {
+        if self.len < self.pieces.len() {
+            self.pieces[self.len] = (p, share);
+            self.len += 1;
+        }
+    }
+
+    /// The pieces and their shares.
+    pub fn as_slice(&self) -> &[(SurfacePoint, f32)] {
+        &self.pieces[..self.len]
+    }
+}
+
+/// The share of a point's neighbourhood (angle / 2π) that triangle `t` (in the
+/// horizontal plane, any winding) covers; 0 when the point lies outside it.
+fn angle_share(t: &[[f64; 2]; 3], p: [f64; 2]) -> f64 {
+    let eps = 1e-9
+        * (t[1][0] - t[0][0])
+            .abs()
+            .max((t[2][1] - t[0][1]).abs())
+            .max(1e-30);
+    let cross = |a: [f64; 2], b: [f64; 2], c: [f64; 2]| {
+        (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+    };
+    let orient = cross(t[0], t[1], t[2]).signum();
+    let mut zero_edges = 0;
+    for k in 0..3 {
+        let (a, b) = (t[k], t[(k + 1) % 3]);
+        let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+        let c = cross(a, b, p) * orient / len;
+        if c < -eps {
+            return 0.0;
+        }
+        if c <= eps {
+            zero_edges += 1;
+        }
+    }
+    match zero_edges {
+        0 => 1.0,
+        1 => 0.5,
+        _ => {
+            // At a vertex: the interior angle there.
+            let v = (0..3)
+                .min_by(|&a, &b| {
+                    let d = |q: [f64; 2]| (q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2);
+                    d(t[a]).total_cmp(&d(t[b]))
+                })
+                .expect("three vertices");
+            let (a, b) = (t[(v + 1) % 3], t[(v + 2) % 3]);
+            let u = [a[0] - t[v][0], a[1] - t[v][1]];
+            let w = [b[0] - t[v][0], b[1] - t[v][1]];
+            let ang = (u[0] * w[0] + u[1] * w[1]).atan2((u[0] * w[1] - u[1] * w[0]).abs());
+            // atan2(dot, |cross|) is π/2 − angle; convert.
+            (std::f64::consts::FRAC_PI_2 - ang) / std::f64::consts::TAU
+        }
+    }
+}
+
 /// The plane of one triangle over a cell: y = base + gx·(x − x0) + gz·(z − z0).
 #[derive(Debug, Clone, Copy)]
 pub struct TrianglePlane {
@@ -129,6 +195,92 @@ impl Terrain {
         }
     }
 
+    /// The triangles that share the point above (x, z), each with the share of the
+    /// point's neighbourhood it holds: 1 inside a triangle, ½ each on an edge (the
+    /// diagonal or a cell border), the corner angle / 2π at a grid vertex. A sample that
+    /// falls on an edge so stands for both sides, instead of whichever a tie-break picks.
+    pub fn surface_pieces(&self, x: f32, z: f32) -> SurfacePieces {
+        let x = x.clamp(0.0, self.size);
+        let z = z.clamp(0.0, self.size);
+        let fxg = x / self.dx;
+        let fzg = z / self.dz;
+        let i = (fxg as usize).min(self.cells_x() - 1);
+        let j = (fzg as usize).min(self.cells_z() - 1);
+        let fx = fxg - i as f32;
+        let fz = fzg - j as f32;
+        let mut out = SurfacePieces {
+            pieces: [(
+                SurfacePoint {
+                    position: Vec3::ZERO,
+                    normal: Vec3::Y,
+                },
+                0.0,
+            ); 8],
+            len: 0,
+        };
+        let on_edge = fx == 0.0 || fz == 0.0 || fx == fz || fx == 1.0 || fz == 1.0;
+        if !on_edge {
+            let p = if fz < fx {
+                self.cell_planes(i, j)[0]
+            } else {
+                self.cell_planes(i, j)[1]
+            };
+            let y = p.base + p.gx * (x - i as f32 * self.dx) + p.gz * (z - j as f32 * self.dz);
+            out.push(
+                SurfacePoint {
+                    position: Vec3::new(x, y, z),
+                    normal: p.normal(),
+                },
+                1.0,
+            );
+            return out;
+        }
+        // Rare: gather every triangle of the up to four cells around the point and
+        // weight each by the angle it subtends there (in the horizontal plane).
+        let ci: Vec<usize> = if fx == 0.0 && i > 0 {
+            vec![i - 1, i]
+        } else {
+            vec![i]
+        };
+        let cj: Vec<usize> = if fz == 0.0 && j > 0 {
+            vec![j - 1, j]
+        } else {
+            vec![j]
+        };
+        let p2 = [x as f64, z as f64];
+        for &jj in &cj {
+            for &ii in &ci {
+                let (x0, z0) = (ii as f64 * self.dx as f64, jj as f64 * self.dz as f64);
+                let (x1, z1) = (x0 + self.dx as f64, z0 + self.dz as f64);
+                let tris = [
+                    [[x0, z0], [x1, z0], [x1, z1]],
+                    [[x0, z0], [x1, z1], [x0, z1]],
+                ];
+                let planes = self.cell_planes(ii, jj);
+                for (k, tri) in tris.iter().enumerate() {
+                    let share = angle_share(tri, p2);
+                    if share > 0.0 {
+                        let pl = planes[k];
+                        let y = pl.base + pl.gx * (x - x0 as f32) + pl.gz * (z - z0 as f32);
+                        out.push(
+                            SurfacePoint {
+                                position: Vec3::new(x, y, z),
+                                normal: pl.normal(),
+                            },
+                            share as f32,
+                        );
+                    }
+                }
+            }
+        }
+        // At the terrain's border only part of the neighbourhood is terrain: renormalise.
+        let total: f32 = out.pieces[..out.len].iter().map(|p| p.1).sum();
+        for p in &mut out.pieces[..out.len] {
+            p.1 /= total;
+        }
+        out
+    }
+
     /// The lowest and highest vertex heights.
     pub fn height_range(&self) -> (f32, f32) {
         self.heights
@@ -144,9 +296,45 @@ mod tests {
     use super::*;
 
     #[test]
+    fn pieces_share_edges_and_vertices() {
+        let t = Terrain::from_heights(3, 3, 2.0, vec![0.0, 1.0, 0.0, 2.0, 0.5, 1.0, 0.0, 3.0, 1.0]);
+        let shares = |x: f32, z: f32| -> Vec<f32> {
+            t.surface_pieces(x, z)
+                .as_slice()
+                .iter()
+                .map(|p| p.1)
+                .collect()
+        };
+        assert_eq!(shares(0.7, 0.2), vec![1.0]);
+        assert_eq!(shares(0.5, 0.5), vec![0.5, 0.5]); // the diagonal
+        assert_eq!(shares(1.0, 0.3).len(), 2); // a cell border
+                                               // The centre vertex: 6 triangles, corner angles 90, 45, 45, 90, 45, 45 degrees.
+        let mut v = shares(1.0, 1.0);
+        v.sort_by(f32::total_cmp);
+        let want = [0.125, 0.125, 0.125, 0.125, 0.25, 0.25];
+        assert_eq!(v.len(), 6);
+        assert!(
+            v.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-6),
+            "{v:?}"
+        );
+        // A border vertex: renormalised over the triangles that exist.
+        let s: f32 = shares(1.0, 0.0).iter().sum();
+        assert!((s - 1.0).abs() < 1e-6);
+        // Every piece lies on its plane at the same point.
+        for p in t.surface_pieces(1.0, 1.0).as_slice() {
+            assert!((p.0.position.y - 0.5).abs() < 1e-6);
+        }
+    }
+
+    #[test]
     fn triangles_interpolate_their_vertices_and_face_up() {
         let t = Terrain::from_heights(2, 2, 2.0, vec![0.0, 1.0, 3.0, 7.0]);
-        for (x, z, y) in [(0.0, 0.0, 0.0), (2.0, 0.0, 1.0), (0.0, 2.0, 3.0), (2.0, 2.0, 7.0)] {
+        for (x, z, y) in [
+            (0.0, 0.0, 0.0),
+            (2.0, 0.0, 1.0),
+            (0.0, 2.0, 3.0),
+            (2.0, 2.0, 7.0),
+        ] {
             let s = t.surface(x, z);
             assert!((s.position.y - y).abs() < 1e-5, "{x},{z}: {}", s.position.y);
         }
@@ -241,11 +429,16 @@ mod patch_tests {
         for (w, h) in [(5, 3), (16, 16), (37, 11)] {
             let a = patch_areas(&t, w, h);
             let sum: f64 = a.iter().sum();
-            assert!((sum - total).abs() < 1e-3 * total, "{w}x{h}: {sum} vs {total}");
+            assert!(
+                (sum - total).abs() < 1e-3 * total,
+                "{w}x{h}: {sum} vs {total}"
+            );
         }
         // Flat ground: each patch is its horizontal area.
         let flat = Terrain::from_heights(4, 4, 6.0, vec![1.0; 16]);
-        assert!(patch_areas(&flat, 4, 2).iter().all(|a| (a - 4.5).abs() < 1e-9));
+        assert!(patch_areas(&flat, 4, 2)
+            .iter()
+            .all(|a| (a - 4.5).abs() < 1e-9));
         assert!((lower_area(0.0, 1.0, 0.0, 1.0) - 0.5).abs() < 1e-12);
     }
 }

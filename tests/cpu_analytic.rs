@@ -8,7 +8,12 @@ fn flat_terrain_is_ambient_plus_sun_cosine() {
     let dir = tempfile::tempdir().unwrap();
     write_heightmap(&dir.path().join("flat.png"), 17, 17, |_, _| 0.3);
     let (ca, cs) = ([60u8, 90, 120], [250u8, 200, 150]);
-    for (pitch, yaw, k) in [(10.0, 0.0, "0"), (35.0, 123.0, "7"), (80.0, -60.0, "32"), (52.5, 200.0, "5")] {
+    for (pitch, yaw, k) in [
+        (10.0, 0.0, "0"),
+        (35.0, 123.0, "7"),
+        (80.0, -60.0, "32"),
+        (52.5, 200.0, "5"),
+    ] {
         let scene = write_scene(
             dir.path(),
             &format!("flat{k}"),
@@ -17,11 +22,15 @@ fn flat_terrain_is_ambient_plus_sun_cosine() {
         );
         let lm = bake_exr(&scene, &["--backend", "cpu", "--sky-samples", k]);
         assert_eq!((lm.width, lm.height), (24, 20));
-        let e = (pitch as f64).to_radians().sin();
+        let e = pitch.to_radians().sin();
         for c in 0..3 {
             let want = (ca[c] as f64 + cs[c] as f64 * e) / 255.0;
             for p in &lm.data {
-                assert!((p[c] as f64 - want).abs() < 1e-4, "pitch {pitch} k {k}: {} vs {want}", p[c]);
+                assert!(
+                    (p[c] as f64 - want).abs() < 1e-4,
+                    "pitch {pitch} k {k}: {} vs {want}",
+                    p[c]
+                );
             }
         }
     }
@@ -31,7 +40,13 @@ fn flat_terrain_is_ambient_plus_sun_cosine() {
 fn step_shadow_length_is_height_over_tan_elevation() {
     // Plateau of height h for x ≤ 64, ground for x ≥ 65 (one-unit riser), sun toward +x.
     let dir = tempfile::tempdir().unwrap();
-    write_heightmap(&dir.path().join("step.png"), 257, 9, |i, _| if i <= 64 { 1.0 } else { 0.0 });
+    write_heightmap(&dir.path().join("step.png"), 257, 9, |i, _| {
+        if i <= 64 {
+            1.0
+        } else {
+            0.0
+        }
+    });
     for (h, elev) in [(20.0f64, 30.0f64), (10.0, 15.0), (40.0, 60.0)] {
         let scene = write_scene(
             dir.path(),
@@ -58,7 +73,13 @@ fn step_shadow_length_is_height_over_tan_elevation() {
 fn open_vertical_wall_sees_half_the_sky() {
     // A 1000-unit riser one unit wide: its normal is horizontal to within 0.06°.
     let dir = tempfile::tempdir().unwrap();
-    write_heightmap(&dir.path().join("wall.png"), 257, 9, |i, _| if i <= 64 { 1.0 } else { 0.0 });
+    write_heightmap(&dir.path().join("wall.png"), 257, 9, |i, _| {
+        if i <= 64 {
+            1.0
+        } else {
+            0.0
+        }
+    });
     let scene = write_scene(
         dir.path(),
         "wall",
@@ -72,7 +93,10 @@ fn open_vertical_wall_sees_half_the_sky() {
         // Ground 1.5 units from the foot: the 2D view factor ½(1 + sin atan(d/h)).
         let ground = lm.get(66, v)[0] as f64;
         let want = 0.5 * (1.0 + (1.5f64 / 1000.0).atan().sin());
-        assert!((ground - want).abs() <= 0.02, "ground by the wall: {ground} want {want}");
+        assert!(
+            (ground - want).abs() <= 0.02,
+            "ground by the wall: {ground} want {want}"
+        );
         // Negative control: the plateau top sees the whole sky.
         assert!((lm.get(10, v)[0] - 1.0).abs() < 1e-4);
     }
@@ -120,10 +144,16 @@ fn v_valley_sky_visibility_matches_the_view_factor() {
                 .sum::<f64>()
                 / 2.0;
             let got = lm.get(u, 8)[0] as f64;
-            assert!((got - want).abs() <= 0.02, "α {deg} u {u}: A = {got}, want {want}");
+            assert!(
+                (got - want).abs() <= 0.02,
+                "α {deg} u {u}: A = {got}, want {want}"
+            );
             // Mirror lumel on the right face.
             let mirror = lm.get(255 - u, 8)[0] as f64;
-            assert!((mirror - want).abs() <= 0.02, "α {deg} mirror of u {u}: {mirror}");
+            assert!(
+                (mirror - want).abs() <= 0.02,
+                "α {deg} mirror of u {u}: {mirror}"
+            );
             checked += 1;
         }
         assert!(checked >= 5);
@@ -182,12 +212,26 @@ fn output_is_the_same_bytes_for_one_and_two_threads() {
         for fmt in ["exr", "png16"] {
             let out = dir.path().join(format!("t{threads}.{fmt}"));
             run_ok(&[
-                "bake", scene.to_str().unwrap(), "-o", out.to_str().unwrap(), "--format", fmt,
-                "--backend", "cpu", "--threads", threads, "--size", "96", "--quiet",
+                "bake",
+                scene.to_str().unwrap(),
+                "-o",
+                out.to_str().unwrap(),
+                "--format",
+                fmt,
+                "--backend",
+                "cpu",
+                "--threads",
+                threads,
+                "--size",
+                "96",
+                "--quiet",
             ]);
             bytes.push(std::fs::read(&out).unwrap());
         }
     }
     assert!(bytes[0] == bytes[2], "exr differs between 1 and 2 threads");
-    assert!(bytes[1] == bytes[3], "png16 differs between 1 and 2 threads");
+    assert!(
+        bytes[1] == bytes[3],
+        "png16 differs between 1 and 2 threads"
+    );
 }

@@ -3,8 +3,8 @@
 //! (`--reduce readback`, the 2007 method), then turned into light on the device.
 
 use super::resources::{
-    subresource, Buffer, CommandBuffer, DescriptorPool, DescriptorSetLayout, Fence, Framebuffer, Image,
-    Pipeline, PipelineLayout, QueryPool, RenderPass, Sampler, ShaderModule,
+    subresource, Buffer, CommandBuffer, DescriptorPool, DescriptorSetLayout, Fence, Framebuffer,
+    Image, Pipeline, PipelineLayout, QueryPool, RenderPass, Sampler, ShaderModule,
 };
 use super::shaders;
 use super::{Context, GpuError, VkCall};
@@ -21,8 +21,24 @@ use glam::Vec3;
 use gpu_allocator::MemoryLocation;
 use std::time::Instant;
 
-/// Pixels along one side of a lumel that faces the light.
+/// Light-camera pixels along one side of a lumel, for sky directions.
 pub const PIXELS_PER_LUMEL: f64 = 4.0;
+
+/// How many times finer than a sky direction a sun is rasterised. A sun weighs as
+/// much as the whole sky set together, and one direction's counting error does not
+/// average out over K directions, so it gets the finer grid (measured on
+/// `scenes/hills.ini` against the cpu baker at supersample 16: mean |Δ| of the sun term
+/// 0.0118 at 4 px per lumel side, 0.0045 at 8, both with 4 passes; on flat ground at a
+/// 30° sun the worst lumel is 0.018 off at 8 px and 0.0045 at 16, where 4 px with 16
+/// passes, the same number of pixels, leaves 0.0083).
+pub const SUN_RESOLUTION_FACTOR: f64 = 4.0;
+
+/// How many times the ground's own height in pixels a sky direction's view may grow
+/// where relief stands up along a low direction (see [`LightView::fit`]).
+pub const SKY_VIEW_BUDGET: f64 = 2.0;
+
+/// The same for suns, which weigh as much as the whole sky set.
+pub const SUN_VIEW_BUDGET: f64 = 4.0;
 
 /// The largest tile side: a tile's index and depth images are 8 bytes a pixel, so
 /// 4096² keeps them at 128 MiB.
@@ -35,6 +51,10 @@ struct Direction {
     travel: Vec3,
     /// Colour weight: the sun's colour, or ambient · 2/K for a sky direction.
     weight: [f32; 3],
+    /// Pixels along a lumel side in this direction's light camera.
+    pixels_per_lumel: f64,
+    /// How tall its view may grow (see [`LightView::fit`]).
+    budget: f64,
 }
 
 /// Milliseconds the device spent in each phase, from timestamps.
@@ -102,7 +122,11 @@ impl Timer<'_> {
         }
         .call("vkGetQueryPoolResults")?;
         let bits = ctx.info.timestamp_valid_bits;
-        let mask = if bits >= 64 { u64::MAX } else { (1u64 << bits) - 1 };
+        let mask = if bits >= 64 {
+            u64::MAX
+        } else {
+            (1u64 << bits) - 1
+        };
         let period_ms = ctx.info.timestamp_period as f64 * 1e-6;
         for (k, phase) in self.used.iter().enumerate() {
             let dt = (ticks[2 * k + 1].wrapping_sub(ticks[2 * k]) & mask) as f64 * period_ms;
@@ -117,7 +141,12 @@ impl Timer<'_> {
 }
 
 /// Bakes `scene` with the Vulkan texel-mapping baker.
-pub fn bake(scene: &Scene, opts: &BakeOptions, load_ms: f64, progress: &dyn Progress) -> Result<BakeOutput> {
+pub fn bake(
+    scene: &Scene,
+    opts: &BakeOptions,
+    load_ms: f64,
+    progress: &dyn Progress,
+) -> Result<BakeOutput> {
     if !scene.meshes.is_empty() {
         return Err(Error::input(
             &scene.path,
@@ -164,6 +193,7 @@ fn run(
     let terrain = Terrain::from_spec(&scene.terrain);
 
     // Light directions: suns, then the K sky directions.
+    let ppl = opts.pixels_per_lumel.unwrap_or(PIXELS_PER_LUMEL);
     let mut ambient = [0.0f32; 3];
     let mut directions = Vec::new();
     for l in &scene.lights {
@@ -171,7 +201,12 @@ fn run(
             LightKind::Ambient => (0..3).for_each(|c| ambient[c] += l.color[c]),
             LightKind::Directional { .. } => {
                 if let Some(s) = l.toward_light() {
-                    directions.push(Direction { travel: -s, weight: l.color });
+                    directions.push(Direction {
+                        travel: -s,
+                        weight: l.color,
+                        pixels_per_lumel: ppl * SUN_RESOLUTION_FACTOR,
+                        budget: SUN_VIEW_BUDGET,
+                    });
                 }
             }
         }
@@ -180,23 +215,53 @@ fn run(
     let k = opts.sky_samples;
     if has_ambient && k > 0 {
         let sw = sky_weight(k);
+        // A direction's counting error per lumel goes as weight / (pixels per side)²
+        // and the weight as 1/K: resolution ∝ √(32/K) keeps the sky's error and its
+        // pixel count about the same for any K (clamped to ½..4 times the base).
+        let sky_ppl = ppl * (32.0 / k as f64).sqrt().clamp(0.5, 4.0);
         for omega in sky_directions(k) {
-            directions.push(Direction { travel: -omega, weight: ambient.map(|c| c * sw) });
+            directions.push(Direction {
+                travel: -omega,
+                weight: ambient.map(|c| c * sw),
+                pixels_per_lumel: sky_ppl,
+                budget: SKY_VIEW_BUDGET,
+            });
         }
     }
     // K = 0: plain ambient, A = 1 everywhere; added to the read-back lightmap.
-    let flat_ambient = if has_ambient && k == 0 { ambient } else { [0.0; 3] };
+    let flat_ambient = if has_ambient && k == 0 {
+        ambient
+    } else {
+        [0.0; 3]
+    };
 
     let passes = opts.passes.max(1);
-    let ppl = opts.pixels_per_lumel.unwrap_or(PIXELS_PER_LUMEL);
-    let pitch = (terrain.size as f64 / w as f64).min(terrain.size as f64 / h as f64) / ppl;
-    let tile_max = opts.tile_max.unwrap_or(DEFAULT_TILE_MAX).min(max_dim).max(16);
+    let lumel_side = (terrain.size as f64 / w as f64).min(terrain.size as f64 / h as f64);
+    let tile_max = opts
+        .tile_max
+        .unwrap_or(DEFAULT_TILE_MAX)
+        .min(max_dim)
+        .max(16);
     let mut points = terrain_points(&terrain);
     let surface_vertices = points.len() as u32;
     let (skirt_points, skirt_indices) = terrain_skirts(&terrain);
     points.extend_from_slice(&skirt_points);
-    let views: Vec<LightView> = directions.iter().map(|d| LightView::fit(d.travel, &points, pitch, tile_max)).collect();
-    let fb = views.iter().fold([1u32, 1u32], |a, v| [a[0].max(v.tile_size[0]), a[1].max(v.tile_size[1])]);
+    let views: Vec<LightView> = directions
+        .iter()
+        .map(|d| {
+            LightView::fit(
+                d.travel,
+                &points,
+                lumel_side,
+                d.pixels_per_lumel,
+                d.budget,
+                tile_max,
+            )
+        })
+        .collect();
+    let fb = views.iter().fold([1u32, 1u32], |a, v| {
+        [a[0].max(v.tile_size[0]), a[1].max(v.tile_size[1])]
+    });
 
     // Geometry: the vertex grid and two triangles a cell, diagonal (i, j)–(i+1, j+1),
     // wound (i,j), (i+1,j), (i+1,j+1) and (i,j), (i+1,j+1), (i,j+1): clockwise in the
@@ -206,7 +271,14 @@ fn run(
     for j in 0..terrain.cells_z() {
         for i in 0..terrain.cells_x() {
             let v = |i: usize, j: usize| (j * terrain.nx + i) as u32;
-            indices.extend_from_slice(&[v(i, j), v(i + 1, j), v(i + 1, j + 1), v(i, j), v(i + 1, j + 1), v(i, j + 1)]);
+            indices.extend_from_slice(&[
+                v(i, j),
+                v(i + 1, j),
+                v(i + 1, j + 1),
+                v(i, j),
+                v(i + 1, j + 1),
+                v(i, j + 1),
+            ]);
         }
     }
     let surface_indices = indices.len() as u32;
@@ -219,30 +291,95 @@ fn run(
         .collect();
 
     let storage = vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST;
-    let vertex_buf = Buffer::new(ctx, "vertices", bytes_of(&vertices).len() as u64,
-        vk::BufferUsageFlags::VERTEX_BUFFER | vk::BufferUsageFlags::TRANSFER_DST, MemoryLocation::GpuOnly)?;
-    let index_buf = Buffer::new(ctx, "indices", bytes_of(&indices).len() as u64,
-        vk::BufferUsageFlags::INDEX_BUFFER | vk::BufferUsageFlags::TRANSFER_DST, MemoryLocation::GpuOnly)?;
-    let inv_area_buf = Buffer::new(ctx, "inverse patch areas", (lumels * 4) as u64, storage, MemoryLocation::GpuOnly)?;
-    let counts_buf = Buffer::new(ctx, "counts", (lumels * 4) as u64, storage, MemoryLocation::GpuOnly)?;
-    let light_buf = Buffer::new(ctx, "light", (lumels * 12) as u64,
-        storage | vk::BufferUsageFlags::TRANSFER_SRC, MemoryLocation::GpuOnly)?;
-    let index_tex = Image::new(ctx, "lumel index texture", [w, h], vk::Format::R32_UINT,
-        vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST, vk::ImageAspectFlags::COLOR)?;
-    let color = Image::new(ctx, "index image", fb, vk::Format::R32_UINT,
-        vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::TRANSFER_SRC,
-        vk::ImageAspectFlags::COLOR)?;
-    let depth = Image::new(ctx, "depth", fb, vk::Format::D32_SFLOAT,
-        vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT, vk::ImageAspectFlags::DEPTH)?;
-    let fence = Fence::new(ctx, unsafe_call(|| unsafe { dev.create_fence(&vk::FenceCreateInfo::default(), None) }, "vkCreateFence")?);
+    let vertex_buf = Buffer::new(
+        ctx,
+        "vertices",
+        bytes_of(&vertices).len() as u64,
+        vk::BufferUsageFlags::VERTEX_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+        MemoryLocation::GpuOnly,
+    )?;
+    let index_buf = Buffer::new(
+        ctx,
+        "indices",
+        bytes_of(&indices).len() as u64,
+        vk::BufferUsageFlags::INDEX_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+        MemoryLocation::GpuOnly,
+    )?;
+    let inv_area_buf = Buffer::new(
+        ctx,
+        "inverse patch areas",
+        (lumels * 4) as u64,
+        storage,
+        MemoryLocation::GpuOnly,
+    )?;
+    let counts_buf = Buffer::new(
+        ctx,
+        "counts",
+        (lumels * 4) as u64,
+        storage,
+        MemoryLocation::GpuOnly,
+    )?;
+    let light_buf = Buffer::new(
+        ctx,
+        "light",
+        (lumels * 12) as u64,
+        storage | vk::BufferUsageFlags::TRANSFER_SRC,
+        MemoryLocation::GpuOnly,
+    )?;
+    let index_tex = Image::new(
+        ctx,
+        "lumel index texture",
+        [w, h],
+        vk::Format::R32_UINT,
+        vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST,
+        vk::ImageAspectFlags::COLOR,
+    )?;
+    let color = Image::new(
+        ctx,
+        "index image",
+        fb,
+        vk::Format::R32_UINT,
+        vk::ImageUsageFlags::COLOR_ATTACHMENT
+            | vk::ImageUsageFlags::STORAGE
+            | vk::ImageUsageFlags::TRANSFER_SRC,
+        vk::ImageAspectFlags::COLOR,
+    )?;
+    let depth = Image::new(
+        ctx,
+        "depth",
+        fb,
+        vk::Format::D32_SFLOAT,
+        vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT,
+        vk::ImageAspectFlags::DEPTH,
+    )?;
+    let fence = Fence::new(
+        ctx,
+        unsafe_call(
+            || unsafe { dev.create_fence(&vk::FenceCreateInfo::default(), None) },
+            "vkCreateFence",
+        )?,
+    );
     let cmd = CommandBuffer::new(ctx)?;
 
     // Upload through one staging buffer.
     {
-        let parts: [&[u8]; 4] = [bytes_of(&vertices), bytes_of(&indices), bytes_of(&inv_area), bytes_of(&index_texels)];
+        let parts: [&[u8]; 4] = [
+            bytes_of(&vertices),
+            bytes_of(&indices),
+            bytes_of(&inv_area),
+            bytes_of(&index_texels),
+        ];
         let total: usize = parts.iter().map(|p| p.len()).sum();
-        let mut staging = Buffer::new(ctx, "staging", total as u64, vk::BufferUsageFlags::TRANSFER_SRC, MemoryLocation::CpuToGpu)?;
-        let map = staging.mapped_mut().ok_or_else(|| unsupported(ctx, "staging memory is not host-visible"))?;
+        let mut staging = Buffer::new(
+            ctx,
+            "staging",
+            total as u64,
+            vk::BufferUsageFlags::TRANSFER_SRC,
+            MemoryLocation::CpuToGpu,
+        )?;
+        let map = staging
+            .mapped_mut()
+            .ok_or_else(|| unsupported(ctx, "staging memory is not host-visible"))?;
         let mut offsets = [0u64; 4];
         let mut at = 0usize;
         for (n, p) in parts.iter().enumerate() {
@@ -254,26 +391,64 @@ fn run(
             // SAFETY: all handles are live; regions lie inside the buffers.
             unsafe {
                 for (n, dst) in [&vertex_buf, &index_buf, &inv_area_buf].iter().enumerate() {
-                    dev.cmd_copy_buffer(c, staging.buffer, dst.buffer, &[vk::BufferCopy {
-                        src_offset: offsets[n], dst_offset: 0, size: parts[n].len() as u64 }]);
+                    dev.cmd_copy_buffer(
+                        c,
+                        staging.buffer,
+                        dst.buffer,
+                        &[vk::BufferCopy {
+                            src_offset: offsets[n],
+                            dst_offset: 0,
+                            size: parts[n].len() as u64,
+                        }],
+                    );
                 }
                 dev.cmd_fill_buffer(c, counts_buf.buffer, 0, vk::WHOLE_SIZE, 0);
                 dev.cmd_fill_buffer(c, light_buf.buffer, 0, vk::WHOLE_SIZE, 0);
-                image_barrier(dev, c, index_tex.image, vk::ImageLayout::UNDEFINED, vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                    vk::PipelineStageFlags::TOP_OF_PIPE, vk::AccessFlags::empty(),
-                    vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE);
-                dev.cmd_copy_buffer_to_image(c, staging.buffer, index_tex.image, vk::ImageLayout::TRANSFER_DST_OPTIMAL, &[
-                    vk::BufferImageCopy {
+                image_barrier(
+                    dev,
+                    c,
+                    index_tex.image,
+                    vk::ImageLayout::UNDEFINED,
+                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                    vk::PipelineStageFlags::TOP_OF_PIPE,
+                    vk::AccessFlags::empty(),
+                    vk::PipelineStageFlags::TRANSFER,
+                    vk::AccessFlags::TRANSFER_WRITE,
+                );
+                dev.cmd_copy_buffer_to_image(
+                    c,
+                    staging.buffer,
+                    index_tex.image,
+                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                    &[vk::BufferImageCopy {
                         buffer_offset: offsets[3],
                         buffer_row_length: 0,
                         buffer_image_height: 0,
-                        image_subresource: vk::ImageSubresourceLayers { aspect_mask: vk::ImageAspectFlags::COLOR, mip_level: 0, base_array_layer: 0, layer_count: 1 },
+                        image_subresource: vk::ImageSubresourceLayers {
+                            aspect_mask: vk::ImageAspectFlags::COLOR,
+                            mip_level: 0,
+                            base_array_layer: 0,
+                            layer_count: 1,
+                        },
                         image_offset: vk::Offset3D::default(),
-                        image_extent: vk::Extent3D { width: w, height: h, depth: 1 },
-                    }]);
-                image_barrier(dev, c, index_tex.image, vk::ImageLayout::TRANSFER_DST_OPTIMAL, vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-                    vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE,
-                    vk::PipelineStageFlags::FRAGMENT_SHADER, vk::AccessFlags::SHADER_READ);
+                        image_extent: vk::Extent3D {
+                            width: w,
+                            height: h,
+                            depth: 1,
+                        },
+                    }],
+                );
+                image_barrier(
+                    dev,
+                    c,
+                    index_tex.image,
+                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                    vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+                    vk::PipelineStageFlags::TRANSFER,
+                    vk::AccessFlags::TRANSFER_WRITE,
+                    vk::PipelineStageFlags::FRAGMENT_SHADER,
+                    vk::AccessFlags::SHADER_READ,
+                );
                 global_barrier(dev, c);
             }
         })?;
@@ -289,7 +464,13 @@ fn run(
         .width(fb[0])
         .height(fb[1])
         .layers(1);
-    let framebuffer = Framebuffer::new(ctx, unsafe_call(|| unsafe { dev.create_framebuffer(&fb_info, None) }, "vkCreateFramebuffer")?);
+    let framebuffer = Framebuffer::new(
+        ctx,
+        unsafe_call(
+            || unsafe { dev.create_framebuffer(&fb_info, None) },
+            "vkCreateFramebuffer",
+        )?,
+    );
     let sampler_info = vk::SamplerCreateInfo::default()
         .mag_filter(vk::Filter::NEAREST)
         .min_filter(vk::Filter::NEAREST)
@@ -298,39 +479,118 @@ fn run(
         .address_mode_v(vk::SamplerAddressMode::CLAMP_TO_EDGE)
         .address_mode_w(vk::SamplerAddressMode::CLAMP_TO_EDGE)
         .max_lod(0.0);
-    let sampler = Sampler::new(ctx, unsafe_call(|| unsafe { dev.create_sampler(&sampler_info, None) }, "vkCreateSampler")?);
+    let sampler = Sampler::new(
+        ctx,
+        unsafe_call(
+            || unsafe { dev.create_sampler(&sampler_info, None) },
+            "vkCreateSampler",
+        )?,
+    );
 
-    let light_set_layout = set_layout(ctx, &[(vk::DescriptorType::COMBINED_IMAGE_SAMPLER, vk::ShaderStageFlags::FRAGMENT)])?;
-    let count_set_layout = set_layout(ctx, &[
-        (vk::DescriptorType::STORAGE_IMAGE, vk::ShaderStageFlags::COMPUTE),
-        (vk::DescriptorType::STORAGE_BUFFER, vk::ShaderStageFlags::COMPUTE),
-    ])?;
-    let acc_set_layout = set_layout(ctx, &[
-        (vk::DescriptorType::STORAGE_BUFFER, vk::ShaderStageFlags::COMPUTE),
-        (vk::DescriptorType::STORAGE_BUFFER, vk::ShaderStageFlags::COMPUTE),
-        (vk::DescriptorType::STORAGE_BUFFER, vk::ShaderStageFlags::COMPUTE),
-    ])?;
+    let light_set_layout = set_layout(
+        ctx,
+        &[(
+            vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+            vk::ShaderStageFlags::FRAGMENT,
+        )],
+    )?;
+    let count_set_layout = set_layout(
+        ctx,
+        &[
+            (
+                vk::DescriptorType::STORAGE_IMAGE,
+                vk::ShaderStageFlags::COMPUTE,
+            ),
+            (
+                vk::DescriptorType::STORAGE_BUFFER,
+                vk::ShaderStageFlags::COMPUTE,
+            ),
+        ],
+    )?;
+    let acc_set_layout = set_layout(
+        ctx,
+        &[
+            (
+                vk::DescriptorType::STORAGE_BUFFER,
+                vk::ShaderStageFlags::COMPUTE,
+            ),
+            (
+                vk::DescriptorType::STORAGE_BUFFER,
+                vk::ShaderStageFlags::COMPUTE,
+            ),
+            (
+                vk::DescriptorType::STORAGE_BUFFER,
+                vk::ShaderStageFlags::COMPUTE,
+            ),
+        ],
+    )?;
     let light_layout = pipeline_layout(ctx, &light_set_layout, vk::ShaderStageFlags::VERTEX, 68)?;
     let count_layout = pipeline_layout(ctx, &count_set_layout, vk::ShaderStageFlags::COMPUTE, 12)?;
     let acc_layout = pipeline_layout(ctx, &acc_set_layout, vk::ShaderStageFlags::COMPUTE, 20)?;
 
     let pool_sizes = [
-        vk::DescriptorPoolSize { ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER, descriptor_count: 1 },
-        vk::DescriptorPoolSize { ty: vk::DescriptorType::STORAGE_IMAGE, descriptor_count: 1 },
-        vk::DescriptorPoolSize { ty: vk::DescriptorType::STORAGE_BUFFER, descriptor_count: 4 },
+        vk::DescriptorPoolSize {
+            ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+            descriptor_count: 1,
+        },
+        vk::DescriptorPoolSize {
+            ty: vk::DescriptorType::STORAGE_IMAGE,
+            descriptor_count: 1,
+        },
+        vk::DescriptorPoolSize {
+            ty: vk::DescriptorType::STORAGE_BUFFER,
+            descriptor_count: 4,
+        },
     ];
-    let pool_info = vk::DescriptorPoolCreateInfo::default().max_sets(3).pool_sizes(&pool_sizes);
-    let desc_pool = DescriptorPool::new(ctx, unsafe_call(|| unsafe { dev.create_descriptor_pool(&pool_info, None) }, "vkCreateDescriptorPool")?);
-    let layouts = [light_set_layout.raw, count_set_layout.raw, acc_set_layout.raw];
-    let alloc_info = vk::DescriptorSetAllocateInfo::default().descriptor_pool(desc_pool.raw).set_layouts(&layouts);
-    let sets = unsafe_call(|| unsafe { dev.allocate_descriptor_sets(&alloc_info) }, "vkAllocateDescriptorSets")?;
+    let pool_info = vk::DescriptorPoolCreateInfo::default()
+        .max_sets(3)
+        .pool_sizes(&pool_sizes);
+    let desc_pool = DescriptorPool::new(
+        ctx,
+        unsafe_call(
+            || unsafe { dev.create_descriptor_pool(&pool_info, None) },
+            "vkCreateDescriptorPool",
+        )?,
+    );
+    let layouts = [
+        light_set_layout.raw,
+        count_set_layout.raw,
+        acc_set_layout.raw,
+    ];
+    let alloc_info = vk::DescriptorSetAllocateInfo::default()
+        .descriptor_pool(desc_pool.raw)
+        .set_layouts(&layouts);
+    let sets = unsafe_call(
+        || unsafe { dev.allocate_descriptor_sets(&alloc_info) },
+        "vkAllocateDescriptorSets",
+    )?;
     let (light_set, count_set, acc_set) = (sets[0], sets[1], sets[2]);
     {
-        let tex_info = [vk::DescriptorImageInfo { sampler: sampler.raw, image_view: index_tex.view, image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL }];
-        let img_info = [vk::DescriptorImageInfo { sampler: vk::Sampler::null(), image_view: color.view, image_layout: vk::ImageLayout::GENERAL }];
-        let buf = |b: &Buffer| [vk::DescriptorBufferInfo { buffer: b.buffer, offset: 0, range: vk::WHOLE_SIZE }];
-        let (counts_info, inv_info, light_info) = (buf(&counts_buf), buf(&inv_area_buf), buf(&light_buf));
-        let write = |set, binding, ty| vk::WriteDescriptorSet::default().dst_set(set).dst_binding(binding).descriptor_type(ty);
+        let tex_info = [vk::DescriptorImageInfo {
+            sampler: sampler.raw,
+            image_view: index_tex.view,
+            image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+        }];
+        let img_info = [vk::DescriptorImageInfo {
+            sampler: vk::Sampler::null(),
+            image_view: color.view,
+            image_layout: vk::ImageLayout::GENERAL,
+        }];
+        let buf = |b: &Buffer| {
+            [vk::DescriptorBufferInfo {
+                buffer: b.buffer,
+                offset: 0,
+                range: vk::WHOLE_SIZE,
+            }]
+        };
+        let (counts_info, inv_info, light_info) =
+            (buf(&counts_buf), buf(&inv_area_buf), buf(&light_buf));
+        let write = |set, binding, ty| {
+            vk::WriteDescriptorSet::default()
+                .dst_set(set)
+                .dst_binding(binding)
+                .descriptor_type(ty)
+        };
         let writes = [
             write(light_set, 0, vk::DescriptorType::COMBINED_IMAGE_SAMPLER).image_info(&tex_info),
             write(count_set, 0, vk::DescriptorType::STORAGE_IMAGE).image_info(&img_info),
@@ -342,30 +602,67 @@ fn run(
         // SAFETY: every referenced handle is live.
         unsafe { dev.update_descriptor_sets(&writes, &[]) };
     }
-    let light_pipeline = create_light_pipeline(ctx, &render_pass, &light_layout, [&shaders::LIGHT_VERT, &shaders::LIGHT_FRAG])?;
-    let occluder_pipeline = create_light_pipeline(ctx, &render_pass, &light_layout, [&shaders::OCCLUDER_VERT, &shaders::OCCLUDER_FRAG])?;
+    let light_pipeline = create_light_pipeline(
+        ctx,
+        &render_pass,
+        &light_layout,
+        [&shaders::LIGHT_VERT, &shaders::LIGHT_FRAG],
+    )?;
+    let occluder_pipeline = create_light_pipeline(
+        ctx,
+        &render_pass,
+        &light_layout,
+        [&shaders::OCCLUDER_VERT, &shaders::OCCLUDER_FRAG],
+    )?;
     let count_pipeline = create_compute_pipeline(ctx, &shaders::COUNT, &count_layout)?;
     let acc_pipeline = create_compute_pipeline(ctx, &shaders::ACCUMULATE, &acc_layout)?;
 
-    let max_tiles = views.iter().map(|v| v.tiles[0] * v.tiles[1]).max().unwrap_or(1);
+    let max_tiles = views
+        .iter()
+        .map(|v| v.tiles[0] * v.tiles[1])
+        .max()
+        .unwrap_or(1);
     let query_capacity = (passes * max_tiles * 4 + 4).max(8);
     let query_pool = if ctx.info.timestamps {
-        let info = vk::QueryPoolCreateInfo::default().query_type(vk::QueryType::TIMESTAMP).query_count(query_capacity);
-        Some(QueryPool::new(ctx, unsafe_call(|| unsafe { dev.create_query_pool(&info, None) }, "vkCreateQueryPool")?))
+        let info = vk::QueryPoolCreateInfo::default()
+            .query_type(vk::QueryType::TIMESTAMP)
+            .query_count(query_capacity);
+        Some(QueryPool::new(
+            ctx,
+            unsafe_call(
+                || unsafe { dev.create_query_pool(&info, None) },
+                "vkCreateQueryPool",
+            )?,
+        ))
     } else {
         None
     };
-    let mut timer = Timer { pool: query_pool.as_ref(), used: Vec::new() };
+    let mut timer = Timer {
+        pool: query_pool.as_ref(),
+        used: Vec::new(),
+    };
 
     // Readback path: a host buffer for one tile's index image and one for counts.
     let readback = opts.reduce == Reduce::Readback;
     let frame_buf = if readback {
-        Some(Buffer::new(ctx, "frame readback", fb[0] as u64 * fb[1] as u64 * 4, vk::BufferUsageFlags::TRANSFER_DST, MemoryLocation::GpuToCpu)?)
+        Some(Buffer::new(
+            ctx,
+            "frame readback",
+            fb[0] as u64 * fb[1] as u64 * 4,
+            vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuToCpu,
+        )?)
     } else {
         None
     };
     let mut counts_upload = if readback {
-        Some(Buffer::new(ctx, "counts upload", (lumels * 4) as u64, vk::BufferUsageFlags::TRANSFER_SRC, MemoryLocation::CpuToGpu)?)
+        Some(Buffer::new(
+            ctx,
+            "counts upload",
+            (lumels * 4) as u64,
+            vk::BufferUsageFlags::TRANSFER_SRC,
+            MemoryLocation::CpuToGpu,
+        )?)
     } else {
         None
     };
@@ -388,22 +685,62 @@ fn run(
         push[..64].copy_from_slice(bytes_of(&m.to_cols_array()));
         push[64..].copy_from_slice(&inv_size.to_ne_bytes());
         let clear = [
-            vk::ClearValue { color: vk::ClearColorValue { uint32: [0; 4] } },
-            vk::ClearValue { depth_stencil: vk::ClearDepthStencilValue { depth: 1.0, stencil: 0 } },
+            vk::ClearValue {
+                color: vk::ClearColorValue { uint32: [0; 4] },
+            },
+            vk::ClearValue {
+                depth_stencil: vk::ClearDepthStencilValue {
+                    depth: 1.0,
+                    stencil: 0,
+                },
+            },
         ];
         let begin = vk::RenderPassBeginInfo::default()
             .render_pass(render_pass.raw)
             .framebuffer(framebuffer.raw)
-            .render_area(vk::Rect2D { offset: vk::Offset2D::default(), extent: vk::Extent2D { width: fb[0], height: fb[1] } })
+            .render_area(vk::Rect2D {
+                offset: vk::Offset2D::default(),
+                extent: vk::Extent2D {
+                    width: fb[0],
+                    height: fb[1],
+                },
+            })
             .clear_values(&clear);
         // SAFETY: recording into a command buffer in the recording state; all handles live.
         unsafe {
             dev.cmd_begin_render_pass(c, &begin, vk::SubpassContents::INLINE);
-            dev.cmd_set_viewport(c, 0, &[vk::Viewport {
-                x: 0.0, y: 0.0, width: view.tile_size[0] as f32, height: view.tile_size[1] as f32, min_depth: 0.0, max_depth: 1.0 }]);
-            dev.cmd_set_scissor(c, 0, &[vk::Rect2D { offset: vk::Offset2D::default(), extent: vk::Extent2D { width: ext[0], height: ext[1] } }]);
+            dev.cmd_set_viewport(
+                c,
+                0,
+                &[vk::Viewport {
+                    x: 0.0,
+                    y: 0.0,
+                    width: view.tile_size[0] as f32,
+                    height: view.tile_size[1] as f32,
+                    min_depth: 0.0,
+                    max_depth: 1.0,
+                }],
+            );
+            dev.cmd_set_scissor(
+                c,
+                0,
+                &[vk::Rect2D {
+                    offset: vk::Offset2D::default(),
+                    extent: vk::Extent2D {
+                        width: ext[0],
+                        height: ext[1],
+                    },
+                }],
+            );
             dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::GRAPHICS, light_pipeline.raw);
-            dev.cmd_bind_descriptor_sets(c, vk::PipelineBindPoint::GRAPHICS, light_layout.raw, 0, &[light_set], &[]);
+            dev.cmd_bind_descriptor_sets(
+                c,
+                vk::PipelineBindPoint::GRAPHICS,
+                light_layout.raw,
+                0,
+                &[light_set],
+                &[],
+            );
             dev.cmd_push_constants(c, light_layout.raw, vk::ShaderStageFlags::VERTEX, 0, &push);
             dev.cmd_bind_vertex_buffers(c, 0, &[vertex_buf.buffer], &[0]);
             dev.cmd_bind_index_buffer(c, index_buf.buffer, 0, vk::IndexType::UINT32);
@@ -417,12 +754,24 @@ fn run(
     let accumulate = |c: vk::CommandBuffer, d: &Direction, view: &LightView| {
         let scale = (view.pixel_area() / passes as f64) as f32;
         let mut push = [0u8; 20];
-        push[..16].copy_from_slice(bytes_of(&[d.weight[0] * scale, d.weight[1] * scale, d.weight[2] * scale, 0.0f32]));
+        push[..16].copy_from_slice(bytes_of(&[
+            d.weight[0] * scale,
+            d.weight[1] * scale,
+            d.weight[2] * scale,
+            0.0f32,
+        ]));
         push[16..].copy_from_slice(&(lumels as u32).to_ne_bytes());
         // SAFETY: recording state; handles live.
         unsafe {
             dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::COMPUTE, acc_pipeline.raw);
-            dev.cmd_bind_descriptor_sets(c, vk::PipelineBindPoint::COMPUTE, acc_layout.raw, 0, &[acc_set], &[]);
+            dev.cmd_bind_descriptor_sets(
+                c,
+                vk::PipelineBindPoint::COMPUTE,
+                acc_layout.raw,
+                0,
+                &[acc_set],
+                &[],
+            );
             dev.cmd_push_constants(c, acc_layout.raw, vk::ShaderStageFlags::COMPUTE, 0, &push);
             dev.cmd_dispatch(c, (lumels as u32).div_ceil(256), 1, 1);
         }
@@ -446,14 +795,40 @@ fn run(
                             // SAFETY: the index image is in GENERAL after the render pass;
                             // the region fits the buffer (tile ≤ framebuffer).
                             unsafe {
-                                dev.cmd_copy_image_to_buffer(c, color.image, vk::ImageLayout::GENERAL, frame.buffer, &[vk::BufferImageCopy {
-                                    buffer_offset: 0,
-                                    buffer_row_length: 0,
-                                    buffer_image_height: 0,
-                                    image_subresource: vk::ImageSubresourceLayers { aspect_mask: vk::ImageAspectFlags::COLOR, mip_level: 0, base_array_layer: 0, layer_count: 1 },
-                                    image_offset: vk::Offset3D::default(),
-                                    image_extent: vk::Extent3D { width: ext[0], height: ext[1], depth: 1 },
-                                }]);
+                                image_barrier(
+                                    dev,
+                                    c,
+                                    color.image,
+                                    vk::ImageLayout::GENERAL,
+                                    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                                    vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT,
+                                    vk::AccessFlags::COLOR_ATTACHMENT_WRITE,
+                                    vk::PipelineStageFlags::TRANSFER,
+                                    vk::AccessFlags::TRANSFER_READ,
+                                );
+                                dev.cmd_copy_image_to_buffer(
+                                    c,
+                                    color.image,
+                                    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                                    frame.buffer,
+                                    &[vk::BufferImageCopy {
+                                        buffer_offset: 0,
+                                        buffer_row_length: 0,
+                                        buffer_image_height: 0,
+                                        image_subresource: vk::ImageSubresourceLayers {
+                                            aspect_mask: vk::ImageAspectFlags::COLOR,
+                                            mip_level: 0,
+                                            base_array_layer: 0,
+                                            layer_count: 1,
+                                        },
+                                        image_offset: vk::Offset3D::default(),
+                                        image_extent: vk::Extent3D {
+                                            width: ext[0],
+                                            height: ext[1],
+                                            depth: 1,
+                                        },
+                                    }],
+                                );
                                 host_barrier(dev, c);
                             }
                             timer.mark(ctx, c, Phase::Transfer, true);
@@ -464,7 +839,9 @@ fn run(
                         pixels += n as u64;
                         bytes_read_back += n as u64 * 4;
                         let t = Instant::now();
-                        let bytes = frame.mapped().ok_or_else(|| unsupported(ctx, "readback memory is not host-visible"))?;
+                        let bytes = frame.mapped().ok_or_else(|| {
+                            unsupported(ctx, "readback memory is not host-visible")
+                        })?;
                         for px in bytes[..n * 4].chunks_exact(4) {
                             let index = u32::from_ne_bytes([px[0], px[1], px[2], px[3]]) as usize;
                             if index != 0 && index <= lumels {
@@ -488,7 +865,16 @@ fn run(
                 unsafe {
                     global_barrier(dev, c);
                     timer.mark(ctx, c, Phase::Transfer, false);
-                    dev.cmd_copy_buffer(c, upload.buffer, counts_buf.buffer, &[vk::BufferCopy { src_offset: 0, dst_offset: 0, size: (lumels * 4) as u64 }]);
+                    dev.cmd_copy_buffer(
+                        c,
+                        upload.buffer,
+                        counts_buf.buffer,
+                        &[vk::BufferCopy {
+                            src_offset: 0,
+                            dst_offset: 0,
+                            size: (lumels * 4) as u64,
+                        }],
+                    );
                     timer.mark(ctx, c, Phase::Transfer, true);
                     global_barrier(dev, c);
                 }
@@ -516,9 +902,26 @@ fn run(
                             // SAFETY: recording state; the render pass left the image in
                             // GENERAL and its dependency makes the writes visible here.
                             unsafe {
-                                dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::COMPUTE, count_pipeline.raw);
-                                dev.cmd_bind_descriptor_sets(c, vk::PipelineBindPoint::COMPUTE, count_layout.raw, 0, &[count_set], &[]);
-                                dev.cmd_push_constants(c, count_layout.raw, vk::ShaderStageFlags::COMPUTE, 0, &push);
+                                dev.cmd_bind_pipeline(
+                                    c,
+                                    vk::PipelineBindPoint::COMPUTE,
+                                    count_pipeline.raw,
+                                );
+                                dev.cmd_bind_descriptor_sets(
+                                    c,
+                                    vk::PipelineBindPoint::COMPUTE,
+                                    count_layout.raw,
+                                    0,
+                                    &[count_set],
+                                    &[],
+                                );
+                                dev.cmd_push_constants(
+                                    c,
+                                    count_layout.raw,
+                                    vk::ShaderStageFlags::COMPUTE,
+                                    0,
+                                    &push,
+                                );
                                 dev.cmd_dispatch(c, ext[0].div_ceil(16), ext[1].div_ceil(16), 1);
                             }
                             timer.mark(ctx, c, Phase::Evaluate, true);
@@ -538,14 +941,29 @@ fn run(
     }
 
     // The one readback of the finished lightmap.
-    let result_buf = Buffer::new(ctx, "lightmap readback", (lumels * 12) as u64, vk::BufferUsageFlags::TRANSFER_DST, MemoryLocation::GpuToCpu)?;
+    let result_buf = Buffer::new(
+        ctx,
+        "lightmap readback",
+        (lumels * 12) as u64,
+        vk::BufferUsageFlags::TRANSFER_DST,
+        MemoryLocation::GpuToCpu,
+    )?;
     record(ctx, &cmd, |c| {
         timer.begin(ctx, c, query_capacity);
         // SAFETY: recording state; buffers live and large enough.
         unsafe {
             global_barrier(dev, c);
             timer.mark(ctx, c, Phase::Transfer, false);
-            dev.cmd_copy_buffer(c, light_buf.buffer, result_buf.buffer, &[vk::BufferCopy { src_offset: 0, dst_offset: 0, size: (lumels * 12) as u64 }]);
+            dev.cmd_copy_buffer(
+                c,
+                light_buf.buffer,
+                result_buf.buffer,
+                &[vk::BufferCopy {
+                    src_offset: 0,
+                    dst_offset: 0,
+                    size: (lumels * 12) as u64,
+                }],
+            );
             timer.mark(ctx, c, Phase::Transfer, true);
             host_barrier(dev, c);
         }
@@ -553,16 +971,27 @@ fn run(
     submit_and_wait(ctx, &cmd, &fence)?;
     timer.collect(ctx, &mut times)?;
     bytes_read_back += (lumels * 12) as u64;
-    let raw = result_buf.mapped().ok_or_else(|| unsupported(ctx, "readback memory is not host-visible"))?;
+    let raw = result_buf
+        .mapped()
+        .ok_or_else(|| unsupported(ctx, "readback memory is not host-visible"))?;
     let data: Vec<[f32; 3]> = raw
         .chunks_exact(12)
         .map(|c| {
-            let f = |k: usize| f32::from_ne_bytes([c[4 * k], c[4 * k + 1], c[4 * k + 2], c[4 * k + 3]]);
-            [f(0) + flat_ambient[0], f(1) + flat_ambient[1], f(2) + flat_ambient[2]]
+            let f =
+                |k: usize| f32::from_ne_bytes([c[4 * k], c[4 * k + 1], c[4 * k + 2], c[4 * k + 3]]);
+            [
+                f(0) + flat_ambient[0],
+                f(1) + flat_ambient[1],
+                f(2) + flat_ambient[2],
+            ]
         })
         .collect();
     let bake_wall_ms = ms_since(t_bake);
-    let mut lightmap = Lightmap { width: w, height: h, data };
+    let mut lightmap = Lightmap {
+        width: w,
+        height: h,
+        data,
+    };
     let t_blur = Instant::now();
     lightmap.blur(opts.blur);
     let blur_ms = ms_since(t_blur);
@@ -572,7 +1001,11 @@ fn run(
     } else {
         // Without timestamps the device's share cannot be split: the wall time of the
         // submissions counts as render, host counting as evaluate.
-        times = DeviceTimes { render: bake_wall_ms - host_evaluate_ms, transfer: 0.0, evaluate: host_evaluate_ms };
+        times = DeviceTimes {
+            render: bake_wall_ms - host_evaluate_ms,
+            transfer: 0.0,
+            evaluate: host_evaluate_ms,
+        };
     }
     let mut stats = BakeStats::new("vulkan", opts);
     stats.device = Some(ctx.info.name.clone());
@@ -596,11 +1029,18 @@ fn run(
 }
 
 fn unsupported(ctx: &Context, what: &str) -> Error {
-    GpuError::Unsupported { device: ctx.info.name.clone(), what: what.into() }.into()
+    GpuError::Unsupported {
+        device: ctx.info.name.clone(),
+        what: what.into(),
+    }
+    .into()
 }
 
 /// Runs one raw Vulkan call, naming it in the error.
-fn unsafe_call<T>(f: impl FnOnce() -> Result<T, vk::Result>, name: &'static str) -> Result<T, GpuError> {
+fn unsafe_call<T>(
+    f: impl FnOnce() -> Result<T, vk::Result>,
+    name: &'static str,
+) -> Result<T, GpuError> {
     f().call(name)
 }
 
@@ -611,13 +1051,22 @@ fn bytes_of<T: Copy>(v: &[T]) -> &[u8] {
 }
 
 /// Records `f` into `cmd` as a one-time-submit command buffer.
-fn record(ctx: &Context, cmd: &CommandBuffer, f: impl FnOnce(vk::CommandBuffer)) -> Result<(), GpuError> {
+fn record(
+    ctx: &Context,
+    cmd: &CommandBuffer,
+    f: impl FnOnce(vk::CommandBuffer),
+) -> Result<(), GpuError> {
     let dev = &ctx.device;
     // SAFETY: the command buffer is not pending (each submit is waited for).
     unsafe {
-        dev.reset_command_buffer(cmd.raw, vk::CommandBufferResetFlags::empty()).call("vkResetCommandBuffer")?;
-        dev.begin_command_buffer(cmd.raw, &vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT))
-            .call("vkBeginCommandBuffer")?;
+        dev.reset_command_buffer(cmd.raw, vk::CommandBufferResetFlags::empty())
+            .call("vkResetCommandBuffer")?;
+        dev.begin_command_buffer(
+            cmd.raw,
+            &vk::CommandBufferBeginInfo::default()
+                .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
+        )
+        .call("vkBeginCommandBuffer")?;
     }
     f(cmd.raw);
     // SAFETY: recording state.
@@ -630,8 +1079,12 @@ fn submit_and_wait(ctx: &Context, cmd: &CommandBuffer, fence: &Fence) -> Result<
     let submit = vk::SubmitInfo::default().command_buffers(&cmds);
     // SAFETY: executable command buffer, unsignalled fence, valid queue.
     unsafe {
-        ctx.device.queue_submit(ctx.queue, &[submit], fence.raw).call("vkQueueSubmit")?;
-        ctx.device.wait_for_fences(&[fence.raw], true, u64::MAX).call("vkWaitForFences")?;
+        ctx.device
+            .queue_submit(ctx.queue, &[submit], fence.raw)
+            .call("vkQueueSubmit")?;
+        ctx.device
+            .wait_for_fences(&[fence.raw], true, u64::MAX)
+            .call("vkWaitForFences")?;
         ctx.device.reset_fences(&[fence.raw]).call("vkResetFences")
     }
 }
@@ -647,8 +1100,15 @@ unsafe fn global_barrier(dev: &ash::Device, c: vk::CommandBuffer) {
         .dst_access_mask(vk::AccessFlags::MEMORY_READ | vk::AccessFlags::MEMORY_WRITE);
     // SAFETY: per the function's contract.
     unsafe {
-        dev.cmd_pipeline_barrier(c, vk::PipelineStageFlags::ALL_COMMANDS, vk::PipelineStageFlags::ALL_COMMANDS,
-            vk::DependencyFlags::empty(), &[b], &[], &[]);
+        dev.cmd_pipeline_barrier(
+            c,
+            vk::PipelineStageFlags::ALL_COMMANDS,
+            vk::PipelineStageFlags::ALL_COMMANDS,
+            vk::DependencyFlags::empty(),
+            &[b],
+            &[],
+            &[],
+        );
     }
 }
 
@@ -662,8 +1122,15 @@ unsafe fn host_barrier(dev: &ash::Device, c: vk::CommandBuffer) {
         .dst_access_mask(vk::AccessFlags::HOST_READ);
     // SAFETY: per the function's contract.
     unsafe {
-        dev.cmd_pipeline_barrier(c, vk::PipelineStageFlags::TRANSFER, vk::PipelineStageFlags::HOST,
-            vk::DependencyFlags::empty(), &[b], &[], &[]);
+        dev.cmd_pipeline_barrier(
+            c,
+            vk::PipelineStageFlags::TRANSFER,
+            vk::PipelineStageFlags::HOST,
+            vk::DependencyFlags::empty(),
+            &[b],
+            &[],
+            &[],
+        );
     }
 }
 
@@ -693,7 +1160,17 @@ unsafe fn image_barrier(
         .image(image)
         .subresource_range(subresource(vk::ImageAspectFlags::COLOR));
     // SAFETY: per the function's contract.
-    unsafe { dev.cmd_pipeline_barrier(c, src_stage, dst_stage, vk::DependencyFlags::empty(), &[], &[], &[b]) };
+    unsafe {
+        dev.cmd_pipeline_barrier(
+            c,
+            src_stage,
+            dst_stage,
+            vk::DependencyFlags::empty(),
+            &[],
+            &[],
+            &[b],
+        )
+    };
 }
 
 /// The light pass: an R32_UINT colour attachment left in GENERAL for the count shader
@@ -719,20 +1196,31 @@ fn create_render_pass(ctx: &Context) -> Result<RenderPass<'_>, GpuError> {
             .initial_layout(vk::ImageLayout::UNDEFINED)
             .final_layout(vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL),
     ];
-    let color_ref = [vk::AttachmentReference { attachment: 0, layout: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL }];
-    let depth_ref = vk::AttachmentReference { attachment: 1, layout: vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL };
+    let color_ref = [vk::AttachmentReference {
+        attachment: 0,
+        layout: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+    }];
+    let depth_ref = vk::AttachmentReference {
+        attachment: 1,
+        layout: vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL,
+    };
     let subpass = [vk::SubpassDescription::default()
         .pipeline_bind_point(vk::PipelineBindPoint::GRAPHICS)
         .color_attachments(&color_ref)
         .depth_stencil_attachment(&depth_ref)];
-    let fragment_tests = vk::PipelineStageFlags::EARLY_FRAGMENT_TESTS | vk::PipelineStageFlags::LATE_FRAGMENT_TESTS;
+    let fragment_tests =
+        vk::PipelineStageFlags::EARLY_FRAGMENT_TESTS | vk::PipelineStageFlags::LATE_FRAGMENT_TESTS;
     let deps = [
         // Earlier count dispatches and copies read the image before it is cleared
         // again; earlier depth writes finish before the next clear.
         vk::SubpassDependency::default()
             .src_subpass(vk::SUBPASS_EXTERNAL)
             .dst_subpass(0)
-            .src_stage_mask(vk::PipelineStageFlags::COMPUTE_SHADER | vk::PipelineStageFlags::TRANSFER | fragment_tests)
+            .src_stage_mask(
+                vk::PipelineStageFlags::COMPUTE_SHADER
+                    | vk::PipelineStageFlags::TRANSFER
+                    | fragment_tests,
+            )
             .dst_stage_mask(vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT | fragment_tests)
             .src_access_mask(vk::AccessFlags::DEPTH_STENCIL_ATTACHMENT_WRITE)
             .dst_access_mask(
@@ -745,27 +1233,40 @@ fn create_render_pass(ctx: &Context) -> Result<RenderPass<'_>, GpuError> {
             .src_subpass(0)
             .dst_subpass(vk::SUBPASS_EXTERNAL)
             .src_stage_mask(vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT)
-            .dst_stage_mask(vk::PipelineStageFlags::COMPUTE_SHADER | vk::PipelineStageFlags::TRANSFER)
+            .dst_stage_mask(
+                vk::PipelineStageFlags::COMPUTE_SHADER | vk::PipelineStageFlags::TRANSFER,
+            )
             .src_access_mask(vk::AccessFlags::COLOR_ATTACHMENT_WRITE)
             .dst_access_mask(vk::AccessFlags::SHADER_READ | vk::AccessFlags::TRANSFER_READ),
     ];
-    let info = vk::RenderPassCreateInfo::default().attachments(&attachments).subpasses(&subpass).dependencies(&deps);
+    let info = vk::RenderPassCreateInfo::default()
+        .attachments(&attachments)
+        .subpasses(&subpass)
+        .dependencies(&deps);
     // SAFETY: valid device; the info points at locals.
     let raw = unsafe { ctx.device.create_render_pass(&info, None) }.call("vkCreateRenderPass")?;
     Ok(RenderPass::new(ctx, raw))
 }
 
-fn set_layout<'c>(ctx: &'c Context, bindings: &[(vk::DescriptorType, vk::ShaderStageFlags)]) -> Result<DescriptorSetLayout<'c>, GpuError> {
+fn set_layout<'c>(
+    ctx: &'c Context,
+    bindings: &[(vk::DescriptorType, vk::ShaderStageFlags)],
+) -> Result<DescriptorSetLayout<'c>, GpuError> {
     let b: Vec<vk::DescriptorSetLayoutBinding> = bindings
         .iter()
         .enumerate()
         .map(|(i, (ty, stage))| {
-            vk::DescriptorSetLayoutBinding::default().binding(i as u32).descriptor_type(*ty).descriptor_count(1).stage_flags(*stage)
+            vk::DescriptorSetLayoutBinding::default()
+                .binding(i as u32)
+                .descriptor_type(*ty)
+                .descriptor_count(1)
+                .stage_flags(*stage)
         })
         .collect();
     let info = vk::DescriptorSetLayoutCreateInfo::default().bindings(&b);
     // SAFETY: valid device.
-    let raw = unsafe { ctx.device.create_descriptor_set_layout(&info, None) }.call("vkCreateDescriptorSetLayout")?;
+    let raw = unsafe { ctx.device.create_descriptor_set_layout(&info, None) }
+        .call("vkCreateDescriptorSetLayout")?;
     Ok(DescriptorSetLayout::new(ctx, raw))
 }
 
@@ -776,32 +1277,52 @@ fn pipeline_layout<'c>(
     push_bytes: u32,
 ) -> Result<PipelineLayout<'c>, GpuError> {
     let sets = [set.raw];
-    let ranges = [vk::PushConstantRange { stage_flags: stage, offset: 0, size: push_bytes }];
-    let info = vk::PipelineLayoutCreateInfo::default().set_layouts(&sets).push_constant_ranges(&ranges);
+    let ranges = [vk::PushConstantRange {
+        stage_flags: stage,
+        offset: 0,
+        size: push_bytes,
+    }];
+    let info = vk::PipelineLayoutCreateInfo::default()
+        .set_layouts(&sets)
+        .push_constant_ranges(&ranges);
     // SAFETY: valid device.
-    let raw = unsafe { ctx.device.create_pipeline_layout(&info, None) }.call("vkCreatePipelineLayout")?;
+    let raw =
+        unsafe { ctx.device.create_pipeline_layout(&info, None) }.call("vkCreatePipelineLayout")?;
     Ok(PipelineLayout::new(ctx, raw))
 }
 
-fn shader_module<'c>(ctx: &'c Context, src: &shaders::Source) -> Result<ShaderModule<'c>, GpuError> {
+fn shader_module<'c>(
+    ctx: &'c Context,
+    src: &shaders::Source,
+) -> Result<ShaderModule<'c>, GpuError> {
     let words = shaders::compile(src)?;
     let info = vk::ShaderModuleCreateInfo::default().code(&words);
     // SAFETY: `words` is SPIR-V from shaderc.
-    let raw = unsafe { ctx.device.create_shader_module(&info, None) }.call("vkCreateShaderModule")?;
+    let raw =
+        unsafe { ctx.device.create_shader_module(&info, None) }.call("vkCreateShaderModule")?;
     Ok(ShaderModule::new(ctx, raw))
 }
 
-fn create_compute_pipeline<'c>(ctx: &'c Context, src: &shaders::Source, layout: &PipelineLayout) -> Result<Pipeline<'c>, GpuError> {
+fn create_compute_pipeline<'c>(
+    ctx: &'c Context,
+    src: &shaders::Source,
+    layout: &PipelineLayout,
+) -> Result<Pipeline<'c>, GpuError> {
     let module = shader_module(ctx, src)?;
     let stage = vk::PipelineShaderStageCreateInfo::default()
         .stage(vk::ShaderStageFlags::COMPUTE)
         .module(module.raw)
         .name(c"main");
-    let info = vk::ComputePipelineCreateInfo::default().stage(stage).layout(layout.raw);
+    let info = vk::ComputePipelineCreateInfo::default()
+        .stage(stage)
+        .layout(layout.raw);
     // SAFETY: valid module and layout.
-    let raw = unsafe { ctx.device.create_compute_pipelines(vk::PipelineCache::null(), &[info], None) }
-        .map_err(|(_, r)| r)
-        .call("vkCreateComputePipelines")?[0];
+    let raw = unsafe {
+        ctx.device
+            .create_compute_pipelines(vk::PipelineCache::null(), &[info], None)
+    }
+    .map_err(|(_, r)| r)
+    .call("vkCreateComputePipelines")?[0];
     Ok(Pipeline::new(ctx, raw))
 }
 
@@ -814,28 +1335,48 @@ fn create_light_pipeline<'c>(
     let vert = shader_module(ctx, sources[0])?;
     let frag = shader_module(ctx, sources[1])?;
     let stages = [
-        vk::PipelineShaderStageCreateInfo::default().stage(vk::ShaderStageFlags::VERTEX).module(vert.raw).name(c"main"),
-        vk::PipelineShaderStageCreateInfo::default().stage(vk::ShaderStageFlags::FRAGMENT).module(frag.raw).name(c"main"),
+        vk::PipelineShaderStageCreateInfo::default()
+            .stage(vk::ShaderStageFlags::VERTEX)
+            .module(vert.raw)
+            .name(c"main"),
+        vk::PipelineShaderStageCreateInfo::default()
+            .stage(vk::ShaderStageFlags::FRAGMENT)
+            .module(frag.raw)
+            .name(c"main"),
     ];
-    let bindings = [vk::VertexInputBindingDescription { binding: 0, stride: 12, input_rate: vk::VertexInputRate::VERTEX }];
-    let attrs = [vk::VertexInputAttributeDescription { location: 0, binding: 0, format: vk::Format::R32G32B32_SFLOAT, offset: 0 }];
+    let bindings = [vk::VertexInputBindingDescription {
+        binding: 0,
+        stride: 12,
+        input_rate: vk::VertexInputRate::VERTEX,
+    }];
+    let attrs = [vk::VertexInputAttributeDescription {
+        location: 0,
+        binding: 0,
+        format: vk::Format::R32G32B32_SFLOAT,
+        offset: 0,
+    }];
     let vertex_input = vk::PipelineVertexInputStateCreateInfo::default()
         .vertex_binding_descriptions(&bindings)
         .vertex_attribute_descriptions(&attrs);
-    let assembly = vk::PipelineInputAssemblyStateCreateInfo::default().topology(vk::PrimitiveTopology::TRIANGLE_LIST);
-    let viewport = vk::PipelineViewportStateCreateInfo::default().viewport_count(1).scissor_count(1);
+    let assembly = vk::PipelineInputAssemblyStateCreateInfo::default()
+        .topology(vk::PrimitiveTopology::TRIANGLE_LIST);
+    let viewport = vk::PipelineViewportStateCreateInfo::default()
+        .viewport_count(1)
+        .scissor_count(1);
     // Back faces (facing away from the light) are culled: that is the max(0, N·s).
     let raster = vk::PipelineRasterizationStateCreateInfo::default()
         .polygon_mode(vk::PolygonMode::FILL)
         .cull_mode(vk::CullModeFlags::BACK)
         .front_face(vk::FrontFace::CLOCKWISE)
         .line_width(1.0);
-    let multisample = vk::PipelineMultisampleStateCreateInfo::default().rasterization_samples(vk::SampleCountFlags::TYPE_1);
+    let multisample = vk::PipelineMultisampleStateCreateInfo::default()
+        .rasterization_samples(vk::SampleCountFlags::TYPE_1);
     let depth = vk::PipelineDepthStencilStateCreateInfo::default()
         .depth_test_enable(true)
         .depth_write_enable(true)
         .depth_compare_op(vk::CompareOp::LESS);
-    let blend_attachments = [vk::PipelineColorBlendAttachmentState::default().color_write_mask(vk::ColorComponentFlags::R)];
+    let blend_attachments = [vk::PipelineColorBlendAttachmentState::default()
+        .color_write_mask(vk::ColorComponentFlags::R)];
     let blend = vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments);
     let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
     let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
@@ -853,8 +1394,11 @@ fn create_light_pipeline<'c>(
         .render_pass(render_pass.raw)
         .subpass(0);
     // SAFETY: all referenced state lives until the call returns.
-    let raw = unsafe { ctx.device.create_graphics_pipelines(vk::PipelineCache::null(), &[info], None) }
-        .map_err(|(_, r)| r)
-        .call("vkCreateGraphicsPipelines")?[0];
+    let raw = unsafe {
+        ctx.device
+            .create_graphics_pipelines(vk::PipelineCache::null(), &[info], None)
+    }
+    .map_err(|(_, r)| r)
+    .call("vkCreateGraphicsPipelines")?[0];
     Ok(Pipeline::new(ctx, raw))
 }

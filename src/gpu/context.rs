@@ -114,7 +114,8 @@ unsafe extern "system" fn on_message(
             .unwrap_or_default()
     };
     let serious = severity.intersects(
-        vk::DebugUtilsMessageSeverityFlagsEXT::WARNING | vk::DebugUtilsMessageSeverityFlagsEXT::ERROR,
+        vk::DebugUtilsMessageSeverityFlagsEXT::WARNING
+            | vk::DebugUtilsMessageSeverityFlagsEXT::ERROR,
     );
     if serious {
         counter.warnings_and_errors.fetch_add(1, Ordering::Relaxed);
@@ -128,7 +129,11 @@ fn load_entry() -> Result<ash::Entry, GpuError> {
     unsafe { ash::Entry::load() }.map_err(|e| GpuError::NoLoader(e.to_string()))
 }
 
-fn create_instance(entry: &ash::Entry, layers: &[*const i8], debug: bool) -> Result<ash::Instance, GpuError> {
+fn create_instance(
+    entry: &ash::Entry,
+    layers: &[*const i8],
+    debug: bool,
+) -> Result<ash::Instance, GpuError> {
     let app = vk::ApplicationInfo::default()
         .application_name(c"lumel")
         .engine_name(c"lumel")
@@ -158,10 +163,16 @@ fn describe(instance: &ash::Instance, index: usize, pd: vk::PhysicalDevice) -> D
     let families = unsafe { instance.get_physical_device_queue_family_properties(pd) };
     let want = vk::QueueFlags::GRAPHICS | vk::QueueFlags::COMPUTE;
     let family = families.iter().position(|f| f.queue_flags.contains(want));
-    let valid_bits = family.map(|f| families[f].timestamp_valid_bits).unwrap_or(0);
+    let valid_bits = family
+        .map(|f| families[f].timestamp_valid_bits)
+        .unwrap_or(0);
     let v = props.api_version;
     let cstr = |s: &[i8]| -> String {
-        let bytes: Vec<u8> = s.iter().take_while(|&&c| c != 0).map(|&c| c as u8).collect();
+        let bytes: Vec<u8> = s
+            .iter()
+            .take_while(|&&c| c != 0)
+            .map(|&c| c as u8)
+            .collect();
         String::from_utf8_lossy(&bytes).into_owned()
     };
     let driver_name = cstr(&driver.driver_name);
@@ -176,7 +187,11 @@ fn describe(instance: &ash::Instance, index: usize, pd: vk::PhysicalDevice) -> D
             vk::PhysicalDeviceType::CPU => "cpu",
             _ => "other",
         },
-        driver: if driver_info.is_empty() { driver_name } else { format!("{driver_name} {driver_info}") },
+        driver: if driver_info.is_empty() {
+            driver_name
+        } else {
+            format!("{driver_name} {driver_info}")
+        },
         api_version: format!(
             "{}.{}.{}",
             vk::api_version_major(v),
@@ -198,7 +213,12 @@ pub fn list_devices() -> Result<Vec<DeviceInfo>, GpuError> {
     // SAFETY: the instance is valid and destroyed right after use.
     let result = unsafe { instance.enumerate_physical_devices() }
         .call("vkEnumeratePhysicalDevices")
-        .map(|pds| pds.iter().enumerate().map(|(i, &pd)| describe(&instance, i, pd)).collect());
+        .map(|pds| {
+            pds.iter()
+                .enumerate()
+                .map(|(i, &pd)| describe(&instance, i, pd))
+                .collect()
+        });
     // SAFETY: no objects created from the instance remain.
     unsafe { instance.destroy_instance(None) };
     result
@@ -218,12 +238,22 @@ fn choose(infos: &[DeviceInfo], wanted: Option<&str>) -> Result<usize, GpuError>
                     usable.iter().find(|d| d.name.to_lowercase().contains(&lw))
                 }
             };
-            found.map(|d| d.index).ok_or_else(|| GpuError::NoSuchDevice {
-                wanted: w.to_string(),
-                list: infos.iter().map(|d| format!("  {}", d.line())).collect::<Vec<_>>().join("\n"),
-            })
+            found
+                .map(|d| d.index)
+                .ok_or_else(|| GpuError::NoSuchDevice {
+                    wanted: w.to_string(),
+                    list: infos
+                        .iter()
+                        .map(|d| format!("  {}", d.line()))
+                        .collect::<Vec<_>>()
+                        .join("\n"),
+                })
         }
-        None => Ok(usable.iter().min_by_key(|d| (d.rank(), d.index)).map(|d| d.index).expect("non-empty")),
+        None => Ok(usable
+            .iter()
+            .min_by_key(|d| (d.rank(), d.index))
+            .map(|d| d.index)
+            .expect("non-empty")),
     }
 }
 
@@ -256,7 +286,8 @@ impl Context {
             let du = ash::ext::debug_utils::Instance::new(&entry, &instance);
             let info = vk::DebugUtilsMessengerCreateInfoEXT::default()
                 .message_severity(
-                    vk::DebugUtilsMessageSeverityFlagsEXT::WARNING | vk::DebugUtilsMessageSeverityFlagsEXT::ERROR,
+                    vk::DebugUtilsMessageSeverityFlagsEXT::WARNING
+                        | vk::DebugUtilsMessageSeverityFlagsEXT::ERROR,
                 )
                 .message_type(
                     vk::DebugUtilsMessageTypeFlagsEXT::GENERAL
@@ -272,30 +303,41 @@ impl Context {
                 Err(result) => {
                     // SAFETY: nothing else was created from the instance.
                     unsafe { instance.destroy_instance(None) };
-                    return Err(GpuError::Vk { call: "vkCreateDebugUtilsMessengerEXT", result });
+                    return Err(GpuError::Vk {
+                        call: "vkCreateDebugUtilsMessengerEXT",
+                        result,
+                    });
                 }
             }
         } else {
             None
         };
-        let destroy_early = |debug: &Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>| {
-            // SAFETY: only the messenger and the instance exist at this point.
-            unsafe {
-                if let Some((du, m)) = debug {
-                    du.destroy_debug_utils_messenger(*m, None);
+        let destroy_early =
+            |debug: &Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>| {
+                // SAFETY: only the messenger and the instance exist at this point.
+                unsafe {
+                    if let Some((du, m)) = debug {
+                        du.destroy_debug_utils_messenger(*m, None);
+                    }
+                    instance.destroy_instance(None);
                 }
-                instance.destroy_instance(None);
-            }
-        };
+            };
         // SAFETY: valid instance.
         let pds = match unsafe { instance.enumerate_physical_devices() } {
             Ok(p) => p,
             Err(result) => {
                 destroy_early(&debug);
-                return Err(GpuError::Vk { call: "vkEnumeratePhysicalDevices", result });
+                return Err(GpuError::Vk {
+                    call: "vkEnumeratePhysicalDevices",
+                    result,
+                });
             }
         };
-        let infos: Vec<DeviceInfo> = pds.iter().enumerate().map(|(i, &pd)| describe(&instance, i, pd)).collect();
+        let infos: Vec<DeviceInfo> = pds
+            .iter()
+            .enumerate()
+            .map(|(i, &pd)| describe(&instance, i, pd))
+            .collect();
         let chosen = match choose(&infos, wanted) {
             Ok(c) => c,
             Err(e) => {
@@ -305,7 +347,9 @@ impl Context {
         };
         let physical = pds[chosen];
         let info = infos[chosen].clone();
-        let family = info.queue_family.expect("chosen devices have a queue family");
+        let family = info
+            .queue_family
+            .expect("chosen devices have a queue family");
         let priorities = [1.0f32];
         let queues = [vk::DeviceQueueCreateInfo::default()
             .queue_family_index(family)
@@ -316,7 +360,10 @@ impl Context {
             Ok(d) => d,
             Err(result) => {
                 destroy_early(&debug);
-                return Err(GpuError::Vk { call: "vkCreateDevice", result });
+                return Err(GpuError::Vk {
+                    call: "vkCreateDevice",
+                    result,
+                });
             }
         };
         // SAFETY: family index was used to create the device with one queue.
@@ -336,7 +383,10 @@ impl Context {
                 // SAFETY: the device has no child objects yet.
                 unsafe { device.destroy_device(None) };
                 destroy_early(&debug);
-                return Err(GpuError::Alloc { what: "the allocator".into(), source });
+                return Err(GpuError::Alloc {
+                    what: "the allocator".into(),
+                    source,
+                });
             }
         };
         let pool_info = vk::CommandPoolCreateInfo::default()
@@ -357,7 +407,8 @@ impl Context {
             command_pool: vk::CommandPool::null(),
         };
         // SAFETY: valid device; on failure Drop tears down what exists.
-        ctx.command_pool = unsafe { ctx.device.create_command_pool(&pool_info, None) }.call("vkCreateCommandPool")?;
+        ctx.command_pool = unsafe { ctx.device.create_command_pool(&pool_info, None) }
+            .call("vkCreateCommandPool")?;
         Ok(ctx)
     }
 

@@ -30,7 +30,12 @@ impl<'c> Buffer<'c> {
             .sharing_mode(vk::SharingMode::EXCLUSIVE);
         // SAFETY: valid device and create info.
         let buffer = unsafe { ctx.device.create_buffer(&info, None) }.call("vkCreateBuffer")?;
-        let mut this = Buffer { ctx, buffer, allocation: None, size };
+        let mut this = Buffer {
+            ctx,
+            buffer,
+            allocation: None,
+            size,
+        };
         // SAFETY: the buffer was created on this device.
         let requirements = unsafe { ctx.device.get_buffer_memory_requirements(buffer) };
         let allocation = ctx
@@ -42,23 +47,35 @@ impl<'c> Buffer<'c> {
                 linear: true,
                 allocation_scheme: AllocationScheme::GpuAllocatorManaged,
             })
-            .map_err(|source| GpuError::Alloc { what: format!("buffer `{name}` ({size} bytes)"), source })?;
+            .map_err(|source| GpuError::Alloc {
+                what: format!("buffer `{name}` ({size} bytes)"),
+                source,
+            })?;
         // SAFETY: the allocation satisfies the buffer's requirements and is unbound.
-        unsafe { ctx.device.bind_buffer_memory(buffer, allocation.memory(), allocation.offset()) }
-            .call("vkBindBufferMemory")?;
+        unsafe {
+            ctx.device
+                .bind_buffer_memory(buffer, allocation.memory(), allocation.offset())
+        }
+        .call("vkBindBufferMemory")?;
         this.allocation = Some(allocation);
         Ok(this)
     }
 
     /// The host-visible bytes, if the memory is mapped.
     pub fn mapped(&self) -> Option<&[u8]> {
-        self.allocation.as_ref().and_then(|a| a.mapped_slice()).map(|s| &s[..self.size as usize])
+        self.allocation
+            .as_ref()
+            .and_then(|a| a.mapped_slice())
+            .map(|s| &s[..self.size as usize])
     }
 
     /// The host-visible bytes for writing, if mapped.
     pub fn mapped_mut(&mut self) -> Option<&mut [u8]> {
         let size = self.size as usize;
-        self.allocation.as_mut().and_then(|a| a.mapped_slice_mut()).map(|s| &mut s[..size])
+        self.allocation
+            .as_mut()
+            .and_then(|a| a.mapped_slice_mut())
+            .map(|s| &mut s[..size])
     }
 }
 
@@ -97,7 +114,11 @@ impl<'c> Image<'c> {
         let info = vk::ImageCreateInfo::default()
             .image_type(vk::ImageType::TYPE_2D)
             .format(format)
-            .extent(vk::Extent3D { width: extent[0], height: extent[1], depth: 1 })
+            .extent(vk::Extent3D {
+                width: extent[0],
+                height: extent[1],
+                depth: 1,
+            })
             .mip_levels(1)
             .array_layers(1)
             .samples(vk::SampleCountFlags::TYPE_1)
@@ -107,7 +128,13 @@ impl<'c> Image<'c> {
             .initial_layout(vk::ImageLayout::UNDEFINED);
         // SAFETY: valid device and create info.
         let image = unsafe { ctx.device.create_image(&info, None) }.call("vkCreateImage")?;
-        let mut this = Image { ctx, image, view: vk::ImageView::null(), allocation: None, extent };
+        let mut this = Image {
+            ctx,
+            image,
+            view: vk::ImageView::null(),
+            allocation: None,
+            extent,
+        };
         // SAFETY: image created on this device.
         let requirements = unsafe { ctx.device.get_image_memory_requirements(image) };
         let allocation = ctx
@@ -124,8 +151,11 @@ impl<'c> Image<'c> {
                 source,
             })?;
         // SAFETY: unbound image, suitable allocation.
-        unsafe { ctx.device.bind_image_memory(image, allocation.memory(), allocation.offset()) }
-            .call("vkBindImageMemory")?;
+        unsafe {
+            ctx.device
+                .bind_image_memory(image, allocation.memory(), allocation.offset())
+        }
+        .call("vkBindImageMemory")?;
         this.allocation = Some(allocation);
         let view_info = vk::ImageViewCreateInfo::default()
             .image(image)
@@ -133,7 +163,8 @@ impl<'c> Image<'c> {
             .format(format)
             .subresource_range(subresource(aspect));
         // SAFETY: the image is bound to memory.
-        this.view = unsafe { ctx.device.create_image_view(&view_info, None) }.call("vkCreateImageView")?;
+        this.view =
+            unsafe { ctx.device.create_image_view(&view_info, None) }.call("vkCreateImageView")?;
         Ok(this)
     }
 }
@@ -246,7 +277,8 @@ impl<'c> CommandBuffer<'c> {
             .level(vk::CommandBufferLevel::PRIMARY)
             .command_buffer_count(1);
         // SAFETY: valid pool on this device.
-        let raw = unsafe { ctx.device.allocate_command_buffers(&info) }.call("vkAllocateCommandBuffers")?[0];
+        let raw = unsafe { ctx.device.allocate_command_buffers(&info) }
+            .call("vkAllocateCommandBuffers")?[0];
         Ok(CommandBuffer { ctx, raw })
     }
 }
@@ -254,6 +286,10 @@ impl<'c> CommandBuffer<'c> {
 impl Drop for CommandBuffer<'_> {
     fn drop(&mut self) {
         // SAFETY: not pending (callers wait on fences before dropping).
-        unsafe { self.ctx.device.free_command_buffers(self.ctx.command_pool, &[self.raw]) };
+        unsafe {
+            self.ctx
+                .device
+                .free_command_buffers(self.ctx.command_pool, &[self.raw])
+        };
     }
 }

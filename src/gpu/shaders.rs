@@ -51,7 +51,14 @@ pub const ACCUMULATE: Source = Source {
 };
 
 /// Every shader the baker uses.
-pub const ALL: [Source; 6] = [LIGHT_VERT, LIGHT_FRAG, OCCLUDER_VERT, OCCLUDER_FRAG, COUNT, ACCUMULATE];
+pub const ALL: [Source; 6] = [
+    LIGHT_VERT,
+    LIGHT_FRAG,
+    OCCLUDER_VERT,
+    OCCLUDER_FRAG,
+    COUNT,
+    ACCUMULATE,
+];
 
 /// Compiles `src` for Vulkan 1.1; errors carry the compiler's message.
 pub fn compile(src: &Source) -> Result<Vec<u32>, GpuError> {
@@ -61,7 +68,10 @@ pub fn compile(src: &Source) -> Result<Vec<u32>, GpuError> {
     };
     let compiler = shaderc::Compiler::new().map_err(|e| err(e.to_string()))?;
     let mut options = shaderc::CompileOptions::new().map_err(|e| err(e.to_string()))?;
-    options.set_target_env(shaderc::TargetEnv::Vulkan, shaderc::EnvVersion::Vulkan1_1 as u32);
+    options.set_target_env(
+        shaderc::TargetEnv::Vulkan,
+        shaderc::EnvVersion::Vulkan1_1 as u32,
+    );
     options.set_optimization_level(shaderc::OptimizationLevel::Performance);
     let artifact = compiler
         .compile_into_spirv(src.text, src.kind, src.name, "main", Some(&options))
@@ -89,6 +99,9 @@ mod tests {
             kind: shaderc::ShaderKind::Compute,
         };
         let e = compile(&bad).unwrap_err().to_string();
-        assert!(e.contains("bad.comp") && e.contains("undefined_thing"), "{e}");
+        assert!(
+            e.contains("bad.comp") && e.contains("undefined_thing"),
+            "{e}"
+        );
     }
 }

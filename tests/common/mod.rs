@@ -62,8 +62,17 @@ pub fn write_scene(dir: &Path, name: &str, terrain: &str, rest: &str) -> PathBuf
 
 /// Bakes `scene` to an EXR with extra flags and reads it back.
 pub fn bake_exr(scene: &Path, extra: &[&str]) -> lumel::lightmap::Lightmap {
-    let out = scene.with_extension(format!("{}.exr", extra.join("_").replace(['-', ' ', '/', '.'], "")));
-    let mut args = vec!["bake", scene.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"];
+    let out = scene.with_extension(format!(
+        "{}.exr",
+        extra.join("_").replace(['-', ' ', '/', '.'], "")
+    ));
+    let mut args = vec![
+        "bake",
+        scene.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--quiet",
+    ];
     args.extend_from_slice(extra);
     run_ok(&args);
     lumel::output::read(&out).unwrap()

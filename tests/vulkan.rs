@@ -1,0 +1,363 @@
+//! The Vulkan texel-mapping baker on whatever device is there (lavapipe in CI), with
+//! the validation layer on: against the cpu baker (SPEC §7), against analytic answers,
+//! gpu reduction against readback, and its failure modes.
+//!
+//! Outside CI, with no Vulkan device, each test prints why and returns; with `CI=true`
+//! a missing device is a failure.
+
+mod common;
+use common::*;
+use lumel::compare::{compare, AGREEMENT_MAE, AGREEMENT_P99};
+use std::path::{Path, PathBuf};
+
+/// True when a Vulkan device is usable; panics in CI when none is.
+fn have_device() -> bool {
+    let ok = lumel::gpu::list_devices().is_ok_and(|d| d.iter().any(|d| d.queue_family.is_some()));
+    if !ok {
+        if std::env::var("CI").is_ok_and(|v| v == "true") {
+            panic!("CI=true but no Vulkan device: install mesa-vulkan-drivers (lavapipe)");
+        }
+        eprintln!("skipping: no Vulkan device (install mesa-vulkan-drivers for lavapipe)");
+    }
+    ok
+}
+
+fn scenes() -> Vec<PathBuf> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "ini"))
+        .collect();
+    v.sort();
+    assert!(v.len() >= 3);
+    v
+}
+
+/// Bakes with vulkan and the validation layer; checks the stats and that the layer
+/// reported nothing. Returns the lightmap and the stats.
+fn bake_vulkan(
+    scene: &Path,
+    out: &Path,
+    extra: &[&str],
+) -> (lumel::lightmap::Lightmap, serde_json::Value) {
+    let stats = out.with_extension("json");
+    let mut args = vec![
+        "bake",
+        scene.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--backend",
+        "vulkan",
+        "--validate",
+        "--stats",
+        stats.to_str().unwrap(),
+        "--quiet",
+    ];
+    args.extend_from_slice(extra);
+    let o = run_ok(&args);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !err.contains("vulkan validation"),
+        "validation messages: {err}"
+    );
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+    assert_eq!(s["backend"], "vulkan");
+    assert_eq!(
+        s["validation_messages"], 0,
+        "validation layer inactive or reported: {s}"
+    );
+    (lumel::output::read(out).unwrap(), s)
+}
+
+#[test]
+fn gpu_and_readback_reductions_give_identical_lightmaps() {
+    if !have_device() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    for scene in scenes() {
+        let name = scene.file_stem().unwrap().to_string_lossy().to_string();
+        let a = dir.path().join(format!("{name}-gpu.exr"));
+        let b = dir.path().join(format!("{name}-readback.exr"));
+        let (_, sa) = bake_vulkan(&scene, &a, &["--reduce", "gpu", "--size", "128"]);
+        let (_, sb) = bake_vulkan(&scene, &b, &["--reduce", "readback", "--size", "128"]);
+        assert_eq!(
+            std::fs::read(&a).unwrap(),
+            std::fs::read(&b).unwrap(),
+            "{name}: lightmaps differ"
+        );
+        assert_eq!(sa["pixels"], sb["pixels"], "{name}");
+        assert_eq!(sa["reduce"], "gpu");
+        assert_eq!(sb["reduce"], "readback");
+        // Only the lightmap comes back with --reduce gpu; every frame with readback.
+        let lm_bytes = 128 * 128 * 12;
+        assert_eq!(sa["bytes_read_back"], lm_bytes);
+        let rb = sb["bytes_read_back"].as_u64().unwrap();
+        assert!(
+            rb >= 100 * lm_bytes,
+            "{name}: readback moved only {rb} bytes"
+        );
+        assert_eq!(rb, sb["pixels"].as_u64().unwrap() * 4 + lm_bytes);
+        for ph in ["prepare", "render", "transfer", "evaluate"] {
+            assert!(sa["phases_ms"][ph].as_f64().unwrap() >= 0.0, "{name}: {ph}");
+        }
+    }
+}
+
+#[test]
+fn vulkan_agrees_with_cpu_on_every_shipped_scene_and_the_check_can_fail() {
+    if !have_device() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    for scene in scenes() {
+        let name = scene.file_stem().unwrap().to_string_lossy().to_string();
+        // SPEC §7: 256×256, default sky samples, no blur, cpu at supersample ≥ 4.
+        let c = dir.path().join(format!("{name}-cpu.exr"));
+        run_ok(&[
+            "bake",
+            scene.to_str().unwrap(),
+            "-o",
+            c.to_str().unwrap(),
+            "--backend",
+            "cpu",
+            "--supersample",
+            "8",
+            "--size",
+            "256",
+            "--blur",
+            "0",
+            "--quiet",
+        ]);
+        let cpu = lumel::output::read(&c).unwrap();
+        let v = dir.path().join(format!("{name}-vk.exr"));
+        let (vk, _) = bake_vulkan(&scene, &v, &["--size", "256", "--blur", "0"]);
+        let m = compare(&cpu, &vk, "cpu", "vulkan").unwrap();
+        eprintln!("{name}: mae {:.5} p99 {:.5}", m.all.mae, m.all.p99);
+        assert!(
+            m.all.mae <= AGREEMENT_MAE && m.all.p99 <= AGREEMENT_P99,
+            "{name}: {m:?}"
+        );
+
+        // Negative control: the sun's pitch moved by 3° must break the bound.
+        let text = std::fs::read_to_string(&scene).unwrap();
+        let moved: String = text
+            .lines()
+            .map(|l| match l.split_once('=') {
+                Some((k, v)) if k.trim() == "pitch" => {
+                    format!("pitch = {}", v.trim().parse::<f64>().unwrap() + 3.0)
+                }
+                _ => l.to_string(),
+            })
+            .collect::<Vec<_>>()
+            .join("\n");
+        assert_ne!(moved, text, "{name}: no pitch to move");
+        let moved_scene = scene
+            .parent()
+            .unwrap()
+            .join(format!(".{name}-moved-{}.ini", std::process::id()));
+        std::fs::write(&moved_scene, moved).unwrap();
+        let mv = dir.path().join(format!("{name}-moved.exr"));
+        let result =
+            std::panic::catch_unwind(|| bake_vulkan(&moved_scene, &mv, &["--size", "256"]));
+        std::fs::remove_file(&moved_scene).unwrap();
+        let (moved_lm, _) = result.unwrap();
+        let m = compare(&cpu, &moved_lm, "cpu", "moved").unwrap();
+        eprintln!("{name} moved 3°: mae {:.5} p99 {:.5}", m.all.mae, m.all.p99);
+        assert!(
+            !m.within_agreement(),
+            "{name}: a 3° error passes the bound: {m:?}"
+        );
+    }
+}
+
+#[test]
+fn flat_terrain_is_within_001_of_the_analytic_value() {
+    if !have_device() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    write_heightmap(&dir.path().join("flat.png"), 33, 33, |_, _| 0.25);
+    let (ca, cs) = ([60u8, 90, 120], [250u8, 200, 150]);
+    for (pitch, yaw, k) in [(30.0, 10.0, "32"), (70.0, 200.0, "0"), (12.0, -75.0, "8")] {
+        let scene = write_scene(
+            dir.path(),
+            &format!("flat{k}"),
+            "size = 64\nheightmap = flat.png\nheight = 20\nlightmapsize = 48x40",
+            &(sky(ca) + &sun(pitch, yaw, cs)),
+        );
+        let out = dir.path().join(format!("flat{k}.exr"));
+        let (lm, s) = bake_vulkan(&scene, &out, &["--sky-samples", k]);
+        assert_eq!(s["lightmap"], serde_json::json!([48, 40]));
+        let e = pitch.to_radians().sin();
+        let mut worst = 0.0f64;
+        for c in 0..3 {
+            let want = (ca[c] as f64 + cs[c] as f64 * e) / 255.0;
+            for p in &lm.data {
+                worst = worst.max((p[c] as f64 - want).abs());
+            }
+        }
+        assert!(worst <= 0.01, "pitch {pitch} K {k}: worst |Δ| {worst}");
+    }
+}
+
+#[test]
+fn tiled_light_views_match_a_single_tile() {
+    if !have_device() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/terraces.ini");
+    let (one, s1) = bake_vulkan(
+        &scene,
+        &dir.path().join("one.exr"),
+        &["--size", "64", "--sky-samples", "8"],
+    );
+    let (tiled, s2) = bake_vulkan(
+        &scene,
+        &dir.path().join("tiled.exr"),
+        &["--size", "64", "--sky-samples", "8", "--tile-max", "100"],
+    );
+    assert_eq!(s1["tiles"], 1);
+    assert!(s2["tiles"].as_u64().unwrap() >= 9, "{s2}");
+    let m = compare(&one, &tiled, "one", "tiled").unwrap();
+    assert!(m.all.mae < 1e-4 && m.all.max < 0.02, "{m:?}");
+}
+
+#[test]
+fn device_selection_and_failures_exit_with_the_spec_status() {
+    if !have_device() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/hills.ini");
+    let s = scene.to_str().unwrap();
+    let out = dir.path().join("x.png");
+    let o = out.to_str().unwrap();
+    // A device that does not exist: exit 2, the list of devices, no output.
+    let r = run(&[
+        "bake",
+        s,
+        "-o",
+        o,
+        "--backend",
+        "vulkan",
+        "--device",
+        "no-such-gpu",
+        "--size",
+        "16",
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("no Vulkan device matches `no-such-gpu`") && err.contains("0: "),
+        "{err}"
+    );
+    assert!(!out.exists());
+    let r = run(&[
+        "bake",
+        s,
+        "-o",
+        o,
+        "--backend",
+        "vulkan",
+        "--device",
+        "99",
+        "--size",
+        "16",
+    ]);
+    assert_eq!(r.status.code(), Some(2));
+    // By index and by name.
+    run_ok(&[
+        "bake",
+        s,
+        "-o",
+        o,
+        "--backend",
+        "vulkan",
+        "--device",
+        "0",
+        "--size",
+        "16",
+        "-q",
+    ]);
+    let devs = lumel::gpu::list_devices().unwrap();
+    let name = devs[0].name.split_whitespace().next().unwrap();
+    run_ok(&[
+        "bake",
+        s,
+        "-o",
+        o,
+        "--backend",
+        "vulkan",
+        "--device",
+        name,
+        "--size",
+        "16",
+        "-q",
+    ]);
+    // No driver (the loader finds no ICD): vulkan exits 1 naming the package, auto
+    // falls back to cpu with one line saying why.
+    std::fs::remove_file(&out).unwrap();
+    let nodev = |args: &[&str]| {
+        lumel()
+            .args(args)
+            .env("VK_ICD_FILENAMES", "/nonexistent.json")
+            .env("VK_DRIVER_FILES", "/nonexistent.json")
+            .output()
+            .unwrap()
+    };
+    let r = nodev(&["bake", s, "-o", o, "--backend", "vulkan", "--size", "16"]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(1), "{err}");
+    assert!(err.contains("mesa-vulkan-drivers"), "{err}");
+    assert!(!out.exists());
+    let r = nodev(&["bake", s, "-o", o, "--size", "16"]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(r.status.success(), "{err}");
+    assert!(err.contains("using the cpu baker"), "{err}");
+    // With a device, auto picks vulkan and says so.
+    let r = run_ok(&["bake", s, "-o", o, "--size", "16"]);
+    assert!(String::from_utf8_lossy(&r.stderr).contains("vulkan"));
+    // `lumel devices` lists what the library sees.
+    let r = run_ok(&["devices"]);
+    let text = String::from_utf8_lossy(&r.stdout);
+    assert!(
+        text.contains(&devs[0].name) && text.contains("maxImageDimension2D"),
+        "{text}"
+    );
+}
+
+#[test]
+fn vulkan_output_is_deterministic() {
+    if !have_device() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/canyon.ini");
+    let a = dir.path().join("a.exr");
+    let b = dir.path().join("b.exr");
+    bake_vulkan(&scene, &a, &["--size", "96"]);
+    // A different host thread count and lavapipe thread count: same bytes.
+    let o = lumel()
+        .args([
+            "bake",
+            scene.to_str().unwrap(),
+            "-o",
+            b.to_str().unwrap(),
+            "--backend",
+            "vulkan",
+            "--size",
+            "96",
+            "--quiet",
+            "--threads",
+            "1",
+        ])
+        .env("LP_NUM_THREADS", "1")
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+}
