@@ -1,8 +1,15 @@
 #version 450
 // Counts the pixels of one light pass per lumel: counts[index − 1] += 1.
-// 0 is background; indices above `lumels` (the mesh occluder value) are not lumels.
+// 0 is background; indices above `lumels` (the occluder value) are not lumels.
+//
+// Each invocation walks a run of SEGMENT pixels along a row and adds each stretch of
+// equal indices with one atomic: a lumel covers several neighbouring pixels, so this
+// issues a fraction of the atomics of one-per-pixel counting (which lavapipe, and
+// contended atomics on any device, make slow).
 
-layout(local_size_x = 16, local_size_y = 16) in;
+#define SEGMENT 16u
+
+layout(local_size_x = 64) in;
 
 layout(set = 0, binding = 0, r32ui) uniform readonly uimage2D index_image;
 layout(set = 0, binding = 1) buffer Counts { uint counts[]; };
@@ -12,13 +19,29 @@ layout(push_constant) uniform Push {
     uint lumels;
 } pc;
 
+void flush(uint index, uint n) {
+    if (n != 0u && index != 0u && index <= pc.lumels) {
+        atomicAdd(counts[index - 1u], n);
+    }
+}
+
 void main() {
-    uvec2 p = gl_GlobalInvocationID.xy;
-    if (p.x >= pc.extent.x || p.y >= pc.extent.y) {
+    uint x0 = gl_GlobalInvocationID.x * SEGMENT;
+    uint y = gl_GlobalInvocationID.y;
+    if (x0 >= pc.extent.x || y >= pc.extent.y) {
         return;
     }
-    uint index = imageLoad(index_image, ivec2(p)).r;
-    if (index != 0u && index <= pc.lumels) {
-        atomicAdd(counts[index - 1u], 1u);
+    uint x1 = min(x0 + SEGMENT, pc.extent.x);
+    uint current = 0u;
+    uint run = 0u;
+    for (uint x = x0; x < x1; x++) {
+        uint index = imageLoad(index_image, ivec2(x, y)).r;
+        if (index != current) {
+            flush(current, run);
+            current = index;
+            run = 0u;
+        }
+        run++;
     }
+    flush(current, run);
 }

@@ -8,6 +8,7 @@ use lumel::compare;
 use lumel::generate::{self, Style};
 use lumel::heatmap;
 use lumel::output::{self, Format};
+use lumel::profile::{self, Variant, VariantProfile};
 use lumel::scene::{parse_size, Scene};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -32,6 +33,38 @@ enum Command {
     Devices(DevicesArgs),
     /// Compare two lightmaps (PNG 8/16-bit or EXR).
     Compare(CompareArgs),
+    /// Bake repeatedly with each backend and print the 2007 phase table.
+    Profile(ProfileArgs),
+}
+
+#[derive(Args, Debug)]
+struct ProfileArgs {
+    /// The scene file.
+    scene: PathBuf,
+    /// Timed runs per backend (after one warm-up run).
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    runs: u32,
+    /// Lightmap size, N or WxH [default: the scene's].
+    #[arg(long, value_parser = size_arg)]
+    size: Option<(u32, u32)>,
+    /// K sky directions [default: the scene's, else 32].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(0..=4096))]
+    sky_samples: Option<u32>,
+    /// cpu: N×N samples per lumel [default: the scene's, else 2].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=64))]
+    supersample: Option<u32>,
+    /// vulkan: jittered passes per light direction.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=64))]
+    passes: Option<u32>,
+    /// vulkan: device index or name.
+    #[arg(long)]
+    device: Option<String>,
+    /// Which backends, comma-separated.
+    #[arg(long, value_enum, value_delimiter = ',', default_values_t = [Variant::Gpu, Variant::Readback, Variant::Cpu])]
+    backends: Vec<Variant>,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args, Debug)]
@@ -175,6 +208,7 @@ pub fn main() -> ExitCode {
         Command::Generate(args) => run_generate(args),
         Command::Devices(args) => run_devices(args),
         Command::Compare(args) => run_compare(args),
+        Command::Profile(args) => run_profile(args),
     };
     match result {
         Ok(true) => ExitCode::SUCCESS,
@@ -531,4 +565,120 @@ fn run_compare(args: CompareArgs) -> Result<bool> {
         eprintln!("bound exceeded: {f}");
     }
     Ok(failed.is_empty())
+}
+
+fn run_profile(args: ProfileArgs) -> Result<bool> {
+    let scene = Scene::load(&args.scene).context("loading the scene")?;
+    let mut opts = BakeOptions::from_scene(&scene);
+    if let Some(s) = args.size {
+        opts.size = s;
+    }
+    if let Some(k) = args.sky_samples {
+        opts.sky_samples = k;
+    }
+    if let Some(n) = args.supersample {
+        opts.supersample = n;
+    }
+    if let Some(p) = args.passes {
+        opts.passes = p;
+    }
+    opts.device = args.device.clone();
+    opts.blur = 0.0;
+    let mut results: Vec<VariantProfile> = Vec::new();
+    for v in &args.backends {
+        eprintln!(
+            "profiling {} ({} runs after a warm-up)...",
+            v.label(),
+            args.runs
+        );
+        results.push(
+            profile::profile_variant(&scene, &opts, *v, args.runs)
+                .with_context(|| format!("profiling {}", v.label()))?,
+        );
+    }
+    let median = |v: Variant| {
+        results
+            .iter()
+            .find(|r| r.variant == v)
+            .map(|r| r.total_ms.median)
+    };
+    let ratio = |a: Variant, b: Variant| Some(median(a)? / median(b)?);
+    if args.json {
+        let v = serde_json::json!({
+            "scene": scene.path,
+            "lightmap": [opts.size.0, opts.size.1],
+            "sky_samples": opts.sky_samples,
+            "supersample": opts.supersample,
+            "passes": opts.passes,
+            "runs": args.runs,
+            "backends": results,
+            "ratio_readback_over_gpu": ratio(Variant::Readback, Variant::Gpu),
+            "ratio_cpu_over_gpu": ratio(Variant::Cpu, Variant::Gpu),
+        });
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&v).context("encoding the profile")?
+        );
+        return Ok(true);
+    }
+    println!(
+        "{}: {}x{} lumels, K = {}, cpu supersample {}, vulkan passes {}; median (min–max) ms of {} runs",
+        scene.path.display(), opts.size.0, opts.size.1, opts.sky_samples, opts.supersample, opts.passes, args.runs
+    );
+    print!("{:<10}", "phase");
+    for r in &results {
+        print!(" {:>26}", r.label);
+    }
+    println!();
+    let cell = |s: &profile::Spread| format!("{:.1} ({:.1}–{:.1})", s.median, s.min, s.max);
+    for p in profile::PHASES
+        .iter()
+        .map(|p| p.to_string())
+        .chain(["total".to_string()])
+    {
+        print!("{p:<10}");
+        for r in &results {
+            let s: profile::Spread = if p == "total" {
+                r.total_ms
+            } else {
+                serde_json::from_value(r.phases_ms[&p].clone()).unwrap_or(profile::Spread {
+                    median: 0.0,
+                    min: 0.0,
+                    max: 0.0,
+                })
+            };
+            print!(" {:>26}", cell(&s));
+        }
+        println!();
+    }
+    print!("{:<10}", "read back");
+    for r in &results {
+        print!(
+            " {:>26}",
+            r.bytes_read_back
+                .map(|b| format!("{b} B"))
+                .unwrap_or_else(|| "-".into())
+        );
+    }
+    println!();
+    print!("{:<10}", "work");
+    for r in &results {
+        let w = match (r.pixels, r.rays, r.rays_per_s) {
+            (Some(p), _, _) => format!("{p} px"),
+            (_, Some(n), Some(rps)) => format!("{n} rays, {:.2} M/s", rps / 1e6),
+            _ => "-".into(),
+        };
+        print!(" {w:>26}");
+    }
+    println!();
+    if let Some(d) = results.iter().find_map(|r| r.device.clone()) {
+        println!("device: {d}");
+    }
+    if let Some(x) = ratio(Variant::Readback, Variant::Gpu) {
+        println!("readback / gpu total: {x:.2}x");
+    }
+    if let Some(x) = ratio(Variant::Cpu, Variant::Gpu) {
+        println!("cpu / gpu total: {x:.2}x");
+    }
+    Ok(true)
 }

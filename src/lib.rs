@@ -20,6 +20,7 @@ pub mod lighting;
 pub mod lightmap;
 pub mod maxmip;
 pub mod output;
+pub mod profile;
 pub mod progress;
 pub mod scene;
 pub mod terrain;

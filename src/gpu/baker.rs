@@ -922,7 +922,8 @@ fn run(
                                     0,
                                     &push,
                                 );
-                                dev.cmd_dispatch(c, ext[0].div_ceil(16), ext[1].div_ceil(16), 1);
+                                // count.comp: 64 invocations a group, 16 pixels each, one row.
+                                dev.cmd_dispatch(c, ext[0].div_ceil(16 * 64), ext[1], 1);
                             }
                             timer.mark(ctx, c, Phase::Evaluate, true);
                         }
