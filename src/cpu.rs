@@ -114,7 +114,7 @@ pub fn bake(
                     for a in 0..n {
                         let x = (u as f32 + (a as f32 + 0.5) / n as f32) * su;
                         let z = (v as f32 + (b as f32 + 0.5) / n as f32) * sv;
-                        for (sp, share) in t.surface_pieces(x, z).as_slice() {
+                        t.for_each_piece(x, z, |sp, share| {
                             let nrm = sp.normal;
                             let origin = sp.position + nrm * eps;
                             let mut e = [0.0f32; 3];
@@ -146,12 +146,12 @@ pub fn bake(
                                 }
                             }
                             // The sample stands for a surface area ∝ share / N.y.
-                            let wgt = *share as f64 / nrm.y as f64;
+                            let wgt = share as f64 / nrm.y as f64;
                             weight += wgt;
                             for (a, e) in acc.iter_mut().zip(e) {
                                 *a += e as f64 * wgt;
                             }
-                        }
+                        });
                     }
                 }
                 *out = acc.map(|a| (a / weight) as f32);

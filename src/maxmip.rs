@@ -9,8 +9,12 @@ use glam::Vec3;
 /// (rounding up) and holds the maximum of its up to four children, down to one node.
 #[derive(Debug, Clone)]
 pub struct MaxMip {
-    /// Per level: (nodes along x, nodes along z, maxima row-major).
-    levels: Vec<(usize, usize, Vec<f32>)>,
+    /// Every level's maxima, row-major, level 0 first.
+    maxima: Vec<f32>,
+    /// Where each level starts in `maxima`.
+    offsets: Vec<usize>,
+    /// Nodes along x per level.
+    widths: Vec<usize>,
 }
 
 /// A slack, in cell units, that keeps a ray through a shared edge or corner from
@@ -21,10 +25,10 @@ impl MaxMip {
     /// Builds the pyramid for `terrain`.
     pub fn build(terrain: &Terrain) -> Self {
         let (cx, cz) = (terrain.cells_x(), terrain.cells_z());
-        let mut base = Vec::with_capacity(cx * cz);
+        let mut maxima = Vec::with_capacity(cx * cz * 4 / 3 + 8);
         for j in 0..cz {
             for i in 0..cx {
-                base.push(
+                maxima.push(
                     terrain
                         .h(i, j)
                         .max(terrain.h(i + 1, j))
@@ -33,34 +37,40 @@ impl MaxMip {
                 );
             }
         }
-        let mut levels = vec![(cx, cz, base)];
-        while {
-            let (w, h, _) = levels.last().expect("level 0 exists");
-            *w > 1 || *h > 1
-        } {
-            let (w, h, prev) = levels.last().expect("level exists");
+        let (mut offsets, mut widths) = (vec![0], vec![cx]);
+        let (mut w, mut h) = (cx, cz);
+        while w > 1 || h > 1 {
             let (nw, nh) = (w.div_ceil(2), h.div_ceil(2));
-            let mut next = vec![f32::NEG_INFINITY; nw * nh];
-            for j in 0..*h {
-                for i in 0..*w {
-                    let n = &mut next[(j / 2) * nw + i / 2];
-                    *n = n.max(prev[j * w + i]);
+            let prev = *offsets.last().expect("level 0 exists");
+            let start = maxima.len();
+            maxima.resize(start + nw * nh, f32::NEG_INFINITY);
+            for j in 0..h {
+                for i in 0..w {
+                    let v = maxima[prev + j * w + i];
+                    let n = &mut maxima[start + (j / 2) * nw + i / 2];
+                    *n = n.max(v);
                 }
             }
-            levels.push((nw, nh, next));
+            offsets.push(start);
+            widths.push(nw);
+            (w, h) = (nw, nh);
         }
-        MaxMip { levels }
+        MaxMip {
+            maxima,
+            offsets,
+            widths,
+        }
     }
 
     /// Number of levels (level 0 = cells; the last has one node).
     pub fn level_count(&self) -> usize {
-        self.levels.len()
+        self.offsets.len()
     }
 
     /// The maximum stored for node (i, j) of `level`.
+    #[inline]
     pub fn node_max(&self, level: usize, i: usize, j: usize) -> f32 {
-        let (w, _, v) = &self.levels[level];
-        v[j * w + i]
+        self.maxima[self.offsets[level] + j * self.widths[level] + i]
     }
 
     /// True when the ray `origin + t·dir`, t > 0, hits the terrain surface.
@@ -68,18 +78,19 @@ impl MaxMip {
     /// The walk of Tevs et al.: the ray steps through the nodes it crosses, at the
     /// coarsest level whose node it stays above; where it dips below a node's maximum
     /// it descends, and at level 0 it is intersected exactly with the cell's two
-    /// triangles. After each node it passes, it climbs one level again.
+    /// triangles. Stepping into a new node, it climbs as many levels as the step
+    /// crossed parent boundaries.
     pub fn occluded(&self, terrain: &Terrain, origin: Vec3, dir: Vec3) -> bool {
         // Cell units along x and z, so node bounds are integers.
-        let ox = origin.x / terrain.dx;
-        let oz = origin.z / terrain.dz;
-        let rx = dir.x / terrain.dx;
-        let rz = dir.z / terrain.dz;
+        let ox = origin.x * terrain.inv_dx;
+        let oz = origin.z * terrain.inv_dz;
+        let rx = dir.x * terrain.inv_dx;
+        let rz = dir.z * terrain.inv_dz;
         let inv_x = 1.0 / rx;
         let inv_z = 1.0 / rz;
         let (cx, cz) = (terrain.cells_x() as i64, terrain.cells_z() as i64);
-        let top = self.levels.len() - 1;
-        let global_max = self.levels[top].2[0];
+        let top = self.level_count() - 1;
+        let global_max = self.node_max(top, 0, 0);
         if !(ox >= 0.0 && oz >= 0.0 && ox <= cx as f32 && oz <= cz as f32) {
             return false;
         }
@@ -109,8 +120,7 @@ impl MaxMip {
             };
             let t_exit = tx.min(tz).max(t);
             let y_low = origin.y + dir.y * if dir.y >= 0.0 { t } else { t_exit };
-            let (w, _, maxima) = &self.levels[level];
-            if y_low <= maxima[nj as usize * w + ni as usize] {
+            if y_low <= self.node_max(level, ni as usize, nj as usize) {
                 if level > 0 {
                     level -= 1;
                     continue;
@@ -123,15 +133,15 @@ impl MaxMip {
                 return false;
             }
             // Step into the neighbour across the face the ray leaves by; the other
-            // index comes from the exit point, clamped into this node.
+            // index comes from the exit point, clamped into this node (truncation is
+            // floor here: a negative value is clamped to z0 ≥ 0 anyway).
+            let (pi, pj) = (i0, j0);
             if tx <= tz {
                 i0 = if rx > 0.0 { x1 } else { x0 - 1 };
-                let z = (oz + rz * t_exit).floor() as i64;
-                j0 = z.clamp(z0, z1 - 1);
+                j0 = ((oz + rz * t_exit) as i64).clamp(z0, z1 - 1);
             } else {
                 j0 = if rz > 0.0 { z1 } else { z0 - 1 };
-                let x = (ox + rx * t_exit).floor() as i64;
-                i0 = x.clamp(x0, x1 - 1);
+                i0 = ((ox + rx * t_exit) as i64).clamp(x0, x1 - 1);
             }
             if i0 < 0 || j0 < 0 || i0 >= cx || j0 >= cz {
                 return false;
@@ -140,7 +150,12 @@ impl MaxMip {
             if dir.y > 0.0 && origin.y + dir.y * t > global_max {
                 return false;
             }
-            level = (level + 1).min(top);
+            while level < top
+                && ((i0 >> (level + 1)) != (pi >> (level + 1))
+                    || (j0 >> (level + 1)) != (pj >> (level + 1)))
+            {
+                level += 1;
+            }
         }
     }
 }
@@ -170,8 +185,8 @@ fn hits_cell(
         if t.is_nan() || t <= 0.0 || t < t_in - 1e-3 || t > t_out + 1e-3 {
             continue;
         }
-        let fx = (lx + dir.x * t) / terrain.dx;
-        let fz = (lz + dir.z * t) / terrain.dz;
+        let fx = (lx + dir.x * t) * terrain.inv_dx;
+        let fz = (lz + dir.z * t) * terrain.inv_dz;
         let inside_cell = (-EDGE_SLACK..=1.0 + EDGE_SLACK).contains(&fx)
             && (-EDGE_SLACK..=1.0 + EDGE_SLACK).contains(&fz);
         let inside_half = if k == 0 {
@@ -202,7 +217,7 @@ mod tests {
         let t = Terrain::from_heights(7, 5, 10.0, heights.clone());
         let m = MaxMip::build(&t);
         let top = m.level_count() - 1;
-        assert_eq!(m.levels[top].0 * m.levels[top].1, 1);
+        assert_eq!(m.maxima.len() - m.offsets[top], 1);
         let global = heights.iter().cloned().fold(f32::MIN, f32::max);
         assert_eq!(m.node_max(top, 0, 0), global);
     }

@@ -17,6 +17,10 @@ pub struct Terrain {
     pub dx: f32,
     /// Cell depth along z: S/(nz−1).
     pub dz: f32,
+    /// 1/dx.
+    pub inv_dx: f32,
+    /// 1/dz.
+    pub inv_dz: f32,
     /// World heights y, row-major (row j = z index).
     pub heights: Vec<f32>,
 }
@@ -28,27 +32,6 @@ pub struct SurfacePoint {
     pub position: Vec3,
     /// The flat normal of its triangle (unit, y > 0).
     pub normal: Vec3,
-}
-
-/// Up to eight surface points sharing one (x, z), each with its share (summing to 1).
-#[derive(Debug, Clone, Copy)]
-pub struct SurfacePieces {
-    pieces: [(SurfacePoint, f32); 8],
-    len: usize,
-}
-
-impl SurfacePieces {
-    fn push(&mut self, p: SurfacePoint, share: f32) {
-        if self.len < self.pieces.len() {
-            self.pieces[self.len] = (p, share);
-            self.len += 1;
-        }
-    }
-
-    /// The pieces and their shares.
-    pub fn as_slice(&self) -> &[(SurfacePoint, f32)] {
-        &self.pieces[..self.len]
-    }
 }
 
 /// The share of a point's neighbourhood (angle / 2π) that triangle `t` (in the
@@ -135,6 +118,8 @@ impl Terrain {
             size,
             dx: size / (nx - 1) as f32,
             dz: size / (nz - 1) as f32,
+            inv_dx: (nx - 1) as f32 / size,
+            inv_dz: (nz - 1) as f32 / size,
             heights,
         }
     }
@@ -166,13 +151,13 @@ impl Terrain {
         [
             TrianglePlane {
                 base: h00,
-                gx: (h10 - h00) / self.dx,
-                gz: (h11 - h10) / self.dz,
+                gx: (h10 - h00) * self.inv_dx,
+                gz: (h11 - h10) * self.inv_dz,
             },
             TrianglePlane {
                 base: h00,
-                gx: (h11 - h01) / self.dx,
-                gz: (h01 - h00) / self.dz,
+                gx: (h11 - h01) * self.inv_dx,
+                gz: (h01 - h00) * self.inv_dz,
             },
         ]
     }
@@ -199,25 +184,15 @@ impl Terrain {
     /// point's neighbourhood it holds: 1 inside a triangle, ½ each on an edge (the
     /// diagonal or a cell border), the corner angle / 2π at a grid vertex. A sample that
     /// falls on an edge so stands for both sides, instead of whichever a tie-break picks.
-    pub fn surface_pieces(&self, x: f32, z: f32) -> SurfacePieces {
+    pub fn for_each_piece(&self, x: f32, z: f32, mut f: impl FnMut(SurfacePoint, f32)) {
         let x = x.clamp(0.0, self.size);
         let z = z.clamp(0.0, self.size);
-        let fxg = x / self.dx;
-        let fzg = z / self.dz;
+        let fxg = x * self.inv_dx;
+        let fzg = z * self.inv_dz;
         let i = (fxg as usize).min(self.cells_x() - 1);
         let j = (fzg as usize).min(self.cells_z() - 1);
         let fx = fxg - i as f32;
         let fz = fzg - j as f32;
-        let mut out = SurfacePieces {
-            pieces: [(
-                SurfacePoint {
-                    position: Vec3::ZERO,
-                    normal: Vec3::Y,
-                },
-                0.0,
-            ); 8],
-            len: 0,
-        };
         let on_edge = fx == 0.0 || fz == 0.0 || fx == fz || fx == 1.0 || fz == 1.0;
         if !on_edge {
             let p = if fz < fx {
@@ -226,14 +201,14 @@ impl Terrain {
                 self.cell_planes(i, j)[1]
             };
             let y = p.base + p.gx * (x - i as f32 * self.dx) + p.gz * (z - j as f32 * self.dz);
-            out.push(
+            f(
                 SurfacePoint {
                     position: Vec3::new(x, y, z),
                     normal: p.normal(),
                 },
                 1.0,
             );
-            return out;
+            return;
         }
         // Rare: gather every triangle of the up to four cells around the point and
         // weight each by the angle it subtends there (in the horizontal plane).
@@ -248,6 +223,7 @@ impl Terrain {
             vec![j]
         };
         let p2 = [x as f64, z as f64];
+        let mut pieces: Vec<(SurfacePoint, f32)> = Vec::with_capacity(6);
         for &jj in &cj {
             for &ii in &ci {
                 let (x0, z0) = (ii as f64 * self.dx as f64, jj as f64 * self.dz as f64);
@@ -262,23 +238,29 @@ impl Terrain {
                     if share > 0.0 {
                         let pl = planes[k];
                         let y = pl.base + pl.gx * (x - x0 as f32) + pl.gz * (z - z0 as f32);
-                        out.push(
+                        pieces.push((
                             SurfacePoint {
                                 position: Vec3::new(x, y, z),
                                 normal: pl.normal(),
                             },
                             share as f32,
-                        );
+                        ));
                     }
                 }
             }
         }
         // At the terrain's border only part of the neighbourhood is terrain: renormalise.
-        let total: f32 = out.pieces[..out.len].iter().map(|p| p.1).sum();
-        for p in &mut out.pieces[..out.len] {
-            p.1 /= total;
+        let total: f32 = pieces.iter().map(|p| p.1).sum();
+        for (p, share) in pieces {
+            f(p, share / total);
         }
-        out
+    }
+
+    /// [`Terrain::for_each_piece`] collected.
+    pub fn surface_pieces(&self, x: f32, z: f32) -> Vec<(SurfacePoint, f32)> {
+        let mut v = Vec::new();
+        self.for_each_piece(x, z, |p, s| v.push((p, s)));
+        v
     }
 
     /// The lowest and highest vertex heights.
@@ -321,7 +303,7 @@ mod tests {
         let s: f32 = shares(1.0, 0.0).iter().sum();
         assert!((s - 1.0).abs() < 1e-6);
         // Every piece lies on its plane at the same point.
-        for p in t.surface_pieces(1.0, 1.0).as_slice() {
+        for p in t.surface_pieces(1.0, 1.0) {
             assert!((p.0.position.y - 0.5).abs() < 1e-6);
         }
     }
