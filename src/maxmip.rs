@@ -78,8 +78,8 @@ impl MaxMip {
     /// The walk of Tevs et al.: the ray steps through the nodes it crosses, at the
     /// coarsest level whose node it stays above; where it dips below a node's maximum
     /// it descends, and at level 0 it is intersected exactly with the cell's two
-    /// triangles. Stepping into a new node, it climbs as many levels as the step
-    /// crossed parent boundaries.
+    /// triangles. After each node it passes it climbs one level again (climbing only
+    /// where the step crossed a parent's boundary measured no faster here).
     pub fn occluded(&self, terrain: &Terrain, origin: Vec3, dir: Vec3) -> bool {
         // Cell units along x and z, so node bounds are integers.
         let ox = origin.x * terrain.inv_dx;
@@ -135,7 +135,6 @@ impl MaxMip {
             // Step into the neighbour across the face the ray leaves by; the other
             // index comes from the exit point, clamped into this node (truncation is
             // floor here: a negative value is clamped to z0 ≥ 0 anyway).
-            let (pi, pj) = (i0, j0);
             if tx <= tz {
                 i0 = if rx > 0.0 { x1 } else { x0 - 1 };
                 j0 = ((oz + rz * t_exit) as i64).clamp(z0, z1 - 1);
@@ -150,12 +149,7 @@ impl MaxMip {
             if dir.y > 0.0 && origin.y + dir.y * t > global_max {
                 return false;
             }
-            while level < top
-                && ((i0 >> (level + 1)) != (pi >> (level + 1))
-                    || (j0 >> (level + 1)) != (pj >> (level + 1)))
-            {
-                level += 1;
-            }
+            level = (level + 1).min(top);
         }
     }
 }
