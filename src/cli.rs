@@ -70,9 +70,30 @@ struct ProfileArgs {
 #[derive(Args, Debug)]
 struct CompareArgs {
     /// The reference lightmap.
-    a: PathBuf,
+    #[arg(required_unless_present = "scene")]
+    a: Option<PathBuf>,
     /// The lightmap compared with it.
-    b: PathBuf,
+    #[arg(required_unless_present = "scene")]
+    b: Option<PathBuf>,
+    /// Instead of two files: bake this scene with the cpu baker (A) and the vulkan baker
+    /// (B) and compare them, by default against the SPEC §7 bounds.
+    #[arg(long, conflicts_with_all = ["a", "b"])]
+    scene: Option<PathBuf>,
+    /// --scene: lightmap size [default: 256, as SPEC §7].
+    #[arg(long, value_parser = size_arg, requires = "scene")]
+    size: Option<(u32, u32)>,
+    /// --scene: K sky directions [default: the scene's, else 32].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(0..=4096), requires = "scene")]
+    sky_samples: Option<u32>,
+    /// --scene: the cpu baker's N [default: 8; SPEC §7 asks for at least 4].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=64), requires = "scene")]
+    supersample: Option<u32>,
+    /// --scene: vulkan passes per direction.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=64), requires = "scene")]
+    passes: Option<u32>,
+    /// --scene: vulkan device index or name.
+    #[arg(long, requires = "scene")]
+    device: Option<String>,
     /// Write a heatmap of |Δ| (largest over channels) to this PNG.
     #[arg(long, value_name = "HEATMAP.png")]
     diff: Option<PathBuf>,
@@ -488,15 +509,56 @@ fn run_generate(args: GenerateArgs) -> Result<bool> {
 }
 
 /// Prints the metrics and checks the bounds; `Ok(false)` when a bound is exceeded.
-fn run_compare(args: CompareArgs) -> Result<bool> {
-    let a = output::read(&args.a).context("reading A")?;
-    let b = output::read(&args.b).context("reading B")?;
-    let m = compare::compare(
-        &a,
-        &b,
-        &args.a.display().to_string(),
-        &args.b.display().to_string(),
-    )?;
+/// `compare --scene`: both bakers on one scene, SPEC §7 settings by default.
+fn bake_both(
+    args: &mut CompareArgs,
+    scene_path: &Path,
+) -> Result<(lumel::lightmap::Lightmap, lumel::lightmap::Lightmap)> {
+    let scene = Scene::load(scene_path).context("loading the scene")?;
+    for w in &scene.warnings {
+        eprintln!("warning: {w}");
+    }
+    let mut opts = BakeOptions::from_scene(&scene);
+    opts.size = args.size.unwrap_or((256, 256));
+    if let Some(k) = args.sky_samples {
+        opts.sky_samples = k;
+    }
+    if let Some(p) = args.passes {
+        opts.passes = p;
+    }
+    opts.device = args.device.clone();
+    opts.blur = 0.0;
+    let mut cpu_opts = opts.clone();
+    cpu_opts.supersample = args.supersample.unwrap_or(8);
+    eprintln!(
+        "baking {} with cpu (supersample {}) and vulkan...",
+        scene_path.display(),
+        cpu_opts.supersample
+    );
+    let a = bake::bake_cpu(&scene, &cpu_opts, 0.0, &lumel::progress::NoProgress)
+        .context("baking with cpu")?;
+    let b = lumel::gpu::bake(&scene, &opts, 0.0, &lumel::progress::NoProgress)
+        .context("baking with vulkan")?;
+    args.max_mae = args.max_mae.or(Some(compare::AGREEMENT_MAE));
+    args.max_p99 = args.max_p99.or(Some(compare::AGREEMENT_P99));
+    Ok((a.lightmap, b.lightmap))
+}
+
+fn run_compare(mut args: CompareArgs) -> Result<bool> {
+    let (a, b, a_name, b_name) = match (args.scene.clone(), args.a.clone(), args.b.clone()) {
+        (Some(scene), _, _) => {
+            let (a, b) = bake_both(&mut args, &scene)?;
+            (a, b, "cpu".to_string(), "vulkan".to_string())
+        }
+        (None, Some(pa), Some(pb)) => (
+            output::read(&pa).context("reading A")?,
+            output::read(&pb).context("reading B")?,
+            pa.display().to_string(),
+            pb.display().to_string(),
+        ),
+        _ => return Err(lumel::Error::Usage("compare needs A and B, or --scene".into()).into()),
+    };
+    let m = compare::compare(&a, &b, &a_name, &b_name)?;
     let mut scale = None;
     if let Some(path) = &args.diff {
         check_output_dir(path)?;
