@@ -361,3 +361,78 @@ fn vulkan_output_is_deterministic() {
     assert!(o.status.success());
     assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
 }
+
+#[test]
+fn a_4096_lightmap_bakes_in_tiles_without_validation_messages() {
+    if !have_device() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/terraces.ini");
+    // Coarse settings keep lavapipe's work small: the point is sizes and limits
+    // (tiles, 64 MiB storage planes, more than 65 535 workgroups).
+    let flags = [
+        "--sky-samples",
+        "0",
+        "--passes",
+        "1",
+        "--pixels-per-lumel",
+        "1",
+    ];
+    let mut big_flags = vec!["--size", "4096"];
+    big_flags.extend_from_slice(&flags);
+    let (big, s) = bake_vulkan(&scene, &dir.path().join("big.exr"), &big_flags);
+    assert_eq!(s["lightmap"], serde_json::json!([4096, 4096]));
+    assert!(s["tiles"].as_u64().unwrap() > 1, "{s}");
+    assert_eq!(s["bytes_read_back"], 4096u64 * 4096 * 12);
+    let small_path = dir.path().join("small.exr");
+    run_ok(&[
+        "bake",
+        scene.to_str().unwrap(),
+        "-o",
+        small_path.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--size",
+        "256",
+        "--sky-samples",
+        "0",
+        "--supersample",
+        "4",
+        "--quiet",
+    ]);
+    let small = lumel::output::read(&small_path).unwrap();
+    // Down to 256², each fine lumel weighted by its patch's surface area (a lumel holds
+    // an area-weighted mean, and steep risers hold ten times the area of flat ground):
+    // that is the cpu reference at that size.
+    let spec = lumel::scene::Scene::load(&scene).unwrap();
+    let areas = lumel::terrain::patch_areas(
+        &lumel::terrain::Terrain::from_spec(&spec.terrain),
+        4096,
+        4096,
+    );
+    let mut sums = vec![[0.0f64; 4]; 256 * 256];
+    for v in 0..4096u32 {
+        for u in 0..4096u32 {
+            let (p, a) = (big.get(u, v), areas[(v * 4096 + u) as usize]);
+            let d = &mut sums[(v / 16 * 256 + u / 16) as usize];
+            for c in 0..3 {
+                d[c] += p[c] as f64 * a;
+            }
+            d[3] += a;
+        }
+    }
+    let down = lumel::lightmap::Lightmap {
+        width: 256,
+        height: 256,
+        data: sums
+            .iter()
+            .map(|s| [0, 1, 2].map(|c| (s[c] / s[3]) as f32))
+            .collect(),
+    };
+    let m = compare(&small, &down, "cpu 256", "vulkan 4096 downsampled").unwrap();
+    assert!(
+        m.all.mae <= AGREEMENT_MAE && m.all.p99 <= AGREEMENT_P99,
+        "{m:?}"
+    );
+}

@@ -319,13 +319,31 @@ fn run(
         storage,
         MemoryLocation::GpuOnly,
     )?;
-    let light_buf = Buffer::new(
-        ctx,
-        "light",
-        (lumels * 12) as u64,
-        storage | vk::BufferUsageFlags::TRANSFER_SRC,
-        MemoryLocation::GpuOnly,
-    )?;
+    // One buffer per colour channel: each stays within maxStorageBufferRange (at
+    // least 128 MiB by the spec, so 4096² lumels fit everywhere).
+    let plane_bytes = (lumels * 4) as u64;
+    if plane_bytes > ctx.info.max_storage_buffer_range as u64 {
+        return Err(GpuError::Unsupported {
+            device: ctx.info.name.clone(),
+            what: format!(
+                "{w}x{h} lumels need {plane_bytes}-byte storage buffers; maxStorageBufferRange is {}",
+                ctx.info.max_storage_buffer_range
+            ),
+        }
+        .into());
+    }
+    let light_bufs = ["light red", "light green", "light blue"]
+        .iter()
+        .map(|name| {
+            Buffer::new(
+                ctx,
+                name,
+                plane_bytes,
+                storage | vk::BufferUsageFlags::TRANSFER_SRC,
+                MemoryLocation::GpuOnly,
+            )
+        })
+        .collect::<Result<Vec<_>, _>>()?;
     let index_tex = Image::new(
         ctx,
         "lumel index texture",
@@ -403,7 +421,9 @@ fn run(
                     );
                 }
                 dev.cmd_fill_buffer(c, counts_buf.buffer, 0, vk::WHOLE_SIZE, 0);
-                dev.cmd_fill_buffer(c, light_buf.buffer, 0, vk::WHOLE_SIZE, 0);
+                for b in &light_bufs {
+                    dev.cmd_fill_buffer(c, b.buffer, 0, vk::WHOLE_SIZE, 0);
+                }
                 image_barrier(
                     dev,
                     c,
@@ -522,6 +542,14 @@ fn run(
                 vk::DescriptorType::STORAGE_BUFFER,
                 vk::ShaderStageFlags::COMPUTE,
             ),
+            (
+                vk::DescriptorType::STORAGE_BUFFER,
+                vk::ShaderStageFlags::COMPUTE,
+            ),
+            (
+                vk::DescriptorType::STORAGE_BUFFER,
+                vk::ShaderStageFlags::COMPUTE,
+            ),
         ],
     )?;
     let light_layout = pipeline_layout(ctx, &light_set_layout, vk::ShaderStageFlags::VERTEX, 68)?;
@@ -539,7 +567,7 @@ fn run(
         },
         vk::DescriptorPoolSize {
             ty: vk::DescriptorType::STORAGE_BUFFER,
-            descriptor_count: 4,
+            descriptor_count: 6,
         },
     ];
     let pool_info = vk::DescriptorPoolCreateInfo::default()
@@ -583,8 +611,12 @@ fn run(
                 range: vk::WHOLE_SIZE,
             }]
         };
-        let (counts_info, inv_info, light_info) =
-            (buf(&counts_buf), buf(&inv_area_buf), buf(&light_buf));
+        let (counts_info, inv_info) = (buf(&counts_buf), buf(&inv_area_buf));
+        let light_info = [
+            buf(&light_bufs[0]),
+            buf(&light_bufs[1]),
+            buf(&light_bufs[2]),
+        ];
         let write = |set, binding, ty| {
             vk::WriteDescriptorSet::default()
                 .dst_set(set)
@@ -597,7 +629,9 @@ fn run(
             write(count_set, 1, vk::DescriptorType::STORAGE_BUFFER).buffer_info(&counts_info),
             write(acc_set, 0, vk::DescriptorType::STORAGE_BUFFER).buffer_info(&counts_info),
             write(acc_set, 1, vk::DescriptorType::STORAGE_BUFFER).buffer_info(&inv_info),
-            write(acc_set, 2, vk::DescriptorType::STORAGE_BUFFER).buffer_info(&light_info),
+            write(acc_set, 2, vk::DescriptorType::STORAGE_BUFFER).buffer_info(&light_info[0]),
+            write(acc_set, 3, vk::DescriptorType::STORAGE_BUFFER).buffer_info(&light_info[1]),
+            write(acc_set, 4, vk::DescriptorType::STORAGE_BUFFER).buffer_info(&light_info[2]),
         ];
         // SAFETY: every referenced handle is live.
         unsafe { dev.update_descriptor_sets(&writes, &[]) };
@@ -773,7 +807,8 @@ fn run(
                 &[],
             );
             dev.cmd_push_constants(c, acc_layout.raw, vk::ShaderStageFlags::COMPUTE, 0, &push);
-            dev.cmd_dispatch(c, (lumels as u32).div_ceil(256), 1, 1);
+            let (gx, gy) = accumulate_groups(lumels as u32);
+            dev.cmd_dispatch(c, gx, gy, 1);
         }
     };
 
@@ -955,16 +990,18 @@ fn run(
         unsafe {
             global_barrier(dev, c);
             timer.mark(ctx, c, Phase::Transfer, false);
-            dev.cmd_copy_buffer(
-                c,
-                light_buf.buffer,
-                result_buf.buffer,
-                &[vk::BufferCopy {
-                    src_offset: 0,
-                    dst_offset: 0,
-                    size: (lumels * 12) as u64,
-                }],
-            );
+            for (k, b) in light_bufs.iter().enumerate() {
+                dev.cmd_copy_buffer(
+                    c,
+                    b.buffer,
+                    result_buf.buffer,
+                    &[vk::BufferCopy {
+                        src_offset: 0,
+                        dst_offset: k as u64 * plane_bytes,
+                        size: plane_bytes,
+                    }],
+                );
+            }
             timer.mark(ctx, c, Phase::Transfer, true);
             host_barrier(dev, c);
         }
@@ -975,17 +1012,13 @@ fn run(
     let raw = result_buf
         .mapped()
         .ok_or_else(|| unsupported(ctx, "readback memory is not host-visible"))?;
-    let data: Vec<[f32; 3]> = raw
-        .chunks_exact(12)
-        .map(|c| {
-            let f =
-                |k: usize| f32::from_ne_bytes([c[4 * k], c[4 * k + 1], c[4 * k + 2], c[4 * k + 3]]);
-            [
-                f(0) + flat_ambient[0],
-                f(1) + flat_ambient[1],
-                f(2) + flat_ambient[2],
-            ]
-        })
+    // Planar red, green, blue → interleaved RGB.
+    let plane = |k: usize, i: usize| {
+        let o = k * lumels * 4 + i * 4;
+        f32::from_ne_bytes([raw[o], raw[o + 1], raw[o + 2], raw[o + 3]]) + flat_ambient[k]
+    };
+    let data: Vec<[f32; 3]> = (0..lumels)
+        .map(|i| [plane(0, i), plane(1, i), plane(2, i)])
         .collect();
     let bake_wall_ms = ms_since(t_bake);
     let mut lightmap = Lightmap {
@@ -1027,6 +1060,14 @@ fn run(
     stats.bake_wall_ms = Some(bake_wall_ms);
     stats.total_ms = load_ms + ms_since(start);
     Ok(BakeOutput { lightmap, stats })
+}
+
+/// Workgroups for the accumulate shader (256 lumels each), spread over x and y so that
+/// neither exceeds the 65 535 every device supports.
+fn accumulate_groups(lumels: u32) -> (u32, u32) {
+    let groups = lumels.div_ceil(256);
+    let gx = groups.min(32768);
+    (gx, groups.div_ceil(gx))
 }
 
 fn unsupported(ctx: &Context, what: &str) -> Error {

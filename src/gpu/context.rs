@@ -26,6 +26,8 @@ pub struct DeviceInfo {
     pub api_version: String,
     /// Largest 2D image side.
     pub max_image_dimension_2d: u32,
+    /// Largest storage-buffer descriptor range in bytes.
+    pub max_storage_buffer_range: u32,
     /// Whether the chosen queue family writes timestamps.
     pub timestamps: bool,
     /// Nanoseconds per timestamp tick.
@@ -199,6 +201,7 @@ fn describe(instance: &ash::Instance, index: usize, pd: vk::PhysicalDevice) -> D
             vk::api_version_patch(v)
         ),
         max_image_dimension_2d: props.limits.max_image_dimension2_d,
+        max_storage_buffer_range: props.limits.max_storage_buffer_range,
         timestamps: props.limits.timestamp_compute_and_graphics == vk::TRUE && valid_bits > 0,
         timestamp_period: props.limits.timestamp_period,
         timestamp_valid_bits: valid_bits,
