@@ -294,7 +294,16 @@ fn run_bake(args: BakeArgs) -> Result<bool> {
             ))
         })?;
     check_output_dir(&out)?;
-    let format = args.format.unwrap_or_else(|| Format::from_path(&out));
+    let format = match args.format.or_else(|| Format::from_path(&out)) {
+        Some(f) => f,
+        None => {
+            return Err(lumel::Error::Usage(format!(
+                "{}: cannot tell the format from the extension; use .png or .exr, or --format png8|png16|exr",
+                out.display()
+            ))
+            .into())
+        }
+    };
     for (path, what) in [(Some(&out), "output"), (args.stats.as_ref(), "stats")] {
         if let Some(p) = path {
             check_output_dir(p).with_context(|| format!("checking the {what} path"))?;

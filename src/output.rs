@@ -18,11 +18,13 @@ pub enum Format {
 }
 
 impl Format {
-    /// The format a path's extension implies: `.exr` → EXR, anything else → PNG 8-bit.
-    pub fn from_path(path: &Path) -> Format {
+    /// The format a path's extension implies: `.exr` → EXR, `.png` → PNG 8-bit; other
+    /// extensions imply nothing (the caller asks for `--format`).
+    pub fn from_path(path: &Path) -> Option<Format> {
         match path.extension().and_then(|e| e.to_str()) {
-            Some(e) if e.eq_ignore_ascii_case("exr") => Format::Exr,
-            _ => Format::Png8,
+            Some(e) if e.eq_ignore_ascii_case("exr") => Some(Format::Exr),
+            Some(e) if e.eq_ignore_ascii_case("png") => Some(Format::Png8),
+            _ => None,
         }
     }
 }

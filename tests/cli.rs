@@ -243,6 +243,24 @@ fn usage_errors_exit_2_and_write_nothing() {
         assert_eq!(o.status.code(), Some(2), "{bad:?}");
         assert!(!out.exists());
     }
+    // An output extension that names no format, without --format.
+    let jpg = dir.path().join("x.jpg");
+    let o = run(&["bake", s, "-o", jpg.to_str().unwrap(), "--size", "4"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--format"));
+    assert!(!jpg.exists());
+    run_ok(&[
+        "bake",
+        s,
+        "-o",
+        jpg.to_str().unwrap(),
+        "--size",
+        "4",
+        "--format",
+        "png8",
+        "-q",
+    ]);
+    assert!(jpg.exists());
     // A scene file that does not exist.
     let o = run(&[
         "bake",
