@@ -175,6 +175,19 @@ pub fn ms_since(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
 }
 
+/// Neither baker draws meshes yet: a scene with `[mesh]` sections is refused (exit 2)
+/// rather than baked without its occluders.
+pub fn refuse_meshes(scene: &Scene) -> Result<()> {
+    match scene.meshes.first() {
+        Some(m) => Err(Error::input(
+            &scene.path,
+            m.line,
+            "[mesh] sections are parsed but neither baker draws meshes yet; remove them to bake",
+        )),
+        None => Ok(()),
+    }
+}
+
 /// Bakes with the cpu baker. `load_ms` is the time spent loading the scene.
 pub fn bake_cpu(
     scene: &Scene,
@@ -182,13 +195,7 @@ pub fn bake_cpu(
     load_ms: f64,
     progress: &dyn Progress,
 ) -> Result<BakeOutput> {
-    if !scene.meshes.is_empty() {
-        return Err(Error::input(
-            &scene.path,
-            scene.meshes[0].line,
-            "[mesh] sections are parsed but neither baker draws meshes yet; remove them to bake",
-        ));
-    }
+    refuse_meshes(scene)?;
     let start = Instant::now();
     let mut stats = BakeStats::new("cpu", opts);
     stats.phase("load", load_ms);

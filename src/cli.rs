@@ -44,27 +44,14 @@ struct ProfileArgs {
     /// Timed runs per backend (after one warm-up run).
     #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=1000))]
     runs: u32,
-    /// Lightmap size, N or WxH [default: the scene's].
-    #[arg(long, value_parser = size_arg)]
-    size: Option<(u32, u32)>,
-    /// K sky directions [default: the scene's, else 32].
-    #[arg(long, value_parser = clap::value_parser!(u32).range(0..=4096))]
-    sky_samples: Option<u32>,
-    /// cpu: N×N samples per lumel [default: the scene's, else 2].
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=64))]
-    supersample: Option<u32>,
-    /// vulkan: jittered passes per light direction.
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=64))]
-    passes: Option<u32>,
-    /// vulkan: device index or name.
-    #[arg(long)]
-    device: Option<String>,
     /// Which backends, comma-separated.
     #[arg(long, value_enum, value_delimiter = ',', default_values_t = [Variant::Gpu, Variant::Readback, Variant::Cpu])]
     backends: Vec<Variant>,
     /// Print JSON instead of a table.
     #[arg(long)]
     json: bool,
+    #[command(flatten)]
+    quality: QualityArgs,
 }
 
 #[derive(Args, Debug)]
@@ -132,15 +119,6 @@ struct BakeArgs {
     /// Which baker runs.
     #[arg(long, value_enum, default_value_t = Backend::Auto)]
     backend: Backend,
-    /// Lightmap size, N or WxH [default: the scene's `lightmapsize`, else 256].
-    #[arg(long, value_parser = size_arg)]
-    size: Option<(u32, u32)>,
-    /// K sky directions (0 = plain ambient) [default: [bake] skysamples, else 32].
-    #[arg(long, value_parser = clap::value_parser!(u32).range(0..=4096))]
-    sky_samples: Option<u32>,
-    /// cpu: N×N samples per lumel [default: [bake] supersample, else 2].
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=64))]
-    supersample: Option<u32>,
     /// Gaussian blur σ in lumels, 0 = off [default: [bake] blur, else 0].
     #[arg(long, value_parser = sigma_arg)]
     blur: Option<f32>,
@@ -162,12 +140,6 @@ struct BakeArgs {
     /// vulkan: count on the device (gpu) or read every frame back (readback).
     #[arg(long, value_enum, default_value_t = Reduce::Gpu)]
     reduce: Reduce,
-    /// vulkan: device index or name (see `lumel devices`).
-    #[arg(long)]
-    device: Option<String>,
-    /// vulkan: jittered passes per light direction.
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=64))]
-    passes: Option<u32>,
     /// vulkan: enable the validation layer (also LUMEL_VALIDATION=1).
     #[arg(long)]
     validate: bool,
@@ -177,12 +149,55 @@ struct BakeArgs {
     /// vulkan: light-camera pixels along the side of a lumel for the sky at K = 32 (scaled by √(32/K)); suns get four times as many [default: 4].
     #[arg(long, value_parser = ppl_arg)]
     pixels_per_lumel: Option<f64>,
+    #[command(flatten)]
+    quality: QualityArgs,
 }
 
 fn ppl_arg(s: &str) -> Result<f64, String> {
     match s.parse::<f64>() {
         Ok(v) if v.is_finite() && (0.25..=64.0).contains(&v) => Ok(v),
         _ => Err("expected a number from 0.25 to 64".into()),
+    }
+}
+
+/// Flags that set a bake's size and quality, shared by `bake` and `profile`.
+#[derive(Args, Debug)]
+struct QualityArgs {
+    /// Lightmap size, N or WxH [default: the scene's `lightmapsize`, else 256].
+    #[arg(long, value_parser = size_arg)]
+    size: Option<(u32, u32)>,
+    /// K sky directions (0 = plain ambient) [default: [bake] skysamples, else 32].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(0..=4096))]
+    sky_samples: Option<u32>,
+    /// cpu: N×N samples per lumel [default: [bake] supersample, else 2].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=64))]
+    supersample: Option<u32>,
+    /// vulkan: jittered passes per light direction [default: 4].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=64))]
+    passes: Option<u32>,
+    /// vulkan: device index or name (see `lumel devices`).
+    #[arg(long)]
+    device: Option<String>,
+}
+
+impl QualityArgs {
+    /// Overrides the scene's settings with the flags given.
+    fn apply(&self, opts: &mut BakeOptions) {
+        if let Some(s) = self.size {
+            opts.size = s;
+        }
+        if let Some(k) = self.sky_samples {
+            opts.sky_samples = k;
+        }
+        if let Some(n) = self.supersample {
+            opts.supersample = n;
+        }
+        if let Some(p) = self.passes {
+            opts.passes = p;
+        }
+        if self.device.is_some() {
+            opts.device = self.device.clone();
+        }
     }
 }
 
@@ -261,24 +276,12 @@ fn run_bake(args: BakeArgs) -> Result<bool> {
     }
     let load_ms = bake::ms_since(start);
     let mut opts = BakeOptions::from_scene(&scene);
-    if let Some(s) = args.size {
-        opts.size = s;
-    }
-    if let Some(k) = args.sky_samples {
-        opts.sky_samples = k;
-    }
-    if let Some(n) = args.supersample {
-        opts.supersample = n;
-    }
+    args.quality.apply(&mut opts);
     if let Some(b) = args.blur {
         opts.blur = b;
     }
-    if let Some(p) = args.passes {
-        opts.passes = p;
-    }
     opts.backend = args.backend;
     opts.reduce = args.reduce;
-    opts.device = args.device.clone();
     opts.tile_max = args.tile_max;
     opts.pixels_per_lumel = args.pixels_per_lumel;
     opts.validate = args.validate || std::env::var("LUMEL_VALIDATION").is_ok_and(|v| v == "1");
@@ -641,19 +644,7 @@ fn run_compare(mut args: CompareArgs) -> Result<bool> {
 fn run_profile(args: ProfileArgs) -> Result<bool> {
     let scene = Scene::load(&args.scene).context("loading the scene")?;
     let mut opts = BakeOptions::from_scene(&scene);
-    if let Some(s) = args.size {
-        opts.size = s;
-    }
-    if let Some(k) = args.sky_samples {
-        opts.sky_samples = k;
-    }
-    if let Some(n) = args.supersample {
-        opts.supersample = n;
-    }
-    if let Some(p) = args.passes {
-        opts.passes = p;
-    }
-    opts.device = args.device.clone();
+    args.quality.apply(&mut opts);
     opts.blur = 0.0;
     let mut results: Vec<VariantProfile> = Vec::new();
     for v in &args.backends {
@@ -746,10 +737,10 @@ fn run_profile(args: ProfileArgs) -> Result<bool> {
         println!("device: {d}");
     }
     if let Some(x) = ratio(Variant::Readback, Variant::Gpu) {
-        println!("readback / gpu total: {x:.2}x");
+        println!("readback / gpu total: {x:.3}x");
     }
     if let Some(x) = ratio(Variant::Cpu, Variant::Gpu) {
-        println!("cpu / gpu total: {x:.2}x");
+        println!("cpu / gpu total: {x:.3}x");
     }
     Ok(true)
 }

@@ -8,7 +8,7 @@ use super::resources::{
 };
 use super::shaders;
 use super::{Context, GpuError, VkCall};
-use crate::bake::{ms_since, BakeOptions, BakeOutput, BakeStats, Reduce};
+use crate::bake::{ms_since, refuse_meshes, BakeOptions, BakeOutput, BakeStats, Reduce};
 use crate::error::{Error, Result};
 use crate::light_camera::{jitter, terrain_points, terrain_skirts, LightView};
 use crate::lighting::{sky_directions, sky_weight, LightKind};
@@ -147,13 +147,7 @@ pub fn bake(
     load_ms: f64,
     progress: &dyn Progress,
 ) -> Result<BakeOutput> {
-    if !scene.meshes.is_empty() {
-        return Err(Error::input(
-            &scene.path,
-            scene.meshes[0].line,
-            "[mesh] sections are parsed but neither baker draws meshes yet; remove them to bake",
-        ));
-    }
+    refuse_meshes(scene)?;
     let start = Instant::now();
     let t = Instant::now();
     let ctx = Context::new(opts.device.as_deref(), opts.validate)?;
@@ -527,30 +521,13 @@ fn run(
             ),
         ],
     )?;
+    // counts, inverse patch areas, light red, green, blue.
     let acc_set_layout = set_layout(
         ctx,
-        &[
-            (
-                vk::DescriptorType::STORAGE_BUFFER,
-                vk::ShaderStageFlags::COMPUTE,
-            ),
-            (
-                vk::DescriptorType::STORAGE_BUFFER,
-                vk::ShaderStageFlags::COMPUTE,
-            ),
-            (
-                vk::DescriptorType::STORAGE_BUFFER,
-                vk::ShaderStageFlags::COMPUTE,
-            ),
-            (
-                vk::DescriptorType::STORAGE_BUFFER,
-                vk::ShaderStageFlags::COMPUTE,
-            ),
-            (
-                vk::DescriptorType::STORAGE_BUFFER,
-                vk::ShaderStageFlags::COMPUTE,
-            ),
-        ],
+        &[(
+            vk::DescriptorType::STORAGE_BUFFER,
+            vk::ShaderStageFlags::COMPUTE,
+        ); 5],
     )?;
     let light_layout = pipeline_layout(ctx, &light_set_layout, vk::ShaderStageFlags::VERTEX, 68)?;
     let count_layout = pipeline_layout(ctx, &count_set_layout, vk::ShaderStageFlags::COMPUTE, 12)?;
