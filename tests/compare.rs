@@ -173,15 +173,7 @@ fn mixed_formats_and_size_mismatch() {
 
 #[test]
 fn compare_scene_bakes_both_and_applies_the_spec_bounds() {
-    if lumel::gpu::list_devices()
-        .map(|d| d.is_empty())
-        .unwrap_or(true)
-    {
-        assert!(
-            std::env::var("CI").map(|v| v != "true").unwrap_or(true),
-            "CI=true but no Vulkan device"
-        );
-        eprintln!("skipping: no Vulkan device");
+    if !have_device() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();

@@ -5,13 +5,7 @@ use common::*;
 
 #[test]
 fn profile_runs_every_backend_with_consistent_phases() {
-    let has_device = lumel::gpu::list_devices().is_ok_and(|d| !d.is_empty());
-    if !has_device {
-        assert!(
-            std::env::var("CI").map(|v| v != "true").unwrap_or(true),
-            "CI=true but no Vulkan device"
-        );
-        eprintln!("skipping: no Vulkan device");
+    if !have_device() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();

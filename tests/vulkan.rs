@@ -10,18 +10,6 @@ use common::*;
 use lumel::compare::{compare, AGREEMENT_MAE, AGREEMENT_P99};
 use std::path::{Path, PathBuf};
 
-/// True when a Vulkan device is usable; panics in CI when none is.
-fn have_device() -> bool {
-    let ok = lumel::gpu::list_devices().is_ok_and(|d| d.iter().any(|d| d.queue_family.is_some()));
-    if !ok {
-        if std::env::var("CI").is_ok_and(|v| v == "true") {
-            panic!("CI=true but no Vulkan device: install mesa-vulkan-drivers (lavapipe)");
-        }
-        eprintln!("skipping: no Vulkan device (install mesa-vulkan-drivers for lavapipe)");
-    }
-    ok
-}
-
 fn scenes() -> Vec<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
     let mut v: Vec<PathBuf> = std::fs::read_dir(dir)

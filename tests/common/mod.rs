@@ -77,3 +77,16 @@ pub fn bake_exr(scene: &Path, extra: &[&str]) -> lumel::lightmap::Lightmap {
     run_ok(&args);
     lumel::output::read(&out).unwrap()
 }
+
+/// True when a Vulkan device is usable. Outside CI a missing device prints why and the
+/// caller skips; with `CI=true` it panics, since CI installs lavapipe.
+pub fn have_device() -> bool {
+    let ok = lumel::gpu::list_devices().is_ok_and(|d| d.iter().any(|d| d.queue_family.is_some()));
+    if !ok {
+        if std::env::var("CI").is_ok_and(|v| v == "true") {
+            panic!("CI=true but no Vulkan device: install mesa-vulkan-drivers (lavapipe)");
+        }
+        eprintln!("skipping: no Vulkan device (install mesa-vulkan-drivers for lavapipe)");
+    }
+    ok
+}
