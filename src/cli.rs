@@ -6,6 +6,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use lumel::bake::{self, Backend, BakeOptions, BakeOutput, Reduce};
 use lumel::compare;
 use lumel::generate::{self, Style};
+use lumel::gpu::GpuError;
 use lumel::heatmap;
 use lumel::output::{self, Format};
 use lumel::profile::{self, Variant, VariantProfile};
@@ -326,49 +327,35 @@ fn run_bake(args: BakeArgs) -> Result<bool> {
         b.set_message("baking");
         b
     };
-    let backend = match opts.backend {
-        Backend::Auto => match lumel::gpu::list_devices() {
-            Ok(devs) if devs.iter().any(|d| d.queue_family.is_some()) => {
-                if !args.quiet {
-                    eprintln!(
-                        "note: using the vulkan baker (use --backend cpu for the ray tracer)"
-                    );
-                }
-                Backend::Vulkan
-            }
-            Ok(_) => {
-                if !args.quiet {
-                    eprintln!("note: using the cpu baker: no Vulkan device found");
-                }
-                Backend::Cpu
-            }
-            Err(e) => {
-                if !args.quiet {
-                    eprintln!("note: using the cpu baker: {e}");
-                }
-                Backend::Cpu
-            }
-        },
-        b => b,
+    // One device start either way: auto tries Vulkan and falls back to the cpu baker
+    // only when there is no loader or no device.
+    let note = |msg: String| {
+        if !args.quiet {
+            bar.suspend(|| eprintln!("note: {msg}"));
+        }
     };
     let BakeOutput {
         lightmap,
         mut stats,
-    } = match backend {
+    } = match opts.backend {
+        Backend::Cpu => bake::bake_cpu(&scene, &opts, load_ms, &bar).context("baking")?,
         Backend::Vulkan => {
-            let out =
-                lumel::gpu::bake(&scene, &opts, load_ms, &bar).context("baking with vulkan")?;
-            if !args.quiet && opts.backend == Backend::Auto {
-                bar.suspend(|| {
-                    eprintln!(
-                        "note: device {}",
-                        out.stats.device.as_deref().unwrap_or("?")
-                    )
-                });
-            }
-            out
+            lumel::gpu::bake(&scene, &opts, load_ms, &bar).context("baking with vulkan")?
         }
-        _ => bake::bake_cpu(&scene, &opts, load_ms, &bar).context("baking")?,
+        Backend::Auto => match lumel::gpu::bake(&scene, &opts, load_ms, &bar) {
+            Ok(out) => {
+                note(format!(
+                    "used the vulkan baker on {} (--backend cpu for the ray tracer)",
+                    out.stats.device.as_deref().unwrap_or("?")
+                ));
+                out
+            }
+            Err(lumel::Error::Gpu(e @ (GpuError::NoLoader(_) | GpuError::NoDevice))) => {
+                note(format!("using the cpu baker: {e}"));
+                bake::bake_cpu(&scene, &opts, load_ms, &bar).context("baking")?
+            }
+            Err(e) => return Err(anyhow::Error::new(e).context("baking with vulkan")),
+        },
     };
     bar.finish_and_clear();
 
@@ -378,7 +365,7 @@ fn run_bake(args: BakeArgs) -> Result<bool> {
     stats.total_ms = bake::ms_since(start);
     if let Some(path) = &args.stats {
         let json = serde_json::to_string_pretty(&stats).context("encoding stats")?;
-        write_atomic(path, json.as_bytes()).context("writing the stats")?;
+        output::write_bytes(path, json.as_bytes()).context("writing the stats")?;
     }
     if args.verbose {
         if let Some(dev) = &stats.device {
@@ -450,13 +437,6 @@ fn check_output_dir(path: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Writes bytes through a temporary file and a rename.
-fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let tmp = path.with_extension(format!("{}.tmp", std::process::id()));
-    std::fs::write(&tmp, bytes).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("renaming to {}", path.display()))
-}
-
 fn run_devices(args: DevicesArgs) -> Result<bool> {
     let devices = lumel::gpu::list_devices().context("listing Vulkan devices")?;
     if args.json {
@@ -514,7 +494,7 @@ fn run_generate(args: GenerateArgs) -> Result<bool> {
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_else(|| "scene".into());
         let text = generate::scene_text(&hm, &format!("{stem}-lightmap.png"));
-        write_atomic(scene_path, text.as_bytes()).context("writing the scene")?;
+        output::write_bytes(scene_path, text.as_bytes()).context("writing the scene")?;
         println!("{}: scene", scene_path.display());
     }
     Ok(true)
@@ -577,10 +557,14 @@ fn run_compare(mut args: CompareArgs) -> Result<bool> {
         let d = compare::abs_diff_map(&a, &b);
         let top = d.iter().copied().fold(0.0f32, f32::max).max(1.0 / 255.0);
         let img = heatmap::render(&d, a.width, a.height, top);
-        let tmp = path.with_extension(format!("{}.tmp", std::process::id()));
-        img.save_with_format(&tmp, image::ImageFormat::Png)
-            .with_context(|| format!("writing {}", tmp.display()))?;
-        std::fs::rename(&tmp, path).with_context(|| format!("renaming to {}", path.display()))?;
+        output::write_atomic(path, |tmp| {
+            img.save_with_format(tmp, image::ImageFormat::Png)
+                .map_err(|source| lumel::Error::Encode {
+                    path: tmp.to_path_buf(),
+                    source,
+                })
+        })
+        .context("writing the heatmap")?;
         scale = Some(top);
     }
     let mut failed = Vec::new();

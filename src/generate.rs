@@ -59,7 +59,7 @@ fn sample(n: usize, freq: f64, f: impl Fn([f64; 2]) -> f64) -> Vec<f64> {
         .collect()
 }
 
-/// Writes `values` (`n × n`, 0..1) as a 16-bit grey PNG.
+/// Writes `values` (`n × n`, 0..1) as a 16-bit grey PNG, whole or not at all.
 pub fn write_heightmap(path: &Path, n: usize, values: &[f32]) -> Result<()> {
     let raw: Vec<u16> = values
         .iter()
@@ -67,11 +67,13 @@ pub fn write_heightmap(path: &Path, n: usize, values: &[f32]) -> Result<()> {
         .collect();
     let img = image::ImageBuffer::<image::Luma<u16>, _>::from_raw(n as u32, n as u32, raw)
         .expect("buffer matches size");
-    img.save_with_format(path, image::ImageFormat::Png)
-        .map_err(|e| Error::Io {
-            context: format!("writing {}", path.display()),
-            source: std::io::Error::other(e.to_string()),
-        })
+    crate::output::write_atomic(path, |tmp| {
+        img.save_with_format(tmp, image::ImageFormat::Png)
+            .map_err(|source| Error::Encode {
+                path: tmp.to_path_buf(),
+                source,
+            })
+    })
 }
 
 /// A scene file text for a generated heightmap: size 256, height 64, sky and a 30° sun.

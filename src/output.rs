@@ -33,9 +33,9 @@ fn quantize(v: f32, max: f32) -> f32 {
     (v.clamp(0.0, 1.0) * max).round()
 }
 
-/// Encodes `lm` as `format` into `path` atomically: a temporary file beside it is written
-/// and renamed, so `path` is either the whole new file or untouched.
-pub fn write(lm: &Lightmap, path: &Path, format: Format) -> Result<()> {
+/// Writes `path` whole or not at all: `produce` writes a temporary file beside it,
+/// which is renamed over `path` on success and removed on failure.
+pub fn write_atomic(path: &Path, produce: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),
@@ -48,8 +48,7 @@ pub fn write(lm: &Lightmap, path: &Path, format: Format) -> Result<()> {
         name.to_string_lossy(),
         std::process::id()
     ));
-    let encoded = encode(lm, &tmp, format);
-    if let Err(e) = encoded {
+    if let Err(e) = produce(&tmp) {
         let _ = std::fs::remove_file(&tmp);
         return Err(e);
     }
@@ -60,6 +59,21 @@ pub fn write(lm: &Lightmap, path: &Path, format: Format) -> Result<()> {
             source,
         }
     })
+}
+
+/// [`write_atomic`] of plain bytes.
+pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
+    write_atomic(path, |tmp| {
+        std::fs::write(tmp, bytes).map_err(|source| Error::Io {
+            context: format!("writing {}", tmp.display()),
+            source,
+        })
+    })
+}
+
+/// Encodes `lm` as `format` into `path` atomically (see [`write_atomic`]).
+pub fn write(lm: &Lightmap, path: &Path, format: Format) -> Result<()> {
+    write_atomic(path, |tmp| encode(lm, tmp, format))
 }
 
 fn encode(lm: &Lightmap, path: &Path, format: Format) -> Result<()> {

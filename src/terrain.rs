@@ -162,24 +162,6 @@ impl Terrain {
         ]
     }
 
-    /// The surface point above (x, z), clamped into the terrain.
-    pub fn surface(&self, x: f32, z: f32) -> SurfacePoint {
-        let x = x.clamp(0.0, self.size);
-        let z = z.clamp(0.0, self.size);
-        let i = ((x / self.dx) as usize).min(self.cells_x() - 1);
-        let j = ((z / self.dz) as usize).min(self.cells_z() - 1);
-        let (x0, z0) = (i as f32 * self.dx, j as f32 * self.dz);
-        let fx = (x - x0) / self.dx;
-        let fz = (z - z0) / self.dz;
-        let planes = self.cell_planes(i, j);
-        let p = if fz <= fx { planes[0] } else { planes[1] };
-        let y = p.base + p.gx * (x - x0) + p.gz * (z - z0);
-        SurfacePoint {
-            position: Vec3::new(x, y, z),
-            normal: p.normal(),
-        }
-    }
-
     /// The triangles that share the point above (x, z), each with the share of the
     /// point's neighbourhood it holds: 1 inside a triangle, ½ each on an edge (the
     /// diagonal or a cell border), the corner angle / 2π at a grid vertex. A sample that
@@ -317,12 +299,12 @@ mod tests {
             (0.0, 2.0, 3.0),
             (2.0, 2.0, 7.0),
         ] {
-            let s = t.surface(x, z);
+            let s = t.surface_pieces(x, z)[0].0;
             assert!((s.position.y - y).abs() < 1e-5, "{x},{z}: {}", s.position.y);
         }
         // Midpoint of the diagonal lies on both planes.
-        let lower = t.surface(1.0, 0.999);
-        let upper = t.surface(0.999, 1.0);
+        let lower = t.surface_pieces(1.0, 0.999)[0].0;
+        let upper = t.surface_pieces(0.999, 1.0)[0].0;
         assert!((lower.position.y - 3.5).abs() < 0.01 && (upper.position.y - 3.5).abs() < 0.01);
         assert!(lower.normal.y > 0.0 && upper.normal.y > 0.0);
         // The lower triangle's normal is perpendicular to its edges.
