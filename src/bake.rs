@@ -1,7 +1,7 @@
 //! One bake from a loaded scene to a lightmap, whichever backend, with its statistics.
 
 use crate::cpu::{self, CpuParams, CpuScene};
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::lightmap::Lightmap;
 use crate::progress::Progress;
 use crate::scene::Scene;
@@ -121,6 +121,10 @@ pub struct BakeStats {
     pub supersample: Option<u32>,
     /// Validation messages of warning or error severity (vulkan with validation).
     pub validation_messages: Option<u64>,
+    /// Placed meshes (`[mesh]` sections).
+    pub meshes: usize,
+    /// Their triangles in the world, all placements together.
+    pub mesh_triangles: u64,
 }
 
 impl BakeStats {
@@ -146,6 +150,8 @@ impl BakeStats {
             sky_samples: opts.sky_samples,
             supersample: None,
             validation_messages: None,
+            meshes: 0,
+            mesh_triangles: 0,
         }
     }
 
@@ -175,19 +181,6 @@ pub fn ms_since(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
 }
 
-/// Neither baker draws meshes yet: a scene with `[mesh]` sections is refused (exit 2)
-/// rather than baked without its occluders.
-pub fn refuse_meshes(scene: &Scene) -> Result<()> {
-    match scene.meshes.first() {
-        Some(m) => Err(Error::input(
-            &scene.path,
-            m.line,
-            "[mesh] sections are parsed but neither baker draws meshes yet; remove them to bake",
-        )),
-        None => Ok(()),
-    }
-}
-
 /// Bakes with the cpu baker. `load_ms` is the time spent loading the scene.
 pub fn bake_cpu(
     scene: &Scene,
@@ -195,13 +188,15 @@ pub fn bake_cpu(
     load_ms: f64,
     progress: &dyn Progress,
 ) -> Result<BakeOutput> {
-    refuse_meshes(scene)?;
     let start = Instant::now();
     let mut stats = BakeStats::new("cpu", opts);
     stats.phase("load", load_ms);
     let t = Instant::now();
-    let cpu_scene = CpuScene::new(Terrain::from_spec(&scene.terrain));
+    let cpu_scene =
+        CpuScene::with_meshes(Terrain::from_spec(&scene.terrain), &scene.mesh_triangles());
     stats.phase("prepare", ms_since(t));
+    stats.meshes = scene.meshes.len();
+    stats.mesh_triangles = cpu_scene.meshes.triangle_count() as u64;
     let params = CpuParams {
         width: opts.size.0,
         height: opts.size.1,

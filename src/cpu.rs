@@ -1,5 +1,6 @@
 //! Method A: the CPU ray-tracing baker, the reference for every other baker.
 
+use crate::bvh::Bvh;
 use crate::lighting::{sky_directions, sky_weight, Light, LightKind};
 use crate::lightmap::Lightmap;
 use crate::maxmip::MaxMip;
@@ -23,26 +24,37 @@ pub struct CpuParams {
     pub seed: Option<u64>,
 }
 
-/// The prepared geometry: the surface and its max-mip pyramid.
+/// The prepared geometry: the surface and its max-mip pyramid, the meshes' BVH.
 #[derive(Debug, Clone)]
 pub struct CpuScene {
     /// The terrain surface.
     pub terrain: Terrain,
     /// Its maximum mipmap.
     pub mip: MaxMip,
+    /// Every mesh triangle in world space (empty without meshes).
+    pub meshes: Bvh,
 }
 
 impl CpuScene {
-    /// Builds the acceleration structure.
+    /// Builds the terrain's acceleration structure; no meshes.
     pub fn new(terrain: Terrain) -> Self {
-        let mip = MaxMip::build(&terrain);
-        CpuScene { terrain, mip }
+        Self::with_meshes(terrain, &[])
     }
 
-    /// V(p, ω) = 0: does the ray from `origin` along `dir` hit anything?
+    /// Builds both acceleration structures: terrain and world-space mesh triangles.
+    pub fn with_meshes(terrain: Terrain, triangles: &[[Vec3; 3]]) -> Self {
+        let mip = MaxMip::build(&terrain);
+        CpuScene {
+            terrain,
+            mip,
+            meshes: Bvh::build(triangles),
+        }
+    }
+
+    /// V(p, ω) = 0: does the ray from `origin` along `dir` hit the terrain or a mesh?
     #[inline]
     pub fn occluded(&self, origin: Vec3, dir: Vec3) -> bool {
-        self.mip.occluded(&self.terrain, origin, dir)
+        self.mip.occluded(&self.terrain, origin, dir) || self.meshes.occluded(origin, dir)
     }
 }
 

@@ -7,6 +7,7 @@
 #![warn(missing_docs)]
 
 pub mod bake;
+pub mod bvh;
 pub mod compare;
 pub mod cpu;
 pub mod error;
@@ -19,6 +20,7 @@ pub mod light_camera;
 pub mod lighting;
 pub mod lightmap;
 pub mod maxmip;
+pub mod mesh;
 pub mod output;
 pub mod profile;
 pub mod progress;

@@ -54,8 +54,11 @@ pub struct LightView {
 
 impl LightView {
     /// Fits the view along `travel` tightly around `points` (world positions: the
-    /// terrain's vertices and any occluder's bounds), for ground lumels of side
-    /// `lumel_side` to be about `pixels_per_lumel` pixels a side.
+    /// terrain's vertices and skirts), for ground lumels of side `lumel_side` to be
+    /// about `pixels_per_lumel` pixels a side. `occluders` (mesh bounds' corners) widen
+    /// only the depth range: a mesh beside the terrain's footprint in light space
+    /// cannot shade a lumel, but one between the light and the ground must not be cut
+    /// off by the near plane.
     ///
     /// Seen from a light at elevation e, horizontal ground is foreshortened by sin e
     /// along `up`; pixels are made shorter by that factor along `up`, so a lumel covers
@@ -65,6 +68,7 @@ impl LightView {
     pub fn fit(
         travel: Vec3,
         points: &[Vec3],
+        occluders: &[Vec3],
         lumel_side: f64,
         pixels_per_lumel: f64,
         budget: f64,
@@ -82,6 +86,11 @@ impl LightView {
                 *l = l.min(c);
                 *h = h.max(c);
             }
+        }
+        for p in occluders {
+            let d = p.as_dvec3().dot(basis.forward);
+            lo[2] = lo[2].min(d);
+            hi[2] = hi[2].max(d);
         }
         let ground = points
             .iter()
@@ -237,7 +246,7 @@ mod tests {
                 )
             })
             .collect();
-        let v = LightView::fit(Vec3::new(0.4, -0.7, 0.3), &pts, 0.2, 4.0, 2.0, 128);
+        let v = LightView::fit(Vec3::new(0.4, -0.7, 0.3), &pts, &[], 0.2, 4.0, 2.0, 128);
         assert!(v.tiles[0] > 1 && v.tiles[1] > 1);
         for p in &pts {
             // Find the tile holding the point and check it lands inside [-1, 1]² × [0, 1].

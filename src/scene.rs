@@ -4,8 +4,11 @@ use crate::error::{Error, Result};
 use crate::heightmap::Heightmap;
 use crate::ini::{self, Entry, Section};
 use crate::lighting::{travel_from_angles, Light, LightKind};
-use glam::Vec3;
+use crate::mesh::{placement, MeshData};
+use glam::{Affine3A, Vec3};
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// The largest lightmap side accepted, in lumels.
 pub const MAX_LIGHTMAP_SIDE: u32 = 16384;
@@ -31,7 +34,7 @@ pub struct TerrainSpec {
     pub lightmap_size: (u32, u32),
 }
 
-/// One `[mesh]` section. The bakers do not draw meshes yet (see README, "Status").
+/// One `[mesh]` section: a loaded mesh file and where it stands.
 #[derive(Debug, Clone)]
 pub struct MeshSpec {
     /// The `name` key.
@@ -46,6 +49,32 @@ pub struct MeshSpec {
     pub scale: Vec3,
     /// Line of the `[mesh]` header.
     pub line: usize,
+    /// The file's triangles, shared by every `[mesh]` that names the same file.
+    pub mesh: Arc<MeshData>,
+    /// Local → world: see [`crate::mesh::placement`].
+    pub transform: Affine3A,
+}
+
+impl Scene {
+    /// Every mesh triangle in world space, in file order.
+    pub fn mesh_triangles(&self) -> Vec<[Vec3; 3]> {
+        let mut out = Vec::new();
+        for m in &self.meshes {
+            let world: Vec<Vec3> = m
+                .mesh
+                .positions
+                .iter()
+                .map(|p| m.transform.transform_point3(*p))
+                .collect();
+            out.extend(
+                m.mesh
+                    .triangles
+                    .iter()
+                    .map(|t| t.map(|i| world[i as usize])),
+            );
+        }
+        out
+    }
 }
 
 /// The `[bake]` section: defaults that command-line flags override.
@@ -105,6 +134,7 @@ impl Scene {
             file: path,
             dir: &dir,
             warnings: Vec::new(),
+            mesh_files: HashMap::new(),
         };
         let mut terrain: Option<TerrainSpec> = None;
         let mut terrain_line = 0;
@@ -172,6 +202,8 @@ struct Cx<'a> {
     file: &'a Path,
     dir: &'a Path,
     warnings: Vec<String>,
+    /// Mesh files already read, so a file placed a thousand times is read once.
+    mesh_files: HashMap<PathBuf, Arc<MeshData>>,
 }
 
 impl Cx<'_> {
@@ -528,7 +560,20 @@ impl Cx<'_> {
             .get("file")
             .ok_or_else(|| self.err(s.line, "[mesh] has no `file`; expected a path to a mesh"))?;
         let file = self.file(f, "a mesh file (.obj, .gltf, .glb or .b3d)")?;
+        let mesh = match self.mesh_files.get(&file) {
+            Some(m) => m.clone(),
+            None => {
+                let m =
+                    Arc::new(MeshData::load(&file).map_err(|e| {
+                        self.err(f.line, format!("mesh file {}: {e}", file.display()))
+                    })?);
+                self.mesh_files.insert(file.clone(), m.clone());
+                m
+            }
+        };
         Ok(MeshSpec {
+            transform: placement(position, rotation_deg, scale),
+            mesh,
             name: keys
                 .get("name")
                 .map(|e| e.value.clone())

@@ -8,7 +8,7 @@ use super::resources::{
 };
 use super::shaders;
 use super::{Context, GpuError, VkCall};
-use crate::bake::{ms_since, refuse_meshes, BakeOptions, BakeOutput, BakeStats, Reduce};
+use crate::bake::{ms_since, BakeOptions, BakeOutput, BakeStats, Reduce};
 use crate::error::{Error, Result};
 use crate::light_camera::{jitter, terrain_points, terrain_skirts, LightView};
 use crate::lighting::{sky_directions, sky_weight, LightKind};
@@ -55,6 +55,82 @@ struct Direction {
     pixels_per_lumel: f64,
     /// How tall its view may grow (see [`LightView::fit`]).
     budget: f64,
+}
+
+/// One instanced draw: a mesh file's triangles at every placement of it.
+#[derive(Debug, Clone, Copy)]
+struct MeshDraw {
+    index_count: u32,
+    first_index: u32,
+    vertex_offset: i32,
+    first_instance: u32,
+    instance_count: u32,
+}
+
+/// The scene's meshes laid out for instanced drawing: each distinct file's vertices and
+/// indices once, one local → world transform (three rows of an affine 3×4) per
+/// placement, grouped by file in order of first appearance.
+#[derive(Debug, Default)]
+struct MeshGeometry {
+    vertices: Vec<f32>,
+    indices: Vec<u32>,
+    instances: Vec<f32>,
+    draws: Vec<MeshDraw>,
+    /// World-space corners of every placement's bounds, for the light views' depth.
+    corners: Vec<Vec3>,
+}
+
+impl MeshGeometry {
+    fn new(scene: &Scene) -> Self {
+        let mut g = MeshGeometry::default();
+        let mut files: Vec<*const crate::mesh::MeshData> = Vec::new();
+        for m in &scene.meshes {
+            let key = std::sync::Arc::as_ptr(&m.mesh);
+            if !files.contains(&key) {
+                files.push(key);
+            }
+        }
+        for key in files {
+            let placed: Vec<_> = scene
+                .meshes
+                .iter()
+                .filter(|m| std::sync::Arc::as_ptr(&m.mesh) == key)
+                .collect();
+            let mesh = &placed[0].mesh;
+            let draw = MeshDraw {
+                index_count: mesh.triangles.len() as u32 * 3,
+                first_index: g.indices.len() as u32,
+                vertex_offset: (g.vertices.len() / 3) as i32,
+                first_instance: (g.instances.len() / 12) as u32,
+                instance_count: placed.len() as u32,
+            };
+            g.vertices
+                .extend(mesh.positions.iter().flat_map(|p| [p.x, p.y, p.z]));
+            g.indices.extend(mesh.triangles.iter().flatten());
+            let (lo, hi) = mesh.bounds();
+            for m in placed {
+                let t = m.transform;
+                let (x, y, z, w) = (
+                    t.matrix3.x_axis,
+                    t.matrix3.y_axis,
+                    t.matrix3.z_axis,
+                    t.translation,
+                );
+                g.instances.extend_from_slice(&[
+                    x.x, y.x, z.x, w.x, x.y, y.y, z.y, w.y, x.z, y.z, z.z, w.z,
+                ]);
+                g.corners.extend((0..8).map(|k| {
+                    t.transform_point3(Vec3::new(
+                        if k & 1 == 0 { lo.x } else { hi.x },
+                        if k & 2 == 0 { lo.y } else { hi.y },
+                        if k & 4 == 0 { lo.z } else { hi.z },
+                    ))
+                }));
+            }
+            g.draws.push(draw);
+        }
+        g
+    }
 }
 
 /// Milliseconds the device spent in each phase, from timestamps.
@@ -147,7 +223,6 @@ pub fn bake(
     load_ms: f64,
     progress: &dyn Progress,
 ) -> Result<BakeOutput> {
-    refuse_meshes(scene)?;
     let start = Instant::now();
     let t = Instant::now();
     let ctx = Context::new(opts.device.as_deref(), opts.validate)?;
@@ -240,12 +315,14 @@ fn run(
     let surface_vertices = points.len() as u32;
     let (skirt_points, skirt_indices) = terrain_skirts(&terrain);
     points.extend_from_slice(&skirt_points);
+    let meshes = MeshGeometry::new(scene);
     let views: Vec<LightView> = directions
         .iter()
         .map(|d| {
             LightView::fit(
                 d.travel,
                 &points,
+                &meshes.corners,
                 lumel_side,
                 d.pixels_per_lumel,
                 d.budget,
@@ -299,6 +376,35 @@ fn run(
         vk::BufferUsageFlags::INDEX_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
         MemoryLocation::GpuOnly,
     )?;
+    // Mesh buffers exist only with meshes (Vulkan has no empty buffers).
+    let mesh_bufs = if meshes.draws.is_empty() {
+        None
+    } else {
+        let vb = vk::BufferUsageFlags::VERTEX_BUFFER | vk::BufferUsageFlags::TRANSFER_DST;
+        Some([
+            Buffer::new(
+                ctx,
+                "mesh vertices",
+                bytes_of(&meshes.vertices).len() as u64,
+                vb,
+                MemoryLocation::GpuOnly,
+            )?,
+            Buffer::new(
+                ctx,
+                "mesh indices",
+                bytes_of(&meshes.indices).len() as u64,
+                vk::BufferUsageFlags::INDEX_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+                MemoryLocation::GpuOnly,
+            )?,
+            Buffer::new(
+                ctx,
+                "mesh placements",
+                bytes_of(&meshes.instances).len() as u64,
+                vb,
+                MemoryLocation::GpuOnly,
+            )?,
+        ])
+    };
     let inv_area_buf = Buffer::new(
         ctx,
         "inverse patch areas",
@@ -375,12 +481,19 @@ fn run(
 
     // Upload through one staging buffer.
     {
-        let parts: [&[u8]; 4] = [
-            bytes_of(&vertices),
-            bytes_of(&indices),
-            bytes_of(&inv_area),
-            bytes_of(&index_texels),
+        // Buffer contents and where they go; the index texels (last) go to the image.
+        let mut copies: Vec<(&[u8], &Buffer)> = vec![
+            (bytes_of(&vertices), &vertex_buf),
+            (bytes_of(&indices), &index_buf),
+            (bytes_of(&inv_area), &inv_area_buf),
         ];
+        if let Some([v, i, p]) = &mesh_bufs {
+            copies.push((bytes_of(&meshes.vertices), v));
+            copies.push((bytes_of(&meshes.indices), i));
+            copies.push((bytes_of(&meshes.instances), p));
+        }
+        let mut parts: Vec<&[u8]> = copies.iter().map(|c| c.0).collect();
+        parts.push(bytes_of(&index_texels));
         let total: usize = parts.iter().map(|p| p.len()).sum();
         let mut staging = Buffer::new(
             ctx,
@@ -392,7 +505,7 @@ fn run(
         let map = staging
             .mapped_mut()
             .ok_or_else(|| unsupported(ctx, "staging memory is not host-visible"))?;
-        let mut offsets = [0u64; 4];
+        let mut offsets = vec![0u64; parts.len()];
         let mut at = 0usize;
         for (n, p) in parts.iter().enumerate() {
             map[at..at + p.len()].copy_from_slice(p);
@@ -402,7 +515,7 @@ fn run(
         record(ctx, &cmd, |c| {
             // SAFETY: all handles are live; regions lie inside the buffers.
             unsafe {
-                for (n, dst) in [&vertex_buf, &index_buf, &inv_area_buf].iter().enumerate() {
+                for (n, (_, dst)) in copies.iter().enumerate() {
                     dev.cmd_copy_buffer(
                         c,
                         staging.buffer,
@@ -435,7 +548,7 @@ fn run(
                     index_tex.image,
                     vk::ImageLayout::TRANSFER_DST_OPTIMAL,
                     &[vk::BufferImageCopy {
-                        buffer_offset: offsets[3],
+                        buffer_offset: offsets[parts.len() - 1],
                         buffer_row_length: 0,
                         buffer_image_height: 0,
                         image_subresource: vk::ImageSubresourceLayers {
@@ -618,13 +731,25 @@ fn run(
         &render_pass,
         &light_layout,
         [&shaders::LIGHT_VERT, &shaders::LIGHT_FRAG],
+        Geometry::Terrain,
     )?;
     let occluder_pipeline = create_light_pipeline(
         ctx,
         &render_pass,
         &light_layout,
         [&shaders::OCCLUDER_VERT, &shaders::OCCLUDER_FRAG],
+        Geometry::Terrain,
     )?;
+    let mesh_pipeline = match mesh_bufs {
+        Some(_) => Some(create_light_pipeline(
+            ctx,
+            &render_pass,
+            &light_layout,
+            [&shaders::MESH_VERT, &shaders::OCCLUDER_FRAG],
+            Geometry::Mesh,
+        )?),
+        None => None,
+    };
     let count_pipeline = create_compute_pipeline(ctx, &shaders::COUNT, &count_layout)?;
     let acc_pipeline = create_compute_pipeline(ctx, &shaders::ACCUMULATE, &acc_layout)?;
 
@@ -758,6 +883,22 @@ fn run(
             dev.cmd_draw_indexed(c, surface_indices, 1, 0, 0, 0);
             dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::GRAPHICS, occluder_pipeline.raw);
             dev.cmd_draw_indexed(c, occluder_indices, 1, surface_indices, 0, 0);
+            if let (Some(pipe), Some([v, i, p])) = (&mesh_pipeline, &mesh_bufs) {
+                // One instanced draw per mesh file, every placement of it at once.
+                dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::GRAPHICS, pipe.raw);
+                dev.cmd_bind_vertex_buffers(c, 0, &[v.buffer, p.buffer], &[0, 0]);
+                dev.cmd_bind_index_buffer(c, i.buffer, 0, vk::IndexType::UINT32);
+                for d in &meshes.draws {
+                    dev.cmd_draw_indexed(
+                        c,
+                        d.index_count,
+                        d.instance_count,
+                        d.first_index,
+                        d.vertex_offset,
+                        d.first_instance,
+                    );
+                }
+            }
             dev.cmd_end_render_pass(c);
         }
         ext
@@ -1020,6 +1161,12 @@ fn run(
     }
     let mut stats = BakeStats::new("vulkan", opts);
     stats.device = Some(ctx.info.name.clone());
+    stats.meshes = scene.meshes.len();
+    stats.mesh_triangles = scene
+        .meshes
+        .iter()
+        .map(|m| m.mesh.triangles.len() as u64)
+        .sum();
     stats.phase("load", load_ms);
     stats.phase("init", init_ms);
     stats.phase("prepare", prepare_ms);
@@ -1345,11 +1492,23 @@ fn create_compute_pipeline<'c>(
     Ok(Pipeline::new(ctx, raw))
 }
 
+/// What a light-pass pipeline draws.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Geometry {
+    /// World-space positions (terrain, skirts); faces away from the light are culled,
+    /// which is the max(0, N·s) of the estimator.
+    Terrain,
+    /// Mesh positions plus a per-instance placement; both sides drawn, since a mesh
+    /// occludes whichever way its triangles are wound (as in the ray tracer).
+    Mesh,
+}
+
 fn create_light_pipeline<'c>(
     ctx: &'c Context,
     render_pass: &RenderPass,
     layout: &PipelineLayout,
     sources: [&shaders::Source; 2],
+    geometry: Geometry,
 ) -> Result<Pipeline<'c>, GpuError> {
     let vert = shader_module(ctx, sources[0])?;
     let frag = shader_module(ctx, sources[1])?;
@@ -1363,17 +1522,30 @@ fn create_light_pipeline<'c>(
             .module(frag.raw)
             .name(c"main"),
     ];
-    let bindings = [vk::VertexInputBindingDescription {
+    let mut bindings = vec![vk::VertexInputBindingDescription {
         binding: 0,
         stride: 12,
         input_rate: vk::VertexInputRate::VERTEX,
     }];
-    let attrs = [vk::VertexInputAttributeDescription {
+    let mut attrs = vec![vk::VertexInputAttributeDescription {
         location: 0,
         binding: 0,
         format: vk::Format::R32G32B32_SFLOAT,
         offset: 0,
     }];
+    if geometry == Geometry::Mesh {
+        bindings.push(vk::VertexInputBindingDescription {
+            binding: 1,
+            stride: 48,
+            input_rate: vk::VertexInputRate::INSTANCE,
+        });
+        attrs.extend((0..3).map(|r| vk::VertexInputAttributeDescription {
+            location: 1 + r,
+            binding: 1,
+            format: vk::Format::R32G32B32A32_SFLOAT,
+            offset: 16 * r,
+        }));
+    }
     let vertex_input = vk::PipelineVertexInputStateCreateInfo::default()
         .vertex_binding_descriptions(&bindings)
         .vertex_attribute_descriptions(&attrs);
@@ -1382,10 +1554,12 @@ fn create_light_pipeline<'c>(
     let viewport = vk::PipelineViewportStateCreateInfo::default()
         .viewport_count(1)
         .scissor_count(1);
-    // Back faces (facing away from the light) are culled: that is the max(0, N·s).
     let raster = vk::PipelineRasterizationStateCreateInfo::default()
         .polygon_mode(vk::PolygonMode::FILL)
-        .cull_mode(vk::CullModeFlags::BACK)
+        .cull_mode(match geometry {
+            Geometry::Terrain => vk::CullModeFlags::BACK,
+            Geometry::Mesh => vk::CullModeFlags::NONE,
+        })
         .front_face(vk::FrontFace::CLOCKWISE)
         .line_width(1.0);
     let multisample = vk::PipelineMultisampleStateCreateInfo::default()

@@ -37,6 +37,12 @@ pub const OCCLUDER_FRAG: Source = Source {
     text: include_str!("../../glsl/occluder.frag"),
     kind: shaderc::ShaderKind::Fragment,
 };
+/// Mesh occluder vertex shader: instanced, placement per instance.
+pub const MESH_VERT: Source = Source {
+    name: "mesh.vert",
+    text: include_str!("../../glsl/mesh.vert"),
+    kind: shaderc::ShaderKind::Vertex,
+};
 /// Per-lumel pixel counting.
 pub const COUNT: Source = Source {
     name: "count.comp",
@@ -51,11 +57,12 @@ pub const ACCUMULATE: Source = Source {
 };
 
 /// Every shader the baker uses.
-pub const ALL: [Source; 6] = [
+pub const ALL: [Source; 7] = [
     LIGHT_VERT,
     LIGHT_FRAG,
     OCCLUDER_VERT,
     OCCLUDER_FRAG,
+    MESH_VERT,
     COUNT,
     ACCUMULATE,
 ];

@@ -1,0 +1,156 @@
+//! glTF 2.0 (`.gltf` with its buffers, or `.glb`) through the `gltf` crate: every mesh
+//! primitive of the default scene (or the first scene), moved by its node transforms.
+
+use super::MeshData;
+use glam::{Affine3A, Mat4, Vec3};
+use gltf::mesh::Mode;
+use std::path::Path;
+
+/// Deeper node nesting than this is refused rather than recursed into.
+const MAX_DEPTH: usize = 256;
+
+/// Reads the triangles of a glTF file's default scene.
+pub fn load(path: &Path) -> Result<MeshData, String> {
+    let gltf = gltf::Gltf::open(path).map_err(|e| format!("not a readable glTF file: {e}"))?;
+    let base = path.parent().unwrap_or(Path::new("."));
+    let doc = gltf.document;
+    let buffers = gltf::import_buffers(&doc, Some(base), gltf.blob)
+        .map_err(|e| format!("cannot load its buffers: {e}"))?;
+    let data: Vec<&[u8]> = buffers.iter().map(|b| &b.0[..]).collect();
+    let scene = doc
+        .default_scene()
+        .or_else(|| doc.scenes().next())
+        .ok_or("the file has no scene; expected at least one")?;
+    let mut out = MeshData {
+        positions: Vec::new(),
+        triangles: Vec::new(),
+    };
+    for node in scene.nodes() {
+        visit(&node, Affine3A::IDENTITY, 0, &data, &mut out)?;
+    }
+    Ok(out)
+}
+
+fn visit(
+    node: &gltf::Node,
+    parent: Affine3A,
+    depth: usize,
+    data: &[&[u8]],
+    out: &mut MeshData,
+) -> Result<(), String> {
+    if depth >= MAX_DEPTH {
+        return Err(format!(
+            "node {} is nested {depth} deep; expected at most {MAX_DEPTH} (or a cycle)",
+            node.index()
+        ));
+    }
+    let local = Affine3A::from_mat4(Mat4::from_cols_array_2d(&node.transform().matrix()));
+    let world = parent * local;
+    if let Some(mesh) = node.mesh() {
+        for prim in mesh.primitives() {
+            primitive(&prim, world, data, out)
+                .map_err(|e| format!("mesh {} primitive {}: {e}", mesh.index(), prim.index()))?;
+        }
+    }
+    for child in node.children() {
+        visit(&child, world, depth + 1, data, out)?;
+    }
+    Ok(())
+}
+
+/// Checks that an accessor's elements lie inside its buffer view and the view inside its
+/// buffer, so that reading it cannot go out of bounds.
+fn check_accessor(acc: &gltf::Accessor, data: &[&[u8]], what: &str) -> Result<(), String> {
+    if acc.sparse().is_some() {
+        return Err(format!(
+            "the {what} accessor is sparse; expected a plain one"
+        ));
+    }
+    let view = acc
+        .view()
+        .ok_or_else(|| format!("the {what} accessor has no buffer view"))?;
+    let buf_len = data
+        .get(view.buffer().index())
+        .map(|b| b.len())
+        .ok_or_else(|| format!("the {what} accessor's buffer is missing"))?;
+    let elem = acc.size();
+    let stride = view.stride().unwrap_or(elem);
+    let view_end = view.offset().checked_add(view.length());
+    let need = (acc.count().max(1) - 1)
+        .checked_mul(stride)
+        .and_then(|s| s.checked_add(elem))
+        .and_then(|s| s.checked_add(acc.offset()));
+    match (view_end, need) {
+        (Some(ve), Some(n)) if acc.count() > 0 && stride >= elem && ve <= buf_len && n <= view.length() => {
+            Ok(())
+        }
+        _ => Err(format!(
+            "the {what} accessor ({} elements of {elem} bytes, stride {stride}, offset {}) does not fit its buffer view ({} bytes at {}) in a buffer of {buf_len} bytes",
+            acc.count(),
+            acc.offset(),
+            view.length(),
+            view.offset()
+        )),
+    }
+}
+
+fn primitive(
+    prim: &gltf::Primitive,
+    world: Affine3A,
+    data: &[&[u8]],
+    out: &mut MeshData,
+) -> Result<(), String> {
+    let mode = prim.mode();
+    if !matches!(
+        mode,
+        Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan
+    ) {
+        // Points and lines cast no shadow.
+        return Ok(());
+    }
+    let pos_acc = prim
+        .get(&gltf::Semantic::Positions)
+        .ok_or("no POSITION attribute")?;
+    check_accessor(&pos_acc, data, "POSITION")?;
+    if let Some(idx) = prim.indices() {
+        check_accessor(&idx, data, "index")?;
+    }
+    let reader = prim.reader(|b| data.get(b.index()).copied());
+    let base = out.positions.len();
+    let positions: Vec<Vec3> = reader
+        .read_positions()
+        .ok_or("cannot read POSITION")?
+        .map(|p| world.transform_point3(Vec3::from(p)))
+        .collect();
+    let n = positions.len() as u32;
+    let indices: Vec<u32> = match reader.read_indices() {
+        Some(i) => i.into_u32().collect(),
+        None => (0..n).collect(),
+    };
+    if let Some(&bad) = indices.iter().find(|&&i| i >= n) {
+        return Err(format!(
+            "index {bad} is out of range; the primitive has {n} vertices"
+        ));
+    }
+    out.positions.extend(positions);
+    let b = base as u32;
+    match mode {
+        Mode::Triangles => out.triangles.extend(
+            indices
+                .chunks_exact(3)
+                .map(|t| [b + t[0], b + t[1], b + t[2]]),
+        ),
+        Mode::TriangleStrip => out.triangles.extend((2..indices.len()).map(|k| {
+            let (a, c) = if k % 2 == 0 {
+                (k - 2, k - 1)
+            } else {
+                (k - 1, k - 2)
+            };
+            [b + indices[a], b + indices[c], b + indices[k]]
+        })),
+        _ => out.triangles.extend(
+            (2..indices.len()).map(|k| [b + indices[0], b + indices[k - 1], b + indices[k]]),
+        ),
+    }
+    Ok(())
+}

@@ -1,0 +1,150 @@
+//! Meshes (SPEC §5 `[mesh]`): triangle lists read from `.obj`, `.gltf`/`.glb` and `.b3d`
+//! files, and their placement in the world. Meshes only occlude (SPEC §4): the bakers
+//! need their triangles' positions and nothing else, so normals, UVs and materials are
+//! not kept.
+
+mod b3d;
+mod gltf_file;
+mod obj;
+pub mod shapes;
+pub mod write;
+
+use glam::{Affine3A, Mat3, Vec3};
+use std::path::Path;
+
+/// One mesh file's triangles, in the file's own coordinates (node transforms inside the
+/// file already applied).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MeshData {
+    /// Vertex positions.
+    pub positions: Vec<Vec3>,
+    /// Triangles as indices into `positions`.
+    pub triangles: Vec<[u32; 3]>,
+}
+
+impl MeshData {
+    /// Reads and checks a mesh file, choosing the format by its extension. The error is
+    /// a message saying what is wrong (the caller names the file and the scene line).
+    pub fn load(path: &Path) -> Result<MeshData, String> {
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .unwrap_or_default();
+        let mesh = match ext.as_str() {
+            "obj" => obj::load(path)?,
+            "gltf" | "glb" => gltf_file::load(path)?,
+            "b3d" => {
+                let bytes = std::fs::read(path).map_err(|e| format!("cannot read: {e}"))?;
+                b3d::parse(&bytes)?
+            }
+            _ => {
+                return Err(format!(
+                    "unknown mesh format `.{ext}`; expected .obj, .gltf, .glb or .b3d"
+                ))
+            }
+        };
+        mesh.check()?;
+        Ok(mesh)
+    }
+
+    /// Checks what every loader must guarantee: at least one triangle, every index in
+    /// range, every position finite.
+    pub fn check(&self) -> Result<(), String> {
+        if self.triangles.is_empty() {
+            return Err("the file holds no triangles; expected at least one".into());
+        }
+        let n = self.positions.len();
+        for (t, tri) in self.triangles.iter().enumerate() {
+            if let Some(&i) = tri.iter().find(|&&i| i as usize >= n) {
+                return Err(format!(
+                    "triangle {t} uses vertex {i}, but the mesh has {n} vertices"
+                ));
+            }
+        }
+        if let Some(i) = self.positions.iter().position(|p| !p.is_finite()) {
+            return Err(format!(
+                "vertex {i} is {:?}; expected finite coordinates",
+                self.positions[i]
+            ));
+        }
+        Ok(())
+    }
+
+    /// The axis-aligned bounds (min, max) of the vertices.
+    pub fn bounds(&self) -> (Vec3, Vec3) {
+        self.positions.iter().fold(
+            (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+            |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+        )
+    }
+}
+
+/// The rotation of `pitch yaw roll` (degrees), in the order Blitz3D applied them (the
+/// 2007 program's engine): roll about z first, then pitch about x, then yaw about y.
+/// Yaw 90 turns +z toward −x and pitch 90 turns +z toward −y (down), as the light angles
+/// of SPEC §3 do; roll 90 turns +x toward +y.
+pub fn rotation(pitch_deg: f32, yaw_deg: f32, roll_deg: f32) -> Mat3 {
+    Mat3::from_rotation_y(-yaw_deg.to_radians())
+        * Mat3::from_rotation_x(pitch_deg.to_radians())
+        * Mat3::from_rotation_z(roll_deg.to_radians())
+}
+
+/// The world transform of a placed mesh: scale per axis, then [`rotation`], then move
+/// to `position`: `world = position + R · (scale ⊙ local)`.
+pub fn placement(position: Vec3, rotation_deg: Vec3, scale: Vec3) -> Affine3A {
+    let r = rotation(rotation_deg.x, rotation_deg.y, rotation_deg.z);
+    Affine3A::from_mat3_translation(r * Mat3::from_diagonal(scale), position)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn close(a: Vec3, b: Vec3) -> bool {
+        (a - b).length() < 1e-5
+    }
+
+    #[test]
+    fn angles_follow_the_light_convention() {
+        // SPEC §3: yaw 90 travels toward −x, pitch 90 straight down.
+        assert!(close(rotation(0.0, 90.0, 0.0) * Vec3::Z, -Vec3::X));
+        assert!(close(rotation(90.0, 0.0, 0.0) * Vec3::Z, -Vec3::Y));
+        assert!(close(rotation(0.0, 0.0, 90.0) * Vec3::X, Vec3::Y));
+        // The light's own direction formula, for an arbitrary pitch and yaw.
+        let (p, y) = (30f32.to_radians(), 40f32.to_radians());
+        let d = Vec3::new(-y.sin() * p.cos(), -p.sin(), y.cos() * p.cos());
+        assert!(close(rotation(30.0, 40.0, 0.0) * Vec3::Z, d));
+    }
+
+    #[test]
+    fn placement_scales_then_rotates_then_moves() {
+        let m = placement(
+            Vec3::new(10.0, 2.0, 5.0),
+            Vec3::new(0.0, 90.0, 0.0),
+            Vec3::new(2.0, 3.0, 4.0),
+        );
+        // Local +z·1 → scaled to 4 → yaw 90 → −x·4 → moved.
+        assert!(close(m.transform_point3(Vec3::Z), Vec3::new(6.0, 2.0, 5.0)));
+        assert!(close(
+            m.transform_point3(Vec3::Y),
+            Vec3::new(10.0, 5.0, 5.0)
+        ));
+    }
+
+    #[test]
+    fn check_rejects_bad_meshes() {
+        let mut m = MeshData {
+            positions: vec![Vec3::ZERO, Vec3::X, Vec3::Z],
+            triangles: vec![[0, 1, 2]],
+        };
+        assert!(m.check().is_ok());
+        m.triangles.push([0, 1, 3]);
+        assert!(m.check().unwrap_err().contains("vertex 3"));
+        m.triangles.clear();
+        assert!(m.check().unwrap_err().contains("no triangles"));
+        m.triangles.push([0, 1, 2]);
+        m.positions[1].x = f32::NAN;
+        assert!(m.check().unwrap_err().contains("finite"));
+    }
+}
