@@ -219,6 +219,12 @@ struct GenerateArgs {
     /// Also write a ready-to-bake scene file here.
     #[arg(long, value_name = "SCENE.ini")]
     scene: Option<PathBuf>,
+    /// With --scene: scatter this many trees (a glTF mesh written beside the scene).
+    #[arg(long, default_value_t = 0, requires = "scene", value_parser = clap::value_parser!(u32).range(0..=100_000))]
+    trees: u32,
+    /// With --scene: scatter this many rocks (a Blitz3D mesh written beside the scene).
+    #[arg(long, default_value_t = 0, requires = "scene", value_parser = clap::value_parser!(u32).range(0..=100_000))]
+    rocks: u32,
 }
 
 fn size_arg(s: &str) -> Result<(u32, u32), String> {
@@ -493,9 +499,29 @@ fn run_generate(args: GenerateArgs) -> Result<bool> {
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_else(|| "scene".into());
-        let text = generate::scene_text(&hm, &format!("{stem}-lightmap.png"));
+        let mut text = format!(
+            "; lumel generate -o {} --size {n} --seed {} --style {} --scene {} --trees {} --rocks {}\n{}",
+            args.output.file_name().map(|f| f.to_string_lossy()).unwrap_or_default(),
+            args.seed,
+            format!("{:?}", args.style).to_lowercase(),
+            scene_path.file_name().map(|f| f.to_string_lossy()).unwrap_or_default(),
+            args.trees,
+            args.rocks,
+            generate::scene_text(&hm, &format!("{stem}-lightmap.png"))
+        );
+        if args.trees + args.rocks > 0 {
+            let dir = scene_path.parent().unwrap_or(Path::new(""));
+            generate::write_props(dir, &stem).context("writing the meshes")?;
+            let placed = generate::scatter(&values, n, args.trees, args.rocks, args.seed as u64);
+            text.push_str(&generate::mesh_sections(&placed, &stem));
+        }
         output::write_bytes(scene_path, text.as_bytes()).context("writing the scene")?;
-        println!("{}: scene", scene_path.display());
+        println!(
+            "{}: scene with {} trees and {} rocks",
+            scene_path.display(),
+            args.trees,
+            args.rocks
+        );
     }
     Ok(true)
 }

@@ -76,7 +76,8 @@ pub fn write_heightmap(path: &Path, n: usize, values: &[f32]) -> Result<()> {
     })
 }
 
-/// A scene file text for a generated heightmap: size 256, height 64, sky and a 30° sun.
+/// A scene file text for a generated heightmap: size [`SCENE_SIZE`], height
+/// [`SCENE_HEIGHT`], sky and a 30° sun.
 pub fn scene_text(heightmap: &str, lightmap: &str) -> String {
     format!(
         "; made by `lumel generate`\n\
@@ -103,4 +104,125 @@ pub fn scene_text(heightmap: &str, lightmap: &str) -> String {
          green = 240\n\
          blue = 215\n"
     )
+}
+
+/// Side S of a generated scene's terrain (world units).
+pub const SCENE_SIZE: f32 = 256.0;
+/// Height H of a generated scene's terrain.
+pub const SCENE_HEIGHT: f32 = 64.0;
+
+/// What the generator scatters over a terrain.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Prop {
+    /// A conifer ([`crate::mesh::shapes::tree`]), written as glTF binary.
+    Tree,
+    /// A boulder ([`crate::mesh::shapes::rock`]), written as Blitz3D.
+    Rock,
+}
+
+impl Prop {
+    /// The mesh file's name beside a scene called `stem`.
+    pub fn file_name(self, stem: &str) -> String {
+        match self {
+            Prop::Tree => format!("{stem}-tree.glb"),
+            Prop::Rock => format!("{stem}-rock.b3d"),
+        }
+    }
+}
+
+/// One scattered mesh.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Placed {
+    /// Which mesh.
+    pub prop: Prop,
+    /// Where its local origin goes.
+    pub position: glam::Vec3,
+    /// Turn about y in degrees.
+    pub yaw: f32,
+    /// Uniform scale (the meshes are about one unit big).
+    pub scale: f32,
+}
+
+/// The height of the exact surface (SPEC §1) of a `n × n` grey-value grid at (x, z),
+/// for a terrain of side `size` and height scale `height`.
+fn surface_height(values: &[f32], n: usize, size: f32, height: f32, x: f32, z: f32) -> f32 {
+    let d = size / (n - 1) as f32;
+    let (fx, fz) = (
+        (x / d).clamp(0.0, (n - 1) as f32),
+        (z / d).clamp(0.0, (n - 1) as f32),
+    );
+    let (i, j) = ((fx as usize).min(n - 2), (fz as usize).min(n - 2));
+    let (u, v) = (fx - i as f32, fz - j as f32);
+    let h = |i: usize, j: usize| values[j * n + i] * height;
+    // Split along (i, j)–(i+1, j+1): the lower triangle holds v ≤ u.
+    if v <= u {
+        h(i, j) + (h(i + 1, j) - h(i, j)) * u + (h(i + 1, j + 1) - h(i + 1, j)) * v
+    } else {
+        h(i, j) + (h(i + 1, j + 1) - h(i, j + 1)) * u + (h(i, j + 1) - h(i, j)) * v
+    }
+}
+
+/// Scatters `trees` trees (6–12 units tall) and `rocks` rocks (1.5–4 across) over a
+/// generated terrain (`values`, `n × n`, side [`SCENE_SIZE`], height [`SCENE_HEIGHT`]),
+/// each set on the lowest point of the ground under its footprint; the same for the
+/// same arguments.
+pub fn scatter(values: &[f32], n: usize, trees: u32, rocks: u32, seed: u64) -> Vec<Placed> {
+    let mut rng = crate::mesh::shapes::Rng::new(seed);
+    let (s, hgt) = (SCENE_SIZE, SCENE_HEIGHT);
+    let mut out = Vec::with_capacity((trees + rocks) as usize);
+    for k in 0..trees + rocks {
+        let prop = if k < trees { Prop::Tree } else { Prop::Rock };
+        let scale = match prop {
+            Prop::Tree => rng.range(6.0, 12.0),
+            Prop::Rock => rng.range(1.5, 4.0),
+        };
+        let x = rng.range(0.04, 0.96) * s;
+        let z = rng.range(0.04, 0.96) * s;
+        let r = 0.4 * scale;
+        let ground = [(0.0, 0.0), (r, 0.0), (-r, 0.0), (0.0, r), (0.0, -r)]
+            .iter()
+            .map(|(dx, dz)| surface_height(values, n, s, hgt, x + dx, z + dz))
+            .fold(f32::INFINITY, f32::min);
+        out.push(Placed {
+            prop,
+            position: glam::Vec3::new(x, ground, z),
+            yaw: rng.range(0.0, 360.0),
+            scale,
+        });
+    }
+    out
+}
+
+/// Writes the tree (`.glb`) and rock (`.b3d`) meshes beside a scene called `stem` in `dir`.
+pub fn write_props(dir: &Path, stem: &str) -> Result<()> {
+    use crate::mesh::{shapes, write};
+    crate::output::write_bytes(
+        &dir.join(Prop::Tree.file_name(stem)),
+        &write::to_glb(&shapes::tree(1)),
+    )?;
+    crate::output::write_bytes(
+        &dir.join(Prop::Rock.file_name(stem)),
+        &write::to_b3d(&shapes::rock(2)),
+    )
+}
+
+/// `[mesh]` sections for `placed`, naming the files [`write_props`] writes.
+pub fn mesh_sections(placed: &[Placed], stem: &str) -> String {
+    let mut s = String::new();
+    for (k, p) in placed.iter().enumerate() {
+        let name = match p.prop {
+            Prop::Tree => "tree",
+            Prop::Rock => "rock",
+        };
+        s.push_str(&format!(
+            "\n[mesh]\nname = {name}{k}\nfile = {}\nx = {:.3}\ny = {:.3}\nz = {:.3}\nyaw = {:.1}\nscale = {:.3}\n",
+            p.prop.file_name(stem),
+            p.position.x,
+            p.position.y,
+            p.position.z,
+            p.yaw,
+            p.scale
+        ));
+    }
+    s
 }

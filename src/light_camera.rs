@@ -55,10 +55,10 @@ pub struct LightView {
 impl LightView {
     /// Fits the view along `travel` tightly around `points` (world positions: the
     /// terrain's vertices and skirts), for ground lumels of side `lumel_side` to be
-    /// about `pixels_per_lumel` pixels a side. `occluders` (mesh bounds' corners) widen
-    /// only the depth range: a mesh beside the terrain's footprint in light space
-    /// cannot shade a lumel, but one between the light and the ground must not be cut
-    /// off by the near plane.
+    /// about `pixels_per_lumel` pixels a side. `occluders` (mesh bounds' corners) can
+    /// only move the near plane toward the light: a mesh beside the terrain's footprint
+    /// in light space cannot shade a lumel, but one between the light and the ground
+    /// must not be cut off.
     ///
     /// Seen from a light at elevation e, horizontal ground is foreshortened by sin e
     /// along `up`; pixels are made shorter by that factor along `up`, so a lumel covers
@@ -87,10 +87,11 @@ impl LightView {
                 *h = h.max(c);
             }
         }
+        // Only the near plane moves: a mesh farther from the light than every terrain
+        // point shades nothing, and leaving the far plane alone keeps the terrain's
+        // depth values (and so its own depth tests) the same with or without meshes.
         for p in occluders {
-            let d = p.as_dvec3().dot(basis.forward);
-            lo[2] = lo[2].min(d);
-            hi[2] = hi[2].max(d);
+            lo[2] = lo[2].min(p.as_dvec3().dot(basis.forward));
         }
         let ground = points
             .iter()

@@ -1,0 +1,352 @@
+//! Meshes in both bakers (issue 4): analytic shadows of a sphere and a box, the same
+//! mesh in every file format, a buried mesh, and malformed mesh files.
+//!
+//! Vulkan runs use lavapipe with the validation layer; outside CI, with no Vulkan
+//! device, the Vulkan halves print why and are skipped (with `CI=true` they fail).
+
+mod common;
+use common::*;
+use glam::Vec3;
+use lumel::lightmap::Lightmap;
+use lumel::mesh::{shapes, write, MeshData};
+use std::path::Path;
+
+/// A flat terrain 64 units a side at y = 0, 128² lumels of 0.5 units.
+const FLAT: &str = "size = 64\nheight = 10\nheightmap = flat.png\nlightmapsize = 128\n";
+const LUMEL: f64 = 0.5;
+
+fn flat_dir() -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    write_heightmap(&dir.path().join("flat.png"), 33, 33, |_, _| 0.0);
+    dir
+}
+
+fn mesh_section(file: &str, pos: [f64; 3], rot: [f64; 3], scale: &str) -> String {
+    format!(
+        "[mesh]\nfile = {file}\nx = {}\ny = {}\nz = {}\npitch = {}\nyaw = {}\nroll = {}\nscale = {scale}\n",
+        pos[0], pos[1], pos[2], rot[0], rot[1], rot[2]
+    )
+}
+
+/// Bakes with each available baker: cpu (supersample 4) and, with a device, vulkan
+/// with validation. Returns (name, lightmap) pairs.
+fn bake_both(scene: &Path) -> Vec<(&'static str, Lightmap)> {
+    let mut v = vec![(
+        "cpu",
+        bake_exr(scene, &["--backend", "cpu", "--supersample", "4"]),
+    )];
+    if have_device() {
+        v.push(("vulkan", bake_vulkan_validated(scene)));
+    }
+    v
+}
+
+fn bake_vulkan_validated(scene: &Path) -> Lightmap {
+    let out = scene.with_extension("vk.exr");
+    let o = run_ok(&[
+        "bake",
+        scene.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--backend",
+        "vulkan",
+        "--validate",
+        "--quiet",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!err.contains("validation"), "validation messages: {err}");
+    lumel::output::read(&out).unwrap()
+}
+
+/// The shadowed fraction of a lumel lit by a sun of elevation e on flat ground.
+fn shadow(lm: &Lightmap, u: usize, v: usize, sin_e: f64) -> f64 {
+    (1.0 - lm.data[v * lm.width as usize + u][0] as f64 / sin_e).clamp(0.0, 1.0)
+}
+
+#[test]
+fn a_floating_sphere_casts_an_ellipse_of_area_pi_r2_over_sin_e() {
+    let dir = flat_dir();
+    std::fs::write(
+        dir.path().join("sphere.obj"),
+        write::to_obj(&shapes::uv_sphere(1.0, 128, 64)),
+    )
+    .unwrap();
+    let r = 6.0;
+    for e in [50.0f64, 30.0] {
+        let scene = write_scene(
+            dir.path(),
+            &format!("sphere{e}"),
+            FLAT,
+            &format!(
+                "{}{}",
+                sun(e, 0.0, [255, 255, 255]),
+                mesh_section("sphere.obj", [32.0, 14.0, 16.0], [0.0; 3], &r.to_string())
+            ),
+        );
+        let sin_e = e.to_radians().sin();
+        let expected = std::f64::consts::PI * r * r / sin_e;
+        for (name, lm) in bake_both(&scene) {
+            let mut area = 0.0;
+            for v in 0..128 {
+                for u in 0..128 {
+                    area += shadow(&lm, u, v, sin_e) * LUMEL * LUMEL;
+                }
+            }
+            eprintln!("{name} e={e}: shadow area {area:.2}, expected {expected:.2}");
+            assert!(
+                (area / expected - 1.0).abs() < 0.03,
+                "{name} e={e}: shadow area {area} vs π r²/sin e = {expected}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_box_shadow_has_length_h_over_tan_e_and_turns_with_its_yaw() {
+    let dir = flat_dir();
+    std::fs::write(
+        dir.path().join("box.obj"),
+        write::to_obj(&shapes::cuboid(Vec3::ONE)),
+    )
+    .unwrap();
+    let (e, h) = (40.0f64, 10.0);
+    let length = h / e.to_radians().tan();
+    let sin_e = e.to_radians().sin();
+    // An 8 (x) × 10 (y) × 4 (z) block at (32, 0, 22); the sun travels +z.
+    for (yaw, width, depth) in [(0.0, 8.0, 4.0), (90.0, 4.0, 8.0)] {
+        let scene = write_scene(
+            dir.path(),
+            &format!("box{yaw}"),
+            FLAT,
+            &format!(
+                "{}{}",
+                sun(e, 0.0, [255, 255, 255]),
+                mesh_section("box.obj", [32.0, 0.0, 22.0], [0.0, yaw, 0.0], "8, 10, 4")
+            ),
+        );
+        for (name, lm) in bake_both(&scene) {
+            // Along the column through the box's centre: the ground under the box
+            // and the shadow behind it, from z = 22 − depth/2 to that + depth + L.
+            let col: f64 = (0..128).map(|v| shadow(&lm, 64, v, sin_e) * LUMEL).sum();
+            let want = depth + length;
+            // Across the row at z = 22 + depth/2 + L/2 (inside the cast shadow).
+            let z = 22.0 + depth / 2.0 + length / 2.0;
+            let row: f64 = (0..128)
+                .map(|u| shadow(&lm, u, (z / LUMEL) as usize, sin_e) * LUMEL)
+                .sum();
+            eprintln!("{name} yaw {yaw}: length {col:.3} (want {want:.3}), width {row:.3}");
+            assert!(
+                (col - want).abs() <= LUMEL,
+                "{name} yaw {yaw}: shadow length {col} vs {want}"
+            );
+            assert!(
+                (row - width).abs() <= LUMEL,
+                "{name} yaw {yaw}: shadow width {row} vs {width}"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_same_mesh_in_every_format_gives_identical_lightmaps() {
+    let dir = flat_dir();
+    let rock = shapes::rock(3);
+    let d = dir.path();
+    std::fs::write(d.join("rock.obj"), write::to_obj(&rock)).unwrap();
+    std::fs::write(d.join("rock.b3d"), write::to_b3d(&rock)).unwrap();
+    std::fs::write(d.join("rock.glb"), write::to_glb(&rock)).unwrap();
+    let (json, bin) = write::to_gltf(&rock, "rock.bin");
+    std::fs::write(d.join("rock.gltf"), json).unwrap();
+    std::fs::write(d.join("rock.bin"), bin).unwrap();
+    let lights = format!("{}{}", sun(35.0, 70.0, [255, 230, 200]), sky([60, 70, 90]));
+    let place = |file: &str, yaw: f64| {
+        format!(
+            "{lights}{}",
+            mesh_section(file, [30.0, -0.5, 34.0], [10.0, yaw, 5.0], "12, 9, 10")
+        )
+    };
+    let terrain = FLAT.replace("lightmapsize = 128", "lightmapsize = 64");
+    let mut backends = vec!["cpu"];
+    if have_device() {
+        backends.push("vulkan");
+    }
+    for backend in backends {
+        let bake = |name: &str, rest: &str| -> Vec<u8> {
+            let scene = write_scene(d, &format!("{name}-{backend}"), &terrain, rest);
+            let out = d.join(format!("{name}-{backend}.exr"));
+            run_ok(&[
+                "bake",
+                scene.to_str().unwrap(),
+                "-o",
+                out.to_str().unwrap(),
+                "--backend",
+                backend,
+                "--sky-samples",
+                "16",
+                "--quiet",
+            ]);
+            std::fs::read(out).unwrap()
+        };
+        let reference = bake("obj", &place("rock.obj", 30.0));
+        for f in ["rock.b3d", "rock.glb", "rock.gltf"] {
+            assert!(
+                bake(&f.replace('.', "-"), &place(f, 30.0)) == reference,
+                "{backend}: {f} differs from rock.obj"
+            );
+        }
+        // Negative controls: the mesh matters, and so does its yaw.
+        assert!(
+            bake("none", &lights) != reference,
+            "{backend}: mesh ignored"
+        );
+        assert!(
+            bake("turned", &place("rock.obj", 75.0)) != reference,
+            "{backend}: yaw ignored"
+        );
+    }
+}
+
+#[test]
+fn a_mesh_entirely_below_the_terrain_changes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write_heightmap(&d.join("hills.png"), 49, 49, |i, j| {
+        0.4 + 0.3 * ((i as f64 * 0.3).sin() * (j as f64 * 0.21).cos())
+    });
+    std::fs::write(
+        d.join("slab.b3d"),
+        write::to_b3d(&shapes::cuboid(Vec3::ONE)),
+    )
+    .unwrap();
+    // Ground heights are 0.1·20 = 2 and up; the slab spans y = −30 .. 1.
+    let terrain = "size = 48\nheight = 20\nheightmap = hills.png\nlightmapsize = 96\n";
+    let lights = format!("{}{}", sun(25.0, 40.0, [255, 240, 220]), sky([70, 80, 100]));
+    let slab = |y: f64| mesh_section("slab.b3d", [24.0, y, 24.0], [0.0, 20.0, 0.0], "40, 31, 40");
+    let mut backends = vec!["cpu"];
+    if have_device() {
+        backends.push("vulkan");
+    }
+    for backend in backends {
+        let bake = |name: &str, rest: &str| -> Vec<u8> {
+            let scene = write_scene(d, &format!("{name}-{backend}"), terrain, rest);
+            let out = d.join(format!("{name}-{backend}.exr"));
+            run_ok(&[
+                "bake",
+                scene.to_str().unwrap(),
+                "-o",
+                out.to_str().unwrap(),
+                "--backend",
+                backend,
+                "--quiet",
+            ]);
+            std::fs::read(out).unwrap()
+        };
+        let bare = bake("bare", &lights);
+        let buried = bake("buried", &format!("{lights}{}", slab(-30.0)));
+        assert!(
+            buried == bare,
+            "{backend}: a buried mesh changed the lightmap"
+        );
+        // Control: the same slab raised to poke out of the ground does change it.
+        let raised = bake("raised", &format!("{lights}{}", slab(-25.0)));
+        assert!(raised != bare, "{backend}: a raised mesh changed nothing");
+    }
+}
+
+#[test]
+fn malformed_mesh_files_exit_2_naming_the_file() {
+    let dir = flat_dir();
+    let d = dir.path();
+    let good_b3d = write::to_b3d(&shapes::cuboid(Vec3::ONE));
+    let mut wrong_size = good_b3d.clone();
+    // The NODE chunk's length (bytes 12..16) made larger than the BB3D chunk holds.
+    wrong_size[16..20].copy_from_slice(&10_000i32.to_le_bytes());
+    let mut bad_index = good_b3d.clone();
+    let n = bad_index.len();
+    bad_index[n - 4..].copy_from_slice(&99i32.to_le_bytes());
+    let glb = write::to_glb(&shapes::cuboid(Vec3::ONE));
+    let (gltf_json, gltf_bin) = write::to_gltf(&shapes::cuboid(Vec3::ONE), "short.bin");
+    std::fs::write(d.join("short.bin"), &gltf_bin[..gltf_bin.len() / 2]).unwrap();
+    let cases: Vec<(&str, Vec<u8>, &str)> = vec![
+        (
+            "truncated.b3d",
+            good_b3d[..good_b3d.len() / 2].to_vec(),
+            "claims",
+        ),
+        ("wrong-size.b3d", wrong_size, "claims 10000 bytes"),
+        ("bad-index.b3d", bad_index, "uses vertex 99"),
+        ("not.b3d", b"MESH\x00\x00\x00\x00".to_vec(), "expected BB3D"),
+        ("empty.obj", Vec::new(), "no triangles"),
+        (
+            "points.obj",
+            b"v 0 0 0\nv 1 0 0\nv 0 1 0\n".to_vec(),
+            "no triangles",
+        ),
+        (
+            "bad-index.obj",
+            b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n".to_vec(),
+            "OBJ",
+        ),
+        ("truncated.glb", glb[..glb.len() - 20].to_vec(), "glTF"),
+        ("short.gltf", gltf_json.into_bytes(), "buffer"),
+        (
+            "mesh.stl",
+            b"solid x\nendsolid x\n".to_vec(),
+            "expected .obj, .gltf, .glb or .b3d",
+        ),
+    ];
+    for (file, bytes, what) in cases {
+        std::fs::write(d.join(file), bytes).unwrap();
+        let out = d.join("out.png");
+        let scene = write_scene(
+            d,
+            "broken",
+            FLAT,
+            &format!(
+                "{}\n{}",
+                sun(45.0, 0.0, [255, 255, 255]),
+                mesh_section(file, [10.0, 0.0, 10.0], [0.0; 3], "2")
+            ),
+        );
+        let o = run(&[
+            "bake",
+            scene.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--backend",
+            "cpu",
+        ]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{file}: {err}");
+        assert!(
+            err.contains(file),
+            "{file}: message does not name the file: {err}"
+        );
+        // The `file =` line of the [mesh] section (terrain 1–5, a blank line, the sun 7–13, a blank line, `[mesh]` 15).
+        assert!(
+            err.contains("broken.ini:16"),
+            "{file}: no scene line: {err}"
+        );
+        assert!(err.contains(what), "{file}: expected “{what}” in: {err}");
+        assert!(!err.contains("panicked"), "{file}: {err}");
+        assert!(!out.exists(), "{file}: output written");
+    }
+    // And a good file in the same place bakes.
+    std::fs::write(d.join("good.b3d"), good_b3d).unwrap();
+    let scene = write_scene(
+        d,
+        "good",
+        FLAT,
+        &mesh_section("good.b3d", [10.0, 0.0, 10.0], [0.0; 3], "2"),
+    );
+    run_ok(&[
+        "bake",
+        scene.to_str().unwrap(),
+        "-o",
+        d.join("ok.png").to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--quiet",
+    ]);
+    let _ = MeshData::load(&d.join("good.b3d")).unwrap();
+}
