@@ -51,6 +51,17 @@ struct ProfileArgs {
     /// Print JSON instead of a table.
     #[arg(long)]
     json: bool,
+    /// Rerun over a generated terrain size (terrain=64,128,...: N×N heightmaps, no
+    /// meshes) or a mesh count (meshes=0,10,...: scattered on the scene's terrain),
+    /// writing a CSV and an SVG chart.
+    #[arg(long, value_name = "PARAM=V1,V2,...")]
+    sweep: Option<profile::Sweep>,
+    /// --sweep: the CSV to write [default: lumel-sweep-PARAM.csv].
+    #[arg(long, requires = "sweep")]
+    csv: Option<PathBuf>,
+    /// --sweep: the SVG chart to write [default: lumel-sweep-PARAM.svg].
+    #[arg(long, requires = "sweep")]
+    chart: Option<PathBuf>,
     #[command(flatten)]
     quality: QualityArgs,
 }
@@ -656,49 +667,163 @@ fn run_profile(args: ProfileArgs) -> Result<bool> {
     let mut opts = BakeOptions::from_scene(&scene);
     args.quality.apply(&mut opts);
     opts.blur = 0.0;
-    let mut results: Vec<VariantProfile> = Vec::new();
-    for v in &args.backends {
-        eprintln!(
-            "profiling {} ({} runs after a warm-up)...",
-            v.label(),
-            args.runs
-        );
-        results.push(
-            profile::profile_variant(&scene, &opts, *v, args.runs)
-                .with_context(|| format!("profiling {}", v.label()))?,
-        );
+    if let Some(sweep) = &args.sweep {
+        return run_sweep(&args, sweep, &scene, &opts);
     }
-    let median = |v: Variant| {
-        results
-            .iter()
-            .find(|r| r.variant == v)
-            .map(|r| r.total_ms.median)
-    };
-    let ratio = |a: Variant, b: Variant| Some(median(a)? / median(b)?);
+    let results = profile_backends(&scene, &opts, &args.backends, args.runs)?;
     if args.json {
-        let v = serde_json::json!({
-            "scene": scene.path,
-            "lightmap": [opts.size.0, opts.size.1],
-            "sky_samples": opts.sky_samples,
-            "supersample": opts.supersample,
-            "passes": opts.passes,
-            "runs": args.runs,
-            "backends": results,
-            "ratio_readback_over_gpu": ratio(Variant::Readback, Variant::Gpu),
-            "ratio_cpu_over_gpu": ratio(Variant::Cpu, Variant::Gpu),
-        });
+        let v = profile_json(&scene, &opts, args.runs, &results);
         println!(
             "{}",
             serde_json::to_string_pretty(&v).context("encoding the profile")?
         );
         return Ok(true);
     }
+    print_profile(&scene, &opts, args.runs, &results);
+    Ok(true)
+}
+
+/// Profiles each backend in turn on one scene.
+fn profile_backends(
+    scene: &Scene,
+    opts: &BakeOptions,
+    backends: &[Variant],
+    runs: u32,
+) -> Result<Vec<VariantProfile>> {
+    let mut results: Vec<VariantProfile> = Vec::new();
+    for v in backends {
+        eprintln!("profiling {} ({runs} runs after a warm-up)...", v.label());
+        results.push(
+            profile::profile_variant(scene, opts, *v, runs)
+                .with_context(|| format!("profiling {}", v.label()))?,
+        );
+    }
+    Ok(results)
+}
+
+/// Median total of backend `v` over median total of `w`, when both ran.
+fn profile_ratio(results: &[VariantProfile], v: Variant, w: Variant) -> Option<f64> {
+    let median = |v: Variant| {
+        results
+            .iter()
+            .find(|r| r.variant == v)
+            .map(|r| r.total_ms.median)
+    };
+    Some(median(v)? / median(w)?)
+}
+
+/// The `profile --json` object for one scene.
+fn profile_json(
+    scene: &Scene,
+    opts: &BakeOptions,
+    runs: u32,
+    results: &[VariantProfile],
+) -> serde_json::Value {
+    serde_json::json!({
+        "scene": scene.path,
+        "lightmap": [opts.size.0, opts.size.1],
+        "sky_samples": opts.sky_samples,
+        "supersample": opts.supersample,
+        "passes": opts.passes,
+        "runs": runs,
+        "meshes": scene.meshes.len(),
+        "heightmap": [scene.terrain.heightmap.width, scene.terrain.heightmap.height],
+        "backends": results,
+        "ratio_readback_over_gpu": profile_ratio(results, Variant::Readback, Variant::Gpu),
+        "ratio_cpu_over_gpu": profile_ratio(results, Variant::Cpu, Variant::Gpu),
+    })
+}
+
+/// `profile --sweep`: the profile at every value, a CSV and an SVG chart.
+fn run_sweep(
+    args: &ProfileArgs,
+    sweep: &profile::Sweep,
+    base: &Scene,
+    opts: &BakeOptions,
+) -> Result<bool> {
+    let name = sweep.param.name();
+    let csv_path = args
+        .csv
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("lumel-sweep-{name}.csv")));
+    let chart_path = args
+        .chart
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("lumel-sweep-{name}.svg")));
+    check_output_dir(&csv_path).context("checking the --csv path")?;
+    check_output_dir(&chart_path).context("checking the --chart path")?;
+    let mut csv = profile::csv_header();
+    csv.push('\n');
+    let mut points = Vec::new();
+    let mut series: Vec<lumel::chart::Series> = args
+        .backends
+        .iter()
+        .map(|v| lumel::chart::Series {
+            label: v.label().to_string(),
+            points: Vec::new(),
+        })
+        .collect();
+    for &value in &sweep.values {
+        let scene = profile::sweep_scene(base, sweep.param, value);
+        eprintln!("{name} = {value}:");
+        let results = profile_backends(&scene, opts, &args.backends, args.runs)?;
+        for (r, s) in results.iter().zip(series.iter_mut()) {
+            csv.push_str(&profile::csv_row(sweep.param, value, r));
+            csv.push('\n');
+            s.points.push((value, r.total_ms.median));
+        }
+        if args.json {
+            let mut v = profile_json(&scene, opts, args.runs, &results);
+            v["sweep"] = serde_json::json!({ "param": name, "value": value });
+            points.push(v);
+        } else {
+            println!("## {name} = {value}");
+            print_profile(&scene, opts, args.runs, &results);
+            println!();
+        }
+    }
+    output::write_bytes(&csv_path, csv.as_bytes()).context("writing the CSV")?;
+    let title = format!(
+        "{}x{} lightmap, K = {}: bake time against {name}",
+        opts.size.0, opts.size.1, opts.sky_samples
+    );
+    lumel::chart::write_svg(
+        &chart_path,
+        &title,
+        sweep.param.axis_label(),
+        &sweep.values,
+        &series,
+    )
+    .context("writing the chart")?;
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::json!({
+                "sweep": name,
+                "values": sweep.values,
+                "csv": csv_path,
+                "chart": chart_path,
+                "points": points,
+            }))
+            .context("encoding the profile")?
+        );
+    } else {
+        println!("{}: CSV", csv_path.display());
+        println!("{}: chart", chart_path.display());
+    }
+    Ok(true)
+}
+
+/// The phase table of one scene's profile.
+fn print_profile(scene: &Scene, opts: &BakeOptions, runs: u32, results: &[VariantProfile]) {
+    let ratio = |a: Variant, b: Variant| profile_ratio(results, a, b);
+    let args_runs = runs;
     println!(
         "{}: {}x{} lumels, K = {}, cpu supersample {}, vulkan passes {}; median (min–max) ms of {} runs",
-        scene.path.display(), opts.size.0, opts.size.1, opts.sky_samples, opts.supersample, opts.passes, args.runs
+        scene.path.display(), opts.size.0, opts.size.1, opts.sky_samples, opts.supersample, opts.passes, args_runs
     );
     print!("{:<10}", "phase");
-    for r in &results {
+    for r in results {
         print!(" {:>26}", r.label);
     }
     println!();
@@ -709,7 +834,7 @@ fn run_profile(args: ProfileArgs) -> Result<bool> {
         .chain(["total".to_string()])
     {
         print!("{p:<10}");
-        for r in &results {
+        for r in results {
             let s: profile::Spread = if p == "total" {
                 r.total_ms
             } else {
@@ -724,7 +849,7 @@ fn run_profile(args: ProfileArgs) -> Result<bool> {
         println!();
     }
     print!("{:<10}", "read back");
-    for r in &results {
+    for r in results {
         print!(
             " {:>26}",
             r.bytes_read_back
@@ -734,7 +859,7 @@ fn run_profile(args: ProfileArgs) -> Result<bool> {
     }
     println!();
     print!("{:<10}", "work");
-    for r in &results {
+    for r in results {
         let w = match (r.pixels, r.rays, r.rays_per_s) {
             (Some(p), _, _) => format!("{p} px"),
             (_, Some(n), Some(rps)) => format!("{n} rays, {:.2} M/s", rps / 1e6),
@@ -752,5 +877,4 @@ fn run_profile(args: ProfileArgs) -> Result<bool> {
     if let Some(x) = ratio(Variant::Cpu, Variant::Gpu) {
         println!("cpu / gpu total: {x:.3}x");
     }
-    Ok(true)
 }

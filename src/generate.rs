@@ -143,17 +143,16 @@ pub struct Placed {
     pub scale: f32,
 }
 
-/// The height of the exact surface (SPEC §1) of a `n × n` grey-value grid at (x, z),
+/// The height of the exact surface (SPEC §1) of a grey-value grid at (x, z),
 /// for a terrain of side `size` and height scale `height`.
-fn surface_height(values: &[f32], n: usize, size: f32, height: f32, x: f32, z: f32) -> f32 {
-    let d = size / (n - 1) as f32;
-    let (fx, fz) = (
-        (x / d).clamp(0.0, (n - 1) as f32),
-        (z / d).clamp(0.0, (n - 1) as f32),
-    );
-    let (i, j) = ((fx as usize).min(n - 2), (fz as usize).min(n - 2));
+fn surface_height(values: &[f32], dims: [usize; 2], size: f32, height: f32, x: f32, z: f32) -> f32 {
+    let [nx, nz] = dims;
+    let (dx, dz) = (size / (nx - 1) as f32, size / (nz - 1) as f32);
+    let fx = (x / dx).clamp(0.0, (nx - 1) as f32);
+    let fz = (z / dz).clamp(0.0, (nz - 1) as f32);
+    let (i, j) = ((fx as usize).min(nx - 2), (fz as usize).min(nz - 2));
     let (u, v) = (fx - i as f32, fz - j as f32);
-    let h = |i: usize, j: usize| values[j * n + i] * height;
+    let h = |i: usize, j: usize| values[j * nx + i] * height;
     // Split along (i, j)–(i+1, j+1): the lower triangle holds v ≤ u.
     if v <= u {
         h(i, j) + (h(i + 1, j) - h(i, j)) * u + (h(i + 1, j + 1) - h(i + 1, j)) * v
@@ -167,8 +166,22 @@ fn surface_height(values: &[f32], n: usize, size: f32, height: f32, x: f32, z: f
 /// each set on the lowest point of the ground under its footprint; the same for the
 /// same arguments.
 pub fn scatter(values: &[f32], n: usize, trees: u32, rocks: u32, seed: u64) -> Vec<Placed> {
+    scatter_on(values, [n, n], SCENE_SIZE, SCENE_HEIGHT, trees, rocks, seed)
+}
+
+/// [`scatter`] over any heightmap: `values` is `dims[0] × dims[1]` grey values of a
+/// terrain of side `size` and height scale `height`.
+pub fn scatter_on(
+    values: &[f32],
+    dims: [usize; 2],
+    size: f32,
+    height: f32,
+    trees: u32,
+    rocks: u32,
+    seed: u64,
+) -> Vec<Placed> {
     let mut rng = crate::mesh::shapes::Rng::new(seed);
-    let (s, hgt) = (SCENE_SIZE, SCENE_HEIGHT);
+    let (s, hgt) = (size, height);
     let mut out = Vec::with_capacity((trees + rocks) as usize);
     for k in 0..trees + rocks {
         let prop = if k < trees { Prop::Tree } else { Prop::Rock };
@@ -181,7 +194,7 @@ pub fn scatter(values: &[f32], n: usize, trees: u32, rocks: u32, seed: u64) -> V
         let r = 0.4 * scale;
         let ground = [(0.0, 0.0), (r, 0.0), (-r, 0.0), (0.0, r), (0.0, -r)]
             .iter()
-            .map(|(dx, dz)| surface_height(values, n, s, hgt, x + dx, z + dz))
+            .map(|(dx, dz)| surface_height(values, dims, s, hgt, x + dx, z + dz))
             .fold(f32::INFINITY, f32::min);
         out.push(Placed {
             prop,

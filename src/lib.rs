@@ -8,6 +8,7 @@
 
 pub mod bake;
 pub mod bvh;
+pub mod chart;
 pub mod compare;
 pub mod cpu;
 pub mod error;

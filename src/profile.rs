@@ -179,3 +179,167 @@ mod tests {
         assert_eq!(Spread::of(&[4.0, 1.0, 3.0, 2.0]).median, 2.5);
     }
 }
+
+/// What `profile --sweep` varies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SweepParam {
+    /// Heightmap side N of a generated N×N terrain (the 2007 study's Abbildung 6).
+    Terrain,
+    /// Number of meshes scattered on the scene's terrain (Abbildung 7).
+    Meshes,
+}
+
+impl SweepParam {
+    /// The name used on the command line and in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            SweepParam::Terrain => "terrain",
+            SweepParam::Meshes => "meshes",
+        }
+    }
+
+    /// The chart's x-axis label.
+    pub fn axis_label(self) -> &'static str {
+        match self {
+            SweepParam::Terrain => "heightmap side (vertices)",
+            SweepParam::Meshes => "meshes (about 200–320 triangles each)",
+        }
+    }
+}
+
+/// A parsed `--sweep PARAM=V1,V2,...`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Sweep {
+    /// What varies.
+    pub param: SweepParam,
+    /// Its values, in the order given.
+    pub values: Vec<u32>,
+}
+
+impl std::str::FromStr for Sweep {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        let usage =
+            "expected terrain=N1,N2,... (heightmap sides 2–8192) or meshes=M1,M2,... (0–100000)";
+        let (k, v) = s.split_once('=').ok_or(usage)?;
+        let (param, range) = match k.trim() {
+            "terrain" => (SweepParam::Terrain, 2..=8192),
+            "meshes" => (SweepParam::Meshes, 0..=100_000),
+            _ => return Err(usage.into()),
+        };
+        let values = v
+            .split(',')
+            .map(|x| x.trim().parse::<u32>().ok().filter(|n| range.contains(n)))
+            .collect::<Option<Vec<u32>>>()
+            .filter(|v| !v.is_empty())
+            .ok_or(usage)?;
+        Ok(Sweep { param, values })
+    }
+}
+
+/// The scene for one point of a sweep, made from `base`:
+/// - terrain = N: the terrain's heightmap replaced by a generated N×N one (hills, seed
+///   1; same size and height scale), and no meshes, as in the study's Abbildung 6;
+/// - meshes = M: the scene's own meshes replaced by M scattered ones (trees and rocks
+///   in turn, seed 1) standing on its terrain.
+pub fn sweep_scene(base: &Scene, param: SweepParam, value: u32) -> Scene {
+    use crate::generate;
+    use crate::mesh::{placement, shapes};
+    use std::sync::Arc;
+    let mut s = base.clone();
+    match param {
+        SweepParam::Terrain => {
+            let n = value as usize;
+            s.terrain.heightmap = crate::heightmap::Heightmap {
+                width: n,
+                height: n,
+                values: generate::heights(n, 1, generate::Style::Hills),
+            };
+            s.meshes.clear();
+        }
+        SweepParam::Meshes => {
+            let hm = &s.terrain.heightmap;
+            let placed = generate::scatter_on(
+                &hm.values,
+                [hm.width, hm.height],
+                s.terrain.size,
+                s.terrain.height,
+                value.div_ceil(2),
+                value / 2,
+                1,
+            );
+            let tree = Arc::new(shapes::tree(1));
+            let rock = Arc::new(shapes::rock(2));
+            s.meshes = placed
+                .iter()
+                .enumerate()
+                .map(|(k, p)| crate::scene::MeshSpec {
+                    name: format!("sweep{k}"),
+                    file: std::path::PathBuf::from(match p.prop {
+                        generate::Prop::Tree => "tree (generated)",
+                        generate::Prop::Rock => "rock (generated)",
+                    }),
+                    position: p.position,
+                    rotation_deg: glam::Vec3::new(0.0, p.yaw, 0.0),
+                    scale: glam::Vec3::splat(p.scale),
+                    line: 0,
+                    mesh: match p.prop {
+                        generate::Prop::Tree => tree.clone(),
+                        generate::Prop::Rock => rock.clone(),
+                    },
+                    transform: placement(
+                        p.position,
+                        glam::Vec3::new(0.0, p.yaw, 0.0),
+                        glam::Vec3::splat(p.scale),
+                    ),
+                })
+                .collect();
+        }
+    }
+    s
+}
+
+/// One row of a sweep's CSV: a backend at one value.
+pub fn csv_header() -> String {
+    let mut h =
+        String::from("param,value,backend,device,runs,total_median_ms,total_min_ms,total_max_ms");
+    for p in PHASES {
+        h.push_str(&format!(",{p}_median_ms"));
+    }
+    h.push_str(",bytes_read_back,pixels,rays,mesh_triangles");
+    h
+}
+
+/// The CSV row of `r`, measured at `param = value`.
+pub fn csv_row(param: SweepParam, value: u32, r: &VariantProfile) -> String {
+    let opt = |v: Option<u64>| v.map(|v| v.to_string()).unwrap_or_default();
+    let mut row = format!(
+        "{},{value},{},\"{}\",{},{:.3},{:.3},{:.3}",
+        param.name(),
+        r.label,
+        r.device.clone().unwrap_or_default().replace('"', "'"),
+        r.runs.len(),
+        r.total_ms.median,
+        r.total_ms.min,
+        r.total_ms.max
+    );
+    for p in PHASES {
+        let m = r
+            .phases_ms
+            .get(p)
+            .and_then(|v| v.get("median"))
+            .and_then(|v| v.as_f64())
+            .unwrap_or(0.0);
+        row.push_str(&format!(",{m:.3}"));
+    }
+    let tris = r.runs.first().map(|s| s.mesh_triangles);
+    row.push_str(&format!(
+        ",{},{},{},{}",
+        opt(r.bytes_read_back),
+        opt(r.pixels),
+        opt(r.rays),
+        opt(tris)
+    ));
+    row
+}
