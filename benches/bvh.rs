@@ -1,26 +1,20 @@
-//! `cargo bench --bench bvh`: lumel's own BVH against the obvhs crate (CWBVH, SIMD
-//! traversal) on the occlusion rays a cpu bake of `scenes/forest.ini` traces: from
-//! terrain points toward the sun and the 32 sky directions. Prints the median of 5
-//! timings of each, and checks both give the same answer for every ray.
+//! `cargo bench --bench bvh`: the cpu baker's mesh occlusion query on the rays a bake
+//! of `scenes/forest.ini` traces (128² terrain points toward the sun and the 32 sky
+//! directions): build time and the median of 5 traces, checked against testing every
+//! triangle on a sample of the rays.
 
 use glam::Vec3;
 use lumel::bvh::Bvh;
 use lumel::lighting::sky_directions;
 use lumel::scene::Scene;
 use lumel::terrain::Terrain;
-use std::time::{Duration, Instant};
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
+use std::time::Instant;
 
 fn main() {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/forest.ini");
     let scene = Scene::load(&path).expect("scenes/forest.ini loads");
     let tris = scene.mesh_triangles();
     let terrain = Terrain::from_spec(&scene.terrain);
-    // Rays: a 128² grid of surface points, each toward the sun and every sky direction.
     let sun = scene
         .lights
         .iter()
@@ -41,77 +35,54 @@ fn main() {
             });
         }
     }
+    let t = Instant::now();
+    let bvh = Bvh::build(&tris);
+    let build_ms = t.elapsed().as_secs_f64() * 1e3;
+    let brute = |o: Vec3, d: Vec3| -> bool {
+        tris.iter().any(|[a, b, c]| {
+            let (e1, e2) = (*b - *a, *c - *a);
+            let p = d.cross(e2);
+            let det = e1.dot(p);
+            if det.abs() < 1e-12 {
+                return false;
+            }
+            let s = o - *a;
+            let (u, q) = (s.dot(p) / det, s.cross(e1));
+            let v = d.dot(q) / det;
+            u >= 0.0 && v >= 0.0 && u + v <= 1.0 && e2.dot(q) / det >= 0.0
+        })
+    };
+    let sample: Vec<_> = rays.iter().step_by(97).collect();
+    let wrong = sample
+        .iter()
+        .filter(|(o, d)| bvh.occluded(*o, *d) != brute(*o, *d))
+        .count();
+    let mut times: Vec<f64> = (0..5)
+        .map(|_| {
+            let t = Instant::now();
+            let n = rays.iter().filter(|(o, d)| bvh.occluded(*o, *d)).count();
+            std::hint::black_box(n);
+            t.elapsed().as_secs_f64() * 1e3
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    let hits = rays.iter().filter(|(o, d)| bvh.occluded(*o, *d)).count();
     println!(
-        "{} triangles ({} meshes), {} rays",
+        "{} triangles ({} meshes), {} rays, {hits} occluded by meshes",
         tris.len(),
         scene.meshes.len(),
         rays.len()
     );
-
-    let t = Instant::now();
-    let ours = Bvh::build(&tris);
-    let build_ours = t.elapsed().as_secs_f64() * 1e3;
-    let otris: Vec<obvhs::triangle::Triangle> = tris
-        .iter()
-        .map(|t| obvhs::triangle::Triangle {
-            v0: obvhs_vec(t[0]),
-            v1: obvhs_vec(t[1]),
-            v2: obvhs_vec(t[2]),
-        })
-        .collect();
-    let t = Instant::now();
-    let theirs = obvhs::cwbvh::builder::build_cwbvh_from_tris(
-        &otris,
-        obvhs::BvhBuildParams::medium_build(),
-        &mut Duration::default(),
-    );
-    let build_theirs = t.elapsed().as_secs_f64() * 1e3;
-
-    let occluded_theirs = |o: Vec3, d: Vec3| -> bool {
-        let ray = obvhs::ray::Ray::new_inf(obvhs_vec(o), obvhs_vec(d));
-        !theirs.ray_traverse_miss(ray, |r, id| {
-            otris[theirs.primitive_indices[id] as usize].intersect(r)
-        })
-    };
-    let mut disagree = 0;
-    let mut hits = 0;
-    for &(o, d) in &rays {
-        let a = ours.occluded(o, d);
-        hits += a as usize;
-        if a != occluded_theirs(o, d) {
-            disagree += 1;
-        }
-    }
-    let time = |f: &dyn Fn(Vec3, Vec3) -> bool| -> f64 {
-        median(
-            (0..5)
-                .map(|_| {
-                    let t = Instant::now();
-                    let n = rays.iter().filter(|(o, d)| f(*o, *d)).count();
-                    std::hint::black_box(n);
-                    t.elapsed().as_secs_f64() * 1e3
-                })
-                .collect(),
-        )
-    };
-    let ms_ours = time(&|o, d| ours.occluded(o, d));
-    let ms_theirs = time(&occluded_theirs);
-    let m = rays.len() as f64 / 1e3;
     println!(
-        "occluded: {hits} of {} rays; answers differ on {disagree}",
-        rays.len()
+        "build {build_ms:.1} ms, trace median {:.1} ms (min {:.1}, max {:.1}): {:.2} M rays/s, one thread",
+        times[2],
+        times[0],
+        times[4],
+        rays.len() as f64 / times[2] / 1e3
     );
     println!(
-        "lumel::bvh  build {build_ours:8.1} ms   trace {ms_ours:8.1} ms   {:6.2} M rays/s",
-        m / ms_ours
+        "brute-force check on {} rays: {wrong} disagree",
+        sample.len()
     );
-    println!(
-        "obvhs CWBVH build {build_theirs:8.1} ms   trace {ms_theirs:8.1} ms   {:6.2} M rays/s",
-        m / ms_theirs
-    );
-    println!("obvhs / lumel trace time: {:.2}", ms_theirs / ms_ours);
-}
-
-fn obvhs_vec(v: Vec3) -> glam034::Vec3A {
-    glam034::Vec3A::new(v.x, v.y, v.z)
+    assert_eq!(wrong, 0);
 }
