@@ -3,8 +3,7 @@
 //! directions): build time and the median of 5 traces, checked against testing every
 //! triangle on a sample of the rays.
 
-use glam::Vec3;
-use lumel::bvh::Bvh;
+use lumel::bvh::{any_triangle_hit, Bvh};
 use lumel::lighting::sky_directions;
 use lumel::scene::Scene;
 use lumel::terrain::Terrain;
@@ -38,24 +37,10 @@ fn main() {
     let t = Instant::now();
     let bvh = Bvh::build(&tris);
     let build_ms = t.elapsed().as_secs_f64() * 1e3;
-    let brute = |o: Vec3, d: Vec3| -> bool {
-        tris.iter().any(|[a, b, c]| {
-            let (e1, e2) = (*b - *a, *c - *a);
-            let p = d.cross(e2);
-            let det = e1.dot(p);
-            if det.abs() < 1e-12 {
-                return false;
-            }
-            let s = o - *a;
-            let (u, q) = (s.dot(p) / det, s.cross(e1));
-            let v = d.dot(q) / det;
-            u >= 0.0 && v >= 0.0 && u + v <= 1.0 && e2.dot(q) / det >= 0.0
-        })
-    };
     let sample: Vec<_> = rays.iter().step_by(97).collect();
     let wrong = sample
         .iter()
-        .filter(|(o, d)| bvh.occluded(*o, *d) != brute(*o, *d))
+        .filter(|(o, d)| bvh.occluded(*o, *d) != any_triangle_hit(&tris, *o, *d))
         .count();
     let mut times: Vec<f64> = (0..5)
         .map(|_| {

@@ -9,11 +9,12 @@
 //! three axes, holds each triangle once and adapts to clusters (a forest in one valley),
 //! so the boxes a ray tests grow with log(triangles) wherever the triangles are.
 //!
-//! Why obvhs and not our own: a binned-SAH binary BVH written for this baker (commit
-//! "profile --sweep ...", `src/bvh.rs`) traced the forest scene's 437 684 occlusion
-//! rays at 2.08 M rays/s and built in 108 ms; obvhs's CWBVH traced them at 3.25 M rays/s
-//! (1.56× faster) and built in 68 ms, with the same answer for every ray
-//! (`cargo bench --bench bvh` measures this wrapper today).
+//! Why obvhs and not our own: a binned-SAH binary BVH written for this baker
+//! (`git show 6caea96:src/bvh.rs`; `cargo bench --bench bvh` at that commit compares the
+//! two) traced the forest scene's 437 684 occlusion rays at 2.08 M rays/s and built in
+//! 108 ms; obvhs's CWBVH traced them at 3.25 M rays/s (1.56× faster) and built in 68 ms,
+//! with the same answer for every ray. `cargo bench --bench bvh` now measures this
+//! wrapper.
 
 use glam::{Vec3, Vec3A};
 use obvhs::cwbvh::CwBvh;
@@ -80,27 +81,48 @@ impl Bvh {
     }
 }
 
+impl Bvh {
+    /// The nearest hit of the ray `origin + t·dir`, t ≥ 0: its t and the index of the
+    /// triangle in the order given to [`Bvh::build`].
+    pub fn closest(&self, origin: Vec3, dir: Vec3) -> Option<(f32, usize)> {
+        let bvh = self.bvh.as_ref()?;
+        let dir = dir.map(|c| if c == 0.0 { 1e-30 } else { c });
+        let ray = Ray::new_inf(Vec3A::from(origin), Vec3A::from(dir));
+        let mut hit = obvhs::ray::RayHit::none();
+        if bvh.ray_traverse(ray, &mut hit, |r, id| {
+            self.tris[bvh.primitive_indices[id] as usize].intersect(r)
+        }) {
+            Some((
+                hit.t,
+                bvh.primitive_indices[hit.primitive_id as usize] as usize,
+            ))
+        } else {
+            None
+        }
+    }
+}
+
+/// The reference the BVH is checked against: every triangle tested (two-sided
+/// Möller–Trumbore, t ≥ 0). Linear in the triangles; for tests and benchmarks.
+pub fn any_triangle_hit(tris: &[[Vec3; 3]], o: Vec3, d: Vec3) -> bool {
+    tris.iter().any(|[a, b, c]| {
+        let (e1, e2) = (*b - *a, *c - *a);
+        let p = d.cross(e2);
+        let det = e1.dot(p);
+        if det.abs() < 1e-12 {
+            return false;
+        }
+        let s = o - *a;
+        let (u, q) = (s.dot(p) / det, s.cross(e1));
+        let v = d.dot(q) / det;
+        u >= 0.0 && v >= 0.0 && u + v <= 1.0 && e2.dot(q) / det >= 0.0
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::mesh::shapes::Rng;
-
-    /// Möller–Trumbore on every triangle, two-sided, t ≥ 0.
-    fn brute(tris: &[[Vec3; 3]], o: Vec3, d: Vec3) -> bool {
-        tris.iter().any(|[a, b, c]| {
-            let (e1, e2) = (*b - *a, *c - *a);
-            let p = d.cross(e2);
-            let det = e1.dot(p);
-            if det.abs() < 1e-12 {
-                return false;
-            }
-            let s = o - *a;
-            let u = s.dot(p) / det;
-            let q = s.cross(e1);
-            let v = d.dot(q) / det;
-            u >= 0.0 && v >= 0.0 && u + v <= 1.0 && e2.dot(q) / det >= 0.0
-        })
-    }
 
     #[test]
     fn agrees_with_testing_every_triangle() {
@@ -136,7 +158,7 @@ mod tests {
                 rng.range(-1.0, 1.0),
             )
             .normalize();
-            let want = brute(&tris, o, d);
+            let want = any_triangle_hit(&tris, o, d);
             assert_eq!(bvh.occluded(o, d), want, "{o} {d}");
             if want {
                 hits += 1
@@ -150,7 +172,7 @@ mod tests {
         for d in [Vec3::Y, Vec3::X, -Vec3::Z] {
             for k in 0..200 {
                 let o = Vec3::new(k as f32 * 0.5, 1.0, 50.0);
-                assert_eq!(bvh.occluded(o, d), brute(&tris, o, d));
+                assert_eq!(bvh.occluded(o, d), any_triangle_hit(&tris, o, d));
             }
         }
     }

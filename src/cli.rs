@@ -36,6 +36,60 @@ enum Command {
     Compare(CompareArgs),
     /// Bake repeatedly with each backend and print the 2007 phase table.
     Profile(ProfileArgs),
+    /// Render a picture of the lit terrain (material × lightmap) from a camera.
+    Preview(PreviewArgs),
+}
+
+#[derive(Args, Debug)]
+struct PreviewArgs {
+    /// The scene file.
+    scene: PathBuf,
+    /// The lightmap to show [default: bake the scene first].
+    #[arg(long, value_name = "LM.png|LM.exr")]
+    lightmap: Option<PathBuf>,
+    /// The picture to write (PNG, sRGB).
+    #[arg(short, long, value_name = "VIEW.png")]
+    output: PathBuf,
+    /// Where the camera stands [default: a three-quarter view above the terrain].
+    #[arg(long, value_name = "X,Y,Z", value_parser = vec3_arg, allow_hyphen_values = true)]
+    camera: Option<glam::Vec3>,
+    /// The point the camera looks at [default: the terrain's centre].
+    #[arg(long, value_name = "X,Y,Z", value_parser = vec3_arg, allow_hyphen_values = true)]
+    look_at: Option<glam::Vec3>,
+    /// Vertical field of view, degrees.
+    #[arg(long, default_value_t = lumel::camera::DEFAULT_FOV)]
+    fov: f32,
+    /// Picture width in pixels.
+    #[arg(long, default_value_t = 960)]
+    width: u32,
+    /// Picture height in pixels.
+    #[arg(long, default_value_t = 600)]
+    height: u32,
+    /// Who renders (and bakes, without --lightmap): cpu, vulkan, or vulkan when there is
+    /// a device.
+    #[arg(long, value_enum, default_value_t = Backend::Auto)]
+    backend: Backend,
+    /// Vulkan device index or name.
+    #[arg(long)]
+    device: Option<String>,
+    /// Enable the Vulkan validation layer.
+    #[arg(long)]
+    validate: bool,
+    /// No notes on stderr.
+    #[arg(long)]
+    quiet: bool,
+}
+
+fn vec3_arg(s: &str) -> Result<glam::Vec3, String> {
+    let v: Vec<f32> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f32>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| "expected X,Y,Z (three numbers)".to_string())?;
+    match v[..] {
+        [x, y, z] if v.iter().all(|c| c.is_finite()) => Ok(glam::Vec3::new(x, y, z)),
+        _ => Err("expected X,Y,Z (three finite numbers)".into()),
+    }
 }
 
 #[derive(Args, Debug)]
@@ -263,6 +317,7 @@ pub fn main() -> ExitCode {
         Command::Devices(args) => run_devices(args),
         Command::Compare(args) => run_compare(args),
         Command::Profile(args) => run_profile(args),
+        Command::Preview(args) => run_preview(args),
     };
     match result {
         Ok(true) => ExitCode::SUCCESS,
@@ -354,26 +409,7 @@ fn run_bake(args: BakeArgs) -> Result<bool> {
     let BakeOutput {
         lightmap,
         mut stats,
-    } = match opts.backend {
-        Backend::Cpu => bake::bake_cpu(&scene, &opts, load_ms, &bar).context("baking")?,
-        Backend::Vulkan => {
-            lumel::gpu::bake(&scene, &opts, load_ms, &bar).context("baking with vulkan")?
-        }
-        Backend::Auto => match lumel::gpu::bake(&scene, &opts, load_ms, &bar) {
-            Ok(out) => {
-                note(format!(
-                    "used the vulkan baker on {} (--backend cpu for the ray tracer)",
-                    out.stats.device.as_deref().unwrap_or("?")
-                ));
-                out
-            }
-            Err(lumel::Error::Gpu(e @ (GpuError::NoLoader(_) | GpuError::NoDevice))) => {
-                note(format!("using the cpu baker: {e}"));
-                bake::bake_cpu(&scene, &opts, load_ms, &bar).context("baking")?
-            }
-            Err(e) => return Err(anyhow::Error::new(e).context("baking with vulkan")),
-        },
-    };
+    } = bake_with_backend(&scene, &opts, load_ms, &bar, &note)?;
     bar.finish_and_clear();
 
     let t = Instant::now();
@@ -535,6 +571,162 @@ fn run_generate(args: GenerateArgs) -> Result<bool> {
         );
     }
     Ok(true)
+}
+
+fn run_preview(args: PreviewArgs) -> Result<bool> {
+    let start = Instant::now();
+    let scene = Scene::load(&args.scene).context("loading the scene")?;
+    if !args.quiet {
+        for w in &scene.warnings {
+            eprintln!("warning: {w}");
+        }
+    }
+    if args
+        .output
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        != Some("png".into())
+    {
+        return Err(lumel::Error::Usage(format!(
+            "{}: the preview is written as PNG; expected a .png path",
+            args.output.display()
+        ))
+        .into());
+    }
+    check_output_dir(&args.output)?;
+    let terrain = lumel::terrain::Terrain::from_spec(&scene.terrain);
+    let mesh_points: Vec<glam::Vec3> = scene
+        .meshes
+        .iter()
+        .flat_map(|m| {
+            let (lo, hi) = m.mesh.bounds();
+            (0..8).map(move |k| {
+                m.transform.transform_point3(glam::Vec3::new(
+                    if k & 1 == 0 { lo.x } else { hi.x },
+                    if k & 2 == 0 { lo.y } else { hi.y },
+                    if k & 4 == 0 { lo.z } else { hi.z },
+                ))
+            })
+        })
+        .collect();
+    let mut cam = lumel::camera::Camera::default_for(
+        &terrain,
+        &mesh_points,
+        args.width.max(1),
+        args.height.max(1),
+        args.fov,
+    );
+    cam.width = args.width;
+    cam.height = args.height;
+    if let Some(t) = args.look_at {
+        cam.target = t;
+    }
+    if let Some(e) = args.camera {
+        cam.eye = e;
+    }
+    cam.check(&terrain).map_err(lumel::Error::Usage)?;
+    let note = |msg: String| {
+        if !args.quiet {
+            eprintln!("note: {msg}");
+        }
+    };
+    let lightmap = match &args.lightmap {
+        Some(p) => output::read(p).context("reading the lightmap")?,
+        None => {
+            let mut opts = BakeOptions::from_scene(&scene);
+            opts.backend = args.backend;
+            opts.device = args.device.clone();
+            opts.validate = args.validate;
+            let bar = ProgressBar::hidden();
+            let out = bake_with_backend(&scene, &opts, 0.0, &bar, &note)?;
+            note(format!(
+                "baked the lightmap with the {} baker in {:.0} ms (--lightmap to show a baked one)",
+                out.stats.backend, out.stats.total_ms
+            ));
+            out.lightmap
+        }
+    };
+    let prepared =
+        lumel::preview::PreviewScene::new(&scene, lightmap).context("preparing the preview")?;
+    let cpu = |why: Option<String>| {
+        if let Some(w) = why {
+            note(format!("rendering on the cpu: {w}"));
+        }
+        (
+            lumel::preview::render_cpu(&prepared, &scene.mesh_triangles(), &cam),
+            "cpu".to_string(),
+        )
+    };
+    let (rgb, by) = match args.backend {
+        Backend::Cpu => cpu(None),
+        Backend::Vulkan => lumel::gpu::preview::render_on_device(
+            &scene,
+            &prepared,
+            &cam,
+            args.device.as_deref(),
+            args.validate,
+        )
+        .context("rendering with vulkan")?,
+        Backend::Auto => match lumel::gpu::preview::render_on_device(
+            &scene,
+            &prepared,
+            &cam,
+            args.device.as_deref(),
+            args.validate,
+        ) {
+            Ok(r) => r,
+            Err(lumel::Error::Gpu(e @ (GpuError::NoLoader(_) | GpuError::NoDevice))) => {
+                cpu(Some(e.to_string()))
+            }
+            Err(e) => return Err(anyhow::Error::new(e).context("rendering with vulkan")),
+        },
+    };
+    let img =
+        image::RgbImage::from_raw(cam.width, cam.height, rgb).context("assembling the picture")?;
+    let mut png = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .context("encoding the picture")?;
+    output::write_bytes(&args.output, &png).context("writing the picture")?;
+    println!(
+        "{}: {}x{} preview, rendered by {by}, {:.0} ms",
+        args.output.display(),
+        cam.width,
+        cam.height,
+        bake::ms_since(start)
+    );
+    Ok(true)
+}
+
+/// Bakes with `opts.backend`: auto tries Vulkan once and falls back to the cpu baker
+/// only when there is no loader or no device, saying so through `note`.
+fn bake_with_backend(
+    scene: &Scene,
+    opts: &BakeOptions,
+    load_ms: f64,
+    bar: &ProgressBar,
+    note: &dyn Fn(String),
+) -> Result<BakeOutput> {
+    Ok(match opts.backend {
+        Backend::Cpu => bake::bake_cpu(scene, opts, load_ms, bar).context("baking")?,
+        Backend::Vulkan => {
+            lumel::gpu::bake(scene, opts, load_ms, bar).context("baking with vulkan")?
+        }
+        Backend::Auto => match lumel::gpu::bake(scene, opts, load_ms, bar) {
+            Ok(out) => {
+                note(format!(
+                    "used the vulkan baker on {} (--backend cpu for the ray tracer)",
+                    out.stats.device.as_deref().unwrap_or("?")
+                ));
+                out
+            }
+            Err(lumel::Error::Gpu(e @ (GpuError::NoLoader(_) | GpuError::NoDevice))) => {
+                note(format!("using the cpu baker: {e}"));
+                bake::bake_cpu(scene, opts, load_ms, bar).context("baking")?
+            }
+            Err(e) => return Err(anyhow::Error::new(e).context("baking with vulkan")),
+        },
+    })
 }
 
 /// Prints the metrics and checks the bounds; `Ok(false)` when a bound is exceeded.

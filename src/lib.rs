@@ -8,6 +8,7 @@
 
 pub mod bake;
 pub mod bvh;
+pub mod camera;
 pub mod chart;
 pub mod compare;
 pub mod cpu;
@@ -23,6 +24,7 @@ pub mod lightmap;
 pub mod maxmip;
 pub mod mesh;
 pub mod output;
+pub mod preview;
 pub mod profile;
 pub mod progress;
 pub mod scene;

@@ -253,6 +253,97 @@ impl Terrain {
                 (lo.min(h), hi.max(h))
             })
     }
+
+    /// The surface's height above (x, z), clamped to the terrain.
+    pub fn height_at(&self, x: f32, z: f32) -> f32 {
+        let mut y = 0.0;
+        let mut w = 0.0;
+        self.for_each_piece(x, z, |p, share| {
+            y += p.position.y * share;
+            w += share;
+        });
+        y / w.max(f32::MIN_POSITIVE)
+    }
+
+    /// The nearest t ≥ 0 where the ray `origin + t·dir` meets the surface (either side
+    /// of a triangle), walking the cells the ray crosses in order (Amanatides–Woo).
+    pub fn first_hit(&self, origin: Vec3, dir: Vec3) -> Option<f32> {
+        let (lo, hi) = self.height_range();
+        let bmin = Vec3::new(0.0, lo - 1e-3, 0.0);
+        let bmax = Vec3::new(self.size, hi + 1e-3, self.size);
+        let inv = dir.map(|c| if c == 0.0 { 1e30 } else { 1.0 / c });
+        let t0 = (bmin - origin) * inv;
+        let t1 = (bmax - origin) * inv;
+        let enter = t0.min(t1).max_element().max(0.0);
+        let exit = t0.max(t1).min_element();
+        if enter > exit {
+            return None;
+        }
+        let start = origin + dir * enter;
+        let (cx, cz) = (self.cells_x() as i64, self.cells_z() as i64);
+        let mut i = ((start.x * self.inv_dx) as i64).clamp(0, cx - 1);
+        let mut j = ((start.z * self.inv_dz) as i64).clamp(0, cz - 1);
+        let step_i: i64 = if dir.x >= 0.0 { 1 } else { -1 };
+        let step_j: i64 = if dir.z >= 0.0 { 1 } else { -1 };
+        let next = |c: i64, step: i64, d: f32| (c + (step > 0) as i64) as f32 * d;
+        let mut t_next_x = (next(i, step_i, self.dx) - origin.x) * inv.x;
+        let mut t_next_z = (next(j, step_j, self.dz) - origin.z) * inv.z;
+        let (dt_x, dt_z) = ((self.dx * inv.x).abs(), (self.dz * inv.z).abs());
+        loop {
+            let (ui, uj) = (i as usize, j as usize);
+            let corner = |a: usize, b: usize| {
+                Vec3::new(a as f32 * self.dx, self.h(a, b), b as f32 * self.dz)
+            };
+            let (v00, v10, v11, v01) = (
+                corner(ui, uj),
+                corner(ui + 1, uj),
+                corner(ui + 1, uj + 1),
+                corner(ui, uj + 1),
+            );
+            let best = [
+                ray_triangle(origin, dir, v00, v10, v11),
+                ray_triangle(origin, dir, v00, v11, v01),
+            ]
+            .into_iter()
+            .flatten()
+            .fold(None, |m: Option<f32>, t| Some(m.map_or(t, |m| m.min(t))));
+            if best.is_some() {
+                return best;
+            }
+            if t_next_x < t_next_z {
+                if t_next_x > exit {
+                    return None;
+                }
+                i += step_i;
+                t_next_x += dt_x;
+            } else {
+                if t_next_z > exit {
+                    return None;
+                }
+                j += step_j;
+                t_next_z += dt_z;
+            }
+            if i < 0 || j < 0 || i >= cx || j >= cz {
+                return None;
+            }
+        }
+    }
+}
+
+/// Two-sided Möller–Trumbore: the ray's t ≥ 0 at triangle (a, b, c), if it hits.
+fn ray_triangle(o: Vec3, d: Vec3, a: Vec3, b: Vec3, c: Vec3) -> Option<f32> {
+    let (e1, e2) = (b - a, c - a);
+    let p = d.cross(e2);
+    let det = e1.dot(p);
+    if det.abs() < 1e-12 {
+        return None;
+    }
+    let s = o - a;
+    let u = s.dot(p) / det;
+    let q = s.cross(e1);
+    let v = d.dot(q) / det;
+    let t = e2.dot(q) / det;
+    (u >= -1e-6 && v >= -1e-6 && u + v <= 1.0 + 1e-6 && t >= 0.0).then_some(t)
 }
 
 #[cfg(test)]

@@ -36,26 +36,38 @@ fn bake_both(scene: &Path) -> Vec<(&'static str, Lightmap)> {
         bake_exr(scene, &["--backend", "cpu", "--supersample", "4"]),
     )];
     if have_device() {
-        v.push(("vulkan", bake_vulkan_validated(scene)));
+        v.push((
+            "vulkan",
+            bake_vulkan(scene, &scene.with_extension("vk.exr"), &[]).0,
+        ));
     }
     v
 }
 
-fn bake_vulkan_validated(scene: &Path) -> Lightmap {
-    let out = scene.with_extension("vk.exr");
-    let o = run_ok(&[
+/// Bakes `dir/NAME-BACKEND.ini` (terrain `terrain`, sections `rest`) with `backend`
+/// and returns the EXR's bytes.
+fn bake_bytes(
+    dir: &Path,
+    terrain: &str,
+    name: &str,
+    backend: &str,
+    rest: &str,
+    extra: &[&str],
+) -> Vec<u8> {
+    let scene = write_scene(dir, &format!("{name}-{backend}"), terrain, rest);
+    let out = dir.join(format!("{name}-{backend}.exr"));
+    let mut args = vec![
         "bake",
         scene.to_str().unwrap(),
         "-o",
         out.to_str().unwrap(),
         "--backend",
-        "vulkan",
-        "--validate",
+        backend,
         "--quiet",
-    ]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!err.contains("validation"), "validation messages: {err}");
-    lumel::output::read(&out).unwrap()
+    ];
+    args.extend_from_slice(extra);
+    run_ok(&args);
+    std::fs::read(out).unwrap()
 }
 
 /// The shadowed fraction of a lumel lit by a sun of elevation e on flat ground.
@@ -171,21 +183,8 @@ fn the_same_mesh_in_every_format_gives_identical_lightmaps() {
         backends.push("vulkan");
     }
     for backend in backends {
-        let bake = |name: &str, rest: &str| -> Vec<u8> {
-            let scene = write_scene(d, &format!("{name}-{backend}"), &terrain, rest);
-            let out = d.join(format!("{name}-{backend}.exr"));
-            run_ok(&[
-                "bake",
-                scene.to_str().unwrap(),
-                "-o",
-                out.to_str().unwrap(),
-                "--backend",
-                backend,
-                "--sky-samples",
-                "16",
-                "--quiet",
-            ]);
-            std::fs::read(out).unwrap()
+        let bake = |name: &str, rest: &str| {
+            bake_bytes(d, &terrain, name, backend, rest, &["--sky-samples", "16"])
         };
         let reference = bake("obj", &place("rock.obj", 30.0));
         for f in ["rock.b3d", "rock.glb", "rock.gltf"] {
@@ -227,20 +226,7 @@ fn a_mesh_entirely_below_the_terrain_changes_nothing() {
         backends.push("vulkan");
     }
     for backend in backends {
-        let bake = |name: &str, rest: &str| -> Vec<u8> {
-            let scene = write_scene(d, &format!("{name}-{backend}"), terrain, rest);
-            let out = d.join(format!("{name}-{backend}.exr"));
-            run_ok(&[
-                "bake",
-                scene.to_str().unwrap(),
-                "-o",
-                out.to_str().unwrap(),
-                "--backend",
-                backend,
-                "--quiet",
-            ]);
-            std::fs::read(out).unwrap()
-        };
+        let bake = |name: &str, rest: &str| bake_bytes(d, terrain, name, backend, rest, &[]);
         let bare = bake("bare", &lights);
         let buried = bake("buried", &format!("{lights}{}", slab(-30.0)));
         assert!(

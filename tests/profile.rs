@@ -86,3 +86,93 @@ fn profile_runs_every_backend_with_consistent_phases() {
         assert!(text.contains(p), "{p} missing in\n{text}");
     }
 }
+
+#[test]
+fn sweeps_write_a_csv_row_per_backend_and_value_and_a_labelled_chart() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write_heightmap(&d.join("h.png"), 17, 17, |i, j| {
+        ((i * 5 + j * 3) % 7) as f64 / 6.0
+    });
+    let scene = write_scene(
+        d,
+        "tiny",
+        "size = 32\nheightmap = h.png\nheight = 4",
+        &(sky([90, 90, 90]) + &sun(40.0, 20.0, [255, 255, 255])),
+    );
+    let backends = if have_device() { "gpu,cpu" } else { "cpu" };
+    for (sweep, values) in [
+        ("meshes=0,3,12", [0u32, 3, 12]),
+        ("terrain=9,17,33", [9, 17, 33]),
+    ] {
+        let csv = d.join("s.csv");
+        let chart = d.join("s.svg");
+        run_ok(&[
+            "profile",
+            scene.to_str().unwrap(),
+            "--sweep",
+            sweep,
+            "--runs",
+            "1",
+            "--size",
+            "16",
+            "--sky-samples",
+            "2",
+            "--backends",
+            backends,
+            "--csv",
+            csv.to_str().unwrap(),
+            "--chart",
+            chart.to_str().unwrap(),
+        ]);
+        let text = std::fs::read_to_string(&csv).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        let header: Vec<&str> = lines[0].split(',').collect();
+        assert_eq!(&header[..3], ["param", "value", "backend"]);
+        let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+        let n_backends = backends.split(',').count();
+        assert_eq!(lines.len(), 1 + values.len() * n_backends, "{text}");
+        let param = sweep.split('=').next().unwrap();
+        for (k, v) in values.iter().enumerate() {
+            for line in &lines[1 + k * n_backends..1 + (k + 1) * n_backends] {
+                // The device column is quoted and may hold commas: split around it.
+                let (head, tail) = line.split_once(",\"").unwrap();
+                let (_, rest) = tail.split_once("\",").unwrap();
+                let head: Vec<&str> = head.split(',').collect();
+                let rest: Vec<&str> = rest.split(',').collect();
+                assert_eq!(head[0], param);
+                assert_eq!(head[1], v.to_string());
+                let total: f64 = rest[1].parse().unwrap();
+                assert!(total > 0.0, "{line}");
+                // Mesh triangles: none in a terrain sweep; ~200–320 per mesh in a mesh sweep.
+                let tris: u64 = rest[col("mesh_triangles") - 4].parse().unwrap();
+                if param == "meshes" {
+                    assert!(tris >= 150 * *v as u64 && tris <= 400 * *v as u64, "{line}");
+                } else {
+                    assert_eq!(tris, 0, "{line}");
+                }
+            }
+        }
+        let svg = std::fs::read_to_string(&chart).unwrap();
+        assert!(
+            svg.starts_with("<svg") || svg.contains("<svg"),
+            "not an SVG"
+        );
+        assert!(svg.contains("bake time, median (ms)"), "no y label");
+        let x_label = if param == "meshes" {
+            "meshes ("
+        } else {
+            "heightmap side"
+        };
+        assert!(svg.contains(x_label), "no x label");
+        for v in values {
+            assert!(svg.contains(&format!(">{v}<")), "no tick label {v}");
+        }
+    }
+    // A malformed sweep is a usage error.
+    for bad in ["trees=1,2", "meshes=", "terrain=1", "meshes=a"] {
+        let o = run(&["profile", scene.to_str().unwrap(), "--sweep", bad]);
+        assert_eq!(o.status.code(), Some(2), "{bad}");
+        assert!(String::from_utf8_lossy(&o.stderr).contains("expected terrain="));
+    }
+}

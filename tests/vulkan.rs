@@ -22,43 +22,6 @@ fn scenes() -> Vec<PathBuf> {
     v
 }
 
-/// Bakes with vulkan and the validation layer; checks the stats and that the layer
-/// reported nothing. Returns the lightmap and the stats.
-fn bake_vulkan(
-    scene: &Path,
-    out: &Path,
-    extra: &[&str],
-) -> (lumel::lightmap::Lightmap, serde_json::Value) {
-    let stats = out.with_extension("json");
-    let mut args = vec![
-        "bake",
-        scene.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "--backend",
-        "vulkan",
-        "--validate",
-        "--stats",
-        stats.to_str().unwrap(),
-        "--quiet",
-    ];
-    args.extend_from_slice(extra);
-    let o = run_ok(&args);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(
-        !err.contains("vulkan validation"),
-        "validation messages: {err}"
-    );
-    let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
-    assert_eq!(s["backend"], "vulkan");
-    assert_eq!(
-        s["validation_messages"], 0,
-        "validation layer inactive or reported: {s}"
-    );
-    (lumel::output::read(out).unwrap(), s)
-}
-
 #[test]
 fn gpu_and_readback_reductions_give_identical_lightmaps() {
     if !have_device() {

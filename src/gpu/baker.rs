@@ -59,29 +59,29 @@ struct Direction {
 
 /// One instanced draw: a mesh file's triangles at every placement of it.
 #[derive(Debug, Clone, Copy)]
-struct MeshDraw {
-    index_count: u32,
-    first_index: u32,
-    vertex_offset: i32,
-    first_instance: u32,
-    instance_count: u32,
+pub(super) struct MeshDraw {
+    pub(super) index_count: u32,
+    pub(super) first_index: u32,
+    pub(super) vertex_offset: i32,
+    pub(super) first_instance: u32,
+    pub(super) instance_count: u32,
 }
 
 /// The scene's meshes laid out for instanced drawing: each distinct file's vertices and
 /// indices once, one local → world transform (three rows of an affine 3×4) per
 /// placement, grouped by file in order of first appearance.
 #[derive(Debug, Default)]
-struct MeshGeometry {
-    vertices: Vec<f32>,
-    indices: Vec<u32>,
-    instances: Vec<f32>,
-    draws: Vec<MeshDraw>,
+pub(super) struct MeshGeometry {
+    pub(super) vertices: Vec<f32>,
+    pub(super) indices: Vec<u32>,
+    pub(super) instances: Vec<f32>,
+    pub(super) draws: Vec<MeshDraw>,
     /// World-space corners of every placement's bounds, for the light views' depth.
-    corners: Vec<Vec3>,
+    pub(super) corners: Vec<Vec3>,
 }
 
 impl MeshGeometry {
-    fn new(scene: &Scene) -> Self {
+    pub(super) fn new(scene: &Scene) -> Self {
         let mut g = MeshGeometry::default();
         let mut files: Vec<*const crate::mesh::MeshData> = Vec::new();
         for m in &scene.meshes {
@@ -1194,7 +1194,7 @@ fn accumulate_groups(lumels: u32) -> (u32, u32) {
     (gx, groups.div_ceil(gx))
 }
 
-fn unsupported(ctx: &Context, what: &str) -> Error {
+pub(super) fn unsupported(ctx: &Context, what: &str) -> Error {
     GpuError::Unsupported {
         device: ctx.info.name.clone(),
         what: what.into(),
@@ -1203,7 +1203,7 @@ fn unsupported(ctx: &Context, what: &str) -> Error {
 }
 
 /// Runs one raw Vulkan call, naming it in the error.
-fn unsafe_call<T>(
+pub(super) fn unsafe_call<T>(
     f: impl FnOnce() -> Result<T, vk::Result>,
     name: &'static str,
 ) -> Result<T, GpuError> {
@@ -1211,13 +1211,13 @@ fn unsafe_call<T>(
 }
 
 /// Views a slice of plain numbers as bytes.
-fn bytes_of<T: Copy>(v: &[T]) -> &[u8] {
+pub(super) fn bytes_of<T: Copy>(v: &[T]) -> &[u8] {
     // SAFETY: only used with u32/f32 slices, which have no padding or invalid bit patterns.
     unsafe { std::slice::from_raw_parts(v.as_ptr() as *const u8, std::mem::size_of_val(v)) }
 }
 
 /// Records `f` into `cmd` as a one-time-submit command buffer.
-fn record(
+pub(super) fn record(
     ctx: &Context,
     cmd: &CommandBuffer,
     f: impl FnOnce(vk::CommandBuffer),
@@ -1240,7 +1240,11 @@ fn record(
 }
 
 /// Submits `cmd` and waits for it (device loss and timeouts surface as errors).
-fn submit_and_wait(ctx: &Context, cmd: &CommandBuffer, fence: &Fence) -> Result<(), GpuError> {
+pub(super) fn submit_and_wait(
+    ctx: &Context,
+    cmd: &CommandBuffer,
+    fence: &Fence,
+) -> Result<(), GpuError> {
     let cmds = [cmd.raw];
     let submit = vk::SubmitInfo::default().command_buffers(&cmds);
     // SAFETY: executable command buffer, unsignalled fence, valid queue.
@@ -1282,7 +1286,7 @@ unsafe fn global_barrier(dev: &ash::Device, c: vk::CommandBuffer) {
 ///
 /// # Safety
 /// As [`global_barrier`].
-unsafe fn host_barrier(dev: &ash::Device, c: vk::CommandBuffer) {
+pub(super) unsafe fn host_barrier(dev: &ash::Device, c: vk::CommandBuffer) {
     let b = vk::MemoryBarrier::default()
         .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
         .dst_access_mask(vk::AccessFlags::HOST_READ);
@@ -1305,7 +1309,7 @@ unsafe fn host_barrier(dev: &ash::Device, c: vk::CommandBuffer) {
 /// # Safety
 /// As [`global_barrier`].
 #[allow(clippy::too_many_arguments)]
-unsafe fn image_barrier(
+pub(super) unsafe fn image_barrier(
     dev: &ash::Device,
     c: vk::CommandBuffer,
     image: vk::Image,
@@ -1414,7 +1418,7 @@ fn create_render_pass(ctx: &Context) -> Result<RenderPass<'_>, GpuError> {
     Ok(RenderPass::new(ctx, raw))
 }
 
-fn set_layout<'c>(
+pub(super) fn set_layout<'c>(
     ctx: &'c Context,
     bindings: &[(vk::DescriptorType, vk::ShaderStageFlags)],
 ) -> Result<DescriptorSetLayout<'c>, GpuError> {
@@ -1436,7 +1440,7 @@ fn set_layout<'c>(
     Ok(DescriptorSetLayout::new(ctx, raw))
 }
 
-fn pipeline_layout<'c>(
+pub(super) fn pipeline_layout<'c>(
     ctx: &'c Context,
     set: &DescriptorSetLayout,
     stage: vk::ShaderStageFlags,
@@ -1457,7 +1461,7 @@ fn pipeline_layout<'c>(
     Ok(PipelineLayout::new(ctx, raw))
 }
 
-fn shader_module<'c>(
+pub(super) fn shader_module<'c>(
     ctx: &'c Context,
     src: &shaders::Source,
 ) -> Result<ShaderModule<'c>, GpuError> {

@@ -8,6 +8,7 @@
 
 pub mod baker;
 pub mod context;
+pub mod preview;
 pub mod resources;
 pub mod shaders;
 

@@ -102,7 +102,7 @@ pub struct Image<'c> {
 }
 
 impl<'c> Image<'c> {
-    /// A device-local 2D image of one mip level.
+    /// A device-local 2D image of one mip level and one sample a pixel.
     pub fn new(
         ctx: &'c Context,
         name: &str,
@@ -110,6 +110,27 @@ impl<'c> Image<'c> {
         format: vk::Format,
         usage: vk::ImageUsageFlags,
         aspect: vk::ImageAspectFlags,
+    ) -> Result<Self, GpuError> {
+        Self::with_samples(
+            ctx,
+            name,
+            extent,
+            format,
+            usage,
+            aspect,
+            vk::SampleCountFlags::TYPE_1,
+        )
+    }
+
+    /// A device-local 2D image of one mip level with `samples` samples a pixel.
+    pub fn with_samples(
+        ctx: &'c Context,
+        name: &str,
+        extent: [u32; 2],
+        format: vk::Format,
+        usage: vk::ImageUsageFlags,
+        aspect: vk::ImageAspectFlags,
+        samples: vk::SampleCountFlags,
     ) -> Result<Self, GpuError> {
         let info = vk::ImageCreateInfo::default()
             .image_type(vk::ImageType::TYPE_2D)
@@ -121,7 +142,7 @@ impl<'c> Image<'c> {
             })
             .mip_levels(1)
             .array_layers(1)
-            .samples(vk::SampleCountFlags::TYPE_1)
+            .samples(samples)
             .tiling(vk::ImageTiling::OPTIMAL)
             .usage(usage)
             .sharing_mode(vk::SharingMode::EXCLUSIVE)

@@ -56,8 +56,37 @@ pub const ACCUMULATE: Source = Source {
     kind: shaderc::ShaderKind::Compute,
 };
 
-/// Every shader the baker uses.
-pub const ALL: [Source; 7] = [
+/// Preview: terrain vertex shader.
+pub const PREVIEW_TERRAIN_VERT: Source = Source {
+    name: "preview_terrain.vert",
+    text: include_str!("../../glsl/preview_terrain.vert"),
+    kind: shaderc::ShaderKind::Vertex,
+};
+/// Preview: material × lightmap.
+pub const PREVIEW_TERRAIN_FRAG: Source = Source {
+    name: "preview_terrain.frag",
+    text: include_str!("../../glsl/preview_terrain.frag"),
+    kind: shaderc::ShaderKind::Fragment,
+};
+/// Preview: instanced mesh vertex shader.
+pub const PREVIEW_MESH_VERT: Source = Source {
+    name: "preview_mesh.vert",
+    text: include_str!("../../glsl/preview_mesh.vert"),
+    kind: shaderc::ShaderKind::Vertex,
+};
+/// Preview: flat-shaded meshes.
+pub const PREVIEW_MESH_FRAG: Source = Source {
+    name: "preview_mesh.frag",
+    text: include_str!("../../glsl/preview_mesh.frag"),
+    kind: shaderc::ShaderKind::Fragment,
+};
+
+/// Every shader lumel uses.
+pub const ALL: [Source; 11] = [
+    PREVIEW_TERRAIN_VERT,
+    PREVIEW_TERRAIN_FRAG,
+    PREVIEW_MESH_VERT,
+    PREVIEW_MESH_FRAG,
     LIGHT_VERT,
     LIGHT_FRAG,
     OCCLUDER_VERT,

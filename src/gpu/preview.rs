@@ -1,0 +1,742 @@
+//! The Vulkan preview: the terrain (material × lightmap) and its meshes (flat-shaded)
+//! drawn with perspective into a 4× multisampled sRGB colour attachment and a depth
+//! buffer, resolved, and read back once. The rules are [`crate::preview`]'s.
+
+use super::baker::{
+    bytes_of, host_barrier, image_barrier, pipeline_layout, record, set_layout, shader_module,
+    submit_and_wait, unsafe_call, unsupported, MeshGeometry,
+};
+use super::resources::{
+    Buffer, CommandBuffer, DescriptorPool, Fence, Framebuffer, Image, Pipeline, PipelineLayout,
+    RenderPass, Sampler,
+};
+use super::shaders;
+use super::{Context, GpuError, VkCall};
+use crate::camera::Camera;
+use crate::error::Result;
+use crate::preview::{PreviewScene, SKY};
+use crate::scene::Scene;
+use ash::vk;
+use glam::Vec3;
+use gpu_allocator::MemoryLocation;
+
+/// The colour format: sRGB-encoded on write and on resolve, linear in the shaders.
+const COLOR: vk::Format = vk::Format::R8G8B8A8_SRGB;
+
+/// Renders the preview of `scene` (prepared as `p`) from `cam`; returns sRGB RGB8 rows.
+pub fn render(ctx: &Context, scene: &Scene, p: &PreviewScene, cam: &Camera) -> Result<Vec<u8>> {
+    let out = run(ctx, scene, p, cam);
+    // SAFETY: the resources made in `run` are dropped; the device goes idle before the
+    // context is dropped by the caller.
+    unsafe {
+        let _ = ctx.device.device_wait_idle();
+    }
+    out
+}
+
+fn run(ctx: &Context, scene: &Scene, p: &PreviewScene, cam: &Camera) -> Result<Vec<u8>> {
+    let dev = &ctx.device;
+    let (w, h) = (cam.width, cam.height);
+    let max = ctx.info.max_image_dimension_2d;
+    if w > max || h > max {
+        return Err(unsupported(
+            ctx,
+            &format!("a {w}x{h} preview exceeds maxImageDimension2D {max}"),
+        ));
+    }
+    // SAFETY: a valid physical device of this instance.
+    let limits = unsafe { ctx.instance.get_physical_device_properties(ctx.physical) }.limits;
+    let samples = if limits
+        .framebuffer_color_sample_counts
+        .contains(vk::SampleCountFlags::TYPE_4)
+        && limits
+            .framebuffer_depth_sample_counts
+            .contains(vk::SampleCountFlags::TYPE_4)
+    {
+        vk::SampleCountFlags::TYPE_4
+    } else {
+        vk::SampleCountFlags::TYPE_1
+    };
+
+    // Geometry: the terrain grid (as in the bake) and the meshes, instanced.
+    let t = &p.terrain;
+    let mut vertices: Vec<f32> = Vec::with_capacity(t.nx * t.nz * 3);
+    for j in 0..t.nz {
+        for i in 0..t.nx {
+            vertices.extend_from_slice(&[i as f32 * t.dx, t.h(i, j), j as f32 * t.dz]);
+        }
+    }
+    let mut indices: Vec<u32> = Vec::with_capacity(t.cells_x() * t.cells_z() * 6);
+    for j in 0..t.cells_z() {
+        for i in 0..t.cells_x() {
+            let v = |i: usize, j: usize| (j * t.nx + i) as u32;
+            indices.extend_from_slice(&[
+                v(i, j),
+                v(i + 1, j),
+                v(i + 1, j + 1),
+                v(i, j),
+                v(i + 1, j + 1),
+                v(i, j + 1),
+            ]);
+        }
+    }
+    let meshes = MeshGeometry::new(scene);
+    let (lo, hi) = t.height_range();
+    let mut bounds: Vec<Vec3> = (0..8)
+        .map(|k| {
+            Vec3::new(
+                if k & 1 == 0 { 0.0 } else { t.size },
+                if k & 2 == 0 { lo } else { hi },
+                if k & 4 == 0 { 0.0 } else { t.size },
+            )
+        })
+        .collect();
+    bounds.extend_from_slice(&meshes.corners);
+    let (near, far) = cam.depth_range(&bounds);
+    let clip = cam.clip_matrix(near, far);
+
+    // Textures: the material as sRGB RGBA8, the lightmap as RGBA16F (linear filtering
+    // of 16-bit floats is required of every device; of 32-bit floats it is not).
+    let lm = &p.lightmap;
+    let lm_texels: Vec<u16> = lm
+        .data
+        .iter()
+        .flat_map(|c| [c[0], c[1], c[2], 1.0].map(|v| half::f16::from_f32(v).to_bits()))
+        .collect();
+    let mat = &p.material;
+    let vb = vk::BufferUsageFlags::VERTEX_BUFFER | vk::BufferUsageFlags::TRANSFER_DST;
+    let vertex_buf = Buffer::new(
+        ctx,
+        "preview vertices",
+        bytes_of(&vertices).len() as u64,
+        vb,
+        MemoryLocation::GpuOnly,
+    )?;
+    let index_buf = Buffer::new(
+        ctx,
+        "preview indices",
+        bytes_of(&indices).len() as u64,
+        vk::BufferUsageFlags::INDEX_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+        MemoryLocation::GpuOnly,
+    )?;
+    let mesh_bufs = if meshes.draws.is_empty() {
+        None
+    } else {
+        Some([
+            Buffer::new(
+                ctx,
+                "preview mesh vertices",
+                bytes_of(&meshes.vertices).len() as u64,
+                vb,
+                MemoryLocation::GpuOnly,
+            )?,
+            Buffer::new(
+                ctx,
+                "preview mesh indices",
+                bytes_of(&meshes.indices).len() as u64,
+                vk::BufferUsageFlags::INDEX_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+                MemoryLocation::GpuOnly,
+            )?,
+            Buffer::new(
+                ctx,
+                "preview mesh placements",
+                bytes_of(&meshes.instances).len() as u64,
+                vb,
+                MemoryLocation::GpuOnly,
+            )?,
+        ])
+    };
+    let sampled = vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST;
+    let color_aspect = vk::ImageAspectFlags::COLOR;
+    let material_img = Image::new(
+        ctx,
+        "material",
+        [mat.width, mat.height],
+        vk::Format::R8G8B8A8_SRGB,
+        sampled,
+        color_aspect,
+    )?;
+    let lightmap_img = Image::new(
+        ctx,
+        "lightmap",
+        [lm.width, lm.height],
+        vk::Format::R16G16B16A16_SFLOAT,
+        sampled,
+        color_aspect,
+    )?;
+    let color_ms = Image::with_samples(
+        ctx,
+        "preview colour (multisampled)",
+        [w, h],
+        COLOR,
+        vk::ImageUsageFlags::COLOR_ATTACHMENT,
+        color_aspect,
+        samples,
+    )?;
+    let depth_ms = Image::with_samples(
+        ctx,
+        "preview depth",
+        [w, h],
+        vk::Format::D32_SFLOAT,
+        vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT,
+        vk::ImageAspectFlags::DEPTH,
+        samples,
+    )?;
+    let resolved = Image::new(
+        ctx,
+        "preview colour",
+        [w, h],
+        COLOR,
+        vk::ImageUsageFlags::COLOR_ATTACHMENT | vk::ImageUsageFlags::TRANSFER_SRC,
+        color_aspect,
+    )?;
+    let readback = Buffer::new(
+        ctx,
+        "preview readback",
+        w as u64 * h as u64 * 4,
+        vk::BufferUsageFlags::TRANSFER_DST,
+        MemoryLocation::GpuToCpu,
+    )?;
+    let fence = Fence::new(
+        ctx,
+        unsafe_call(
+            || unsafe { dev.create_fence(&vk::FenceCreateInfo::default(), None) },
+            "vkCreateFence",
+        )?,
+    );
+    let cmd = CommandBuffer::new(ctx)?;
+
+    // Upload.
+    let mut copies: Vec<(&[u8], &Buffer)> = vec![
+        (bytes_of(&vertices), &vertex_buf),
+        (bytes_of(&indices), &index_buf),
+    ];
+    if let Some([v, i, pl]) = &mesh_bufs {
+        copies.push((bytes_of(&meshes.vertices), v));
+        copies.push((bytes_of(&meshes.indices), i));
+        copies.push((bytes_of(&meshes.instances), pl));
+    }
+    let images: [(&[u8], &Image); 2] = [
+        (&mat.rgba, &material_img),
+        (bytes_of(&lm_texels), &lightmap_img),
+    ];
+    // Every part starts on a 16-byte boundary (image copies need multiples of the
+    // texel size, 8 bytes for RGBA16F).
+    let total: usize = copies
+        .iter()
+        .map(|c| c.0.len())
+        .chain(images.iter().map(|c| c.0.len()))
+        .map(|n| n.div_ceil(16) * 16)
+        .sum();
+    let mut staging = Buffer::new(
+        ctx,
+        "preview staging",
+        total as u64,
+        vk::BufferUsageFlags::TRANSFER_SRC,
+        MemoryLocation::CpuToGpu,
+    )?;
+    let map = staging
+        .mapped_mut()
+        .ok_or_else(|| unsupported(ctx, "staging memory is not host-visible"))?;
+    let mut offsets = Vec::new();
+    let mut at = 0usize;
+    for part in copies.iter().map(|c| c.0).chain(images.iter().map(|c| c.0)) {
+        map[at..at + part.len()].copy_from_slice(part);
+        offsets.push(at as u64);
+        at += part.len().div_ceil(16) * 16;
+    }
+
+    // Render pass: multisampled colour and depth, resolved into `resolved`.
+    let attachments = [
+        vk::AttachmentDescription::default()
+            .format(COLOR)
+            .samples(samples)
+            .load_op(vk::AttachmentLoadOp::CLEAR)
+            .store_op(vk::AttachmentStoreOp::DONT_CARE)
+            .stencil_load_op(vk::AttachmentLoadOp::DONT_CARE)
+            .stencil_store_op(vk::AttachmentStoreOp::DONT_CARE)
+            .initial_layout(vk::ImageLayout::UNDEFINED)
+            .final_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL),
+        vk::AttachmentDescription::default()
+            .format(vk::Format::D32_SFLOAT)
+            .samples(samples)
+            .load_op(vk::AttachmentLoadOp::CLEAR)
+            .store_op(vk::AttachmentStoreOp::DONT_CARE)
+            .stencil_load_op(vk::AttachmentLoadOp::DONT_CARE)
+            .stencil_store_op(vk::AttachmentStoreOp::DONT_CARE)
+            .initial_layout(vk::ImageLayout::UNDEFINED)
+            .final_layout(vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL),
+        vk::AttachmentDescription::default()
+            .format(COLOR)
+            .samples(vk::SampleCountFlags::TYPE_1)
+            .load_op(vk::AttachmentLoadOp::DONT_CARE)
+            .store_op(vk::AttachmentStoreOp::STORE)
+            .stencil_load_op(vk::AttachmentLoadOp::DONT_CARE)
+            .stencil_store_op(vk::AttachmentStoreOp::DONT_CARE)
+            .initial_layout(vk::ImageLayout::UNDEFINED)
+            .final_layout(vk::ImageLayout::TRANSFER_SRC_OPTIMAL),
+    ];
+    let single = samples == vk::SampleCountFlags::TYPE_1;
+    let color_ref = [vk::AttachmentReference {
+        attachment: if single { 2 } else { 0 },
+        layout: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+    }];
+    let resolve_ref = [vk::AttachmentReference {
+        attachment: 2,
+        layout: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+    }];
+    let depth_ref = vk::AttachmentReference {
+        attachment: 1,
+        layout: vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL,
+    };
+    let mut subpass = vk::SubpassDescription::default()
+        .pipeline_bind_point(vk::PipelineBindPoint::GRAPHICS)
+        .color_attachments(&color_ref)
+        .depth_stencil_attachment(&depth_ref);
+    if !single {
+        subpass = subpass.resolve_attachments(&resolve_ref);
+    }
+    let subpasses = [subpass];
+    let fragment_tests =
+        vk::PipelineStageFlags::EARLY_FRAGMENT_TESTS | vk::PipelineStageFlags::LATE_FRAGMENT_TESTS;
+    let deps = [
+        vk::SubpassDependency::default()
+            .src_subpass(vk::SUBPASS_EXTERNAL)
+            .dst_subpass(0)
+            .src_stage_mask(vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT | fragment_tests)
+            .dst_stage_mask(vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT | fragment_tests)
+            .dst_access_mask(
+                vk::AccessFlags::COLOR_ATTACHMENT_WRITE
+                    | vk::AccessFlags::DEPTH_STENCIL_ATTACHMENT_WRITE,
+            ),
+        vk::SubpassDependency::default()
+            .src_subpass(0)
+            .dst_subpass(vk::SUBPASS_EXTERNAL)
+            .src_stage_mask(vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT)
+            .dst_stage_mask(vk::PipelineStageFlags::TRANSFER)
+            .src_access_mask(vk::AccessFlags::COLOR_ATTACHMENT_WRITE)
+            .dst_access_mask(vk::AccessFlags::TRANSFER_READ),
+    ];
+    // With one sample the colour is drawn straight into `resolved` (attachment 2) and
+    // attachment 0 goes unused; a render pass may list an attachment no subpass uses.
+    let rp_info = vk::RenderPassCreateInfo::default()
+        .attachments(&attachments)
+        .subpasses(&subpasses)
+        .dependencies(&deps);
+    // SAFETY: valid device; the info points at locals.
+    let render_pass = RenderPass::new(
+        ctx,
+        unsafe { dev.create_render_pass(&rp_info, None) }.call("vkCreateRenderPass")?,
+    );
+    let views = [color_ms.view, depth_ms.view, resolved.view];
+    let fb_info = vk::FramebufferCreateInfo::default()
+        .render_pass(render_pass.raw)
+        .attachments(&views)
+        .width(w)
+        .height(h)
+        .layers(1);
+    let framebuffer = Framebuffer::new(
+        ctx,
+        unsafe_call(
+            || unsafe { dev.create_framebuffer(&fb_info, None) },
+            "vkCreateFramebuffer",
+        )?,
+    );
+
+    // Samplers and the descriptor set.
+    let sampler = |mode: vk::SamplerAddressMode| -> Result<Sampler<'_>, GpuError> {
+        let info = vk::SamplerCreateInfo::default()
+            .mag_filter(vk::Filter::LINEAR)
+            .min_filter(vk::Filter::LINEAR)
+            .mipmap_mode(vk::SamplerMipmapMode::NEAREST)
+            .address_mode_u(mode)
+            .address_mode_v(mode)
+            .address_mode_w(mode)
+            .max_lod(0.0);
+        Ok(Sampler::new(
+            ctx,
+            unsafe_call(
+                || unsafe { dev.create_sampler(&info, None) },
+                "vkCreateSampler",
+            )?,
+        ))
+    };
+    let material_sampler = sampler(vk::SamplerAddressMode::REPEAT)?;
+    let lightmap_sampler = sampler(vk::SamplerAddressMode::CLAMP_TO_EDGE)?;
+    let frag = vk::ShaderStageFlags::FRAGMENT;
+    let set_layout = set_layout(
+        ctx,
+        &[
+            (vk::DescriptorType::COMBINED_IMAGE_SAMPLER, frag),
+            (vk::DescriptorType::COMBINED_IMAGE_SAMPLER, frag),
+        ],
+    )?;
+    let stages = vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT;
+    let layout = pipeline_layout(ctx, &set_layout, stages, 128)?;
+    let pool_sizes = [vk::DescriptorPoolSize {
+        ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+        descriptor_count: 2,
+    }];
+    let pool_info = vk::DescriptorPoolCreateInfo::default()
+        .max_sets(1)
+        .pool_sizes(&pool_sizes);
+    let pool = DescriptorPool::new(
+        ctx,
+        unsafe_call(
+            || unsafe { dev.create_descriptor_pool(&pool_info, None) },
+            "vkCreateDescriptorPool",
+        )?,
+    );
+    let layouts = [set_layout.raw];
+    let alloc = vk::DescriptorSetAllocateInfo::default()
+        .descriptor_pool(pool.raw)
+        .set_layouts(&layouts);
+    let set = unsafe_call(
+        || unsafe { dev.allocate_descriptor_sets(&alloc) },
+        "vkAllocateDescriptorSets",
+    )?[0];
+    let infos = [
+        [vk::DescriptorImageInfo {
+            sampler: material_sampler.raw,
+            image_view: material_img.view,
+            image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+        }],
+        [vk::DescriptorImageInfo {
+            sampler: lightmap_sampler.raw,
+            image_view: lightmap_img.view,
+            image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+        }],
+    ];
+    let writes = [0, 1].map(|b| {
+        vk::WriteDescriptorSet::default()
+            .dst_set(set)
+            .dst_binding(b)
+            .descriptor_type(vk::DescriptorType::COMBINED_IMAGE_SAMPLER)
+            .image_info(&infos[b as usize])
+    });
+    // SAFETY: every referenced handle is live.
+    unsafe { dev.update_descriptor_sets(&writes, &[]) };
+    let terrain_pipe = pipeline(ctx, &render_pass, &layout, samples, false)?;
+    let mesh_pipe = match mesh_bufs {
+        Some(_) => Some(pipeline(ctx, &render_pass, &layout, samples, true)?),
+        None => None,
+    };
+
+    // Push constants: clip matrix, (material repetitions, 1/S), ambient, sun.
+    let (sun_dir, sun_color) = p.sun.unwrap_or((Vec3::Y, [0.0; 3]));
+    let mut push = Vec::with_capacity(32);
+    push.extend_from_slice(&clip.to_cols_array());
+    push.extend_from_slice(&[p.material_scale, 1.0 / t.size, 0.0, 0.0]);
+    push.extend_from_slice(&[p.ambient[0], p.ambient[1], p.ambient[2], 0.0]);
+    push.extend_from_slice(&[sun_dir.x, sun_dir.y, sun_dir.z, 0.0]);
+    push.extend_from_slice(&[sun_color[0], sun_color[1], sun_color[2], 0.0]);
+
+    record(ctx, &cmd, |c| {
+        // SAFETY: recording state; every handle is live; regions lie inside the
+        // buffers and images.
+        unsafe {
+            for (n, (bytes, dst)) in copies.iter().enumerate() {
+                dev.cmd_copy_buffer(
+                    c,
+                    staging.buffer,
+                    dst.buffer,
+                    &[vk::BufferCopy {
+                        src_offset: offsets[n],
+                        dst_offset: 0,
+                        size: bytes.len() as u64,
+                    }],
+                );
+            }
+            for (k, (_, img)) in images.iter().enumerate() {
+                image_barrier(
+                    dev,
+                    c,
+                    img.image,
+                    vk::ImageLayout::UNDEFINED,
+                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                    vk::PipelineStageFlags::TOP_OF_PIPE,
+                    vk::AccessFlags::empty(),
+                    vk::PipelineStageFlags::TRANSFER,
+                    vk::AccessFlags::TRANSFER_WRITE,
+                );
+                dev.cmd_copy_buffer_to_image(
+                    c,
+                    staging.buffer,
+                    img.image,
+                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                    &[vk::BufferImageCopy {
+                        buffer_offset: offsets[copies.len() + k],
+                        buffer_row_length: 0,
+                        buffer_image_height: 0,
+                        image_subresource: vk::ImageSubresourceLayers {
+                            aspect_mask: vk::ImageAspectFlags::COLOR,
+                            mip_level: 0,
+                            base_array_layer: 0,
+                            layer_count: 1,
+                        },
+                        image_offset: vk::Offset3D::default(),
+                        image_extent: vk::Extent3D {
+                            width: img.extent[0],
+                            height: img.extent[1],
+                            depth: 1,
+                        },
+                    }],
+                );
+                image_barrier(
+                    dev,
+                    c,
+                    img.image,
+                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                    vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+                    vk::PipelineStageFlags::TRANSFER,
+                    vk::AccessFlags::TRANSFER_WRITE,
+                    vk::PipelineStageFlags::FRAGMENT_SHADER,
+                    vk::AccessFlags::SHADER_READ,
+                );
+            }
+            // The vertex and index copies are visible to the draws.
+            let b = vk::MemoryBarrier::default()
+                .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
+                .dst_access_mask(
+                    vk::AccessFlags::VERTEX_ATTRIBUTE_READ | vk::AccessFlags::INDEX_READ,
+                );
+            dev.cmd_pipeline_barrier(
+                c,
+                vk::PipelineStageFlags::TRANSFER,
+                vk::PipelineStageFlags::VERTEX_INPUT,
+                vk::DependencyFlags::empty(),
+                &[b],
+                &[],
+                &[],
+            );
+            let clear = [
+                vk::ClearValue {
+                    color: vk::ClearColorValue {
+                        float32: [SKY[0], SKY[1], SKY[2], 1.0],
+                    },
+                },
+                vk::ClearValue {
+                    depth_stencil: vk::ClearDepthStencilValue {
+                        depth: 1.0,
+                        stencil: 0,
+                    },
+                },
+                vk::ClearValue {
+                    color: vk::ClearColorValue {
+                        float32: [SKY[0], SKY[1], SKY[2], 1.0],
+                    },
+                },
+            ];
+            let area = vk::Rect2D {
+                offset: vk::Offset2D::default(),
+                extent: vk::Extent2D {
+                    width: w,
+                    height: h,
+                },
+            };
+            let begin = vk::RenderPassBeginInfo::default()
+                .render_pass(render_pass.raw)
+                .framebuffer(framebuffer.raw)
+                .render_area(area)
+                .clear_values(&clear);
+            dev.cmd_begin_render_pass(c, &begin, vk::SubpassContents::INLINE);
+            dev.cmd_set_viewport(
+                c,
+                0,
+                &[vk::Viewport {
+                    x: 0.0,
+                    y: 0.0,
+                    width: w as f32,
+                    height: h as f32,
+                    min_depth: 0.0,
+                    max_depth: 1.0,
+                }],
+            );
+            dev.cmd_set_scissor(c, 0, &[area]);
+            dev.cmd_bind_descriptor_sets(
+                c,
+                vk::PipelineBindPoint::GRAPHICS,
+                layout.raw,
+                0,
+                &[set],
+                &[],
+            );
+            dev.cmd_push_constants(c, layout.raw, stages, 0, bytes_of(&push));
+            dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::GRAPHICS, terrain_pipe.raw);
+            dev.cmd_bind_vertex_buffers(c, 0, &[vertex_buf.buffer], &[0]);
+            dev.cmd_bind_index_buffer(c, index_buf.buffer, 0, vk::IndexType::UINT32);
+            dev.cmd_draw_indexed(c, indices.len() as u32, 1, 0, 0, 0);
+            if let (Some(pipe), Some([v, i, pl])) = (&mesh_pipe, &mesh_bufs) {
+                dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::GRAPHICS, pipe.raw);
+                dev.cmd_bind_vertex_buffers(c, 0, &[v.buffer, pl.buffer], &[0, 0]);
+                dev.cmd_bind_index_buffer(c, i.buffer, 0, vk::IndexType::UINT32);
+                for d in &meshes.draws {
+                    dev.cmd_draw_indexed(
+                        c,
+                        d.index_count,
+                        d.instance_count,
+                        d.first_index,
+                        d.vertex_offset,
+                        d.first_instance,
+                    );
+                }
+            }
+            dev.cmd_end_render_pass(c);
+            dev.cmd_copy_image_to_buffer(
+                c,
+                resolved.image,
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                readback.buffer,
+                &[vk::BufferImageCopy {
+                    buffer_offset: 0,
+                    buffer_row_length: 0,
+                    buffer_image_height: 0,
+                    image_subresource: vk::ImageSubresourceLayers {
+                        aspect_mask: vk::ImageAspectFlags::COLOR,
+                        mip_level: 0,
+                        base_array_layer: 0,
+                        layer_count: 1,
+                    },
+                    image_offset: vk::Offset3D::default(),
+                    image_extent: vk::Extent3D {
+                        width: w,
+                        height: h,
+                        depth: 1,
+                    },
+                }],
+            );
+            host_barrier(dev, c);
+        }
+    })?;
+    submit_and_wait(ctx, &cmd, &fence)?;
+    let bytes = readback
+        .mapped()
+        .ok_or_else(|| unsupported(ctx, "readback memory is not host-visible"))?;
+    Ok(bytes
+        .chunks_exact(4)
+        .flat_map(|px| [px[0], px[1], px[2]])
+        .collect())
+}
+
+/// The terrain pipeline (world positions) or the mesh pipeline (positions plus a
+/// per-instance placement); both depth-tested, no culling, `samples` samples a pixel.
+fn pipeline<'c>(
+    ctx: &'c Context,
+    render_pass: &RenderPass,
+    layout: &PipelineLayout,
+    samples: vk::SampleCountFlags,
+    mesh: bool,
+) -> Result<Pipeline<'c>, GpuError> {
+    let (vs, fs) = if mesh {
+        (&shaders::PREVIEW_MESH_VERT, &shaders::PREVIEW_MESH_FRAG)
+    } else {
+        (
+            &shaders::PREVIEW_TERRAIN_VERT,
+            &shaders::PREVIEW_TERRAIN_FRAG,
+        )
+    };
+    let vert = shader_module(ctx, vs)?;
+    let frag = shader_module(ctx, fs)?;
+    let stages = [
+        vk::PipelineShaderStageCreateInfo::default()
+            .stage(vk::ShaderStageFlags::VERTEX)
+            .module(vert.raw)
+            .name(c"main"),
+        vk::PipelineShaderStageCreateInfo::default()
+            .stage(vk::ShaderStageFlags::FRAGMENT)
+            .module(frag.raw)
+            .name(c"main"),
+    ];
+    let mut bindings = vec![vk::VertexInputBindingDescription {
+        binding: 0,
+        stride: 12,
+        input_rate: vk::VertexInputRate::VERTEX,
+    }];
+    let mut attrs = vec![vk::VertexInputAttributeDescription {
+        location: 0,
+        binding: 0,
+        format: vk::Format::R32G32B32_SFLOAT,
+        offset: 0,
+    }];
+    if mesh {
+        bindings.push(vk::VertexInputBindingDescription {
+            binding: 1,
+            stride: 48,
+            input_rate: vk::VertexInputRate::INSTANCE,
+        });
+        attrs.extend((0..3).map(|r| vk::VertexInputAttributeDescription {
+            location: 1 + r,
+            binding: 1,
+            format: vk::Format::R32G32B32A32_SFLOAT,
+            offset: 16 * r,
+        }));
+    }
+    let vertex_input = vk::PipelineVertexInputStateCreateInfo::default()
+        .vertex_binding_descriptions(&bindings)
+        .vertex_attribute_descriptions(&attrs);
+    let assembly = vk::PipelineInputAssemblyStateCreateInfo::default()
+        .topology(vk::PrimitiveTopology::TRIANGLE_LIST);
+    let viewport = vk::PipelineViewportStateCreateInfo::default()
+        .viewport_count(1)
+        .scissor_count(1);
+    let raster = vk::PipelineRasterizationStateCreateInfo::default()
+        .polygon_mode(vk::PolygonMode::FILL)
+        .cull_mode(vk::CullModeFlags::NONE)
+        .front_face(vk::FrontFace::CLOCKWISE)
+        .line_width(1.0);
+    let multisample =
+        vk::PipelineMultisampleStateCreateInfo::default().rasterization_samples(samples);
+    let depth = vk::PipelineDepthStencilStateCreateInfo::default()
+        .depth_test_enable(true)
+        .depth_write_enable(true)
+        .depth_compare_op(vk::CompareOp::LESS);
+    let blend_attachments = [vk::PipelineColorBlendAttachmentState::default()
+        .color_write_mask(vk::ColorComponentFlags::RGBA)];
+    let blend = vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments);
+    let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
+    let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
+    let info = vk::GraphicsPipelineCreateInfo::default()
+        .stages(&stages)
+        .vertex_input_state(&vertex_input)
+        .input_assembly_state(&assembly)
+        .viewport_state(&viewport)
+        .rasterization_state(&raster)
+        .multisample_state(&multisample)
+        .depth_stencil_state(&depth)
+        .color_blend_state(&blend)
+        .dynamic_state(&dynamic)
+        .layout(layout.raw)
+        .render_pass(render_pass.raw)
+        .subpass(0);
+    // SAFETY: all referenced state lives until the call returns.
+    let raw = unsafe {
+        ctx.device
+            .create_graphics_pipelines(vk::PipelineCache::null(), &[info], None)
+    }
+    .map_err(|(_, r)| r)
+    .call("vkCreateGraphicsPipelines")?[0];
+    Ok(Pipeline::new(ctx, raw))
+}
+
+/// Starts Vulkan on `device` (or the best one) and renders the preview there. Returns
+/// the image and the device's name.
+pub fn render_on_device(
+    scene: &Scene,
+    p: &PreviewScene,
+    cam: &Camera,
+    device: Option<&str>,
+    validate: bool,
+) -> Result<(Vec<u8>, String)> {
+    let ctx = Context::new(device, validate)?;
+    let img = render(&ctx, scene, p, cam)?;
+    if validate && ctx.validation_messages() > 0 {
+        return Err(unsupported(
+            &ctx,
+            &format!(
+                "the validation layer reported {} messages",
+                ctx.validation_messages()
+            ),
+        ));
+    }
+    Ok((img, ctx.info.name.clone()))
+}
