@@ -5,6 +5,73 @@ use crate::error::{Error, Result};
 use plotters::prelude::*;
 use std::path::Path;
 
+/// Reads a `profile --sweep` CSV back into its parameter name, values and one series
+/// per backend (the median totals), so a chart can be drawn again without rebaking.
+pub fn series_from_csv(text: &str) -> std::result::Result<(String, Vec<u32>, Vec<Series>), String> {
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().ok_or("empty CSV")?.split(',').collect();
+    let col = |name: &str| {
+        header.iter().position(|h| *h == name).ok_or(format!(
+            "no `{name}` column; expected a `lumel profile --sweep` CSV"
+        ))
+    };
+    let (cp, cv, cb, ct) = (
+        col("param")?,
+        col("value")?,
+        col("backend")?,
+        col("total_median_ms")?,
+    );
+    let mut param = String::new();
+    let mut values: Vec<u32> = Vec::new();
+    let mut series: Vec<Series> = Vec::new();
+    for (n, line) in lines.enumerate() {
+        // The quoted device column may hold commas: drop it before splitting.
+        let cells: Vec<String> = split_csv(line);
+        let get = |c: usize| {
+            cells
+                .get(c)
+                .map(String::as_str)
+                .ok_or(format!("line {}: too few columns", n + 2))
+        };
+        param = get(cp)?.to_string();
+        let v: u32 = get(cv)?
+            .parse()
+            .map_err(|_| format!("line {}: bad value", n + 2))?;
+        let ms: f64 = get(ct)?
+            .parse()
+            .map_err(|_| format!("line {}: bad total", n + 2))?;
+        if !values.contains(&v) {
+            values.push(v);
+        }
+        let label = get(cb)?.to_string();
+        match series.iter_mut().find(|s| s.label == label) {
+            Some(s) => s.points.push((v, ms)),
+            None => series.push(Series {
+                label,
+                points: vec![(v, ms)],
+            }),
+        }
+    }
+    if series.is_empty() {
+        return Err("the CSV has no rows".into());
+    }
+    Ok((param, values, series))
+}
+
+/// Splits one CSV line, keeping double-quoted cells (with their commas) whole.
+fn split_csv(line: &str) -> Vec<String> {
+    let mut cells = vec![String::new()];
+    let mut quoted = false;
+    for ch in line.chars() {
+        match ch {
+            '"' => quoted = !quoted,
+            ',' if !quoted => cells.push(String::new()),
+            c => cells.last_mut().expect("one cell").push(c),
+        }
+    }
+    cells
+}
+
 /// One backend's line: its label and (value, median ms) points in sweep order.
 #[derive(Debug, Clone)]
 pub struct Series {
@@ -62,17 +129,20 @@ pub fn write_svg(
                     String::new()
                 }
             })
+            .y_labels(8)
+            .max_light_lines(1)
             .y_label_formatter(&|y| format!("{y:.0}"))
             .draw()
             .map_err(|e| err(e.to_string()))?;
-        let colors = [
-            RGBColor(200, 60, 40),
-            RGBColor(40, 90, 200),
-            RGBColor(30, 150, 70),
-            RGBColor(150, 80, 170),
-        ];
-        for (k, s) in series.iter().enumerate() {
-            let c = colors[k % colors.len()];
+        // One colour per backend, the same in every chart.
+        let color = |label: &str| match label {
+            "vulkan-gpu" => RGBColor(200, 60, 40),
+            "vulkan-readback" => RGBColor(40, 90, 200),
+            "cpu" => RGBColor(30, 150, 70),
+            _ => RGBColor(150, 80, 170),
+        };
+        for s in series {
+            let c = color(&s.label);
             let pts: Vec<(f64, f64)> = s
                 .points
                 .iter()

@@ -95,7 +95,8 @@ fn vec3_arg(s: &str) -> Result<glam::Vec3, String> {
 #[derive(Args, Debug)]
 struct ProfileArgs {
     /// The scene file.
-    scene: PathBuf,
+    #[arg(required_unless_present = "replot")]
+    scene: Option<PathBuf>,
     /// Timed runs per backend (after one warm-up run).
     #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=1000))]
     runs: u32,
@@ -113,9 +114,16 @@ struct ProfileArgs {
     /// --sweep: the CSV to write [default: lumel-sweep-PARAM.csv].
     #[arg(long, requires = "sweep")]
     csv: Option<PathBuf>,
-    /// --sweep: the SVG chart to write [default: lumel-sweep-PARAM.svg].
-    #[arg(long, requires = "sweep")]
+    /// --sweep: the SVG chart to write [default: lumel-sweep-PARAM.svg]; --replot: the
+    /// chart to draw.
+    #[arg(long)]
     chart: Option<PathBuf>,
+    /// The chart's title [default: the lightmap size, K and the swept parameter].
+    #[arg(long)]
+    title: Option<String>,
+    /// Draw the chart of an earlier `--sweep` CSV again (to --chart), without baking.
+    #[arg(long, value_name = "SWEEP.csv", conflicts_with_all = ["sweep", "scene"], requires = "chart")]
+    replot: Option<PathBuf>,
     #[command(flatten)]
     quality: QualityArgs,
 }
@@ -855,7 +863,32 @@ fn run_compare(mut args: CompareArgs) -> Result<bool> {
 }
 
 fn run_profile(args: ProfileArgs) -> Result<bool> {
-    let scene = Scene::load(&args.scene).context("loading the scene")?;
+    if let (Some(csv), Some(chart)) = (&args.replot, &args.chart) {
+        let text = std::fs::read_to_string(csv)
+            .map_err(|e| lumel::Error::input(csv, 0, format!("cannot read: {e}")))?;
+        let (param, values, series) =
+            lumel::chart::series_from_csv(&text).map_err(|e| lumel::Error::input(csv, 0, e))?;
+        check_output_dir(chart)?;
+        let label = match param.as_str() {
+            "terrain" => profile::SweepParam::Terrain.axis_label(),
+            "meshes" => profile::SweepParam::Meshes.axis_label(),
+            _ => "value",
+        };
+        let title = args.title.clone().unwrap_or_else(|| {
+            format!(
+                "bake time against {param} ({})",
+                csv.file_name()
+                    .map(|f| f.to_string_lossy())
+                    .unwrap_or_default()
+            )
+        });
+        lumel::chart::write_svg(chart, &title, label, &values, &series)
+            .context("writing the chart")?;
+        println!("{}: chart", chart.display());
+        return Ok(true);
+    }
+    let scene_path = args.scene.clone().context("no scene")?;
+    let scene = Scene::load(&scene_path).context("loading the scene")?;
     let mut opts = BakeOptions::from_scene(&scene);
     args.quality.apply(&mut opts);
     opts.blur = 0.0;
@@ -975,10 +1008,12 @@ fn run_sweep(
         }
     }
     output::write_bytes(&csv_path, csv.as_bytes()).context("writing the CSV")?;
-    let title = format!(
-        "{}x{} lightmap, K = {}: bake time against {name}",
-        opts.size.0, opts.size.1, opts.sky_samples
-    );
+    let title = args.title.clone().unwrap_or_else(|| {
+        format!(
+            "{}x{} lightmap, K = {}: bake time against {name}",
+            opts.size.0, opts.size.1, opts.sky_samples
+        )
+    });
     lumel::chart::write_svg(
         &chart_path,
         &title,

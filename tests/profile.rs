@@ -87,6 +87,17 @@ fn profile_runs_every_backend_with_consistent_phases() {
     }
 }
 
+/// The text of every `<text>` element of an SVG, trimmed.
+fn svg_texts(svg: &str) -> Vec<String> {
+    svg.split("<text")
+        .skip(1)
+        .filter_map(|t| {
+            let (_, rest) = t.split_once('>')?;
+            Some(rest.split("</text>").next()?.trim().to_string())
+        })
+        .collect()
+}
+
 #[test]
 fn sweeps_write_a_csv_row_per_backend_and_value_and_a_labelled_chart() {
     let dir = tempfile::tempdir().unwrap();
@@ -166,7 +177,34 @@ fn sweeps_write_a_csv_row_per_backend_and_value_and_a_labelled_chart() {
         };
         assert!(svg.contains(x_label), "no x label");
         for v in values {
-            assert!(svg.contains(&format!(">{v}<")), "no tick label {v}");
+            assert!(
+                svg_texts(&svg).contains(&v.to_string()),
+                "no tick label {v}"
+            );
+        }
+        // The chart drawn again from the CSV alone has the same ticks and series.
+        let again = d.join("again.svg");
+        run_ok(&[
+            "profile",
+            "--replot",
+            csv.to_str().unwrap(),
+            "--chart",
+            again.to_str().unwrap(),
+        ]);
+        let svg2 = std::fs::read_to_string(&again).unwrap();
+        for v in values {
+            assert!(
+                svg_texts(&svg2).contains(&v.to_string()),
+                "replot: no tick label {v}"
+            );
+        }
+        for b in backends.split(',') {
+            let label = if b == "cpu" {
+                "cpu".to_string()
+            } else {
+                format!("vulkan-{b}")
+            };
+            assert!(svg2.contains(&label), "replot: no series {label}");
         }
     }
     // A malformed sweep is a usage error.
