@@ -84,15 +84,13 @@ impl Camera {
             let fill = ((x1 - x0) / (2.0 * tx)).max((y1 - y0) / (2.0 * ty));
             dist *= fill.sqrt().max(0.5);
         }
-        let mut cam = Camera {
+        Camera {
             eye: target + back * dist * 1.02,
             target,
             fov_y_deg,
             width,
             height,
-        };
-        cam.target = target;
-        cam
+        }
     }
 
     /// Checks the camera against the terrain: a usage error message when the image is
