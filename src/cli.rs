@@ -603,6 +603,7 @@ fn run_preview(args: PreviewArgs) -> Result<bool> {
         .into());
     }
     check_output_dir(&args.output)?;
+    let validate = args.validate || std::env::var("LUMEL_VALIDATION").is_ok_and(|v| v == "1");
     let terrain = lumel::terrain::Terrain::from_spec(&scene.terrain);
     let mesh_points: Vec<glam::Vec3> = scene
         .meshes
@@ -645,7 +646,7 @@ fn run_preview(args: PreviewArgs) -> Result<bool> {
             let mut opts = BakeOptions::from_scene(&scene);
             opts.backend = args.backend;
             opts.device = args.device.clone();
-            opts.validate = args.validate;
+            opts.validate = validate;
             let bar = ProgressBar::hidden();
             let out = bake_with_backend(&scene, &opts, 0.0, &bar, &note)?;
             note(format!(
@@ -673,7 +674,7 @@ fn run_preview(args: PreviewArgs) -> Result<bool> {
             &prepared,
             &cam,
             args.device.as_deref(),
-            args.validate,
+            validate,
         )
         .context("rendering with vulkan")?,
         Backend::Auto => match lumel::gpu::preview::render_on_device(
@@ -681,7 +682,7 @@ fn run_preview(args: PreviewArgs) -> Result<bool> {
             &prepared,
             &cam,
             args.device.as_deref(),
-            args.validate,
+            validate,
         ) {
             Ok(r) => r,
             Err(lumel::Error::Gpu(e @ (GpuError::NoLoader(_) | GpuError::NoDevice))) => {
