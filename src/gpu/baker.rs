@@ -81,6 +81,75 @@ pub(super) struct MeshGeometry {
 }
 
 impl MeshGeometry {
+    /// Device buffers for the vertices, indices and placements (to be filled by a
+    /// copy); None without meshes, since Vulkan has no empty buffers.
+    pub(super) fn buffers<'c>(
+        &self,
+        ctx: &'c Context,
+    ) -> Result<Option<[Buffer<'c>; 3]>, GpuError> {
+        if self.draws.is_empty() {
+            return Ok(None);
+        }
+        let vb = vk::BufferUsageFlags::VERTEX_BUFFER | vk::BufferUsageFlags::TRANSFER_DST;
+        let ib = vk::BufferUsageFlags::INDEX_BUFFER | vk::BufferUsageFlags::TRANSFER_DST;
+        let buf = |name: &str, bytes: &[u8], usage| {
+            Buffer::new(
+                ctx,
+                name,
+                bytes.len() as u64,
+                usage,
+                MemoryLocation::GpuOnly,
+            )
+        };
+        Ok(Some([
+            buf("mesh vertices", bytes_of(&self.vertices), vb)?,
+            buf("mesh indices", bytes_of(&self.indices), ib)?,
+            buf("mesh placements", bytes_of(&self.instances), vb)?,
+        ]))
+    }
+
+    /// What to copy into [`MeshGeometry::buffers`]: (bytes, destination) pairs.
+    pub(super) fn uploads<'a, 'c>(
+        &'a self,
+        bufs: &'a [Buffer<'c>; 3],
+    ) -> [(&'a [u8], &'a Buffer<'c>); 3] {
+        [
+            (bytes_of(&self.vertices), &bufs[0]),
+            (bytes_of(&self.indices), &bufs[1]),
+            (bytes_of(&self.instances), &bufs[2]),
+        ]
+    }
+
+    /// Records one instanced draw per mesh file, every placement of it at once.
+    ///
+    /// # Safety
+    /// `c` must be recording inside a render pass compatible with `pipe`, with the
+    /// pipeline's push constants and descriptor sets bound; `bufs` filled.
+    pub(super) unsafe fn draw(
+        &self,
+        dev: &ash::Device,
+        c: vk::CommandBuffer,
+        pipe: &Pipeline,
+        bufs: &[Buffer; 3],
+    ) {
+        // SAFETY: per the function's contract.
+        unsafe {
+            dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::GRAPHICS, pipe.raw);
+            dev.cmd_bind_vertex_buffers(c, 0, &[bufs[0].buffer, bufs[2].buffer], &[0, 0]);
+            dev.cmd_bind_index_buffer(c, bufs[1].buffer, 0, vk::IndexType::UINT32);
+            for d in &self.draws {
+                dev.cmd_draw_indexed(
+                    c,
+                    d.index_count,
+                    d.instance_count,
+                    d.first_index,
+                    d.vertex_offset,
+                    d.first_instance,
+                );
+            }
+        }
+    }
+
     pub(super) fn new(scene: &Scene) -> Self {
         let mut g = MeshGeometry::default();
         let mut files: Vec<*const crate::mesh::MeshData> = Vec::new();
@@ -377,34 +446,7 @@ fn run(
         MemoryLocation::GpuOnly,
     )?;
     // Mesh buffers exist only with meshes (Vulkan has no empty buffers).
-    let mesh_bufs = if meshes.draws.is_empty() {
-        None
-    } else {
-        let vb = vk::BufferUsageFlags::VERTEX_BUFFER | vk::BufferUsageFlags::TRANSFER_DST;
-        Some([
-            Buffer::new(
-                ctx,
-                "mesh vertices",
-                bytes_of(&meshes.vertices).len() as u64,
-                vb,
-                MemoryLocation::GpuOnly,
-            )?,
-            Buffer::new(
-                ctx,
-                "mesh indices",
-                bytes_of(&meshes.indices).len() as u64,
-                vk::BufferUsageFlags::INDEX_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
-                MemoryLocation::GpuOnly,
-            )?,
-            Buffer::new(
-                ctx,
-                "mesh placements",
-                bytes_of(&meshes.instances).len() as u64,
-                vb,
-                MemoryLocation::GpuOnly,
-            )?,
-        ])
-    };
+    let mesh_bufs = meshes.buffers(ctx)?;
     let inv_area_buf = Buffer::new(
         ctx,
         "inverse patch areas",
@@ -470,13 +512,7 @@ fn run(
         vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT,
         vk::ImageAspectFlags::DEPTH,
     )?;
-    let fence = Fence::new(
-        ctx,
-        unsafe_call(
-            || unsafe { dev.create_fence(&vk::FenceCreateInfo::default(), None) },
-            "vkCreateFence",
-        )?,
-    );
+    let fence = new_fence(ctx)?;
     let cmd = CommandBuffer::new(ctx)?;
 
     // Upload through one staging buffer.
@@ -487,95 +523,23 @@ fn run(
             (bytes_of(&indices), &index_buf),
             (bytes_of(&inv_area), &inv_area_buf),
         ];
-        if let Some([v, i, p]) = &mesh_bufs {
-            copies.push((bytes_of(&meshes.vertices), v));
-            copies.push((bytes_of(&meshes.indices), i));
-            copies.push((bytes_of(&meshes.instances), p));
+        if let Some(bufs) = &mesh_bufs {
+            copies.extend(meshes.uploads(bufs));
         }
         let mut parts: Vec<&[u8]> = copies.iter().map(|c| c.0).collect();
         parts.push(bytes_of(&index_texels));
-        let total: usize = parts.iter().map(|p| p.len()).sum();
-        let mut staging = Buffer::new(
-            ctx,
-            "staging",
-            total as u64,
-            vk::BufferUsageFlags::TRANSFER_SRC,
-            MemoryLocation::CpuToGpu,
-        )?;
-        let map = staging
-            .mapped_mut()
-            .ok_or_else(|| unsupported(ctx, "staging memory is not host-visible"))?;
-        let mut offsets = vec![0u64; parts.len()];
-        let mut at = 0usize;
-        for (n, p) in parts.iter().enumerate() {
-            map[at..at + p.len()].copy_from_slice(p);
-            offsets[n] = at as u64;
-            at += p.len();
-        }
+        let staging = Staging::new(ctx, &parts)?;
         record(ctx, &cmd, |c| {
-            // SAFETY: all handles are live; regions lie inside the buffers.
+            // SAFETY: all handles are live; each part fits its destination.
             unsafe {
                 for (n, (_, dst)) in copies.iter().enumerate() {
-                    dev.cmd_copy_buffer(
-                        c,
-                        staging.buffer,
-                        dst.buffer,
-                        &[vk::BufferCopy {
-                            src_offset: offsets[n],
-                            dst_offset: 0,
-                            size: parts[n].len() as u64,
-                        }],
-                    );
+                    staging.copy_to_buffer(dev, c, n, dst);
                 }
                 dev.cmd_fill_buffer(c, counts_buf.buffer, 0, vk::WHOLE_SIZE, 0);
                 for b in &light_bufs {
                     dev.cmd_fill_buffer(c, b.buffer, 0, vk::WHOLE_SIZE, 0);
                 }
-                image_barrier(
-                    dev,
-                    c,
-                    index_tex.image,
-                    vk::ImageLayout::UNDEFINED,
-                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                    vk::PipelineStageFlags::TOP_OF_PIPE,
-                    vk::AccessFlags::empty(),
-                    vk::PipelineStageFlags::TRANSFER,
-                    vk::AccessFlags::TRANSFER_WRITE,
-                );
-                dev.cmd_copy_buffer_to_image(
-                    c,
-                    staging.buffer,
-                    index_tex.image,
-                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                    &[vk::BufferImageCopy {
-                        buffer_offset: offsets[parts.len() - 1],
-                        buffer_row_length: 0,
-                        buffer_image_height: 0,
-                        image_subresource: vk::ImageSubresourceLayers {
-                            aspect_mask: vk::ImageAspectFlags::COLOR,
-                            mip_level: 0,
-                            base_array_layer: 0,
-                            layer_count: 1,
-                        },
-                        image_offset: vk::Offset3D::default(),
-                        image_extent: vk::Extent3D {
-                            width: w,
-                            height: h,
-                            depth: 1,
-                        },
-                    }],
-                );
-                image_barrier(
-                    dev,
-                    c,
-                    index_tex.image,
-                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                    vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-                    vk::PipelineStageFlags::TRANSFER,
-                    vk::AccessFlags::TRANSFER_WRITE,
-                    vk::PipelineStageFlags::FRAGMENT_SHADER,
-                    vk::AccessFlags::SHADER_READ,
-                );
+                staging.copy_to_image(dev, c, parts.len() - 1, &index_tex);
                 global_barrier(dev, c);
             }
         })?;
@@ -883,21 +847,8 @@ fn run(
             dev.cmd_draw_indexed(c, surface_indices, 1, 0, 0, 0);
             dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::GRAPHICS, occluder_pipeline.raw);
             dev.cmd_draw_indexed(c, occluder_indices, 1, surface_indices, 0, 0);
-            if let (Some(pipe), Some([v, i, p])) = (&mesh_pipeline, &mesh_bufs) {
-                // One instanced draw per mesh file, every placement of it at once.
-                dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::GRAPHICS, pipe.raw);
-                dev.cmd_bind_vertex_buffers(c, 0, &[v.buffer, p.buffer], &[0, 0]);
-                dev.cmd_bind_index_buffer(c, i.buffer, 0, vk::IndexType::UINT32);
-                for d in &meshes.draws {
-                    dev.cmd_draw_indexed(
-                        c,
-                        d.index_count,
-                        d.instance_count,
-                        d.first_index,
-                        d.vertex_offset,
-                        d.first_instance,
-                    );
-                }
+            if let (Some(pipe), Some(bufs)) = (&mesh_pipeline, &mesh_bufs) {
+                meshes.draw(dev, c, pipe, bufs);
             }
             dev.cmd_end_render_pass(c);
         }
@@ -1216,6 +1167,137 @@ pub(super) fn bytes_of<T: Copy>(v: &[T]) -> &[u8] {
     unsafe { std::slice::from_raw_parts(v.as_ptr() as *const u8, std::mem::size_of_val(v)) }
 }
 
+/// Host data packed into one host-visible staging buffer, each part on a 16-byte
+/// boundary (image copies need offsets that are multiples of the texel size).
+pub(super) struct Staging<'c> {
+    buffer: Buffer<'c>,
+    offsets: Vec<u64>,
+    sizes: Vec<u64>,
+}
+
+impl<'c> Staging<'c> {
+    /// Copies `parts` into a new staging buffer.
+    pub(super) fn new(ctx: &'c Context, parts: &[&[u8]]) -> Result<Self> {
+        let total: usize = parts.iter().map(|p| p.len().div_ceil(16) * 16).sum();
+        let mut buffer = Buffer::new(
+            ctx,
+            "staging",
+            total.max(16) as u64,
+            vk::BufferUsageFlags::TRANSFER_SRC,
+            MemoryLocation::CpuToGpu,
+        )?;
+        let map = buffer
+            .mapped_mut()
+            .ok_or_else(|| unsupported(ctx, "staging memory is not host-visible"))?;
+        let mut offsets = Vec::with_capacity(parts.len());
+        let mut at = 0usize;
+        for p in parts {
+            map[at..at + p.len()].copy_from_slice(p);
+            offsets.push(at as u64);
+            at += p.len().div_ceil(16) * 16;
+        }
+        Ok(Staging {
+            buffer,
+            offsets,
+            sizes: parts.iter().map(|p| p.len() as u64).collect(),
+        })
+    }
+
+    /// Records the copy of part `k` to the start of `dst`.
+    ///
+    /// # Safety
+    /// `c` must be recording, outside a render pass; `dst` must hold the part.
+    pub(super) unsafe fn copy_to_buffer(
+        &self,
+        dev: &ash::Device,
+        c: vk::CommandBuffer,
+        k: usize,
+        dst: &Buffer,
+    ) {
+        let region = vk::BufferCopy {
+            src_offset: self.offsets[k],
+            dst_offset: 0,
+            size: self.sizes[k],
+        };
+        // SAFETY: per the function's contract.
+        unsafe { dev.cmd_copy_buffer(c, self.buffer.buffer, dst.buffer, &[region]) };
+    }
+
+    /// Records the upload of part `k` (tightly packed texels) into the whole of `img`,
+    /// leaving it SHADER_READ_ONLY_OPTIMAL for fragment shaders.
+    ///
+    /// # Safety
+    /// As [`Staging::copy_to_buffer`]; the part must hold `img`'s texels.
+    pub(super) unsafe fn copy_to_image(
+        &self,
+        dev: &ash::Device,
+        c: vk::CommandBuffer,
+        k: usize,
+        img: &Image,
+    ) {
+        let region = vk::BufferImageCopy {
+            buffer_offset: self.offsets[k],
+            buffer_row_length: 0,
+            buffer_image_height: 0,
+            image_subresource: vk::ImageSubresourceLayers {
+                aspect_mask: vk::ImageAspectFlags::COLOR,
+                mip_level: 0,
+                base_array_layer: 0,
+                layer_count: 1,
+            },
+            image_offset: vk::Offset3D::default(),
+            image_extent: vk::Extent3D {
+                width: img.extent[0],
+                height: img.extent[1],
+                depth: 1,
+            },
+        };
+        // SAFETY: per the function's contract.
+        unsafe {
+            image_barrier(
+                dev,
+                c,
+                img.image,
+                vk::ImageLayout::UNDEFINED,
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                vk::PipelineStageFlags::TOP_OF_PIPE,
+                vk::AccessFlags::empty(),
+                vk::PipelineStageFlags::TRANSFER,
+                vk::AccessFlags::TRANSFER_WRITE,
+            );
+            dev.cmd_copy_buffer_to_image(
+                c,
+                self.buffer.buffer,
+                img.image,
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                &[region],
+            );
+            image_barrier(
+                dev,
+                c,
+                img.image,
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+                vk::PipelineStageFlags::TRANSFER,
+                vk::AccessFlags::TRANSFER_WRITE,
+                vk::PipelineStageFlags::FRAGMENT_SHADER,
+                vk::AccessFlags::SHADER_READ,
+            );
+        }
+    }
+}
+
+/// An unsignalled fence.
+pub(super) fn new_fence(ctx: &Context) -> Result<Fence<'_>, GpuError> {
+    // SAFETY: valid device.
+    let raw = unsafe {
+        ctx.device
+            .create_fence(&vk::FenceCreateInfo::default(), None)
+    }
+    .call("vkCreateFence")?;
+    Ok(Fence::new(ctx, raw))
+}
+
 /// Records `f` into `cmd` as a one-time-submit command buffer.
 pub(super) fn record(
     ctx: &Context,
@@ -1514,6 +1596,45 @@ fn create_light_pipeline<'c>(
     sources: [&shaders::Source; 2],
     geometry: Geometry,
 ) -> Result<Pipeline<'c>, GpuError> {
+    graphics_pipeline(
+        ctx,
+        render_pass,
+        layout,
+        sources,
+        &GraphicsDesc {
+            instanced: geometry == Geometry::Mesh,
+            cull: match geometry {
+                Geometry::Terrain => vk::CullModeFlags::BACK,
+                Geometry::Mesh => vk::CullModeFlags::NONE,
+            },
+            samples: vk::SampleCountFlags::TYPE_1,
+            color_mask: vk::ColorComponentFlags::R,
+        },
+    )
+}
+
+/// The state a light-pass or preview pipeline varies; everything else is shared:
+/// triangle lists, positions (vec3) at binding 0, depth test LESS with writes, no
+/// blending, dynamic viewport and scissor, clockwise front faces.
+pub(super) struct GraphicsDesc {
+    /// Adds a per-instance affine 3×4 (locations 1–3) at binding 1.
+    pub(super) instanced: bool,
+    /// Which faces are culled.
+    pub(super) cull: vk::CullModeFlags,
+    /// Rasterisation samples.
+    pub(super) samples: vk::SampleCountFlags,
+    /// Channels written.
+    pub(super) color_mask: vk::ColorComponentFlags,
+}
+
+/// Builds a graphics pipeline for subpass 0 of `render_pass`.
+pub(super) fn graphics_pipeline<'c>(
+    ctx: &'c Context,
+    render_pass: &RenderPass,
+    layout: &PipelineLayout,
+    sources: [&shaders::Source; 2],
+    desc: &GraphicsDesc,
+) -> Result<Pipeline<'c>, GpuError> {
     let vert = shader_module(ctx, sources[0])?;
     let frag = shader_module(ctx, sources[1])?;
     let stages = [
@@ -1537,7 +1658,7 @@ fn create_light_pipeline<'c>(
         format: vk::Format::R32G32B32_SFLOAT,
         offset: 0,
     }];
-    if geometry == Geometry::Mesh {
+    if desc.instanced {
         bindings.push(vk::VertexInputBindingDescription {
             binding: 1,
             stride: 48,
@@ -1560,20 +1681,17 @@ fn create_light_pipeline<'c>(
         .scissor_count(1);
     let raster = vk::PipelineRasterizationStateCreateInfo::default()
         .polygon_mode(vk::PolygonMode::FILL)
-        .cull_mode(match geometry {
-            Geometry::Terrain => vk::CullModeFlags::BACK,
-            Geometry::Mesh => vk::CullModeFlags::NONE,
-        })
+        .cull_mode(desc.cull)
         .front_face(vk::FrontFace::CLOCKWISE)
         .line_width(1.0);
-    let multisample = vk::PipelineMultisampleStateCreateInfo::default()
-        .rasterization_samples(vk::SampleCountFlags::TYPE_1);
+    let multisample =
+        vk::PipelineMultisampleStateCreateInfo::default().rasterization_samples(desc.samples);
     let depth = vk::PipelineDepthStencilStateCreateInfo::default()
         .depth_test_enable(true)
         .depth_write_enable(true)
         .depth_compare_op(vk::CompareOp::LESS);
-    let blend_attachments = [vk::PipelineColorBlendAttachmentState::default()
-        .color_write_mask(vk::ColorComponentFlags::R)];
+    let blend_attachments =
+        [vk::PipelineColorBlendAttachmentState::default().color_write_mask(desc.color_mask)];
     let blend = vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments);
     let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
     let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);

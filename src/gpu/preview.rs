@@ -3,11 +3,11 @@
 //! buffer, resolved, and read back once. The rules are [`crate::preview`]'s.
 
 use super::baker::{
-    bytes_of, host_barrier, image_barrier, pipeline_layout, record, set_layout, shader_module,
-    submit_and_wait, unsafe_call, unsupported, MeshGeometry,
+    bytes_of, graphics_pipeline, host_barrier, new_fence, pipeline_layout, record, set_layout,
+    submit_and_wait, unsafe_call, unsupported, GraphicsDesc, MeshGeometry, Staging,
 };
 use super::resources::{
-    Buffer, CommandBuffer, DescriptorPool, Fence, Framebuffer, Image, Pipeline, PipelineLayout,
+    Buffer, CommandBuffer, DescriptorPool, Framebuffer, Image, Pipeline, PipelineLayout,
     RenderPass, Sampler,
 };
 use super::shaders;
@@ -119,33 +119,7 @@ fn run(ctx: &Context, scene: &Scene, p: &PreviewScene, cam: &Camera) -> Result<V
         vk::BufferUsageFlags::INDEX_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
         MemoryLocation::GpuOnly,
     )?;
-    let mesh_bufs = if meshes.draws.is_empty() {
-        None
-    } else {
-        Some([
-            Buffer::new(
-                ctx,
-                "preview mesh vertices",
-                bytes_of(&meshes.vertices).len() as u64,
-                vb,
-                MemoryLocation::GpuOnly,
-            )?,
-            Buffer::new(
-                ctx,
-                "preview mesh indices",
-                bytes_of(&meshes.indices).len() as u64,
-                vk::BufferUsageFlags::INDEX_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
-                MemoryLocation::GpuOnly,
-            )?,
-            Buffer::new(
-                ctx,
-                "preview mesh placements",
-                bytes_of(&meshes.instances).len() as u64,
-                vb,
-                MemoryLocation::GpuOnly,
-            )?,
-        ])
-    };
+    let mesh_bufs = meshes.buffers(ctx)?;
     let sampled = vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST;
     let color_aspect = vk::ImageAspectFlags::COLOR;
     let material_img = Image::new(
@@ -197,13 +171,7 @@ fn run(ctx: &Context, scene: &Scene, p: &PreviewScene, cam: &Camera) -> Result<V
         vk::BufferUsageFlags::TRANSFER_DST,
         MemoryLocation::GpuToCpu,
     )?;
-    let fence = Fence::new(
-        ctx,
-        unsafe_call(
-            || unsafe { dev.create_fence(&vk::FenceCreateInfo::default(), None) },
-            "vkCreateFence",
-        )?,
-    );
+    let fence = new_fence(ctx)?;
     let cmd = CommandBuffer::new(ctx)?;
 
     // Upload.
@@ -211,40 +179,19 @@ fn run(ctx: &Context, scene: &Scene, p: &PreviewScene, cam: &Camera) -> Result<V
         (bytes_of(&vertices), &vertex_buf),
         (bytes_of(&indices), &index_buf),
     ];
-    if let Some([v, i, pl]) = &mesh_bufs {
-        copies.push((bytes_of(&meshes.vertices), v));
-        copies.push((bytes_of(&meshes.indices), i));
-        copies.push((bytes_of(&meshes.instances), pl));
+    if let Some(bufs) = &mesh_bufs {
+        copies.extend(meshes.uploads(bufs));
     }
     let images: [(&[u8], &Image); 2] = [
         (&mat.rgba, &material_img),
         (bytes_of(&lm_texels), &lightmap_img),
     ];
-    // Every part starts on a 16-byte boundary (image copies need multiples of the
-    // texel size, 8 bytes for RGBA16F).
-    let total: usize = copies
+    let parts: Vec<&[u8]> = copies
         .iter()
-        .map(|c| c.0.len())
-        .chain(images.iter().map(|c| c.0.len()))
-        .map(|n| n.div_ceil(16) * 16)
-        .sum();
-    let mut staging = Buffer::new(
-        ctx,
-        "preview staging",
-        total as u64,
-        vk::BufferUsageFlags::TRANSFER_SRC,
-        MemoryLocation::CpuToGpu,
-    )?;
-    let map = staging
-        .mapped_mut()
-        .ok_or_else(|| unsupported(ctx, "staging memory is not host-visible"))?;
-    let mut offsets = Vec::new();
-    let mut at = 0usize;
-    for part in copies.iter().map(|c| c.0).chain(images.iter().map(|c| c.0)) {
-        map[at..at + part.len()].copy_from_slice(part);
-        offsets.push(at as u64);
-        at += part.len().div_ceil(16) * 16;
-    }
+        .map(|c| c.0)
+        .chain(images.iter().map(|c| c.0))
+        .collect();
+    let staging = Staging::new(ctx, &parts)?;
 
     // Render pass: multisampled colour and depth, resolved into `resolved`.
     let attachments = [
@@ -435,64 +382,11 @@ fn run(ctx: &Context, scene: &Scene, p: &PreviewScene, cam: &Camera) -> Result<V
         // SAFETY: recording state; every handle is live; regions lie inside the
         // buffers and images.
         unsafe {
-            for (n, (bytes, dst)) in copies.iter().enumerate() {
-                dev.cmd_copy_buffer(
-                    c,
-                    staging.buffer,
-                    dst.buffer,
-                    &[vk::BufferCopy {
-                        src_offset: offsets[n],
-                        dst_offset: 0,
-                        size: bytes.len() as u64,
-                    }],
-                );
+            for (n, (_, dst)) in copies.iter().enumerate() {
+                staging.copy_to_buffer(dev, c, n, dst);
             }
             for (k, (_, img)) in images.iter().enumerate() {
-                image_barrier(
-                    dev,
-                    c,
-                    img.image,
-                    vk::ImageLayout::UNDEFINED,
-                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                    vk::PipelineStageFlags::TOP_OF_PIPE,
-                    vk::AccessFlags::empty(),
-                    vk::PipelineStageFlags::TRANSFER,
-                    vk::AccessFlags::TRANSFER_WRITE,
-                );
-                dev.cmd_copy_buffer_to_image(
-                    c,
-                    staging.buffer,
-                    img.image,
-                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                    &[vk::BufferImageCopy {
-                        buffer_offset: offsets[copies.len() + k],
-                        buffer_row_length: 0,
-                        buffer_image_height: 0,
-                        image_subresource: vk::ImageSubresourceLayers {
-                            aspect_mask: vk::ImageAspectFlags::COLOR,
-                            mip_level: 0,
-                            base_array_layer: 0,
-                            layer_count: 1,
-                        },
-                        image_offset: vk::Offset3D::default(),
-                        image_extent: vk::Extent3D {
-                            width: img.extent[0],
-                            height: img.extent[1],
-                            depth: 1,
-                        },
-                    }],
-                );
-                image_barrier(
-                    dev,
-                    c,
-                    img.image,
-                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                    vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-                    vk::PipelineStageFlags::TRANSFER,
-                    vk::AccessFlags::TRANSFER_WRITE,
-                    vk::PipelineStageFlags::FRAGMENT_SHADER,
-                    vk::AccessFlags::SHADER_READ,
-                );
+                staging.copy_to_image(dev, c, copies.len() + k, img);
             }
             // The vertex and index copies are visible to the draws.
             let b = vk::MemoryBarrier::default()
@@ -566,20 +460,8 @@ fn run(ctx: &Context, scene: &Scene, p: &PreviewScene, cam: &Camera) -> Result<V
             dev.cmd_bind_vertex_buffers(c, 0, &[vertex_buf.buffer], &[0]);
             dev.cmd_bind_index_buffer(c, index_buf.buffer, 0, vk::IndexType::UINT32);
             dev.cmd_draw_indexed(c, indices.len() as u32, 1, 0, 0, 0);
-            if let (Some(pipe), Some([v, i, pl])) = (&mesh_pipe, &mesh_bufs) {
-                dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::GRAPHICS, pipe.raw);
-                dev.cmd_bind_vertex_buffers(c, 0, &[v.buffer, pl.buffer], &[0, 0]);
-                dev.cmd_bind_index_buffer(c, i.buffer, 0, vk::IndexType::UINT32);
-                for d in &meshes.draws {
-                    dev.cmd_draw_indexed(
-                        c,
-                        d.index_count,
-                        d.instance_count,
-                        d.first_index,
-                        d.vertex_offset,
-                        d.first_instance,
-                    );
-                }
+            if let (Some(pipe), Some(bufs)) = (&mesh_pipe, &mesh_bufs) {
+                meshes.draw(dev, c, pipe, bufs);
             }
             dev.cmd_end_render_pass(c);
             dev.cmd_copy_image_to_buffer(
@@ -627,99 +509,30 @@ fn pipeline<'c>(
     samples: vk::SampleCountFlags,
     mesh: bool,
 ) -> Result<Pipeline<'c>, GpuError> {
-    let (vs, fs) = if mesh {
-        (&shaders::PREVIEW_MESH_VERT, &shaders::PREVIEW_MESH_FRAG)
+    let sources = if mesh {
+        [&shaders::PREVIEW_MESH_VERT, &shaders::PREVIEW_MESH_FRAG]
     } else {
-        (
+        [
             &shaders::PREVIEW_TERRAIN_VERT,
             &shaders::PREVIEW_TERRAIN_FRAG,
-        )
+        ]
     };
-    let vert = shader_module(ctx, vs)?;
-    let frag = shader_module(ctx, fs)?;
-    let stages = [
-        vk::PipelineShaderStageCreateInfo::default()
-            .stage(vk::ShaderStageFlags::VERTEX)
-            .module(vert.raw)
-            .name(c"main"),
-        vk::PipelineShaderStageCreateInfo::default()
-            .stage(vk::ShaderStageFlags::FRAGMENT)
-            .module(frag.raw)
-            .name(c"main"),
-    ];
-    let mut bindings = vec![vk::VertexInputBindingDescription {
-        binding: 0,
-        stride: 12,
-        input_rate: vk::VertexInputRate::VERTEX,
-    }];
-    let mut attrs = vec![vk::VertexInputAttributeDescription {
-        location: 0,
-        binding: 0,
-        format: vk::Format::R32G32B32_SFLOAT,
-        offset: 0,
-    }];
-    if mesh {
-        bindings.push(vk::VertexInputBindingDescription {
-            binding: 1,
-            stride: 48,
-            input_rate: vk::VertexInputRate::INSTANCE,
-        });
-        attrs.extend((0..3).map(|r| vk::VertexInputAttributeDescription {
-            location: 1 + r,
-            binding: 1,
-            format: vk::Format::R32G32B32A32_SFLOAT,
-            offset: 16 * r,
-        }));
-    }
-    let vertex_input = vk::PipelineVertexInputStateCreateInfo::default()
-        .vertex_binding_descriptions(&bindings)
-        .vertex_attribute_descriptions(&attrs);
-    let assembly = vk::PipelineInputAssemblyStateCreateInfo::default()
-        .topology(vk::PrimitiveTopology::TRIANGLE_LIST);
-    let viewport = vk::PipelineViewportStateCreateInfo::default()
-        .viewport_count(1)
-        .scissor_count(1);
-    let raster = vk::PipelineRasterizationStateCreateInfo::default()
-        .polygon_mode(vk::PolygonMode::FILL)
-        .cull_mode(vk::CullModeFlags::NONE)
-        .front_face(vk::FrontFace::CLOCKWISE)
-        .line_width(1.0);
-    let multisample =
-        vk::PipelineMultisampleStateCreateInfo::default().rasterization_samples(samples);
-    let depth = vk::PipelineDepthStencilStateCreateInfo::default()
-        .depth_test_enable(true)
-        .depth_write_enable(true)
-        .depth_compare_op(vk::CompareOp::LESS);
-    let blend_attachments = [vk::PipelineColorBlendAttachmentState::default()
-        .color_write_mask(vk::ColorComponentFlags::RGBA)];
-    let blend = vk::PipelineColorBlendStateCreateInfo::default().attachments(&blend_attachments);
-    let dynamic_states = [vk::DynamicState::VIEWPORT, vk::DynamicState::SCISSOR];
-    let dynamic = vk::PipelineDynamicStateCreateInfo::default().dynamic_states(&dynamic_states);
-    let info = vk::GraphicsPipelineCreateInfo::default()
-        .stages(&stages)
-        .vertex_input_state(&vertex_input)
-        .input_assembly_state(&assembly)
-        .viewport_state(&viewport)
-        .rasterization_state(&raster)
-        .multisample_state(&multisample)
-        .depth_stencil_state(&depth)
-        .color_blend_state(&blend)
-        .dynamic_state(&dynamic)
-        .layout(layout.raw)
-        .render_pass(render_pass.raw)
-        .subpass(0);
-    // SAFETY: all referenced state lives until the call returns.
-    let raw = unsafe {
-        ctx.device
-            .create_graphics_pipelines(vk::PipelineCache::null(), &[info], None)
-    }
-    .map_err(|(_, r)| r)
-    .call("vkCreateGraphicsPipelines")?[0];
-    Ok(Pipeline::new(ctx, raw))
+    graphics_pipeline(
+        ctx,
+        render_pass,
+        layout,
+        sources,
+        &GraphicsDesc {
+            instanced: mesh,
+            cull: vk::CullModeFlags::NONE,
+            samples,
+            color_mask: vk::ColorComponentFlags::RGBA,
+        },
+    )
 }
 
 /// Starts Vulkan on `device` (or the best one) and renders the preview there. Returns
-/// the image and the device's name.
+/// the image and the device's name; with `validate`, any validation message is an error.
 pub fn render_on_device(
     scene: &Scene,
     p: &PreviewScene,
