@@ -203,7 +203,7 @@ impl SweepParam {
     pub fn axis_label(self) -> &'static str {
         match self {
             SweepParam::Terrain => "heightmap side (vertices)",
-            SweepParam::Meshes => "meshes (about 200–320 triangles each)",
+            SweepParam::Meshes => "meshes (trees of 152 and rocks of 320 triangles)",
         }
     }
 }

@@ -155,7 +155,7 @@ fn sweeps_write_a_csv_row_per_backend_and_value_and_a_labelled_chart() {
                 assert_eq!(head[1], v.to_string());
                 let total: f64 = rest[1].parse().unwrap();
                 assert!(total > 0.0, "{line}");
-                // Mesh triangles: none in a terrain sweep; ~200–320 per mesh in a mesh sweep.
+                // Mesh triangles: none in a terrain sweep; 152–320 per mesh in a mesh sweep.
                 let tris: u64 = rest[col("mesh_triangles") - 4].parse().unwrap();
                 if param == "meshes" {
                     assert!(tris >= 150 * *v as u64 && tris <= 400 * *v as u64, "{line}");

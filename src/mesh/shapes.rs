@@ -152,7 +152,7 @@ fn frustum(m: &mut MeshData, n: u32, y0: f32, r0: f32, y1: f32, r1: f32, wobble:
 }
 
 /// A conifer about 1 unit tall standing on y = 0: a trunk and three stacked cones
-/// (about 200 triangles).
+/// (152 triangles).
 pub fn tree(seed: u64) -> MeshData {
     let mut rng = Rng::new(seed);
     let mut m = MeshData {
