@@ -69,12 +69,7 @@ impl Bvh {
         let Some(bvh) = &self.bvh else {
             return false;
         };
-        // obvhs's box test divides by the direction; a zero component (a sun at yaw 0,
-        // sky direction k = 0) gives 0·∞ = NaN on a box face through the origin and a
-        // missed hit. A component of 1e-30 instead changes no triangle test that
-        // matters and keeps the box test finite.
-        let dir = dir.map(|c| if c == 0.0 { 1e-30 } else { c });
-        let ray = Ray::new_inf(Vec3A::from(origin), Vec3A::from(dir));
+        let ray = obvhs_ray(origin, dir);
         !bvh.ray_traverse_miss(ray, |r, id| {
             self.tris[bvh.primitive_indices[id] as usize].intersect(r)
         })
@@ -86,8 +81,7 @@ impl Bvh {
     /// triangle in the order given to [`Bvh::build`].
     pub fn closest(&self, origin: Vec3, dir: Vec3) -> Option<(f32, usize)> {
         let bvh = self.bvh.as_ref()?;
-        let dir = dir.map(|c| if c == 0.0 { 1e-30 } else { c });
-        let ray = Ray::new_inf(Vec3A::from(origin), Vec3A::from(dir));
+        let ray = obvhs_ray(origin, dir);
         let mut hit = obvhs::ray::RayHit::none();
         if bvh.ray_traverse(ray, &mut hit, |r, id| {
             self.tris[bvh.primitive_indices[id] as usize].intersect(r)
@@ -100,6 +94,15 @@ impl Bvh {
             None
         }
     }
+}
+
+/// The obvhs ray for `origin + t·dir`, t ≥ 0. obvhs's box test divides by the
+/// direction; a zero component (a sun at yaw 0, sky direction k = 0) gives 0·∞ = NaN on
+/// a box face through the origin and a missed hit. A component of 1e-30 instead changes
+/// no triangle test that matters and keeps the box test finite.
+fn obvhs_ray(origin: Vec3, dir: Vec3) -> Ray {
+    let dir = dir.map(|c| if c == 0.0 { 1e-30 } else { c });
+    Ray::new_inf(Vec3A::from(origin), Vec3A::from(dir))
 }
 
 /// The reference the BVH is checked against: every triangle tested (two-sided

@@ -608,16 +608,7 @@ fn run_preview(args: PreviewArgs) -> Result<bool> {
     let mesh_points: Vec<glam::Vec3> = scene
         .meshes
         .iter()
-        .flat_map(|m| {
-            let (lo, hi) = m.mesh.bounds();
-            (0..8).map(move |k| {
-                m.transform.transform_point3(glam::Vec3::new(
-                    if k & 1 == 0 { lo.x } else { hi.x },
-                    if k & 2 == 0 { lo.y } else { hi.y },
-                    if k & 4 == 0 { lo.z } else { hi.z },
-                ))
-            })
-        })
+        .flat_map(|m| m.world_corners())
         .collect();
     let mut cam = lumel::camera::Camera::default_for(
         &terrain,
@@ -656,8 +647,8 @@ fn run_preview(args: PreviewArgs) -> Result<bool> {
             out.lightmap
         }
     };
-    let prepared =
-        lumel::preview::PreviewScene::new(&scene, lightmap).context("preparing the preview")?;
+    let prepared = lumel::preview::PreviewScene::new(&scene, terrain, lightmap)
+        .context("preparing the preview")?;
     let cpu = |why: Option<String>| {
         if let Some(w) = why {
             note(format!("rendering on the cpu: {w}"));

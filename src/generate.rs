@@ -143,24 +143,6 @@ pub struct Placed {
     pub scale: f32,
 }
 
-/// The height of the exact surface (SPEC §1) of a grey-value grid at (x, z),
-/// for a terrain of side `size` and height scale `height`.
-fn surface_height(values: &[f32], dims: [usize; 2], size: f32, height: f32, x: f32, z: f32) -> f32 {
-    let [nx, nz] = dims;
-    let (dx, dz) = (size / (nx - 1) as f32, size / (nz - 1) as f32);
-    let fx = (x / dx).clamp(0.0, (nx - 1) as f32);
-    let fz = (z / dz).clamp(0.0, (nz - 1) as f32);
-    let (i, j) = ((fx as usize).min(nx - 2), (fz as usize).min(nz - 2));
-    let (u, v) = (fx - i as f32, fz - j as f32);
-    let h = |i: usize, j: usize| values[j * nx + i] * height;
-    // Split along (i, j)–(i+1, j+1): the lower triangle holds v ≤ u.
-    if v <= u {
-        h(i, j) + (h(i + 1, j) - h(i, j)) * u + (h(i + 1, j + 1) - h(i + 1, j)) * v
-    } else {
-        h(i, j) + (h(i + 1, j + 1) - h(i, j + 1)) * u + (h(i, j + 1) - h(i, j)) * v
-    }
-}
-
 /// Scatters `trees` trees (6–12 units tall) and `rocks` rocks (1.5–4 across) over a
 /// generated terrain (`values`, `n × n`, side [`SCENE_SIZE`], height [`SCENE_HEIGHT`]),
 /// each set on the lowest point of the ground under its footprint; the same for the
@@ -181,7 +163,13 @@ pub fn scatter_on(
     seed: u64,
 ) -> Vec<Placed> {
     let mut rng = crate::mesh::shapes::Rng::new(seed);
-    let (s, hgt) = (size, height);
+    let s = size;
+    let terrain = crate::terrain::Terrain::from_heights(
+        dims[0],
+        dims[1],
+        size,
+        values.iter().map(|v| v * height).collect(),
+    );
     let mut out = Vec::with_capacity((trees + rocks) as usize);
     for k in 0..trees + rocks {
         let prop = if k < trees { Prop::Tree } else { Prop::Rock };
@@ -194,7 +182,7 @@ pub fn scatter_on(
         let r = 0.4 * scale;
         let ground = [(0.0, 0.0), (r, 0.0), (-r, 0.0), (0.0, r), (0.0, -r)]
             .iter()
-            .map(|(dx, dz)| surface_height(values, dims, s, hgt, x + dx, z + dz))
+            .map(|(dx, dz)| terrain.height_at(x + dx, z + dz))
             .fold(f32::INFINITY, f32::min);
         out.push(Placed {
             prop,

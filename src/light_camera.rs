@@ -208,6 +208,27 @@ pub fn terrain_skirts(t: &Terrain) -> (Vec<Vec3>, Vec<u32>) {
     (verts, idx)
 }
 
+/// The surface's triangles as indices into [`terrain_points`]: two a cell, diagonal
+/// (i, j)–(i+1, j+1), wound (i,j), (i+1,j), (i+1,j+1) and (i,j), (i+1,j+1), (i,j+1) —
+/// clockwise in a light camera's framebuffer for faces that face the light.
+pub fn terrain_indices(t: &Terrain) -> Vec<u32> {
+    let mut indices = Vec::with_capacity(t.cells_x() * t.cells_z() * 6);
+    for j in 0..t.cells_z() {
+        for i in 0..t.cells_x() {
+            let v = |i: usize, j: usize| (j * t.nx + i) as u32;
+            indices.extend_from_slice(&[
+                v(i, j),
+                v(i + 1, j),
+                v(i + 1, j + 1),
+                v(i, j),
+                v(i + 1, j + 1),
+                v(i, j + 1),
+            ]);
+        }
+    }
+    indices
+}
+
 /// The world positions the light views must contain: every terrain vertex.
 pub fn terrain_points(t: &Terrain) -> Vec<Vec3> {
     let mut pts = Vec::with_capacity(t.nx * t.nz);

@@ -159,8 +159,9 @@ pub struct PreviewScene {
 }
 
 impl PreviewScene {
-    /// Gathers what the preview needs from `scene`, with `lightmap`.
-    pub fn new(scene: &Scene, lightmap: Lightmap) -> crate::Result<PreviewScene> {
+    /// Gathers what the preview needs from `scene` (whose surface is `terrain`), with
+    /// `lightmap`.
+    pub fn new(scene: &Scene, terrain: Terrain, lightmap: Lightmap) -> crate::Result<PreviewScene> {
         let material = match &scene.terrain.material {
             Some(p) => Texture::load(p)?,
             None => Texture::grey(NEUTRAL),
@@ -178,7 +179,7 @@ impl PreviewScene {
             }
         }
         Ok(PreviewScene {
-            terrain: Terrain::from_spec(&scene.terrain),
+            terrain,
             lightmap,
             material,
             material_scale: scene.terrain.material_scale,

@@ -55,6 +55,20 @@ pub struct MeshSpec {
     pub transform: Affine3A,
 }
 
+impl MeshSpec {
+    /// The eight world-space corners of the placed mesh's local bounding box.
+    pub fn world_corners(&self) -> [Vec3; 8] {
+        let (lo, hi) = self.mesh.bounds();
+        std::array::from_fn(|k| {
+            self.transform.transform_point3(Vec3::new(
+                if k & 1 == 0 { lo.x } else { hi.x },
+                if k & 2 == 0 { lo.y } else { hi.y },
+                if k & 4 == 0 { lo.z } else { hi.z },
+            ))
+        })
+    }
+}
+
 impl Scene {
     /// Every mesh triangle in world space, in file order.
     pub fn mesh_triangles(&self) -> Vec<[Vec3; 3]> {

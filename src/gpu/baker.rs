@@ -10,7 +10,7 @@ use super::shaders;
 use super::{Context, GpuError, VkCall};
 use crate::bake::{ms_since, BakeOptions, BakeOutput, BakeStats, Reduce};
 use crate::error::{Error, Result};
-use crate::light_camera::{jitter, terrain_points, terrain_skirts, LightView};
+use crate::light_camera::{jitter, terrain_indices, terrain_points, terrain_skirts, LightView};
 use crate::lighting::{sky_directions, sky_weight, LightKind};
 use crate::lightmap::Lightmap;
 use crate::progress::Progress;
@@ -176,7 +176,6 @@ impl MeshGeometry {
             g.vertices
                 .extend(mesh.positions.iter().flat_map(|p| [p.x, p.y, p.z]));
             g.indices.extend(mesh.triangles.iter().flatten());
-            let (lo, hi) = mesh.bounds();
             for m in placed {
                 let t = m.transform;
                 let (x, y, z, w) = (
@@ -188,13 +187,7 @@ impl MeshGeometry {
                 g.instances.extend_from_slice(&[
                     x.x, y.x, z.x, w.x, x.y, y.y, z.y, w.y, x.z, y.z, z.z, w.z,
                 ]);
-                g.corners.extend((0..8).map(|k| {
-                    t.transform_point3(Vec3::new(
-                        if k & 1 == 0 { lo.x } else { hi.x },
-                        if k & 2 == 0 { lo.y } else { hi.y },
-                        if k & 4 == 0 { lo.z } else { hi.z },
-                    ))
-                }));
+                g.corners.extend(m.world_corners());
             }
             g.draws.push(draw);
         }
@@ -407,20 +400,7 @@ fn run(
     // wound (i,j), (i+1,j), (i+1,j+1) and (i,j), (i+1,j+1), (i,j+1): clockwise in the
     // light camera's framebuffer for faces that face the light.
     let vertices: Vec<f32> = points.iter().flat_map(|p| [p.x, p.y, p.z]).collect();
-    let mut indices: Vec<u32> = Vec::with_capacity(terrain.cells_x() * terrain.cells_z() * 6);
-    for j in 0..terrain.cells_z() {
-        for i in 0..terrain.cells_x() {
-            let v = |i: usize, j: usize| (j * terrain.nx + i) as u32;
-            indices.extend_from_slice(&[
-                v(i, j),
-                v(i + 1, j),
-                v(i + 1, j + 1),
-                v(i, j),
-                v(i + 1, j + 1),
-                v(i, j + 1),
-            ]);
-        }
-    }
+    let mut indices = terrain_indices(&terrain);
     let surface_indices = indices.len() as u32;
     indices.extend(skirt_indices.iter().map(|i| i + surface_vertices));
     let occluder_indices = indices.len() as u32 - surface_indices;

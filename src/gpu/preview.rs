@@ -14,6 +14,7 @@ use super::shaders;
 use super::{Context, GpuError, VkCall};
 use crate::camera::Camera;
 use crate::error::Result;
+use crate::light_camera::{terrain_indices, terrain_points};
 use crate::preview::{PreviewScene, SKY};
 use crate::scene::Scene;
 use ash::vk;
@@ -60,26 +61,11 @@ fn run(ctx: &Context, scene: &Scene, p: &PreviewScene, cam: &Camera) -> Result<V
 
     // Geometry: the terrain grid (as in the bake) and the meshes, instanced.
     let t = &p.terrain;
-    let mut vertices: Vec<f32> = Vec::with_capacity(t.nx * t.nz * 3);
-    for j in 0..t.nz {
-        for i in 0..t.nx {
-            vertices.extend_from_slice(&[i as f32 * t.dx, t.h(i, j), j as f32 * t.dz]);
-        }
-    }
-    let mut indices: Vec<u32> = Vec::with_capacity(t.cells_x() * t.cells_z() * 6);
-    for j in 0..t.cells_z() {
-        for i in 0..t.cells_x() {
-            let v = |i: usize, j: usize| (j * t.nx + i) as u32;
-            indices.extend_from_slice(&[
-                v(i, j),
-                v(i + 1, j),
-                v(i + 1, j + 1),
-                v(i, j),
-                v(i + 1, j + 1),
-                v(i, j + 1),
-            ]);
-        }
-    }
+    let vertices: Vec<f32> = terrain_points(t)
+        .iter()
+        .flat_map(|p| [p.x, p.y, p.z])
+        .collect();
+    let indices = terrain_indices(t);
     let meshes = MeshGeometry::new(scene);
     let (lo, hi) = t.height_range();
     let mut bounds: Vec<Vec3> = (0..8)
