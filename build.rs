@@ -1,28 +1,36 @@
-//! Links the static glslang and SPIRV-Tools libraries that Debian's
-//! `libshaderc_combined.a` leaves out (see README, "Building").
+//! Compiles every shader in `glsl/` to SPIR-V with shaderc at build time, so a broken
+//! shader fails `cargo build` with the compiler's message and no run pays for it.
+
+use std::path::Path;
 
 fn main() {
-    println!("cargo:rerun-if-changed=build.rs");
-    println!("cargo:rerun-if-env-changed=SHADERC_LIB_DIR");
-    if std::env::var_os("CARGO_FEATURE_SHADERC_FROM_SOURCE").is_some() {
-        return;
+    println!("cargo:rerun-if-changed=glsl");
+    let out = std::env::var("OUT_DIR").expect("cargo sets OUT_DIR");
+    let mut names: Vec<_> = std::fs::read_dir("glsl")
+        .expect("glsl/ exists")
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".vert") || n.ends_with(".frag") || n.ends_with(".comp"))
+        .collect();
+    names.sort();
+    let mut failed = false;
+    for name in names {
+        let path = Path::new("glsl").join(&name);
+        println!("cargo:rerun-if-changed={}", path.display());
+        let text = std::fs::read_to_string(&path).expect("readable shader");
+        match shaderc_static::compile(&name, &text) {
+            Ok(words) => {
+                let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
+                std::fs::write(Path::new(&out).join(format!("{name}.spv")), bytes)
+                    .expect("OUT_DIR is writable");
+            }
+            Err(message) => {
+                eprintln!("glsl/{message}");
+                failed = true;
+            }
+        }
     }
-    let dir = std::env::var("SHADERC_LIB_DIR")
-        .unwrap_or_else(|_| "/usr/lib/x86_64-linux-gnu".to_string());
-    println!("cargo:rustc-link-search=native={dir}");
-    for lib in [
-        "glslang",
-        "MachineIndependent",
-        "GenericCodeGen",
-        "OSDependent",
-        "OGLCompiler",
-        "HLSL",
-        "SPIRV",
-        "SPIRV-Tools-opt",
-        "SPIRV-Tools",
-        "glslang-default-resource-limits",
-    ] {
-        println!("cargo:rustc-link-lib=static:-bundle={lib}");
+    if failed {
+        panic!("a shader in glsl/ failed to compile (the compiler's message is above)");
     }
-    println!("cargo:rustc-link-lib=dylib=stdc++");
 }

@@ -1,20 +1,27 @@
 #version 450
-// Turns one light direction's counts into light (SPEC §4):
-// light += weight · count · (a_px / P) / A_patch, then clears the counts.
+// Turns one light direction's counts into light (SPEC §4, the ratio estimator):
+// light += weight · G · visible / all. G is the lumel's max(0, N·s)-weighted surface
+// area over its patch area, exact from the triangles; visible / all, the depth-tested
+// over every fragment's count, is its lit fraction. A lumel that no pixel centre fell
+// on (small, or seen edge-on) takes the lit fraction of its 3×3 neighbourhood instead
+// of losing its light. The counts are cleared by the caller afterwards (neighbours
+// read them here).
 // `precise` keeps the arithmetic unfused, so every run gives the same bits.
 
 layout(local_size_x = 256) in;
 
 layout(set = 0, binding = 0) buffer Counts { uint counts[]; };
-layout(set = 0, binding = 1) readonly buffer InvArea { float inv_area[]; };
+layout(set = 0, binding = 1) buffer AllCounts { uint all_counts[]; };
+layout(set = 0, binding = 2) readonly buffer Facing { float facing[]; };
 // One buffer per channel, each within maxStorageBufferRange.
-layout(set = 0, binding = 2) buffer LightR { float light_r[]; };
-layout(set = 0, binding = 3) buffer LightG { float light_g[]; };
-layout(set = 0, binding = 4) buffer LightB { float light_b[]; };
+layout(set = 0, binding = 3) buffer LightR { float light_r[]; };
+layout(set = 0, binding = 4) buffer LightG { float light_g[]; };
+layout(set = 0, binding = 5) buffer LightB { float light_b[]; };
 
 layout(push_constant) uniform Push {
-    vec4 weight; // rgb: colour · (2/K for sky) · a_px / P
+    vec4 weight; // rgb: colour (· 2/K for a sky direction)
     uint lumels;
+    uint width;  // lumels a row
 } pc;
 
 void main() {
@@ -25,11 +32,22 @@ void main() {
         return;
     }
     uint c = counts[i];
-    counts[i] = 0u;
-    if (c == 0u) {
+    uint a = all_counts[i];
+    if (a == 0u) {
+        uint u = i % pc.width;
+        uint v = i / pc.width;
+        uint rows = pc.lumels / pc.width;
+        for (uint y = max(v, 1u) - 1u; y <= min(v + 1u, rows - 1u); y++) {
+            for (uint x = max(u, 1u) - 1u; x <= min(u + 1u, pc.width - 1u); x++) {
+                c += counts[y * pc.width + x];
+                a += all_counts[y * pc.width + x];
+            }
+        }
+    }
+    if (c == 0u || a == 0u) {
         return;
     }
-    precise float f = float(c) * inv_area[i];
+    precise float f = facing[i] * (float(c) / float(a));
     precise float r = pc.weight.r * f;
     precise float g = pc.weight.g * f;
     precise float b = pc.weight.b * f;

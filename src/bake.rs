@@ -1,6 +1,7 @@
 //! One bake from a loaded scene to a lightmap, whichever backend, with its statistics.
 
-use crate::cpu::{self, CpuParams, CpuScene};
+use crate::cpu::{self, CpuParams, CpuScene, Sampling};
+use crate::quality::Quality;
 use crate::error::Result;
 use crate::lightmap::Lightmap;
 use crate::progress::Progress;
@@ -38,8 +39,10 @@ pub struct BakeOptions {
     pub size: (u32, u32),
     /// K sky directions.
     pub sky_samples: u32,
-    /// The cpu baker's N.
-    pub supersample: u32,
+    /// The promised error (SPEC §6); each baker picks its parameters from it.
+    pub quality: Quality,
+    /// cpu: plain N×N sampling, given explicitly (flag or `[bake] supersample`).
+    pub supersample: Option<u32>,
     /// Blur σ in lumels.
     pub blur: f32,
     /// Sky-set rotation seed (cpu).
@@ -50,13 +53,14 @@ pub struct BakeOptions {
     pub reduce: Reduce,
     /// Vulkan: device index or name.
     pub device: Option<String>,
-    /// Vulkan: jittered passes per light direction.
-    pub passes: u32,
+    /// Vulkan: jittered passes per light direction, given explicitly.
+    pub passes: Option<u32>,
     /// Vulkan: enable the validation layer.
     pub validate: bool,
     /// Vulkan: largest light-view tile side in pixels (default 4096, capped by the device).
     pub tile_max: Option<u32>,
-    /// Vulkan: light-camera pixels along a lumel's side (default 4).
+    /// Vulkan: light-camera pixels along a lumel's side for the sky, given explicitly
+    /// (suns get [`crate::gpu::SUN_RESOLUTION_FACTOR`] times as many).
     pub pixels_per_lumel: Option<f64>,
 }
 
@@ -66,13 +70,14 @@ impl BakeOptions {
         BakeOptions {
             size: scene.terrain.lightmap_size,
             sky_samples: scene.bake.sky_samples,
+            quality: scene.bake.quality.unwrap_or(Quality::Normal),
             supersample: scene.bake.supersample,
             blur: scene.bake.blur,
             seed: scene.bake.seed,
             backend: Backend::Auto,
             reduce: Reduce::Gpu,
             device: None,
-            passes: 4,
+            passes: None,
             validate: false,
             tile_max: None,
             pixels_per_lumel: None,
@@ -117,7 +122,11 @@ pub struct BakeStats {
     pub reduce: Option<Reduce>,
     /// K.
     pub sky_samples: u32,
-    /// cpu: N.
+    /// The quality asked for.
+    pub quality: Quality,
+    /// cpu: how samples were placed ("adaptive sun CxF, sky CxF" or "plain NxN").
+    pub sampling: Option<String>,
+    /// cpu: N of plain sampling.
     pub supersample: Option<u32>,
     /// Validation messages of warning or error severity (vulkan with validation).
     pub validation_messages: Option<u64>,
@@ -148,6 +157,8 @@ impl BakeStats {
             bytes_read_back: None,
             reduce: None,
             sky_samples: opts.sky_samples,
+            quality: opts.quality,
+            sampling: None,
             supersample: None,
             validation_messages: None,
             meshes: 0,
@@ -197,11 +208,12 @@ pub fn bake_cpu(
     stats.phase("prepare", ms_since(t));
     stats.meshes = scene.meshes.len();
     stats.mesh_triangles = cpu_scene.meshes.triangle_count() as u64;
+    let sampling = cpu_sampling(opts);
     let params = CpuParams {
         width: opts.size.0,
         height: opts.size.1,
         sky_samples: opts.sky_samples,
-        supersample: opts.supersample,
+        sampling,
         seed: opts.seed,
     };
     let t = Instant::now();
@@ -214,7 +226,34 @@ pub fn bake_cpu(
     stats.phase("blur", ms_since(t));
     stats.rays = Some(baked.rays);
     stats.rays_per_s = Some(baked.rays as f64 / (trace_ms / 1e3).max(1e-9));
-    stats.supersample = Some(opts.supersample);
+    stats.sampling = Some(describe(sampling));
+    if let Sampling::Plain(n) = sampling {
+        stats.supersample = Some(n);
+    }
     stats.total_ms = load_ms + ms_since(start);
     Ok(BakeOutput { lightmap, stats })
+}
+
+/// The cpu baker's sampling for `opts`: plain N×N when N was given, else the quality's
+/// adaptive grids. A sky-rotation seed works per lumel, which the adaptive lattice
+/// (shared by neighbouring lumels) cannot follow, so a seed selects plain sampling at
+/// the sun grid's N.
+pub fn cpu_sampling(opts: &BakeOptions) -> Sampling {
+    let adaptive = opts.quality.cpu_sampling();
+    match (opts.supersample, opts.seed) {
+        (Some(n), _) => Sampling::Plain(n),
+        (None, Some(_)) => Sampling::Plain(adaptive.sun.samples_per_side()),
+        (None, None) => Sampling::Adaptive(adaptive),
+    }
+}
+
+/// A sampling in a few words, for `--stats` and messages.
+pub fn describe(s: Sampling) -> String {
+    match s {
+        Sampling::Plain(n) => format!("plain {n}x{n}"),
+        Sampling::Adaptive(a) => format!(
+            "adaptive sun {}x{}, sky {}x{}",
+            a.sun.coarse, a.sun.fine, a.sky.coarse, a.sky.fine
+        ),
+    }
 }

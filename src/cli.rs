@@ -10,6 +10,7 @@ use lumel::gpu::GpuError;
 use lumel::heatmap;
 use lumel::output::{self, Format};
 use lumel::profile::{self, Variant, VariantProfile};
+use lumel::quality::Quality;
 use lumel::scene::{parse_size, Scene};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -146,7 +147,11 @@ struct CompareArgs {
     /// --scene: K sky directions [default: the scene's, else 32].
     #[arg(long, value_parser = clap::value_parser!(u32).range(0..=4096), requires = "scene")]
     sky_samples: Option<u32>,
-    /// --scene: the cpu baker's N [default: 8; SPEC §7 asks for at least 4].
+    /// --scene: the quality the vulkan bake (B) is held to against the cpu baker at
+    /// `reference` (A), with that quality's bounds (SPEC §7) [default: normal].
+    #[arg(long, value_enum, requires = "scene")]
+    quality: Option<Quality>,
+    /// --scene: the cpu baker's plain N instead of `reference` sampling.
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=64), requires = "scene")]
     supersample: Option<u32>,
     /// --scene: vulkan passes per direction.
@@ -243,10 +248,15 @@ struct QualityArgs {
     /// K sky directions (0 = plain ambient) [default: [bake] skysamples, else 32].
     #[arg(long, value_parser = clap::value_parser!(u32).range(0..=4096))]
     sky_samples: Option<u32>,
-    /// cpu: N×N samples per lumel [default: [bake] supersample, else 2].
+    /// The promised error against the converged lightmap; each baker picks its
+    /// samples, resolution and passes for it [default: [bake] quality, else normal].
+    #[arg(long, value_enum)]
+    quality: Option<Quality>,
+    /// cpu: plain N×N samples per lumel instead of the quality's adaptive sampling
+    /// [default: [bake] supersample].
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=64))]
     supersample: Option<u32>,
-    /// vulkan: jittered passes per light direction [default: 4].
+    /// vulkan: jittered passes per light direction [default: the quality's, 1].
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=64))]
     passes: Option<u32>,
     /// vulkan: device index or name (see `lumel devices`).
@@ -263,11 +273,14 @@ impl QualityArgs {
         if let Some(k) = self.sky_samples {
             opts.sky_samples = k;
         }
+        if let Some(q) = self.quality {
+            opts.quality = q;
+        }
         if let Some(n) = self.supersample {
-            opts.supersample = n;
+            opts.supersample = Some(n);
         }
         if let Some(p) = self.passes {
-            opts.passes = p;
+            opts.passes = Some(p);
         }
         if self.device.is_some() {
             opts.device = self.device.clone();
@@ -744,24 +757,34 @@ fn bake_both(
     if let Some(k) = args.sky_samples {
         opts.sky_samples = k;
     }
-    if let Some(p) = args.passes {
-        opts.passes = p;
+    if args.passes.is_some() {
+        opts.passes = args.passes;
     }
     opts.device = args.device.clone();
     opts.blur = 0.0;
+    let quality = args.quality.unwrap_or(Quality::Normal);
+    if quality == Quality::Reference {
+        return Err(lumel::Error::Usage(
+            "compare --scene --quality reference: A is the cpu baker at reference already; pick draft, normal or high for B".into(),
+        )
+        .into());
+    }
+    opts.quality = quality;
+    opts.supersample = None;
     let mut cpu_opts = opts.clone();
-    cpu_opts.supersample = args.supersample.unwrap_or(8);
+    cpu_opts.quality = Quality::Reference;
+    cpu_opts.supersample = args.supersample;
     eprintln!(
-        "baking {} with cpu (supersample {}) and vulkan...",
+        "baking {} with cpu ({}) and vulkan ({quality})...",
         scene_path.display(),
-        cpu_opts.supersample
+        bake::describe(bake::cpu_sampling(&cpu_opts))
     );
     let a = bake::bake_cpu(&scene, &cpu_opts, 0.0, &lumel::progress::NoProgress)
         .context("baking with cpu")?;
     let b = lumel::gpu::bake(&scene, &opts, 0.0, &lumel::progress::NoProgress)
         .context("baking with vulkan")?;
-    args.max_mae = args.max_mae.or(Some(compare::AGREEMENT_MAE));
-    args.max_p99 = args.max_p99.or(Some(compare::AGREEMENT_P99));
+    args.max_mae = args.max_mae.or(Some(quality.bound().mae));
+    args.max_p99 = args.max_p99.or(Some(quality.bound().p99));
     Ok((a.lightmap, b.lightmap))
 }
 
@@ -940,6 +963,7 @@ fn profile_json(
         "scene": scene.path,
         "lightmap": [opts.size.0, opts.size.1],
         "sky_samples": opts.sky_samples,
+        "quality": opts.quality,
         "supersample": opts.supersample,
         "passes": opts.passes,
         "runs": runs,
@@ -1038,8 +1062,10 @@ fn print_profile(scene: &Scene, opts: &BakeOptions, runs: u32, results: &[Varian
     let ratio = |a: Variant, b: Variant| profile_ratio(results, a, b);
     let args_runs = runs;
     println!(
-        "{}: {}x{} lumels, K = {}, cpu supersample {}, vulkan passes {}; median (min–max) ms of {} runs",
-        scene.path.display(), opts.size.0, opts.size.1, opts.sky_samples, opts.supersample, opts.passes, args_runs
+        "{}: {}x{} lumels, K = {}, quality {} (cpu {}), vulkan passes {}; median (min–max) ms of {} runs",
+        scene.path.display(), opts.size.0, opts.size.1, opts.sky_samples, opts.quality,
+        bake::describe(bake::cpu_sampling(opts)),
+        opts.passes.map_or("of the quality".to_string(), |p| p.to_string()), args_runs
     );
     print!("{:<10}", "phase");
     for r in results {

@@ -26,6 +26,7 @@ pub mod mesh;
 pub mod output;
 pub mod preview;
 pub mod profile;
+pub mod quality;
 pub mod progress;
 pub mod scene;
 pub mod terrain;

@@ -96,8 +96,10 @@ impl Scene {
 pub struct BakeSettings {
     /// K, the number of sky directions (default 32; 0 = plain ambient).
     pub sky_samples: u32,
-    /// N, the cpu baker's N×N samples per lumel (default 2).
-    pub supersample: u32,
+    /// N, the cpu baker's plain N×N samples per lumel (default: the quality's sampling).
+    pub supersample: Option<u32>,
+    /// `quality` (default: normal).
+    pub quality: Option<crate::quality::Quality>,
     /// Gaussian blur σ in lumels (default 0 = off).
     pub blur: f32,
     /// With a seed, the cpu baker rotates the sky set about y per lumel, pseudo-randomly.
@@ -108,7 +110,8 @@ impl Default for BakeSettings {
     fn default() -> Self {
         BakeSettings {
             sky_samples: 32,
-            supersample: 2,
+            supersample: None,
+            quality: None,
             blur: 0.0,
             seed: None,
         }
@@ -601,13 +604,24 @@ impl Cx<'_> {
     }
 
     fn bake(&mut self, s: &Section) -> Result<BakeSettings> {
-        let keys = self.keys(s, &["skysamples", "supersample", "blur", "seed"])?;
+        let keys = self.keys(s, &["quality", "skysamples", "supersample", "blur", "seed"])?;
         let mut b = BakeSettings::default();
         if let Some(e) = keys.get("skysamples") {
             b.sky_samples = self.integer(e, 0, 4096)? as u32;
         }
         if let Some(e) = keys.get("supersample") {
-            b.supersample = self.integer(e, 1, 64)? as u32;
+            b.supersample = Some(self.integer(e, 1, 64)? as u32);
+        }
+        if let Some(e) = keys.get("quality") {
+            b.quality = Some(crate::quality::Quality::parse(&e.value).ok_or_else(|| {
+                self.err(
+                    e.line,
+                    format!(
+                        "`quality = {}`: expected draft, normal, high or reference",
+                        e.value
+                    ),
+                )
+            })?);
         }
         if let Some(e) = keys.get("blur") {
             b.blur = self.non_negative(e)? as f32;

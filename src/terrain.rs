@@ -450,6 +450,83 @@ pub fn patch_areas(t: &Terrain, w: u32, h: u32) -> Vec<f64> {
     out
 }
 
+/// Each lumel's patch as its triangle pieces: the flat normal of each and the share of
+/// the patch's surface area it holds (shares of a lumel sum to 1). The exact
+/// max(0, N·s)-weighted area fraction of a lumel for a direction s is then
+/// [`PatchFacets::facing`]; the Vulkan baker multiplies it by the lit fraction it counts.
+#[derive(Debug, Clone, Default)]
+pub struct PatchFacets {
+    /// Lumel k's pieces are `offsets[k]..offsets[k + 1]`.
+    pub offsets: Vec<u32>,
+    /// Each piece's normal.
+    pub normals: Vec<Vec3>,
+    /// Each piece's area over its lumel's patch area.
+    pub shares: Vec<f32>,
+}
+
+impl PatchFacets {
+    /// Splits every lumel's patch of a W×H lightmap into its triangle pieces.
+    pub fn new(t: &Terrain, w: u32, h: u32) -> Self {
+        let (su, sv) = (t.size as f64 / w as f64, t.size as f64 / h as f64);
+        let (dx, dz) = (t.dx as f64, t.dz as f64);
+        let mut out = PatchFacets {
+            offsets: Vec::with_capacity(w as usize * h as usize + 1),
+            ..Default::default()
+        };
+        out.offsets.push(0);
+        let mut pieces: Vec<(Vec3, f64)> = Vec::new();
+        for v in 0..h as usize {
+            let (z0, z1) = (v as f64 * sv, (v + 1) as f64 * sv);
+            let j0 = ((z0 / dz).floor() as usize).min(t.cells_z() - 1);
+            let j1 = ((z1 / dz).ceil() as usize).min(t.cells_z());
+            for u in 0..w as usize {
+                let (x0, x1) = (u as f64 * su, (u + 1) as f64 * su);
+                let i0 = ((x0 / dx).floor() as usize).min(t.cells_x() - 1);
+                let i1 = ((x1 / dx).ceil() as usize).min(t.cells_x());
+                pieces.clear();
+                for j in j0..j1 {
+                    for i in i0..i1 {
+                        let a = ((x0 - i as f64 * dx) / dx).clamp(0.0, 1.0);
+                        let b = ((x1 - i as f64 * dx) / dx).clamp(0.0, 1.0);
+                        let c = ((z0 - j as f64 * dz) / dz).clamp(0.0, 1.0);
+                        let d = ((z1 - j as f64 * dz) / dz).clamp(0.0, 1.0);
+                        if b <= a || d <= c {
+                            continue;
+                        }
+                        let rect = (b - a) * (d - c);
+                        let lower = lower_area(a, b, c, d);
+                        for (plane, flat) in t.cell_planes(i, j).iter().zip([lower, rect - lower]) {
+                            if flat > 0.0 {
+                                let (gx, gz) = (plane.gx as f64, plane.gz as f64);
+                                let area = flat * (1.0 + gx * gx + gz * gz).sqrt() * dx * dz;
+                                pieces.push((plane.normal(), area));
+                            }
+                        }
+                    }
+                }
+                let total: f64 = pieces.iter().map(|p| p.1).sum();
+                for &(n, a) in &pieces {
+                    out.normals.push(n);
+                    out.shares.push(if total > 0.0 { (a / total) as f32 } else { 0.0 });
+                }
+                out.offsets.push(out.normals.len() as u32);
+            }
+        }
+        out
+    }
+
+    /// Lumel k's Σ share · max(0, N·s): the fraction of its patch's light that a
+    /// direction toward `s` brings when nothing is in the way.
+    pub fn facing(&self, k: usize, s: Vec3) -> f32 {
+        let r = self.offsets[k] as usize..self.offsets[k + 1] as usize;
+        self.normals[r.clone()]
+            .iter()
+            .zip(&self.shares[r])
+            .map(|(n, a)| a * n.dot(s).max(0.0))
+            .sum()
+    }
+}
+
 /// Area of {(fx, fz) ∈ [a, b]×[c, d] : fz ≤ fx}: ∫ₐᵇ (clamp(x, c, d) − c) dx.
 fn lower_area(a: f64, b: f64, c: f64, d: f64) -> f64 {
     let f = |x: f64| {

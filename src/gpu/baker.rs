@@ -14,23 +14,18 @@ use crate::light_camera::{jitter, terrain_indices, terrain_points, terrain_skirt
 use crate::lighting::{sky_directions, sky_weight, LightKind};
 use crate::lightmap::Lightmap;
 use crate::progress::Progress;
+use crate::quality::VulkanSampling;
 use crate::scene::Scene;
-use crate::terrain::{patch_areas, Terrain};
+use crate::terrain::{PatchFacets, Terrain};
 use ash::vk;
 use glam::Vec3;
 use gpu_allocator::MemoryLocation;
 use std::time::Instant;
 
-/// Light-camera pixels along one side of a lumel, for sky directions.
-pub const PIXELS_PER_LUMEL: f64 = 4.0;
-
-/// How many times finer than a sky direction a sun is rasterised. A sun weighs as
-/// much as the whole sky set together, and one direction's counting error does not
-/// average out over K directions, so it gets the finer grid (measured on
-/// `scenes/hills.ini` against the cpu baker at supersample 16: mean |Δ| of the sun term
-/// 0.0118 at 4 px per lumel side, 0.0045 at 8, both with 4 passes; on flat ground at a
-/// 30° sun the worst lumel is 0.018 off at 8 px and 0.0045 at 16, where 4 px with 16
-/// passes, the same number of pixels, leaves 0.0083).
+/// With an explicit `--pixels-per-lumel P` (the sky's), how many times finer a sun is
+/// rasterised. A sun weighs as much as the whole sky set together, and one direction's
+/// counting error does not average out over K directions, so it gets the finer grid.
+/// Without the flag the quality level sets both (see [`crate::quality`]).
 pub const SUN_RESOLUTION_FACTOR: f64 = 4.0;
 
 /// How many times the ground's own height in pixels a sky direction's view may grow
@@ -324,7 +319,8 @@ fn run(
     let terrain = Terrain::from_spec(&scene.terrain);
 
     // Light directions: suns, then the K sky directions.
-    let ppl = opts.pixels_per_lumel.unwrap_or(PIXELS_PER_LUMEL);
+    let sampling = vulkan_sampling(opts)?;
+    let ppl = sampling.sky_pixels_per_lumel;
     let mut ambient = [0.0f32; 3];
     let mut directions = Vec::new();
     for l in &scene.lights {
@@ -335,7 +331,7 @@ fn run(
                     directions.push(Direction {
                         travel: -s,
                         weight: l.color,
-                        pixels_per_lumel: ppl * SUN_RESOLUTION_FACTOR,
+                        pixels_per_lumel: sampling.sun_pixels_per_lumel,
                         budget: SUN_VIEW_BUDGET,
                     });
                 }
@@ -366,7 +362,7 @@ fn run(
         [0.0; 3]
     };
 
-    let passes = opts.passes.max(1);
+    let passes = sampling.passes.max(1);
     let lumel_side = (terrain.size as f64 / w as f64).min(terrain.size as f64 / h as f64);
     let tile_max = opts
         .tile_max
@@ -405,10 +401,7 @@ fn run(
     indices.extend(skirt_indices.iter().map(|i| i + surface_vertices));
     let occluder_indices = indices.len() as u32 - surface_indices;
     let index_texels: Vec<u32> = (1..=lumels as u32).collect();
-    let inv_area: Vec<f32> = patch_areas(&terrain, w, h)
-        .iter()
-        .map(|&a| if a > 0.0 { (1.0 / a) as f32 } else { 0.0 })
-        .collect();
+    let facets = PatchFacets::new(&terrain, w, h);
 
     let storage = vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST;
     let vertex_buf = Buffer::new(
@@ -427,9 +420,17 @@ fn run(
     )?;
     // Mesh buffers exist only with meshes (Vulkan has no empty buffers).
     let mesh_bufs = meshes.buffers(ctx)?;
-    let inv_area_buf = Buffer::new(
+    // Each direction's facing fractions, written by the host before its submission.
+    let mut facing_buf = Buffer::new(
         ctx,
-        "inverse patch areas",
+        "facing fractions",
+        (lumels * 4) as u64,
+        vk::BufferUsageFlags::STORAGE_BUFFER,
+        MemoryLocation::CpuToGpu,
+    )?;
+    let all_counts_buf = Buffer::new(
+        ctx,
+        "all-fragment counts",
         (lumels * 4) as u64,
         storage,
         MemoryLocation::GpuOnly,
@@ -501,7 +502,6 @@ fn run(
         let mut copies: Vec<(&[u8], &Buffer)> = vec![
             (bytes_of(&vertices), &vertex_buf),
             (bytes_of(&indices), &index_buf),
-            (bytes_of(&inv_area), &inv_area_buf),
         ];
         if let Some(bufs) = &mesh_bufs {
             copies.extend(meshes.uploads(bufs));
@@ -516,6 +516,7 @@ fn run(
                     staging.copy_to_buffer(dev, c, n, dst);
                 }
                 dev.cmd_fill_buffer(c, counts_buf.buffer, 0, vk::WHOLE_SIZE, 0);
+                dev.cmd_fill_buffer(c, all_counts_buf.buffer, 0, vk::WHOLE_SIZE, 0);
                 for b in &light_bufs {
                     dev.cmd_fill_buffer(c, b.buffer, 0, vk::WHOLE_SIZE, 0);
                 }
@@ -560,10 +561,16 @@ fn run(
 
     let light_set_layout = set_layout(
         ctx,
-        &[(
-            vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
-            vk::ShaderStageFlags::FRAGMENT,
-        )],
+        &[
+            (
+                vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+                vk::ShaderStageFlags::FRAGMENT,
+            ),
+            (
+                vk::DescriptorType::STORAGE_BUFFER,
+                vk::ShaderStageFlags::FRAGMENT,
+            ),
+        ],
     )?;
     let count_set_layout = set_layout(
         ctx,
@@ -578,17 +585,17 @@ fn run(
             ),
         ],
     )?;
-    // counts, inverse patch areas, light red, green, blue.
+    // counts, all-fragment counts, facing fractions, light red, green, blue.
     let acc_set_layout = set_layout(
         ctx,
         &[(
             vk::DescriptorType::STORAGE_BUFFER,
             vk::ShaderStageFlags::COMPUTE,
-        ); 5],
+        ); 6],
     )?;
     let light_layout = pipeline_layout(ctx, &light_set_layout, vk::ShaderStageFlags::VERTEX, 68)?;
     let count_layout = pipeline_layout(ctx, &count_set_layout, vk::ShaderStageFlags::COMPUTE, 12)?;
-    let acc_layout = pipeline_layout(ctx, &acc_set_layout, vk::ShaderStageFlags::COMPUTE, 20)?;
+    let acc_layout = pipeline_layout(ctx, &acc_set_layout, vk::ShaderStageFlags::COMPUTE, 24)?;
 
     let pool_sizes = [
         vk::DescriptorPoolSize {
@@ -601,7 +608,7 @@ fn run(
         },
         vk::DescriptorPoolSize {
             ty: vk::DescriptorType::STORAGE_BUFFER,
-            descriptor_count: 6,
+            descriptor_count: 8,
         },
     ];
     let pool_info = vk::DescriptorPoolCreateInfo::default()
@@ -645,7 +652,11 @@ fn run(
                 range: vk::WHOLE_SIZE,
             }]
         };
-        let (counts_info, inv_info) = (buf(&counts_buf), buf(&inv_area_buf));
+        let (counts_info, all_info, facing_info) = (
+            buf(&counts_buf),
+            buf(&all_counts_buf),
+            buf(&facing_buf),
+        );
         let light_info = [
             buf(&light_bufs[0]),
             buf(&light_bufs[1]),
@@ -659,13 +670,15 @@ fn run(
         };
         let writes = [
             write(light_set, 0, vk::DescriptorType::COMBINED_IMAGE_SAMPLER).image_info(&tex_info),
+            write(light_set, 1, vk::DescriptorType::STORAGE_BUFFER).buffer_info(&all_info),
             write(count_set, 0, vk::DescriptorType::STORAGE_IMAGE).image_info(&img_info),
             write(count_set, 1, vk::DescriptorType::STORAGE_BUFFER).buffer_info(&counts_info),
             write(acc_set, 0, vk::DescriptorType::STORAGE_BUFFER).buffer_info(&counts_info),
-            write(acc_set, 1, vk::DescriptorType::STORAGE_BUFFER).buffer_info(&inv_info),
-            write(acc_set, 2, vk::DescriptorType::STORAGE_BUFFER).buffer_info(&light_info[0]),
-            write(acc_set, 3, vk::DescriptorType::STORAGE_BUFFER).buffer_info(&light_info[1]),
-            write(acc_set, 4, vk::DescriptorType::STORAGE_BUFFER).buffer_info(&light_info[2]),
+            write(acc_set, 1, vk::DescriptorType::STORAGE_BUFFER).buffer_info(&all_info),
+            write(acc_set, 2, vk::DescriptorType::STORAGE_BUFFER).buffer_info(&facing_info),
+            write(acc_set, 3, vk::DescriptorType::STORAGE_BUFFER).buffer_info(&light_info[0]),
+            write(acc_set, 4, vk::DescriptorType::STORAGE_BUFFER).buffer_info(&light_info[1]),
+            write(acc_set, 5, vk::DescriptorType::STORAGE_BUFFER).buffer_info(&light_info[2]),
         ];
         // SAFETY: every referenced handle is live.
         unsafe { dev.update_descriptor_sets(&writes, &[]) };
@@ -834,16 +847,11 @@ fn run(
         }
         ext
     };
-    let accumulate = |c: vk::CommandBuffer, d: &Direction, view: &LightView| {
-        let scale = (view.pixel_area() / passes as f64) as f32;
-        let mut push = [0u8; 20];
-        push[..16].copy_from_slice(bytes_of(&[
-            d.weight[0] * scale,
-            d.weight[1] * scale,
-            d.weight[2] * scale,
-            0.0f32,
-        ]));
-        push[16..].copy_from_slice(&(lumels as u32).to_ne_bytes());
+    let accumulate = |c: vk::CommandBuffer, d: &Direction| {
+        let mut push = [0u8; 24];
+        push[..16].copy_from_slice(bytes_of(&[d.weight[0], d.weight[1], d.weight[2], 0.0f32]));
+        push[16..20].copy_from_slice(&(lumels as u32).to_ne_bytes());
+        push[20..].copy_from_slice(&w.to_ne_bytes());
         // SAFETY: recording state; handles live.
         unsafe {
             dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::COMPUTE, acc_pipeline.raw);
@@ -858,10 +866,17 @@ fn run(
             dev.cmd_push_constants(c, acc_layout.raw, vk::ShaderStageFlags::COMPUTE, 0, &push);
             let (gx, gy) = accumulate_groups(lumels as u32);
             dev.cmd_dispatch(c, gx, gy, 1);
+            // The shader reads neighbours' counts, so they are cleared after it.
+            global_barrier(dev, c);
+            dev.cmd_fill_buffer(c, counts_buf.buffer, 0, vk::WHOLE_SIZE, 0);
+            dev.cmd_fill_buffer(c, all_counts_buf.buffer, 0, vk::WHOLE_SIZE, 0);
         }
     };
 
     for (d, view) in directions.iter().zip(&views) {
+        let t = Instant::now();
+        write_facing(ctx, &mut facing_buf, &facets, -d.travel)?;
+        host_evaluate_ms += ms_since(t);
         if readback {
             for p in 0..passes {
                 for ty in 0..view.tiles[1] {
@@ -963,7 +978,7 @@ fn run(
                     global_barrier(dev, c);
                 }
                 timer.mark(ctx, c, Phase::Evaluate, false);
-                accumulate(c, d, view);
+                accumulate(c, d);
                 timer.mark(ctx, c, Phase::Evaluate, true);
             })?;
             submit_and_wait(ctx, &cmd, &fence)?;
@@ -1016,7 +1031,7 @@ fn run(
                 // SAFETY: recording state.
                 unsafe { global_barrier(dev, c) };
                 timer.mark(ctx, c, Phase::Evaluate, false);
-                accumulate(c, d, view);
+                accumulate(c, d);
                 timer.mark(ctx, c, Phase::Evaluate, true);
             })?;
             submit_and_wait(ctx, &cmd, &fence)?;
@@ -1115,6 +1130,35 @@ fn run(
     stats.bake_wall_ms = Some(bake_wall_ms);
     stats.total_ms = load_ms + ms_since(start);
     Ok(BakeOutput { lightmap, stats })
+}
+
+/// Fills the mapped facing buffer with every lumel's [`PatchFacets::facing`] toward `s`.
+fn write_facing(ctx: &Context, buf: &mut Buffer, facets: &PatchFacets, s: Vec3) -> Result<()> {
+    let bytes = buf
+        .mapped_mut()
+        .ok_or_else(|| unsupported(ctx, "upload memory is not host-visible"))?;
+    for (k, out) in bytes.chunks_exact_mut(4).enumerate() {
+        out.copy_from_slice(&facets.facing(k, s).to_ne_bytes());
+    }
+    Ok(())
+}
+
+/// The resolution and passes for `opts`: the quality's, with explicit flags on top.
+fn vulkan_sampling(opts: &BakeOptions) -> Result<VulkanSampling> {
+    let mut s = opts.quality.vulkan_sampling().ok_or_else(|| {
+        Error::Usage(
+            "--quality reference is the cpu baker's converged bake; use --backend cpu (or auto)"
+                .into(),
+        )
+    })?;
+    if let Some(p) = opts.pixels_per_lumel {
+        s.sky_pixels_per_lumel = p;
+        s.sun_pixels_per_lumel = p * SUN_RESOLUTION_FACTOR;
+    }
+    if let Some(p) = opts.passes {
+        s.passes = p;
+    }
+    Ok(s)
 }
 
 /// Workgroups for the accumulate shader (256 lumels each), spread over x and y so that
@@ -1527,7 +1571,7 @@ pub(super) fn shader_module<'c>(
     ctx: &'c Context,
     src: &shaders::Source,
 ) -> Result<ShaderModule<'c>, GpuError> {
-    let words = shaders::compile(src)?;
+    let words = shaders::words(src)?;
     let info = vk::ShaderModuleCreateInfo::default().code(&words);
     // SAFETY: `words` is SPIR-V from shaderc.
     let raw =

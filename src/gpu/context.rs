@@ -357,7 +357,20 @@ impl Context {
         let queues = [vk::DeviceQueueCreateInfo::default()
             .queue_family_index(family)
             .queue_priorities(&priorities)];
-        let device_info = vk::DeviceCreateInfo::default().queue_create_infos(&queues);
+        // The light pass counts every fragment with a storage-buffer atomic.
+        // SAFETY: valid physical device.
+        let supported = unsafe { instance.get_physical_device_features(physical) };
+        if supported.fragment_stores_and_atomics == vk::FALSE {
+            destroy_early(&debug);
+            return Err(GpuError::Unsupported {
+                device: info.name.clone(),
+                what: "fragmentStoresAndAtomics (the light pass counts fragments)".into(),
+            });
+        }
+        let features = vk::PhysicalDeviceFeatures::default().fragment_stores_and_atomics(true);
+        let device_info = vk::DeviceCreateInfo::default()
+            .queue_create_infos(&queues)
+            .enabled_features(&features);
         // SAFETY: `physical` belongs to `instance`; the create info points at locals.
         let device = match unsafe { instance.create_device(physical, &device_info, None) } {
             Ok(d) => d,

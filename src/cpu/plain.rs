@@ -1,106 +1,27 @@
-//! Method A: the CPU ray-tracing baker, the reference for every other baker.
+//! SPEC §2's plain N×N stratified sampling: every sample traces every light direction.
 
-use crate::bvh::Bvh;
-use crate::lighting::{sky_directions, sky_weight, Light, LightKind};
+use super::{add_scaled, gather_lights, hash_angle, lift, CpuBake, CpuParams, CpuScene};
+use crate::lighting::{sky_directions, sky_weight, Light};
 use crate::lightmap::Lightmap;
-use crate::maxmip::MaxMip;
 use crate::progress::Progress;
-use crate::terrain::Terrain;
 use glam::Vec3;
 use rayon::prelude::*;
 
-/// What a cpu bake needs besides the scene's geometry and lights.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CpuParams {
-    /// Lightmap width W in lumels.
-    pub width: u32,
-    /// Lightmap height H in lumels.
-    pub height: u32,
-    /// K sky directions (0 = plain ambient, A = 1).
-    pub sky_samples: u32,
-    /// N: N×N stratified samples per lumel.
-    pub supersample: u32,
-    /// With a seed, each lumel's sky set is turned about y by a pseudo-random angle.
-    pub seed: Option<u64>,
-}
-
-/// The prepared geometry: the surface and its max-mip pyramid, the meshes' BVH.
-#[derive(Debug, Clone)]
-pub struct CpuScene {
-    /// The terrain surface.
-    pub terrain: Terrain,
-    /// Its maximum mipmap.
-    pub mip: MaxMip,
-    /// Every mesh triangle in world space (empty without meshes).
-    pub meshes: Bvh,
-}
-
-impl CpuScene {
-    /// Builds the terrain's acceleration structure; no meshes.
-    pub fn new(terrain: Terrain) -> Self {
-        Self::with_meshes(terrain, &[])
-    }
-
-    /// Builds both acceleration structures: terrain and world-space mesh triangles.
-    pub fn with_meshes(terrain: Terrain, triangles: &[[Vec3; 3]]) -> Self {
-        let mip = MaxMip::build(&terrain);
-        CpuScene {
-            terrain,
-            mip,
-            meshes: Bvh::build(triangles),
-        }
-    }
-
-    /// V(p, ω) = 0: does the ray from `origin` along `dir` hit the terrain or a mesh?
-    #[inline]
-    pub fn occluded(&self, origin: Vec3, dir: Vec3) -> bool {
-        self.mip.occluded(&self.terrain, origin, dir) || self.meshes.occluded(origin, dir)
-    }
-}
-
-/// The result of a cpu bake.
-#[derive(Debug, Clone)]
-pub struct CpuBake {
-    /// The lightmap before blur.
-    pub lightmap: Lightmap,
-    /// Shadow and sky rays traced.
-    pub rays: u64,
-}
-
-/// The distance a ray's origin is lifted off the surface along its normal, so it cannot
-/// hit its own triangle: a thousandth of a cell.
-fn lift(terrain: &Terrain) -> f32 {
-    1e-3 * terrain.dx.max(terrain.dz)
-}
-
-/// Bakes SPEC §4's E averaged over each lumel's patch. `progress` is told of each
-/// finished row. The result does not depend on the number of threads.
-pub fn bake(
+/// Bakes with N×N samples at the centres of an N×N grid over each lumel.
+pub(super) fn bake(
     scene: &CpuScene,
     lights: &[Light],
     params: &CpuParams,
+    n: u32,
     progress: &dyn Progress,
 ) -> CpuBake {
     let (w, h) = (params.width as usize, params.height as usize);
-    let n = params.supersample.max(1);
+    let n = n.max(1);
     let sky = sky_directions(params.sky_samples);
     let sky_w = sky_weight(params.sky_samples);
-    let mut ambient = [0.0f32; 3];
-    let mut has_ambient = false;
-    let mut suns: Vec<(Vec3, [f32; 3])> = Vec::new();
-    for l in lights {
-        match l.kind {
-            LightKind::Ambient => {
-                has_ambient = true;
-                add_scaled(&mut ambient, l.color, 1.0);
-            }
-            LightKind::Directional { .. } => {
-                if let Some(s) = l.toward_light() {
-                    suns.push((s, l.color));
-                }
-            }
-        }
-    }
+    let (ambient, suns) = gather_lights(lights);
+    let has_ambient = ambient.is_some();
+    let ambient = ambient.unwrap_or([0.0; 3]);
     progress.set_total(h as u64);
     let t = &scene.terrain;
     let eps = lift(t);
@@ -182,20 +103,3 @@ pub fn bake(
     }
 }
 
-/// `acc += c · s`, per channel.
-#[inline]
-fn add_scaled(acc: &mut [f32; 3], c: [f32; 3], s: f32) {
-    for (a, c) in acc.iter_mut().zip(c) {
-        *a += c * s;
-    }
-}
-
-/// A pseudo-random angle in [0, 2π) from (seed, u, v) (SplitMix64 finaliser).
-fn hash_angle(seed: u64, u: u64, v: u64) -> f32 {
-    let mut z =
-        seed ^ u.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ v.wrapping_mul(0xC2B2_AE3D_27D4_EB4F);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^= z >> 31;
-    (z >> 40) as f32 / (1u64 << 24) as f32 * std::f32::consts::TAU
-}

@@ -1,0 +1,283 @@
+//! Adaptive sampling: rays where a lumel's visibility changes, none where it does not.
+//!
+//! Plain N×N sampling (SPEC §2) spends nearly all its rays on lumels that are wholly lit
+//! or wholly in shadow for a direction, where one ray would tell as much. Here each lumel
+//! is cut into C×C coarse cells and each coarse cell into F×F fine strata, so the fine
+//! strata are exactly those of plain sampling with N = C·F. For every light direction the
+//! corners of the coarse cells (a lattice shared by neighbouring cells and lumels) are
+//! traced first; a coarse cell whose corners agree takes their visibility for all its fine
+//! strata without tracing them, and only a cell whose corners disagree traces its strata.
+//! The cosine factor and the area weights are still evaluated at every fine stratum, so a
+//! lumel the corners see as wholly lit gets the exact plain-N×N value.
+//!
+//! What it can miss is a shadow (or a lit gap) that slips between four corners, that is
+//! narrower than a coarse cell; the quality levels choose C for that (see
+//! [`crate::quality`]).
+
+use super::{gather_lights, lift, CpuBake, CpuParams, CpuScene};
+use crate::lighting::{sky_directions, sky_weight, Light};
+use crate::lightmap::Lightmap;
+use crate::progress::Progress;
+use crate::terrain::Terrain;
+use glam::Vec3;
+use rayon::prelude::*;
+
+/// One class of light directions' grid: C×C coarse cells a lumel, F×F strata a cell.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Grid {
+    /// C: coarse cells along a lumel's side, whose corners are always traced.
+    pub coarse: u32,
+    /// F: fine strata along a coarse cell's side, traced where its corners disagree.
+    pub fine: u32,
+}
+
+impl Grid {
+    /// N = C·F: the plain sampling whose strata these are.
+    pub fn samples_per_side(self) -> u32 {
+        self.coarse * self.fine
+    }
+}
+
+/// The grids for suns and for the sky directions. A sun weighs as much as the whole sky
+/// set together, so it gets the finer grid.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Adaptive {
+    /// Suns.
+    pub sun: Grid,
+    /// Sky directions.
+    pub sky: Grid,
+}
+
+impl Adaptive {
+    /// Twice the samples per axis, and a lattice twice as fine: C doubles, F stays.
+    pub fn doubled(self) -> Self {
+        let d = |g: Grid| Grid {
+            coarse: g.coarse * 2,
+            fine: g.fine,
+        };
+        Adaptive {
+            sun: d(self.sun),
+            sky: d(self.sky),
+        }
+    }
+}
+
+/// Directions that share a grid, each with the colour weight of one ray along it.
+struct Class {
+    dirs: Vec<(Vec3, [f32; 3])>,
+    grid: Grid,
+}
+
+/// What a lattice point sees along one direction.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Seen {
+    /// The point's surface faces away: it says nothing about its neighbours.
+    Back,
+    Lit,
+    Shadow,
+}
+
+/// A fine stratum's surface piece: the ray origin, its normal and its area weight.
+#[derive(Debug, Clone, Copy)]
+struct Piece {
+    origin: Vec3,
+    normal: Vec3,
+    weight: f32,
+}
+
+/// Bakes every lumel with [`Adaptive`] sampling; rows in parallel, each row on its own,
+/// so the result does not depend on the number of threads.
+pub(super) fn bake(
+    scene: &CpuScene,
+    lights: &[Light],
+    params: &CpuParams,
+    adaptive: &Adaptive,
+    progress: &dyn Progress,
+) -> CpuBake {
+    let (ambient, suns) = gather_lights(lights);
+    let k = params.sky_samples;
+    let mut classes = Vec::new();
+    if !suns.is_empty() {
+        classes.push(Class {
+            dirs: suns,
+            grid: adaptive.sun,
+        });
+    }
+    let mut flat = [0.0f32; 3];
+    if let Some(amb) = ambient {
+        if k == 0 {
+            flat = amb;
+        } else {
+            let w = sky_weight(k);
+            classes.push(Class {
+                dirs: sky_directions(k)
+                    .into_iter()
+                    .map(|d| (d, amb.map(|c| c * w)))
+                    .collect(),
+                grid: adaptive.sky,
+            });
+        }
+    }
+    let (w, h) = (params.width as usize, params.height as usize);
+    progress.set_total(h as u64);
+    let mut data = vec![[0.0f32; 3]; w * h];
+    let rays: u64 = data
+        .par_chunks_mut(w)
+        .enumerate()
+        .map(|(v, row)| {
+            let mut acc = vec![[0.0f64; 3]; w];
+            let mut rays = 0;
+            for class in &classes {
+                rays += bake_row(scene, params, class, v, &mut acc);
+            }
+            for (out, a) in row.iter_mut().zip(&acc) {
+                *out = [0, 1, 2].map(|c| (a[c] + flat[c] as f64) as f32);
+            }
+            progress.inc(1);
+            rays
+        })
+        .sum();
+    CpuBake {
+        lightmap: Lightmap {
+            width: params.width,
+            height: params.height,
+            data,
+        },
+        rays,
+    }
+}
+
+/// Adds one class's light to every lumel of row `v`; returns the rays traced.
+fn bake_row(
+    scene: &CpuScene,
+    params: &CpuParams,
+    class: &Class,
+    v: usize,
+    acc: &mut [[f64; 3]],
+) -> u64 {
+    let t = &scene.terrain;
+    let w = params.width as usize;
+    let (su, sv) = (t.size / w as f32, t.size / params.height as f32);
+    let c = class.grid.coarse.max(1) as usize;
+    let f = class.grid.fine.max(1) as usize;
+    let nd = class.dirs.len();
+    let eps = lift(t);
+    let mut rays = 0u64;
+
+    // The lattice: (C+1) rows of W·C+1 points across the row of lumels.
+    let lw = w * c + 1;
+    let mut seen = vec![Seen::Back; (c + 1) * lw * nd];
+    for b in 0..=c {
+        let z = (v as f32 + b as f32 / c as f32) * sv;
+        for a in 0..lw {
+            let x = a as f32 / c as f32 * su;
+            let (origin, normal) = lattice_point(t, x, z, eps);
+            let at = (b * lw + a) * nd;
+            for (i, (s, _)) in class.dirs.iter().enumerate() {
+                seen[at + i] = if normal.dot(*s) <= 0.0 {
+                    Seen::Back
+                } else {
+                    rays += 1;
+                    if scene.occluded(origin, *s) {
+                        Seen::Shadow
+                    } else {
+                        Seen::Lit
+                    }
+                };
+            }
+        }
+    }
+
+    let mut pieces: Vec<Piece> = Vec::with_capacity(f * f * 2);
+    // Per distinct normal of a coarse cell: its summed weight (a cell holds a few
+    // triangles, so a lit cell costs a few dot products, not F² of them).
+    let mut normals: Vec<(Vec3, f64)> = Vec::with_capacity(8);
+    for (u, out) in acc.iter_mut().enumerate() {
+        let mut sum = [0.0f64; 3];
+        let mut weight = 0.0f64;
+        for cb in 0..c {
+            for ca in 0..c {
+                pieces.clear();
+                normals.clear();
+                for fb in 0..f {
+                    for fa in 0..f {
+                        let x = (u as f32 + (ca as f32 + (fa as f32 + 0.5) / f as f32) / c as f32)
+                            * su;
+                        let z = (v as f32 + (cb as f32 + (fb as f32 + 0.5) / f as f32) / c as f32)
+                            * sv;
+                        t.for_each_piece(x, z, |sp, share| {
+                            let wgt = share / sp.normal.y;
+                            pieces.push(Piece {
+                                origin: sp.position + sp.normal * eps,
+                                normal: sp.normal,
+                                weight: wgt,
+                            });
+                            match normals.iter_mut().find(|(n, _)| *n == sp.normal) {
+                                Some((_, s)) => *s += wgt as f64,
+                                None => normals.push((sp.normal, wgt as f64)),
+                            }
+                        });
+                    }
+                }
+                weight += pieces.iter().map(|p| p.weight as f64).sum::<f64>();
+                let a0 = u * c + ca;
+                let corners = [
+                    (cb * lw + a0) * nd,
+                    (cb * lw + a0 + 1) * nd,
+                    ((cb + 1) * lw + a0) * nd,
+                    ((cb + 1) * lw + a0 + 1) * nd,
+                ];
+                for (i, (s, col)) in class.dirs.iter().enumerate() {
+                    let (mut lit, mut shadow) = (false, false);
+                    for k in corners {
+                        match seen[k + i] {
+                            Seen::Lit => lit = true,
+                            Seen::Shadow => shadow = true,
+                            Seen::Back => {}
+                        }
+                    }
+                    let e = match (lit, shadow) {
+                        (true, false) => normals
+                            .iter()
+                            .map(|(n, wgt)| n.dot(*s).max(0.0) as f64 * wgt)
+                            .sum::<f64>(),
+                        (false, true) => 0.0,
+                        _ => {
+                            let mut e = 0.0f64;
+                            for p in &pieces {
+                                let cos = p.normal.dot(*s);
+                                if cos > 0.0 {
+                                    rays += 1;
+                                    if !scene.occluded(p.origin, *s) {
+                                        e += cos as f64 * p.weight as f64;
+                                    }
+                                }
+                            }
+                            e
+                        }
+                    };
+                    for (o, c) in sum.iter_mut().zip(col) {
+                        *o += e * *c as f64;
+                    }
+                }
+            }
+        }
+        for (o, s) in out.iter_mut().zip(sum) {
+            *o += s / weight;
+        }
+    }
+    rays
+}
+
+/// A lattice point's ray origin and the normal it faces with: the share-weighted mean
+/// of the normals of the triangles that meet there.
+fn lattice_point(t: &Terrain, x: f32, z: f32, eps: f32) -> (Vec3, Vec3) {
+    let mut position = Vec3::ZERO;
+    let mut normal = Vec3::ZERO;
+    t.for_each_piece(x, z, |sp, share| {
+        position = sp.position;
+        normal += sp.normal * share;
+    });
+    let normal = normal.normalize_or(Vec3::Y);
+    (position + normal * eps, normal)
+}

@@ -1,0 +1,124 @@
+//! `--quality` (SPEC §6): one promise about error, the same for both bakers, and the
+//! parameters each baker picks to keep it at the least cost.
+//!
+//! The parameters were chosen by measurement: `lumel profile --sweep quality=...` on
+//! every shipped scene at 256² lumels against `reference` (README, "Quality and speed").
+
+use crate::cpu::adaptive::{Adaptive, Grid};
+use serde::Serialize;
+
+/// How close to the converged lightmap a bake must come.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Quality {
+    /// mean |Δ| ≤ 0.01, p99 ≤ 0.06.
+    Draft,
+    /// mean |Δ| ≤ 0.004, p99 ≤ 0.025 (the default).
+    Normal,
+    /// mean |Δ| ≤ 0.0015, p99 ≤ 0.01.
+    High,
+    /// The cpu baker converged: within 0.0005 / 0.004 of itself at twice the samples.
+    Reference,
+}
+
+/// Error bounds over all lumels and channels, 1.0 = full scale.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bound {
+    /// Mean absolute difference.
+    pub mae: f64,
+    /// 99th percentile of the absolute difference.
+    pub p99: f64,
+}
+
+/// The Vulkan baker's parameters for a quality.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VulkanSampling {
+    /// Light-camera pixels along a lumel's side for a sky direction (at K = 32).
+    pub sky_pixels_per_lumel: f64,
+    /// The same for a sun.
+    pub sun_pixels_per_lumel: f64,
+    /// Jittered passes per light direction.
+    pub passes: u32,
+}
+
+impl Quality {
+    /// Every quality, cheapest first.
+    pub const ALL: [Quality; 4] = [
+        Quality::Draft,
+        Quality::Normal,
+        Quality::High,
+        Quality::Reference,
+    ];
+
+    /// The lowercase name used on the command line, in scene files and in `--stats`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Quality::Draft => "draft",
+            Quality::Normal => "normal",
+            Quality::High => "high",
+            Quality::Reference => "reference",
+        }
+    }
+
+    /// Parses a name as [`Quality::name`] writes it.
+    pub fn parse(s: &str) -> Option<Quality> {
+        Quality::ALL.into_iter().find(|q| q.name() == s)
+    }
+
+    /// The promise against `reference` (for `reference` itself: against itself at twice
+    /// the samples per axis).
+    pub fn bound(self) -> Bound {
+        let (mae, p99) = match self {
+            Quality::Draft => (0.01, 0.06),
+            Quality::Normal => (0.004, 0.025),
+            Quality::High => (0.0015, 0.01),
+            Quality::Reference => (0.0005, 0.004),
+        };
+        Bound { mae, p99 }
+    }
+
+    /// The cpu baker's adaptive grids.
+    pub fn cpu_sampling(self) -> Adaptive {
+        let g = |coarse, fine| Grid { coarse, fine };
+        match self {
+            Quality::Draft => Adaptive {
+                sun: g(1, 4),
+                sky: g(1, 2),
+            },
+            Quality::Normal => Adaptive {
+                sun: g(2, 4),
+                sky: g(1, 4),
+            },
+            Quality::High => Adaptive {
+                sun: g(4, 4),
+                sky: g(2, 4),
+            },
+            Quality::Reference => Adaptive {
+                sun: g(8, 8),
+                sky: g(4, 8),
+            },
+        }
+    }
+
+    /// The Vulkan baker's resolution and passes; None for `reference`, which only the
+    /// cpu baker gives.
+    pub fn vulkan_sampling(self) -> Option<VulkanSampling> {
+        let v = |sky, sun, passes| VulkanSampling {
+            sky_pixels_per_lumel: sky,
+            sun_pixels_per_lumel: sun,
+            passes,
+        };
+        match self {
+            Quality::Draft => Some(v(1.0, 4.0, 1)),
+            Quality::Normal => Some(v(2.0, 8.0, 1)),
+            Quality::High => Some(v(4.0, 16.0, 1)),
+            Quality::Reference => None,
+        }
+    }
+}
+
+impl std::fmt::Display for Quality {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
