@@ -25,7 +25,7 @@ fn main() {
                     .expect("OUT_DIR is writable");
             }
             Err(message) => {
-                eprintln!("glsl/{message}");
+                eprintln!("{message}");
                 failed = true;
             }
         }

@@ -1,10 +1,10 @@
 //! One bake from a loaded scene to a lightmap, whichever backend, with its statistics.
 
 use crate::cpu::{self, CpuParams, CpuScene, Sampling};
-use crate::quality::Quality;
 use crate::error::Result;
 use crate::lightmap::Lightmap;
 use crate::progress::Progress;
+use crate::quality::Quality;
 use crate::scene::Scene;
 use crate::terrain::Terrain;
 use serde::Serialize;
@@ -208,7 +208,7 @@ pub fn bake_cpu(
     stats.phase("prepare", ms_since(t));
     stats.meshes = scene.meshes.len();
     stats.mesh_triangles = cpu_scene.meshes.triangle_count() as u64;
-    let sampling = cpu_sampling(opts);
+    let sampling = cpu_sampling(opts, scene);
     let params = CpuParams {
         width: opts.size.0,
         height: opts.size.1,
@@ -238,8 +238,11 @@ pub fn bake_cpu(
 /// adaptive grids. A sky-rotation seed works per lumel, which the adaptive lattice
 /// (shared by neighbouring lumels) cannot follow, so a seed selects plain sampling at
 /// the sun grid's N.
-pub fn cpu_sampling(opts: &BakeOptions) -> Sampling {
-    let adaptive = opts.quality.cpu_sampling();
+pub fn cpu_sampling(opts: &BakeOptions, scene: &Scene) -> Sampling {
+    let mut adaptive = opts.quality.cpu_sampling();
+    let k = crate::quality::cells_per_lumel(scene, opts.size).ceil() as u32;
+    adaptive.sun.coarse *= k;
+    adaptive.sky.coarse *= k;
     match (opts.supersample, opts.seed) {
         (Some(n), _) => Sampling::Plain(n),
         (None, Some(_)) => Sampling::Plain(adaptive.sun.samples_per_side()),

@@ -711,8 +711,8 @@ fn run_preview(args: PreviewArgs) -> Result<bool> {
     Ok(true)
 }
 
-/// Bakes with `opts.backend`: auto tries Vulkan once and falls back to the cpu baker
-/// only when there is no loader or no device, saying so through `note`.
+/// Bakes with `opts.backend`. Auto starts Vulkan once, looks at the device and the
+/// scene (see [`lumel::auto`]) and says on stderr which baker it runs and why.
 fn bake_with_backend(
     scene: &Scene,
     opts: &BakeOptions,
@@ -720,26 +720,40 @@ fn bake_with_backend(
     bar: &ProgressBar,
     note: &dyn Fn(String),
 ) -> Result<BakeOutput> {
-    Ok(match opts.backend {
-        Backend::Cpu => bake::bake_cpu(scene, opts, load_ms, bar).context("baking")?,
+    match opts.backend {
+        Backend::Cpu => return bake::bake_cpu(scene, opts, load_ms, bar).context("baking"),
         Backend::Vulkan => {
-            lumel::gpu::bake(scene, opts, load_ms, bar).context("baking with vulkan")?
+            return lumel::gpu::bake(scene, opts, load_ms, bar).context("baking with vulkan")
         }
-        Backend::Auto => match lumel::gpu::bake(scene, opts, load_ms, bar) {
-            Ok(out) => {
-                note(format!(
-                    "used the vulkan baker on {} (--backend cpu for the ray tracer)",
-                    out.stats.device.as_deref().unwrap_or("?")
-                ));
-                out
-            }
-            Err(lumel::Error::Gpu(e @ (GpuError::NoLoader(_) | GpuError::NoDevice))) => {
+        Backend::Auto => {}
+    }
+    let start = Instant::now();
+    let ctx = if opts.quality == lumel::quality::Quality::Reference {
+        None
+    } else {
+        match lumel::gpu::Context::new(opts.device.as_deref(), opts.validate) {
+            Ok(ctx) => Some(ctx),
+            Err(e @ (GpuError::NoLoader(_) | GpuError::NoDevice)) => {
                 note(format!("using the cpu baker: {e}"));
-                bake::bake_cpu(scene, opts, load_ms, bar).context("baking")?
+                return bake::bake_cpu(scene, opts, load_ms, bar).context("baking");
             }
-            Err(e) => return Err(anyhow::Error::new(e).context("baking with vulkan")),
-        },
-    })
+            Err(e) => return Err(anyhow::Error::new(e).context("starting vulkan")),
+        }
+    };
+    let init_ms = bake::ms_since(start);
+    let decision = lumel::auto::decide(scene, opts, ctx.as_ref().map(|c| &c.info));
+    match (decision.choice, &ctx) {
+        (lumel::auto::Choice::Vulkan, Some(ctx)) => {
+            note(format!("auto: vulkan baker ({})", decision.reason));
+            lumel::gpu::bake_on(ctx, scene, opts, bar, load_ms, init_ms, start)
+                .context("baking with vulkan")
+        }
+        _ => {
+            drop(ctx);
+            note(format!("auto: cpu baker ({})", decision.reason));
+            bake::bake_cpu(scene, opts, load_ms + init_ms, bar).context("baking")
+        }
+    }
 }
 
 /// Prints the metrics and checks the bounds; `Ok(false)` when a bound is exceeded.
@@ -777,7 +791,7 @@ fn bake_both(
     eprintln!(
         "baking {} with cpu ({}) and vulkan ({quality})...",
         scene_path.display(),
-        bake::describe(bake::cpu_sampling(&cpu_opts))
+        bake::describe(bake::cpu_sampling(&cpu_opts, &scene))
     );
     let a = bake::bake_cpu(&scene, &cpu_opts, 0.0, &lumel::progress::NoProgress)
         .context("baking with cpu")?;
@@ -1064,7 +1078,7 @@ fn print_profile(scene: &Scene, opts: &BakeOptions, runs: u32, results: &[Varian
     println!(
         "{}: {}x{} lumels, K = {}, quality {} (cpu {}), vulkan passes {}; median (min–max) ms of {} runs",
         scene.path.display(), opts.size.0, opts.size.1, opts.sky_samples, opts.quality,
-        bake::describe(bake::cpu_sampling(opts)),
+        bake::describe(bake::cpu_sampling(opts, scene)),
         opts.passes.map_or("of the quality".to_string(), |p| p.to_string()), args_runs
     );
     print!("{:<10}", "phase");

@@ -6,6 +6,7 @@
 #![deny(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod auto;
 pub mod bake;
 pub mod bvh;
 pub mod camera;
@@ -26,8 +27,8 @@ pub mod mesh;
 pub mod output;
 pub mod preview;
 pub mod profile;
-pub mod quality;
 pub mod progress;
+pub mod quality;
 pub mod scene;
 pub mod terrain;
 

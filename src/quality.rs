@@ -82,36 +82,39 @@ impl Quality {
         let g = |coarse, fine| Grid { coarse, fine };
         match self {
             Quality::Draft => Adaptive {
-                sun: g(1, 4),
+                sun: g(2, 6),
                 sky: g(1, 2),
             },
             Quality::Normal => Adaptive {
-                sun: g(2, 4),
+                sun: g(4, 4),
                 sky: g(1, 4),
             },
             Quality::High => Adaptive {
-                sun: g(4, 4),
+                sun: g(8, 6),
                 sky: g(2, 4),
             },
             Quality::Reference => Adaptive {
-                sun: g(8, 8),
+                sun: g(8, 16),
                 sky: g(4, 8),
             },
         }
     }
 
     /// The Vulkan baker's resolution and passes; None for `reference`, which only the
-    /// cpu baker gives.
-    pub fn vulkan_sampling(self) -> Option<VulkanSampling> {
-        let v = |sky, sun, passes| VulkanSampling {
-            sky_pixels_per_lumel: sky,
-            sun_pixels_per_lumel: sun,
+    /// cpu baker gives. Mesh silhouettes (a tree's crown a few lumels wide) are the
+    /// finest shadow features, so a scene with meshes gets twice the pixels along a
+    /// side (forest at 256², normal: mean |Δ| 0.0057 at 1 px, 0.0021 at 2).
+    pub fn vulkan_sampling(self, meshes: bool) -> Option<VulkanSampling> {
+        let k = if meshes { 2.0 } else { 1.0 };
+        let v = |sky: f64, sun: f64, passes| VulkanSampling {
+            sky_pixels_per_lumel: sky * k,
+            sun_pixels_per_lumel: sun * k,
             passes,
         };
         match self {
-            Quality::Draft => Some(v(1.0, 4.0, 1)),
-            Quality::Normal => Some(v(2.0, 8.0, 1)),
-            Quality::High => Some(v(4.0, 16.0, 1)),
+            Quality::Draft => Some(v(0.5, 2.0, 1)),
+            Quality::Normal => Some(v(1.0, 4.0, 1)),
+            Quality::High => Some(v(2.0, 8.0, 1)),
             Quality::Reference => None,
         }
     }
@@ -121,4 +124,15 @@ impl std::fmt::Display for Quality {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.name())
     }
+}
+
+/// Heightmap cells along a lumel's side (the larger of x and z), at least 1. Shadow
+/// edges are as fine as the terrain's cells whatever the lightmap's size, so both bakers
+/// scale their sampling by this: at 128² lumels over a 256² heightmap a lumel gets
+/// twice the samples along a side that it gets at 256², and the same promise holds.
+pub fn cells_per_lumel(scene: &crate::scene::Scene, size: (u32, u32)) -> f64 {
+    let hm = &scene.terrain.heightmap;
+    let x = (hm.width as f64 - 1.0) / size.0 as f64;
+    let z = (hm.height as f64 - 1.0) / size.1 as f64;
+    x.max(z).max(1.0)
 }

@@ -507,7 +507,8 @@ impl PatchFacets {
                 let total: f64 = pieces.iter().map(|p| p.1).sum();
                 for &(n, a) in &pieces {
                     out.normals.push(n);
-                    out.shares.push(if total > 0.0 { (a / total) as f32 } else { 0.0 });
+                    out.shares
+                        .push(if total > 0.0 { (a / total) as f32 } else { 0.0 });
                 }
                 out.offsets.push(out.normals.len() as u32);
             }

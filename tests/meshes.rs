@@ -226,7 +226,10 @@ fn a_mesh_entirely_below_the_terrain_changes_nothing() {
         backends.push("vulkan");
     }
     for backend in backends {
-        let bake = |name: &str, rest: &str| bake_bytes(d, terrain, name, backend, rest, &[]);
+        // The same raster with and without the mesh (a scene with meshes gets a finer
+        // one by default).
+        let ppl = ["--pixels-per-lumel", "2"];
+        let bake = |name: &str, rest: &str| bake_bytes(d, terrain, name, backend, rest, &ppl);
         let bare = bake("bare", &lights);
         let buried = bake("buried", &format!("{lights}{}", slab(-30.0)));
         assert!(

@@ -57,72 +57,7 @@ fn gpu_and_readback_reductions_give_identical_lightmaps() {
     }
 }
 
-#[test]
-fn vulkan_agrees_with_cpu_on_every_shipped_scene_and_the_check_can_fail() {
-    if !have_device() {
-        return;
-    }
-    let dir = tempfile::tempdir().unwrap();
-    for scene in scenes() {
-        let name = scene.file_stem().unwrap().to_string_lossy().to_string();
-        // SPEC §7: 256×256, default sky samples, no blur, cpu at supersample ≥ 4.
-        let c = dir.path().join(format!("{name}-cpu.exr"));
-        run_ok(&[
-            "bake",
-            scene.to_str().unwrap(),
-            "-o",
-            c.to_str().unwrap(),
-            "--backend",
-            "cpu",
-            "--supersample",
-            "8",
-            "--size",
-            "256",
-            "--blur",
-            "0",
-            "--quiet",
-        ]);
-        let cpu = lumel::output::read(&c).unwrap();
-        let v = dir.path().join(format!("{name}-vk.exr"));
-        let (vk, _) = bake_vulkan(&scene, &v, &["--size", "256", "--blur", "0"]);
-        let m = compare(&cpu, &vk, "cpu", "vulkan").unwrap();
-        eprintln!("{name}: mae {:.5} p99 {:.5}", m.all.mae, m.all.p99);
-        assert!(
-            m.all.mae <= AGREEMENT_MAE && m.all.p99 <= AGREEMENT_P99,
-            "{name}: {m:?}"
-        );
-
-        // Negative control: the sun's pitch moved by 3° must break the bound.
-        let text = std::fs::read_to_string(&scene).unwrap();
-        let moved: String = text
-            .lines()
-            .map(|l| match l.split_once('=') {
-                Some((k, v)) if k.trim() == "pitch" => {
-                    format!("pitch = {}", v.trim().parse::<f64>().unwrap() + 3.0)
-                }
-                _ => l.to_string(),
-            })
-            .collect::<Vec<_>>()
-            .join("\n");
-        assert_ne!(moved, text, "{name}: no pitch to move");
-        let moved_scene = scene
-            .parent()
-            .unwrap()
-            .join(format!(".{name}-moved-{}.ini", std::process::id()));
-        std::fs::write(&moved_scene, moved).unwrap();
-        let mv = dir.path().join(format!("{name}-moved.exr"));
-        let result =
-            std::panic::catch_unwind(|| bake_vulkan(&moved_scene, &mv, &["--size", "256"]));
-        std::fs::remove_file(&moved_scene).unwrap();
-        let (moved_lm, _) = result.unwrap();
-        let m = compare(&cpu, &moved_lm, "cpu", "moved").unwrap();
-        eprintln!("{name} moved 3°: mae {:.5} p99 {:.5}", m.all.mae, m.all.p99);
-        assert!(
-            !m.within_agreement(),
-            "{name}: a 3° error passes the bound: {m:?}"
-        );
-    }
-}
+// SPEC §7 on every shipped scene, with its 3° negative control: tests/quality.rs.
 
 #[test]
 fn flat_terrain_is_within_001_of_the_analytic_value() {

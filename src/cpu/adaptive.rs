@@ -201,10 +201,10 @@ fn bake_row(
                 normals.clear();
                 for fb in 0..f {
                     for fa in 0..f {
-                        let x = (u as f32 + (ca as f32 + (fa as f32 + 0.5) / f as f32) / c as f32)
-                            * su;
-                        let z = (v as f32 + (cb as f32 + (fb as f32 + 0.5) / f as f32) / c as f32)
-                            * sv;
+                        let x =
+                            (u as f32 + (ca as f32 + (fa as f32 + 0.5) / f as f32) / c as f32) * su;
+                        let z =
+                            (v as f32 + (cb as f32 + (fb as f32 + 0.5) / f as f32) / c as f32) * sv;
                         t.for_each_piece(x, z, |sp, share| {
                             let wgt = share / sp.normal.y;
                             pieces.push(Piece {

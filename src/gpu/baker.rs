@@ -284,7 +284,21 @@ pub fn bake(
     let t = Instant::now();
     let ctx = Context::new(opts.device.as_deref(), opts.validate)?;
     let init_ms = ms_since(t);
-    let result = run(&ctx, scene, opts, progress, load_ms, init_ms, start);
+    bake_on(&ctx, scene, opts, progress, load_ms, init_ms, start)
+}
+
+/// Bakes on a context that is already up (`auto` starts one to look at the device);
+/// `init_ms` is what starting it took, `start` when the bake began.
+pub fn bake_on(
+    ctx: &Context,
+    scene: &Scene,
+    opts: &BakeOptions,
+    progress: &dyn Progress,
+    load_ms: f64,
+    init_ms: f64,
+    start: Instant,
+) -> Result<BakeOutput> {
+    let result = run(ctx, scene, opts, progress, load_ms, init_ms, start);
     // SAFETY: idle wait before resources (already dropped inside `run`) and context go.
     unsafe {
         let _ = ctx.device.device_wait_idle();
@@ -319,7 +333,7 @@ fn run(
     let terrain = Terrain::from_spec(&scene.terrain);
 
     // Light directions: suns, then the K sky directions.
-    let sampling = vulkan_sampling(opts)?;
+    let sampling = vulkan_sampling(opts, scene)?;
     let ppl = sampling.sky_pixels_per_lumel;
     let mut ambient = [0.0f32; 3];
     let mut directions = Vec::new();
@@ -652,11 +666,8 @@ fn run(
                 range: vk::WHOLE_SIZE,
             }]
         };
-        let (counts_info, all_info, facing_info) = (
-            buf(&counts_buf),
-            buf(&all_counts_buf),
-            buf(&facing_buf),
-        );
+        let (counts_info, all_info, facing_info) =
+            (buf(&counts_buf), buf(&all_counts_buf), buf(&facing_buf));
         let light_info = [
             buf(&light_bufs[0]),
             buf(&light_bufs[1]),
@@ -1143,14 +1154,21 @@ fn write_facing(ctx: &Context, buf: &mut Buffer, facets: &PatchFacets, s: Vec3) 
     Ok(())
 }
 
-/// The resolution and passes for `opts`: the quality's, with explicit flags on top.
-fn vulkan_sampling(opts: &BakeOptions) -> Result<VulkanSampling> {
-    let mut s = opts.quality.vulkan_sampling().ok_or_else(|| {
-        Error::Usage(
+/// The resolution and passes for `opts` on `scene`: the quality's (scaled by
+/// [`crate::quality::cells_per_lumel`]), with explicit flags on top. `reference` is a usage error: only the cpu gives it.
+pub fn vulkan_sampling(opts: &BakeOptions, scene: &Scene) -> Result<VulkanSampling> {
+    let mut s = opts
+        .quality
+        .vulkan_sampling(!scene.meshes.is_empty())
+        .ok_or_else(|| {
+            Error::Usage(
             "--quality reference is the cpu baker's converged bake; use --backend cpu (or auto)"
                 .into(),
         )
-    })?;
+        })?;
+    let k = crate::quality::cells_per_lumel(scene, opts.size);
+    s.sky_pixels_per_lumel *= k;
+    s.sun_pixels_per_lumel *= k;
     if let Some(p) = opts.pixels_per_lumel {
         s.sky_pixels_per_lumel = p;
         s.sun_pixels_per_lumel = p * SUN_RESOLUTION_FACTOR;

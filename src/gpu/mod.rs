@@ -12,7 +12,7 @@ pub mod preview;
 pub mod resources;
 pub mod shaders;
 
-pub use baker::bake;
+pub use baker::{bake, bake_on};
 pub use context::{list_devices, Context, DeviceInfo};
 
 use ash::vk;

@@ -1,0 +1,338 @@
+//! `--quality` (SPEC §6, §7): both bakers keep every quality's bound against the cpu
+//! baker at `reference` on every shipped scene; `reference` is converged; the check can
+//! fail (a sun moved by 3°); gpu and readback reductions agree at every quality.
+//!
+//! At 256² lumels, where SPEC §6 states the bounds.
+
+mod common;
+use common::*;
+use lumel::compare::compare;
+use lumel::cpu::{self, CpuParams, CpuScene, Sampling};
+use lumel::lightmap::Lightmap;
+use lumel::quality::Quality;
+use lumel::scene::Scene;
+use lumel::terrain::Terrain;
+use std::path::{Path, PathBuf};
+
+const SIZE: &str = "256";
+
+fn scenes() -> Vec<PathBuf> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "ini"))
+        .collect();
+    v.sort();
+    assert!(v.len() >= 5, "{v:?}");
+    v
+}
+
+/// Bakes `scene` at 256², no blur, into `out` with `args`; returns the lightmap.
+fn bake(scene: &Path, out: &Path, args: &[&str]) -> Lightmap {
+    let mut a = vec![
+        "bake",
+        scene.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--size",
+        SIZE,
+        "--blur",
+        "0",
+        "--quiet",
+    ];
+    a.extend_from_slice(args);
+    run_ok(&a);
+    lumel::output::read(out).unwrap()
+}
+
+/// `scene` with every sun's pitch raised by 3°, written into `dir` with its file paths
+/// made absolute (so nothing is written beside the shipped scene).
+fn moved_sun(scene: &Path, dir: &Path) -> PathBuf {
+    let base = scene.parent().unwrap();
+    let text = std::fs::read_to_string(scene).unwrap();
+    let mut section = String::new();
+    let mut moved = Vec::new();
+    for l in text.lines() {
+        if l.trim_start().starts_with('[') {
+            section = l.trim().to_string();
+        }
+        moved.push(match l.split_once('=') {
+            Some((k, v)) if k.trim() == "pitch" && section == "[light]" => {
+                format!("pitch = {}", v.trim().parse::<f64>().unwrap() + 3.0)
+            }
+            Some((k, v)) if ["heightmap", "material", "file"].contains(&k.trim()) => {
+                format!("{} = {}", k.trim(), base.join(v.trim()).display())
+            }
+            _ => l.to_string(),
+        });
+    }
+    let p = dir.join(format!(
+        "{}-moved.ini",
+        scene.file_stem().unwrap().to_string_lossy()
+    ));
+    std::fs::write(&p, moved.join("\n")).unwrap();
+    p
+}
+
+#[test]
+fn every_quality_keeps_its_bound_on_every_shipped_scene_and_the_check_can_fail() {
+    let device = have_device();
+    let dir = tempfile::tempdir().unwrap();
+    for scene in scenes() {
+        let name = scene.file_stem().unwrap().to_string_lossy().to_string();
+        let p = |s: &str| dir.path().join(format!("{name}-{s}.exr"));
+        let reference = bake(
+            &scene,
+            &p("ref"),
+            &["--backend", "cpu", "--quality", "reference"],
+        );
+        for q in [Quality::Draft, Quality::Normal, Quality::High] {
+            let b = q.bound();
+            let mut bakes = vec![(
+                "cpu",
+                bake(
+                    &scene,
+                    &p(q.name()),
+                    &["--backend", "cpu", "--quality", q.name()],
+                ),
+            )];
+            if device {
+                let gpu = p(&format!("{}-gpu", q.name()));
+                let readback = p(&format!("{}-readback", q.name()));
+                let args = ["--backend", "vulkan", "--quality", q.name(), "--validate"];
+                let lm = bake(&scene, &gpu, &[&args[..], &["--reduce", "gpu"]].concat());
+                bake(
+                    &scene,
+                    &readback,
+                    &[&args[..], &["--reduce", "readback"]].concat(),
+                );
+                assert_eq!(
+                    std::fs::read(&gpu).unwrap(),
+                    std::fs::read(&readback).unwrap(),
+                    "{name} {q}: gpu and readback reductions differ"
+                );
+                bakes.push(("vulkan", lm));
+            }
+            for (backend, lm) in bakes {
+                let m = compare(&reference, &lm, "reference", backend).unwrap();
+                eprintln!(
+                    "{name} {backend} {q}: mae {:.5} p99 {:.5} (bound {} / {})",
+                    m.all.mae, m.all.p99, b.mae, b.p99
+                );
+                assert!(
+                    m.all.mae <= b.mae && m.all.p99 <= b.p99,
+                    "{name} {backend} {q}: mae {} p99 {} over {b:?}",
+                    m.all.mae,
+                    m.all.p99
+                );
+            }
+        }
+        // Negative control: a sun moved by 3° is outside the `normal` bound.
+        let moved = moved_sun(&scene, dir.path());
+        let b = Quality::Normal.bound();
+        let mut backends = vec!["cpu"];
+        if device {
+            backends.push("vulkan");
+        }
+        for backend in backends {
+            let lm = bake(&moved, &p("moved"), &["--backend", backend]);
+            let m = compare(&reference, &lm, "reference", "moved").unwrap();
+            eprintln!(
+                "{name} {backend} moved 3°: mae {:.5} p99 {:.5}",
+                m.all.mae, m.all.p99
+            );
+            assert!(
+                m.all.mae > b.mae || m.all.p99 > b.p99,
+                "{name} {backend}: a sun moved by 3° passes the normal bound"
+            );
+        }
+    }
+}
+
+/// The library's cpu bake of a scene with `sampling`, at `size`².
+fn cpu_bake(scene: &Scene, sampling: Sampling, size: u32) -> Lightmap {
+    let cs = CpuScene::with_meshes(Terrain::from_spec(&scene.terrain), &scene.mesh_triangles());
+    let params = CpuParams {
+        width: size,
+        height: size,
+        sky_samples: scene.bake.sky_samples,
+        sampling,
+        seed: None,
+    };
+    cpu::bake(&cs, &scene.lights, &params, &lumel::progress::NoProgress).lightmap
+}
+
+#[test]
+fn reference_is_within_its_bound_of_itself_at_twice_the_samples() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let b = Quality::Reference.bound();
+    // The sharpest shadow edges (terraces) and meshes (village).
+    for name in ["terraces", "village"] {
+        let scene = Scene::load(&dir.join(format!("{name}.ini"))).unwrap();
+        let a = Quality::Reference.cpu_sampling();
+        let r1 = cpu_bake(&scene, Sampling::Adaptive(a), 64);
+        let r2 = cpu_bake(&scene, Sampling::Adaptive(a.doubled()), 64);
+        let m = compare(&r2, &r1, "doubled", "reference").unwrap();
+        eprintln!(
+            "{name}: reference vs doubled mae {:.6} p99 {:.6}",
+            m.all.mae, m.all.p99
+        );
+        assert!(m.all.mae <= b.mae && m.all.p99 <= b.p99, "{name}: {m:?}");
+        // Negative control: `draft` is not converged by the same measure.
+        let d = cpu_bake(
+            &scene,
+            Sampling::Adaptive(Quality::Draft.cpu_sampling()),
+            64,
+        );
+        let m = compare(&r2, &d, "doubled", "draft").unwrap();
+        assert!(
+            m.all.mae > b.mae || m.all.p99 > b.p99,
+            "{name}: draft {m:?}"
+        );
+    }
+}
+
+#[test]
+fn adaptive_sampling_equals_plain_sampling_where_nothing_casts_a_shadow() {
+    // A tilted plane under a sun and a sky: every lattice corner agrees, so adaptive
+    // sampling with C·F = N must give plain N×N's value to rounding.
+    let dir = tempfile::tempdir().unwrap();
+    write_heightmap(&dir.path().join("tilt.png"), 9, 9, |i, j| {
+        (i as f64 * 0.1 + j as f64 * 0.03).min(1.0)
+    });
+    let scene = write_scene(
+        dir.path(),
+        "tilt",
+        "size = 32\nheightmap = tilt.png\nheight = 4",
+        &(sky([80, 90, 100]) + &sun(50.0, 30.0, [250, 240, 200])),
+    );
+    let scene = Scene::load(&scene).unwrap();
+    let g = |coarse, fine| lumel::cpu::adaptive::Grid { coarse, fine };
+    let adaptive = lumel::cpu::adaptive::Adaptive {
+        sun: g(2, 4),
+        sky: g(2, 4),
+    };
+    let a = cpu_bake(&scene, Sampling::Adaptive(adaptive), 16);
+    let p = cpu_bake(&scene, Sampling::Plain(8), 16);
+    let m = compare(&p, &a, "plain", "adaptive").unwrap();
+    assert!(m.all.max < 1e-5, "{m:?}");
+}
+
+#[test]
+fn quality_is_read_from_flags_and_the_scene_and_refused_where_it_cannot_apply() {
+    let dir = tempfile::tempdir().unwrap();
+    write_heightmap(&dir.path().join("h.png"), 9, 9, |i, _| i as f64 / 8.0);
+    let body = sky([80, 90, 100]) + &sun(40.0, 0.0, [250, 240, 200]);
+    let scene = write_scene(dir.path(), "q", "size = 16\nheightmap = h.png", &body);
+    let out = dir.path().join("o.exr");
+    let stats = dir.path().join("s.json");
+    let (o, s) = (out.to_str().unwrap(), stats.to_str().unwrap());
+    let sc = scene.to_str().unwrap();
+    let read = || -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap()
+    };
+    run_ok(&["bake", sc, "-o", o, "--backend", "cpu", "--stats", s, "-q"]);
+    assert_eq!(read()["quality"], "normal");
+    assert_eq!(read()["sampling"], "adaptive sun 4x4, sky 1x4");
+    run_ok(&[
+        "bake",
+        sc,
+        "-o",
+        o,
+        "--backend",
+        "cpu",
+        "--stats",
+        s,
+        "-q",
+        "--quality",
+        "draft",
+    ]);
+    assert_eq!(read()["quality"], "draft");
+    run_ok(&[
+        "bake",
+        sc,
+        "-o",
+        o,
+        "--backend",
+        "cpu",
+        "--stats",
+        s,
+        "-q",
+        "--supersample",
+        "3",
+    ]);
+    assert_eq!(read()["sampling"], "plain 3x3");
+
+    let with_bake = |extra: &str| {
+        write_scene(
+            dir.path(),
+            "qb",
+            "size = 16\nheightmap = h.png",
+            &format!("{body}[bake]\n{extra}\n"),
+        )
+    };
+    let qb = with_bake("quality = high");
+    run_ok(&[
+        "bake",
+        qb.to_str().unwrap(),
+        "-o",
+        o,
+        "--backend",
+        "cpu",
+        "--stats",
+        s,
+        "-q",
+    ]);
+    assert_eq!(read()["quality"], "high");
+    // Flags win over [bake].
+    run_ok(&[
+        "bake",
+        qb.to_str().unwrap(),
+        "-o",
+        o,
+        "--backend",
+        "cpu",
+        "--stats",
+        s,
+        "-q",
+        "--quality",
+        "draft",
+    ]);
+    assert_eq!(read()["quality"], "draft");
+
+    // auto takes the cpu for `reference`, and says so.
+    let r = run(&["bake", sc, "-o", o, "--stats", s, "--quality", "reference"]);
+    assert!(r.status.success());
+    assert_eq!(read()["backend"], "cpu");
+    assert!(
+        String::from_utf8_lossy(&r.stderr).contains("auto: cpu baker"),
+        "{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+
+    std::fs::remove_file(&out).unwrap();
+    let bad = with_bake("quality = best");
+    let r = run(&["bake", bad.to_str().unwrap(), "-o", o, "-q"]);
+    assert_eq!(r.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        err.contains("qb.ini:") && err.contains("draft, normal, high or reference"),
+        "{err}"
+    );
+    assert!(!out.exists());
+    if have_device() {
+        let r = run(&[
+            "bake",
+            sc,
+            "-o",
+            o,
+            "--backend",
+            "vulkan",
+            "--quality",
+            "reference",
+        ]);
+        assert_eq!(r.status.code(), Some(2));
+        assert!(!out.exists());
+    }
+}
