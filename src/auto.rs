@@ -144,3 +144,73 @@ pub fn predict_vulkan_ms(scene: &Scene, opts: &BakeOptions) -> f64 {
         + (suns + sky) * passes * (terrain_tris + mesh_tris) * VULKAN_MS_PER_TRIANGLE
         + pixels * VULKAN_MS_PER_PIXEL
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    fn device(device_type: &'static str) -> DeviceInfo {
+        DeviceInfo {
+            index: 0,
+            name: "test device".into(),
+            device_type,
+            driver: String::new(),
+            api_version: "1.3.0".into(),
+            max_image_dimension_2d: 16384,
+            max_storage_buffer_range: 1 << 27,
+            timestamps: true,
+            timestamp_period: 1.0,
+            timestamp_valid_bits: 64,
+            queue_family: Some(0),
+            pipeline_cache_uuid: [0; 16],
+        }
+    }
+
+    fn hills() -> (Scene, BakeOptions) {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/hills.ini");
+        let scene = Scene::load(&dir).expect("shipped scene");
+        let opts = BakeOptions::from_scene(&scene);
+        (scene, opts)
+    }
+
+    #[test]
+    fn hardware_wins_reference_and_no_device_take_the_cpu() {
+        let (scene, mut opts) = hills();
+        let gpu = device("discrete");
+        assert_eq!(decide(&scene, &opts, Some(&gpu)).choice, Choice::Vulkan);
+        assert_eq!(decide(&scene, &opts, None).choice, Choice::Cpu);
+        opts.quality = Quality::Reference;
+        let d = decide(&scene, &opts, Some(&gpu));
+        assert_eq!(d.choice, Choice::Cpu);
+        assert!(d.reason.contains("reference"), "{}", d.reason);
+    }
+
+    #[test]
+    fn on_a_software_device_the_cheaper_prediction_wins() {
+        let (scene, mut opts) = hills();
+        let sw = device("cpu");
+        let d = decide(&scene, &opts, Some(&sw));
+        assert!(d.reason.contains("predicted"), "{}", d.reason);
+        let (c, v) = (
+            predict_cpu_ms(&scene, &opts),
+            predict_vulkan_ms(&scene, &opts),
+        );
+        assert!(c > 0.0 && v > 0.0);
+        // Work grows with lumels for the ray tracer much faster than for texel mapping,
+        // whose per-triangle cost does not depend on the lightmap: a tiny lightmap is the
+        // cpu's, a huge one the rasteriser's.
+        opts.size = (16, 16);
+        assert_eq!(decide(&scene, &opts, Some(&sw)).choice, Choice::Cpu);
+        opts.size = (2048, 2048);
+        assert_eq!(decide(&scene, &opts, Some(&sw)).choice, Choice::Vulkan);
+        // More sky directions cost both more.
+        opts.size = (256, 256);
+        let more = BakeOptions {
+            sky_samples: 128,
+            ..opts.clone()
+        };
+        assert!(predict_cpu_ms(&scene, &more) > 2.0 * c);
+        assert!(predict_vulkan_ms(&scene, &more) > 2.0 * v);
+    }
+}

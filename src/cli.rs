@@ -444,7 +444,11 @@ fn run_bake(args: BakeArgs) -> Result<bool> {
     if args.verbose {
         if let Some(dev) = &stats.device {
             eprintln!("{:>10} {dev}", "device");
-            eprintln!("{:>10} {:?}", "reduce", stats.reduce.unwrap_or(Reduce::Gpu));
+            let reduce = match stats.reduce.unwrap_or(Reduce::Gpu) {
+                Reduce::Gpu => "gpu",
+                Reduce::Readback => "readback",
+            };
+            eprintln!("{:>10} {reduce}", "reduce");
             eprintln!(
                 "{:>10} {} per direction, {} directions",
                 "passes",
@@ -452,12 +456,13 @@ fn run_bake(args: BakeArgs) -> Result<bool> {
                 stats.directions.unwrap_or(0)
             );
             let fbs = stats.framebuffer.unwrap_or([0, 0]);
+            let tiles = stats.tiles.unwrap_or(1);
             eprintln!(
-                "{:>10} {}x{} ({} tiles at most)",
+                "{:>10} {}x{} ({tiles} {} at most)",
                 "fb",
                 fbs[0],
                 fbs[1],
-                stats.tiles.unwrap_or(1)
+                if tiles == 1 { "tile" } else { "tiles" }
             );
             eprintln!("{:>10} {}", "pixels", stats.pixels.unwrap_or(0));
             eprintln!(
@@ -996,6 +1001,9 @@ fn run_sweep(
     base: &Scene,
     opts: &BakeOptions,
 ) -> Result<bool> {
+    if sweep.param == profile::SweepParam::Quality {
+        return run_quality_sweep(args, sweep, base, opts);
+    }
     let name = sweep.param.name();
     let csv_path = args
         .csv
@@ -1065,6 +1073,102 @@ fn run_sweep(
             .context("encoding the profile")?
         );
     } else {
+        println!("{}: CSV", csv_path.display());
+        println!("{}: chart", chart_path.display());
+    }
+    Ok(true)
+}
+
+/// `profile --sweep quality=...`: the cpu `reference` once, then every backend at every
+/// quality; a table, a CSV and a log–log error-against-time chart.
+fn run_quality_sweep(
+    args: &ProfileArgs,
+    sweep: &profile::Sweep,
+    scene: &Scene,
+    opts: &BakeOptions,
+) -> Result<bool> {
+    let csv_path = args
+        .csv
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("lumel-sweep-quality.csv"));
+    let chart_path = args
+        .chart
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("lumel-sweep-quality.svg"));
+    check_output_dir(&csv_path).context("checking the --csv path")?;
+    check_output_dir(&chart_path).context("checking the --chart path")?;
+    let qualities: Vec<Quality> = sweep
+        .values
+        .iter()
+        .map(|&i| Quality::ALL[i as usize])
+        .collect();
+    let mut ref_opts = opts.clone();
+    ref_opts.quality = Quality::Reference;
+    ref_opts.supersample = None;
+    eprintln!("baking the cpu reference...");
+    let reference = bake::bake_cpu(scene, &ref_opts, 0.0, &lumel::progress::NoProgress)
+        .context("baking the reference")?;
+    let log = |m: String| eprintln!("{m}");
+    let points = lumel::quality_sweep::sweep(
+        scene,
+        opts,
+        &reference.lightmap,
+        &args.backends,
+        &qualities,
+        args.runs,
+        &log,
+    )
+    .context("profiling")?;
+    let name = scene.path.display().to_string();
+    let csv = lumel::quality_sweep::csv(&name, reference.stats.total_ms, &points);
+    output::write_bytes(&csv_path, csv.as_bytes()).context("writing the CSV")?;
+    let title = args.title.clone().unwrap_or_else(|| {
+        format!(
+            "{}: error against time, {}x{} lumels, K = {}",
+            scene
+                .path
+                .file_name()
+                .map(|f| f.to_string_lossy().into_owned())
+                .unwrap_or_default(),
+            opts.size.0,
+            opts.size.1,
+            opts.sky_samples
+        )
+    });
+    lumel::quality_sweep::write_chart(&chart_path, &title, &points).context("writing the chart")?;
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::json!({
+                "scene": scene.path,
+                "reference_ms": reference.stats.total_ms,
+                "points": points,
+            }))
+            .context("encoding the profile")?
+        );
+    } else {
+        println!(
+            "{name}: {}x{} lumels, cpu reference {:.0} ms; median of {} runs",
+            opts.size.0, opts.size.1, reference.stats.total_ms, args.runs
+        );
+        println!(
+            "{:<16} {:<8} {:>10} {:>9} {:>9}  bound",
+            "backend", "quality", "ms", "mean|Δ|", "p99|Δ|"
+        );
+        for p in &points {
+            let b = p.quality.bound();
+            println!(
+                "{:<16} {:<8} {:>10.0} {:>9.5} {:>9.5}  {} / {} {}",
+                p.backend,
+                p.quality.name(),
+                p.total_ms.median,
+                p.mae,
+                p.p99,
+                b.mae,
+                b.p99,
+                if p.within_bound { "ok" } else { "EXCEEDED" }
+            );
+        }
         println!("{}: CSV", csv_path.display());
         println!("{}: chart", chart_path.display());
     }

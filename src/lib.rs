@@ -29,6 +29,7 @@ pub mod preview;
 pub mod profile;
 pub mod progress;
 pub mod quality;
+pub mod quality_sweep;
 pub mod scene;
 pub mod terrain;
 

@@ -92,6 +92,9 @@ pub struct VariantProfile {
     pub rays_per_s: Option<f64>,
     /// The stats of every timed run.
     pub runs: Vec<BakeStats>,
+    /// The last run's lightmap (for error against a reference).
+    #[serde(skip)]
+    pub last: Option<crate::lightmap::Lightmap>,
 }
 
 /// The stats' value for a 2007 phase: cpu has no render/transfer/evaluate of its own,
@@ -122,6 +125,7 @@ pub fn profile_variant(
     })?;
     let out = dir.join("lightmap.exr");
     let mut all = Vec::new();
+    let mut last = None;
     for run in 0..=runs {
         let mut o = opts.clone();
         o.reduce = if variant == Variant::Readback {
@@ -140,6 +144,7 @@ pub fn profile_variant(
         baked.stats.total_ms = crate::bake::ms_since(start);
         if run > 0 {
             all.push(baked.stats);
+            last = Some(baked.lightmap);
         }
     }
     let _ = std::fs::remove_dir_all(&dir);
@@ -165,6 +170,7 @@ pub fn profile_variant(
         rays: first.and_then(|s| s.rays),
         rays_per_s: (!rps.is_empty()).then(|| Spread::of(&rps).median),
         runs: all,
+        last,
     })
 }
 
@@ -188,6 +194,9 @@ pub enum SweepParam {
     Terrain,
     /// Number of meshes scattered on the scene's terrain (Abbildung 7).
     Meshes,
+    /// `--quality`, by its index in [`crate::quality::Quality::ALL`]: time and error
+    /// against `reference` (see [`crate::quality_sweep`]).
+    Quality,
 }
 
 impl SweepParam {
@@ -196,6 +205,7 @@ impl SweepParam {
         match self {
             SweepParam::Terrain => "terrain",
             SweepParam::Meshes => "meshes",
+            SweepParam::Quality => "quality",
         }
     }
 
@@ -204,6 +214,7 @@ impl SweepParam {
         match self {
             SweepParam::Terrain => "heightmap side (vertices)",
             SweepParam::Meshes => "meshes (trees of 152 and rocks of 320 triangles)",
+            SweepParam::Quality => "quality",
         }
     }
 }
@@ -220,9 +231,24 @@ pub struct Sweep {
 impl std::str::FromStr for Sweep {
     type Err = String;
     fn from_str(s: &str) -> std::result::Result<Self, String> {
-        let usage =
-            "expected terrain=N1,N2,... (heightmap sides 2–8192) or meshes=M1,M2,... (0–100000)";
+        let usage = "expected terrain=N1,N2,... (heightmap sides 2–8192), meshes=M1,M2,... (0–100000) or quality=Q1,Q2,... (draft, normal, high)";
         let (k, v) = s.split_once('=').ok_or(usage)?;
+        if k.trim() == "quality" {
+            let values = v
+                .split(',')
+                .map(|x| {
+                    crate::quality::Quality::parse(x.trim())
+                        .filter(|q| *q != crate::quality::Quality::Reference)
+                        .map(|q| q as u32)
+                })
+                .collect::<Option<Vec<u32>>>()
+                .filter(|v| !v.is_empty())
+                .ok_or(usage)?;
+            return Ok(Sweep {
+                param: SweepParam::Quality,
+                values,
+            });
+        }
         let (param, range) = match k.trim() {
             "terrain" => (SweepParam::Terrain, 2..=8192),
             "meshes" => (SweepParam::Meshes, 0..=100_000),
@@ -249,6 +275,7 @@ pub fn sweep_scene(base: &Scene, param: SweepParam, value: u32) -> Scene {
     use std::sync::Arc;
     let mut s = base.clone();
     match param {
+        SweepParam::Quality => {}
         SweepParam::Terrain => {
             let n = value as usize;
             s.terrain.heightmap = crate::heightmap::Heightmap {

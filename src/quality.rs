@@ -82,7 +82,7 @@ impl Quality {
         let g = |coarse, fine| Grid { coarse, fine };
         match self {
             Quality::Draft => Adaptive {
-                sun: g(2, 6),
+                sun: g(2, 4),
                 sky: g(1, 2),
             },
             Quality::Normal => Adaptive {
@@ -90,11 +90,11 @@ impl Quality {
                 sky: g(1, 4),
             },
             Quality::High => Adaptive {
-                sun: g(8, 6),
+                sun: g(8, 4),
                 sky: g(2, 4),
             },
             Quality::Reference => Adaptive {
-                sun: g(8, 16),
+                sun: g(16, 8),
                 sky: g(4, 8),
             },
         }
@@ -112,7 +112,7 @@ impl Quality {
             passes,
         };
         match self {
-            Quality::Draft => Some(v(0.5, 2.0, 1)),
+            Quality::Draft => Some(v(0.75, 3.0, 1)),
             Quality::Normal => Some(v(1.0, 4.0, 1)),
             Quality::High => Some(v(2.0, 8.0, 1)),
             Quality::Reference => None,

@@ -266,7 +266,7 @@ fn usage_errors_exit_2_and_write_nothing() {
         "bake",
         dir.path().join("none.ini").to_str().unwrap(),
         "-o",
-        "x.png",
+        dir.path().join("x.png").to_str().unwrap(),
     ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("none.ini"));

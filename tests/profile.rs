@@ -57,7 +57,13 @@ fn profile_runs_every_backend_with_consistent_phases() {
         }
     }
     assert_eq!(backends[0]["bytes_read_back"], 24 * 16 * 12);
-    assert!(backends[1]["bytes_read_back"].as_u64().unwrap() > 100 * 24 * 16 * 12);
+    // Readback moves every frame: 4 bytes a pixel besides the lightmap.
+    let rb = backends[1]["bytes_read_back"].as_u64().unwrap();
+    assert_eq!(
+        rb,
+        backends[1]["pixels"].as_u64().unwrap() * 4 + 24 * 16 * 12
+    );
+    assert!(rb > 10 * 24 * 16 * 12, "{rb}");
     assert!(backends[2]["rays"].as_u64().unwrap() > 0);
     assert!(v["ratio_readback_over_gpu"].as_f64().unwrap() > 0.0);
     // The table form names every phase.
@@ -213,4 +219,87 @@ fn sweeps_write_a_csv_row_per_backend_and_value_and_a_labelled_chart() {
         assert_eq!(o.status.code(), Some(2), "{bad}");
         assert!(String::from_utf8_lossy(&o.stderr).contains("expected terrain="));
     }
+}
+
+#[test]
+fn quality_sweep_reports_time_and_error_against_reference_per_backend_and_quality() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // Steps: sharp shadow edges, so the qualities' errors differ.
+    write_heightmap(&d.join("h.png"), 17, 17, |i, _| ((i / 4) % 2) as f64);
+    let scene = write_scene(
+        d,
+        "steps",
+        "size = 32\nheightmap = h.png\nheight = 3",
+        &(sky([90, 90, 90]) + &sun(35.0, 80.0, [255, 255, 255])),
+    );
+    let backends = if have_device() {
+        "gpu,readback,cpu"
+    } else {
+        "cpu"
+    };
+    let (csv, chart) = (d.join("q.csv"), d.join("q.svg"));
+    run_ok(&[
+        "profile",
+        scene.to_str().unwrap(),
+        "--sweep",
+        "quality=draft,high",
+        "--runs",
+        "1",
+        "--size",
+        "24",
+        "--backends",
+        backends,
+        "--csv",
+        csv.to_str().unwrap(),
+        "--chart",
+        chart.to_str().unwrap(),
+    ]);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut rows = text.lines();
+    let header: Vec<&str> = rows.next().unwrap().split(',').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    let rows: Vec<Vec<&str>> = rows.map(|l| l.split(',').collect()).collect();
+    let n = backends.split(',').count();
+    assert_eq!(rows.len(), 2 * n, "{text}");
+    let mae = |backend: &str, q: &str| -> f64 {
+        let r = rows
+            .iter()
+            .find(|r| r[col("backend")] == backend && r[col("quality")] == q)
+            .unwrap_or_else(|| panic!("no row {backend} {q}: {text}"));
+        assert!(r[col("total_median_ms")].parse::<f64>().unwrap() > 0.0);
+        assert_eq!(r[col("within_bound")], "true", "{r:?}");
+        r[col("mae")].parse().unwrap()
+    };
+    for b in backends.split(',') {
+        let label = if b == "cpu" {
+            "cpu".to_string()
+        } else {
+            format!("vulkan-{b}")
+        };
+        let (draft, high) = (mae(&label, "draft"), mae(&label, "high"));
+        // Against a converged reference, high is closer than draft, and not exact.
+        assert!(
+            high < draft && high > 0.0,
+            "{label}: high {high} draft {draft}"
+        );
+    }
+    if n == 3 {
+        // The two reductions give identical lightmaps, so identical errors.
+        assert_eq!(mae("vulkan-gpu", "draft"), mae("vulkan-readback", "draft"));
+    }
+    let svg = std::fs::read_to_string(&chart).unwrap();
+    assert!(svg.contains("mean |Δ| against reference") || svg.contains("mean |&#916;|"));
+    assert!(svg.contains("bake time, median (ms)"));
+    for q in ["draft", "high"] {
+        assert!(svg_texts(&svg).iter().any(|t| t == q), "no point label {q}");
+    }
+    // `reference` cannot be swept (it is what the others are measured against).
+    let o = run(&[
+        "profile",
+        scene.to_str().unwrap(),
+        "--sweep",
+        "quality=reference",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
 }

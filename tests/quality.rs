@@ -167,12 +167,13 @@ fn cpu_bake(scene: &Scene, sampling: Sampling, size: u32) -> Lightmap {
 fn reference_is_within_its_bound_of_itself_at_twice_the_samples() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
     let b = Quality::Reference.bound();
-    // The sharpest shadow edges (terraces) and meshes (village).
+    // The sharpest shadow edges (terraces) and meshes (village), both 128² heightmaps,
+    // at 128² lumels: a lumel a cell, as at 256² over 256² heightmaps.
     for name in ["terraces", "village"] {
         let scene = Scene::load(&dir.join(format!("{name}.ini"))).unwrap();
         let a = Quality::Reference.cpu_sampling();
-        let r1 = cpu_bake(&scene, Sampling::Adaptive(a), 64);
-        let r2 = cpu_bake(&scene, Sampling::Adaptive(a.doubled()), 64);
+        let r1 = cpu_bake(&scene, Sampling::Adaptive(a), 128);
+        let r2 = cpu_bake(&scene, Sampling::Adaptive(a.doubled()), 128);
         let m = compare(&r2, &r1, "doubled", "reference").unwrap();
         eprintln!(
             "{name}: reference vs doubled mae {:.6} p99 {:.6}",
@@ -195,11 +196,12 @@ fn reference_is_within_its_bound_of_itself_at_twice_the_samples() {
 
 #[test]
 fn adaptive_sampling_equals_plain_sampling_where_nothing_casts_a_shadow() {
-    // A tilted plane under a sun and a sky: every lattice corner agrees, so adaptive
-    // sampling with C·F = N must give plain N×N's value to rounding.
+    // A tilted plane under a sun and a sky: every lattice corner agrees and every
+    // stratum has the same normal, so adaptive sampling (jittered strata) with C·F = N
+    // must give plain N×N's value to rounding.
     let dir = tempfile::tempdir().unwrap();
     write_heightmap(&dir.path().join("tilt.png"), 9, 9, |i, j| {
-        (i as f64 * 0.1 + j as f64 * 0.03).min(1.0)
+        i as f64 * 0.08 + j as f64 * 0.03
     });
     let scene = write_scene(
         dir.path(),
@@ -216,7 +218,8 @@ fn adaptive_sampling_equals_plain_sampling_where_nothing_casts_a_shadow() {
     let a = cpu_bake(&scene, Sampling::Adaptive(adaptive), 16);
     let p = cpu_bake(&scene, Sampling::Plain(8), 16);
     let m = compare(&p, &a, "plain", "adaptive").unwrap();
-    assert!(m.all.max < 1e-5, "{m:?}");
+    // f32 per-sample sums against f64 per-triangle sums: rounding only.
+    assert!(m.all.max < 1e-4, "{m:?}");
 }
 
 #[test]

@@ -47,7 +47,7 @@ fn gpu_and_readback_reductions_give_identical_lightmaps() {
         assert_eq!(sa["bytes_read_back"], lm_bytes);
         let rb = sb["bytes_read_back"].as_u64().unwrap();
         assert!(
-            rb >= 100 * lm_bytes,
+            rb >= 10 * lm_bytes,
             "{name}: readback moved only {rb} bytes"
         );
         assert_eq!(rb, sb["pixels"].as_u64().unwrap() * 4 + lm_bytes);

@@ -14,7 +14,7 @@
 //! narrower than a coarse cell; the quality levels choose C for that (see
 //! [`crate::quality`]).
 
-use super::{gather_lights, lift, CpuBake, CpuParams, CpuScene};
+use super::{lift, CpuBake, CpuParams, CpuScene, LightSet};
 use crate::lighting::{sky_directions, sky_weight, Light};
 use crate::lightmap::Lightmap;
 use crate::progress::Progress;
@@ -94,7 +94,7 @@ pub(super) fn bake(
     adaptive: &Adaptive,
     progress: &dyn Progress,
 ) -> CpuBake {
-    let (ambient, suns) = gather_lights(lights);
+    let LightSet { ambient, suns } = LightSet::new(lights);
     let k = params.sky_samples;
     let mut classes = Vec::new();
     if !suns.is_empty() {
@@ -201,10 +201,14 @@ fn bake_row(
                 normals.clear();
                 for fb in 0..f {
                     for fa in 0..f {
+                        let [jx, jz] = stratum_jitter(
+                            ((u * c + ca) * f + fa) as u64,
+                            ((v * c + cb) * f + fb) as u64,
+                        );
                         let x =
-                            (u as f32 + (ca as f32 + (fa as f32 + 0.5) / f as f32) / c as f32) * su;
+                            (u as f32 + (ca as f32 + (fa as f32 + jx) / f as f32) / c as f32) * su;
                         let z =
-                            (v as f32 + (cb as f32 + (fb as f32 + 0.5) / f as f32) / c as f32) * sv;
+                            (v as f32 + (cb as f32 + (fb as f32 + jz) / f as f32) / c as f32) * sv;
                         t.for_each_piece(x, z, |sp, share| {
                             let wgt = share / sp.normal.y;
                             pieces.push(Piece {
@@ -267,6 +271,24 @@ fn bake_row(
         }
     }
     rays
+}
+
+/// Where in its stratum a fine sample lies, in [0, 1)², from the stratum's place in
+/// the whole lightmap's fine grid (SplitMix64 finaliser): jittered strata. A shadow edge
+/// that runs along the grid — terraces, the cells' own edges — puts a regular grid's
+/// samples all on one side of it in a row, an error of up to half a row that no finer F
+/// averages away; jittered, the rows' errors are independent and cancel (measured on
+/// terraces at 128², `reference` then sun 8×16, sky 4×8, against itself at twice the
+/// samples: p99 |Δ| 0.0052 with centred strata, 0.0042 jittered; on hills at 256²,
+/// `normal` sun 4×4, sky 1×4 against `reference`: mean |Δ| 0.00224 → 0.00121, p99
+/// 0.0106 → 0.0062).
+fn stratum_jitter(x: u64, z: u64) -> [f32; 2] {
+    let mut h = x.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ z.wrapping_mul(0xC2B2_AE3D_27D4_EB4F);
+    h = (h ^ (h >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    h = (h ^ (h >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    h ^= h >> 31;
+    let unit = |bits: u64| (bits & 0xFF_FFFF) as f32 / (1u64 << 24) as f32;
+    [unit(h), unit(h >> 32)]
 }
 
 /// A lattice point's ray origin and the normal it faces with: the share-weighted mean

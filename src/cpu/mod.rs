@@ -100,20 +100,33 @@ pub fn bake(
 
 /// The scene's lights as a baker uses them: the summed ambient colour (None without a
 /// sky light) and each sun above the horizon as (direction toward it, colour).
-pub(crate) fn gather_lights(lights: &[Light]) -> (Option<[f32; 3]>, Vec<(Vec3, [f32; 3])>) {
-    let mut ambient = None;
-    let mut suns = Vec::new();
-    for l in lights {
-        match l.kind {
-            LightKind::Ambient => add_scaled(ambient.get_or_insert([0.0; 3]), l.color, 1.0),
-            LightKind::Directional { .. } => {
-                if let Some(s) = l.toward_light() {
-                    suns.push((s, l.color));
+#[derive(Debug, Clone, PartialEq)]
+pub struct LightSet {
+    /// Σ of the ambient lights' colours, or None without one.
+    pub ambient: Option<[f32; 3]>,
+    /// Suns above the horizon: (unit direction toward the sun, colour).
+    pub suns: Vec<(Vec3, [f32; 3])>,
+}
+
+impl LightSet {
+    /// Gathers `lights`.
+    pub fn new(lights: &[Light]) -> Self {
+        let mut set = LightSet {
+            ambient: None,
+            suns: Vec::new(),
+        };
+        for l in lights {
+            match l.kind {
+                LightKind::Ambient => add_scaled(set.ambient.get_or_insert([0.0; 3]), l.color, 1.0),
+                LightKind::Directional { .. } => {
+                    if let Some(s) = l.toward_light() {
+                        set.suns.push((s, l.color));
+                    }
                 }
             }
         }
+        set
     }
-    (ambient, suns)
 }
 
 /// `acc += c · s`, per channel.

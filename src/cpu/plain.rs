@@ -1,6 +1,6 @@
 //! SPEC §2's plain N×N stratified sampling: every sample traces every light direction.
 
-use super::{add_scaled, gather_lights, hash_angle, lift, CpuBake, CpuParams, CpuScene};
+use super::{add_scaled, hash_angle, lift, CpuBake, CpuParams, CpuScene, LightSet};
 use crate::lighting::{sky_directions, sky_weight, Light};
 use crate::lightmap::Lightmap;
 use crate::progress::Progress;
@@ -19,7 +19,7 @@ pub(super) fn bake(
     let n = n.max(1);
     let sky = sky_directions(params.sky_samples);
     let sky_w = sky_weight(params.sky_samples);
-    let (ambient, suns) = gather_lights(lights);
+    let LightSet { ambient, suns } = LightSet::new(lights);
     let has_ambient = ambient.is_some();
     let ambient = ambient.unwrap_or([0.0; 3]);
     progress.set_total(h as u64);

@@ -1613,7 +1613,7 @@ fn create_compute_pipeline<'c>(
     // SAFETY: valid module and layout.
     let raw = unsafe {
         ctx.device
-            .create_compute_pipelines(vk::PipelineCache::null(), &[info], None)
+            .create_compute_pipelines(ctx.pipeline_cache, &[info], None)
     }
     .map_err(|(_, r)| r)
     .call("vkCreateComputePipelines")?[0];
@@ -1753,7 +1753,7 @@ pub(super) fn graphics_pipeline<'c>(
     // SAFETY: all referenced state lives until the call returns.
     let raw = unsafe {
         ctx.device
-            .create_graphics_pipelines(vk::PipelineCache::null(), &[info], None)
+            .create_graphics_pipelines(ctx.pipeline_cache, &[info], None)
     }
     .map_err(|(_, r)| r)
     .call("vkCreateGraphicsPipelines")?[0];

@@ -36,6 +36,9 @@ pub struct DeviceInfo {
     pub timestamp_valid_bits: u32,
     /// The queue family with graphics and compute, if any.
     pub queue_family: Option<u32>,
+    /// pipelineCacheUUID: names the on-disk pipeline cache.
+    #[serde(skip)]
+    pub pipeline_cache_uuid: [u8; 16],
 }
 
 impl DeviceInfo {
@@ -98,6 +101,10 @@ pub struct Context {
     allocator: ManuallyDrop<Mutex<Allocator>>,
     /// The command pool for the queue's family.
     pub command_pool: vk::CommandPool,
+    /// Pipelines are built through this cache, loaded from and saved to disk.
+    pub pipeline_cache: vk::PipelineCache,
+    /// Where the cache lives, and how many bytes were loaded from it.
+    cache_file: Option<(std::path::PathBuf, usize)>,
 }
 
 unsafe extern "system" fn on_message(
@@ -206,6 +213,7 @@ fn describe(instance: &ash::Instance, index: usize, pd: vk::PhysicalDevice) -> D
         timestamp_period: props.limits.timestamp_period,
         timestamp_valid_bits: valid_bits,
         queue_family: family.map(|f| f as u32),
+        pipeline_cache_uuid: props.pipeline_cache_uuid,
     }
 }
 
@@ -421,10 +429,20 @@ impl Context {
             queue,
             allocator: ManuallyDrop::new(Mutex::new(allocator)),
             command_pool: vk::CommandPool::null(),
+            pipeline_cache: vk::PipelineCache::null(),
+            cache_file: None,
         };
         // SAFETY: valid device; on failure Drop tears down what exists.
         ctx.command_pool = unsafe { ctx.device.create_command_pool(&pool_info, None) }
             .call("vkCreateCommandPool")?;
+        let path = super::pipeline_cache::path_for(&ctx.info.pipeline_cache_uuid);
+        let initial = path
+            .as_deref()
+            .map(|p| super::pipeline_cache::load(p, &ctx.info.pipeline_cache_uuid))
+            .unwrap_or_default();
+        ctx.pipeline_cache =
+            super::pipeline_cache::create(&ctx.device, &initial).call("vkCreatePipelineCache")?;
+        ctx.cache_file = path.map(|p| (p, initial.len()));
         Ok(ctx)
     }
 
@@ -447,6 +465,13 @@ impl Drop for Context {
         // checker ensures it); wait for the device, then destroy in reverse order.
         unsafe {
             let _ = self.device.device_wait_idle();
+            if self.pipeline_cache != vk::PipelineCache::null() {
+                if let Some((path, loaded)) = &self.cache_file {
+                    super::pipeline_cache::save(&self.device, self.pipeline_cache, path, *loaded);
+                }
+                self.device
+                    .destroy_pipeline_cache(self.pipeline_cache, None);
+            }
             if self.command_pool != vk::CommandPool::null() {
                 self.device.destroy_command_pool(self.command_pool, None);
             }

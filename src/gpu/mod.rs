@@ -8,6 +8,7 @@
 
 pub mod baker;
 pub mod context;
+mod pipeline_cache;
 pub mod preview;
 pub mod resources;
 pub mod shaders;

@@ -60,12 +60,11 @@ pub fn write_scene(dir: &Path, name: &str, terrain: &str, rest: &str) -> PathBuf
     p
 }
 
-/// Bakes `scene` to an EXR with extra flags and reads it back.
+/// Bakes `scene` to an EXR (in a temporary folder, never beside the scene) with extra
+/// flags and reads it back.
 pub fn bake_exr(scene: &Path, extra: &[&str]) -> lumel::lightmap::Lightmap {
-    let out = scene.with_extension(format!(
-        "{}.exr",
-        extra.join("_").replace(['-', ' ', '/', '.'], "")
-    ));
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("lightmap.exr");
     let mut args = vec![
         "bake",
         scene.to_str().unwrap(),
