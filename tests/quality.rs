@@ -184,7 +184,7 @@ fn reference_is_within_its_bound_of_itself_at_twice_the_samples() {
         let d = cpu_bake(
             &scene,
             Sampling::Adaptive(Quality::Draft.cpu_sampling()),
-            64,
+            128,
         );
         let m = compare(&r2, &d, "doubled", "draft").unwrap();
         assert!(

@@ -1204,9 +1204,9 @@ pub(super) fn unsafe_call<T>(
 }
 
 /// Views a slice of plain numbers as bytes.
-pub(super) fn bytes_of<T: Copy>(v: &[T]) -> &[u8] {
-    // SAFETY: only used with u32/f32 slices, which have no padding or invalid bit patterns.
-    unsafe { std::slice::from_raw_parts(v.as_ptr() as *const u8, std::mem::size_of_val(v)) }
+pub(super) fn bytes_of<T: bytemuck::Pod>(v: &[T]) -> &[u8] {
+    // Pod: no padding, every bit pattern valid, so the bytes are defined.
+    bytemuck::cast_slice(v)
 }
 
 /// Host data packed into one host-visible staging buffer, each part on a 16-byte

@@ -51,13 +51,14 @@ impl<'c> Buffer<'c> {
                 what: format!("buffer `{name}` ({size} bytes)"),
                 source,
             })?;
-        // SAFETY: the allocation satisfies the buffer's requirements and is unbound.
-        unsafe {
-            ctx.device
-                .bind_buffer_memory(buffer, allocation.memory(), allocation.offset())
-        }
-        .call("vkBindBufferMemory")?;
+        // SAFETY: the memory handle is only used to bind this buffer, while the
+        // allocation (owned by `this` from here on) lives.
+        let (memory, offset) = (unsafe { allocation.memory() }, allocation.offset());
+        // Owned before binding, so a failed bind frees it with the buffer (Drop).
         this.allocation = Some(allocation);
+        // SAFETY: the allocation satisfies the buffer's requirements and is unbound.
+        unsafe { ctx.device.bind_buffer_memory(buffer, memory, offset) }
+            .call("vkBindBufferMemory")?;
         Ok(this)
     }
 
@@ -171,13 +172,13 @@ impl<'c> Image<'c> {
                 what: format!("image `{name}` ({}x{})", extent[0], extent[1]),
                 source,
             })?;
-        // SAFETY: unbound image, suitable allocation.
-        unsafe {
-            ctx.device
-                .bind_image_memory(image, allocation.memory(), allocation.offset())
-        }
-        .call("vkBindImageMemory")?;
+        // SAFETY: the memory handle is only used to bind this image, while the
+        // allocation (owned by `this` from here on) lives.
+        let (memory, offset) = (unsafe { allocation.memory() }, allocation.offset());
+        // Owned before binding, so a failed bind frees it with the image (Drop).
         this.allocation = Some(allocation);
+        // SAFETY: unbound image, suitable allocation.
+        unsafe { ctx.device.bind_image_memory(image, memory, offset) }.call("vkBindImageMemory")?;
         let view_info = vk::ImageViewCreateInfo::default()
             .image(image)
             .view_type(vk::ImageViewType::TYPE_2D)
