@@ -6,7 +6,8 @@
 #  2. with PLAIN=1, the cpu's adaptive sampling against plain N×N supersampling on
 #     hills and terraces: the smallest N whose mean and p99 |Δ| are both at most the
 #     adaptive bake's, and the time ratio, side by side in one run.
-#   bash benches/quality.sh            RUNS=3 by default
+#   bash benches/quality.sh [SCENE.ini ...]   RUNS=3 by default; every shipped scene
+#   without arguments (the table then lists only the scenes given)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release -q
@@ -14,7 +15,9 @@ B=target/release/lumel
 RUNS=${RUNS:-3}
 echo "| scene | backend | quality | median ms | mean abs diff | p99 abs diff | within bound |"
 echo "|---|---|---|---|---|---|---|"
-for s in scenes/*.ini; do
+scenes=("$@")
+[ ${#scenes[@]} -eq 0 ] && scenes=(scenes/*.ini)
+for s in "${scenes[@]}"; do
   n=$(basename "$s" .ini)
   $B profile "$s" --size 256 --runs "$RUNS" --sweep quality=draft,normal,high \
     --csv "scenes/quality-$n.csv" --chart "scenes/quality-$n.svg" >/dev/null 2>&1

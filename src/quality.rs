@@ -101,11 +101,12 @@ impl Quality {
     }
 
     /// The Vulkan baker's resolution and passes; None for `reference`, which only the
-    /// cpu baker gives. Mesh silhouettes (a tree's crown a few lumels wide) are the
-    /// finest shadow features, so a scene with meshes gets twice the pixels along a
-    /// side (forest at 256², normal: mean |Δ| 0.0057 at 1 px, 0.0021 at 2).
-    pub fn vulkan_sampling(self, meshes: bool) -> Option<VulkanSampling> {
-        let k = if meshes { 2.0 } else { 1.0 };
+    /// cpu baker gives. Small meshes (a tree's crown a few lumels wide) cast the finest
+    /// shadow features, so a scene whose meshes are small (see [`small_meshes`]) gets
+    /// twice the pixels along a side (forest at 256², normal: mean |Δ| 0.0057 at 1 px,
+    /// 0.0021 at 2; the village's houses, 12–48 lumels across, need no more).
+    pub fn vulkan_sampling(self, small_meshes: bool) -> Option<VulkanSampling> {
+        let k = if small_meshes { 2.0 } else { 1.0 };
         let v = |sky: f64, sun: f64, passes| VulkanSampling {
             sky_pixels_per_lumel: sky * k,
             sun_pixels_per_lumel: sun * k,
@@ -135,4 +136,32 @@ pub fn cells_per_lumel(scene: &crate::scene::Scene, size: (u32, u32)) -> f64 {
     let x = (hm.width as f64 - 1.0) / size.0 as f64;
     let z = (hm.height as f64 - 1.0) / size.1 as f64;
     x.max(z).max(1.0)
+}
+
+/// True when the scene's placed meshes are, at the median, less than 8 lumels across
+/// (the smaller horizontal side of a placement's bounds) on a `size` lightmap.
+pub fn small_meshes(scene: &crate::scene::Scene, size: (u32, u32)) -> bool {
+    if scene.meshes.is_empty() {
+        return false;
+    }
+    let lumel = (scene.terrain.size / size.0 as f32).max(scene.terrain.size / size.1 as f32);
+    let mut widths: Vec<f32> = scene
+        .meshes
+        .iter()
+        .map(|m| {
+            let c = m.world_corners();
+            let span = |f: fn(&glam::Vec3) -> f32| {
+                let (lo, hi) = c
+                    .iter()
+                    .map(f)
+                    .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), v| {
+                        (a.min(v), b.max(v))
+                    });
+                hi - lo
+            };
+            span(|p| p.x).min(span(|p| p.z)) / lumel
+        })
+        .collect();
+    widths.sort_by(f32::total_cmp);
+    widths[widths.len() / 2] < 8.0
 }

@@ -1159,7 +1159,7 @@ fn write_facing(ctx: &Context, buf: &mut Buffer, facets: &PatchFacets, s: Vec3) 
 pub fn vulkan_sampling(opts: &BakeOptions, scene: &Scene) -> Result<VulkanSampling> {
     let mut s = opts
         .quality
-        .vulkan_sampling(!scene.meshes.is_empty())
+        .vulkan_sampling(crate::quality::small_meshes(scene, opts.size))
         .ok_or_else(|| {
             Error::Usage(
             "--quality reference is the cpu baker's converged bake; use --backend cpu (or auto)"
