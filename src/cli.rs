@@ -900,6 +900,23 @@ fn run_profile(args: ProfileArgs) -> Result<bool> {
     if let (Some(csv), Some(chart)) = (&args.replot, &args.chart) {
         let text = std::fs::read_to_string(csv)
             .map_err(|e| lumel::Error::input(csv, 0, format!("cannot read: {e}")))?;
+        if text.starts_with("scene,backend,quality,") {
+            let points = lumel::quality_sweep::points_from_csv(&text)
+                .map_err(|e| lumel::Error::input(csv, 0, e))?;
+            check_output_dir(chart)?;
+            let title = args.title.clone().unwrap_or_else(|| {
+                format!(
+                    "error against time ({})",
+                    csv.file_name()
+                        .map(|f| f.to_string_lossy())
+                        .unwrap_or_default()
+                )
+            });
+            lumel::quality_sweep::write_chart(chart, &title, &points)
+                .context("writing the chart")?;
+            println!("{}: chart", chart.display());
+            return Ok(true);
+        }
         let (param, values, series) =
             lumel::chart::series_from_csv(&text).map_err(|e| lumel::Error::input(csv, 0, e))?;
         check_output_dir(chart)?;

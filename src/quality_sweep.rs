@@ -92,6 +92,53 @@ pub fn csv(scene: &str, reference_ms: f64, points: &[QualityPoint]) -> String {
     s
 }
 
+/// Reads the points back from a CSV written by [`csv`] (for `profile --replot`).
+pub fn points_from_csv(text: &str) -> std::result::Result<Vec<QualityPoint>, String> {
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().ok_or("empty CSV")?.split(',').collect();
+    let col = |n: &str| {
+        header
+            .iter()
+            .position(|h| *h == n)
+            .ok_or(format!("no `{n}` column"))
+    };
+    let (b, q, med, lo, hi, mae, p99, ok) = (
+        col("backend")?,
+        col("quality")?,
+        col("total_median_ms")?,
+        col("total_min_ms")?,
+        col("total_max_ms")?,
+        col("mae")?,
+        col("p99")?,
+        col("within_bound")?,
+    );
+    let mut out = Vec::new();
+    for (k, line) in lines.enumerate() {
+        let f: Vec<&str> = line.split(',').collect();
+        let bad = || format!("line {}: expected a quality-sweep row", k + 2);
+        let num = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).ok_or_else(bad);
+        let backend = match f.get(b).copied() {
+            Some("cpu") => "cpu",
+            Some("vulkan-gpu") => "vulkan-gpu",
+            Some("vulkan-readback") => "vulkan-readback",
+            _ => return Err(bad()),
+        };
+        out.push(QualityPoint {
+            backend,
+            quality: f.get(q).and_then(|v| Quality::parse(v)).ok_or_else(bad)?,
+            total_ms: Spread {
+                median: num(med)?,
+                min: num(lo)?,
+                max: num(hi)?,
+            },
+            mae: num(mae)?,
+            p99: num(p99)?,
+            within_bound: f.get(ok) == Some(&"true"),
+        });
+    }
+    Ok(out)
+}
+
 /// Draws mean |Δ| against median bake time, both logarithmic, one line per backend
 /// through its qualities, each point labelled with its quality.
 pub fn write_chart(path: &Path, title: &str, points: &[QualityPoint]) -> Result<()> {
@@ -132,8 +179,12 @@ pub fn write_chart(path: &Path, title: &str, points: &[QualityPoint]) -> Result<
             .max_light_lines(1)
             .draw()
             .map_err(|e| err(e.to_string()))?;
-        let mut labels: Vec<&str> = points.iter().map(|p| p.backend).collect();
-        labels.dedup();
+        let mut labels: Vec<&str> = Vec::new();
+        for p in points {
+            if !labels.contains(&p.backend) {
+                labels.push(p.backend);
+            }
+        }
         for label in labels {
             let c = match label {
                 "vulkan-gpu" => RGBColor(200, 60, 40),

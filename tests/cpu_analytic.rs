@@ -180,10 +180,33 @@ fn turning_the_sun_by_90_degrees_turns_a_symmetric_lightmap() {
             "size = 128\nheightmap = sym.png\nheight = 40\nlightmapsize = 64",
             &(sky([80, 80, 80]) + &sun(25.0, yaw, [255, 255, 255])),
         );
-        // K = 0: the fixed sky set is not symmetric under 90° turns, the sun is.
-        bake_exr(&scene, &["--backend", "cpu", "--sky-samples", "0"])
+        // K = 0: the fixed sky set is not symmetric under 90° turns, the sun is. Plain
+        // N×N strata map onto themselves under the turn; the adaptive sampler's
+        // jittered strata do not (checked against its quality bound below).
+        (
+            bake_exr(
+                &scene,
+                &[
+                    "--backend",
+                    "cpu",
+                    "--sky-samples",
+                    "0",
+                    "--supersample",
+                    "4",
+                ],
+            ),
+            bake_exr(&scene, &["--backend", "cpu", "--sky-samples", "0"]),
+        )
     };
-    let (l0, l90) = (bake(30.0), bake(120.0));
+    let ((l0, a0), (l90, a90)) = (bake(30.0), bake(120.0));
+    let mut adaptive = 0.0f64;
+    for v in 0..64 {
+        for u in 0..64 {
+            adaptive += (a0.get(u, v)[0] - a90.get(63 - v, u)[0]).abs() as f64;
+        }
+    }
+    let adaptive = adaptive / (64.0 * 64.0);
+    assert!(adaptive < 0.004, "adaptive: mean |Δ| {adaptive}");
     // yaw + 90 turns +z toward −x: world (x, z) → (S − z, x), lumel (u, v) → (W−1−v, u).
     let (mut diff_sum, mut big, mut control) = (0.0f64, 0, 0.0f64);
     for v in 0..64 {
