@@ -379,6 +379,11 @@ fn run_bake(args: BakeArgs) -> Result<bool> {
     opts.tile_max = args.tile_max;
     opts.pixels_per_lumel = args.pixels_per_lumel;
     opts.validate = args.validate || std::env::var("LUMEL_VALIDATION").is_ok_and(|v| v == "1");
+    if !args.quiet {
+        for w in inapplicable_flags(&opts, args.tile_max.is_some()) {
+            eprintln!("warning: {w}");
+        }
+    }
 
     let out = args
         .output
@@ -714,6 +719,42 @@ fn run_preview(args: PreviewArgs) -> Result<bool> {
         bake::ms_since(start)
     );
     Ok(true)
+}
+
+/// The options given that the chosen backend does not use (SPEC §6 lists which are
+/// whose), one line each; auto may run either, so nothing is said for it.
+fn inapplicable_flags(opts: &BakeOptions, tile_max: bool) -> Vec<String> {
+    let mut out = Vec::new();
+    match opts.backend {
+        Backend::Cpu => {
+            let vulkan_only = [
+                (opts.passes.is_some(), "--passes"),
+                (opts.pixels_per_lumel.is_some(), "--pixels-per-lumel"),
+                (opts.reduce == Reduce::Readback, "--reduce readback"),
+                (tile_max, "--tile-max"),
+                (opts.device.is_some(), "--device"),
+            ];
+            for (given, flag) in vulkan_only {
+                if given {
+                    out.push(format!(
+                        "{flag} applies to the vulkan baker; ignored with --backend cpu"
+                    ));
+                }
+            }
+        }
+        Backend::Vulkan => {
+            if opts.supersample.is_some() {
+                out.push("supersample (flag or [bake]) applies to the cpu baker; ignored with --backend vulkan".into());
+            }
+            if opts.seed.is_some() {
+                out.push(
+                    "[bake] seed (the cpu's sky rotation) is ignored with --backend vulkan".into(),
+                );
+            }
+        }
+        Backend::Auto => {}
+    }
+    out
 }
 
 /// Bakes with `opts.backend`. Auto starts Vulkan once, looks at the device and the

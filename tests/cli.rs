@@ -432,3 +432,49 @@ fn generate_is_deterministic_and_its_scene_bakes() {
     ]);
     assert_ne!(std::fs::read(&h1).unwrap(), std::fs::read(&h3).unwrap());
 }
+
+#[test]
+fn flags_the_chosen_backend_does_not_use_are_warned_about() {
+    let dir = tempfile::tempdir().unwrap();
+    write_heightmap(&dir.path().join("h.png"), 9, 9, |i, _| i as f64 / 8.0);
+    let scene = write_scene(
+        dir.path(),
+        "w",
+        "size = 16\nheightmap = h.png",
+        &(sky([80, 90, 100]) + &sun(40.0, 0.0, [250, 240, 200])),
+    );
+    let out = dir.path().join("o.exr");
+    let (sc, o) = (scene.to_str().unwrap(), out.to_str().unwrap());
+    let r = run_ok(&["bake", sc, "-o", o, "--backend", "cpu", "--passes", "2"]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        err.contains("--passes applies to the vulkan baker"),
+        "{err}"
+    );
+    // Negative control: the cpu's own flag draws no warning.
+    let r = run_ok(&[
+        "bake",
+        sc,
+        "-o",
+        o,
+        "--backend",
+        "cpu",
+        "--supersample",
+        "2",
+    ]);
+    assert!(!String::from_utf8_lossy(&r.stderr).contains("warning"));
+    if have_device() {
+        let r = run_ok(&[
+            "bake",
+            sc,
+            "-o",
+            o,
+            "--backend",
+            "vulkan",
+            "--supersample",
+            "2",
+        ]);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(err.contains("applies to the cpu baker"), "{err}");
+    }
+}

@@ -268,8 +268,12 @@ fn quality_sweep_reports_time_and_error_against_reference_per_backend_and_qualit
             .find(|r| r[col("backend")] == backend && r[col("quality")] == q)
             .unwrap_or_else(|| panic!("no row {backend} {q}: {text}"));
         assert!(r[col("total_median_ms")].parse::<f64>().unwrap() > 0.0);
-        assert_eq!(r[col("within_bound")], "true", "{r:?}");
-        r[col("mae")].parse().unwrap()
+        // The bounds are promised on the shipped scenes at 256²; here the column must
+        // say what the numbers say.
+        let f = |c: &str| r[col(c)].parse::<f64>().unwrap();
+        let within = f("mae") <= f("bound_mae") && f("p99") <= f("bound_p99");
+        assert_eq!(r[col("within_bound")], within.to_string(), "{r:?}");
+        f("mae")
     };
     for b in backends.split(',') {
         let label = if b == "cpu" {
