@@ -11,7 +11,9 @@
 
 layout(local_size_x = 64) in;
 
-layout(set = 0, binding = 0, r32ui) uniform readonly uimage2D index_image;
+// The tile's index image, copied on the device into a tightly packed buffer (plain
+// loads are cheaper than storage-image loads on lavapipe).
+layout(set = 0, binding = 0) readonly buffer Frame { uint frame[]; };
 layout(set = 0, binding = 1) buffer Counts { uint counts[]; };
 
 layout(push_constant) uniform Push {
@@ -35,7 +37,7 @@ void main() {
     uint current = 0u;
     uint run = 0u;
     for (uint x = x0; x < x1; x++) {
-        uint index = imageLoad(index_image, ivec2(x, y)).r;
+        uint index = frame[y * pc.extent.x + x];
         if (index != current) {
             flush(current, run);
             current = index;

@@ -449,6 +449,22 @@ fn run(
         storage,
         MemoryLocation::GpuOnly,
     )?;
+    // `--reduce gpu`: each tile's index image is copied into this device-local buffer
+    // and counted from there. Measured on lavapipe (hills, 256², normal, 4–5 runs):
+    // the evaluate phase was 135–158 ms with the count shader reading the storage image
+    // (atomics or not: with its atomics removed it was the same), 85–98 ms with plain
+    // loads from this buffer after a device-side copy; the host's count is 53–58.
+    let frame_dev = Buffer::new(
+        ctx,
+        "index frame (device)",
+        if opts.reduce == Reduce::Gpu {
+            fb[0] as u64 * fb[1] as u64 * 4
+        } else {
+            4
+        },
+        vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+        MemoryLocation::GpuOnly,
+    )?;
     let counts_buf = Buffer::new(
         ctx,
         "counts",
@@ -590,7 +606,7 @@ fn run(
         ctx,
         &[
             (
-                vk::DescriptorType::STORAGE_IMAGE,
+                vk::DescriptorType::STORAGE_BUFFER,
                 vk::ShaderStageFlags::COMPUTE,
             ),
             (
@@ -617,12 +633,8 @@ fn run(
             descriptor_count: 1,
         },
         vk::DescriptorPoolSize {
-            ty: vk::DescriptorType::STORAGE_IMAGE,
-            descriptor_count: 1,
-        },
-        vk::DescriptorPoolSize {
             ty: vk::DescriptorType::STORAGE_BUFFER,
-            descriptor_count: 8,
+            descriptor_count: 9,
         },
     ];
     let pool_info = vk::DescriptorPoolCreateInfo::default()
@@ -654,11 +666,6 @@ fn run(
             image_view: index_tex.view,
             image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
         }];
-        let img_info = [vk::DescriptorImageInfo {
-            sampler: vk::Sampler::null(),
-            image_view: color.view,
-            image_layout: vk::ImageLayout::GENERAL,
-        }];
         let buf = |b: &Buffer| {
             [vk::DescriptorBufferInfo {
                 buffer: b.buffer,
@@ -666,8 +673,12 @@ fn run(
                 range: vk::WHOLE_SIZE,
             }]
         };
-        let (counts_info, all_info, facing_info) =
-            (buf(&counts_buf), buf(&all_counts_buf), buf(&facing_buf));
+        let (counts_info, all_info, facing_info, frame_info) = (
+            buf(&counts_buf),
+            buf(&all_counts_buf),
+            buf(&facing_buf),
+            buf(&frame_dev),
+        );
         let light_info = [
             buf(&light_bufs[0]),
             buf(&light_bufs[1]),
@@ -682,7 +693,7 @@ fn run(
         let writes = [
             write(light_set, 0, vk::DescriptorType::COMBINED_IMAGE_SAMPLER).image_info(&tex_info),
             write(light_set, 1, vk::DescriptorType::STORAGE_BUFFER).buffer_info(&all_info),
-            write(count_set, 0, vk::DescriptorType::STORAGE_IMAGE).image_info(&img_info),
+            write(count_set, 0, vk::DescriptorType::STORAGE_BUFFER).buffer_info(&frame_info),
             write(count_set, 1, vk::DescriptorType::STORAGE_BUFFER).buffer_info(&counts_info),
             write(acc_set, 0, vk::DescriptorType::STORAGE_BUFFER).buffer_info(&counts_info),
             write(acc_set, 1, vk::DescriptorType::STORAGE_BUFFER).buffer_info(&all_info),
@@ -921,23 +932,7 @@ fn run(
                                     color.image,
                                     vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
                                     frame.buffer,
-                                    &[vk::BufferImageCopy {
-                                        buffer_offset: 0,
-                                        buffer_row_length: 0,
-                                        buffer_image_height: 0,
-                                        image_subresource: vk::ImageSubresourceLayers {
-                                            aspect_mask: vk::ImageAspectFlags::COLOR,
-                                            mip_level: 0,
-                                            base_array_layer: 0,
-                                            layer_count: 1,
-                                        },
-                                        image_offset: vk::Offset3D::default(),
-                                        image_extent: vk::Extent3D {
-                                            width: ext[0],
-                                            height: ext[1],
-                                            depth: 1,
-                                        },
-                                    }],
+                                    &[frame_copy(ext)],
                                 );
                                 host_barrier(dev, c);
                             }
@@ -1010,8 +1005,28 @@ fn run(
                             push.copy_from_slice(bytes_of(&[ext[0], ext[1], lumels as u32]));
                             timer.mark(ctx, c, Phase::Evaluate, false);
                             // SAFETY: recording state; the render pass left the image in
-                            // GENERAL and its dependency makes the writes visible here.
+                            // GENERAL; the copy fits the buffer (tile ≤ framebuffer) and
+                            // the barrier makes it visible to the count shader.
                             unsafe {
+                                image_barrier(
+                                    dev,
+                                    c,
+                                    color.image,
+                                    vk::ImageLayout::GENERAL,
+                                    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                                    vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT,
+                                    vk::AccessFlags::COLOR_ATTACHMENT_WRITE,
+                                    vk::PipelineStageFlags::TRANSFER,
+                                    vk::AccessFlags::TRANSFER_READ,
+                                );
+                                dev.cmd_copy_image_to_buffer(
+                                    c,
+                                    color.image,
+                                    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                                    frame_dev.buffer,
+                                    &[frame_copy(ext)],
+                                );
+                                global_barrier(dev, c);
                                 dev.cmd_bind_pipeline(
                                     c,
                                     vk::PipelineBindPoint::COMPUTE,
@@ -1141,6 +1156,27 @@ fn run(
     stats.bake_wall_ms = Some(bake_wall_ms);
     stats.total_ms = load_ms + ms_since(start);
     Ok(BakeOutput { lightmap, stats })
+}
+
+/// The copy of a tile's `ext` pixels of the index image into a tightly packed buffer.
+fn frame_copy(ext: [u32; 2]) -> vk::BufferImageCopy {
+    vk::BufferImageCopy {
+        buffer_offset: 0,
+        buffer_row_length: 0,
+        buffer_image_height: 0,
+        image_subresource: vk::ImageSubresourceLayers {
+            aspect_mask: vk::ImageAspectFlags::COLOR,
+            mip_level: 0,
+            base_array_layer: 0,
+            layer_count: 1,
+        },
+        image_offset: vk::Offset3D::default(),
+        image_extent: vk::Extent3D {
+            width: ext[0],
+            height: ext[1],
+            depth: 1,
+        },
+    }
 }
 
 /// Fills the mapped facing buffer with every lumel's [`PatchFacets::facing`] toward `s`.
