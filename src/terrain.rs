@@ -405,20 +405,17 @@ mod tests {
     }
 }
 
-/// The surface area of each lumel's patch (SPEC §2): the terrain whose horizontal
-/// projection lies in lumel (u, v), summed exactly over the triangle pieces (horizontal
-/// area / N.y). Row-major, W×H.
-pub fn patch_areas(t: &Terrain, w: u32, h: u32) -> Vec<f64> {
+/// Walks every lumel of a W×H lightmap (row-major index k) over the cells its patch
+/// overlaps: `f(k, i, j, lower, rect)` with the horizontal areas, in cell units, of the
+/// lumel rectangle inside cell (i, j) (`rect`) and of its part in the lower triangle.
+fn for_each_patch_cell(
+    t: &Terrain,
+    w: u32,
+    h: u32,
+    mut f: impl FnMut(usize, usize, usize, f64, f64),
+) {
     let (su, sv) = (t.size as f64 / w as f64, t.size as f64 / h as f64);
     let (dx, dz) = (t.dx as f64, t.dz as f64);
-    // Per cell: 1/N.y of both triangles.
-    let inv_ny = |i: usize, j: usize| -> [f64; 2] {
-        t.cell_planes(i, j).map(|p| {
-            let (gx, gz) = (p.gx as f64, p.gz as f64);
-            (1.0 + gx * gx + gz * gz).sqrt()
-        })
-    };
-    let mut out = vec![0.0; w as usize * h as usize];
     for v in 0..h as usize {
         let (z0, z1) = (v as f64 * sv, (v + 1) as f64 * sv);
         let j0 = ((z0 / dz).floor() as usize).min(t.cells_z() - 1);
@@ -427,7 +424,6 @@ pub fn patch_areas(t: &Terrain, w: u32, h: u32) -> Vec<f64> {
             let (x0, x1) = (u as f64 * su, (u + 1) as f64 * su);
             let i0 = ((x0 / dx).floor() as usize).min(t.cells_x() - 1);
             let i1 = ((x1 / dx).ceil() as usize).min(t.cells_x());
-            let mut area = 0.0;
             for j in j0..j1 {
                 for i in i0..i1 {
                     // The lumel rectangle in this cell's unit square.
@@ -438,15 +434,35 @@ pub fn patch_areas(t: &Terrain, w: u32, h: u32) -> Vec<f64> {
                     if b <= a || d <= c {
                         continue;
                     }
-                    let rect = (b - a) * (d - c);
-                    let lower = lower_area(a, b, c, d);
-                    let k = inv_ny(i, j);
-                    area += (lower * k[0] + (rect - lower) * k[1]) * dx * dz;
+                    f(
+                        v * w as usize + u,
+                        i,
+                        j,
+                        lower_area(a, b, c, d),
+                        (b - a) * (d - c),
+                    );
                 }
             }
-            out[v * w as usize + u] = area;
         }
     }
+}
+
+/// 1/N.y of a triangle plane: surface area over horizontal area.
+fn slope_factor(p: &TrianglePlane) -> f64 {
+    let (gx, gz) = (p.gx as f64, p.gz as f64);
+    (1.0 + gx * gx + gz * gz).sqrt()
+}
+
+/// The surface area of each lumel's patch (SPEC §2): the terrain whose horizontal
+/// projection lies in lumel (u, v), summed exactly over the triangle pieces (horizontal
+/// area / N.y). Row-major, W×H.
+pub fn patch_areas(t: &Terrain, w: u32, h: u32) -> Vec<f64> {
+    let (dx, dz) = (t.dx as f64, t.dz as f64);
+    let mut out = vec![0.0; w as usize * h as usize];
+    for_each_patch_cell(t, w, h, |k, i, j, lower, rect| {
+        let [p0, p1] = t.cell_planes(i, j);
+        out[k] += (lower * slope_factor(&p0) + (rect - lower) * slope_factor(&p1)) * dx * dz;
+    });
     out
 }
 
@@ -467,51 +483,29 @@ pub struct PatchFacets {
 impl PatchFacets {
     /// Splits every lumel's patch of a W×H lightmap into its triangle pieces.
     pub fn new(t: &Terrain, w: u32, h: u32) -> Self {
-        let (su, sv) = (t.size as f64 / w as f64, t.size as f64 / h as f64);
-        let (dx, dz) = (t.dx as f64, t.dz as f64);
+        let lumels = w as usize * h as usize;
+        let mut pieces: Vec<Vec<(Vec3, f64)>> = vec![Vec::new(); lumels];
+        for_each_patch_cell(t, w, h, |k, i, j, lower, rect| {
+            for (plane, flat) in t.cell_planes(i, j).iter().zip([lower, rect - lower]) {
+                if flat > 0.0 {
+                    let area = flat * slope_factor(plane) * t.dx as f64 * t.dz as f64;
+                    pieces[k].push((plane.normal(), area));
+                }
+            }
+        });
         let mut out = PatchFacets {
-            offsets: Vec::with_capacity(w as usize * h as usize + 1),
+            offsets: Vec::with_capacity(lumels + 1),
             ..Default::default()
         };
         out.offsets.push(0);
-        let mut pieces: Vec<(Vec3, f64)> = Vec::new();
-        for v in 0..h as usize {
-            let (z0, z1) = (v as f64 * sv, (v + 1) as f64 * sv);
-            let j0 = ((z0 / dz).floor() as usize).min(t.cells_z() - 1);
-            let j1 = ((z1 / dz).ceil() as usize).min(t.cells_z());
-            for u in 0..w as usize {
-                let (x0, x1) = (u as f64 * su, (u + 1) as f64 * su);
-                let i0 = ((x0 / dx).floor() as usize).min(t.cells_x() - 1);
-                let i1 = ((x1 / dx).ceil() as usize).min(t.cells_x());
-                pieces.clear();
-                for j in j0..j1 {
-                    for i in i0..i1 {
-                        let a = ((x0 - i as f64 * dx) / dx).clamp(0.0, 1.0);
-                        let b = ((x1 - i as f64 * dx) / dx).clamp(0.0, 1.0);
-                        let c = ((z0 - j as f64 * dz) / dz).clamp(0.0, 1.0);
-                        let d = ((z1 - j as f64 * dz) / dz).clamp(0.0, 1.0);
-                        if b <= a || d <= c {
-                            continue;
-                        }
-                        let rect = (b - a) * (d - c);
-                        let lower = lower_area(a, b, c, d);
-                        for (plane, flat) in t.cell_planes(i, j).iter().zip([lower, rect - lower]) {
-                            if flat > 0.0 {
-                                let (gx, gz) = (plane.gx as f64, plane.gz as f64);
-                                let area = flat * (1.0 + gx * gx + gz * gz).sqrt() * dx * dz;
-                                pieces.push((plane.normal(), area));
-                            }
-                        }
-                    }
-                }
-                let total: f64 = pieces.iter().map(|p| p.1).sum();
-                for &(n, a) in &pieces {
-                    out.normals.push(n);
-                    out.shares
-                        .push(if total > 0.0 { (a / total) as f32 } else { 0.0 });
-                }
-                out.offsets.push(out.normals.len() as u32);
+        for lumel in pieces {
+            let total: f64 = lumel.iter().map(|p| p.1).sum();
+            for (n, a) in lumel {
+                out.normals.push(n);
+                out.shares
+                    .push(if total > 0.0 { (a / total) as f32 } else { 0.0 });
             }
+            out.offsets.push(out.normals.len() as u32);
         }
         out
     }

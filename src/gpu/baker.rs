@@ -916,24 +916,7 @@ fn run(
                             // SAFETY: the index image is in GENERAL after the render pass;
                             // the region fits the buffer (tile ≤ framebuffer).
                             unsafe {
-                                image_barrier(
-                                    dev,
-                                    c,
-                                    color.image,
-                                    vk::ImageLayout::GENERAL,
-                                    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                                    vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT,
-                                    vk::AccessFlags::COLOR_ATTACHMENT_WRITE,
-                                    vk::PipelineStageFlags::TRANSFER,
-                                    vk::AccessFlags::TRANSFER_READ,
-                                );
-                                dev.cmd_copy_image_to_buffer(
-                                    c,
-                                    color.image,
-                                    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                                    frame.buffer,
-                                    &[frame_copy(ext)],
-                                );
+                                copy_frame(dev, c, color.image, frame.buffer, ext);
                                 host_barrier(dev, c);
                             }
                             timer.mark(ctx, c, Phase::Transfer, true);
@@ -1008,24 +991,7 @@ fn run(
                             // GENERAL; the copy fits the buffer (tile ≤ framebuffer) and
                             // the barrier makes it visible to the count shader.
                             unsafe {
-                                image_barrier(
-                                    dev,
-                                    c,
-                                    color.image,
-                                    vk::ImageLayout::GENERAL,
-                                    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                                    vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT,
-                                    vk::AccessFlags::COLOR_ATTACHMENT_WRITE,
-                                    vk::PipelineStageFlags::TRANSFER,
-                                    vk::AccessFlags::TRANSFER_READ,
-                                );
-                                dev.cmd_copy_image_to_buffer(
-                                    c,
-                                    color.image,
-                                    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                                    frame_dev.buffer,
-                                    &[frame_copy(ext)],
-                                );
+                                copy_frame(dev, c, color.image, frame_dev.buffer, ext);
                                 global_barrier(dev, c);
                                 dev.cmd_bind_pipeline(
                                     c,
@@ -1158,9 +1124,19 @@ fn run(
     Ok(BakeOutput { lightmap, stats })
 }
 
-/// The copy of a tile's `ext` pixels of the index image into a tightly packed buffer.
-fn frame_copy(ext: [u32; 2]) -> vk::BufferImageCopy {
-    vk::BufferImageCopy {
+/// Records the copy of a tile's `ext` pixels of the index image (left in GENERAL by the
+/// light pass) into the tightly packed buffer `dst`, with the barrier before it.
+///
+/// # Safety
+/// `c` is recording outside a render pass; `dst` holds at least ext[0]·ext[1]·4 bytes.
+unsafe fn copy_frame(
+    dev: &ash::Device,
+    c: vk::CommandBuffer,
+    image: vk::Image,
+    dst: vk::Buffer,
+    ext: [u32; 2],
+) {
+    let region = vk::BufferImageCopy {
         buffer_offset: 0,
         buffer_row_length: 0,
         buffer_image_height: 0,
@@ -1176,6 +1152,27 @@ fn frame_copy(ext: [u32; 2]) -> vk::BufferImageCopy {
             height: ext[1],
             depth: 1,
         },
+    };
+    // SAFETY: per the function's contract.
+    unsafe {
+        image_barrier(
+            dev,
+            c,
+            image,
+            vk::ImageLayout::GENERAL,
+            vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+            vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT,
+            vk::AccessFlags::COLOR_ATTACHMENT_WRITE,
+            vk::PipelineStageFlags::TRANSFER,
+            vk::AccessFlags::TRANSFER_READ,
+        );
+        dev.cmd_copy_image_to_buffer(
+            c,
+            image,
+            vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+            dst,
+            &[region],
+        );
     }
 }
 
