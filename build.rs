@@ -13,12 +13,19 @@ fn main() {
         .filter(|n| n.ends_with(".vert") || n.ends_with(".frag") || n.ends_with(".comp"))
         .collect();
     names.sort();
+    let include_dir = Path::new("glsl").join("include");
+    for e in std::fs::read_dir(&include_dir)
+        .expect("glsl/include/ exists")
+        .flatten()
+    {
+        println!("cargo:rerun-if-changed={}", e.path().display());
+    }
     let mut failed = false;
     for name in names {
         let path = Path::new("glsl").join(&name);
         println!("cargo:rerun-if-changed={}", path.display());
         let text = std::fs::read_to_string(&path).expect("readable shader");
-        match shaderc_static::compile(&name, &text) {
+        match shaderc_static::compile(&name, &text, &include_dir) {
             Ok(words) => {
                 let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
                 std::fs::write(Path::new(&out).join(format!("{name}.spv")), bytes)

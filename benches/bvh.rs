@@ -3,10 +3,10 @@
 //! directions): build time and the median of 5 traces, checked against testing every
 //! triangle on a sample of the rays.
 
-use lumel::bvh::{any_triangle_hit, Bvh};
-use lumel::lighting::sky_directions;
+use lumel::cpu::bvh::{any_triangle_hit, Bvh};
+use lumel::geometry::terrain::Terrain;
+use lumel::scene::lighting::sky_directions;
 use lumel::scene::Scene;
-use lumel::terrain::Terrain;
 use std::time::Instant;
 
 fn main() {

@@ -18,11 +18,7 @@ layout(set = 0, binding = 3) buffer LightR { float light_r[]; };
 layout(set = 0, binding = 4) buffer LightG { float light_g[]; };
 layout(set = 0, binding = 5) buffer LightB { float light_b[]; };
 
-layout(push_constant) uniform Push {
-    vec4 weight; // rgb: colour (· 2/K for a sky direction)
-    uint lumels;
-    uint width;  // lumels a row
-} pc;
+#include "accumulate_push.glsl"
 
 void main() {
     // Workgroups are spread over x and y (at most 65 535 along each).

@@ -16,10 +16,7 @@ layout(local_size_x = 64) in;
 layout(set = 0, binding = 0) readonly buffer Frame { uint frame[]; };
 layout(set = 0, binding = 1) buffer Counts { uint counts[]; };
 
-layout(push_constant) uniform Push {
-    uvec2 extent;
-    uint lumels;
-} pc;
+#include "count_push.glsl"
 
 void flush(uint index, uint n) {
     if (n != 0u && index != 0u && index <= pc.lumels) {

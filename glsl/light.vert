@@ -4,10 +4,7 @@
 
 layout(location = 0) in vec3 position;
 
-layout(push_constant) uniform Push {
-    mat4 clip_from_world;
-    float inv_size; // 1 / S
-} pc;
+#include "light_push.glsl"
 
 layout(location = 0) out vec2 lightmap_uv;
 

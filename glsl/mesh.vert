@@ -8,10 +8,7 @@ layout(location = 1) in vec4 world_row0;
 layout(location = 2) in vec4 world_row1;
 layout(location = 3) in vec4 world_row2;
 
-layout(push_constant) uniform Push {
-    mat4 clip_from_world;
-    float inv_size;
-} pc;
+#include "light_push.glsl"
 
 void main() {
     vec4 p = vec4(position, 1.0);

@@ -3,10 +3,7 @@
 
 layout(location = 0) in vec3 position;
 
-layout(push_constant) uniform Push {
-    mat4 clip_from_world;
-    float inv_size;
-} pc;
+#include "light_push.glsl"
 
 void main() {
     gl_Position = pc.clip_from_world * vec4(position, 1.0);

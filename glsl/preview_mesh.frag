@@ -3,13 +3,7 @@
 // (unshadowed). The face normal comes from screen-space derivatives of the world
 // position, which makes it face the camera whatever the triangle's winding.
 
-layout(push_constant) uniform Push {
-    mat4 clip_from_world;
-    vec4 params;
-    vec4 ambient;
-    vec4 sun_dir;
-    vec4 sun_color;
-} pc;
+#include "preview_push.glsl"
 
 layout(location = 0) in vec3 world;
 layout(location = 0) out vec4 color;

@@ -6,13 +6,7 @@ layout(location = 1) in vec4 world_row0;
 layout(location = 2) in vec4 world_row1;
 layout(location = 3) in vec4 world_row2;
 
-layout(push_constant) uniform Push {
-    mat4 clip_from_world;
-    vec4 params;
-    vec4 ambient;
-    vec4 sun_dir;
-    vec4 sun_color;
-} pc;
+#include "preview_push.glsl"
 
 layout(location = 0) out vec3 world;
 

@@ -4,13 +4,7 @@
 layout(set = 0, binding = 0) uniform sampler2D material;
 layout(set = 0, binding = 1) uniform sampler2D lightmap;
 
-layout(push_constant) uniform Push {
-    mat4 clip_from_world;
-    vec4 params;
-    vec4 ambient;
-    vec4 sun_dir;
-    vec4 sun_color;
-} pc;
+#include "preview_push.glsl"
 
 layout(location = 0) in vec2 uv;
 layout(location = 0) out vec4 color;

@@ -293,7 +293,7 @@ fn every_shipped_scene_bakes_with_stats() {
                 stats.to_str().unwrap(),
                 "--quiet",
             ]);
-            let lm = lumel::output::read(&out).unwrap();
+            let lm = lumel::lightmap::files::read(&out).unwrap();
             assert_eq!((lm.width, lm.height), (256, 256), "{name}");
             // Shadows and light: not a constant image.
             let (lo, hi) = lm
@@ -343,9 +343,9 @@ fn exr_and_png16_round_trip() {
         ]);
     }
     let (e, a, b) = (
-        lumel::output::read(&exr).unwrap(),
-        lumel::output::read(&p16).unwrap(),
-        lumel::output::read(&p8).unwrap(),
+        lumel::lightmap::files::read(&exr).unwrap(),
+        lumel::lightmap::files::read(&p16).unwrap(),
+        lumel::lightmap::files::read(&p8).unwrap(),
     );
     let mut over_one = 0;
     for ((x, y), z) in e.data.iter().zip(&a.data).zip(&b.data) {

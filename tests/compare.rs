@@ -2,8 +2,8 @@
 
 mod common;
 use common::*;
+use lumel::lightmap::files::{write, Format};
 use lumel::lightmap::Lightmap;
-use lumel::output::{write, Format};
 
 fn json(args: &[&str]) -> (Option<i32>, serde_json::Value) {
     let o = run(args);

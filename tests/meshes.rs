@@ -7,8 +7,8 @@
 mod common;
 use common::*;
 use glam::Vec3;
+use lumel::geometry::mesh::{shapes, write, MeshData};
 use lumel::lightmap::Lightmap;
-use lumel::mesh::{shapes, write, MeshData};
 use std::path::Path;
 
 /// A flat terrain 64 units a side at y = 0, 128² lumels of 0.5 units.

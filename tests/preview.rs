@@ -97,10 +97,10 @@ fn a_flat_terrain_with_constant_lightmap_and_material_is_one_colour() {
         .save(d.join("mat.png"))
         .unwrap();
     let lm = d.join("lm.exr");
-    lumel::output::write(
+    lumel::lightmap::files::write(
         &lumel::lightmap::Lightmap::filled(16, 16, [0.5, 0.8, 0.25]),
         &lm,
-        lumel::output::Format::Exr,
+        lumel::lightmap::files::Format::Exr,
     )
     .unwrap();
     let scene = write_scene(
@@ -221,10 +221,10 @@ fn bad_camera_arguments_exit_2() {
         &sun(45.0, 0.0, [255, 255, 255]),
     );
     let lm = d.join("lm.exr");
-    lumel::output::write(
+    lumel::lightmap::files::write(
         &lumel::lightmap::Lightmap::filled(4, 4, [1.0; 3]),
         &lm,
-        lumel::output::Format::Exr,
+        lumel::lightmap::files::Format::Exr,
     )
     .unwrap();
     let out = d.join("v.png");

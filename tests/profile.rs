@@ -50,8 +50,8 @@ fn profile_runs_every_backend_with_consistent_phases() {
                 r["total_ms"]
             );
         }
-        for p in lumel::profile::PHASES {
-            let s = &b["phases_ms"][p];
+        for p in lumel::tools::profile::PHASES {
+            let s = &b["phases_ms"][p.name()];
             assert!(s["min"].as_f64().unwrap() <= s["median"].as_f64().unwrap());
             assert!(s["median"].as_f64().unwrap() <= s["max"].as_f64().unwrap());
         }

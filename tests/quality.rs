@@ -6,12 +6,12 @@
 
 mod common;
 use common::*;
-use lumel::compare::compare;
+use lumel::bake::quality::Quality;
 use lumel::cpu::{self, CpuParams, CpuScene, Sampling};
+use lumel::geometry::terrain::Terrain;
 use lumel::lightmap::Lightmap;
-use lumel::quality::Quality;
 use lumel::scene::Scene;
-use lumel::terrain::Terrain;
+use lumel::tools::compare::compare;
 use std::path::{Path, PathBuf};
 
 const SIZE: &str = "256";
@@ -43,7 +43,7 @@ fn bake(scene: &Path, out: &Path, args: &[&str]) -> Lightmap {
     ];
     a.extend_from_slice(args);
     run_ok(&a);
-    lumel::output::read(out).unwrap()
+    lumel::lightmap::files::read(out).unwrap()
 }
 
 /// `scene` with every sun's pitch raised by 3°, written into `dir` with its file paths

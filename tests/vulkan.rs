@@ -7,7 +7,7 @@
 
 mod common;
 use common::*;
-use lumel::compare::{compare, AGREEMENT_MAE, AGREEMENT_P99};
+use lumel::tools::compare::{compare, AGREEMENT_MAE, AGREEMENT_P99};
 use std::path::{Path, PathBuf};
 
 fn scenes() -> Vec<PathBuf> {
@@ -287,13 +287,13 @@ fn a_4096_lightmap_bakes_in_tiles_without_validation_messages() {
         "4",
         "--quiet",
     ]);
-    let small = lumel::output::read(&small_path).unwrap();
+    let small = lumel::lightmap::files::read(&small_path).unwrap();
     // Down to 256², each fine lumel weighted by its patch's surface area (a lumel holds
     // an area-weighted mean, and steep risers hold ten times the area of flat ground):
     // that is the cpu reference at that size.
     let spec = lumel::scene::Scene::load(&scene).unwrap();
-    let areas = lumel::terrain::patch_areas(
-        &lumel::terrain::Terrain::from_spec(&spec.terrain),
+    let areas = lumel::geometry::terrain::patch_areas(
+        &lumel::geometry::terrain::Terrain::from_spec(&spec.terrain),
         4096,
         4096,
     );

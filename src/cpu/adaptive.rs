@@ -12,13 +12,14 @@
 //!
 //! What it can miss is a shadow (or a lit gap) that slips between four corners, that is
 //! narrower than a coarse cell; the quality levels choose C for that (see
-//! [`crate::quality`]).
+//! [`crate::bake::quality`]).
 
-use super::{lift, CpuBake, CpuParams, CpuScene, LightSet};
-use crate::lighting::{sky_directions, sky_weight, Light};
+use super::{lift, CpuBake, CpuParams, CpuScene};
+use crate::geometry::terrain::Terrain;
 use crate::lightmap::Lightmap;
 use crate::progress::Progress;
-use crate::terrain::Terrain;
+use crate::scene::lighting::LightSet;
+use crate::scene::lighting::{sky_directions, sky_weight, Light};
 use glam::Vec3;
 use rayon::prelude::*;
 

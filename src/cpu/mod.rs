@@ -1,14 +1,16 @@
 //! Method A: the CPU ray-tracing baker, the reference for every other baker.
 
 pub mod adaptive;
+pub mod bvh;
+pub mod maxmip;
 mod plain;
 
-use crate::bvh::Bvh;
-use crate::lighting::{Light, LightKind};
+use crate::cpu::bvh::Bvh;
+use crate::cpu::maxmip::MaxMip;
+use crate::geometry::terrain::Terrain;
 use crate::lightmap::Lightmap;
-use crate::maxmip::MaxMip;
 use crate::progress::Progress;
-use crate::terrain::Terrain;
+use crate::scene::lighting::Light;
 use glam::Vec3;
 
 /// What a cpu bake needs besides the scene's geometry and lights.
@@ -95,37 +97,6 @@ pub fn bake(
     match params.sampling {
         Sampling::Plain(n) => plain::bake(scene, lights, params, n, progress),
         Sampling::Adaptive(a) => adaptive::bake(scene, lights, params, &a, progress),
-    }
-}
-
-/// The scene's lights as a baker uses them: the summed ambient colour (None without a
-/// sky light) and each sun above the horizon as (direction toward it, colour).
-#[derive(Debug, Clone, PartialEq)]
-pub struct LightSet {
-    /// Σ of the ambient lights' colours, or None without one.
-    pub ambient: Option<[f32; 3]>,
-    /// Suns above the horizon: (unit direction toward the sun, colour).
-    pub suns: Vec<(Vec3, [f32; 3])>,
-}
-
-impl LightSet {
-    /// Gathers `lights`.
-    pub fn new(lights: &[Light]) -> Self {
-        let mut set = LightSet {
-            ambient: None,
-            suns: Vec::new(),
-        };
-        for l in lights {
-            match l.kind {
-                LightKind::Ambient => add_scaled(set.ambient.get_or_insert([0.0; 3]), l.color, 1.0),
-                LightKind::Directional { .. } => {
-                    if let Some(s) = l.toward_light() {
-                        set.suns.push((s, l.color));
-                    }
-                }
-            }
-        }
-        set
     }
 }
 

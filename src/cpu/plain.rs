@@ -1,9 +1,10 @@
 //! SPEC §2's plain N×N stratified sampling: every sample traces every light direction.
 
-use super::{add_scaled, hash_angle, lift, CpuBake, CpuParams, CpuScene, LightSet};
-use crate::lighting::{sky_directions, sky_weight, Light};
+use super::{add_scaled, hash_angle, lift, CpuBake, CpuParams, CpuScene};
 use crate::lightmap::Lightmap;
 use crate::progress::Progress;
+use crate::scene::lighting::LightSet;
+use crate::scene::lighting::{sky_directions, sky_weight, Light};
 use glam::Vec3;
 use rayon::prelude::*;
 

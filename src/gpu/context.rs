@@ -28,6 +28,8 @@ pub struct DeviceInfo {
     pub max_image_dimension_2d: u32,
     /// Largest storage-buffer descriptor range in bytes.
     pub max_storage_buffer_range: u32,
+    /// Largest push-constant block in bytes (at least 128 on every device).
+    pub max_push_constants_size: u32,
     /// Whether the chosen queue family writes timestamps.
     pub timestamps: bool,
     /// Nanoseconds per timestamp tick.
@@ -209,6 +211,7 @@ fn describe(instance: &ash::Instance, index: usize, pd: vk::PhysicalDevice) -> D
         ),
         max_image_dimension_2d: props.limits.max_image_dimension2_d,
         max_storage_buffer_range: props.limits.max_storage_buffer_range,
+        max_push_constants_size: props.limits.max_push_constants_size,
         timestamps: props.limits.timestamp_compute_and_graphics == vk::TRUE && valid_bits > 0,
         timestamp_period: props.limits.timestamp_period,
         timestamp_valid_bits: valid_bits,

@@ -1,19 +1,28 @@
 //! The Vulkan texel-mapping baker (method B). All `ash` calls of the crate live in
 //! this module and its children.
 //!
-//! [`Context`] owns the Vulkan objects that live for a whole bake; [`resources`] wraps
-//! each buffer, image and pipeline object so that it frees itself; [`baker`] records
-//! the light passes and the on-device reduction.
+//! One file per Vulkan concern: [`Context`] owns the entry, instance, device, queue,
+//! allocator and pipeline cache for a whole run; `resources` wraps each buffer, image
+//! and handle so that it frees itself (and can only be made from a create info, never
+//! from a foreign handle); `commands`, `staging`, `descriptors`, `pipelines` and
+//! `push` (the `#[repr(C)]` push-constant blocks) are the shared tools; [`bake`] holds
+//! the texel-mapping bake's stages and [`preview`] the preview renderer.
 #![allow(unsafe_code)]
 
-pub mod baker;
+pub mod bake;
+mod commands;
 pub mod context;
+mod descriptors;
+mod mesh_geometry;
 mod pipeline_cache;
+mod pipelines;
 pub mod preview;
-pub mod resources;
+mod push;
+mod resources;
 pub mod shaders;
+mod staging;
 
-pub use baker::{bake, bake_on};
+pub use bake::{bake, bake_on, SUN_RESOLUTION_FACTOR};
 pub use context::{list_devices, Context, DeviceInfo};
 
 use ash::vk;
@@ -85,6 +94,15 @@ impl GpuError {
     pub fn is_input(&self) -> bool {
         matches!(self, GpuError::NoSuchDevice { .. })
     }
+}
+
+/// A [`GpuError::Unsupported`] for `ctx`'s device, as a crate error.
+pub(crate) fn unsupported(ctx: &Context, what: &str) -> crate::Error {
+    GpuError::Unsupported {
+        device: ctx.info.name.clone(),
+        what: what.into(),
+    }
+    .into()
 }
 
 /// Maps a `vk::Result` error to [`GpuError::Vk`] naming the call.

@@ -2,19 +2,18 @@
 //! drawn with perspective into a 4× multisampled sRGB colour attachment and a depth
 //! buffer, resolved, and read back once. The rules are [`crate::preview`]'s.
 
-use super::baker::{
-    bytes_of, graphics_pipeline, host_barrier, new_fence, pipeline_layout, record, set_layout,
-    submit_and_wait, unsafe_call, unsupported, GraphicsDesc, MeshGeometry, Staging,
-};
-use super::resources::{
-    Buffer, CommandBuffer, DescriptorPool, Framebuffer, Image, Pipeline, PipelineLayout,
-    RenderPass, Sampler,
-};
+use super::commands::{host_barrier, OneShot};
+use super::descriptors::DescriptorSet;
+use super::mesh_geometry::MeshGeometry;
+use super::pipelines::{graphics_pipeline, pipeline_layout, GraphicsDesc};
+use super::push::PreviewPush;
+use super::resources::{Buffer, Framebuffer, Image, Pipeline, PipelineLayout, RenderPass, Sampler};
 use super::shaders;
-use super::{Context, GpuError, VkCall};
-use crate::camera::Camera;
+use super::staging::Staging;
+use super::{unsupported, Context, GpuError};
 use crate::error::Result;
-use crate::light_camera::{terrain_indices, terrain_points};
+use crate::geometry::terrain_mesh::{terrain_indices, terrain_points};
+use crate::preview::camera::Camera;
 use crate::preview::{PreviewScene, SKY};
 use crate::scene::Scene;
 use ash::vk;
@@ -94,14 +93,14 @@ fn run(ctx: &Context, scene: &Scene, p: &PreviewScene, cam: &Camera) -> Result<V
     let vertex_buf = Buffer::new(
         ctx,
         "preview vertices",
-        bytes_of(&vertices).len() as u64,
+        std::mem::size_of_val(&vertices[..]) as u64,
         vb,
         MemoryLocation::GpuOnly,
     )?;
     let index_buf = Buffer::new(
         ctx,
         "preview indices",
-        bytes_of(&indices).len() as u64,
+        std::mem::size_of_val(&indices[..]) as u64,
         vk::BufferUsageFlags::INDEX_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
         MemoryLocation::GpuOnly,
     )?;
@@ -157,20 +156,19 @@ fn run(ctx: &Context, scene: &Scene, p: &PreviewScene, cam: &Camera) -> Result<V
         vk::BufferUsageFlags::TRANSFER_DST,
         MemoryLocation::GpuToCpu,
     )?;
-    let fence = new_fence(ctx)?;
-    let cmd = CommandBuffer::new(ctx)?;
+    let shots = OneShot::new(ctx)?;
 
     // Upload.
     let mut copies: Vec<(&[u8], &Buffer)> = vec![
-        (bytes_of(&vertices), &vertex_buf),
-        (bytes_of(&indices), &index_buf),
+        (bytemuck::cast_slice(&vertices), &vertex_buf),
+        (bytemuck::cast_slice(&indices), &index_buf),
     ];
     if let Some(bufs) = &mesh_bufs {
         copies.extend(meshes.uploads(bufs));
     }
     let images: [(&[u8], &Image); 2] = [
         (&mat.rgba, &material_img),
-        (bytes_of(&lm_texels), &lightmap_img),
+        (bytemuck::cast_slice(&lm_texels), &lightmap_img),
     ];
     let parts: Vec<&[u8]> = copies
         .iter()
@@ -256,11 +254,7 @@ fn run(ctx: &Context, scene: &Scene, p: &PreviewScene, cam: &Camera) -> Result<V
         .attachments(&attachments)
         .subpasses(&subpasses)
         .dependencies(&deps);
-    // SAFETY: valid device; the info points at locals.
-    let render_pass = RenderPass::new(
-        ctx,
-        unsafe { dev.create_render_pass(&rp_info, None) }.call("vkCreateRenderPass")?,
-    );
+    let render_pass = RenderPass::create(ctx, &rp_info)?;
     let views = [color_ms.view, depth_ms.view, resolved.view];
     let fb_info = vk::FramebufferCreateInfo::default()
         .render_pass(render_pass.raw)
@@ -268,13 +262,7 @@ fn run(ctx: &Context, scene: &Scene, p: &PreviewScene, cam: &Camera) -> Result<V
         .width(w)
         .height(h)
         .layers(1);
-    let framebuffer = Framebuffer::new(
-        ctx,
-        unsafe_call(
-            || unsafe { dev.create_framebuffer(&fb_info, None) },
-            "vkCreateFramebuffer",
-        )?,
-    );
+    let framebuffer = Framebuffer::create(ctx, &fb_info)?;
 
     // Samplers and the descriptor set.
     let sampler = |mode: vk::SamplerAddressMode| -> Result<Sampler<'_>, GpuError> {
@@ -286,69 +274,22 @@ fn run(ctx: &Context, scene: &Scene, p: &PreviewScene, cam: &Camera) -> Result<V
             .address_mode_v(mode)
             .address_mode_w(mode)
             .max_lod(0.0);
-        Ok(Sampler::new(
-            ctx,
-            unsafe_call(
-                || unsafe { dev.create_sampler(&info, None) },
-                "vkCreateSampler",
-            )?,
-        ))
+        Sampler::create(ctx, &info)
     };
     let material_sampler = sampler(vk::SamplerAddressMode::REPEAT)?;
     let lightmap_sampler = sampler(vk::SamplerAddressMode::CLAMP_TO_EDGE)?;
     let frag = vk::ShaderStageFlags::FRAGMENT;
-    let set_layout = set_layout(
+    let set = DescriptorSet::new(
         ctx,
         &[
             (vk::DescriptorType::COMBINED_IMAGE_SAMPLER, frag),
             (vk::DescriptorType::COMBINED_IMAGE_SAMPLER, frag),
         ],
     )?;
+    set.write_sampled_image(ctx, 0, material_sampler.raw, material_img.view);
+    set.write_sampled_image(ctx, 1, lightmap_sampler.raw, lightmap_img.view);
     let stages = vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT;
-    let layout = pipeline_layout(ctx, &set_layout, stages, 128)?;
-    let pool_sizes = [vk::DescriptorPoolSize {
-        ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
-        descriptor_count: 2,
-    }];
-    let pool_info = vk::DescriptorPoolCreateInfo::default()
-        .max_sets(1)
-        .pool_sizes(&pool_sizes);
-    let pool = DescriptorPool::new(
-        ctx,
-        unsafe_call(
-            || unsafe { dev.create_descriptor_pool(&pool_info, None) },
-            "vkCreateDescriptorPool",
-        )?,
-    );
-    let layouts = [set_layout.raw];
-    let alloc = vk::DescriptorSetAllocateInfo::default()
-        .descriptor_pool(pool.raw)
-        .set_layouts(&layouts);
-    let set = unsafe_call(
-        || unsafe { dev.allocate_descriptor_sets(&alloc) },
-        "vkAllocateDescriptorSets",
-    )?[0];
-    let infos = [
-        [vk::DescriptorImageInfo {
-            sampler: material_sampler.raw,
-            image_view: material_img.view,
-            image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-        }],
-        [vk::DescriptorImageInfo {
-            sampler: lightmap_sampler.raw,
-            image_view: lightmap_img.view,
-            image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-        }],
-    ];
-    let writes = [0, 1].map(|b| {
-        vk::WriteDescriptorSet::default()
-            .dst_set(set)
-            .dst_binding(b)
-            .descriptor_type(vk::DescriptorType::COMBINED_IMAGE_SAMPLER)
-            .image_info(&infos[b as usize])
-    });
-    // SAFETY: every referenced handle is live.
-    unsafe { dev.update_descriptor_sets(&writes, &[]) };
+    let layout = pipeline_layout::<PreviewPush>(ctx, &set.layout, stages)?;
     let terrain_pipe = pipeline(ctx, &render_pass, &layout, samples, false)?;
     let mesh_pipe = match mesh_bufs {
         Some(_) => Some(pipeline(ctx, &render_pass, &layout, samples, true)?),
@@ -357,14 +298,15 @@ fn run(ctx: &Context, scene: &Scene, p: &PreviewScene, cam: &Camera) -> Result<V
 
     // Push constants: clip matrix, (material repetitions, 1/S), ambient, sun.
     let (sun_dir, sun_color) = p.sun.unwrap_or((Vec3::Y, [0.0; 3]));
-    let mut push = Vec::with_capacity(32);
-    push.extend_from_slice(&clip.to_cols_array());
-    push.extend_from_slice(&[p.material_scale, 1.0 / t.size, 0.0, 0.0]);
-    push.extend_from_slice(&[p.ambient[0], p.ambient[1], p.ambient[2], 0.0]);
-    push.extend_from_slice(&[sun_dir.x, sun_dir.y, sun_dir.z, 0.0]);
-    push.extend_from_slice(&[sun_color[0], sun_color[1], sun_color[2], 0.0]);
+    let push = PreviewPush {
+        clip_from_world: clip.to_cols_array(),
+        params: [p.material_scale, 1.0 / t.size, 0.0, 0.0],
+        ambient: [p.ambient[0], p.ambient[1], p.ambient[2], 0.0],
+        sun_dir: [sun_dir.x, sun_dir.y, sun_dir.z, 0.0],
+        sun_color: [sun_color[0], sun_color[1], sun_color[2], 0.0],
+    };
 
-    record(ctx, &cmd, |c| {
+    shots.run(ctx, |c| {
         // SAFETY: recording state; every handle is live; regions lie inside the
         // buffers and images.
         unsafe {
@@ -438,10 +380,10 @@ fn run(ctx: &Context, scene: &Scene, p: &PreviewScene, cam: &Camera) -> Result<V
                 vk::PipelineBindPoint::GRAPHICS,
                 layout.raw,
                 0,
-                &[set],
+                &[set.raw],
                 &[],
             );
-            dev.cmd_push_constants(c, layout.raw, stages, 0, bytes_of(&push));
+            dev.cmd_push_constants(c, layout.raw, stages, 0, bytemuck::bytes_of(&push));
             dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::GRAPHICS, terrain_pipe.raw);
             dev.cmd_bind_vertex_buffers(c, 0, &[vertex_buf.buffer], &[0]);
             dev.cmd_bind_index_buffer(c, index_buf.buffer, 0, vk::IndexType::UINT32);
@@ -476,7 +418,6 @@ fn run(ctx: &Context, scene: &Scene, p: &PreviewScene, cam: &Camera) -> Result<V
             host_barrier(dev, c);
         }
     })?;
-    submit_and_wait(ctx, &cmd, &fence)?;
     let bytes = readback
         .mapped()
         .ok_or_else(|| unsupported(ctx, "readback memory is not host-visible"))?;
@@ -517,20 +458,18 @@ fn pipeline<'c>(
     )
 }
 
-/// Starts Vulkan on `device` (or the best one) and renders the preview there. Returns
-/// the image and the device's name; with `validate`, any validation message is an error.
+/// Renders the preview on `ctx` (the one the run's bake used, if it baked). Returns the
+/// image and the device's name; with validation on, any validation message is an error.
 pub fn render_on_device(
+    ctx: &Context,
     scene: &Scene,
     p: &PreviewScene,
     cam: &Camera,
-    device: Option<&str>,
-    validate: bool,
 ) -> Result<(Vec<u8>, String)> {
-    let ctx = Context::new(device, validate)?;
-    let img = render(&ctx, scene, p, cam)?;
-    if validate && ctx.validation_messages() > 0 {
+    let img = render(ctx, scene, p, cam)?;
+    if ctx.validation && ctx.validation_messages() > 0 {
         return Err(unsupported(
-            &ctx,
+            ctx,
             &format!(
                 "the validation layer reported {} messages",
                 ctx.validation_messages()

@@ -218,8 +218,11 @@ pub fn subresource(aspect: vk::ImageAspectFlags) -> vk::ImageSubresourceRange {
 }
 
 /// Declares an RAII wrapper for a handle destroyed by one `ash::Device` call.
+/// A handle that destroys itself. Safe code makes one only through `create`, which
+/// creates the handle from its create info on the context's device, so no safe call can
+/// hand it a handle someone else owns (and would then free twice).
 macro_rules! owned_handle {
-    ($(#[$doc:meta])* $name:ident, $ty:ty, $destroy:ident) => {
+    ($(#[$doc:meta])* $name:ident, $ty:ty, $info:ty, $create:ident, $call:literal, $destroy:ident) => {
         $(#[$doc])*
         pub struct $name<'c> {
             ctx: &'c Context,
@@ -228,15 +231,18 @@ macro_rules! owned_handle {
         }
 
         impl<'c> $name<'c> {
-            /// Takes ownership of `raw`, created on `ctx`'s device.
-            pub fn new(ctx: &'c Context, raw: $ty) -> Self {
-                $name { ctx, raw }
+            /// Creates the handle on `ctx`'s device from `info`.
+            pub fn create(ctx: &'c Context, info: &$info) -> Result<Self, GpuError> {
+                // SAFETY: valid device; `info` and what it points at outlive the call.
+                let raw = unsafe { ctx.device.$create(info, None) }.call($call)?;
+                Ok($name { ctx, raw })
             }
         }
 
         impl Drop for $name<'_> {
             fn drop(&mut self) {
-                // SAFETY: the handle was created on this device and is no longer in use.
+                // SAFETY: the handle was created on this device by `create` and is no
+                // longer in use (callers wait on fences before dropping).
                 unsafe { self.ctx.device.$destroy(self.raw, None) };
             }
         }
@@ -245,44 +251,102 @@ macro_rules! owned_handle {
 
 owned_handle!(
     /// A render pass.
-    RenderPass, vk::RenderPass, destroy_render_pass
+    RenderPass, vk::RenderPass, vk::RenderPassCreateInfo, create_render_pass,
+    "vkCreateRenderPass", destroy_render_pass
 );
 owned_handle!(
     /// A framebuffer.
-    Framebuffer, vk::Framebuffer, destroy_framebuffer
-);
-owned_handle!(
-    /// A graphics or compute pipeline.
-    Pipeline, vk::Pipeline, destroy_pipeline
+    Framebuffer, vk::Framebuffer, vk::FramebufferCreateInfo, create_framebuffer,
+    "vkCreateFramebuffer", destroy_framebuffer
 );
 owned_handle!(
     /// A pipeline layout.
-    PipelineLayout, vk::PipelineLayout, destroy_pipeline_layout
+    PipelineLayout, vk::PipelineLayout, vk::PipelineLayoutCreateInfo, create_pipeline_layout,
+    "vkCreatePipelineLayout", destroy_pipeline_layout
 );
 owned_handle!(
     /// A descriptor-set layout.
-    DescriptorSetLayout, vk::DescriptorSetLayout, destroy_descriptor_set_layout
+    DescriptorSetLayout, vk::DescriptorSetLayout, vk::DescriptorSetLayoutCreateInfo,
+    create_descriptor_set_layout, "vkCreateDescriptorSetLayout", destroy_descriptor_set_layout
 );
 owned_handle!(
     /// A descriptor pool (its sets go with it).
-    DescriptorPool, vk::DescriptorPool, destroy_descriptor_pool
+    DescriptorPool, vk::DescriptorPool, vk::DescriptorPoolCreateInfo, create_descriptor_pool,
+    "vkCreateDescriptorPool", destroy_descriptor_pool
 );
 owned_handle!(
     /// A sampler.
-    Sampler, vk::Sampler, destroy_sampler
+    Sampler, vk::Sampler, vk::SamplerCreateInfo, create_sampler, "vkCreateSampler",
+    destroy_sampler
 );
 owned_handle!(
     /// A shader module.
-    ShaderModule, vk::ShaderModule, destroy_shader_module
+    ShaderModule, vk::ShaderModule, vk::ShaderModuleCreateInfo, create_shader_module,
+    "vkCreateShaderModule", destroy_shader_module
 );
 owned_handle!(
     /// A query pool.
-    QueryPool, vk::QueryPool, destroy_query_pool
+    QueryPool, vk::QueryPool, vk::QueryPoolCreateInfo, create_query_pool,
+    "vkCreateQueryPool", destroy_query_pool
 );
 owned_handle!(
     /// A fence.
-    Fence, vk::Fence, destroy_fence
+    Fence, vk::Fence, vk::FenceCreateInfo, create_fence, "vkCreateFence", destroy_fence
 );
+
+/// A graphics or compute pipeline. Pipelines are created in batches
+/// (`vkCreate*Pipelines`), so this one is made by [`Pipeline::graphics`] and
+/// [`Pipeline::compute`], one pipeline each.
+pub struct Pipeline<'c> {
+    ctx: &'c Context,
+    /// The raw handle.
+    pub raw: vk::Pipeline,
+}
+
+impl<'c> Pipeline<'c> {
+    /// Creates one graphics pipeline from `info`.
+    pub fn graphics(
+        ctx: &'c Context,
+        info: &vk::GraphicsPipelineCreateInfo,
+    ) -> Result<Self, GpuError> {
+        // SAFETY: valid device and cache; `info`'s state outlives the call.
+        let raw = unsafe {
+            ctx.device.create_graphics_pipelines(
+                ctx.pipeline_cache,
+                std::slice::from_ref(info),
+                None,
+            )
+        }
+        .map_err(|(_, r)| r)
+        .call("vkCreateGraphicsPipelines")?[0];
+        Ok(Pipeline { ctx, raw })
+    }
+
+    /// Creates one compute pipeline from `info`.
+    pub fn compute(
+        ctx: &'c Context,
+        info: &vk::ComputePipelineCreateInfo,
+    ) -> Result<Self, GpuError> {
+        // SAFETY: as for `graphics`.
+        let raw = unsafe {
+            ctx.device.create_compute_pipelines(
+                ctx.pipeline_cache,
+                std::slice::from_ref(info),
+                None,
+            )
+        }
+        .map_err(|(_, r)| r)
+        .call("vkCreateComputePipelines")?[0];
+        Ok(Pipeline { ctx, raw })
+    }
+}
+
+impl Drop for Pipeline<'_> {
+    fn drop(&mut self) {
+        // SAFETY: created on this device by `graphics`/`compute`; no longer in use.
+        unsafe { self.ctx.device.destroy_pipeline(self.raw, None) };
+    }
+}
 
 /// A primary command buffer from the context's pool, freed on drop.
 pub struct CommandBuffer<'c> {

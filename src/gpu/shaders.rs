@@ -106,10 +106,19 @@ mod tests {
     #[test]
     fn a_broken_shader_reports_the_compiler_message() {
         let text = "#version 450\nvoid main() { undefined_thing = 1; }\n";
-        let e = shaderc_static::compile("bad.comp", text).unwrap_err();
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("glsl/include");
+        let e = shaderc_static::compile("bad.comp", text, &dir).unwrap_err();
         assert!(
             e.contains("bad.comp") && e.contains("undefined_thing"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn a_missing_include_names_the_file() {
+        let text = "#version 450\n#include \"no_such_block.glsl\"\nvoid main() {}\n";
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("glsl/include");
+        let e = shaderc_static::compile("inc.comp", text, &dir).unwrap_err();
+        assert!(e.contains("no_such_block.glsl"), "{e}");
     }
 }

@@ -74,7 +74,7 @@ pub fn bake_exr(scene: &Path, extra: &[&str]) -> lumel::lightmap::Lightmap {
     ];
     args.extend_from_slice(extra);
     run_ok(&args);
-    lumel::output::read(&out).unwrap()
+    lumel::lightmap::files::read(&out).unwrap()
 }
 
 /// True when a Vulkan device is usable. Outside CI a missing device prints why and the
@@ -124,5 +124,5 @@ pub fn bake_vulkan(
         s["validation_messages"], 0,
         "validation layer inactive or reported: {s}"
     );
-    (lumel::output::read(out).unwrap(), s)
+    (lumel::lightmap::files::read(out).unwrap(), s)
 }

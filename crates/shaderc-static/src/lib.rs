@@ -2,8 +2,10 @@
 
 /// Compiles one GLSL shader for Vulkan 1.1. `name` is the file name, which selects the
 /// stage by its extension (`.vert`, `.frag`, `.comp`) and names the file in messages.
-/// The error is the compiler's message.
-pub fn compile(name: &str, text: &str) -> Result<Vec<u32>, String> {
+/// `#include "x.glsl"` reads `include_dir/x.glsl` (the push-constant blocks the host
+/// mirrors as `#[repr(C)]` structs live there once each). The error is the compiler's
+/// message.
+pub fn compile(name: &str, text: &str, include_dir: &std::path::Path) -> Result<Vec<u32>, String> {
     let kind = match name.rsplit('.').next() {
         Some("vert") => shaderc::ShaderKind::Vertex,
         Some("frag") => shaderc::ShaderKind::Fragment,
@@ -18,6 +20,16 @@ pub fn compile(name: &str, text: &str) -> Result<Vec<u32>, String> {
         shaderc::EnvVersion::Vulkan1_1 as u32,
     );
     options.set_optimization_level(shaderc::OptimizationLevel::Performance);
+    let dir = include_dir.to_path_buf();
+    options.set_include_callback(move |wanted, _kind, from, _depth| {
+        let path = dir.join(wanted);
+        std::fs::read_to_string(&path)
+            .map(|content| shaderc::ResolvedInclude {
+                resolved_name: path.display().to_string(),
+                content,
+            })
+            .map_err(|e| format!("{from}: cannot include {}: {e}", path.display()))
+    });
     let artifact = compiler
         .compile_into_spirv(text, kind, name, "main", Some(&options))
         .map_err(|e| e.to_string())?;

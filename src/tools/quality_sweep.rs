@@ -2,11 +2,11 @@
 //! time and the error against the cpu baker at `reference`, as a CSV and a log–log
 //! error-against-time chart (one line per backend).
 
-use crate::compare::compare;
+use crate::bake::quality::Quality;
 use crate::error::{Error, Result};
 use crate::lightmap::Lightmap;
-use crate::profile::{profile_variant, Spread, Variant};
-use crate::quality::Quality;
+use crate::tools::compare::compare;
+use crate::tools::profile::{profile_variant, Spread, Variant};
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -224,5 +224,5 @@ pub fn write_chart(path: &Path, title: &str, points: &[QualityPoint]) -> Result<
             .map_err(|e| err(e.to_string()))?;
         root.present().map_err(|e| err(e.to_string()))?;
     }
-    crate::output::write_bytes(path, svg.as_bytes())
+    crate::lightmap::files::write_bytes(path, svg.as_bytes())
 }

@@ -67,7 +67,7 @@ pub fn write_heightmap(path: &Path, n: usize, values: &[f32]) -> Result<()> {
         .collect();
     let img = image::ImageBuffer::<image::Luma<u16>, _>::from_raw(n as u32, n as u32, raw)
         .expect("buffer matches size");
-    crate::output::write_atomic(path, |tmp| {
+    crate::lightmap::files::write_atomic(path, |tmp| {
         img.save_with_format(tmp, image::ImageFormat::Png)
             .map_err(|source| Error::Encode {
                 path: tmp.to_path_buf(),
@@ -114,9 +114,9 @@ pub const SCENE_HEIGHT: f32 = 64.0;
 /// What the generator scatters over a terrain.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Prop {
-    /// A conifer ([`crate::mesh::shapes::tree`]), written as glTF binary.
+    /// A conifer ([`crate::geometry::mesh::shapes::tree`]), written as glTF binary.
     Tree,
-    /// A boulder ([`crate::mesh::shapes::rock`]), written as Blitz3D.
+    /// A boulder ([`crate::geometry::mesh::shapes::rock`]), written as Blitz3D.
     Rock,
 }
 
@@ -162,9 +162,9 @@ pub fn scatter_on(
     rocks: u32,
     seed: u64,
 ) -> Vec<Placed> {
-    let mut rng = crate::mesh::shapes::Rng::new(seed);
+    let mut rng = crate::geometry::mesh::shapes::Rng::new(seed);
     let s = size;
-    let terrain = crate::terrain::Terrain::from_heights(
+    let terrain = crate::geometry::terrain::Terrain::from_heights(
         dims[0],
         dims[1],
         size,
@@ -196,12 +196,12 @@ pub fn scatter_on(
 
 /// Writes the tree (`.glb`) and rock (`.b3d`) meshes beside a scene called `stem` in `dir`.
 pub fn write_props(dir: &Path, stem: &str) -> Result<()> {
-    use crate::mesh::{shapes, write};
-    crate::output::write_bytes(
+    use crate::geometry::mesh::{shapes, write};
+    crate::lightmap::files::write_bytes(
         &dir.join(Prop::Tree.file_name(stem)),
         &write::to_glb(&shapes::tree(1)),
     )?;
-    crate::output::write_bytes(
+    crate::lightmap::files::write_bytes(
         &dir.join(Prop::Rock.file_name(stem)),
         &write::to_b3d(&shapes::rock(2)),
     )

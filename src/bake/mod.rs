@@ -1,13 +1,19 @@
 //! One bake from a loaded scene to a lightmap, whichever backend, with its statistics.
 
+pub mod auto;
+pub mod backend;
+pub mod quality;
+pub mod stats;
+
+use crate::bake::quality::Quality;
 use crate::cpu::{self, CpuParams, CpuScene, Sampling};
 use crate::error::Result;
+use crate::geometry::terrain::Terrain;
 use crate::lightmap::Lightmap;
 use crate::progress::Progress;
-use crate::quality::Quality;
 use crate::scene::Scene;
-use crate::terrain::Terrain;
 use serde::Serialize;
+pub use stats::{BackendStats, BakeStats, CpuStats, Phase, Phases, VulkanStats};
 use std::time::Instant;
 
 /// Which baker runs.
@@ -85,99 +91,6 @@ impl BakeOptions {
     }
 }
 
-/// The `--stats` record (SPEC §6), phases in the order they ran.
-#[derive(Debug, Clone, Serialize)]
-pub struct BakeStats {
-    /// "cpu" or "vulkan".
-    pub backend: &'static str,
-    /// The device's name, or null for cpu.
-    pub device: Option<String>,
-    /// [W, H].
-    pub lightmap: [u32; 2],
-    /// Phase name → milliseconds.
-    pub phases_ms: serde_json::Map<String, serde_json::Value>,
-    /// Wall time of the whole bake in ms.
-    pub total_ms: f64,
-    /// cpu: rays traced.
-    pub rays: Option<u64>,
-    /// cpu: rays per second in the trace phase.
-    pub rays_per_s: Option<f64>,
-    /// Worker threads.
-    pub threads: usize,
-    /// vulkan: framebuffer pixels counted.
-    pub pixels: Option<u64>,
-    /// vulkan: passes per light direction.
-    pub passes: Option<u32>,
-    /// vulkan: framebuffer size [w, h] of one tile.
-    pub framebuffer: Option<[u32; 2]>,
-    /// vulkan: most tiles one light view was cut into.
-    pub tiles: Option<u32>,
-    /// vulkan: light directions rasterised (suns and sky).
-    pub directions: Option<u32>,
-    /// vulkan: wall time of the light passes and reduction.
-    pub bake_wall_ms: Option<f64>,
-    /// vulkan: bytes copied from device to host.
-    pub bytes_read_back: Option<u64>,
-    /// vulkan: "gpu" or "readback".
-    pub reduce: Option<Reduce>,
-    /// K.
-    pub sky_samples: u32,
-    /// The quality asked for.
-    pub quality: Quality,
-    /// cpu: how samples were placed ("adaptive sun CxF, sky CxF" or "plain NxN").
-    pub sampling: Option<String>,
-    /// cpu: N of plain sampling.
-    pub supersample: Option<u32>,
-    /// Validation messages of warning or error severity (vulkan with validation).
-    pub validation_messages: Option<u64>,
-    /// Placed meshes (`[mesh]` sections).
-    pub meshes: usize,
-    /// Their triangles in the world, all placements together.
-    pub mesh_triangles: u64,
-}
-
-impl BakeStats {
-    /// Empty stats for `backend`.
-    pub fn new(backend: &'static str, opts: &BakeOptions) -> Self {
-        BakeStats {
-            backend,
-            device: None,
-            lightmap: [opts.size.0, opts.size.1],
-            phases_ms: serde_json::Map::new(),
-            total_ms: 0.0,
-            rays: None,
-            rays_per_s: None,
-            threads: rayon::current_num_threads(),
-            pixels: None,
-            passes: None,
-            framebuffer: None,
-            tiles: None,
-            directions: None,
-            bake_wall_ms: None,
-            bytes_read_back: None,
-            reduce: None,
-            sky_samples: opts.sky_samples,
-            quality: opts.quality,
-            sampling: None,
-            supersample: None,
-            validation_messages: None,
-            meshes: 0,
-            mesh_triangles: 0,
-        }
-    }
-
-    /// Records a phase's duration.
-    pub fn phase(&mut self, name: &str, ms: f64) {
-        self.phases_ms
-            .insert(name.to_string(), serde_json::json!(ms));
-    }
-
-    /// Milliseconds recorded for `name`, if any.
-    pub fn phase_ms(&self, name: &str) -> Option<f64> {
-        self.phases_ms.get(name).and_then(|v| v.as_f64())
-    }
-}
-
 /// A finished bake.
 #[derive(Debug, Clone)]
 pub struct BakeOutput {
@@ -200,14 +113,12 @@ pub fn bake_cpu(
     progress: &dyn Progress,
 ) -> Result<BakeOutput> {
     let start = Instant::now();
-    let mut stats = BakeStats::new("cpu", opts);
-    stats.phase("load", load_ms);
+    let mut phases = Phases::default();
+    phases.set(Phase::Load, load_ms);
     let t = Instant::now();
     let cpu_scene =
         CpuScene::with_meshes(Terrain::from_spec(&scene.terrain), &scene.mesh_triangles());
-    stats.phase("prepare", ms_since(t));
-    stats.meshes = scene.meshes.len();
-    stats.mesh_triangles = cpu_scene.meshes.triangle_count() as u64;
+    phases.set(Phase::Prepare, ms_since(t));
     let sampling = cpu_sampling(opts, scene);
     let params = CpuParams {
         width: opts.size.0,
@@ -219,17 +130,26 @@ pub fn bake_cpu(
     let t = Instant::now();
     let baked = cpu::bake(&cpu_scene, &scene.lights, &params, progress);
     let trace_ms = ms_since(t);
-    stats.phase("trace", trace_ms);
+    phases.set(Phase::Trace, trace_ms);
     let t = Instant::now();
     let mut lightmap = baked.lightmap;
     lightmap.blur(opts.blur);
-    stats.phase("blur", ms_since(t));
-    stats.rays = Some(baked.rays);
-    stats.rays_per_s = Some(baked.rays as f64 / (trace_ms / 1e3).max(1e-9));
-    stats.sampling = Some(describe(sampling));
-    if let Sampling::Plain(n) = sampling {
-        stats.supersample = Some(n);
-    }
+    phases.set(Phase::Blur, ms_since(t));
+    let mut stats = BakeStats::new(
+        opts,
+        BackendStats::Cpu(CpuStats {
+            rays: baked.rays,
+            rays_per_s: baked.rays as f64 / (trace_ms / 1e3).max(1e-9),
+            sampling: describe(sampling),
+            supersample: match sampling {
+                Sampling::Plain(n) => Some(n),
+                Sampling::Adaptive(_) => None,
+            },
+        }),
+    );
+    stats.phases_ms = phases;
+    stats.meshes = scene.meshes.len();
+    stats.mesh_triangles = cpu_scene.meshes.triangle_count() as u64;
     stats.total_ms = load_ms + ms_since(start);
     Ok(BakeOutput { lightmap, stats })
 }
@@ -240,7 +160,7 @@ pub fn bake_cpu(
 /// the sun grid's N.
 pub fn cpu_sampling(opts: &BakeOptions, scene: &Scene) -> Sampling {
     let mut adaptive = opts.quality.cpu_sampling();
-    let k = crate::quality::cells_per_lumel(scene, opts.size).ceil() as u32;
+    let k = crate::bake::quality::cells_per_lumel(scene, opts.size).ceil() as u32;
     adaptive.sun.coarse *= k;
     adaptive.sky.coarse *= k;
     match (opts.supersample, opts.seed) {

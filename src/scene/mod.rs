@@ -1,10 +1,14 @@
 //! Scene files (SPEC §5): parsing, checking and the scene model both bakers share.
 
+pub mod heightmap;
+pub mod ini;
+pub mod lighting;
+
+use self::ini::{Entry, Section};
 use crate::error::{Error, Result};
-use crate::heightmap::Heightmap;
-use crate::ini::{self, Entry, Section};
-use crate::lighting::{travel_from_angles, Light, LightKind};
-use crate::mesh::{placement, MeshData};
+use crate::geometry::mesh::{placement, MeshData};
+use crate::scene::heightmap::Heightmap;
+use crate::scene::lighting::{travel_from_angles, Light, LightKind};
 use glam::{Affine3A, Vec3};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -51,7 +55,7 @@ pub struct MeshSpec {
     pub line: usize,
     /// The file's triangles, shared by every `[mesh]` that names the same file.
     pub mesh: Arc<MeshData>,
-    /// Local → world: see [`crate::mesh::placement`].
+    /// Local → world: see [`crate::geometry::mesh::placement`].
     pub transform: Affine3A,
 }
 
@@ -99,7 +103,7 @@ pub struct BakeSettings {
     /// N, the cpu baker's plain N×N samples per lumel (default: the quality's sampling).
     pub supersample: Option<u32>,
     /// `quality` (default: normal).
-    pub quality: Option<crate::quality::Quality>,
+    pub quality: Option<crate::bake::quality::Quality>,
     /// Gaussian blur σ in lumels (default 0 = off).
     pub blur: f32,
     /// With a seed, the cpu baker rotates the sky set about y per lumel, pseudo-randomly.
@@ -613,15 +617,17 @@ impl Cx<'_> {
             b.supersample = Some(self.integer(e, 1, 64)? as u32);
         }
         if let Some(e) = keys.get("quality") {
-            b.quality = Some(crate::quality::Quality::parse(&e.value).ok_or_else(|| {
-                self.err(
-                    e.line,
-                    format!(
-                        "`quality = {}`: expected draft, normal, high or reference",
-                        e.value
-                    ),
-                )
-            })?);
+            b.quality = Some(
+                crate::bake::quality::Quality::parse(&e.value).ok_or_else(|| {
+                    self.err(
+                        e.line,
+                        format!(
+                            "`quality = {}`: expected draft, normal, high or reference",
+                            e.value
+                        ),
+                    )
+                })?,
+            );
         }
         if let Some(e) = keys.get("blur") {
             b.blur = self.non_negative(e)? as f32;

@@ -35,6 +35,41 @@ impl Light {
     }
 }
 
+/// The scene's lights as a baker uses them: the summed ambient colour (None without a
+/// sky light) and each sun above the horizon as (direction toward it, colour), in the
+/// scene's order. The one gathering of lights: both bakers and the preview use it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LightSet {
+    /// Σ of the ambient lights' colours, or None without one.
+    pub ambient: Option<[f32; 3]>,
+    /// Suns above the horizon: (unit direction toward the sun, colour).
+    pub suns: Vec<(Vec3, [f32; 3])>,
+}
+
+impl LightSet {
+    /// Gathers `lights`.
+    pub fn new(lights: &[Light]) -> Self {
+        let mut set = LightSet {
+            ambient: None,
+            suns: Vec::new(),
+        };
+        for l in lights {
+            match l.kind {
+                LightKind::Ambient => {
+                    let a = set.ambient.get_or_insert([0.0; 3]);
+                    (0..3).for_each(|c| a[c] += l.color[c]);
+                }
+                LightKind::Directional { .. } => {
+                    if let Some(s) = l.toward_light() {
+                        set.suns.push((s, l.color));
+                    }
+                }
+            }
+        }
+        set
+    }
+}
+
 /// The travel direction for `pitch` and `yaw` in degrees:
 /// d = (−sin(yaw)·cos(pitch), −sin(pitch), cos(yaw)·cos(pitch)).
 pub fn travel_from_angles(pitch_deg: f64, yaw_deg: f64) -> Vec3 {

@@ -1,5 +1,7 @@
 //! The float RGB lightmap both bakers return, and the blur applied after a bake.
 
+pub mod files;
+
 /// W×H linear RGB lumels, row v = z band, column u = x band (SPEC §2).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Lightmap {

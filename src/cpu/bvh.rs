@@ -125,7 +125,7 @@ pub fn any_triangle_hit(tris: &[[Vec3; 3]], o: Vec3, d: Vec3) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mesh::shapes::Rng;
+    use crate::geometry::mesh::shapes::Rng;
 
     #[test]
     fn agrees_with_testing_every_triangle() {

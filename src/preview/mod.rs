@@ -10,12 +10,14 @@
 //! pixel (the standard 4× MSAA positions), averaged in linear light, then encoded as
 //! sRGB; the background is a flat sky colour.
 
-use crate::bvh::Bvh;
-use crate::camera::Camera;
-use crate::lighting::LightKind;
+pub mod camera;
+
+use crate::cpu::bvh::Bvh;
+use crate::geometry::terrain::Terrain;
 use crate::lightmap::Lightmap;
+use crate::preview::camera::Camera;
+use crate::scene::lighting::LightKind;
 use crate::scene::Scene;
-use crate::terrain::Terrain;
 use glam::Vec3;
 use rayon::prelude::*;
 

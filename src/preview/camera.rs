@@ -1,7 +1,7 @@
 //! The preview's perspective camera: where it stands, what it looks at, and the clip
 //! matrix and rays that the Vulkan and cpu previews both derive from it.
 
-use crate::terrain::Terrain;
+use crate::geometry::terrain::Terrain;
 use glam::{Mat4, Vec3};
 
 /// A pinhole camera over the scene, framebuffer x to the right and y down.
@@ -49,7 +49,7 @@ impl Camera {
         let mut corners: Vec<Vec3> = Vec::new();
         for j in (0..t.nz).step_by(step).chain([t.nz - 1]) {
             for i in (0..t.nx).step_by(step).chain([t.nx - 1]) {
-                corners.push(Vec3::new(i as f32 * t.dx, t.h(i, j), j as f32 * t.dz));
+                corners.push(t.vertex(i, j));
             }
         }
         corners.extend_from_slice(meshes);

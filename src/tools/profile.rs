@@ -1,6 +1,6 @@
 //! `lumel profile`: repeated bakes per backend, and the 2007 phase table of their medians.
 
-use crate::bake::{bake_cpu, BakeOptions, BakeStats, Reduce};
+use crate::bake::{bake_cpu, BakeOptions, BakeStats, Phase, Reduce};
 use crate::error::Result;
 use crate::progress::NoProgress;
 use crate::scene::Scene;
@@ -66,8 +66,89 @@ impl Spread {
     }
 }
 
-/// The 2007 study's phases, in order: what `profile` reports for every backend.
-pub const PHASES: [&str; 5] = ["prepare", "render", "transfer", "evaluate", "write"];
+/// The 2007 study's breakdown of a bake: what `profile` reports for every backend.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StudyPhase {
+    /// Loading and setting up (vulkan: starting Vulkan too).
+    Prepare,
+    /// Rasterising the light views (cpu: its ray tracing).
+    Render,
+    /// Copies between device and host.
+    Transfer,
+    /// Counting and accumulating.
+    Evaluate,
+    /// Blur and writing the file.
+    Write,
+}
+
+/// The study's phases, in order.
+pub const PHASES: [StudyPhase; 5] = [
+    StudyPhase::Prepare,
+    StudyPhase::Render,
+    StudyPhase::Transfer,
+    StudyPhase::Evaluate,
+    StudyPhase::Write,
+];
+
+impl StudyPhase {
+    /// Its name in JSON, CSV and tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            StudyPhase::Prepare => "prepare",
+            StudyPhase::Render => "render",
+            StudyPhase::Transfer => "transfer",
+            StudyPhase::Evaluate => "evaluate",
+            StudyPhase::Write => "write",
+        }
+    }
+
+    /// This phase's milliseconds in a bake's stats: cpu has no render, transfer or
+    /// evaluate of its own; its trace is both the rendering and the evaluation, reported
+    /// as render.
+    pub fn of(self, s: &BakeStats) -> f64 {
+        let get = |p: Phase| s.phases_ms.get(p).unwrap_or(0.0);
+        let cpu = s.cpu().is_some();
+        match self {
+            StudyPhase::Prepare if cpu => get(Phase::Prepare) + get(Phase::Load),
+            StudyPhase::Prepare => get(Phase::Prepare) + get(Phase::Load) + get(Phase::Init),
+            StudyPhase::Render if cpu => get(Phase::Trace),
+            StudyPhase::Render => get(Phase::Render),
+            StudyPhase::Transfer => get(Phase::Transfer),
+            StudyPhase::Evaluate => get(Phase::Evaluate),
+            StudyPhase::Write => get(Phase::Write) + get(Phase::Blur),
+        }
+    }
+}
+
+/// Spreads per study phase, in order; serialised as a JSON object.
+#[derive(Debug, Clone)]
+pub struct PhaseSpreads(pub Vec<(StudyPhase, Spread)>);
+
+impl PhaseSpreads {
+    /// The spread of `p`.
+    pub fn get(&self, p: StudyPhase) -> Spread {
+        self.0
+            .iter()
+            .find(|e| e.0 == p)
+            .map(|e| e.1)
+            .unwrap_or(Spread {
+                median: 0.0,
+                min: 0.0,
+                max: 0.0,
+            })
+    }
+}
+
+impl Serialize for PhaseSpreads {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut m = s.serialize_map(Some(self.0.len()))?;
+        for (p, v) in &self.0 {
+            m.serialize_entry(p.name(), v)?;
+        }
+        m.end()
+    }
+}
 
 /// One backend's runs, summarised.
 #[derive(Debug, Clone, Serialize)]
@@ -79,7 +160,7 @@ pub struct VariantProfile {
     /// The device's name (vulkan) or null.
     pub device: Option<String>,
     /// Phase → spread of its ms, for [`PHASES`] (cpu: its trace counts as render).
-    pub phases_ms: serde_json::Map<String, serde_json::Value>,
+    pub phases_ms: PhaseSpreads,
     /// Spread of the total ms.
     pub total_ms: Spread,
     /// Bytes read back from the device per bake (vulkan).
@@ -95,19 +176,6 @@ pub struct VariantProfile {
     /// The last run's lightmap (for error against a reference).
     #[serde(skip)]
     pub last: Option<crate::lightmap::Lightmap>,
-}
-
-/// The stats' value for a 2007 phase: cpu has no render/transfer/evaluate of its own,
-/// its trace is both the rendering and the evaluation; reported as render.
-fn phase_value(s: &BakeStats, phase: &str) -> f64 {
-    let get = |p: &str| s.phase_ms(p).unwrap_or(0.0);
-    match (s.backend, phase) {
-        ("cpu", "render") => get("trace"),
-        ("cpu", "prepare") => get("prepare") + get("load"),
-        ("vulkan", "prepare") => get("prepare") + get("load") + get("init"),
-        (_, "write") => get("write") + get("blur"),
-        (_, p) => get(p),
-    }
 }
 
 /// Bakes `scene` with `variant` `runs` times after one warm-up run, writing each
@@ -139,8 +207,11 @@ pub fn profile_variant(
             _ => crate::gpu::bake(scene, &o, 0.0, &NoProgress)?,
         };
         let t = std::time::Instant::now();
-        crate::output::write(&baked.lightmap, &out, crate::output::Format::Exr)?;
-        baked.stats.phase("write", crate::bake::ms_since(t));
+        crate::lightmap::files::write(&baked.lightmap, &out, crate::lightmap::files::Format::Exr)?;
+        baked
+            .stats
+            .phases_ms
+            .set(Phase::Write, crate::bake::ms_since(t));
         baked.stats.total_ms = crate::bake::ms_since(start);
         if run > 0 {
             all.push(baked.stats);
@@ -148,26 +219,30 @@ pub fn profile_variant(
         }
     }
     let _ = std::fs::remove_dir_all(&dir);
-    let mut phases_ms = serde_json::Map::new();
-    for p in PHASES {
-        let v: Vec<f64> = all.iter().map(|s| phase_value(s, p)).collect();
-        phases_ms.insert(
-            p.to_string(),
-            serde_json::to_value(Spread::of(&v)).unwrap_or_default(),
-        );
-    }
+    let phases_ms = PhaseSpreads(
+        PHASES
+            .iter()
+            .map(|&p| {
+                let v: Vec<f64> = all.iter().map(|s| p.of(s)).collect();
+                (p, Spread::of(&v))
+            })
+            .collect(),
+    );
     let totals: Vec<f64> = all.iter().map(|s| s.total_ms).collect();
-    let rps: Vec<f64> = all.iter().filter_map(|s| s.rays_per_s).collect();
+    let rps: Vec<f64> = all
+        .iter()
+        .filter_map(|s| s.cpu().map(|c| c.rays_per_s))
+        .collect();
     let first = all.first();
     Ok(VariantProfile {
         variant,
         label: variant.label(),
-        device: first.and_then(|s| s.device.clone()),
+        device: first.and_then(|s| s.vulkan().map(|v| v.device.clone())),
         phases_ms,
         total_ms: Spread::of(&totals),
-        bytes_read_back: first.and_then(|s| s.bytes_read_back),
-        pixels: first.and_then(|s| s.pixels),
-        rays: first.and_then(|s| s.rays),
+        bytes_read_back: first.and_then(|s| s.vulkan().map(|v| v.bytes_read_back)),
+        pixels: first.and_then(|s| s.vulkan().map(|v| v.pixels)),
+        rays: first.and_then(|s| s.cpu().map(|c| c.rays)),
         rays_per_s: (!rps.is_empty()).then(|| Spread::of(&rps).median),
         runs: all,
         last,
@@ -194,8 +269,8 @@ pub enum SweepParam {
     Terrain,
     /// Number of meshes scattered on the scene's terrain (Abbildung 7).
     Meshes,
-    /// `--quality`, by its index in [`crate::quality::Quality::ALL`]: time and error
-    /// against `reference` (see [`crate::quality_sweep`]).
+    /// `--quality`, by its index in [`crate::bake::quality::Quality::ALL`]: time and error
+    /// against `reference` (see [`crate::tools::quality_sweep`]).
     Quality,
 }
 
@@ -237,8 +312,8 @@ impl std::str::FromStr for Sweep {
             let values = v
                 .split(',')
                 .map(|x| {
-                    crate::quality::Quality::parse(x.trim())
-                        .filter(|q| *q != crate::quality::Quality::Reference)
+                    crate::bake::quality::Quality::parse(x.trim())
+                        .filter(|q| *q != crate::bake::quality::Quality::Reference)
                         .map(|q| q as u32)
                 })
                 .collect::<Option<Vec<u32>>>()
@@ -270,15 +345,15 @@ impl std::str::FromStr for Sweep {
 /// - meshes = M: the scene's own meshes replaced by M scattered ones (trees and rocks
 ///   in turn, seed 1) standing on its terrain.
 pub fn sweep_scene(base: &Scene, param: SweepParam, value: u32) -> Scene {
-    use crate::generate;
-    use crate::mesh::{placement, shapes};
+    use crate::geometry::mesh::{placement, shapes};
+    use crate::tools::generate;
     use std::sync::Arc;
     let mut s = base.clone();
     match param {
         SweepParam::Quality => {}
         SweepParam::Terrain => {
             let n = value as usize;
-            s.terrain.heightmap = crate::heightmap::Heightmap {
+            s.terrain.heightmap = crate::scene::heightmap::Heightmap {
                 width: n,
                 height: n,
                 values: generate::heights(n, 1, generate::Style::Hills),
@@ -332,7 +407,7 @@ pub fn csv_header() -> String {
     let mut h =
         String::from("param,value,backend,device,runs,total_median_ms,total_min_ms,total_max_ms");
     for p in PHASES {
-        h.push_str(&format!(",{p}_median_ms"));
+        h.push_str(&format!(",{}_median_ms", p.name()));
     }
     h.push_str(",bytes_read_back,pixels,rays,mesh_triangles");
     h
@@ -352,12 +427,7 @@ pub fn csv_row(param: SweepParam, value: u32, r: &VariantProfile) -> String {
         r.total_ms.max
     );
     for p in PHASES {
-        let m = r
-            .phases_ms
-            .get(p)
-            .and_then(|v| v.get("median"))
-            .and_then(|v| v.as_f64())
-            .unwrap_or(0.0);
+        let m = r.phases_ms.get(p).median;
         row.push_str(&format!(",{m:.3}"));
     }
     let tris = r.runs.first().map(|s| s.mesh_triangles);

@@ -8,10 +8,10 @@
 //! costs are predicted from the scene with coefficients measured on the 2-core
 //! development machine (README, "Quality and speed"); only their ratio matters.
 
+use crate::bake::quality::Quality;
 use crate::bake::BakeOptions;
 use crate::cpu::adaptive::Grid;
 use crate::gpu::DeviceInfo;
-use crate::quality::Quality;
 use crate::scene::Scene;
 
 /// Which baker `auto` runs.
@@ -90,7 +90,7 @@ fn directions(scene: &Scene, opts: &BakeOptions) -> (f64, f64) {
     let sky = if scene
         .lights
         .iter()
-        .any(|l| l.kind == crate::lighting::LightKind::Ambient)
+        .any(|l| l.kind == crate::scene::lighting::LightKind::Ambient)
     {
         opts.sky_samples as f64
     } else {
@@ -133,7 +133,7 @@ pub fn predict_vulkan_ms(scene: &Scene, opts: &BakeOptions) -> f64 {
         .map(|m| m.mesh.triangles.len() as f64)
         .sum::<f64>();
     let lumels = opts.size.0 as f64 * opts.size.1 as f64;
-    let Ok(s) = crate::gpu::baker::vulkan_sampling(opts, scene) else {
+    let Ok(s) = crate::gpu::bake::vulkan_sampling(opts, scene) else {
         return f64::INFINITY;
     };
     let passes = s.passes as f64;
@@ -159,6 +159,7 @@ mod tests {
             api_version: "1.3.0".into(),
             max_image_dimension_2d: 16384,
             max_storage_buffer_range: 1 << 27,
+            max_push_constants_size: 128,
             timestamps: true,
             timestamp_period: 1.0,
             timestamp_valid_bits: 64,

@@ -173,5 +173,5 @@ pub fn write_svg(
             .map_err(|e| err(e.to_string()))?;
         root.present().map_err(|e| err(e.to_string()))?;
     }
-    crate::output::write_bytes(path, svg.as_bytes())
+    crate::lightmap::files::write_bytes(path, svg.as_bytes())
 }

@@ -2,7 +2,7 @@
 //! (Tevs, Ihrke, Seidel 2008, "Maximum Mipmaps for Fast, Accurate, and Scalable
 //! Dynamic Height Field Rendering").
 
-use crate::terrain::Terrain;
+use crate::geometry::terrain::Terrain;
 use glam::Vec3;
 
 /// Level 0 holds each cell's highest vertex; each further level halves both sides

@@ -1,7 +1,6 @@
 //! The orthographic light camera of the texel-mapping baker: a view along the light's
 //! travel direction, fitted to the scene's bounds in light space, cut into tiles.
 
-use crate::terrain::Terrain;
 use glam::{DVec3, Mat4, Vec3, Vec4};
 
 /// A light-space basis: `right × up = forward`, forward = travel direction.
@@ -176,70 +175,6 @@ pub fn jitter(p: u32, passes: u32) -> [f64; 2] {
     [0, 1].map(|k| (0.5 + A[k] * p as f64).fract() - 0.5)
 }
 
-/// Skirts: vertical walls hanging from the terrain's border down to below its lowest
-/// point, wound to face outward. The surface alone is open at its sides, so a ray that
-/// enters the ground under a slope could leave through the border unseen by a light
-/// camera that culls back faces; with the skirts the ground is a closed solid, and a
-/// light camera sees an occluder wherever the ray tracer's ray would hit the surface.
-///
-/// Returns vertices and triangle indices (into the returned vertices).
-pub fn terrain_skirts(t: &Terrain) -> (Vec<Vec3>, Vec<u32>) {
-    let (lo, hi) = t.height_range();
-    let bottom = lo - 1.0 - 0.01 * (hi - lo);
-    // The border, counter-clockwise seen from above (+y), as (i, j) vertices.
-    let mut ring: Vec<(usize, usize)> = Vec::new();
-    ring.extend((0..t.nx - 1).map(|i| (i, 0)));
-    ring.extend((0..t.nz - 1).map(|j| (t.nx - 1, j)));
-    ring.extend((1..t.nx).rev().map(|i| (i, t.nz - 1)));
-    ring.extend((1..t.nz).rev().map(|j| (0, j)));
-    let mut verts = Vec::with_capacity(ring.len() * 2);
-    for &(i, j) in &ring {
-        let (x, z) = (i as f32 * t.dx, j as f32 * t.dz);
-        verts.push(Vec3::new(x, t.h(i, j), z));
-        verts.push(Vec3::new(x, bottom, z));
-    }
-    let n = ring.len() as u32;
-    let mut idx = Vec::with_capacity(ring.len() * 6);
-    for k in 0..n {
-        let (a, b) = (2 * k, 2 * ((k + 1) % n));
-        // Same handedness as the surface's triangles, so outward faces are front faces.
-        idx.extend_from_slice(&[a, a + 1, b + 1, a, b + 1, b]);
-    }
-    (verts, idx)
-}
-
-/// The surface's triangles as indices into [`terrain_points`]: two a cell, diagonal
-/// (i, j)–(i+1, j+1), wound (i,j), (i+1,j), (i+1,j+1) and (i,j), (i+1,j+1), (i,j+1) —
-/// clockwise in a light camera's framebuffer for faces that face the light.
-pub fn terrain_indices(t: &Terrain) -> Vec<u32> {
-    let mut indices = Vec::with_capacity(t.cells_x() * t.cells_z() * 6);
-    for j in 0..t.cells_z() {
-        for i in 0..t.cells_x() {
-            let v = |i: usize, j: usize| (j * t.nx + i) as u32;
-            indices.extend_from_slice(&[
-                v(i, j),
-                v(i + 1, j),
-                v(i + 1, j + 1),
-                v(i, j),
-                v(i + 1, j + 1),
-                v(i, j + 1),
-            ]);
-        }
-    }
-    indices
-}
-
-/// The world positions the light views must contain: every terrain vertex.
-pub fn terrain_points(t: &Terrain) -> Vec<Vec3> {
-    let mut pts = Vec::with_capacity(t.nx * t.nz);
-    for j in 0..t.nz {
-        for i in 0..t.nx {
-            pts.push(Vec3::new(i as f32 * t.dx, t.h(i, j), j as f32 * t.dz));
-        }
-    }
-    pts
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -288,38 +223,27 @@ mod tests {
     }
 
     #[test]
-    fn skirts_face_outward() {
-        let t = Terrain::from_heights(
-            3,
-            4,
-            6.0,
-            vec![1.0, 2.0, 1.5, 0.5, 3.0, 1.0, 2.0, 0.0, 1.0, 1.0, 2.0, 0.7],
-        );
-        let (v, idx) = terrain_skirts(&t);
-        let centre = Vec3::new(3.0, 0.0, 3.0);
-        for tri in idx.chunks(3) {
-            let (a, b, c) = (v[tri[0] as usize], v[tri[1] as usize], v[tri[2] as usize]);
-            // The surface's winding has a downward geometric normal for an upward face;
-            // likewise the skirt's geometric normal must point inward.
-            let n = (b - a).cross(c - a);
-            let out = ((a + b + c) / 3.0 - centre) * Vec3::new(1.0, 0.0, 1.0);
-            assert!(n.dot(out) < 0.0, "{tri:?}");
-        }
-        // A surface triangle's geometric normal points down for the same convention.
-        let (a, b, c) = (
-            Vec3::new(0.0, 0.0, 0.0),
-            Vec3::new(1.0, 0.0, 0.0),
-            Vec3::new(1.0, 0.0, 1.0),
-        );
-        assert!((b - a).cross(c - a).y < 0.0);
-    }
-
-    #[test]
     fn jitter_stays_inside_a_pixel() {
-        for p in 0..16 {
-            let j = jitter(p, 16);
-            assert!(j.iter().all(|v| (-0.5..0.5).contains(v)));
-        }
+        let js: Vec<[f64; 2]> = (0..16).map(|p| jitter(p, 16)).collect();
+        assert!(js.iter().flatten().all(|v| (-0.5..0.5).contains(v)));
         assert_eq!(jitter(0, 1), [0.0, 0.0]);
+        // The passes spread over the pixel: every quadrant holds 2–6 of the 16 offsets
+        // (a constant or one-axis jitter fills one or two), no two coincide, and their
+        // mean is near the pixel centre.
+        for qx in [false, true] {
+            for qy in [false, true] {
+                let n = js.iter().filter(|j| (j[0] >= 0.0) == qx && (j[1] >= 0.0) == qy).count();
+                assert!((2..=6).contains(&n), "quadrant ({qx}, {qy}) holds {n}");
+            }
+        }
+        for (i, a) in js.iter().enumerate() {
+            for b in &js[..i] {
+                assert!((a[0] - b[0]).abs() + (a[1] - b[1]).abs() > 1e-3, "{a:?} {b:?}");
+            }
+        }
+        for k in 0..2 {
+            let mean = js.iter().map(|j| j[k]).sum::<f64>() / 16.0;
+            assert!(mean.abs() < 0.05, "mean {mean}");
+        }
     }
 }

@@ -140,6 +140,12 @@ impl Terrain {
         self.heights[j * self.nx + i]
     }
 
+    /// The world position of vertex (i, j): (i·dx, h(i, j), j·dz). The one place the
+    /// grid's positions are made (bakers, light views, preview camera, skirts).
+    pub fn vertex(&self, i: usize, j: usize) -> Vec3 {
+        Vec3::new(i as f32 * self.dx, self.h(i, j), j as f32 * self.dz)
+    }
+
     /// The two triangle planes of cell (i, j): `[lower, upper]`, where lower holds the
     /// points with fz ≤ fx (vertices (i,j), (i+1,j), (i+1,j+1)) and upper those with fz > fx.
     #[inline]
@@ -291,9 +297,7 @@ impl Terrain {
         let (dt_x, dt_z) = ((self.dx * inv.x).abs(), (self.dz * inv.z).abs());
         loop {
             let (ui, uj) = (i as usize, j as usize);
-            let corner = |a: usize, b: usize| {
-                Vec3::new(a as f32 * self.dx, self.h(a, b), b as f32 * self.dz)
-            };
+            let corner = |a: usize, b: usize| self.vertex(a, b);
             let (v00, v10, v11, v01) = (
                 corner(ui, uj),
                 corner(ui + 1, uj),

@@ -1,0 +1,328 @@
+//! The `--stats` record (SPEC §6), typed: phases are a [`Phase`] enum in the order they
+//! ran, and what only one backend measures lives in that backend's variant of
+//! [`BackendStats`]. The JSON keeps one flat shape for both backends (every SPEC key is
+//! there, null where the other backend measures it), so readers need not branch.
+
+use super::quality::Quality;
+use super::{BakeOptions, Reduce};
+use serde::ser::{SerializeMap, Serializer};
+use serde::Serialize;
+
+/// A step of a bake, as `--stats` and `-v` name it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Phase {
+    /// Reading the scene, heightmap and meshes.
+    Load,
+    /// Starting Vulkan (vulkan).
+    Init,
+    /// Building the acceleration structures (cpu) or buffers and pipelines (vulkan).
+    Prepare,
+    /// Tracing rays (cpu).
+    Trace,
+    /// The light passes (vulkan).
+    Render,
+    /// Device → host and host → device copies (vulkan).
+    Transfer,
+    /// Counting and accumulating (vulkan).
+    Evaluate,
+    /// The Gaussian blur.
+    Blur,
+    /// Writing the output file.
+    Write,
+}
+
+impl Phase {
+    /// The JSON key.
+    pub fn name(self) -> &'static str {
+        match self {
+            Phase::Load => "load",
+            Phase::Init => "init",
+            Phase::Prepare => "prepare",
+            Phase::Trace => "trace",
+            Phase::Render => "render",
+            Phase::Transfer => "transfer",
+            Phase::Evaluate => "evaluate",
+            Phase::Blur => "blur",
+            Phase::Write => "write",
+        }
+    }
+}
+
+/// Milliseconds per phase, in the order the phases ran; serialised as a JSON object.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Phases(Vec<(Phase, f64)>);
+
+impl Phases {
+    /// Records `ms` for `phase` (replacing an earlier value).
+    pub fn set(&mut self, phase: Phase, ms: f64) {
+        match self.0.iter_mut().find(|(p, _)| *p == phase) {
+            Some(e) => e.1 = ms,
+            None => self.0.push((phase, ms)),
+        }
+    }
+
+    /// The milliseconds of `phase`, if it ran.
+    pub fn get(&self, phase: Phase) -> Option<f64> {
+        self.0.iter().find(|(p, _)| *p == phase).map(|e| e.1)
+    }
+
+    /// The phases in the order they ran.
+    pub fn iter(&self) -> impl Iterator<Item = (Phase, f64)> + '_ {
+        self.0.iter().copied()
+    }
+}
+
+impl Serialize for Phases {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let mut m = s.serialize_map(Some(self.0.len()))?;
+        for (p, ms) in &self.0 {
+            m.serialize_entry(p.name(), ms)?;
+        }
+        m.end()
+    }
+}
+
+/// What the cpu baker measures.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CpuStats {
+    /// Rays traced.
+    pub rays: u64,
+    /// Rays per second in the trace phase.
+    pub rays_per_s: f64,
+    /// How samples were placed ("adaptive sun CxF, sky CxF" or "plain NxN").
+    pub sampling: String,
+    /// N of plain sampling.
+    pub supersample: Option<u32>,
+}
+
+/// What the Vulkan baker measures.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VulkanStats {
+    /// The device's name.
+    pub device: String,
+    /// Framebuffer pixels counted.
+    pub pixels: u64,
+    /// Passes per light direction.
+    pub passes: u32,
+    /// Framebuffer size [w, h] of one tile.
+    pub framebuffer: [u32; 2],
+    /// Most tiles one light view was cut into.
+    pub tiles: u32,
+    /// Light directions rasterised (suns and sky).
+    pub directions: u32,
+    /// Wall time of the light passes and reduction.
+    pub bake_wall_ms: f64,
+    /// Bytes copied from device to host.
+    pub bytes_read_back: u64,
+    /// Where pixels were counted.
+    pub reduce: Reduce,
+    /// Validation messages of warning or error severity (with validation on).
+    pub validation_messages: Option<u64>,
+}
+
+/// The backend's own numbers.
+#[derive(Debug, Clone, PartialEq)]
+pub enum BackendStats {
+    /// The cpu ray tracer's.
+    Cpu(CpuStats),
+    /// The Vulkan baker's.
+    Vulkan(VulkanStats),
+}
+
+/// The `--stats` record.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BakeStats {
+    /// [W, H].
+    pub lightmap: [u32; 2],
+    /// Milliseconds per phase.
+    pub phases_ms: Phases,
+    /// Wall time of the whole bake in ms.
+    pub total_ms: f64,
+    /// Worker threads.
+    pub threads: usize,
+    /// K.
+    pub sky_samples: u32,
+    /// The quality asked for.
+    pub quality: Quality,
+    /// Placed meshes (`[mesh]` sections).
+    pub meshes: usize,
+    /// Their triangles in the world, all placements together.
+    pub mesh_triangles: u64,
+    /// What only this backend measures.
+    pub backend: BackendStats,
+}
+
+impl BakeStats {
+    /// Stats for `opts` with `backend`'s numbers; phases and totals are added after.
+    pub fn new(opts: &BakeOptions, backend: BackendStats) -> Self {
+        BakeStats {
+            lightmap: [opts.size.0, opts.size.1],
+            phases_ms: Phases::default(),
+            total_ms: 0.0,
+            threads: rayon::current_num_threads(),
+            sky_samples: opts.sky_samples,
+            quality: opts.quality,
+            meshes: 0,
+            mesh_triangles: 0,
+            backend,
+        }
+    }
+
+    /// "cpu" or "vulkan".
+    pub fn backend_name(&self) -> &'static str {
+        match self.backend {
+            BackendStats::Cpu(_) => "cpu",
+            BackendStats::Vulkan(_) => "vulkan",
+        }
+    }
+
+    /// The cpu baker's numbers, if it ran.
+    pub fn cpu(&self) -> Option<&CpuStats> {
+        match &self.backend {
+            BackendStats::Cpu(c) => Some(c),
+            BackendStats::Vulkan(_) => None,
+        }
+    }
+
+    /// The Vulkan baker's numbers, if it ran.
+    pub fn vulkan(&self) -> Option<&VulkanStats> {
+        match &self.backend {
+            BackendStats::Vulkan(v) => Some(v),
+            BackendStats::Cpu(_) => None,
+        }
+    }
+}
+
+/// The flat JSON shape: every key for both backends, null where not measured.
+#[derive(Serialize)]
+struct Flat<'a> {
+    backend: &'static str,
+    device: Option<&'a str>,
+    lightmap: [u32; 2],
+    phases_ms: &'a Phases,
+    total_ms: f64,
+    rays: Option<u64>,
+    rays_per_s: Option<f64>,
+    threads: usize,
+    pixels: Option<u64>,
+    passes: Option<u32>,
+    framebuffer: Option<[u32; 2]>,
+    tiles: Option<u32>,
+    directions: Option<u32>,
+    bake_wall_ms: Option<f64>,
+    bytes_read_back: Option<u64>,
+    reduce: Option<Reduce>,
+    sky_samples: u32,
+    quality: Quality,
+    sampling: Option<&'a str>,
+    supersample: Option<u32>,
+    validation_messages: Option<u64>,
+    meshes: usize,
+    mesh_triangles: u64,
+}
+
+impl Serialize for BakeStats {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let (c, v) = (self.cpu(), self.vulkan());
+        Flat {
+            backend: self.backend_name(),
+            device: v.map(|v| v.device.as_str()),
+            lightmap: self.lightmap,
+            phases_ms: &self.phases_ms,
+            total_ms: self.total_ms,
+            rays: c.map(|c| c.rays),
+            rays_per_s: c.map(|c| c.rays_per_s),
+            threads: self.threads,
+            pixels: v.map(|v| v.pixels),
+            passes: v.map(|v| v.passes),
+            framebuffer: v.map(|v| v.framebuffer),
+            tiles: v.map(|v| v.tiles),
+            directions: v.map(|v| v.directions),
+            bake_wall_ms: v.map(|v| v.bake_wall_ms),
+            bytes_read_back: v.map(|v| v.bytes_read_back),
+            reduce: v.map(|v| v.reduce),
+            sky_samples: self.sky_samples,
+            quality: self.quality,
+            sampling: c.map(|c| c.sampling.as_str()),
+            supersample: c.and_then(|c| c.supersample),
+            validation_messages: v.and_then(|v| v.validation_messages),
+            meshes: self.meshes,
+            mesh_triangles: self.mesh_triangles,
+        }
+        .serialize(s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn opts() -> BakeOptions {
+        BakeOptions {
+            size: (4, 3),
+            sky_samples: 8,
+            quality: Quality::Normal,
+            supersample: None,
+            blur: 0.0,
+            seed: None,
+            backend: super::super::Backend::Cpu,
+            reduce: Reduce::Gpu,
+            device: None,
+            passes: None,
+            validate: false,
+            tile_max: None,
+            pixels_per_lumel: None,
+        }
+    }
+
+    #[test]
+    fn both_backends_write_every_spec_key_in_one_shape() {
+        let cpu = BackendStats::Cpu(CpuStats {
+            rays: 7,
+            rays_per_s: 1.0,
+            sampling: "plain 2x2".into(),
+            supersample: Some(2),
+        });
+        let vk = BackendStats::Vulkan(VulkanStats {
+            device: "dev".into(),
+            pixels: 9,
+            passes: 1,
+            framebuffer: [4, 4],
+            tiles: 1,
+            directions: 3,
+            bake_wall_ms: 1.0,
+            bytes_read_back: 12,
+            reduce: Reduce::Readback,
+            validation_messages: None,
+        });
+        let mut keys = Vec::new();
+        for b in [cpu, vk] {
+            let mut s = BakeStats::new(&opts(), b);
+            s.phases_ms.set(Phase::Load, 1.5);
+            s.phases_ms.set(Phase::Blur, 0.5);
+            s.phases_ms.set(Phase::Load, 2.0);
+            let j = serde_json::to_value(&s).expect("json");
+            let o = j.as_object().expect("object");
+            keys.push(o.keys().cloned().collect::<Vec<_>>());
+            let phases: Vec<_> = j["phases_ms"]
+                .as_object()
+                .unwrap()
+                .keys()
+                .cloned()
+                .collect();
+            assert_eq!(phases, ["load", "blur"], "order kept, replaced in place");
+            assert_eq!(j["phases_ms"]["load"], 2.0);
+        }
+        assert_eq!(keys[0], keys[1]);
+        let j = |b| serde_json::to_value(BakeStats::new(&opts(), b)).unwrap();
+        let c = j(BackendStats::Cpu(CpuStats {
+            rays: 7,
+            rays_per_s: 1.0,
+            sampling: String::new(),
+            supersample: None,
+        }));
+        assert_eq!(c["backend"], "cpu");
+        assert_eq!(c["rays"], 7);
+        assert!(c["pixels"].is_null() && c["device"].is_null() && c["reduce"].is_null());
+    }
+}

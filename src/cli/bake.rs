@@ -1,0 +1,256 @@
+//! `lumel bake`: one scene to one lightmap file (and `--stats`).
+
+use super::options::{ppl_arg, sigma_arg, Overrides, QualityArgs};
+use super::{check_output_dir, load_scene};
+use anyhow::{Context, Result};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use lumel::bake::backend::{self, wants_device};
+use lumel::bake::{ms_since, Backend, BakeOptions, BakeOutput, BakeStats, Phase, Reduce};
+use lumel::lightmap::files::{self, Format};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+#[derive(Args, Debug)]
+pub struct BakeArgs {
+    /// The scene file (INI).
+    scene: PathBuf,
+    /// Output file [default: the scene's `lightmap` key].
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+    /// Which baker runs.
+    #[arg(long, value_enum, default_value_t = Backend::Auto)]
+    backend: Backend,
+    /// Gaussian blur σ in lumels, 0 = off [default: [bake] blur, else 0].
+    #[arg(long, value_parser = sigma_arg)]
+    blur: Option<f32>,
+    /// Output format [default: from the extension: .exr → exr, else png8].
+    #[arg(long, value_enum)]
+    format: Option<Format>,
+    /// Write timings and counts as JSON to this file.
+    #[arg(long, value_name = "FILE.json")]
+    stats: Option<PathBuf>,
+    /// No progress bar, no notes on stderr (errors still print).
+    #[arg(short, long)]
+    quiet: bool,
+    /// Print the phase table after the bake.
+    #[arg(short, long)]
+    verbose: bool,
+    /// Worker threads for the cpu baker [default: all cores, or RAYON_NUM_THREADS].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1024))]
+    threads: Option<u32>,
+    /// vulkan: count on the device (gpu) or read every frame back (readback).
+    #[arg(long, value_enum, default_value_t = Reduce::Gpu)]
+    reduce: Reduce,
+    /// vulkan: enable the validation layer (also LUMEL_VALIDATION=1).
+    #[arg(long)]
+    validate: bool,
+    /// vulkan: largest light-view tile side in pixels [default: 4096, capped by the device].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(16..=65536))]
+    tile_max: Option<u32>,
+    /// vulkan: light-camera pixels along the side of a lumel for the sky at K = 32 (scaled by √(32/K)); suns get four times as many [default: 4].
+    #[arg(long, value_parser = ppl_arg)]
+    pixels_per_lumel: Option<f64>,
+    #[command(flatten)]
+    quality: QualityArgs,
+}
+
+impl BakeArgs {
+    fn overrides(&self) -> Overrides {
+        Overrides {
+            blur: self.blur,
+            backend: Some(self.backend),
+            reduce: Some(self.reduce),
+            tile_max: self.tile_max,
+            pixels_per_lumel: self.pixels_per_lumel,
+            validate: self.validate,
+            ..self.quality.overrides()
+        }
+    }
+}
+
+/// Bakes, writes the lightmap (and stats) and prints a one-line summary.
+pub fn run(args: BakeArgs) -> Result<bool> {
+    let start = Instant::now();
+    if let Some(n) = args.threads {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n as usize)
+            .build_global()
+            .context("starting the worker threads")?;
+    }
+    let scene = load_scene(&args.scene, args.quiet)?;
+    let load_ms = ms_since(start);
+    let opts = args.overrides().options(&scene);
+    if !args.quiet {
+        for w in inapplicable_flags(&opts, args.tile_max.is_some()) {
+            eprintln!("warning: {w}");
+        }
+    }
+    let out = output_path(&args, &scene)?;
+    let format = output_format(&args, &out)?;
+    if let Some(p) = &args.stats {
+        check_output_dir(p).context("checking the stats path")?;
+    }
+
+    let bar = progress_bar(args.quiet, opts.size.1 as u64);
+    let note = |msg: String| {
+        if !args.quiet {
+            bar.suspend(|| eprintln!("note: {msg}"));
+        }
+    };
+    let started = backend::start(
+        opts.backend,
+        opts.device.as_deref(),
+        opts.validate,
+        wants_device(&opts),
+    )
+    .context("starting vulkan")?;
+    let BakeOutput {
+        lightmap,
+        mut stats,
+    } = backend::bake(&scene, &opts, &started, load_ms, &bar, &note).context("baking")?;
+    bar.finish_and_clear();
+
+    let t = Instant::now();
+    files::write(&lightmap, &out, format).context("writing the lightmap")?;
+    stats.phases_ms.set(Phase::Write, ms_since(t));
+    stats.total_ms = ms_since(start);
+    if let Some(path) = &args.stats {
+        let json = serde_json::to_string_pretty(&stats).context("encoding stats")?;
+        files::write_bytes(path, json.as_bytes()).context("writing the stats")?;
+    }
+    if args.verbose {
+        print_phases(&stats);
+    }
+    println!(
+        "{}: {}x{} lumels, {} backend, {:.0} ms{}",
+        out.display(),
+        lightmap.width,
+        lightmap.height,
+        stats.backend_name(),
+        stats.total_ms,
+        summary(&stats)
+    );
+    Ok(true)
+}
+
+/// `-o`, else the scene's `lightmap` key; its folder must exist.
+fn output_path(args: &BakeArgs, scene: &lumel::scene::Scene) -> Result<PathBuf> {
+    let out = args
+        .output
+        .clone()
+        .or_else(|| scene.terrain.lightmap.clone())
+        .ok_or_else(|| {
+            lumel::Error::Usage(format!(
+                "{}: no output: give -o OUT or a `lightmap` key in [terrain]",
+                scene.path.display()
+            ))
+        })?;
+    check_output_dir(&out).context("checking the output path")?;
+    Ok(out)
+}
+
+/// `--format`, else the extension's.
+fn output_format(args: &BakeArgs, out: &Path) -> Result<Format> {
+    args.format.or_else(|| Format::from_path(out)).ok_or_else(|| {
+        lumel::Error::Usage(format!(
+            "{}: cannot tell the format from the extension; use .png or .exr, or --format png8|png16|exr",
+            out.display()
+        ))
+        .into()
+    })
+}
+
+/// A bar over `rows` on a terminal; hidden with `quiet` or when stderr is not one.
+fn progress_bar(quiet: bool, rows: u64) -> ProgressBar {
+    if quiet || !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let b = ProgressBar::with_draw_target(Some(rows), ProgressDrawTarget::stderr());
+    b.set_style(
+        ProgressStyle::with_template("{spinner} {msg} [{bar:40}] {pos}/{len} {eta}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    b.set_message("baking");
+    b
+}
+
+/// `-v`: the Vulkan bake's shape, then every phase.
+fn print_phases(stats: &BakeStats) {
+    if let Some(v) = stats.vulkan() {
+        eprintln!("{:>10} {}", "device", v.device);
+        let reduce = match v.reduce {
+            Reduce::Gpu => "gpu",
+            Reduce::Readback => "readback",
+        };
+        eprintln!("{:>10} {reduce}", "reduce");
+        eprintln!(
+            "{:>10} {} per direction, {} directions",
+            "passes", v.passes, v.directions
+        );
+        eprintln!(
+            "{:>10} {}x{} ({} {} at most)",
+            "fb",
+            v.framebuffer[0],
+            v.framebuffer[1],
+            v.tiles,
+            if v.tiles == 1 { "tile" } else { "tiles" }
+        );
+        eprintln!("{:>10} {}", "pixels", v.pixels);
+        eprintln!("{:>10} {} bytes", "read back", v.bytes_read_back);
+    }
+    for (phase, ms) in stats.phases_ms.iter() {
+        eprintln!("{:>10} {ms:>10.1} ms", phase.name());
+    }
+    eprintln!("{:>10} {:>10.1} ms", "total", stats.total_ms);
+}
+
+/// The end of the summary line: the backend's work.
+fn summary(stats: &BakeStats) -> String {
+    match (stats.cpu(), stats.vulkan()) {
+        (Some(c), _) => format!(", {} rays, {:.2} M rays/s", c.rays, c.rays_per_s / 1e6),
+        (_, Some(v)) => format!(
+            " on {}, {} pixels counted, {} bytes read back",
+            v.device, v.pixels, v.bytes_read_back
+        ),
+        _ => String::new(),
+    }
+}
+
+/// The options given that the chosen backend does not use (SPEC §6 lists which are
+/// whose), one line each; auto may run either, so nothing is said for it.
+fn inapplicable_flags(opts: &BakeOptions, tile_max: bool) -> Vec<String> {
+    let mut out = Vec::new();
+    match opts.backend {
+        Backend::Cpu => {
+            let vulkan_only = [
+                (opts.passes.is_some(), "--passes"),
+                (opts.pixels_per_lumel.is_some(), "--pixels-per-lumel"),
+                (opts.reduce == Reduce::Readback, "--reduce readback"),
+                (tile_max, "--tile-max"),
+                (opts.device.is_some(), "--device"),
+            ];
+            for (given, flag) in vulkan_only {
+                if given {
+                    out.push(format!(
+                        "{flag} applies to the vulkan baker; ignored with --backend cpu"
+                    ));
+                }
+            }
+        }
+        Backend::Vulkan => {
+            if opts.supersample.is_some() {
+                out.push("supersample (flag or [bake]) applies to the cpu baker; ignored with --backend vulkan".into());
+            }
+            if opts.seed.is_some() {
+                out.push(
+                    "[bake] seed (the cpu's sky rotation) is ignored with --backend vulkan".into(),
+                );
+            }
+        }
+        Backend::Auto => {}
+    }
+    out
+}

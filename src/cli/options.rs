@@ -1,0 +1,135 @@
+//! Flags → validated options in one step: the value parsers that refuse bad flags with
+//! a message, and [`Overrides`], the one place a subcommand's flags are laid over the
+//! scene's `[bake]` settings (flags win) to make a [`BakeOptions`].
+
+use clap::Args;
+use lumel::bake::quality::Quality;
+use lumel::bake::{Backend, BakeOptions, Reduce};
+use lumel::scene::{parse_size, Scene};
+
+/// Whether the Vulkan validation layer is on: `--validate` or `LUMEL_VALIDATION=1` (the
+/// one place the variable is read).
+pub fn validation(flag: bool) -> bool {
+    flag || std::env::var("LUMEL_VALIDATION").is_ok_and(|v| v == "1")
+}
+
+/// What a command line says about a bake; `None` (or false) where it says nothing, so
+/// the scene's setting or the default holds.
+#[derive(Debug, Default, Clone)]
+pub struct Overrides {
+    pub size: Option<(u32, u32)>,
+    pub sky_samples: Option<u32>,
+    pub quality: Option<Quality>,
+    pub supersample: Option<u32>,
+    pub passes: Option<u32>,
+    pub device: Option<String>,
+    pub blur: Option<f32>,
+    pub backend: Option<Backend>,
+    pub reduce: Option<Reduce>,
+    pub tile_max: Option<u32>,
+    pub pixels_per_lumel: Option<f64>,
+    pub validate: bool,
+}
+
+impl Overrides {
+    /// The scene's settings ([`BakeOptions::from_scene`]) with every given flag on top.
+    pub fn options(&self, scene: &Scene) -> BakeOptions {
+        let mut o = BakeOptions::from_scene(scene);
+        let or = |flag: Option<u32>, scene: Option<u32>| flag.or(scene);
+        o.size = self.size.unwrap_or(o.size);
+        o.sky_samples = self.sky_samples.unwrap_or(o.sky_samples);
+        o.quality = self.quality.unwrap_or(o.quality);
+        o.supersample = or(self.supersample, o.supersample);
+        o.passes = or(self.passes, o.passes);
+        o.device = self.device.clone().or(o.device);
+        o.blur = self.blur.unwrap_or(o.blur);
+        o.backend = self.backend.unwrap_or(o.backend);
+        o.reduce = self.reduce.unwrap_or(o.reduce);
+        o.tile_max = self.tile_max.or(o.tile_max);
+        o.pixels_per_lumel = self.pixels_per_lumel.or(o.pixels_per_lumel);
+        o.validate = validation(self.validate);
+        o
+    }
+}
+
+/// Flags that set a bake's size and quality, shared by `bake` and `profile`.
+#[derive(Args, Debug)]
+pub struct QualityArgs {
+    /// Lightmap size, N or WxH [default: the scene's `lightmapsize`, else 256].
+    #[arg(long, value_parser = size_arg)]
+    pub size: Option<(u32, u32)>,
+    /// K sky directions (0 = plain ambient) [default: [bake] skysamples, else 32].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(0..=4096))]
+    pub sky_samples: Option<u32>,
+    /// The promised error against the converged lightmap; each baker picks its
+    /// samples, resolution and passes for it [default: [bake] quality, else normal].
+    #[arg(long, value_enum)]
+    pub quality: Option<Quality>,
+    /// cpu: plain N×N samples per lumel instead of the quality's adaptive sampling
+    /// [default: [bake] supersample].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=64))]
+    pub supersample: Option<u32>,
+    /// vulkan: jittered passes per light direction [default: the quality's, 1].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=64))]
+    pub passes: Option<u32>,
+    /// vulkan: device index or name (see `lumel devices`).
+    #[arg(long)]
+    pub device: Option<String>,
+}
+
+impl QualityArgs {
+    /// These flags as overrides.
+    pub fn overrides(&self) -> Overrides {
+        Overrides {
+            size: self.size,
+            sky_samples: self.sky_samples,
+            quality: self.quality,
+            supersample: self.supersample,
+            passes: self.passes,
+            device: self.device.clone(),
+            ..Overrides::default()
+        }
+    }
+}
+
+pub fn vec3_arg(s: &str) -> Result<glam::Vec3, String> {
+    let v: Vec<f32> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f32>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| "expected X,Y,Z (three numbers)".to_string())?;
+    match v[..] {
+        [x, y, z] if v.iter().all(|c| c.is_finite()) => Ok(glam::Vec3::new(x, y, z)),
+        _ => Err("expected X,Y,Z (three finite numbers)".into()),
+    }
+}
+
+pub fn bound_arg(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        _ => Err("expected a number ≥ 0".into()),
+    }
+}
+
+pub fn ppl_arg(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && (0.25..=64.0).contains(&v) => Ok(v),
+        _ => Err("expected a number from 0.25 to 64".into()),
+    }
+}
+
+pub fn size_arg(s: &str) -> Result<(u32, u32), String> {
+    parse_size(s).ok_or_else(|| {
+        format!(
+            "expected N or WxH, whole numbers from 1 to {}",
+            lumel::scene::MAX_LIGHTMAP_SIDE
+        )
+    })
+}
+
+pub fn sigma_arg(s: &str) -> Result<f32, String> {
+    match s.parse::<f32>() {
+        Ok(v) if v.is_finite() && (0.0..=256.0).contains(&v) => Ok(v),
+        _ => Err("expected a blur σ from 0 to 256 lumels".into()),
+    }
+}

@@ -1,0 +1,166 @@
+//! `lumel preview`: a picture of the lit terrain from a camera.
+
+use super::options::{validation, vec3_arg, Overrides};
+use super::{check_output_dir, load_scene};
+use anyhow::{Context, Result};
+use clap::Args;
+use indicatif::ProgressBar;
+use lumel::bake::backend;
+use lumel::bake::{ms_since, Backend};
+use lumel::lightmap::files;
+use lumel::preview::camera::Camera;
+use std::path::PathBuf;
+use std::time::Instant;
+
+#[derive(Args, Debug)]
+pub struct PreviewArgs {
+    /// The scene file.
+    scene: PathBuf,
+    /// The lightmap to show [default: bake the scene first].
+    #[arg(long, value_name = "LM.png|LM.exr")]
+    lightmap: Option<PathBuf>,
+    /// The picture to write (PNG, sRGB).
+    #[arg(short, long, value_name = "VIEW.png")]
+    output: PathBuf,
+    /// Where the camera stands [default: a three-quarter view above the terrain].
+    #[arg(long, value_name = "X,Y,Z", value_parser = vec3_arg, allow_hyphen_values = true)]
+    camera: Option<glam::Vec3>,
+    /// The point the camera looks at [default: the terrain's centre].
+    #[arg(long, value_name = "X,Y,Z", value_parser = vec3_arg, allow_hyphen_values = true)]
+    look_at: Option<glam::Vec3>,
+    /// Vertical field of view, degrees.
+    #[arg(long, default_value_t = lumel::preview::camera::DEFAULT_FOV)]
+    fov: f32,
+    /// Picture width in pixels.
+    #[arg(long, default_value_t = 960)]
+    width: u32,
+    /// Picture height in pixels.
+    #[arg(long, default_value_t = 600)]
+    height: u32,
+    /// Who renders (and bakes, without --lightmap): cpu, vulkan, or vulkan when there is
+    /// a device.
+    #[arg(long, value_enum, default_value_t = Backend::Auto)]
+    backend: Backend,
+    /// Vulkan device index or name.
+    #[arg(long)]
+    device: Option<String>,
+    /// Enable the Vulkan validation layer.
+    #[arg(long)]
+    validate: bool,
+    /// No notes on stderr (errors still print).
+    #[arg(short, long)]
+    quiet: bool,
+}
+
+/// Renders and writes the picture.
+pub fn run(args: PreviewArgs) -> Result<bool> {
+    let start = Instant::now();
+    let scene = load_scene(&args.scene, args.quiet)?;
+    if args
+        .output
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        != Some("png".into())
+    {
+        return Err(lumel::Error::Usage(format!(
+            "{}: the preview is written as PNG; expected a .png path",
+            args.output.display()
+        ))
+        .into());
+    }
+    check_output_dir(&args.output)?;
+    let terrain = lumel::geometry::terrain::Terrain::from_spec(&scene.terrain);
+    let cam = camera(&args, &scene, &terrain)?;
+    let note = |msg: String| {
+        if !args.quiet {
+            eprintln!("note: {msg}");
+        }
+    };
+    // One Vulkan start for the bake (without --lightmap) and the render.
+    let started = backend::start(
+        args.backend,
+        args.device.as_deref(),
+        validation(args.validate),
+        true,
+    )
+    .context("starting vulkan")?;
+    let lightmap = match &args.lightmap {
+        Some(p) => files::read(p).context("reading the lightmap")?,
+        None => {
+            let opts = Overrides {
+                backend: Some(args.backend),
+                device: args.device.clone(),
+                validate: args.validate,
+                ..Overrides::default()
+            }
+            .options(&scene);
+            let out = backend::bake(&scene, &opts, &started, 0.0, &ProgressBar::hidden(), &note)
+                .context("baking")?;
+            note(format!(
+                "baked the lightmap with the {} baker in {:.0} ms (--lightmap to show a baked one)",
+                out.stats.backend_name(),
+                out.stats.total_ms
+            ));
+            out.lightmap
+        }
+    };
+    let prepared = lumel::preview::PreviewScene::new(&scene, terrain, lightmap)
+        .context("preparing the preview")?;
+    let (rgb, by) = match &started.ctx {
+        Some(ctx) => lumel::gpu::preview::render_on_device(ctx, &scene, &prepared, &cam)
+            .context("rendering with vulkan")?,
+        None => {
+            if let Some(why) = &started.fallback {
+                note(format!("rendering on the cpu: {why}"));
+            }
+            let rgb = lumel::preview::render_cpu(&prepared, &scene.mesh_triangles(), &cam);
+            (rgb, "cpu".to_string())
+        }
+    };
+    let img =
+        image::RgbImage::from_raw(cam.width, cam.height, rgb).context("assembling the picture")?;
+    let mut png = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .context("encoding the picture")?;
+    files::write_bytes(&args.output, &png).context("writing the picture")?;
+    println!(
+        "{}: {}x{} preview, rendered by {by}, {:.0} ms",
+        args.output.display(),
+        cam.width,
+        cam.height,
+        ms_since(start)
+    );
+    Ok(true)
+}
+
+/// The default camera for the scene, with `--camera`, `--look-at`, `--fov` and the
+/// picture size on top; refused when it cannot see the terrain.
+fn camera(
+    args: &PreviewArgs,
+    scene: &lumel::scene::Scene,
+    terrain: &lumel::geometry::terrain::Terrain,
+) -> Result<Camera> {
+    let mesh_points: Vec<glam::Vec3> = scene
+        .meshes
+        .iter()
+        .flat_map(|m| m.world_corners())
+        .collect();
+    let mut cam = Camera::default_for(
+        terrain,
+        &mesh_points,
+        args.width.max(1),
+        args.height.max(1),
+        args.fov,
+    );
+    cam.width = args.width;
+    cam.height = args.height;
+    if let Some(t) = args.look_at {
+        cam.target = t;
+    }
+    if let Some(e) = args.camera {
+        cam.eye = e;
+    }
+    cam.check(terrain).map_err(lumel::Error::Usage)?;
+    Ok(cam)
+}

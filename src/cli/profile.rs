@@ -1,0 +1,411 @@
+//! `lumel profile`: every backend timed on one scene (the 2007 phase table), sweeps
+//! over terrain size, mesh count or quality with their CSV and chart, and replots.
+
+use super::options::{Overrides, QualityArgs};
+use super::{check_output_dir, load_scene};
+use anyhow::{Context, Result};
+use clap::Args;
+use lumel::bake::quality::Quality;
+use lumel::bake::{self, BakeOptions};
+use lumel::lightmap::files;
+use lumel::scene::Scene;
+use lumel::tools::profile::{self, Variant, VariantProfile};
+use std::path::PathBuf;
+
+#[derive(Args, Debug)]
+pub struct ProfileArgs {
+    /// The scene file.
+    #[arg(required_unless_present = "replot")]
+    scene: Option<PathBuf>,
+    /// Timed runs per backend (after one warm-up run).
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    runs: u32,
+    /// Which backends, comma-separated.
+    #[arg(long, value_enum, value_delimiter = ',', default_values_t = [Variant::Gpu, Variant::Readback, Variant::Cpu])]
+    backends: Vec<Variant>,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    json: bool,
+    /// Rerun over a generated terrain size (terrain=64,128,...: N×N heightmaps, no
+    /// meshes) or a mesh count (meshes=0,10,...: scattered on the scene's terrain),
+    /// writing a CSV and an SVG chart.
+    #[arg(long, value_name = "PARAM=V1,V2,...")]
+    sweep: Option<profile::Sweep>,
+    /// --sweep: the CSV to write [default: lumel-sweep-PARAM.csv].
+    #[arg(long, requires = "sweep")]
+    csv: Option<PathBuf>,
+    /// --sweep: the SVG chart to write [default: lumel-sweep-PARAM.svg]; --replot: the
+    /// chart to draw.
+    #[arg(long)]
+    chart: Option<PathBuf>,
+    /// The chart's title [default: the lightmap size, K and the swept parameter].
+    #[arg(long)]
+    title: Option<String>,
+    /// Draw the chart of an earlier `--sweep` CSV again (to --chart), without baking.
+    #[arg(long, value_name = "SWEEP.csv", conflicts_with_all = ["sweep", "scene"], requires = "chart")]
+    replot: Option<PathBuf>,
+    #[command(flatten)]
+    quality: QualityArgs,
+}
+
+/// Profiles, sweeps or replots.
+pub fn run(args: ProfileArgs) -> Result<bool> {
+    if let (Some(csv), Some(chart)) = (&args.replot, &args.chart) {
+        let text = std::fs::read_to_string(csv)
+            .map_err(|e| lumel::Error::input(csv, 0, format!("cannot read: {e}")))?;
+        if text.starts_with("scene,backend,quality,") {
+            let points = lumel::tools::quality_sweep::points_from_csv(&text)
+                .map_err(|e| lumel::Error::input(csv, 0, e))?;
+            check_output_dir(chart)?;
+            let title = args.title.clone().unwrap_or_else(|| {
+                format!(
+                    "error against time ({})",
+                    csv.file_name()
+                        .map(|f| f.to_string_lossy())
+                        .unwrap_or_default()
+                )
+            });
+            lumel::tools::quality_sweep::write_chart(chart, &title, &points)
+                .context("writing the chart")?;
+            println!("{}: chart", chart.display());
+            return Ok(true);
+        }
+        let (param, values, series) = lumel::tools::chart::series_from_csv(&text)
+            .map_err(|e| lumel::Error::input(csv, 0, e))?;
+        check_output_dir(chart)?;
+        let label = match param.as_str() {
+            "terrain" => profile::SweepParam::Terrain.axis_label(),
+            "meshes" => profile::SweepParam::Meshes.axis_label(),
+            _ => "value",
+        };
+        let title = args.title.clone().unwrap_or_else(|| {
+            format!(
+                "bake time against {param} ({})",
+                csv.file_name()
+                    .map(|f| f.to_string_lossy())
+                    .unwrap_or_default()
+            )
+        });
+        lumel::tools::chart::write_svg(chart, &title, label, &values, &series)
+            .context("writing the chart")?;
+        println!("{}: chart", chart.display());
+        return Ok(true);
+    }
+    let scene_path = args.scene.clone().context("no scene")?;
+    let scene = load_scene(&scene_path, true)?;
+    let opts = Overrides {
+        blur: Some(0.0),
+        ..args.quality.overrides()
+    }
+    .options(&scene);
+    if let Some(sweep) = &args.sweep {
+        return run_sweep(&args, sweep, &scene, &opts);
+    }
+    let results = profile_backends(&scene, &opts, &args.backends, args.runs)?;
+    if args.json {
+        let v = profile_json(&scene, &opts, args.runs, &results);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&v).context("encoding the profile")?
+        );
+        return Ok(true);
+    }
+    print_profile(&scene, &opts, args.runs, &results);
+    Ok(true)
+}
+
+/// Profiles each backend in turn on one scene.
+fn profile_backends(
+    scene: &Scene,
+    opts: &BakeOptions,
+    backends: &[Variant],
+    runs: u32,
+) -> Result<Vec<VariantProfile>> {
+    let mut results: Vec<VariantProfile> = Vec::new();
+    for v in backends {
+        eprintln!("profiling {} ({runs} runs after a warm-up)...", v.label());
+        results.push(
+            profile::profile_variant(scene, opts, *v, runs)
+                .with_context(|| format!("profiling {}", v.label()))?,
+        );
+    }
+    Ok(results)
+}
+
+/// Median total of backend `v` over median total of `w`, when both ran.
+fn profile_ratio(results: &[VariantProfile], v: Variant, w: Variant) -> Option<f64> {
+    let median = |v: Variant| {
+        results
+            .iter()
+            .find(|r| r.variant == v)
+            .map(|r| r.total_ms.median)
+    };
+    Some(median(v)? / median(w)?)
+}
+
+/// The `profile --json` object for one scene.
+fn profile_json(
+    scene: &Scene,
+    opts: &BakeOptions,
+    runs: u32,
+    results: &[VariantProfile],
+) -> serde_json::Value {
+    serde_json::json!({
+        "scene": scene.path,
+        "lightmap": [opts.size.0, opts.size.1],
+        "sky_samples": opts.sky_samples,
+        "quality": opts.quality,
+        "supersample": opts.supersample,
+        "passes": opts.passes,
+        "runs": runs,
+        "meshes": scene.meshes.len(),
+        "heightmap": [scene.terrain.heightmap.width, scene.terrain.heightmap.height],
+        "backends": results,
+        "ratio_readback_over_gpu": profile_ratio(results, Variant::Readback, Variant::Gpu),
+        "ratio_cpu_over_gpu": profile_ratio(results, Variant::Cpu, Variant::Gpu),
+    })
+}
+
+/// `profile --sweep`: the profile at every value, a CSV and an SVG chart.
+fn run_sweep(
+    args: &ProfileArgs,
+    sweep: &profile::Sweep,
+    base: &Scene,
+    opts: &BakeOptions,
+) -> Result<bool> {
+    if sweep.param == profile::SweepParam::Quality {
+        return run_quality_sweep(args, sweep, base, opts);
+    }
+    let name = sweep.param.name();
+    let csv_path = args
+        .csv
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("lumel-sweep-{name}.csv")));
+    let chart_path = args
+        .chart
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("lumel-sweep-{name}.svg")));
+    check_output_dir(&csv_path).context("checking the --csv path")?;
+    check_output_dir(&chart_path).context("checking the --chart path")?;
+    let mut csv = profile::csv_header();
+    csv.push('\n');
+    let mut points = Vec::new();
+    let mut series: Vec<lumel::tools::chart::Series> = args
+        .backends
+        .iter()
+        .map(|v| lumel::tools::chart::Series {
+            label: v.label().to_string(),
+            points: Vec::new(),
+        })
+        .collect();
+    for &value in &sweep.values {
+        let scene = profile::sweep_scene(base, sweep.param, value);
+        eprintln!("{name} = {value}:");
+        let results = profile_backends(&scene, opts, &args.backends, args.runs)?;
+        for (r, s) in results.iter().zip(series.iter_mut()) {
+            csv.push_str(&profile::csv_row(sweep.param, value, r));
+            csv.push('\n');
+            s.points.push((value, r.total_ms.median));
+        }
+        if args.json {
+            let mut v = profile_json(&scene, opts, args.runs, &results);
+            v["sweep"] = serde_json::json!({ "param": name, "value": value });
+            points.push(v);
+        } else {
+            println!("## {name} = {value}");
+            print_profile(&scene, opts, args.runs, &results);
+            println!();
+        }
+    }
+    files::write_bytes(&csv_path, csv.as_bytes()).context("writing the CSV")?;
+    let title = args.title.clone().unwrap_or_else(|| {
+        format!(
+            "{}x{} lightmap, K = {}: bake time against {name}",
+            opts.size.0, opts.size.1, opts.sky_samples
+        )
+    });
+    lumel::tools::chart::write_svg(
+        &chart_path,
+        &title,
+        sweep.param.axis_label(),
+        &sweep.values,
+        &series,
+    )
+    .context("writing the chart")?;
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::json!({
+                "sweep": name,
+                "values": sweep.values,
+                "csv": csv_path,
+                "chart": chart_path,
+                "points": points,
+            }))
+            .context("encoding the profile")?
+        );
+    } else {
+        println!("{}: CSV", csv_path.display());
+        println!("{}: chart", chart_path.display());
+    }
+    Ok(true)
+}
+
+/// `profile --sweep quality=...`: the cpu `reference` once, then every backend at every
+/// quality; a table, a CSV and a log–log error-against-time chart.
+fn run_quality_sweep(
+    args: &ProfileArgs,
+    sweep: &profile::Sweep,
+    scene: &Scene,
+    opts: &BakeOptions,
+) -> Result<bool> {
+    let csv_path = args
+        .csv
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("lumel-sweep-quality.csv"));
+    let chart_path = args
+        .chart
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("lumel-sweep-quality.svg"));
+    check_output_dir(&csv_path).context("checking the --csv path")?;
+    check_output_dir(&chart_path).context("checking the --chart path")?;
+    let qualities: Vec<Quality> = sweep
+        .values
+        .iter()
+        .map(|&i| Quality::ALL[i as usize])
+        .collect();
+    let mut ref_opts = opts.clone();
+    ref_opts.quality = Quality::Reference;
+    ref_opts.supersample = None;
+    eprintln!("baking the cpu reference...");
+    let reference = bake::bake_cpu(scene, &ref_opts, 0.0, &lumel::progress::NoProgress)
+        .context("baking the reference")?;
+    let log = |m: String| eprintln!("{m}");
+    let points = lumel::tools::quality_sweep::sweep(
+        scene,
+        opts,
+        &reference.lightmap,
+        &args.backends,
+        &qualities,
+        args.runs,
+        &log,
+    )
+    .context("profiling")?;
+    let name = scene.path.display().to_string();
+    let csv = lumel::tools::quality_sweep::csv(&name, reference.stats.total_ms, &points);
+    files::write_bytes(&csv_path, csv.as_bytes()).context("writing the CSV")?;
+    let title = args.title.clone().unwrap_or_else(|| {
+        format!(
+            "{}: error against time, {}x{} lumels, K = {}",
+            scene
+                .path
+                .file_name()
+                .map(|f| f.to_string_lossy().into_owned())
+                .unwrap_or_default(),
+            opts.size.0,
+            opts.size.1,
+            opts.sky_samples
+        )
+    });
+    lumel::tools::quality_sweep::write_chart(&chart_path, &title, &points)
+        .context("writing the chart")?;
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::json!({
+                "scene": scene.path,
+                "reference_ms": reference.stats.total_ms,
+                "points": points,
+            }))
+            .context("encoding the profile")?
+        );
+    } else {
+        println!(
+            "{name}: {}x{} lumels, cpu reference {:.0} ms; median of {} runs",
+            opts.size.0, opts.size.1, reference.stats.total_ms, args.runs
+        );
+        println!(
+            "{:<16} {:<8} {:>10} {:>9} {:>9}  bound",
+            "backend", "quality", "ms", "mean|Δ|", "p99|Δ|"
+        );
+        for p in &points {
+            let b = p.quality.bound();
+            println!(
+                "{:<16} {:<8} {:>10.0} {:>9.5} {:>9.5}  {} / {} {}",
+                p.backend,
+                p.quality.name(),
+                p.total_ms.median,
+                p.mae,
+                p.p99,
+                b.mae,
+                b.p99,
+                if p.within_bound { "ok" } else { "EXCEEDED" }
+            );
+        }
+        println!("{}: CSV", csv_path.display());
+        println!("{}: chart", chart_path.display());
+    }
+    Ok(true)
+}
+
+/// The phase table of one scene's profile.
+fn print_profile(scene: &Scene, opts: &BakeOptions, runs: u32, results: &[VariantProfile]) {
+    let ratio = |a: Variant, b: Variant| profile_ratio(results, a, b);
+    let args_runs = runs;
+    println!(
+        "{}: {}x{} lumels, K = {}, quality {} (cpu {}), vulkan passes {}; median (min–max) ms of {} runs",
+        scene.path.display(), opts.size.0, opts.size.1, opts.sky_samples, opts.quality,
+        bake::describe(bake::cpu_sampling(opts, scene)),
+        opts.passes.map_or("of the quality".to_string(), |p| p.to_string()), args_runs
+    );
+    print!("{:<10}", "phase");
+    for r in results {
+        print!(" {:>26}", r.label);
+    }
+    println!();
+    let cell = |s: &profile::Spread| format!("{:.1} ({:.1}–{:.1})", s.median, s.min, s.max);
+    let rows = profile::PHASES
+        .iter()
+        .map(|&p| (p.name(), Some(p)))
+        .chain([("total", None)]);
+    for (name, phase) in rows {
+        print!("{name:<10}");
+        for r in results {
+            let s = match phase {
+                Some(p) => r.phases_ms.get(p),
+                None => r.total_ms,
+            };
+            print!(" {:>26}", cell(&s));
+        }
+        println!();
+    }
+    print!("{:<10}", "read back");
+    for r in results {
+        print!(
+            " {:>26}",
+            r.bytes_read_back
+                .map(|b| format!("{b} B"))
+                .unwrap_or_else(|| "-".into())
+        );
+    }
+    println!();
+    print!("{:<10}", "work");
+    for r in results {
+        let w = match (r.pixels, r.rays, r.rays_per_s) {
+            (Some(p), _, _) => format!("{p} px"),
+            (_, Some(n), Some(rps)) => format!("{n} rays, {:.2} M/s", rps / 1e6),
+            _ => "-".into(),
+        };
+        print!(" {w:>26}");
+    }
+    println!();
+    if let Some(d) = results.iter().find_map(|r| r.device.clone()) {
+        println!("device: {d}");
+    }
+    if let Some(x) = ratio(Variant::Readback, Variant::Gpu) {
+        println!("readback / gpu total: {x:.3}x");
+    }
+    if let Some(x) = ratio(Variant::Cpu, Variant::Gpu) {
+        println!("cpu / gpu total: {x:.3}x");
+    }
+}

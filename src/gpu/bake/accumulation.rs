@@ -1,0 +1,241 @@
+//! Counts to light (`glsl/accumulate.comp`, SPEC §4's ratio estimator): the per-lumel
+//! counts the reduction fills, the all-fragment counts the light pass fills, each
+//! direction's facing fractions from the host, and the three light planes, read back
+//! once at the end.
+
+use super::timer::{DevicePhase, Timer};
+use crate::error::Result;
+use crate::geometry::terrain::{PatchFacets, Terrain};
+use crate::gpu::commands::{global_barrier, host_barrier, OneShot};
+use crate::gpu::descriptors::DescriptorSet;
+use crate::gpu::pipelines::{compute_pipeline, pipeline_layout};
+use crate::gpu::push::AccumulatePush;
+use crate::gpu::resources::{Buffer, Pipeline, PipelineLayout};
+use crate::gpu::{shaders, unsupported, Context};
+use ash::vk;
+use glam::Vec3;
+use gpu_allocator::MemoryLocation;
+
+/// The accumulation stage's buffers and pipeline.
+pub(super) struct Accumulation<'c> {
+    /// Depth-tested pixels per lumel, filled by the reduction.
+    pub(super) counts: Buffer<'c>,
+    /// Every fragment per lumel, filled by the light pass.
+    pub(super) all_counts: Buffer<'c>,
+    facing: Buffer<'c>,
+    light: [Buffer<'c>; 3],
+    set: DescriptorSet<'c>,
+    layout: PipelineLayout<'c>,
+    pipeline: Pipeline<'c>,
+    facets: PatchFacets,
+    size: [u32; 2],
+}
+
+impl<'c> Accumulation<'c> {
+    /// Buffers for a `size` lightmap over `terrain`, cleared on the device.
+    pub(super) fn new(
+        ctx: &'c Context,
+        shots: &OneShot,
+        terrain: &Terrain,
+        size: [u32; 2],
+    ) -> Result<Self> {
+        let lumels = size[0] as u64 * size[1] as u64;
+        // One buffer per colour channel: each stays within maxStorageBufferRange (at
+        // least 128 MiB by the spec, so 4096² lumels fit everywhere).
+        let plane_bytes = lumels * 4;
+        if plane_bytes > ctx.info.max_storage_buffer_range as u64 {
+            return Err(unsupported(
+                ctx,
+                &format!(
+                    "{}x{} lumels need {plane_bytes}-byte storage buffers; maxStorageBufferRange is {}",
+                    size[0], size[1], ctx.info.max_storage_buffer_range
+                ),
+            ));
+        }
+        let storage = vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST;
+        let device =
+            |name: &str, usage| Buffer::new(ctx, name, plane_bytes, usage, MemoryLocation::GpuOnly);
+        let counts = device("counts", storage)?;
+        let all_counts = device("all-fragment counts", storage)?;
+        // Each direction's facing fractions, written by the host before its submission.
+        let facing = Buffer::new(
+            ctx,
+            "facing fractions",
+            plane_bytes,
+            vk::BufferUsageFlags::STORAGE_BUFFER,
+            MemoryLocation::CpuToGpu,
+        )?;
+        let light_usage = storage | vk::BufferUsageFlags::TRANSFER_SRC;
+        let light = [
+            device("light red", light_usage)?,
+            device("light green", light_usage)?,
+            device("light blue", light_usage)?,
+        ];
+        let stage = vk::ShaderStageFlags::COMPUTE;
+        // counts, all-fragment counts, facing fractions, light red, green, blue.
+        let set = DescriptorSet::new(ctx, &[(vk::DescriptorType::STORAGE_BUFFER, stage); 6])?;
+        set.write_storage_buffers(
+            ctx,
+            0,
+            &[
+                &counts,
+                &all_counts,
+                &facing,
+                &light[0],
+                &light[1],
+                &light[2],
+            ],
+        );
+        let layout = pipeline_layout::<AccumulatePush>(ctx, &set.layout, stage)?;
+        let pipeline = compute_pipeline(ctx, &shaders::ACCUMULATE, &layout)?;
+        let this = Accumulation {
+            counts,
+            all_counts,
+            facing,
+            light,
+            set,
+            layout,
+            pipeline,
+            facets: PatchFacets::new(terrain, size[0], size[1]),
+            size,
+        };
+        shots.run(ctx, |c| {
+            // SAFETY: recording, outside a render pass; the buffers are live.
+            unsafe {
+                this.clear(ctx, c);
+                for b in &this.light {
+                    ctx.device
+                        .cmd_fill_buffer(c, b.buffer, 0, vk::WHOLE_SIZE, 0);
+                }
+                global_barrier(&ctx.device, c);
+            }
+        })?;
+        Ok(this)
+    }
+
+    fn lumels(&self) -> u32 {
+        self.size[0] * self.size[1]
+    }
+
+    /// Writes every lumel's [`PatchFacets::facing`] toward `s` for the next direction.
+    pub(super) fn write_facing(&mut self, ctx: &Context, s: Vec3) -> Result<()> {
+        let bytes = self
+            .facing
+            .mapped_mut()
+            .ok_or_else(|| unsupported(ctx, "upload memory is not host-visible"))?;
+        for (k, out) in bytes.chunks_exact_mut(4).enumerate() {
+            out.copy_from_slice(&self.facets.facing(k, s).to_ne_bytes());
+        }
+        Ok(())
+    }
+
+    /// Records one direction's accumulation with colour `weight`, then clears both
+    /// counts for the next direction.
+    ///
+    /// # Safety
+    /// `c` is recording outside a render pass; the counts are complete and visible.
+    pub(super) unsafe fn record(&self, ctx: &Context, c: vk::CommandBuffer, weight: [f32; 3]) {
+        let dev = &ctx.device;
+        let push = AccumulatePush {
+            weight: [weight[0], weight[1], weight[2], 0.0],
+            lumels: self.lumels(),
+            width: self.size[0],
+        };
+        let (gx, gy) = accumulate_groups(self.lumels());
+        // SAFETY: per the function's contract; handles live.
+        unsafe {
+            dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::COMPUTE, self.pipeline.raw);
+            dev.cmd_bind_descriptor_sets(
+                c,
+                vk::PipelineBindPoint::COMPUTE,
+                self.layout.raw,
+                0,
+                &[self.set.raw],
+                &[],
+            );
+            dev.cmd_push_constants(
+                c,
+                self.layout.raw,
+                vk::ShaderStageFlags::COMPUTE,
+                0,
+                bytemuck::bytes_of(&push),
+            );
+            dev.cmd_dispatch(c, gx, gy, 1);
+            // The shader reads neighbours' counts, so they are cleared after it.
+            global_barrier(dev, c);
+            self.clear(ctx, c);
+        }
+    }
+
+    /// # Safety
+    /// `c` is recording outside a render pass.
+    unsafe fn clear(&self, ctx: &Context, c: vk::CommandBuffer) {
+        for b in [&self.counts, &self.all_counts] {
+            // SAFETY: per the function's contract.
+            unsafe {
+                ctx.device
+                    .cmd_fill_buffer(c, b.buffer, 0, vk::WHOLE_SIZE, 0)
+            };
+        }
+    }
+
+    /// The one readback of the finished light: interleaved RGB with `flat` added, and
+    /// the bytes it copied.
+    pub(super) fn read_back(
+        &self,
+        ctx: &Context,
+        shots: &OneShot,
+        timer: &mut Timer,
+        flat: [f32; 3],
+    ) -> Result<(Vec<[f32; 3]>, u64)> {
+        let lumels = self.lumels() as usize;
+        let plane_bytes = lumels as u64 * 4;
+        let result = Buffer::new(
+            ctx,
+            "lightmap readback",
+            plane_bytes * 3,
+            vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuToCpu,
+        )?;
+        timer.submit(ctx, shots, |c, timer| {
+            // SAFETY: recording state; buffers live and large enough.
+            unsafe { global_barrier(&ctx.device, c) };
+            timer.span(ctx, c, DevicePhase::Transfer, || {
+                for (k, b) in self.light.iter().enumerate() {
+                    let region = vk::BufferCopy {
+                        src_offset: 0,
+                        dst_offset: k as u64 * plane_bytes,
+                        size: plane_bytes,
+                    };
+                    // SAFETY: as above.
+                    unsafe {
+                        ctx.device
+                            .cmd_copy_buffer(c, b.buffer, result.buffer, &[region])
+                    };
+                }
+            });
+            // SAFETY: as above.
+            unsafe { host_barrier(&ctx.device, c) };
+        })?;
+        let raw = result
+            .mapped()
+            .ok_or_else(|| unsupported(ctx, "readback memory is not host-visible"))?;
+        // Planar red, green, blue → interleaved RGB.
+        let plane = |k: usize, i: usize| {
+            let o = k * lumels * 4 + i * 4;
+            f32::from_ne_bytes([raw[o], raw[o + 1], raw[o + 2], raw[o + 3]]) + flat[k]
+        };
+        let data = (0..lumels)
+            .map(|i| [plane(0, i), plane(1, i), plane(2, i)])
+            .collect();
+        Ok((data, plane_bytes * 3))
+    }
+}
+
+/// Workgroups for the accumulate shader (256 lumels each), spread over x and y so that
+/// neither exceeds the 65 535 every device supports.
+fn accumulate_groups(lumels: u32) -> (u32, u32) {
+    let groups = lumels.div_ceil(256);
+    let gx = groups.min(32768);
+    (gx, groups.div_ceil(gx))
+}

@@ -1,0 +1,438 @@
+//! The light pass: the terrain (lumel indices), its skirts and the meshes (occluder
+//! value) drawn from one light view's tile into an R32_UINT index image with a depth
+//! buffer; the fragment shader also counts every fragment per lumel (SPEC §4).
+
+use super::plan::TerrainGeometry;
+use crate::error::Result;
+use crate::geometry::light_view::LightView;
+use crate::gpu::commands::OneShot;
+use crate::gpu::descriptors::DescriptorSet;
+use crate::gpu::mesh_geometry::MeshGeometry;
+use crate::gpu::pipelines::{graphics_pipeline, pipeline_layout, GraphicsDesc};
+use crate::gpu::push::LightPush;
+use crate::gpu::resources::{
+    Buffer, Framebuffer, Image, Pipeline, PipelineLayout, RenderPass, Sampler,
+};
+use crate::gpu::staging::Staging;
+use crate::gpu::{shaders, Context, GpuError};
+use ash::vk;
+use gpu_allocator::MemoryLocation;
+
+/// Everything the light pass draws with and into.
+pub(super) struct LightPass<'c> {
+    vertices: Buffer<'c>,
+    indices: Buffer<'c>,
+    meshes: MeshGeometry,
+    mesh_buffers: Option<[Buffer<'c>; 3]>,
+    surface_indices: u32,
+    occluder_indices: u32,
+    inv_size: f32,
+    _index_texture: Image<'c>,
+    _sampler: Sampler<'c>,
+    /// The index image the reductions read.
+    pub(super) color: Image<'c>,
+    _depth: Image<'c>,
+    render_pass: RenderPass<'c>,
+    framebuffer: Framebuffer<'c>,
+    set: DescriptorSet<'c>,
+    layout: PipelineLayout<'c>,
+    terrain_pipeline: Pipeline<'c>,
+    occluder_pipeline: Pipeline<'c>,
+    mesh_pipeline: Option<Pipeline<'c>>,
+    extent: [u32; 2],
+}
+
+impl<'c> LightPass<'c> {
+    /// Uploads `geometry` and `meshes` and the lumel index texture of a `size` lightmap
+    /// (texel v·W + u holds v·W + u + 1), and builds the pass for a `framebuffer`-sized
+    /// tile; fragments count into `all_counts`.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn new(
+        ctx: &'c Context,
+        shots: &OneShot,
+        geometry: &TerrainGeometry,
+        meshes: MeshGeometry,
+        size: [u32; 2],
+        framebuffer: [u32; 2],
+        inv_size: f32,
+        all_counts: &Buffer,
+    ) -> Result<Self> {
+        let vertex_data = geometry.vertices();
+        let index_texels: Vec<u32> = (1..=size[0] * size[1]).collect();
+        let gpu_buffer = |name: &str, bytes: usize, usage| {
+            Buffer::new(
+                ctx,
+                name,
+                bytes as u64,
+                usage | vk::BufferUsageFlags::TRANSFER_DST,
+                MemoryLocation::GpuOnly,
+            )
+        };
+        let vertices = gpu_buffer(
+            "vertices",
+            vertex_data.len() * 4,
+            vk::BufferUsageFlags::VERTEX_BUFFER,
+        )?;
+        let indices = gpu_buffer(
+            "indices",
+            geometry.indices.len() * 4,
+            vk::BufferUsageFlags::INDEX_BUFFER,
+        )?;
+        // Mesh buffers exist only with meshes (Vulkan has no empty buffers).
+        let mesh_buffers = meshes.buffers(ctx)?;
+        let index_texture = Image::new(
+            ctx,
+            "lumel index texture",
+            size,
+            vk::Format::R32_UINT,
+            vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST,
+            vk::ImageAspectFlags::COLOR,
+        )?;
+        upload(
+            ctx,
+            shots,
+            &[
+                (bytemuck::cast_slice(&vertex_data), &vertices),
+                (bytemuck::cast_slice(&geometry.indices), &indices),
+            ],
+            &meshes,
+            &mesh_buffers,
+            (bytemuck::cast_slice(&index_texels), &index_texture),
+        )?;
+        let color = Image::new(
+            ctx,
+            "index image",
+            framebuffer,
+            vk::Format::R32_UINT,
+            vk::ImageUsageFlags::COLOR_ATTACHMENT
+                | vk::ImageUsageFlags::STORAGE
+                | vk::ImageUsageFlags::TRANSFER_SRC,
+            vk::ImageAspectFlags::COLOR,
+        )?;
+        let depth = Image::new(
+            ctx,
+            "depth",
+            framebuffer,
+            vk::Format::D32_SFLOAT,
+            vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT,
+            vk::ImageAspectFlags::DEPTH,
+        )?;
+        let render_pass = create_render_pass(ctx)?;
+        let attachments = [color.view, depth.view];
+        let fb_info = vk::FramebufferCreateInfo::default()
+            .render_pass(render_pass.raw)
+            .attachments(&attachments)
+            .width(framebuffer[0])
+            .height(framebuffer[1])
+            .layers(1);
+        let fb = Framebuffer::create(ctx, &fb_info)?;
+        let sampler = Sampler::create(ctx, &nearest_sampler())?;
+        let set = DescriptorSet::new(
+            ctx,
+            &[
+                (
+                    vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+                    vk::ShaderStageFlags::FRAGMENT,
+                ),
+                (
+                    vk::DescriptorType::STORAGE_BUFFER,
+                    vk::ShaderStageFlags::FRAGMENT,
+                ),
+            ],
+        )?;
+        set.write_sampled_image(ctx, 0, sampler.raw, index_texture.view);
+        set.write_storage_buffers(ctx, 1, &[all_counts]);
+        let layout = pipeline_layout::<LightPush>(ctx, &set.layout, vk::ShaderStageFlags::VERTEX)?;
+        let pipeline = |sources, geometry| {
+            create_light_pipeline(ctx, &render_pass, &layout, sources, geometry)
+        };
+        let terrain_pipeline = pipeline(
+            [&shaders::LIGHT_VERT, &shaders::LIGHT_FRAG],
+            Geometry::Terrain,
+        )?;
+        let occluder_pipeline = pipeline(
+            [&shaders::OCCLUDER_VERT, &shaders::OCCLUDER_FRAG],
+            Geometry::Terrain,
+        )?;
+        let mesh_pipeline = match mesh_buffers {
+            Some(_) => Some(pipeline(
+                [&shaders::MESH_VERT, &shaders::OCCLUDER_FRAG],
+                Geometry::Mesh,
+            )?),
+            None => None,
+        };
+        Ok(LightPass {
+            vertices,
+            indices,
+            meshes,
+            mesh_buffers,
+            surface_indices: geometry.surface_indices,
+            occluder_indices: geometry.occluder_indices,
+            inv_size,
+            _index_texture: index_texture,
+            _sampler: sampler,
+            color,
+            _depth: depth,
+            render_pass,
+            framebuffer: fb,
+            set,
+            layout,
+            terrain_pipeline,
+            occluder_pipeline,
+            mesh_pipeline,
+            extent: framebuffer,
+        })
+    }
+
+    /// Records the pass for tile (tx, ty) of `view`, the light camera moved by `jitter`
+    /// pixels; returns the pixels the tile covers.
+    ///
+    /// # Safety
+    /// `c` is recording outside a render pass; earlier readers of the index image are
+    /// ordered before it (the render pass's external dependency does that for compute
+    /// and transfer).
+    pub(super) unsafe fn record(
+        &self,
+        ctx: &Context,
+        c: vk::CommandBuffer,
+        view: &LightView,
+        tile: [u32; 2],
+        jitter: [f64; 2],
+    ) -> [u32; 2] {
+        let dev = &ctx.device;
+        let ext = view.tile_extent(tile[0], tile[1]);
+        let push = LightPush {
+            clip_from_world: view
+                .clip_matrix(tile[0], tile[1], view.tile_size, jitter)
+                .to_cols_array(),
+            inv_size: self.inv_size,
+        };
+        let clear = [
+            vk::ClearValue {
+                color: vk::ClearColorValue { uint32: [0; 4] },
+            },
+            vk::ClearValue {
+                depth_stencil: vk::ClearDepthStencilValue {
+                    depth: 1.0,
+                    stencil: 0,
+                },
+            },
+        ];
+        let begin = vk::RenderPassBeginInfo::default()
+            .render_pass(self.render_pass.raw)
+            .framebuffer(self.framebuffer.raw)
+            .render_area(rect([0, 0], self.extent))
+            .clear_values(&clear);
+        let viewport = vk::Viewport {
+            x: 0.0,
+            y: 0.0,
+            width: view.tile_size[0] as f32,
+            height: view.tile_size[1] as f32,
+            min_depth: 0.0,
+            max_depth: 1.0,
+        };
+        // SAFETY: per the function's contract; all handles live.
+        unsafe {
+            dev.cmd_begin_render_pass(c, &begin, vk::SubpassContents::INLINE);
+            dev.cmd_set_viewport(c, 0, &[viewport]);
+            dev.cmd_set_scissor(c, 0, &[rect([0, 0], ext)]);
+            dev.cmd_bind_pipeline(
+                c,
+                vk::PipelineBindPoint::GRAPHICS,
+                self.terrain_pipeline.raw,
+            );
+            dev.cmd_bind_descriptor_sets(
+                c,
+                vk::PipelineBindPoint::GRAPHICS,
+                self.layout.raw,
+                0,
+                &[self.set.raw],
+                &[],
+            );
+            dev.cmd_push_constants(
+                c,
+                self.layout.raw,
+                vk::ShaderStageFlags::VERTEX,
+                0,
+                bytemuck::bytes_of(&push),
+            );
+            dev.cmd_bind_vertex_buffers(c, 0, &[self.vertices.buffer], &[0]);
+            dev.cmd_bind_index_buffer(c, self.indices.buffer, 0, vk::IndexType::UINT32);
+            dev.cmd_draw_indexed(c, self.surface_indices, 1, 0, 0, 0);
+            dev.cmd_bind_pipeline(
+                c,
+                vk::PipelineBindPoint::GRAPHICS,
+                self.occluder_pipeline.raw,
+            );
+            dev.cmd_draw_indexed(c, self.occluder_indices, 1, self.surface_indices, 0, 0);
+            if let (Some(pipe), Some(bufs)) = (&self.mesh_pipeline, &self.mesh_buffers) {
+                self.meshes.draw(dev, c, pipe, bufs);
+            }
+            dev.cmd_end_render_pass(c);
+        }
+        ext
+    }
+}
+
+/// Copies the buffers' contents, the meshes' and the index texels through one staging
+/// buffer in one submission.
+fn upload(
+    ctx: &Context,
+    shots: &OneShot,
+    buffers: &[(&[u8], &Buffer)],
+    meshes: &MeshGeometry,
+    mesh_buffers: &Option<[Buffer; 3]>,
+    texture: (&[u8], &Image),
+) -> Result<()> {
+    let mut copies: Vec<(&[u8], &Buffer)> = buffers.to_vec();
+    if let Some(bufs) = mesh_buffers {
+        copies.extend(meshes.uploads(bufs));
+    }
+    let mut parts: Vec<&[u8]> = copies.iter().map(|c| c.0).collect();
+    parts.push(texture.0);
+    let staging = Staging::new(ctx, &parts)?;
+    shots.run(ctx, |c| {
+        // SAFETY: all handles are live; each part fits its destination.
+        unsafe {
+            for (n, (_, dst)) in copies.iter().enumerate() {
+                staging.copy_to_buffer(&ctx.device, c, n, dst);
+            }
+            staging.copy_to_image(&ctx.device, c, parts.len() - 1, texture.1);
+            crate::gpu::commands::global_barrier(&ctx.device, c);
+        }
+    })?;
+    Ok(())
+}
+
+/// Nearest filtering, clamped: a fragment reads exactly the lumel it lies in.
+fn nearest_sampler() -> vk::SamplerCreateInfo<'static> {
+    vk::SamplerCreateInfo::default()
+        .mag_filter(vk::Filter::NEAREST)
+        .min_filter(vk::Filter::NEAREST)
+        .mipmap_mode(vk::SamplerMipmapMode::NEAREST)
+        .address_mode_u(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+        .address_mode_v(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+        .address_mode_w(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+        .max_lod(0.0)
+}
+
+fn rect(offset: [i32; 2], extent: [u32; 2]) -> vk::Rect2D {
+    vk::Rect2D {
+        offset: vk::Offset2D {
+            x: offset[0],
+            y: offset[1],
+        },
+        extent: vk::Extent2D {
+            width: extent[0],
+            height: extent[1],
+        },
+    }
+}
+
+/// The light pass: an R32_UINT colour attachment left in GENERAL for the count shader
+/// and the readback copy, and a D32 depth attachment.
+fn create_render_pass(ctx: &Context) -> Result<RenderPass<'_>, GpuError> {
+    let attachments = [
+        vk::AttachmentDescription::default()
+            .format(vk::Format::R32_UINT)
+            .samples(vk::SampleCountFlags::TYPE_1)
+            .load_op(vk::AttachmentLoadOp::CLEAR)
+            .store_op(vk::AttachmentStoreOp::STORE)
+            .stencil_load_op(vk::AttachmentLoadOp::DONT_CARE)
+            .stencil_store_op(vk::AttachmentStoreOp::DONT_CARE)
+            .initial_layout(vk::ImageLayout::UNDEFINED)
+            .final_layout(vk::ImageLayout::GENERAL),
+        vk::AttachmentDescription::default()
+            .format(vk::Format::D32_SFLOAT)
+            .samples(vk::SampleCountFlags::TYPE_1)
+            .load_op(vk::AttachmentLoadOp::CLEAR)
+            .store_op(vk::AttachmentStoreOp::DONT_CARE)
+            .stencil_load_op(vk::AttachmentLoadOp::DONT_CARE)
+            .stencil_store_op(vk::AttachmentStoreOp::DONT_CARE)
+            .initial_layout(vk::ImageLayout::UNDEFINED)
+            .final_layout(vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL),
+    ];
+    let color_ref = [vk::AttachmentReference {
+        attachment: 0,
+        layout: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+    }];
+    let depth_ref = vk::AttachmentReference {
+        attachment: 1,
+        layout: vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL,
+    };
+    let subpass = [vk::SubpassDescription::default()
+        .pipeline_bind_point(vk::PipelineBindPoint::GRAPHICS)
+        .color_attachments(&color_ref)
+        .depth_stencil_attachment(&depth_ref)];
+    let fragment_tests =
+        vk::PipelineStageFlags::EARLY_FRAGMENT_TESTS | vk::PipelineStageFlags::LATE_FRAGMENT_TESTS;
+    let deps = [
+        // Earlier count dispatches and copies read the image before it is cleared
+        // again; earlier depth writes finish before the next clear.
+        vk::SubpassDependency::default()
+            .src_subpass(vk::SUBPASS_EXTERNAL)
+            .dst_subpass(0)
+            .src_stage_mask(
+                vk::PipelineStageFlags::COMPUTE_SHADER
+                    | vk::PipelineStageFlags::TRANSFER
+                    | fragment_tests,
+            )
+            .dst_stage_mask(vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT | fragment_tests)
+            .src_access_mask(vk::AccessFlags::DEPTH_STENCIL_ATTACHMENT_WRITE)
+            .dst_access_mask(
+                vk::AccessFlags::COLOR_ATTACHMENT_WRITE
+                    | vk::AccessFlags::DEPTH_STENCIL_ATTACHMENT_READ
+                    | vk::AccessFlags::DEPTH_STENCIL_ATTACHMENT_WRITE,
+            ),
+        // The pass's indices are visible to the count shader and the copy.
+        vk::SubpassDependency::default()
+            .src_subpass(0)
+            .dst_subpass(vk::SUBPASS_EXTERNAL)
+            .src_stage_mask(vk::PipelineStageFlags::COLOR_ATTACHMENT_OUTPUT)
+            .dst_stage_mask(
+                vk::PipelineStageFlags::COMPUTE_SHADER | vk::PipelineStageFlags::TRANSFER,
+            )
+            .src_access_mask(vk::AccessFlags::COLOR_ATTACHMENT_WRITE)
+            .dst_access_mask(vk::AccessFlags::SHADER_READ | vk::AccessFlags::TRANSFER_READ),
+    ];
+    let info = vk::RenderPassCreateInfo::default()
+        .attachments(&attachments)
+        .subpasses(&subpass)
+        .dependencies(&deps);
+    RenderPass::create(ctx, &info)
+}
+
+/// What a light-pass pipeline draws.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Geometry {
+    /// World-space positions (terrain, skirts); faces away from the light are culled,
+    /// which is the max(0, N·s) of the estimator.
+    Terrain,
+    /// Mesh positions plus a per-instance placement; both sides drawn, since a mesh
+    /// occludes whichever way its triangles are wound (as in the ray tracer).
+    Mesh,
+}
+
+fn create_light_pipeline<'c>(
+    ctx: &'c Context,
+    render_pass: &RenderPass,
+    layout: &PipelineLayout,
+    sources: [&shaders::Source; 2],
+    geometry: Geometry,
+) -> Result<Pipeline<'c>, GpuError> {
+    graphics_pipeline(
+        ctx,
+        render_pass,
+        layout,
+        sources,
+        &GraphicsDesc {
+            instanced: geometry == Geometry::Mesh,
+            cull: match geometry {
+                Geometry::Terrain => vk::CullModeFlags::BACK,
+                Geometry::Mesh => vk::CullModeFlags::NONE,
+            },
+            samples: vk::SampleCountFlags::TYPE_1,
+            color_mask: vk::ColorComponentFlags::R,
+        },
+    )
+}

@@ -1,0 +1,232 @@
+//! The texel-mapping bake (method B), as stages the orchestrator [`bake_on`] runs in
+//! order: [`plan`] (directions, views, tiles; no device), then per direction the
+//! [`light_pass`] into an R32_UINT index image, the [`reduction`] that counts each
+//! lumel's pixels on the device (`--reduce gpu`) or on the host after a readback of
+//! every pass (`--reduce readback`, the 2007 method), and the [`accumulation`] that
+//! turns counts into light; one read-back of the lightmap at the end.
+
+mod accumulation;
+mod light_pass;
+pub mod plan;
+mod reduction;
+mod timer;
+
+use super::commands::OneShot;
+use super::mesh_geometry::MeshGeometry;
+use super::{unsupported, Context};
+use crate::bake::{ms_since, BackendStats, BakeOptions, BakeOutput, BakeStats, Phase, VulkanStats};
+use crate::error::Result;
+use crate::geometry::terrain::Terrain;
+use crate::lightmap::Lightmap;
+use crate::progress::Progress;
+use crate::scene::Scene;
+use accumulation::Accumulation;
+use light_pass::LightPass;
+use plan::{Plan, TerrainGeometry};
+use reduction::{Reduction, Stages, Tally};
+use std::time::Instant;
+use timer::{DeviceTimes, Timer};
+
+pub use plan::vulkan_sampling;
+
+/// With an explicit `--pixels-per-lumel P` (the sky's), how many times finer a sun is
+/// rasterised. A sun weighs as much as the whole sky set together, and one direction's
+/// counting error does not average out over K directions, so it gets the finer grid.
+/// Without the flag the quality level sets both (see [`crate::bake::quality`]).
+pub const SUN_RESOLUTION_FACTOR: f64 = 4.0;
+
+/// How many times the ground's own height in pixels a sky direction's view may grow
+/// where relief stands up along a low direction (see
+/// [`crate::geometry::light_view::LightView::fit`]).
+pub const SKY_VIEW_BUDGET: f64 = 2.0;
+
+/// The same for suns, which weigh as much as the whole sky set.
+pub const SUN_VIEW_BUDGET: f64 = 4.0;
+
+/// The largest tile side: a tile's index and depth images are 8 bytes a pixel, so
+/// 4096² keeps them at 128 MiB.
+pub const DEFAULT_TILE_MAX: u32 = 4096;
+
+/// Timings a bake collects besides the device's own.
+struct Clock {
+    start: Instant,
+    load_ms: f64,
+    init_ms: f64,
+}
+
+/// Bakes `scene` with the Vulkan texel-mapping baker on a context it starts.
+pub fn bake(
+    scene: &Scene,
+    opts: &BakeOptions,
+    load_ms: f64,
+    progress: &dyn Progress,
+) -> Result<BakeOutput> {
+    let start = Instant::now();
+    let ctx = Context::new(opts.device.as_deref(), opts.validate)?;
+    let init_ms = ms_since(start);
+    bake_on(&ctx, scene, opts, progress, load_ms, init_ms, start)
+}
+
+/// Bakes on a context that is already up (`auto` starts one to look at the device;
+/// `preview` shares one with its bake); `init_ms` is what starting it took, `start`
+/// when the bake began.
+pub fn bake_on(
+    ctx: &Context,
+    scene: &Scene,
+    opts: &BakeOptions,
+    progress: &dyn Progress,
+    load_ms: f64,
+    init_ms: f64,
+    start: Instant,
+) -> Result<BakeOutput> {
+    let clock = Clock {
+        start,
+        load_ms,
+        init_ms,
+    };
+    let result = run(ctx, scene, opts, progress, &clock);
+    // SAFETY: idle wait before the context goes (every resource of `run` is dropped,
+    // each after the fence of its last submission).
+    unsafe {
+        let _ = ctx.device.device_wait_idle();
+    }
+    let mut out = result?;
+    if let BackendStats::Vulkan(v) = &mut out.stats.backend {
+        v.validation_messages = ctx.validation.then(|| ctx.validation_messages());
+    }
+    Ok(out)
+}
+
+fn run(
+    ctx: &Context,
+    scene: &Scene,
+    opts: &BakeOptions,
+    progress: &dyn Progress,
+    clock: &Clock,
+) -> Result<BakeOutput> {
+    let t_prepare = Instant::now();
+    let (w, h) = opts.size;
+    let max_dim = ctx.info.max_image_dimension_2d;
+    if w > max_dim || h > max_dim {
+        return Err(unsupported(
+            ctx,
+            &format!("a {w}x{h} index texture exceeds maxImageDimension2D {max_dim}"),
+        ));
+    }
+    let terrain = Terrain::from_spec(&scene.terrain);
+    let geometry = TerrainGeometry::new(&terrain);
+    let meshes = MeshGeometry::new(scene);
+    let plan = Plan::new(
+        scene,
+        opts,
+        &terrain,
+        &geometry.points,
+        &meshes.corners,
+        max_dim,
+    )?;
+
+    let shots = OneShot::new(ctx)?;
+    let mut accumulation = Accumulation::new(ctx, &shots, &terrain, plan.size)?;
+    let light = LightPass::new(
+        ctx,
+        &shots,
+        &geometry,
+        meshes,
+        plan.size,
+        plan.framebuffer,
+        1.0 / terrain.size,
+        &accumulation.all_counts,
+    )?;
+    let mut reduction = Reduction::new(
+        ctx,
+        opts.reduce,
+        plan.framebuffer,
+        plan.lumels(),
+        &accumulation.counts,
+    )?;
+    let mut timer = Timer::new(ctx, (plan.passes * plan.max_tiles * 4 + 4).max(8))?;
+    let prepare_ms = ms_since(t_prepare);
+
+    let t_bake = Instant::now();
+    let mut tally = Tally::default();
+    progress.set_total(plan.directions.len() as u64);
+    for (d, view) in plan.directions.iter().zip(&plan.views) {
+        let t = Instant::now();
+        accumulation.write_facing(ctx, -d.travel)?;
+        tally.host_ms += ms_since(t);
+        let mut stages = Stages {
+            ctx,
+            shots: &shots,
+            timer: &mut timer,
+            light: &light,
+            accumulation: &accumulation,
+            passes: plan.passes,
+            lumels: plan.lumels() as u32,
+        };
+        reduction.direction(&mut stages, view, d.weight, &mut tally)?;
+        progress.inc(1);
+    }
+    let (data, bytes) = accumulation.read_back(ctx, &shots, &mut timer, plan.flat_ambient)?;
+    tally.bytes_read_back += bytes;
+    let bake_wall_ms = ms_since(t_bake);
+
+    let mut lightmap = Lightmap {
+        width: w,
+        height: h,
+        data,
+    };
+    let t_blur = Instant::now();
+    lightmap.blur(opts.blur);
+    let blur_ms = ms_since(t_blur);
+    let times = device_times(ctx, timer.times, &tally, bake_wall_ms);
+    let mut stats = BakeStats::new(
+        opts,
+        BackendStats::Vulkan(VulkanStats {
+            device: ctx.info.name.clone(),
+            pixels: tally.pixels,
+            passes: plan.passes,
+            framebuffer: plan.framebuffer,
+            tiles: plan.max_tiles,
+            directions: plan.directions.len() as u32,
+            bake_wall_ms,
+            bytes_read_back: tally.bytes_read_back,
+            reduce: opts.reduce,
+            validation_messages: None,
+        }),
+    );
+    stats.meshes = scene.meshes.len();
+    stats.mesh_triangles = scene
+        .meshes
+        .iter()
+        .map(|m| m.mesh.triangles.len() as u64)
+        .sum();
+    for (phase, ms) in [
+        (Phase::Load, clock.load_ms),
+        (Phase::Init, clock.init_ms),
+        (Phase::Prepare, prepare_ms),
+        (Phase::Render, times.render),
+        (Phase::Transfer, times.transfer),
+        (Phase::Evaluate, times.evaluate),
+        (Phase::Blur, blur_ms),
+    ] {
+        stats.phases_ms.set(phase, ms);
+    }
+    stats.total_ms = clock.load_ms + ms_since(clock.start);
+    Ok(BakeOutput { lightmap, stats })
+}
+
+/// The device's phases with the host's counting added to evaluate. Without timestamps
+/// the device's share cannot be split: the wall time of the submissions counts as
+/// render, host counting as evaluate.
+fn device_times(ctx: &Context, mut t: DeviceTimes, tally: &Tally, wall_ms: f64) -> DeviceTimes {
+    if ctx.info.timestamps {
+        t.evaluate += tally.host_ms;
+        t
+    } else {
+        DeviceTimes {
+            render: wall_ms - tally.host_ms,
+            transfer: 0.0,
+            evaluate: tally.host_ms,
+        }
+    }
+}

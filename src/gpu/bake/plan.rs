@@ -1,0 +1,282 @@
+//! What a Vulkan bake draws, decided before any device work: the light directions
+//! (suns, then the sky set), each one's light view and tiles, the framebuffer that holds
+//! the largest tile, and the terrain's triangles. Device-free, so it is tested without
+//! Vulkan.
+
+use super::{DEFAULT_TILE_MAX, SKY_VIEW_BUDGET, SUN_RESOLUTION_FACTOR, SUN_VIEW_BUDGET};
+use crate::bake::quality::{cells_per_lumel, small_meshes, VulkanSampling};
+use crate::bake::BakeOptions;
+use crate::error::{Error, Result};
+use crate::geometry::light_view::LightView;
+use crate::geometry::terrain::Terrain;
+use crate::geometry::terrain_mesh::{terrain_indices, terrain_points, terrain_skirts};
+use crate::scene::lighting::{sky_directions, sky_weight, LightSet};
+use crate::scene::Scene;
+use glam::Vec3;
+
+/// One light direction to rasterise.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Direction {
+    /// Travel direction of the light.
+    pub travel: Vec3,
+    /// Colour weight: the sun's colour, or ambient · 2/K for a sky direction.
+    pub weight: [f32; 3],
+    /// Pixels along a lumel side in this direction's light camera.
+    pub pixels_per_lumel: f64,
+    /// How tall its view may grow (see [`LightView::fit`]).
+    pub budget: f64,
+}
+
+/// The terrain as the light pass draws it: the vertex grid and its skirts, two
+/// triangles a cell, diagonal (i, j)–(i+1, j+1), wound (i,j), (i+1,j), (i+1,j+1) and
+/// (i,j), (i+1,j+1), (i,j+1): clockwise in the light camera's framebuffer for faces that
+/// face the light. The skirts' indices follow the surface's.
+#[derive(Debug, Clone)]
+pub struct TerrainGeometry {
+    /// Surface vertices, then skirt vertices.
+    pub points: Vec<Vec3>,
+    /// Surface triangles, then skirt triangles.
+    pub indices: Vec<u32>,
+    /// Indices of the surface (drawn with lumel indices).
+    pub surface_indices: u32,
+    /// Indices of the skirts (drawn as occluders).
+    pub occluder_indices: u32,
+}
+
+impl TerrainGeometry {
+    /// The surface and skirts of `terrain`.
+    pub fn new(terrain: &Terrain) -> Self {
+        let mut points = terrain_points(terrain);
+        let surface_vertices = points.len() as u32;
+        let (skirt_points, skirt_indices) = terrain_skirts(terrain);
+        points.extend_from_slice(&skirt_points);
+        let mut indices = terrain_indices(terrain);
+        let surface_indices = indices.len() as u32;
+        indices.extend(skirt_indices.iter().map(|i| i + surface_vertices));
+        let occluder_indices = indices.len() as u32 - surface_indices;
+        TerrainGeometry {
+            points,
+            indices,
+            surface_indices,
+            occluder_indices,
+        }
+    }
+
+    /// The vertices as x, y, z floats.
+    pub fn vertices(&self) -> Vec<f32> {
+        self.points.iter().flat_map(|p| [p.x, p.y, p.z]).collect()
+    }
+}
+
+/// Every light direction with its view, and what the device must hold for them.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    /// Lightmap W, H.
+    pub size: [u32; 2],
+    /// Suns, then the K sky directions.
+    pub directions: Vec<Direction>,
+    /// One view a direction.
+    pub views: Vec<LightView>,
+    /// The framebuffer: the largest tile of any view.
+    pub framebuffer: [u32; 2],
+    /// Jittered passes per direction.
+    pub passes: u32,
+    /// The most tiles one view is cut into.
+    pub max_tiles: u32,
+    /// With K = 0 the sky is plain ambient (A = 1): added to the lightmap on the host.
+    pub flat_ambient: [f32; 3],
+}
+
+impl Plan {
+    /// The plan for `scene` with `opts`: views fit around `points` (the terrain's) and
+    /// `occluders` (the meshes' corners); no tile side exceeds `max_dim`.
+    pub fn new(
+        scene: &Scene,
+        opts: &BakeOptions,
+        terrain: &Terrain,
+        points: &[Vec3],
+        occluders: &[Vec3],
+        max_dim: u32,
+    ) -> Result<Plan> {
+        let (w, h) = opts.size;
+        let sampling = vulkan_sampling(opts, scene)?;
+        let (directions, flat_ambient) =
+            directions(&LightSet::new(&scene.lights), opts.sky_samples, &sampling);
+        let lumel_side = (terrain.size as f64 / w as f64).min(terrain.size as f64 / h as f64);
+        let tile_max = opts
+            .tile_max
+            .unwrap_or(DEFAULT_TILE_MAX)
+            .min(max_dim)
+            .max(16);
+        let views: Vec<LightView> = directions
+            .iter()
+            .map(|d| {
+                LightView::fit(
+                    d.travel,
+                    points,
+                    occluders,
+                    lumel_side,
+                    d.pixels_per_lumel,
+                    d.budget,
+                    tile_max,
+                )
+            })
+            .collect();
+        let framebuffer = views.iter().fold([1u32, 1u32], |a, v| {
+            [a[0].max(v.tile_size[0]), a[1].max(v.tile_size[1])]
+        });
+        let max_tiles = views
+            .iter()
+            .map(|v| v.tiles[0] * v.tiles[1])
+            .max()
+            .unwrap_or(1);
+        Ok(Plan {
+            size: [w, h],
+            directions,
+            views,
+            framebuffer,
+            passes: sampling.passes.max(1),
+            max_tiles,
+            flat_ambient,
+        })
+    }
+
+    /// Lumels in the lightmap.
+    pub fn lumels(&self) -> usize {
+        self.size[0] as usize * self.size[1] as usize
+    }
+}
+
+/// The directions for `lights` with K = `k` sky samples, and the flat ambient term
+/// (K = 0).
+fn directions(lights: &LightSet, k: u32, sampling: &VulkanSampling) -> (Vec<Direction>, [f32; 3]) {
+    let mut out: Vec<Direction> = lights
+        .suns
+        .iter()
+        .map(|&(s, color)| Direction {
+            travel: -s,
+            weight: color,
+            pixels_per_lumel: sampling.sun_pixels_per_lumel,
+            budget: SUN_VIEW_BUDGET,
+        })
+        .collect();
+    let Some(ambient) = lights.ambient else {
+        return (out, [0.0; 3]);
+    };
+    if k == 0 {
+        return (out, ambient);
+    }
+    let sw = sky_weight(k);
+    // A direction's counting error per lumel goes as weight / (pixels per side)² and the
+    // weight as 1/K: resolution ∝ √(32/K) keeps the sky's error and its pixel count
+    // about the same for any K (clamped to ½..4 times the base).
+    let sky_ppl = sampling.sky_pixels_per_lumel * (32.0 / k as f64).sqrt().clamp(0.5, 4.0);
+    out.extend(sky_directions(k).into_iter().map(|omega| Direction {
+        travel: -omega,
+        weight: ambient.map(|c| c * sw),
+        pixels_per_lumel: sky_ppl,
+        budget: SKY_VIEW_BUDGET,
+    }));
+    (out, [0.0; 3])
+}
+
+/// The resolution and passes for `opts` on `scene`: the quality's (scaled by
+/// [`cells_per_lumel`]), with explicit flags on top. `reference` is a usage error: only
+/// the cpu gives it.
+pub fn vulkan_sampling(opts: &BakeOptions, scene: &Scene) -> Result<VulkanSampling> {
+    let mut s = opts
+        .quality
+        .vulkan_sampling(small_meshes(scene, opts.size))
+        .ok_or_else(|| {
+            Error::Usage(
+                "--quality reference is the cpu baker's converged bake; use --backend cpu (or auto)"
+                    .into(),
+            )
+        })?;
+    let k = cells_per_lumel(scene, opts.size);
+    s.sky_pixels_per_lumel *= k;
+    s.sun_pixels_per_lumel *= k;
+    if let Some(p) = opts.pixels_per_lumel {
+        s.sky_pixels_per_lumel = p;
+        s.sun_pixels_per_lumel = p * SUN_RESOLUTION_FACTOR;
+    }
+    if let Some(p) = opts.passes {
+        s.passes = p;
+    }
+    Ok(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::lighting::{Light, LightKind};
+
+    fn sampling() -> VulkanSampling {
+        VulkanSampling {
+            sky_pixels_per_lumel: 1.0,
+            sun_pixels_per_lumel: 4.0,
+            passes: 1,
+        }
+    }
+
+    fn light(kind: LightKind, color: [f32; 3]) -> Light {
+        Light {
+            name: String::new(),
+            kind,
+            color,
+        }
+    }
+
+    #[test]
+    fn suns_come_first_then_the_sky_set_weighted_two_over_k() {
+        let sun = |y: f32| LightKind::Directional {
+            travel: Vec3::new(0.6, y, 0.0).normalize(),
+        };
+        let lights = [
+            light(LightKind::Ambient, [0.2, 0.4, 0.6]),
+            light(sun(-0.8), [1.0, 0.5, 0.25]),
+            light(sun(0.3), [9.0, 9.0, 9.0]), // below the horizon: dropped
+            light(LightKind::Ambient, [0.2, 0.0, 0.0]),
+        ];
+        let (d, flat) = directions(&LightSet::new(&lights), 8, &sampling());
+        assert_eq!(d.len(), 1 + 8);
+        assert_eq!(flat, [0.0; 3]);
+        assert_eq!(d[0].weight, [1.0, 0.5, 0.25]);
+        assert_eq!(d[0].pixels_per_lumel, 4.0);
+        assert!((d[0].travel - Vec3::new(0.6, -0.8, 0.0).normalize()).length() < 1e-6);
+        // Sky: ambient summed (0.4, 0.4, 0.6) · 2/8, every direction travelling down,
+        // finer for K = 8 than the base by √(32/8) = 2.
+        for s in &d[1..] {
+            assert_eq!(s.weight, [0.4 * 0.25, 0.4 * 0.25, 0.6 * 0.25]);
+            assert!(s.travel.y < 0.0);
+            assert_eq!(s.pixels_per_lumel, 2.0);
+        }
+        // Σ weight · cos over the set is the ambient colour on flat ground.
+        let a: f32 = d[1..].iter().map(|s| s.weight[2] * -s.travel.y).sum();
+        assert!((a - 0.6).abs() < 1e-5, "{a}");
+    }
+
+    #[test]
+    fn k_zero_is_flat_ambient_and_no_sky_views() {
+        let lights = [light(LightKind::Ambient, [0.3, 0.2, 0.1])];
+        let (d, flat) = directions(&LightSet::new(&lights), 0, &sampling());
+        assert!(d.is_empty());
+        assert_eq!(flat, [0.3, 0.2, 0.1]);
+        let (d, flat) = directions(&LightSet::new(&[]), 32, &sampling());
+        assert!(d.is_empty() && flat == [0.0; 3]);
+    }
+
+    #[test]
+    fn geometry_puts_skirts_after_the_surface() {
+        let t = Terrain::from_heights(4, 3, 6.0, vec![0.0; 12]);
+        let g = TerrainGeometry::new(&t);
+        assert_eq!(g.surface_indices, 3 * 2 * 6);
+        // The ring has 2·(3 + 2) = 10 border vertices, two skirt triangles each.
+        assert_eq!(g.occluder_indices, 10 * 6);
+        assert_eq!(g.points.len(), 12 + 20);
+        assert!(g.indices[g.surface_indices as usize..]
+            .iter()
+            .all(|&i| i >= 12 && (i as usize) < g.points.len()));
+        assert_eq!(g.vertices().len(), 3 * g.points.len());
+    }
+}

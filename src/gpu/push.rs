@@ -1,0 +1,60 @@
+//! Push-constant blocks, `#[repr(C)]` mirrors of the GLSL blocks in `glsl/include/`
+//! (one include a block, shared by every shader that uses it). Sizes are checked here at
+//! compile time and against the device's `maxPushConstantsSize` when a pipeline layout
+//! is made ([`super::pipelines::pipeline_layout`]).
+
+use bytemuck::{Pod, Zeroable};
+
+/// `light_push.glsl`: the light camera's clip matrix and 1 / S (terrain side).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct LightPush {
+    /// Column-major clip-from-world matrix.
+    pub clip_from_world: [f32; 16],
+    /// 1 / S, turning x and z into lightmap u and v.
+    pub inv_size: f32,
+}
+
+/// `count_push.glsl`: the tile's extent in pixels and the lumel count.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct CountPush {
+    /// Tile width and height.
+    pub extent: [u32; 2],
+    /// Lumels in the lightmap; larger indices (the occluder value) are not lumels.
+    pub lumels: u32,
+}
+
+/// `accumulate_push.glsl`: a direction's colour weight and the lightmap's shape.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct AccumulatePush {
+    /// RGB weight (the sun's colour, or ambient · 2/K for a sky direction); w unused.
+    pub weight: [f32; 4],
+    /// Lumels in the lightmap.
+    pub lumels: u32,
+    /// Lumels a row.
+    pub width: u32,
+}
+
+/// `preview_push.glsl`: the preview camera and its lights.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct PreviewPush {
+    /// Column-major clip-from-world matrix.
+    pub clip_from_world: [f32; 16],
+    /// x: material repetitions over the terrain, y: 1 / S.
+    pub params: [f32; 4],
+    /// rgb: the sum of the ambient lights.
+    pub ambient: [f32; 4],
+    /// xyz: toward the first sun.
+    pub sun_dir: [f32; 4],
+    /// rgb: its colour (0 without a sun).
+    pub sun_color: [f32; 4],
+}
+
+// The GLSL blocks' std430-like push layout: these sizes are what the shaders declare.
+const _: () = assert!(std::mem::size_of::<LightPush>() == 68);
+const _: () = assert!(std::mem::size_of::<CountPush>() == 12);
+const _: () = assert!(std::mem::size_of::<AccumulatePush>() == 24);
+const _: () = assert!(std::mem::size_of::<PreviewPush>() == 128);
