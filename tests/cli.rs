@@ -18,7 +18,10 @@ fn every_bad_input_class_exits_2_naming_file_and_line() {
     write_heightmap(&d.join("tiny.png"), 1, 1, |_, _| 0.5);
     std::fs::write(d.join("garbage.png"), b"not a png at all").unwrap();
     std::fs::create_dir(d.join("folder.png")).unwrap();
+    std::fs::write(d.join("badmat.png"), b"\x89PNG but truncated").unwrap();
+    std::fs::copy(scenes_dir().join("house.obj"), d.join("house.obj")).unwrap();
     let good = "size = 10\nheightmap = ok.png";
+    let sky = "[light]\ntype = 1\n";
     let cases: &[(&str, String, &str, &str)] = &[
         (
             "syntax",
@@ -164,6 +167,66 @@ fn every_bad_input_class_exits_2_naming_file_and_line() {
             ":5:",
             "tree.obj",
         ),
+        (
+            "no-size",
+            format!("[terrain]\nheightmap = ok.png\n{sky}"),
+            ":1:",
+            "no `size`",
+        ),
+        (
+            "no-heightmap",
+            format!("[terrain]\nsize = 10\n{sky}"),
+            ":1:",
+            "no `heightmap`",
+        ),
+        (
+            "light-without-type",
+            format!("[terrain]\n{good}\n[light]\nred = 3\n"),
+            ":4:",
+            "no `type`",
+        ),
+        (
+            "second-bake",
+            format!("[terrain]\n{good}\n{sky}[bake]\nblur = 1\n[bake]\nblur = 2\n"),
+            ":8:",
+            "second [bake]",
+        ),
+        (
+            "undecodable-material",
+            format!("[terrain]\n{good}\nmaterial = badmat.png\n{sky}"),
+            ":4:",
+            "cannot decode material badmat.png",
+        ),
+        (
+            "mesh-scale-zero",
+            format!("[terrain]\n{good}\n{sky}[mesh]\nfile = house.obj\nscale = 0\n"),
+            ":8:",
+            "positive scale",
+        ),
+        (
+            "mesh-scale-negative",
+            format!("[terrain]\n{good}\n{sky}[mesh]\nfile = house.obj\nscale = 1, -1, 1\n"),
+            ":8:",
+            "positive scale",
+        ),
+        (
+            "mesh-scale-two",
+            format!("[terrain]\n{good}\n{sky}[mesh]\nfile = house.obj\nscale = 1, 2\n"),
+            ":8:",
+            "s or sx, sy, sz",
+        ),
+        (
+            "mesh-without-file",
+            format!("[terrain]\n{good}\n{sky}[mesh]\nscale = 1\n"),
+            ":6:",
+            "no `file`",
+        ),
+        (
+            "direction-two",
+            format!("[terrain]\n{good}\n[light]\ntype = 2\ndirection = 1, -1\n"),
+            ":6:",
+            "three numbers",
+        ),
     ];
     for (name, text, locus, expected) in cases {
         let scene = d.join(format!("{name}.ini"));
@@ -188,6 +251,30 @@ fn every_bad_input_class_exits_2_naming_file_and_line() {
         assert!(!out_path.exists(), "{name}: output written");
         assert!(!err.contains("panicked"), "{name}: {err}");
     }
+}
+
+#[test]
+fn a_scene_without_lights_bakes_black_with_a_warning() {
+    let dir = tempfile::tempdir().unwrap();
+    write_heightmap(&dir.path().join("h.png"), 8, 8, |i, j| {
+        (i * j) as f64 / 49.0
+    });
+    let scene = write_scene(dir.path(), "dark", "size = 10\nheightmap = h.png", "");
+    let out = dir.path().join("dark.exr");
+    let o = run_ok(&[
+        "bake",
+        scene.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--size",
+        "8",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("dark.ini: no [light] section"), "{err}");
+    let lm = lumel::lightmap::files::read(&out).unwrap();
+    assert!(lm.data.iter().flatten().all(|&v| v == 0.0));
 }
 
 #[test]
@@ -476,5 +563,122 @@ fn flags_the_chosen_backend_does_not_use_are_warned_about() {
         ]);
         let err = String::from_utf8_lossy(&r.stderr);
         assert!(err.contains("applies to the cpu baker"), "{err}");
+    }
+}
+
+/// Bakes `scene` with the cpu and `extra` flags; returns the stats and the EXR's bytes.
+fn bake_with_stats(scene: &Path, extra: &[&str]) -> (serde_json::Value, Vec<u8>) {
+    let dir = tempfile::tempdir().unwrap();
+    let (out, stats) = (dir.path().join("l.exr"), dir.path().join("s.json"));
+    let mut args = vec![
+        "bake",
+        scene.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--stats",
+        stats.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "-q",
+    ];
+    args.extend_from_slice(extra);
+    run_ok(&args);
+    let s = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+    (s, std::fs::read(&out).unwrap())
+}
+
+#[test]
+fn bake_section_sets_the_defaults_and_flags_win() {
+    let dir = tempfile::tempdir().unwrap();
+    write_heightmap(&dir.path().join("h.png"), 17, 17, |i, j| {
+        ((i as f64 * 0.7).sin() * (j as f64 * 0.5).cos() + 1.0) / 2.0
+    });
+    let terrain = "size = 50\nheightmap = h.png\nheight = 10\nlightmapsize = 12";
+    let lights = sky([80, 90, 100]) + &sun(40.0, 30.0, [200, 150, 100]);
+    let section = "[bake]\nskysamples = 8\nsupersample = 2\nquality = draft\nblur = 1.5\n";
+    let with = write_scene(dir.path(), "with", terrain, &(lights.clone() + section));
+    let (s, bytes) = bake_with_stats(&with, &[]);
+    assert_eq!(s["sky_samples"], 8);
+    assert_eq!(s["supersample"], 2);
+    assert_eq!(s["quality"], "draft");
+    // The same settings given as flags on a scene without [bake]: the same bytes.
+    let without = write_scene(dir.path(), "without", terrain, &lights);
+    let flags = [
+        "--sky-samples",
+        "8",
+        "--supersample",
+        "2",
+        "--quality",
+        "draft",
+        "--blur",
+        "1.5",
+    ];
+    let (_, same) = bake_with_stats(&without, &flags);
+    assert_eq!(bytes, same, "[bake] keys and flags must mean the same");
+    // Flags win over [bake].
+    let over = [
+        "--sky-samples",
+        "4",
+        "--supersample",
+        "3",
+        "--quality",
+        "high",
+        "--blur",
+        "0",
+    ];
+    let (s, won) = bake_with_stats(&with, &over);
+    assert_eq!(s["sky_samples"], 4);
+    assert_eq!(s["supersample"], 3);
+    assert_eq!(s["quality"], "high");
+    let (_, plain) = bake_with_stats(&without, &over);
+    assert_eq!(won, plain);
+    assert_ne!(
+        won, bytes,
+        "negative control: other settings change the lightmap"
+    );
+}
+
+#[test]
+fn seed_repeats_exactly_changes_relief_and_leaves_flat_ground_exact() {
+    let dir = tempfile::tempdir().unwrap();
+    let hills = scenes_dir().join("hills.ini");
+    let text = std::fs::read_to_string(&hills).unwrap();
+    let hm = scenes_dir().join("hills.png");
+    let seeded = |name: &str, seed: u64| {
+        let t = text
+            .lines()
+            .map(|l| match l.split_once('=') {
+                Some((k, _)) if k.trim() == "heightmap" => format!("heightmap = {}", hm.display()),
+                _ => l.to_string(),
+            })
+            .collect::<Vec<_>>()
+            .join("\n");
+        let p = dir.path().join(format!("{name}.ini"));
+        std::fs::write(&p, format!("{t}\n[bake]\nseed = {seed}\n")).unwrap();
+        p
+    };
+    let size = ["--size", "48", "--sky-samples", "8"];
+    let (_, a) = bake_with_stats(&seeded("a", 1), &size);
+    let (_, b) = bake_with_stats(&seeded("b", 1), &size);
+    let (_, c) = bake_with_stats(&seeded("c", 2), &size);
+    assert_eq!(a, b, "same seed, same bytes");
+    assert_ne!(a, c, "another seed turns the sky set over the hills");
+    // On flat ground every rotation of the sky set sees the whole sky: exact.
+    write_heightmap(&dir.path().join("flat.png"), 9, 9, |_, _| 0.5);
+    let lights = sky([60, 90, 120]) + &sun(35.0, 10.0, [250, 200, 150]);
+    let flat = write_scene(
+        dir.path(),
+        "flat",
+        "size = 40\nheightmap = flat.png\nheight = 5\nlightmapsize = 10",
+        &(lights + "[bake]\nseed = 7\n"),
+    );
+    let lm = bake_exr(&flat, &["--backend", "cpu", "--sky-samples", "8"]);
+    let e = 35f64.to_radians().sin();
+    for (c, (a, s)) in [(60.0, 250.0), (90.0, 200.0), (120.0, 150.0)]
+        .iter()
+        .enumerate()
+    {
+        let want = (a + s * e) / 255.0;
+        assert!(lm.data.iter().all(|p| (p[c] as f64 - want).abs() < 1e-4));
     }
 }

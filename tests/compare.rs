@@ -133,7 +133,7 @@ fn known_differences_give_the_exact_metrics_and_bounds_exit_1() {
         "--diff",
         heat.to_str().unwrap(),
     ]);
-    assert!(String::from_utf8_lossy(&o.stdout).contains("white = 0.5"));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("pale yellow = 0.5"));
     let img = image::open(&heat).unwrap().to_rgb8();
     assert_eq!(img.dimensions(), (20, 10));
     let lum = |x: u32, y: u32| img.get_pixel(x, y).0.iter().map(|&c| c as u32).sum::<u32>();

@@ -258,3 +258,75 @@ fn output_is_the_same_bytes_for_one_and_two_threads() {
         "png16 differs between 1 and 2 threads"
     );
 }
+
+/// A ridge along z: two planar facets of slope ±1 meeting at x = S/2, convex, so
+/// nothing shadows anything. Every lumel lies on one facet (the ridge is a lumel
+/// border) and holds exactly sun · max(0, N·s) + sky · (2/K) Σ max(0, N·ω) over the
+/// upward sky directions. Non-square heightmap (9×5) and lightmap (8×6); a different
+/// colour per channel, so a swapped or shared channel weight shows.
+#[test]
+fn faceted_ridge_is_exact_per_lumel_in_both_bakers() {
+    use lumel::scene::lighting::{sky_directions, sky_weight};
+    let dir = tempfile::tempdir().unwrap();
+    write_heightmap(&dir.path().join("ridge.png"), 9, 5, |i, _| {
+        1.0 - (i as f64 - 4.0).abs() / 4.0
+    });
+    let (cs, ca) = ([250u8, 150, 50], [40u8, 80, 160]);
+    let scene = write_scene(
+        dir.path(),
+        "ridge",
+        "size = 40\nheightmap = ridge.png\nheight = 20\nlightmapsize = 8x6",
+        &(sun(60.0, 90.0, cs) + &sky(ca)),
+    );
+    let k = 16u32;
+    let s = glam::Vec3::new(0.5, 3f32.sqrt() / 2.0, 0.0); // toward the sun (pitch 60, yaw 90)
+    let expect = |u: u32, c: usize| -> f64 {
+        let gx = if u < 4 { 1.0f32 } else { -1.0 };
+        let n = glam::Vec3::new(-gx, 1.0, 0.0).normalize();
+        let a: f32 = sky_directions(k)
+            .iter()
+            .map(|w| n.dot(*w).max(0.0))
+            .sum::<f32>()
+            * sky_weight(k);
+        (cs[c] as f64 * n.dot(s).max(0.0) as f64 + ca[c] as f64 * a as f64) / 255.0
+    };
+    // Negative control: the facets differ, and so do the channels.
+    assert!((expect(0, 0) - expect(7, 0)).abs() > 0.3);
+    assert!((expect(0, 0) - expect(0, 2)).abs() > 0.05);
+    let check = |lm: &lumel::lightmap::Lightmap, tol: f64, who: &str| {
+        assert_eq!((lm.width, lm.height), (8, 6));
+        for v in 0..6 {
+            for u in 0..8 {
+                for c in 0..3 {
+                    let (got, want) = (lm.get(u, v)[c] as f64, expect(u, c));
+                    assert!(
+                        (got - want).abs() < tol,
+                        "{who} lumel ({u}, {v}) channel {c}: {got} vs {want}"
+                    );
+                }
+            }
+        }
+    };
+    let ks = k.to_string();
+    for q in ["draft", "high"] {
+        let flags = ["--backend", "cpu", "--sky-samples", &ks, "--quality", q];
+        check(&bake_exr(&scene, &flags), 2e-4, &format!("cpu {q}"));
+    }
+    if have_device() {
+        // With nothing in the way every counted fragment is visible (visible / all = 1)
+        // and G is exact, so the bake is exact wherever a direction puts a pixel centre
+        // in a lumel's 3×3 neighbourhood. At draft (about 1 px a lumel side for the sky)
+        // the grazing sky direction (N·ω ≈ 0.02) puts none there and its light, up to
+        // 0.0019 here, is dropped: the bound says so. From 2 px a side on: exact.
+        for (q, reduce, tol) in [
+            ("draft", "gpu", 2.5e-3),
+            ("high", "gpu", 1e-4),
+            ("high", "readback", 1e-4),
+        ] {
+            let out = dir.path().join(format!("ridge-{q}-{reduce}.exr"));
+            let flags = ["--sky-samples", &ks, "--quality", q, "--reduce", reduce];
+            let (lm, _) = bake_vulkan(&scene, &out, &flags);
+            check(&lm, tol, &format!("vulkan {q} {reduce}"));
+        }
+    }
+}

@@ -177,7 +177,7 @@ pub fn run(mut args: CompareArgs) -> Result<bool> {
         }
         if let (Some(s), Some(p)) = (scale, &args.diff) {
             println!(
-                "heatmap {}: black = 0, white = {s:.6} (max |Δ|), colour map inferno",
+                "heatmap {}: colour map inferno, black = 0, pale yellow = {s:.6} (max |Δ|)",
                 p.display()
             );
         }

@@ -89,11 +89,39 @@ pub fn run(args: GenerateArgs) -> Result<bool> {
         }
         files::write_bytes(scene_path, text.as_bytes()).context("writing the scene")?;
         println!(
-            "{}: scene with {} trees and {} rocks",
+            "{}: scene{}",
             scene_path.display(),
-            args.trees,
-            args.rocks
+            props_phrase(args.trees, args.rocks)
         );
     }
     Ok(true)
+}
+
+/// " with 3 trees and 1 rock", " with 2 rocks", or nothing without meshes.
+fn props_phrase(trees: u32, rocks: u32) -> String {
+    let count = |n: u32, one: &str| match n {
+        0 => None,
+        1 => Some(format!("1 {one}")),
+        n => Some(format!("{n} {one}s")),
+    };
+    let parts: Vec<String> = [count(trees, "tree"), count(rocks, "rock")]
+        .into_iter()
+        .flatten()
+        .collect();
+    if parts.is_empty() {
+        String::new()
+    } else {
+        format!(" with {}", parts.join(" and "))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_scene_line_counts_only_what_is_there() {
+        assert_eq!(super::props_phrase(0, 0), "");
+        assert_eq!(super::props_phrase(1, 0), " with 1 tree");
+        assert_eq!(super::props_phrase(3, 2), " with 3 trees and 2 rocks");
+        assert_eq!(super::props_phrase(0, 1), " with 1 rock");
+    }
 }

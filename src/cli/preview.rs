@@ -25,7 +25,8 @@ pub struct PreviewArgs {
     /// Where the camera stands [default: a three-quarter view above the terrain].
     #[arg(long, value_name = "X,Y,Z", value_parser = vec3_arg, allow_hyphen_values = true)]
     camera: Option<glam::Vec3>,
-    /// The point the camera looks at [default: the terrain's centre].
+    /// The point the camera looks at [default: the default view's aim, where the terrain
+    /// and its meshes fill the picture].
     #[arg(long, value_name = "X,Y,Z", value_parser = vec3_arg, allow_hyphen_values = true)]
     look_at: Option<glam::Vec3>,
     /// Vertical field of view, degrees.

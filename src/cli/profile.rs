@@ -21,7 +21,12 @@ pub struct ProfileArgs {
     #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=1000))]
     runs: u32,
     /// Which backends, comma-separated.
-    #[arg(long, value_enum, value_delimiter = ',', default_values_t = [Variant::Gpu, Variant::Readback, Variant::Cpu])]
+    #[arg(
+        long,
+        value_enum,
+        value_delimiter = ',',
+        default_value = "gpu,readback,cpu"
+    )]
     backends: Vec<Variant>,
     /// Print JSON instead of a table.
     #[arg(long)]

@@ -16,6 +16,7 @@
 //! with the same answer for every ray. `cargo bench --bench bvh` now measures this
 //! wrapper.
 
+use crate::geometry::triangle::ray_triangle;
 use glam::{Vec3, Vec3A};
 use obvhs::cwbvh::CwBvh;
 use obvhs::ray::Ray;
@@ -108,18 +109,8 @@ fn obvhs_ray(origin: Vec3, dir: Vec3) -> Ray {
 /// The reference the BVH is checked against: every triangle tested (two-sided
 /// Möller–Trumbore, t ≥ 0). Linear in the triangles; for tests and benchmarks.
 pub fn any_triangle_hit(tris: &[[Vec3; 3]], o: Vec3, d: Vec3) -> bool {
-    tris.iter().any(|[a, b, c]| {
-        let (e1, e2) = (*b - *a, *c - *a);
-        let p = d.cross(e2);
-        let det = e1.dot(p);
-        if det.abs() < 1e-12 {
-            return false;
-        }
-        let s = o - *a;
-        let (u, q) = (s.dot(p) / det, s.cross(e1));
-        let v = d.dot(q) / det;
-        u >= 0.0 && v >= 0.0 && u + v <= 1.0 && e2.dot(q) / det >= 0.0
-    })
+    tris.iter()
+        .any(|tri| ray_triangle(o, d, *tri, 0.0).is_some())
 }
 
 #[cfg(test)]

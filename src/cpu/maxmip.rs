@@ -244,4 +244,76 @@ mod tests {
         assert!(hits > 200 && hits < 3800, "hits {hits}");
         assert_eq!(disagreements, 0);
     }
+
+    /// An oracle that shares nothing with the walk: every terrain triangle, built from
+    /// the vertices, through the one ray–triangle test; `slack` widens (or, negative,
+    /// shrinks) each triangle.
+    fn oracle(t: &Terrain, o: Vec3, d: Vec3, slack: f32) -> bool {
+        (0..t.cells_z()).any(|j| {
+            (0..t.cells_x()).any(|i| {
+                let v = |a, b| t.vertex(a, b);
+                let lower = [v(i, j), v(i + 1, j), v(i + 1, j + 1)];
+                let upper = [v(i, j), v(i + 1, j + 1), v(i, j + 1)];
+                [lower, upper].into_iter().any(|tri| {
+                    crate::geometry::triangle::ray_triangle(o, d, tri, slack)
+                        .is_some_and(|t| t > 1e-4)
+                })
+            })
+        })
+    }
+
+    #[test]
+    fn walk_agrees_with_an_independent_triangle_oracle_on_hard_rays() {
+        // Non-square cells, steep and flat parts.
+        let (nx, nz) = (19, 13);
+        let heights: Vec<f32> = (0..nx * nz)
+            .map(|k| {
+                let (i, j) = ((k % nx) as f32, (k / nx) as f32);
+                4.0 * (i * 0.6).sin() * (j * 0.8).cos() + if i > 12.0 { 3.0 } else { 0.0 }
+            })
+            .collect();
+        let t = Terrain::from_heights(nx, nz, 30.0, heights);
+        let m = MaxMip::build(&t);
+        let mut rays: Vec<(Vec3, Vec3)> = Vec::new();
+        let mut seed = 12345u32;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(1664525).wrapping_add(1013904223);
+            (seed >> 8) as f32 / (1 << 24) as f32
+        };
+        for k in 0..3000 {
+            let (x, z) = (rnd() * 30.0, rnd() * 30.0);
+            let o = Vec3::new(x, t.height_at(x, z) + 0.05 + rnd() * 3.0, z);
+            let d = match k % 6 {
+                // Axis-parallel, horizontal: zero x or z components.
+                0 => [Vec3::X, -Vec3::X, Vec3::Z, -Vec3::Z][k / 6 % 4],
+                // Grazing: a thousandth up or down.
+                1 => Vec3::new(rnd() - 0.5, (rnd() - 0.5) * 2e-3, rnd() - 0.5).normalize(),
+                // In an axis plane.
+                2 => Vec3::new(0.0, rnd() - 0.3, rnd() - 0.5).normalize(),
+                3 => Vec3::new(rnd() - 0.5, rnd() - 0.3, 0.0).normalize(),
+                // Straight up and down.
+                4 => [Vec3::Y, -Vec3::Y][k / 6 % 2],
+                _ => Vec3::new(rnd() - 0.5, rnd() - 0.4, rnd() - 0.5).normalize(),
+            };
+            rays.push((o, d));
+        }
+        let (mut hits, mut checked) = (0, 0);
+        for (o, d) in rays {
+            let (wide, narrow) = (oracle(&t, o, d, 1e-4), oracle(&t, o, d, -1e-4));
+            if wide != narrow {
+                continue; // through an edge within rounding: either answer is right
+            }
+            checked += 1;
+            hits += wide as u32;
+            assert_eq!(m.occluded(&t, o, d), wide, "ray {o} → {d}");
+        }
+        assert!(checked > 2900, "{checked} rays decided");
+        assert!(
+            hits > 300 && hits < checked - 300,
+            "hits {hits} of {checked}"
+        );
+        // Straight down always hits, straight up never does.
+        let o = Vec3::new(7.3, 20.0, 4.1);
+        assert!(m.occluded(&t, o, -Vec3::Y) && !m.occluded(&t, o, Vec3::Y));
+    }
 }

@@ -1,5 +1,6 @@
 //! The terrain surface of SPEC §1: a triangle mesh over the heightmap's vertex grid.
 
+use super::triangle::{ray_triangle, TERRAIN_EDGE_SLACK};
 use crate::scene::TerrainSpec;
 use glam::Vec3;
 
@@ -305,8 +306,8 @@ impl Terrain {
                 corner(ui, uj + 1),
             );
             let best = [
-                ray_triangle(origin, dir, v00, v10, v11),
-                ray_triangle(origin, dir, v00, v11, v01),
+                ray_triangle(origin, dir, [v00, v10, v11], TERRAIN_EDGE_SLACK),
+                ray_triangle(origin, dir, [v00, v11, v01], TERRAIN_EDGE_SLACK),
             ]
             .into_iter()
             .flatten()
@@ -332,22 +333,6 @@ impl Terrain {
             }
         }
     }
-}
-
-/// Two-sided Möller–Trumbore: the ray's t ≥ 0 at triangle (a, b, c), if it hits.
-fn ray_triangle(o: Vec3, d: Vec3, a: Vec3, b: Vec3, c: Vec3) -> Option<f32> {
-    let (e1, e2) = (b - a, c - a);
-    let p = d.cross(e2);
-    let det = e1.dot(p);
-    if det.abs() < 1e-12 {
-        return None;
-    }
-    let s = o - a;
-    let u = s.dot(p) / det;
-    let q = s.cross(e1);
-    let v = d.dot(q) / det;
-    let t = e2.dot(q) / det;
-    (u >= -1e-6 && v >= -1e-6 && u + v <= 1.0 + 1e-6 && t >= 0.0).then_some(t)
 }
 
 #[cfg(test)]
@@ -571,5 +556,81 @@ mod patch_tests {
             .iter()
             .all(|a| (a - 4.5).abs() < 1e-9));
         assert!((lower_area(0.0, 1.0, 0.0, 1.0) - 0.5).abs() < 1e-12);
+    }
+
+    /// Brute force over a lumel rectangle: m×m midpoint samples of the surface's area
+    /// element √(1 + gx² + gz²) and of max(0, N·s), each sample's gradient taken from its
+    /// triangle's three vertex heights (not from `cell_planes`).
+    fn brute_patch(t: &Terrain, x: [f64; 2], z: [f64; 2], s: Vec3, m: usize) -> (f64, f64) {
+        let (dx, dz) = (t.dx as f64, t.dz as f64);
+        let h = |i: usize, j: usize| t.h(i, j) as f64;
+        let (mut area, mut lit) = (0.0, 0.0);
+        let cell = (x[1] - x[0]) * (z[1] - z[0]) / (m * m) as f64;
+        for a in 0..m {
+            for b in 0..m {
+                let px = x[0] + (a as f64 + 0.5) / m as f64 * (x[1] - x[0]);
+                let pz = z[0] + (b as f64 + 0.5) / m as f64 * (z[1] - z[0]);
+                let i = ((px / dx) as usize).min(t.cells_x() - 1);
+                let j = ((pz / dz) as usize).min(t.cells_z() - 1);
+                let (fx, fz) = (px / dx - i as f64, pz / dz - j as f64);
+                let (gx, gz) = if fz <= fx {
+                    (
+                        (h(i + 1, j) - h(i, j)) / dx,
+                        (h(i + 1, j + 1) - h(i + 1, j)) / dz,
+                    )
+                } else {
+                    (
+                        (h(i + 1, j + 1) - h(i, j + 1)) / dx,
+                        (h(i, j + 1) - h(i, j)) / dz,
+                    )
+                };
+                let norm = (1.0 + gx * gx + gz * gz).sqrt();
+                area += norm * cell;
+                let n_dot_s = (-gx * s.x as f64 + s.y as f64 - gz * s.z as f64) / norm;
+                lit += n_dot_s.max(0.0) * norm * cell;
+            }
+        }
+        (area, lit / area)
+    }
+
+    #[test]
+    fn patch_areas_and_facets_match_brute_force_on_unaligned_lumels() {
+        // 5×3 cells (6×4 vertices, non-square cells), slopes from flat to 3:1, under
+        // 7×11 lumels whose borders cross the cells and their diagonals anywhere.
+        let heights = vec![
+            0.0, 0.5, 6.0, 6.2, 1.0, 0.0, //
+            0.3, 2.5, 9.0, 3.0, 1.0, 4.0, //
+            0.0, 0.0, 7.5, 0.5, 8.0, 2.0, //
+            5.0, 0.2, 0.0, 6.0, 2.0, 9.5,
+        ];
+        let t = Terrain::from_heights(6, 4, 10.0, heights);
+        let (w, hgt) = (7u32, 11u32);
+        let areas = patch_areas(&t, w, hgt);
+        let facets = PatchFacets::new(&t, w, hgt);
+        let s = Vec3::new(0.45, 0.6, -0.66).normalize();
+        let (su, sv) = (10.0 / w as f64, 10.0 / hgt as f64);
+        for v in 0..hgt as usize {
+            for u in 0..w as usize {
+                let k = v * w as usize + u;
+                let x = [u as f64 * su, (u + 1) as f64 * su];
+                let z = [v as f64 * sv, (v + 1) as f64 * sv];
+                let (area, facing) = brute_patch(&t, x, z, s, 300);
+                let rel = (areas[k] - area).abs() / area;
+                assert!(rel < 2e-3, "lumel ({u}, {v}): area {} vs {area}", areas[k]);
+                let f = facets.facing(k, s) as f64;
+                assert!(
+                    (f - facing).abs() < 3e-3,
+                    "lumel ({u}, {v}): facing {f} vs {facing}"
+                );
+                let shares: f32 = facets.shares
+                    [facets.offsets[k] as usize..facets.offsets[k + 1] as usize]
+                    .iter()
+                    .sum();
+                assert!(
+                    (shares - 1.0).abs() < 1e-5,
+                    "lumel ({u}, {v}): shares {shares}"
+                );
+            }
+        }
     }
 }

@@ -67,15 +67,9 @@ fn run(ctx: &Context, scene: &Scene, p: &PreviewScene, cam: &Camera) -> Result<V
     let indices = terrain_indices(t);
     let meshes = MeshGeometry::new(scene);
     let (lo, hi) = t.height_range();
-    let mut bounds: Vec<Vec3> = (0..8)
-        .map(|k| {
-            Vec3::new(
-                if k & 1 == 0 { 0.0 } else { t.size },
-                if k & 2 == 0 { lo } else { hi },
-                if k & 4 == 0 { 0.0 } else { t.size },
-            )
-        })
-        .collect();
+    let mut bounds: Vec<Vec3> =
+        crate::geometry::box_corners(Vec3::new(0.0, lo, 0.0), Vec3::new(t.size, hi, t.size))
+            .to_vec();
     bounds.extend_from_slice(&meshes.corners);
     let (near, far) = cam.depth_range(&bounds);
     let clip = cam.clip_matrix(near, far);

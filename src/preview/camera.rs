@@ -103,9 +103,9 @@ impl Camera {
                 self.width, self.height
             ));
         }
-        if !(self.fov_y_deg.is_finite() && self.fov_y_deg > 1.0 && self.fov_y_deg < 170.0) {
+        if !(self.fov_y_deg.is_finite() && (1.0..=170.0).contains(&self.fov_y_deg)) {
             return Err(format!(
-                "--fov {}: expected a field of view between 1 and 170 degrees",
+                "--fov {}: expected a field of view from 1 to 170 degrees",
                 self.fov_y_deg
             ));
         }

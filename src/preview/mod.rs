@@ -16,7 +16,7 @@ use crate::cpu::bvh::Bvh;
 use crate::geometry::terrain::Terrain;
 use crate::lightmap::Lightmap;
 use crate::preview::camera::Camera;
-use crate::scene::lighting::LightKind;
+use crate::scene::lighting::LightSet;
 use crate::scene::Scene;
 use glam::Vec3;
 use rayon::prelude::*;
@@ -168,18 +168,11 @@ impl PreviewScene {
             Some(p) => Texture::load(p)?,
             None => Texture::grey(NEUTRAL),
         };
-        let mut ambient = [0.0f32; 3];
-        let mut sun = None;
-        for l in &scene.lights {
-            match l.kind {
-                LightKind::Ambient => (0..3).for_each(|c| ambient[c] += l.color[c]),
-                LightKind::Directional { .. } => {
-                    if sun.is_none() {
-                        sun = l.toward_light().map(|s| (s, l.color));
-                    }
-                }
-            }
-        }
+        let lights = LightSet::new(&scene.lights);
+        let (ambient, sun) = (
+            lights.ambient.unwrap_or([0.0; 3]),
+            lights.suns.first().copied(),
+        );
         Ok(PreviewScene {
             terrain,
             lightmap,

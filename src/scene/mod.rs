@@ -63,13 +63,7 @@ impl MeshSpec {
     /// The eight world-space corners of the placed mesh's local bounding box.
     pub fn world_corners(&self) -> [Vec3; 8] {
         let (lo, hi) = self.mesh.bounds();
-        std::array::from_fn(|k| {
-            self.transform.transform_point3(Vec3::new(
-                if k & 1 == 0 { lo.x } else { hi.x },
-                if k & 2 == 0 { lo.y } else { hi.y },
-                if k & 4 == 0 { lo.z } else { hi.z },
-            ))
-        })
+        crate::geometry::box_corners(lo, hi).map(|c| self.transform.transform_point3(c))
     }
 }
 
@@ -207,6 +201,13 @@ impl Scene {
                 "no [terrain] section; expected exactly one",
             ));
         };
+        if lights.is_empty() {
+            // A valid scene (every lumel holds 0), but almost certainly a forgotten light.
+            cx.warnings.push(format!(
+                "{}: no [light] section: every lumel is 0 (black)",
+                path.display()
+            ));
+        }
         Ok(Scene {
             path: path.to_path_buf(),
             terrain,

@@ -210,11 +210,15 @@ pub fn write_props(dir: &Path, stem: &str) -> Result<()> {
 /// `[mesh]` sections for `placed`, naming the files [`write_props`] writes.
 pub fn mesh_sections(placed: &[Placed], stem: &str) -> String {
     let mut s = String::new();
-    for (k, p) in placed.iter().enumerate() {
-        let name = match p.prop {
-            Prop::Tree => "tree",
-            Prop::Rock => "rock",
+    // Each kind numbered from 0: tree0, tree1, …, rock0, rock1, …
+    let mut counts = [0usize; 2];
+    for p in placed {
+        let (name, slot) = match p.prop {
+            Prop::Tree => ("tree", 0),
+            Prop::Rock => ("rock", 1),
         };
+        let k = counts[slot];
+        counts[slot] += 1;
         s.push_str(&format!(
             "\n[mesh]\nname = {name}{k}\nfile = {}\nx = {:.3}\ny = {:.3}\nz = {:.3}\nyaw = {:.1}\nscale = {:.3}\n",
             p.prop.file_name(stem),

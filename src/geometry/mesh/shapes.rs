@@ -8,15 +8,7 @@ use std::f32::consts::{PI, TAU};
 /// An axis-aligned box `size` big, standing on y = 0, centred on x = z = 0.
 pub fn cuboid(size: Vec3) -> MeshData {
     let h = size * Vec3::new(0.5, 1.0, 0.5);
-    let positions = (0..8)
-        .map(|k| {
-            Vec3::new(
-                if k & 1 == 0 { -h.x } else { h.x },
-                if k & 2 == 0 { 0.0 } else { h.y },
-                if k & 4 == 0 { -h.z } else { h.z },
-            )
-        })
-        .collect();
+    let positions = crate::geometry::box_corners(Vec3::new(-h.x, 0.0, -h.z), h).to_vec();
     // Six faces as quads of corner indices, each split in two triangles.
     let quads = [
         [0, 1, 3, 2],
