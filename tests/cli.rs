@@ -195,7 +195,7 @@ fn every_bad_input_class_exits_2_naming_file_and_line() {
             "undecodable-material",
             format!("[terrain]\n{good}\nmaterial = badmat.png\n{sky}"),
             ":4:",
-            "cannot decode material badmat.png",
+            "badmat.png: Format error decoding Png: Invalid PNG signature.; expected an image",
         ),
         (
             "mesh-scale-zero",
