@@ -10,5 +10,5 @@ layout(location = 0) out vec2 uv;
 
 void main() {
     gl_Position = pc.clip_from_world * vec4(position, 1.0);
-    uv = position.xz * pc.params.y;
+    uv = position.xz * pc.params.yz;
 }

@@ -20,12 +20,13 @@ pub enum Error {
     #[error("{0}")]
     Usage(String),
     /// Writing output or reading a file failed for a reason that is not the input's fault.
+    /// The OS error is in the message and not also a `source`, so a chain printed with
+    /// its causes says it once.
     #[error("{context}: {source}")]
     Io {
         /// What was being done.
         context: String,
-        /// The underlying error.
-        #[source]
+        /// The underlying error (in the message).
         source: std::io::Error,
     },
     /// Encoding an image failed.
@@ -33,8 +34,7 @@ pub enum Error {
     Encode {
         /// The image being written.
         path: PathBuf,
-        /// The encoder's error.
-        #[source]
+        /// The encoder's error (in the message).
         source: image::ImageError,
     },
     /// A Vulkan (GPU) failure.

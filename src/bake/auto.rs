@@ -45,18 +45,18 @@ const CPU_MS_PER_POINT: f64 = 2.9e-4;
 
 /// Decides between the bakers for `opts` when a device `device` is up (None: no device).
 pub fn decide(scene: &Scene, opts: &BakeOptions, device: Option<&DeviceInfo>) -> Decision {
-    let Some(dev) = device else {
-        return Decision {
-            choice: Choice::Cpu,
-            reason: "no Vulkan device".into(),
-        };
-    };
     if opts.quality == Quality::Reference {
         return Decision {
             choice: Choice::Cpu,
             reason: "`reference` is the cpu baker's converged bake".into(),
         };
     }
+    let Some(dev) = device else {
+        return Decision {
+            choice: Choice::Cpu,
+            reason: "no Vulkan device".into(),
+        };
+    };
     if dev.device_type != "cpu" {
         return Decision {
             choice: Choice::Vulkan,

@@ -15,7 +15,8 @@ use std::time::Instant;
 pub struct Started {
     /// The context, when the backend is vulkan or auto found a device.
     pub ctx: Option<Context>,
-    /// Under auto without a context: why (no loader, no device, not needed).
+    /// Under auto without a context because Vulkan did not start: why (no loader, no
+    /// device). None when it was not wanted.
     pub fallback: Option<String>,
     /// Milliseconds starting Vulkan took.
     pub init_ms: f64,
@@ -26,25 +27,22 @@ pub struct Started {
 /// Starts Vulkan for `backend`: always for vulkan (errors are errors), never for cpu;
 /// for auto when `wanted`, falling back to the cpu on [`GpuError::NoLoader`] and
 /// [`GpuError::NoDevice`] (other errors, such as a `--device` that matches nothing,
-/// are errors).
+/// are errors; a crate error, so that a user's mistake keeps exit status 2).
 pub fn start(
     backend: Backend,
     device: Option<&str>,
     validate: bool,
     wanted: bool,
-) -> Result<Started, GpuError> {
+) -> Result<Started> {
     let at = Instant::now();
     let (ctx, fallback) = match backend {
         Backend::Cpu => (None, None),
         Backend::Vulkan => (Some(Context::new(device, validate)?), None),
-        Backend::Auto if !wanted => (
-            None,
-            Some("`--quality reference` is the cpu baker's converged bake".into()),
-        ),
+        Backend::Auto if !wanted => (None, None),
         Backend::Auto => match Context::new(device, validate) {
             Ok(ctx) => (Some(ctx), None),
             Err(e @ (GpuError::NoLoader(_) | GpuError::NoDevice)) => (None, Some(e.to_string())),
-            Err(e) => return Err(e),
+            Err(e) => return Err(e.into()),
         },
     };
     Ok(Started {
@@ -85,17 +83,20 @@ pub fn bake(
         (Backend::Cpu, _) => bake_cpu(scene, opts, load_ms, progress),
         (Backend::Vulkan, Some(ctx)) => vulkan(ctx),
         (Backend::Vulkan, None) => Err(GpuError::NoDevice.into()),
-        (Backend::Auto, None) => {
+        (Backend::Auto, None) if started.fallback.is_some() => {
             let why = started.fallback.clone().unwrap_or_default();
             note(format!("using the cpu baker: {why}"));
             bake_cpu(scene, opts, load_ms + started.init_ms, progress)
         }
-        (Backend::Auto, Some(ctx)) => {
-            let decision = decide(scene, opts, Some(&ctx.info));
+        (Backend::Auto, ctx) => {
+            let decision = decide(scene, opts, ctx.as_ref().map(|c| &c.info));
             match decision.choice {
                 Choice::Vulkan => {
                     note(format!("auto: vulkan baker ({})", decision.reason));
-                    vulkan(ctx)
+                    match ctx {
+                        Some(ctx) => vulkan(ctx),
+                        None => Err(GpuError::NoDevice.into()),
+                    }
                 }
                 Choice::Cpu => {
                     note(format!("auto: cpu baker ({})", decision.reason));

@@ -144,7 +144,8 @@ pub fn small_meshes(scene: &crate::scene::Scene, size: (u32, u32)) -> bool {
     if scene.meshes.is_empty() {
         return false;
     }
-    let lumel = (scene.terrain.size / size.0 as f32).max(scene.terrain.size / size.1 as f32);
+    let [sx, sz] = scene.terrain.size;
+    let lumel = (sx / size.0 as f32).max(sz / size.1 as f32);
     let mut widths: Vec<f32> = scene
         .meshes
         .iter()

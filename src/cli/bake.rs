@@ -113,7 +113,16 @@ pub fn run(args: BakeArgs) -> Result<bool> {
     bar.finish_and_clear();
 
     let t = Instant::now();
-    files::write(&lightmap, &out, format).context("writing the lightmap")?;
+    let geo = scene.terrain.heightmap.geo.as_ref().and_then(|g| {
+        let hm = &scene.terrain.heightmap;
+        lumel::lightmap::geotiff::lightmap_georeference(
+            g,
+            [hm.width, hm.height],
+            [lightmap.width, lightmap.height],
+        )
+    });
+    files::write_georeferenced(&lightmap, &out, format, geo.as_ref())
+        .context("writing the lightmap")?;
     stats.phases_ms.set(Phase::Write, ms_since(t));
     stats.total_ms = ms_since(start);
     if let Some(path) = &args.stats {
@@ -123,7 +132,7 @@ pub fn run(args: BakeArgs) -> Result<bool> {
     if args.verbose {
         print_phases(&stats);
     }
-    println!(
+    outln!(
         "{}: {}x{} lumels, {} backend, {:.0} ms{}",
         out.display(),
         lightmap.width,
@@ -155,7 +164,7 @@ fn output_path(args: &BakeArgs, scene: &lumel::scene::Scene) -> Result<PathBuf> 
 fn output_format(args: &BakeArgs, out: &Path) -> Result<Format> {
     args.format.or_else(|| Format::from_path(out)).ok_or_else(|| {
         lumel::Error::Usage(format!(
-            "{}: cannot tell the format from the extension; use .png or .exr, or --format png8|png16|exr",
+            "{}: cannot tell the format from the extension; use .png, .exr or .tif, or --format png8|png16|exr|tiff",
             out.display()
         ))
         .into()

@@ -147,21 +147,28 @@ pub fn run(mut args: CompareArgs) -> Result<bool> {
         if let Some(s) = scale {
             v["diff_scale_max"] = serde_json::json!(s);
         }
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(&v).context("encoding metrics")?
         );
     } else {
-        println!(
+        outln!(
             "{:<8} {:>10} {:>10} {:>8} {:>10} {:>10} {:>9} {:>9}",
-            "", "mean|Δ|", "RMSE", "PSNR dB", "max|Δ|", "p99|Δ|", ">1/255", ">0.02"
+            "",
+            "mean|Δ|",
+            "RMSE",
+            "PSNR dB",
+            "max|Δ|",
+            "p99|Δ|",
+            ">1/255",
+            ">0.02"
         );
         let row = |name: &str, s: &compare::Stats| {
             let psnr = s
                 .psnr
                 .map(|p| format!("{p:.2}"))
                 .unwrap_or_else(|| "inf".into());
-            println!(
+            outln!(
                 "{name:<8} {:>10.6} {:>10.6} {psnr:>8} {:>10.6} {:>10.6} {:>8.3}% {:>8.3}%",
                 s.mae,
                 s.rmse,
@@ -176,7 +183,7 @@ pub fn run(mut args: CompareArgs) -> Result<bool> {
             row(name, s);
         }
         if let (Some(s), Some(p)) = (scale, &args.diff) {
-            println!(
+            outln!(
                 "heatmap {}: colour map inferno, black = 0, pale yellow = {s:.6} (max |Δ|)",
                 p.display()
             );

@@ -14,17 +14,17 @@ pub struct DevicesArgs {
 pub fn run(args: DevicesArgs) -> Result<bool> {
     let devices = lumel::gpu::list_devices().context("listing Vulkan devices")?;
     if args.json {
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(&devices).context("encoding devices")?
         );
         return Ok(true);
     }
     if devices.is_empty() {
-        println!("no Vulkan devices (install a driver, e.g. mesa-vulkan-drivers for lavapipe)");
+        outln!("no Vulkan devices (install a driver, e.g. mesa-vulkan-drivers for lavapipe)");
     }
     for d in &devices {
-        println!("{}", d.line());
+        outln!("{}", d.line());
     }
     Ok(true)
 }

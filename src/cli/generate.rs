@@ -41,7 +41,7 @@ pub fn run(args: GenerateArgs) -> Result<bool> {
     let n = args.size as usize;
     let values = generate::heights(n, args.seed, args.style);
     generate::write_heightmap(&args.output, n, &values).context("writing the heightmap")?;
-    println!(
+    outln!(
         "{}: {n}x{n} heightmap, seed {}",
         args.output.display(),
         args.seed
@@ -88,7 +88,7 @@ pub fn run(args: GenerateArgs) -> Result<bool> {
             text.push_str(&generate::mesh_sections(&placed, &stem));
         }
         files::write_bytes(scene_path, text.as_bytes()).context("writing the scene")?;
-        println!(
+        outln!(
             "{}: scene{}",
             scene_path.display(),
             props_phrase(args.trees, args.rocks)

@@ -1,6 +1,24 @@
 //! The `lumel` command line: one file per subcommand; `options` turns flags into
 //! validated [`lumel::bake::BakeOptions`] in one step, for every subcommand that bakes.
 
+/// `println!` that ends the process quietly when stdout is a closed pipe (`lumel
+/// compare … | head -2`) instead of panicking; results are written by then.
+macro_rules! outln {
+    () => {
+        $crate::cli::write_out(format_args!("\n"))
+    };
+    ($($arg:tt)*) => {
+        $crate::cli::write_out(format_args!("{}\n", format_args!($($arg)*)))
+    };
+}
+
+/// `print!` with [`outln!`]'s handling of a closed pipe.
+macro_rules! out {
+    ($($arg:tt)*) => {
+        $crate::cli::write_out(format_args!($($arg)*))
+    };
+}
+
 mod bake;
 mod compare;
 mod devices;
@@ -60,6 +78,20 @@ pub fn main() -> ExitCode {
                 .is_some_and(|le| le.is_input());
             ExitCode::from(if input { 2 } else { 1 })
         }
+    }
+}
+
+/// Writes to stdout; a closed pipe ends the process with status 0 (what was asked for
+/// is done; the reader just stopped reading), any other error with status 1.
+pub(crate) fn write_out(args: std::fmt::Arguments) {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    if let Err(e) = out.write_fmt(args).and_then(|_| out.flush()) {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(0);
+        }
+        eprintln!("error: writing to stdout: {e}");
+        std::process::exit(1);
     }
 }
 

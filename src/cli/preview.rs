@@ -125,7 +125,7 @@ pub fn run(args: PreviewArgs) -> Result<bool> {
     img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
         .context("encoding the picture")?;
     files::write_bytes(&args.output, &png).context("writing the picture")?;
-    println!(
+    outln!(
         "{}: {}x{} preview, rendered by {by}, {:.0} ms",
         args.output.display(),
         cam.width,

@@ -72,7 +72,7 @@ pub fn run(args: ProfileArgs) -> Result<bool> {
             });
             lumel::tools::quality_sweep::write_chart(chart, &title, &points)
                 .context("writing the chart")?;
-            println!("{}: chart", chart.display());
+            outln!("{}: chart", chart.display());
             return Ok(true);
         }
         let (param, values, series) = lumel::tools::chart::series_from_csv(&text)
@@ -93,7 +93,7 @@ pub fn run(args: ProfileArgs) -> Result<bool> {
         });
         lumel::tools::chart::write_svg(chart, &title, label, &values, &series)
             .context("writing the chart")?;
-        println!("{}: chart", chart.display());
+        outln!("{}: chart", chart.display());
         return Ok(true);
     }
     let scene_path = args.scene.clone().context("no scene")?;
@@ -109,7 +109,7 @@ pub fn run(args: ProfileArgs) -> Result<bool> {
     let results = profile_backends(&scene, &opts, &args.backends, args.runs)?;
     if args.json {
         let v = profile_json(&scene, &opts, args.runs, &results);
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(&v).context("encoding the profile")?
         );
@@ -217,9 +217,9 @@ fn run_sweep(
             v["sweep"] = serde_json::json!({ "param": name, "value": value });
             points.push(v);
         } else {
-            println!("## {name} = {value}");
+            outln!("## {name} = {value}");
             print_profile(&scene, opts, args.runs, &results);
-            println!();
+            outln!();
         }
     }
     files::write_bytes(&csv_path, csv.as_bytes()).context("writing the CSV")?;
@@ -238,7 +238,7 @@ fn run_sweep(
     )
     .context("writing the chart")?;
     if args.json {
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(&serde_json::json!({
                 "sweep": name,
@@ -250,8 +250,8 @@ fn run_sweep(
             .context("encoding the profile")?
         );
     } else {
-        println!("{}: CSV", csv_path.display());
-        println!("{}: chart", chart_path.display());
+        outln!("{}: CSV", csv_path.display());
+        outln!("{}: chart", chart_path.display());
     }
     Ok(true)
 }
@@ -315,7 +315,7 @@ fn run_quality_sweep(
     lumel::tools::quality_sweep::write_chart(&chart_path, &title, &points)
         .context("writing the chart")?;
     if args.json {
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(&serde_json::json!({
                 "scene": scene.path,
@@ -325,17 +325,24 @@ fn run_quality_sweep(
             .context("encoding the profile")?
         );
     } else {
-        println!(
+        outln!(
             "{name}: {}x{} lumels, cpu reference {:.0} ms; median of {} runs",
-            opts.size.0, opts.size.1, reference.stats.total_ms, args.runs
+            opts.size.0,
+            opts.size.1,
+            reference.stats.total_ms,
+            args.runs
         );
-        println!(
+        outln!(
             "{:<16} {:<8} {:>10} {:>9} {:>9}  bound",
-            "backend", "quality", "ms", "mean|Δ|", "p99|Δ|"
+            "backend",
+            "quality",
+            "ms",
+            "mean|Δ|",
+            "p99|Δ|"
         );
         for p in &points {
             let b = p.quality.bound();
-            println!(
+            outln!(
                 "{:<16} {:<8} {:>10.0} {:>9.5} {:>9.5}  {} / {} {}",
                 p.backend,
                 p.quality.name(),
@@ -347,8 +354,8 @@ fn run_quality_sweep(
                 if p.within_bound { "ok" } else { "EXCEEDED" }
             );
         }
-        println!("{}: CSV", csv_path.display());
-        println!("{}: chart", chart_path.display());
+        outln!("{}: CSV", csv_path.display());
+        outln!("{}: chart", chart_path.display());
     }
     Ok(true)
 }
@@ -357,60 +364,60 @@ fn run_quality_sweep(
 fn print_profile(scene: &Scene, opts: &BakeOptions, runs: u32, results: &[VariantProfile]) {
     let ratio = |a: Variant, b: Variant| profile_ratio(results, a, b);
     let args_runs = runs;
-    println!(
+    outln!(
         "{}: {}x{} lumels, K = {}, quality {} (cpu {}), vulkan passes {}; median (min–max) ms of {} runs",
         scene.path.display(), opts.size.0, opts.size.1, opts.sky_samples, opts.quality,
         bake::describe(bake::cpu_sampling(opts, scene)),
         opts.passes.map_or("of the quality".to_string(), |p| p.to_string()), args_runs
     );
-    print!("{:<10}", "phase");
+    out!("{:<10}", "phase");
     for r in results {
-        print!(" {:>26}", r.label);
+        out!(" {:>26}", r.label);
     }
-    println!();
+    outln!();
     let cell = |s: &profile::Spread| format!("{:.1} ({:.1}–{:.1})", s.median, s.min, s.max);
     let rows = profile::PHASES
         .iter()
         .map(|&p| (p.name(), Some(p)))
         .chain([("total", None)]);
     for (name, phase) in rows {
-        print!("{name:<10}");
+        out!("{name:<10}");
         for r in results {
             let s = match phase {
                 Some(p) => r.phases_ms.get(p),
                 None => r.total_ms,
             };
-            print!(" {:>26}", cell(&s));
+            out!(" {:>26}", cell(&s));
         }
-        println!();
+        outln!();
     }
-    print!("{:<10}", "read back");
+    out!("{:<10}", "read back");
     for r in results {
-        print!(
+        out!(
             " {:>26}",
             r.bytes_read_back
                 .map(|b| format!("{b} B"))
                 .unwrap_or_else(|| "-".into())
         );
     }
-    println!();
-    print!("{:<10}", "work");
+    outln!();
+    out!("{:<10}", "work");
     for r in results {
         let w = match (r.pixels, r.rays, r.rays_per_s) {
             (Some(p), _, _) => format!("{p} px"),
             (_, Some(n), Some(rps)) => format!("{n} rays, {:.2} M/s", rps / 1e6),
             _ => "-".into(),
         };
-        print!(" {w:>26}");
+        out!(" {w:>26}");
     }
-    println!();
+    outln!();
     if let Some(d) = results.iter().find_map(|r| r.device.clone()) {
-        println!("device: {d}");
+        outln!("device: {d}");
     }
     if let Some(x) = ratio(Variant::Readback, Variant::Gpu) {
-        println!("readback / gpu total: {x:.3}x");
+        outln!("readback / gpu total: {x:.3}x");
     }
     if let Some(x) = ratio(Variant::Cpu, Variant::Gpu) {
-        println!("cpu / gpu total: {x:.3}x");
+        outln!("cpu / gpu total: {x:.3}x");
     }
 }

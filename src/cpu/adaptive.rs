@@ -158,7 +158,7 @@ fn bake_row(
 ) -> u64 {
     let t = &scene.terrain;
     let w = params.width as usize;
-    let (su, sv) = (t.size / w as f32, t.size / params.height as f32);
+    let (su, sv) = (t.sx / w as f32, t.sz / params.height as f32);
     let c = class.grid.coarse.max(1) as usize;
     let f = class.grid.fine.max(1) as usize;
     let nd = class.dirs.len();

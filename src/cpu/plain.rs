@@ -26,7 +26,7 @@ pub(super) fn bake(
     progress.set_total(h as u64);
     let t = &scene.terrain;
     let eps = lift(t);
-    let (su, sv) = (t.size / w as f32, t.size / h as f32);
+    let (su, sv) = (t.sx / w as f32, t.sz / h as f32);
     let mut data = vec![[0.0f32; 3]; w * h];
     let rays: u64 = data
         .par_chunks_mut(w)

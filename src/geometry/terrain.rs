@@ -12,11 +12,13 @@ pub struct Terrain {
     pub nx: usize,
     /// Vertices along z (heightmap rows), at least 2.
     pub nz: usize,
-    /// Side length S: the terrain covers x, z ∈ [0, S].
-    pub size: f32,
-    /// Cell width along x: S/(nx−1).
+    /// Side along x: the terrain covers x ∈ [0, SX].
+    pub sx: f32,
+    /// Side along z: the terrain covers z ∈ [0, SZ].
+    pub sz: f32,
+    /// Cell width along x: SX/(nx−1).
     pub dx: f32,
-    /// Cell depth along z: S/(nz−1).
+    /// Cell depth along z: SZ/(nz−1).
     pub dz: f32,
     /// 1/dx.
     pub inv_dx: f32,
@@ -103,7 +105,7 @@ impl Terrain {
     pub fn from_spec(spec: &TerrainSpec) -> Self {
         let hm = &spec.heightmap;
         let heights = hm.values.iter().map(|v| v * spec.height).collect();
-        Self::from_heights(hm.width, hm.height, spec.size, heights)
+        Self::from_heights_rect(hm.width, hm.height, spec.size, heights)
     }
 
     /// Builds the surface from world heights (`nx × nz`, row-major).
@@ -112,17 +114,29 @@ impl Terrain {
     /// If `heights.len() != nx·nz` or the grid is smaller than 2×2; scene loading
     /// rejects such input before it gets here.
     pub fn from_heights(nx: usize, nz: usize, size: f32, heights: Vec<f32>) -> Self {
+        Self::from_heights_rect(nx, nz, [size, size], heights)
+    }
+
+    /// As [`Terrain::from_heights`] over x ∈ [0, SX], z ∈ [0, SZ] (`size = [SX, SZ]`).
+    pub fn from_heights_rect(nx: usize, nz: usize, size: [f32; 2], heights: Vec<f32>) -> Self {
         assert!(nx >= 2 && nz >= 2 && heights.len() == nx * nz);
+        let [sx, sz] = size;
         Terrain {
             nx,
             nz,
-            size,
-            dx: size / (nx - 1) as f32,
-            dz: size / (nz - 1) as f32,
-            inv_dx: (nx - 1) as f32 / size,
-            inv_dz: (nz - 1) as f32 / size,
+            sx,
+            sz,
+            dx: sx / (nx - 1) as f32,
+            dz: sz / (nz - 1) as f32,
+            inv_dx: (nx - 1) as f32 / sx,
+            inv_dz: (nz - 1) as f32 / sz,
             heights,
         }
+    }
+
+    /// The longer side, max(SX, SZ).
+    pub fn longer_side(&self) -> f32 {
+        self.sx.max(self.sz)
     }
 
     /// Cells along x.
@@ -174,8 +188,8 @@ impl Terrain {
     /// diagonal or a cell border), the corner angle / 2π at a grid vertex. A sample that
     /// falls on an edge so stands for both sides, instead of whichever a tie-break picks.
     pub fn for_each_piece(&self, x: f32, z: f32, mut f: impl FnMut(SurfacePoint, f32)) {
-        let x = x.clamp(0.0, self.size);
-        let z = z.clamp(0.0, self.size);
+        let x = x.clamp(0.0, self.sx);
+        let z = z.clamp(0.0, self.sz);
         let fxg = x * self.inv_dx;
         let fzg = z * self.inv_dz;
         let i = (fxg as usize).min(self.cells_x() - 1);
@@ -277,7 +291,7 @@ impl Terrain {
     pub fn first_hit(&self, origin: Vec3, dir: Vec3) -> Option<f32> {
         let (lo, hi) = self.height_range();
         let bmin = Vec3::new(0.0, lo - 1e-3, 0.0);
-        let bmax = Vec3::new(self.size, hi + 1e-3, self.size);
+        let bmax = Vec3::new(self.sx, hi + 1e-3, self.sz);
         let inv = dir.map(|c| if c == 0.0 { 1e30 } else { 1.0 / c });
         let t0 = (bmin - origin) * inv;
         let t1 = (bmax - origin) * inv;
@@ -403,7 +417,7 @@ fn for_each_patch_cell(
     h: u32,
     mut f: impl FnMut(usize, usize, usize, f64, f64),
 ) {
-    let (su, sv) = (t.size as f64 / w as f64, t.size as f64 / h as f64);
+    let (su, sv) = (t.sx as f64 / w as f64, t.sz as f64 / h as f64);
     let (dx, dz) = (t.dx as f64, t.dz as f64);
     for v in 0..h as usize {
         let (z0, z1) = (v as f64 * sv, (v + 1) as f64 * sv);

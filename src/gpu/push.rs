@@ -5,14 +5,14 @@
 
 use bytemuck::{Pod, Zeroable};
 
-/// `light_push.glsl`: the light camera's clip matrix and 1 / S (terrain side).
+/// `light_push.glsl`: the light camera's clip matrix and 1 / (SX, SZ) (terrain sides).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Pod, Zeroable)]
 pub struct LightPush {
     /// Column-major clip-from-world matrix.
     pub clip_from_world: [f32; 16],
-    /// 1 / S, turning x and z into lightmap u and v.
-    pub inv_size: f32,
+    /// (1 / SX, 1 / SZ), turning x and z into lightmap u and v.
+    pub inv_size: [f32; 2],
 }
 
 /// `count_push.glsl`: the tile's extent in pixels and the lumel count.
@@ -43,7 +43,7 @@ pub struct AccumulatePush {
 pub struct PreviewPush {
     /// Column-major clip-from-world matrix.
     pub clip_from_world: [f32; 16],
-    /// x: material repetitions over the terrain, y: 1 / S.
+    /// x: material repetitions over the terrain, y, z: 1 / SX, 1 / SZ.
     pub params: [f32; 4],
     /// rgb: the sum of the ambient lights.
     pub ambient: [f32; 4],
@@ -54,7 +54,7 @@ pub struct PreviewPush {
 }
 
 // The GLSL blocks' std430-like push layout: these sizes are what the shaders declare.
-const _: () = assert!(std::mem::size_of::<LightPush>() == 68);
+const _: () = assert!(std::mem::size_of::<LightPush>() == 72);
 const _: () = assert!(std::mem::size_of::<CountPush>() == 12);
 const _: () = assert!(std::mem::size_of::<AccumulatePush>() == 24);
 const _: () = assert!(std::mem::size_of::<PreviewPush>() == 128);

@@ -15,6 +15,8 @@ pub enum Format {
     Png16,
     /// OpenEXR, 32-bit float RGB, unclamped.
     Exr,
+    /// TIFF, 32-bit float RGB, unclamped; a GeoTIFF when the heightmap was one.
+    Tiff,
 }
 
 impl Format {
@@ -24,6 +26,9 @@ impl Format {
         match path.extension().and_then(|e| e.to_str()) {
             Some(e) if e.eq_ignore_ascii_case("exr") => Some(Format::Exr),
             Some(e) if e.eq_ignore_ascii_case("png") => Some(Format::Png8),
+            Some(e) if e.eq_ignore_ascii_case("tif") || e.eq_ignore_ascii_case("tiff") => {
+                Some(Format::Tiff)
+            }
             _ => None,
         }
     }
@@ -73,7 +78,20 @@ pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
 
 /// Encodes `lm` as `format` into `path` atomically (see [`write_atomic`]).
 pub fn write(lm: &Lightmap, path: &Path, format: Format) -> Result<()> {
-    write_atomic(path, |tmp| encode(lm, tmp, format))
+    write_georeferenced(lm, path, format, None)
+}
+
+/// [`write`], with `geo`'s georeferencing when the format is TIFF.
+pub fn write_georeferenced(
+    lm: &Lightmap,
+    path: &Path,
+    format: Format,
+    geo: Option<&crate::scene::heightmap::GeoReference>,
+) -> Result<()> {
+    write_atomic(path, |tmp| match format {
+        Format::Tiff => super::geotiff::encode(lm, tmp, geo),
+        _ => encode(lm, tmp, format),
+    })
 }
 
 fn encode(lm: &Lightmap, path: &Path, format: Format) -> Result<()> {
@@ -105,7 +123,7 @@ fn encode(lm: &Lightmap, path: &Path, format: Format) -> Result<()> {
                 .expect("buffer matches size")
                 .save_with_format(path, fmt)
         }
-        Format::Exr => {
+        Format::Exr | Format::Tiff => {
             let raw: Vec<f32> = lm.data.iter().flatten().copied().collect();
             ImageBuffer::<Rgb<f32>, _>::from_raw(w, h, raw)
                 .expect("buffer matches size")
@@ -124,13 +142,28 @@ fn encode(lm: &Lightmap, path: &Path, format: Format) -> Result<()> {
     })
 }
 
-/// Reads a lightmap file (PNG 8/16-bit or EXR) as linear floats (PNG: value / max).
+/// Reads a lightmap file (PNG 8/16-bit, EXR or float TIFF) as linear floats (PNG:
+/// value / max).
 pub fn read(path: &Path) -> Result<Lightmap> {
+    let mut head = [0u8; 4];
+    let is_tiff = std::fs::File::open(path)
+        .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut head))
+        .is_ok()
+        && (head == *b"II*\0" || head == *b"MM\0*");
+    if is_tiff {
+        return super::geotiff::decode(path).map(|(lm, _)| lm).map_err(|e| {
+            Error::input(
+                path,
+                0,
+                format!("cannot read lightmap: {e}; expected a float RGB TIFF"),
+            )
+        });
+    }
     let img = image::open(path).map_err(|e| {
         Error::input(
             path,
             0,
-            format!("cannot read lightmap: {e}; expected a PNG or EXR file"),
+            format!("cannot read lightmap: {e}; expected a PNG, EXR or TIFF file"),
         )
     })?;
     let (w, h) = (img.width(), img.height());

@@ -39,8 +39,7 @@ impl Camera {
         fov_y_deg: f32,
     ) -> Camera {
         let (lo, hi) = t.height_range();
-        let s = t.size;
-        let centre = Vec3::new(s / 2.0, (lo + hi) / 2.0, s / 2.0);
+        let centre = Vec3::new(t.sx / 2.0, (lo + hi) / 2.0, t.sz / 2.0);
         let (e, a) = (DEFAULT_ELEVATION.to_radians(), DEFAULT_AZIMUTH.to_radians());
         let back = Vec3::new(-e.cos() * a.sin(), e.sin(), -e.cos() * a.cos());
         // The surface's own vertices (every one up to 256², a sample above), so the
@@ -58,7 +57,7 @@ impl Camera {
         // Start far enough to hold the box's bounding sphere, then move the aim and the
         // distance (along the view direction) until the projected box is centred and
         // touches the picture's edges in one direction.
-        let radius = 0.5 * Vec3::new(s, hi - lo, s).length();
+        let radius = 0.5 * Vec3::new(t.sx, hi - lo, t.sz).length();
         let mut target = centre;
         let mut dist = radius / ty.min(tx).atan().sin();
         for _ in 0..12 {
@@ -115,13 +114,13 @@ impl Camera {
                 self.eye, self.target
             ));
         }
-        if (self.target - self.eye).length() < 1e-6 * t.size.max(1.0) {
+        if (self.target - self.eye).length() < 1e-6 * t.longer_side().max(1.0) {
             return Err(
                 "the camera stands on the point it looks at; expected --look-at elsewhere".into(),
             );
         }
         let (x, z) = (self.eye.x, self.eye.z);
-        if (0.0..=t.size).contains(&x) && (0.0..=t.size).contains(&z) {
+        if (0.0..=t.sx).contains(&x) && (0.0..=t.sz).contains(&z) {
             let ground = t.height_at(x, z);
             if self.eye.y <= ground {
                 return Err(format!(

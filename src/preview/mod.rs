@@ -185,7 +185,7 @@ impl PreviewScene {
 
     /// The terrain's colour at (x, z), linear.
     pub fn terrain_color(&self, x: f32, z: f32) -> [f32; 3] {
-        let (u, v) = (x / self.terrain.size, z / self.terrain.size);
+        let (u, v) = (x / self.terrain.sx, z / self.terrain.sz);
         let m = self
             .material
             .sample(u * self.material_scale, v * self.material_scale);

@@ -7,7 +7,7 @@ pub mod lighting;
 use self::ini::{Entry, Section};
 use crate::error::{Error, Result};
 use crate::geometry::mesh::{placement, MeshData};
-use crate::scene::heightmap::Heightmap;
+use crate::scene::heightmap::{Heightmap, Nodata, SampleKind};
 use crate::scene::lighting::{travel_from_angles, Light, LightKind};
 use glam::{Affine3A, Vec3};
 use std::collections::HashMap;
@@ -17,12 +17,18 @@ use std::sync::Arc;
 /// The largest lightmap side accepted, in lumels.
 pub const MAX_LIGHTMAP_SIDE: u32 = 16384;
 
+/// The largest size, height or coordinate a scene may give: far beyond any terrain, and
+/// small enough that sums and products of a few stay finite in f32 (whose largest value
+/// is 3.4e38).
+pub const MAX_COORDINATE: f64 = 1e30;
+
 /// The `[terrain]` section, with its heightmap decoded.
 #[derive(Debug, Clone)]
 pub struct TerrainSpec {
-    /// Side length S in world units: the terrain covers x, z ∈ [0, S].
-    pub size: f32,
-    /// Height scale H (default S): y = v·H.
+    /// Sides SX, SZ in world units: the terrain covers x ∈ [0, SX], z ∈ [0, SZ].
+    pub size: [f32; 2],
+    /// Height scale H: y = v·H (default max(SX, SZ) for grey images, 1 for elevation
+    /// rasters).
     pub height: f32,
     /// The heightmap file (resolved against the scene's folder).
     pub heightmap_path: PathBuf,
@@ -34,8 +40,24 @@ pub struct TerrainSpec {
     pub material_scale: f32,
     /// Output path from the `lightmap` key.
     pub lightmap: Option<PathBuf>,
-    /// Lightmap size W×H in lumels (default 256×256).
+    /// Lightmap size W×H in lumels (default 256 along the longer side, the other in
+    /// proportion).
     pub lightmap_size: (u32, u32),
+}
+
+impl TerrainSpec {
+    /// The longer side, max(SX, SZ).
+    pub fn longer_side(&self) -> f32 {
+        self.size[0].max(self.size[1])
+    }
+}
+
+/// The default lightmap size for sides `size`: 256 lumels along the longer side, the
+/// other side in proportion (rounded, at least 1).
+pub fn default_lightmap_size(size: [f32; 2]) -> (u32, u32) {
+    let long = size[0].max(size[1]) as f64;
+    let side = |s: f32| ((256.0 * s as f64 / long).round() as u32).clamp(1, 256);
+    (side(size[0]), side(size[1]))
 }
 
 /// One `[mesh]` section: a loaded mesh file and where it stands.
@@ -263,11 +285,48 @@ impl Cx<'_> {
 
     fn number(&self, e: &Entry, what: &str) -> Result<f64> {
         match e.value.parse::<f64>() {
-            Ok(v) if v.is_finite() => Ok(v),
+            Ok(v) if v.is_finite() && v.abs() <= MAX_COORDINATE => Ok(v),
+            Ok(v) if v.is_finite() => Err(self.err(
+                e.line,
+                format!(
+                    "`{} = {}`: expected {what} of at most {MAX_COORDINATE:e} in magnitude (lumel computes in f32)",
+                    e.key, e.value
+                ),
+            )),
             _ => Err(self.err(
                 e.line,
                 format!("`{} = {}`: expected {what}", e.key, e.value),
             )),
+        }
+    }
+
+    /// `size = S` or `size = SX, SZ`, each positive and at most [`MAX_COORDINATE`].
+    fn sides(&self, e: &Entry) -> Result<[f64; 2]> {
+        let parts: Vec<&str> = e.value.split(',').map(str::trim).collect();
+        let bad = || {
+            self.err(
+                e.line,
+                format!(
+                    "`size = {}`: expected a positive number S or two, SX, SZ (each at most {MAX_COORDINATE:e})",
+                    e.value
+                ),
+            )
+        };
+        let v: Vec<f64> = parts
+            .iter()
+            .map(|p| p.parse::<f64>())
+            .collect::<std::result::Result<_, _>>()
+            .map_err(|_| bad())?;
+        if !v
+            .iter()
+            .all(|&x| x.is_finite() && x > 0.0 && x <= MAX_COORDINATE)
+        {
+            return Err(bad());
+        }
+        match v[..] {
+            [s] => Ok([s, s]),
+            [sx, sz] => Ok([sx, sz]),
+            _ => Err(bad()),
         }
     }
 
@@ -312,7 +371,11 @@ impl Cx<'_> {
         e.value
             .split(|c: char| c == ',' || c.is_whitespace())
             .filter(|s| !s.is_empty())
-            .map(|s| s.parse::<f64>().ok().filter(|v| v.is_finite()))
+            .map(|s| {
+                s.parse::<f64>()
+                    .ok()
+                    .filter(|v| v.is_finite() && v.abs() <= MAX_COORDINATE)
+            })
             .collect::<Option<Vec<f64>>>()
             .ok_or_else(|| {
                 self.err(
@@ -355,6 +418,7 @@ impl Cx<'_> {
                 "height",
                 "lightmapsize",
                 "name",
+                "nodata",
             ],
         )?;
         let size_entry = keys.get("size").ok_or_else(|| {
@@ -363,10 +427,20 @@ impl Cx<'_> {
                 "[terrain] has no `size`; expected a positive number",
             )
         })?;
-        let size = self.positive(size_entry)?;
-        let height = match keys.get("height") {
-            Some(e) => self.non_negative(e)?,
-            None => size,
+        let size = self.sides(size_entry)?;
+        let nodata = match keys
+            .get("nodata")
+            .map(|e| (e, e.value.to_ascii_lowercase()))
+        {
+            None => Nodata::Error,
+            Some((_, v)) if v == "error" => Nodata::Error,
+            Some((_, v)) if v == "fill" => Nodata::Fill,
+            Some((e, _)) => {
+                return Err(self.err(
+                    e.line,
+                    format!("`nodata = {}`: expected error or fill", e.value),
+                ))
+            }
         };
         let hm = keys.get("heightmap").ok_or_else(|| {
             self.err(
@@ -375,7 +449,31 @@ impl Cx<'_> {
             )
         })?;
         let heightmap_path = self.file(hm, "a heightmap image")?;
-        let heightmap = Heightmap::load(&heightmap_path, self.file, hm.line, &mut self.warnings)?;
+        let heightmap = Heightmap::load(
+            &heightmap_path,
+            self.file,
+            hm.line,
+            nodata,
+            &mut self.warnings,
+        )?;
+        let height = match (keys.get("height"), heightmap.kind) {
+            (Some(e), _) => self.non_negative(e)?,
+            (None, SampleKind::Grey) => size[0].max(size[1]),
+            (None, SampleKind::Elevation) => 1.0,
+        };
+        // Heights must stay finite in f32 once scaled.
+        let top = heightmap
+            .values
+            .iter()
+            .fold(0f64, |m, v| m.max(v.abs() as f64))
+            * height;
+        if top > MAX_COORDINATE {
+            let line = keys.get("height").map_or(hm.line, |e| e.line);
+            return Err(self.err(
+                line,
+                format!("heights reach {top:e} (height × the largest value); expected at most {MAX_COORDINATE:e}"),
+            ));
+        }
         let material = match keys.get("material") {
             Some(e) => {
                 let p = self.file(e, "a material image")?;
@@ -422,10 +520,10 @@ impl Cx<'_> {
                     ),
                 )
             })?,
-            None => (256, 256),
+            None => default_lightmap_size([size[0] as f32, size[1] as f32]),
         };
         Ok(TerrainSpec {
-            size: size as f32,
+            size: [size[0] as f32, size[1] as f32],
             height: height as f32,
             heightmap_path,
             heightmap,

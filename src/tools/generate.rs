@@ -148,7 +148,15 @@ pub struct Placed {
 /// each set on the lowest point of the ground under its footprint; the same for the
 /// same arguments.
 pub fn scatter(values: &[f32], n: usize, trees: u32, rocks: u32, seed: u64) -> Vec<Placed> {
-    scatter_on(values, [n, n], SCENE_SIZE, SCENE_HEIGHT, trees, rocks, seed)
+    scatter_on(
+        values,
+        [n, n],
+        [SCENE_SIZE; 2],
+        SCENE_HEIGHT,
+        trees,
+        rocks,
+        seed,
+    )
 }
 
 /// [`scatter`] over any heightmap: `values` is `dims[0] × dims[1]` grey values of a
@@ -156,15 +164,14 @@ pub fn scatter(values: &[f32], n: usize, trees: u32, rocks: u32, seed: u64) -> V
 pub fn scatter_on(
     values: &[f32],
     dims: [usize; 2],
-    size: f32,
+    size: [f32; 2],
     height: f32,
     trees: u32,
     rocks: u32,
     seed: u64,
 ) -> Vec<Placed> {
     let mut rng = crate::geometry::mesh::shapes::Rng::new(seed);
-    let s = size;
-    let terrain = crate::geometry::terrain::Terrain::from_heights(
+    let terrain = crate::geometry::terrain::Terrain::from_heights_rect(
         dims[0],
         dims[1],
         size,
@@ -177,8 +184,8 @@ pub fn scatter_on(
             Prop::Tree => rng.range(6.0, 12.0),
             Prop::Rock => rng.range(1.5, 4.0),
         };
-        let x = rng.range(0.04, 0.96) * s;
-        let z = rng.range(0.04, 0.96) * s;
+        let x = rng.range(0.04, 0.96) * size[0];
+        let z = rng.range(0.04, 0.96) * size[1];
         let r = 0.4 * scale;
         let ground = [(0.0, 0.0), (r, 0.0), (-r, 0.0), (0.0, r), (0.0, -r)]
             .iter()

@@ -357,6 +357,8 @@ pub fn sweep_scene(base: &Scene, param: SweepParam, value: u32) -> Scene {
                 width: n,
                 height: n,
                 values: generate::heights(n, 1, generate::Style::Hills),
+                kind: crate::scene::heightmap::SampleKind::Grey,
+                geo: None,
             };
             s.meshes.clear();
         }

@@ -26,7 +26,7 @@ pub(super) struct LightPass<'c> {
     mesh_buffers: Option<[Buffer<'c>; 3]>,
     surface_indices: u32,
     occluder_indices: u32,
-    inv_size: f32,
+    inv_size: [f32; 2],
     _index_texture: Image<'c>,
     _sampler: Sampler<'c>,
     /// The index image the reductions read.
@@ -54,7 +54,7 @@ impl<'c> LightPass<'c> {
         meshes: MeshGeometry,
         size: [u32; 2],
         framebuffer: [u32; 2],
-        inv_size: f32,
+        inv_size: [f32; 2],
         all_counts: &Buffer,
     ) -> Result<Self> {
         let vertex_data = geometry.vertices();

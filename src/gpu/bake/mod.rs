@@ -134,7 +134,7 @@ fn run(
         meshes,
         plan.size,
         plan.framebuffer,
-        1.0 / terrain.size,
+        [1.0 / terrain.sx, 1.0 / terrain.sz],
         &accumulation.all_counts,
     )?;
     let mut reduction = Reduction::new(

@@ -102,7 +102,7 @@ impl Plan {
         let sampling = vulkan_sampling(opts, scene)?;
         let (directions, flat_ambient) =
             directions(&LightSet::new(&scene.lights), opts.sky_samples, &sampling);
-        let lumel_side = (terrain.size as f64 / w as f64).min(terrain.size as f64 / h as f64);
+        let lumel_side = (terrain.sx as f64 / w as f64).min(terrain.sz as f64 / h as f64);
         let tile_max = opts
             .tile_max
             .unwrap_or(DEFAULT_TILE_MAX)

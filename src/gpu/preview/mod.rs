@@ -65,19 +65,18 @@ fn run(ctx: &Context, scene: &Scene, p: &PreviewScene, cam: &Camera) -> Result<V
 }
 
 /// The push block: the clip matrix (its depth range fitted to the terrain's box and the
-/// meshes' corners), (material repetitions, 1/S), ambient and the first sun.
+/// meshes' corners), (material repetitions, 1/SX, 1/SZ), ambient and the first sun.
 fn push_block(p: &PreviewScene, cam: &Camera, mesh_corners: &[Vec3]) -> PreviewPush {
     let t = &p.terrain;
     let (lo, hi) = t.height_range();
     let mut bounds: Vec<Vec3> =
-        crate::geometry::box_corners(Vec3::new(0.0, lo, 0.0), Vec3::new(t.size, hi, t.size))
-            .to_vec();
+        crate::geometry::box_corners(Vec3::new(0.0, lo, 0.0), Vec3::new(t.sx, hi, t.sz)).to_vec();
     bounds.extend_from_slice(mesh_corners);
     let (near, far) = cam.depth_range(&bounds);
     let (sun_dir, sun_color) = p.sun.unwrap_or((Vec3::Y, [0.0; 3]));
     PreviewPush {
         clip_from_world: cam.clip_matrix(near, far).to_cols_array(),
-        params: [p.material_scale, 1.0 / t.size, 0.0, 0.0],
+        params: [p.material_scale, 1.0 / t.sx, 1.0 / t.sz, 0.0],
         ambient: [p.ambient[0], p.ambient[1], p.ambient[2], 0.0],
         sun_dir: [sun_dir.x, sun_dir.y, sun_dir.z, 0.0],
         sun_color: [sun_color[0], sun_color[1], sun_color[2], 0.0],
