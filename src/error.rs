@@ -22,20 +22,21 @@ pub enum Error {
     /// Writing output or reading a file failed for a reason that is not the input's fault.
     /// The OS error is in the message and not also a `source`, so a chain printed with
     /// its causes says it once.
-    #[error("{context}: {source}")]
+    #[error("{context}: {cause}")]
     Io {
         /// What was being done.
         context: String,
-        /// The underlying error (in the message).
-        source: std::io::Error,
+        /// The underlying error (in the message; not a `source`, which `thiserror`
+        /// would make of a field named so).
+        cause: std::io::Error,
     },
     /// Encoding an image failed.
-    #[error("encoding {}: {source}", path.display())]
+    #[error("encoding {}: {cause}", path.display())]
     Encode {
         /// The image being written.
         path: PathBuf,
         /// The encoder's error (in the message).
-        source: image::ImageError,
+        cause: image::ImageError,
     },
     /// A Vulkan (GPU) failure.
     #[error(transparent)]

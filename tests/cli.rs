@@ -682,3 +682,87 @@ fn seed_repeats_exactly_changes_relief_and_leaves_flat_ground_exact() {
         assert!(lm.data.iter().all(|p| (p[c] as f64 - want).abs() < 1e-4));
     }
 }
+
+#[test]
+fn sigint_and_sigterm_leave_nothing_and_exit_128_plus_the_signal() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = scenes_dir().join("forest.ini");
+    for (sig, code) in [("INT", 130), ("TERM", 143)] {
+        let out = dir.path().join(format!("{sig}.exr"));
+        let mut child = lumel()
+            .args(["bake", scene.to_str().unwrap(), "-o", out.to_str().unwrap()])
+            .args([
+                "--backend",
+                "cpu",
+                "--quality",
+                "high",
+                "--size",
+                "512",
+                "-q",
+            ])
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(1500));
+        let killed = std::process::Command::new("kill")
+            .args([format!("-{sig}"), child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(killed.success());
+        let status = child.wait().unwrap();
+        assert_eq!(status.code(), Some(code), "SIG{sig}");
+        let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+        assert!(left.is_empty(), "SIG{sig} left {left:?}");
+    }
+}
+
+#[test]
+fn a_full_disk_exits_1_and_leaves_nothing() {
+    // A 64 KiB tmpfs (needs root; skipped with a note elsewhere) and a 768 KiB EXR.
+    let dir = tempfile::tempdir().unwrap();
+    let mnt = dir.path().join("small");
+    std::fs::create_dir(&mnt).unwrap();
+    let mounted = std::process::Command::new("mount")
+        .args([
+            "-t",
+            "tmpfs",
+            "-o",
+            "size=64k",
+            "tmpfs",
+            mnt.to_str().unwrap(),
+        ])
+        .stderr(std::process::Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if !mounted {
+        eprintln!("skipping: cannot mount a small tmpfs here (needs root)");
+        return;
+    }
+    let out = mnt.join("full.exr");
+    let scene = scenes_dir().join("hills.ini");
+    let r = run(&[
+        "bake",
+        scene.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--quality",
+        "draft",
+        "--size",
+        "256",
+        "-q",
+    ]);
+    let left: Vec<_> = std::fs::read_dir(&mnt).unwrap().collect();
+    let _ = std::process::Command::new("umount").arg(&mnt).status();
+    assert_eq!(
+        r.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(err.contains("No space left on device"), "{err}");
+    assert_eq!(err.matches("No space left").count(), 1, "said once: {err}");
+    assert!(left.is_empty(), "left {left:?}");
+}

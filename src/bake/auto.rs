@@ -82,11 +82,9 @@ pub fn decide(scene: &Scene, opts: &BakeOptions, device: Option<&DeviceInfo>) ->
 
 /// Light directions of the bake: suns above the horizon, and K sky directions.
 fn directions(scene: &Scene, opts: &BakeOptions) -> (f64, f64) {
-    let suns = scene
-        .lights
-        .iter()
-        .filter(|l| l.toward_light().is_some())
-        .count() as f64;
+    let suns = crate::scene::lighting::LightSet::new(&scene.lights)
+        .suns
+        .len() as f64;
     let sky = if scene
         .lights
         .iter()

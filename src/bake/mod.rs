@@ -150,6 +150,7 @@ pub fn bake_cpu(
     stats.phases_ms = phases;
     stats.meshes = scene.meshes.len();
     stats.mesh_triangles = cpu_scene.meshes.triangle_count() as u64;
+    stats.sun_samples = crate::scene::lighting::sun_path_samples(&scene.lights);
     stats.total_ms = load_ms + ms_since(start);
     Ok(BakeOutput { lightmap, stats })
 }

@@ -148,6 +148,8 @@ pub struct BakeStats {
     pub meshes: usize,
     /// Their triangles in the world, all placements together.
     pub mesh_triangles: u64,
+    /// Sun-path time samples above the horizon, every `type = 4` light together.
+    pub sun_samples: usize,
     /// What only this backend measures.
     pub backend: BackendStats,
 }
@@ -164,6 +166,7 @@ impl BakeStats {
             quality: opts.quality,
             meshes: 0,
             mesh_triangles: 0,
+            sun_samples: 0,
             backend,
         }
     }
@@ -219,6 +222,7 @@ struct Flat<'a> {
     validation_messages: Option<u64>,
     meshes: usize,
     mesh_triangles: u64,
+    sun_samples: usize,
 }
 
 impl Serialize for BakeStats {
@@ -248,6 +252,7 @@ impl Serialize for BakeStats {
             validation_messages: v.and_then(|v| v.validation_messages),
             meshes: self.meshes,
             mesh_triangles: self.mesh_triangles,
+            sun_samples: self.sun_samples,
         }
         .serialize(s)
     }

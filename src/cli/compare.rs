@@ -124,7 +124,7 @@ pub fn run(mut args: CompareArgs) -> Result<bool> {
             img.save_with_format(tmp, image::ImageFormat::Png)
                 .map_err(|source| lumel::Error::Encode {
                     path: tmp.to_path_buf(),
-                    source,
+                    cause: source,
                 })
         })
         .context("writing the heatmap")?;

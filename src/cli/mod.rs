@@ -56,8 +56,26 @@ enum Command {
     Preview(preview::PreviewArgs),
 }
 
+/// On SIGINT or SIGTERM: remove any half-written output and exit 128 + the signal
+/// (130, 143), as shells expect. The bakers write nothing before the end, and outputs go
+/// through a temporary file and a rename, so nothing else can be left behind.
+fn exit_on_signals() {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM]) else {
+        return;
+    };
+    std::thread::spawn(move || {
+        if let Some(sig) = signals.forever().next() {
+            lumel::lightmap::files::remove_pending();
+            eprintln!("interrupted (signal {sig}): nothing written");
+            std::process::exit(128 + sig);
+        }
+    });
+}
+
 /// Runs the command line and maps errors to SPEC §6 exit statuses.
 pub fn main() -> ExitCode {
+    exit_on_signals();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Bake(args) => bake::run(args),

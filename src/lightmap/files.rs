@@ -38,8 +38,32 @@ fn quantize(v: f32, max: f32) -> f32 {
     (v.clamp(0.0, 1.0) * max).round()
 }
 
+/// Temporary files being written now, for [`remove_pending`] (a signal handler).
+static PENDING: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
+
+/// Removes every temporary file a [`write_atomic`] is writing now: what a process that
+/// is being interrupted calls before it exits, so that nothing half-written stays.
+pub fn remove_pending() {
+    if let Ok(mut p) = PENDING.lock() {
+        for tmp in p.drain(..) {
+            let _ = std::fs::remove_file(tmp);
+        }
+    }
+}
+
+fn set_pending(tmp: &Path, on: bool) {
+    if let Ok(mut p) = PENDING.lock() {
+        if on {
+            p.push(tmp.to_path_buf());
+        } else {
+            p.retain(|q| q != tmp);
+        }
+    }
+}
+
 /// Writes `path` whole or not at all: `produce` writes a temporary file beside it,
-/// which is renamed over `path` on success and removed on failure.
+/// which is renamed over `path` on success and removed on failure (or by
+/// [`remove_pending`] when the process is interrupted).
 pub fn write_atomic(path: &Path, produce: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
@@ -53,17 +77,18 @@ pub fn write_atomic(path: &Path, produce: impl FnOnce(&Path) -> Result<()>) -> R
         name.to_string_lossy(),
         std::process::id()
     ));
-    if let Err(e) = produce(&tmp) {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(e);
-    }
-    std::fs::rename(&tmp, path).map_err(|source| {
-        let _ = std::fs::remove_file(&tmp);
-        Error::Io {
+    set_pending(&tmp, true);
+    let result = produce(&tmp).and_then(|()| {
+        std::fs::rename(&tmp, path).map_err(|source| Error::Io {
             context: format!("renaming {} to {}", tmp.display(), path.display()),
-            source,
-        }
-    })
+            cause: source,
+        })
+    });
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    set_pending(&tmp, false);
+    result
 }
 
 /// [`write_atomic`] of plain bytes.
@@ -71,7 +96,7 @@ pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
     write_atomic(path, |tmp| {
         std::fs::write(tmp, bytes).map_err(|source| Error::Io {
             context: format!("writing {}", tmp.display()),
-            source,
+            cause: source,
         })
     })
 }
@@ -133,11 +158,11 @@ fn encode(lm: &Lightmap, path: &Path, format: Format) -> Result<()> {
     result.map_err(|source| match source {
         image::ImageError::IoError(source) => Error::Io {
             context: format!("writing {}", path.display()),
-            source,
+            cause: source,
         },
         source => Error::Encode {
             path: path.to_path_buf(),
-            source,
+            cause: source,
         },
     })
 }

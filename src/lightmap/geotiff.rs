@@ -102,13 +102,13 @@ fn raster_type_area(keys: &[u16]) -> Vec<u16> {
 pub fn encode(lm: &Lightmap, path: &Path, geo: Option<&GeoReference>) -> Result<()> {
     let io = |e: std::io::Error| Error::Io {
         context: format!("writing {}", path.display()),
-        source: e,
+        cause: e,
     };
     let tiff_err = |e: tiff::TiffError| match e {
         tiff::TiffError::IoError(e) => io(e),
         e => Error::Io {
             context: format!("encoding {}", path.display()),
-            source: std::io::Error::other(e.to_string()),
+            cause: std::io::Error::other(e.to_string()),
         },
     };
     let file = std::fs::File::create(path).map_err(io)?;

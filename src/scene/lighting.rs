@@ -12,6 +12,113 @@ pub enum LightKind {
         /// Unit travel direction d.
         travel: Vec3,
     },
+    /// The sun over a stretch of a day (`type = 4`), averaged: each time sample is a
+    /// directional light of colour c/T.
+    SunPath(SunPath),
+}
+
+/// A sun path's keys: where, which day, which hours.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SunPath {
+    /// Latitude φ in degrees, north positive (−90 < φ < 90).
+    pub latitude: f64,
+    /// Day of the year n, 1–366.
+    pub day: f64,
+    /// Local solar time of the first sample's interval, hours.
+    pub from: f64,
+    /// Local solar time the samples end, hours.
+    pub to: f64,
+    /// Minutes between samples.
+    pub step: f64,
+}
+
+/// The sun's place at one time sample, in degrees.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolarPosition {
+    /// Local solar time, hours.
+    pub time: f64,
+    /// Elevation α above the horizon.
+    pub elevation: f64,
+    /// Azimuth A from north toward east.
+    pub azimuth: f64,
+}
+
+impl SunPath {
+    /// T = max(1, ⌊(to − from)·60/step⌋) time samples.
+    pub fn sample_count(&self) -> usize {
+        (((self.to - self.from) * 60.0 / self.step).floor() as i64).max(1) as usize
+    }
+
+    /// The solar position at every time sample t_k = from + (k + ½)·step/60: the one
+    /// place both bakers get them from.
+    pub fn positions(&self) -> Vec<SolarPosition> {
+        let t = self.sample_count();
+        (0..t)
+            .map(|k| {
+                solar_position(
+                    self.latitude,
+                    self.day,
+                    self.from + (k as f64 + 0.5) * self.step / 60.0,
+                )
+            })
+            .collect()
+    }
+
+    /// The unit directions toward the sun of the samples above the horizon (α > 0).
+    pub fn directions(&self) -> Vec<Vec3> {
+        self.positions()
+            .iter()
+            .filter(|p| p.elevation > 0.0)
+            .map(|p| toward_sun(p.elevation, p.azimuth))
+            .collect()
+    }
+}
+
+/// The samples above the horizon of every sun path among `lights` (`--stats`
+/// `sun_samples`).
+pub fn sun_path_samples(lights: &[Light]) -> usize {
+    lights
+        .iter()
+        .map(|l| match &l.kind {
+            LightKind::SunPath(p) => p.directions().len(),
+            _ => 0,
+        })
+        .sum()
+}
+
+/// Declination δ = −23.44°·cos(360°/365·(n + 10)), hour angle h = 15°·(t − 12),
+/// sin α = sin φ sin δ + cos φ cos δ cos h, cos A = (sin δ − sin α sin φ)/(cos α cos φ)
+/// (clamped), A = arccos(·) before noon (h ≤ 0), 360° − arccos(·) after. Degrees.
+pub fn solar_position(latitude: f64, day: f64, time: f64) -> SolarPosition {
+    let (phi, delta) = (
+        latitude.to_radians(),
+        (-23.44f64).to_radians() * (360f64.to_radians() / 365.0 * (day + 10.0)).cos(),
+    );
+    let h = (15.0 * (time - 12.0)).to_radians();
+    let sin_a = (phi.sin() * delta.sin() + phi.cos() * delta.cos() * h.cos()).clamp(-1.0, 1.0);
+    let alpha = sin_a.asin();
+    let cos_az = ((delta.sin() - sin_a * phi.sin()) / (alpha.cos() * phi.cos())).clamp(-1.0, 1.0);
+    let az = cos_az.acos().to_degrees();
+    let az = if alpha.cos() < 1e-12 || !az.is_finite() {
+        0.0
+    } else if h <= 0.0 {
+        az
+    } else {
+        360.0 - az
+    };
+    SolarPosition {
+        time,
+        elevation: alpha.to_degrees(),
+        azimuth: az,
+    }
+}
+
+/// The unit direction toward a sun at elevation α and azimuth A (degrees), north −z,
+/// east +x: (cos α sin A, sin α, −cos α cos A). Made as the negated travel direction of
+/// a directional light of pitch α and yaw A, so a one-sample sun path and that light
+/// are the same light to the last bit.
+pub fn toward_sun(elevation: f64, azimuth: f64) -> Vec3 {
+    -travel_from_angles(elevation, azimuth)
 }
 
 /// One light of a scene.
@@ -54,7 +161,13 @@ impl LightSet {
             suns: Vec::new(),
         };
         for l in lights {
-            match l.kind {
+            match &l.kind {
+                LightKind::SunPath(path) => {
+                    let t = path.sample_count() as f32;
+                    let c = l.color.map(|c| c / t);
+                    set.suns
+                        .extend(path.directions().into_iter().map(|s| (s, c)));
+                }
                 LightKind::Ambient => {
                     let a = set.ambient.get_or_insert([0.0; 3]);
                     (0..3).for_each(|c| a[c] += l.color[c]);
@@ -128,5 +241,92 @@ mod tests {
                 .iter()
                 .all(|d| d.y > 0.0 && (d.length() - 1.0).abs() < 1e-5));
         }
+    }
+
+    fn declination(day: f64) -> f64 {
+        -23.44 * (360f64.to_radians() / 365.0 * (day + 10.0)).cos()
+    }
+
+    #[test]
+    fn solar_noon_and_sunrise_match_the_textbook_formulas() {
+        for (lat, day) in [
+            (0.0, 80.0),
+            (47.4, 172.0),
+            (-33.9, 172.0),
+            (60.2, 355.0),
+            (35.0, 1.0),
+            (-70.0, 20.0),
+        ] {
+            let delta = declination(day);
+            // Solar noon: α = 90° − |φ − δ|, due south (A = 180°) north of the sun.
+            let noon = solar_position(lat, day, 12.0);
+            assert!(
+                (noon.elevation - (90.0 - (lat - delta).abs())).abs() < 1e-9,
+                "{lat} {day}: {noon:?}"
+            );
+            if lat > delta {
+                assert!((noon.azimuth - 180.0).abs() < 1e-3, "{noon:?}");
+            }
+            // Sunrise and sunset at hour angle ±arccos(−tan φ tan δ): α = 0 there.
+            let x = -lat.to_radians().tan() * delta.to_radians().tan();
+            if x.abs() < 1.0 {
+                let h0 = x.acos().to_degrees();
+                for t in [12.0 - h0 / 15.0, 12.0 + h0 / 15.0] {
+                    let p = solar_position(lat, day, t);
+                    assert!(p.elevation.abs() < 1e-6, "{lat} {day} t={t}: {p:?}");
+                }
+                // Morning sun in the east half, afternoon in the west half.
+                assert!(solar_position(lat, day, 12.0 - h0 / 30.0).azimuth < 180.0);
+                assert!(solar_position(lat, day, 12.0 + h0 / 30.0).azimuth > 180.0);
+            }
+        }
+        // North of the tropic at the June solstice the sun rises north of east.
+        let morning = solar_position(47.4, 172.0, 5.5);
+        assert!(
+            morning.elevation > 0.0 && morning.azimuth < 90.0,
+            "{morning:?}"
+        );
+    }
+
+    #[test]
+    fn sun_path_samples_sit_mid_step_and_only_count_above_the_horizon() {
+        let path = SunPath {
+            latitude: 47.4,
+            day: 172.0,
+            from: 0.0,
+            to: 24.0,
+            step: 60.0,
+        };
+        assert_eq!(path.sample_count(), 24);
+        let pos = path.positions();
+        assert_eq!(pos[0].time, 0.5);
+        assert_eq!(pos[23].time, 23.5);
+        let up = pos.iter().filter(|p| p.elevation > 0.0).count();
+        assert_eq!(path.directions().len(), up);
+        assert!(
+            (14..=18).contains(&up),
+            "{up} daylight hours at 47° N in June"
+        );
+        // North is −z and east +x: the noon sun (south, high) has s.z > 0 and s.x ≈ 0.
+        let noon = toward_sun(solar_position(47.4, 172.0, 12.0).elevation, 180.0);
+        assert!(noon.z > 0.0 && noon.x.abs() < 1e-6 && noon.y > 0.9);
+        let east = toward_sun(10.0, 90.0);
+        assert!(east.x > 0.9);
+        // T = max(1, ⌊(to − from)·60/step⌋).
+        let short = SunPath {
+            from: 12.0,
+            to: 12.1,
+            ..path
+        };
+        assert_eq!(short.sample_count(), 1);
+        // Each sample a sun of colour c/T in the light set.
+        let light = Light {
+            name: String::new(),
+            kind: LightKind::SunPath(path),
+            color: [0.48, 0.24, 0.0],
+        };
+        let set = LightSet::new(&[light]);
+        assert_eq!(set.suns.len(), up);
+        assert!(set.suns.iter().all(|(_, c)| *c == [0.02, 0.01, 0.0]));
     }
 }

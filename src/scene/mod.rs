@@ -8,7 +8,7 @@ use self::ini::{Entry, Section};
 use crate::error::{Error, Result};
 use crate::geometry::mesh::{placement, MeshData};
 use crate::scene::heightmap::{Heightmap, Nodata, SampleKind};
-use crate::scene::lighting::{travel_from_angles, Light, LightKind};
+use crate::scene::lighting::{travel_from_angles, Light, LightKind, SunPath};
 use glam::{Affine3A, Vec3};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -534,6 +534,78 @@ impl Cx<'_> {
         })
     }
 
+    /// A `type = 4` light's keys: `latitude` (required, −90 < φ < 90), `day` (required,
+    /// 1–366), `from` and `to` (hours, 0 ≤ from < to ≤ 24, default 0 and 24), `step`
+    /// (minutes, > 0, default 15).
+    fn sun_path(&self, line: usize, keys: &Keys) -> Result<SunPath> {
+        let get = |k: &str, default: Option<f64>, ok: &dyn Fn(f64) -> bool, what: &str| match keys
+            .get(k)
+        {
+            Some(e) => {
+                let v = self.number(e, what)?;
+                if ok(v) {
+                    Ok(v)
+                } else {
+                    Err(self.err(e.line, format!("`{k} = {}`: expected {what}", e.value)))
+                }
+            }
+            None => default.ok_or_else(|| {
+                self.err(
+                    line,
+                    format!("a sun path (`type = 4`) has no `{k}`; expected {what}"),
+                )
+            }),
+        };
+        let latitude = get(
+            "latitude",
+            None,
+            &|v| v > -90.0 && v < 90.0,
+            "a latitude in degrees between −90 and 90",
+        )?;
+        let day = get(
+            "day",
+            None,
+            &|v| (1.0..=366.0).contains(&v),
+            "a day of the year from 1 to 366",
+        )?;
+        let hours = |v: f64| (0.0..=24.0).contains(&v);
+        let from = get(
+            "from",
+            Some(0.0),
+            &hours,
+            "a local solar time in hours from 0 to 24",
+        )?;
+        let to = get(
+            "to",
+            Some(24.0),
+            &hours,
+            "a local solar time in hours from 0 to 24",
+        )?;
+        let step = get(
+            "step",
+            Some(15.0),
+            &|v| v > 0.0,
+            "a time step in minutes above 0",
+        )?;
+        if from >= to {
+            let l = keys
+                .get("to")
+                .or_else(|| keys.get("from"))
+                .map_or(line, |e| e.line);
+            return Err(self.err(
+                l,
+                format!("`from = {from}`, `to = {to}`: expected from < to"),
+            ));
+        }
+        Ok(SunPath {
+            latitude,
+            day,
+            from,
+            to,
+            step,
+        })
+    }
+
     fn light(&mut self, s: &Section) -> Result<Light> {
         let keys = self.keys(
             s,
@@ -550,6 +622,11 @@ impl Cx<'_> {
                 "green",
                 "blue",
                 "direction",
+                "latitude",
+                "day",
+                "from",
+                "to",
+                "step",
             ],
         )?;
         for k in ["x", "y", "z", "roll"] {
@@ -560,7 +637,7 @@ impl Cx<'_> {
         let ty = keys.get("type").ok_or_else(|| {
             self.err(
                 s.line,
-                "[light] has no `type`; expected 1 (ambient) or 2 (directional)",
+                "[light] has no `type`; expected 1 (ambient), 2 (directional) or 4 (sun path)",
             )
         })?;
         let mut color = [1.0f32; 3];
@@ -615,14 +692,15 @@ impl Cx<'_> {
             "3" => {
                 return Err(self.err(
                     ty.line,
-                    "`type = 3` (point light) is reserved and not supported; expected 1 or 2",
+                    "`type = 3` (point light) is not supported yet; expected 1 (ambient), 2 (directional) or 4 (sun path)",
                 ))
             }
+            "4" => LightKind::SunPath(self.sun_path(s.line, &keys)?),
             _ => {
                 return Err(self.err(
                     ty.line,
                     format!(
-                        "`type = {}`: expected 1 (ambient) or 2 (directional)",
+                        "`type = {}`: expected 1 (ambient), 2 (directional) or 4 (sun path)",
                         ty.value
                     ),
                 ))

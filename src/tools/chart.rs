@@ -93,7 +93,7 @@ pub fn write_svg(
 ) -> Result<()> {
     let err = |e: String| Error::Io {
         context: format!("drawing {}", path.display()),
-        source: std::io::Error::other(e),
+        cause: std::io::Error::other(e),
     };
     let (lo, hi) = series
         .iter()

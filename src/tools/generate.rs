@@ -71,7 +71,7 @@ pub fn write_heightmap(path: &Path, n: usize, values: &[f32]) -> Result<()> {
         img.save_with_format(tmp, image::ImageFormat::Png)
             .map_err(|source| Error::Encode {
                 path: tmp.to_path_buf(),
-                source,
+                cause: source,
             })
     })
 }

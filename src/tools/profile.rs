@@ -189,7 +189,7 @@ pub fn profile_variant(
     let dir = std::env::temp_dir().join(format!("lumel-profile-{}", std::process::id()));
     std::fs::create_dir_all(&dir).map_err(|source| crate::Error::Io {
         context: format!("creating {}", dir.display()),
-        source,
+        cause: source,
     })?;
     let out = dir.join("lightmap.exr");
     let mut all = Vec::new();

@@ -144,7 +144,7 @@ pub fn points_from_csv(text: &str) -> std::result::Result<Vec<QualityPoint>, Str
 pub fn write_chart(path: &Path, title: &str, points: &[QualityPoint]) -> Result<()> {
     let err = |e: String| Error::Io {
         context: format!("drawing {}", path.display()),
-        source: std::io::Error::other(e),
+        cause: std::io::Error::other(e),
     };
     let range = |f: &dyn Fn(&QualityPoint) -> f64| {
         let (lo, hi) = points

@@ -195,6 +195,7 @@ fn run(
         }),
     );
     stats.meshes = scene.meshes.len();
+    stats.sun_samples = crate::scene::lighting::sun_path_samples(&scene.lights);
     stats.mesh_triangles = scene
         .meshes
         .iter()
