@@ -120,10 +120,10 @@ fn every_bad_input_class_exits_2_naming_file_and_line() {
             "expected 1 (ambient) or 2",
         ),
         (
-            "point-light",
-            format!("[terrain]\n{good}\n[light]\ntype = 3\n"),
-            ":5:",
-            "reserved",
+            "point-light-range",
+            format!("[terrain]\n{good}\n[light]\ntype = 3\ny = 5\nrange = -2\n"),
+            ":7:",
+            "`range = -2`: expected a positive number",
         ),
         (
             "colour",

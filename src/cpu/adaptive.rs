@@ -95,7 +95,7 @@ pub(super) fn bake(
     adaptive: &Adaptive,
     progress: &dyn Progress,
 ) -> CpuBake {
-    let LightSet { ambient, suns } = LightSet::new(lights);
+    let LightSet { ambient, suns, .. } = LightSet::new(lights);
     let k = params.sky_samples;
     let mut classes = Vec::new();
     if !suns.is_empty() {

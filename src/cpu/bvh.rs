@@ -67,10 +67,16 @@ impl Bvh {
     /// how the tree was built (the boxes are conservative): the same for any thread count.
     #[inline]
     pub fn occluded(&self, origin: Vec3, dir: Vec3) -> bool {
+        self.occluded_within(origin, dir, f32::INFINITY)
+    }
+
+    /// Whether a triangle meets the segment `origin + t·dir`, 0 ≤ t < `t_max`.
+    pub fn occluded_within(&self, origin: Vec3, dir: Vec3, t_max: f32) -> bool {
         let Some(bvh) = &self.bvh else {
             return false;
         };
-        let ray = obvhs_ray(origin, dir);
+        let mut ray = obvhs_ray(origin, dir);
+        ray.tmax = t_max;
         !bvh.ray_traverse_miss(ray, |r, id| {
             self.tris[bvh.primitive_indices[id] as usize].intersect(r)
         })

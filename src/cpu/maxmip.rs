@@ -81,6 +81,12 @@ impl MaxMip {
     /// triangles. After each node it passes it climbs one level again (climbing only
     /// where the step crossed a parent's boundary measured no faster here).
     pub fn occluded(&self, terrain: &Terrain, origin: Vec3, dir: Vec3) -> bool {
+        self.occluded_within(terrain, origin, dir, f32::INFINITY)
+    }
+
+    /// As [`MaxMip::occluded`] for the segment t ∈ (0, `t_max`] (a lamp's shadow ray,
+    /// `dir` unit length, `t_max` the distance to the lamp): nothing beyond counts.
+    pub fn occluded_within(&self, terrain: &Terrain, origin: Vec3, dir: Vec3, t_max: f32) -> bool {
         // Cell units along x and z, so node bounds are integers.
         let ox = origin.x * terrain.inv_dx;
         let oz = origin.z * terrain.inv_dz;
@@ -125,11 +131,21 @@ impl MaxMip {
                     level -= 1;
                     continue;
                 }
-                if hits_cell(terrain, i0 as usize, j0 as usize, origin, dir, t, t_exit) {
+                let t_out = t_exit.min(t_max);
+                if hits_cell(
+                    terrain,
+                    i0 as usize,
+                    j0 as usize,
+                    origin,
+                    dir,
+                    t,
+                    t_out,
+                    t_max,
+                ) {
                     return true;
                 }
             }
-            if !t_exit.is_finite() {
+            if !t_exit.is_finite() || t_exit >= t_max {
                 return false;
             }
             // Step into the neighbour across the face the ray leaves by; the other
@@ -157,6 +173,7 @@ impl MaxMip {
 /// Exact ray test against the two triangles of cell (i, j) for t in (0, ∞) and near
 /// the cell's interval [t_in, t_out].
 #[inline]
+#[allow(clippy::too_many_arguments)]
 fn hits_cell(
     terrain: &Terrain,
     i: usize,
@@ -165,6 +182,7 @@ fn hits_cell(
     dir: Vec3,
     t_in: f32,
     t_out: f32,
+    t_max: f32,
 ) -> bool {
     let x0 = i as f32 * terrain.dx;
     let z0 = j as f32 * terrain.dz;
@@ -176,7 +194,7 @@ fn hits_cell(
             continue;
         }
         let t = (p.base + p.gx * lx + p.gz * lz - origin.y) / denom;
-        if t.is_nan() || t <= 0.0 || t < t_in - 1e-3 || t > t_out + 1e-3 {
+        if t.is_nan() || t <= 0.0 || t < t_in - 1e-3 || t > t_out + 1e-3 || t >= t_max {
             continue;
         }
         let fx = (lx + dir.x * t) * terrain.inv_dx;
@@ -201,8 +219,9 @@ mod tests {
 
     /// Brute force: every triangle of every cell.
     fn brute(t: &Terrain, o: Vec3, d: Vec3) -> bool {
-        (0..t.cells_z())
-            .any(|j| (0..t.cells_x()).any(|i| hits_cell(t, i, j, o, d, f32::MIN, f32::MAX)))
+        (0..t.cells_z()).any(|j| {
+            (0..t.cells_x()).any(|i| hits_cell(t, i, j, o, d, f32::MIN, f32::MAX, f32::INFINITY))
+        })
     }
 
     #[test]

@@ -20,7 +20,7 @@ pub(super) fn bake(
     let n = n.max(1);
     let sky = sky_directions(params.sky_samples);
     let sky_w = sky_weight(params.sky_samples);
-    let LightSet { ambient, suns } = LightSet::new(lights);
+    let LightSet { ambient, suns, .. } = LightSet::new(lights);
     let has_ambient = ambient.is_some();
     let ambient = ambient.unwrap_or([0.0; 3]);
     progress.set_total(h as u64);

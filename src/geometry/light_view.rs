@@ -165,6 +165,60 @@ impl LightView {
     }
 }
 
+/// The six travel directions of a lamp's cube map: +x, −x, +y, −y, +z, −z.
+pub const CUBE_FACES: [Vec3; 6] = [
+    Vec3::X,
+    Vec3::NEG_X,
+    Vec3::Y,
+    Vec3::NEG_Y,
+    Vec3::Z,
+    Vec3::NEG_Z,
+];
+
+/// The clip matrix of cube face `face` around a lamp at `q`: a 90° perspective view
+/// along [`CUBE_FACES`]`[face]` with the orthographic views' conventions (framebuffer
+/// x along `right`, y along `up`, depth along `forward` over [near, far] → [0, 1]), so
+/// front faces keep their winding; the picture is moved by `jitter` pixels of a
+/// `size`-pixel face.
+pub fn cube_face_clip(
+    q: Vec3,
+    face: usize,
+    near: f64,
+    far: f64,
+    jitter: [f64; 2],
+    size: u32,
+) -> Mat4 {
+    let b = LightBasis::new(CUBE_FACES[face]);
+    let q = q.as_dvec3();
+    let (a, c) = (far / (far - near), -far * near / (far - near));
+    let (jx, jy) = (2.0 * jitter[0] / size as f64, 2.0 * jitter[1] / size as f64);
+    // Rows of clip = M·(p, 1); w = (p − q)·forward, and the jitter shifts x and y by a
+    // constant in NDC (a multiple of w in clip space).
+    let rows: [(DVec3, f64); 4] = [
+        (b.right + b.forward * jx, -(b.right + b.forward * jx).dot(q)),
+        (b.up + b.forward * jy, -(b.up + b.forward * jy).dot(q)),
+        (b.forward * a, -a * b.forward.dot(q) + c),
+        (b.forward, -b.forward.dot(q)),
+    ];
+    let col = |k: usize| -> Vec4 {
+        let pick = |r: &(DVec3, f64)| -> f32 {
+            (match k {
+                0 => r.0.x,
+                1 => r.0.y,
+                2 => r.0.z,
+                _ => r.1,
+            }) as f32
+        };
+        Vec4::new(
+            pick(&rows[0]),
+            pick(&rows[1]),
+            pick(&rows[2]),
+            pick(&rows[3]),
+        )
+    };
+    Mat4::from_cols(col(0), col(1), col(2), col(3))
+}
+
 /// The jitter of pass `p` of `passes`, in pixels, from the R2 low-discrepancy sequence
 /// (Roberts 2018); pass 0 of 1 is unjittered.
 pub fn jitter(p: u32, passes: u32) -> [f64; 2] {
@@ -251,5 +305,35 @@ mod tests {
             let mean = js.iter().map(|j| j[k]).sum::<f64>() / 16.0;
             assert!(mean.abs() < 0.125, "mean {mean}");
         }
+    }
+
+    #[test]
+    fn cube_faces_project_their_axis_to_the_centre_and_cover_90_degrees() {
+        let q = Vec3::new(3.0, 4.0, 5.0);
+        for (f, axis) in CUBE_FACES.iter().enumerate() {
+            let m = cube_face_clip(q, f, 0.1, 100.0, [0.0, 0.0], 64);
+            let ndc = |p: Vec3| {
+                let c = m * p.extend(1.0);
+                (c.truncate() / c.w, c.w)
+            };
+            let (centre, w) = ndc(q + *axis * 10.0);
+            assert!(
+                centre.x.abs() < 1e-5 && centre.y.abs() < 1e-5 && w > 0.0,
+                "{f}: {centre}"
+            );
+            assert!((centre.z - (100.0 / 99.9) * (1.0 - 0.1 / 10.0)).abs() < 1e-4);
+            // 45° off axis, along `right`, is the face's edge.
+            let b = LightBasis::new(*axis);
+            let edge = q + (*axis + b.right.as_vec3()) * 10.0;
+            assert!((ndc(edge).0.x - 1.0).abs() < 1e-5, "{f}");
+            let top = q + (*axis + b.up.as_vec3()) * 10.0;
+            assert!((ndc(top).0.y - 1.0).abs() < 1e-5, "{f}");
+            // Behind the lamp: w < 0 (clipped).
+            assert!(ndc(q - *axis * 10.0).1 < 0.0);
+        }
+        // Half a pixel of jitter moves the centre by one NDC pixel-half.
+        let m = cube_face_clip(q, 0, 0.1, 100.0, [0.5, 0.0], 64);
+        let c = m * (q + Vec3::X * 10.0).extend(1.0);
+        assert!((c.x / c.w - 1.0 / 64.0).abs() < 1e-5);
     }
 }

@@ -21,6 +21,11 @@ pub const LIGHT_FRAG: Source = Source {
     name: "light.frag",
     spirv: include_bytes!(concat!(env!("OUT_DIR"), "/light.frag.spv")),
 };
+/// Lamp cube-face fragment shader: two-sided, back faces occlude.
+pub const LIGHT_LAMP_FRAG: Source = Source {
+    name: "light_lamp.frag",
+    spirv: include_bytes!(concat!(env!("OUT_DIR"), "/light_lamp.frag.spv")),
+};
 /// Occluder vertex shader.
 pub const OCCLUDER_VERT: Source = Source {
     name: "occluder.vert",
@@ -69,13 +74,14 @@ pub const PREVIEW_MESH_FRAG: Source = Source {
 };
 
 /// Every shader lumel uses.
-pub const ALL: [Source; 11] = [
+pub const ALL: [Source; 12] = [
     PREVIEW_TERRAIN_VERT,
     PREVIEW_TERRAIN_FRAG,
     PREVIEW_MESH_VERT,
     PREVIEW_MESH_FRAG,
     LIGHT_VERT,
     LIGHT_FRAG,
+    LIGHT_LAMP_FRAG,
     OCCLUDER_VERT,
     OCCLUDER_FRAG,
     MESH_VERT,

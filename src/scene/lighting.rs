@@ -15,6 +15,24 @@ pub enum LightKind {
     /// The sun over a stretch of a day (`type = 4`), averaged: each time sample is a
     /// directional light of colour c/T.
     SunPath(SunPath),
+    /// A lamp (`type = 3`) at `position` with `range` r: c·max(0, N·l)·V_seg·r²/(r² + d²).
+    Point {
+        /// Where the lamp is, q.
+        position: Vec3,
+        /// r: half strength at this distance.
+        range: f32,
+    },
+}
+
+/// A lamp as the bakers use it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Lamp {
+    /// q.
+    pub position: Vec3,
+    /// Linear colour c.
+    pub color: [f32; 3],
+    /// r.
+    pub range: f32,
 }
 
 /// A sun path's keys: where, which day, which hours.
@@ -151,6 +169,8 @@ pub struct LightSet {
     pub ambient: Option<[f32; 3]>,
     /// Suns above the horizon: (unit direction toward the sun, colour).
     pub suns: Vec<(Vec3, [f32; 3])>,
+    /// Point lights.
+    pub lamps: Vec<Lamp>,
 }
 
 impl LightSet {
@@ -159,9 +179,15 @@ impl LightSet {
         let mut set = LightSet {
             ambient: None,
             suns: Vec::new(),
+            lamps: Vec::new(),
         };
         for l in lights {
             match &l.kind {
+                LightKind::Point { position, range } => set.lamps.push(Lamp {
+                    position: *position,
+                    color: l.color,
+                    range: *range,
+                }),
                 LightKind::SunPath(path) => {
                     let t = path.sample_count() as f32;
                     let c = l.color.map(|c| c / t);

@@ -223,6 +223,13 @@ impl Scene {
                 "no [terrain] section; expected exactly one",
             ));
         };
+        for l in &mut lights {
+            if let LightKind::Point { range, .. } = &mut l.kind {
+                if *range == 0.0 {
+                    *range = terrain.longer_side() / 8.0;
+                }
+            }
+        }
         if lights.is_empty() {
             // A valid scene (every lumel holds 0), but almost certainly a forgotten light.
             cx.warnings.push(format!(
@@ -622,6 +629,7 @@ impl Cx<'_> {
                 "green",
                 "blue",
                 "direction",
+                "range",
                 "latitude",
                 "day",
                 "from",
@@ -629,15 +637,19 @@ impl Cx<'_> {
                 "step",
             ],
         )?;
-        for k in ["x", "y", "z", "roll"] {
+        let mut position = [0.0f32; 3];
+        for (i, k) in ["x", "y", "z", "roll"].iter().enumerate() {
             if let Some(e) = keys.get(k) {
-                self.number(e, "a number")?;
+                let v = self.number(e, "a number")?;
+                if i < 3 {
+                    position[i] = v as f32;
+                }
             }
         }
         let ty = keys.get("type").ok_or_else(|| {
             self.err(
                 s.line,
-                "[light] has no `type`; expected 1 (ambient), 2 (directional) or 4 (sun path)",
+                "[light] has no `type`; expected 1 (ambient), 2 (directional), 3 (point) or 4 (sun path)",
             )
         })?;
         let mut color = [1.0f32; 3];
@@ -689,22 +701,22 @@ impl Cx<'_> {
                 };
                 LightKind::Directional { travel }
             }
-            "3" => {
-                return Err(self.err(
-                    ty.line,
-                    "`type = 3` (point light) is not supported yet; expected 1 (ambient), 2 (directional) or 4 (sun path)",
-                ))
-            }
+            "3" => LightKind::Point {
+                position: Vec3::from(position),
+                // 0 until the terrain is known: then max(SX, SZ)/8 (see `parse`).
+                range: match keys.get("range") {
+                    Some(e) => self.positive(e)? as f32,
+                    None => 0.0,
+                },
+            },
             "4" => LightKind::SunPath(self.sun_path(s.line, &keys)?),
-            _ => {
-                return Err(self.err(
-                    ty.line,
-                    format!(
-                        "`type = {}`: expected 1 (ambient), 2 (directional) or 4 (sun path)",
-                        ty.value
-                    ),
-                ))
-            }
+            _ => return Err(self.err(
+                ty.line,
+                format!(
+                    "`type = {}`: expected 1 (ambient), 2 (directional), 3 (point) or 4 (sun path)",
+                    ty.value
+                ),
+            )),
         };
         Ok(Light {
             name: keys

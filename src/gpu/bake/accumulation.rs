@@ -12,6 +12,7 @@ use crate::gpu::pipelines::{compute_pipeline, pipeline_layout};
 use crate::gpu::push::AccumulatePush;
 use crate::gpu::resources::{Buffer, Pipeline, PipelineLayout};
 use crate::gpu::{shaders, unsupported, Context};
+use crate::scene::lighting::Lamp;
 use ash::vk;
 use glam::Vec3;
 use gpu_allocator::MemoryLocation;
@@ -125,6 +126,47 @@ impl<'c> Accumulation<'c> {
             .ok_or_else(|| unsupported(ctx, "upload memory is not host-visible"))?;
         for (k, out) in bytes.chunks_exact_mut(4).enumerate() {
             out.copy_from_slice(&self.facets.facing(k, s).to_ne_bytes());
+        }
+        Ok(())
+    }
+
+    /// Writes every lumel's unshadowed lamp term, the patch average of
+    /// max(0, N·l)·r²/(r² + d²) (4×4 stratified samples weighted by the surface area
+    /// they stand for, as the cpu samples): the G of the ratio estimator for a lamp.
+    pub(super) fn write_lamp_facing(
+        &mut self,
+        ctx: &Context,
+        t: &Terrain,
+        lamp: &Lamp,
+    ) -> Result<()> {
+        const M: u32 = 4;
+        let [w, h] = self.size;
+        let (su, sv) = (t.sx / w as f32, t.sz / h as f32);
+        let r2 = lamp.range * lamp.range;
+        let bytes = self
+            .facing
+            .mapped_mut()
+            .ok_or_else(|| unsupported(ctx, "upload memory is not host-visible"))?;
+        for (k, out) in bytes.chunks_exact_mut(4).enumerate() {
+            let (u, v) = ((k as u32 % w) as f32, (k as u32 / w) as f32);
+            let (mut acc, mut weight) = (0.0f64, 0.0f64);
+            for b in 0..M {
+                for a in 0..M {
+                    let x = (u + (a as f32 + 0.5) / M as f32) * su;
+                    let z = (v + (b as f32 + 0.5) / M as f32) * sv;
+                    t.for_each_piece(x, z, |sp, share| {
+                        let wgt = share as f64 / sp.normal.y as f64;
+                        weight += wgt;
+                        let to = lamp.position - sp.position;
+                        let d2 = to.length_squared();
+                        if d2 > 0.0 {
+                            let c = sp.normal.dot(to / d2.sqrt()).max(0.0);
+                            acc += (c * r2 / (r2 + d2)) as f64 * wgt;
+                        }
+                    });
+                }
+            }
+            out.copy_from_slice(&((acc / weight) as f32).to_ne_bytes());
         }
         Ok(())
     }

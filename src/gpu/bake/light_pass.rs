@@ -2,9 +2,8 @@
 //! value) drawn from one light view's tile into an R32_UINT index image with a depth
 //! buffer; the fragment shader also counts every fragment per lumel (SPEC §4).
 
-use super::plan::TerrainGeometry;
+use super::plan::{Frame, TerrainGeometry};
 use crate::error::Result;
-use crate::geometry::light_view::LightView;
 use crate::gpu::commands::OneShot;
 use crate::gpu::descriptors::DescriptorSet;
 use crate::gpu::mesh_geometry::MeshGeometry;
@@ -38,6 +37,9 @@ pub(super) struct LightPass<'c> {
     layout: PipelineLayout<'c>,
     terrain_pipeline: Pipeline<'c>,
     occluder_pipeline: Pipeline<'c>,
+    /// Two-sided variants for lamps' cube faces.
+    terrain_two_sided: Pipeline<'c>,
+    occluder_two_sided: Pipeline<'c>,
     mesh_pipeline: Option<Pipeline<'c>>,
     extent: [u32; 2],
 }
@@ -154,6 +156,14 @@ impl<'c> LightPass<'c> {
             [&shaders::OCCLUDER_VERT, &shaders::OCCLUDER_FRAG],
             Geometry::Terrain,
         )?;
+        let terrain_two_sided = pipeline(
+            [&shaders::LIGHT_VERT, &shaders::LIGHT_LAMP_FRAG],
+            Geometry::TwoSided,
+        )?;
+        let occluder_two_sided = pipeline(
+            [&shaders::OCCLUDER_VERT, &shaders::OCCLUDER_FRAG],
+            Geometry::TwoSided,
+        )?;
         let mesh_pipeline = match mesh_buffers {
             Some(_) => Some(pipeline(
                 [&shaders::MESH_VERT, &shaders::OCCLUDER_FRAG],
@@ -179,13 +189,14 @@ impl<'c> LightPass<'c> {
             layout,
             terrain_pipeline,
             occluder_pipeline,
+            terrain_two_sided,
+            occluder_two_sided,
             mesh_pipeline,
             extent: framebuffer,
         })
     }
 
-    /// Records the pass for tile (tx, ty) of `view`, the light camera moved by `jitter`
-    /// pixels; returns the pixels the tile covers.
+    /// Records the pass for `frame`; returns the pixels it covers.
     ///
     /// # Safety
     /// `c` is recording outside a render pass; earlier readers of the index image are
@@ -195,16 +206,12 @@ impl<'c> LightPass<'c> {
         &self,
         ctx: &Context,
         c: vk::CommandBuffer,
-        view: &LightView,
-        tile: [u32; 2],
-        jitter: [f64; 2],
+        frame: &Frame,
     ) -> [u32; 2] {
         let dev = &ctx.device;
-        let ext = view.tile_extent(tile[0], tile[1]);
+        let ext = frame.extent;
         let push = LightPush {
-            clip_from_world: view
-                .clip_matrix(tile[0], tile[1], view.tile_size, jitter)
-                .to_cols_array(),
+            clip_from_world: frame.clip.to_cols_array(),
             inv_size: self.inv_size,
         };
         let clear = [
@@ -226,8 +233,8 @@ impl<'c> LightPass<'c> {
         let viewport = vk::Viewport {
             x: 0.0,
             y: 0.0,
-            width: view.tile_size[0] as f32,
-            height: view.tile_size[1] as f32,
+            width: frame.viewport[0] as f32,
+            height: frame.viewport[1] as f32,
             min_depth: 0.0,
             max_depth: 1.0,
         };
@@ -236,11 +243,12 @@ impl<'c> LightPass<'c> {
             dev.cmd_begin_render_pass(c, &begin, vk::SubpassContents::INLINE);
             dev.cmd_set_viewport(c, 0, &[viewport]);
             dev.cmd_set_scissor(c, 0, &[rect([0, 0], ext)]);
-            dev.cmd_bind_pipeline(
-                c,
-                vk::PipelineBindPoint::GRAPHICS,
-                self.terrain_pipeline.raw,
-            );
+            let (terrain, occluder) = if frame.two_sided {
+                (&self.terrain_two_sided, &self.occluder_two_sided)
+            } else {
+                (&self.terrain_pipeline, &self.occluder_pipeline)
+            };
+            dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::GRAPHICS, terrain.raw);
             dev.cmd_bind_descriptor_sets(
                 c,
                 vk::PipelineBindPoint::GRAPHICS,
@@ -259,11 +267,7 @@ impl<'c> LightPass<'c> {
             dev.cmd_bind_vertex_buffers(c, 0, &[self.vertices.buffer], &[0]);
             dev.cmd_bind_index_buffer(c, self.indices.buffer, 0, vk::IndexType::UINT32);
             dev.cmd_draw_indexed(c, self.surface_indices, 1, 0, 0, 0);
-            dev.cmd_bind_pipeline(
-                c,
-                vk::PipelineBindPoint::GRAPHICS,
-                self.occluder_pipeline.raw,
-            );
+            dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::GRAPHICS, occluder.raw);
             dev.cmd_draw_indexed(c, self.occluder_indices, 1, self.surface_indices, 0, 0);
             if let (Some(pipe), Some(bufs)) = (&self.mesh_pipeline, &self.mesh_buffers) {
                 self.meshes.draw(dev, c, pipe, bufs);
@@ -411,6 +415,8 @@ enum Geometry {
     /// Mesh positions plus a per-instance placement; both sides drawn, since a mesh
     /// occludes whichever way its triangles are wound (as in the ray tracer).
     Mesh,
+    /// World-space positions, both sides drawn (a lamp's cube faces).
+    TwoSided,
 }
 
 fn create_light_pipeline<'c>(
@@ -429,7 +435,7 @@ fn create_light_pipeline<'c>(
             instanced: geometry == Geometry::Mesh,
             cull: match geometry {
                 Geometry::Terrain => vk::CullModeFlags::BACK,
-                Geometry::Mesh => vk::CullModeFlags::NONE,
+                Geometry::Mesh | Geometry::TwoSided => vk::CullModeFlags::NONE,
             },
             samples: vk::SampleCountFlags::TYPE_1,
             color_mask: vk::ColorComponentFlags::R,

@@ -149,7 +149,7 @@ fn run(
 
     let t_bake = Instant::now();
     let mut tally = Tally::default();
-    progress.set_total(plan.directions.len() as u64);
+    progress.set_total((plan.directions.len() + plan.lamps.len()) as u64);
     for (d, view) in plan.directions.iter().zip(&plan.views) {
         let t = Instant::now();
         accumulation.write_facing(ctx, -d.travel)?;
@@ -160,10 +160,30 @@ fn run(
             timer: &mut timer,
             light: &light,
             accumulation: &accumulation,
-            passes: plan.passes,
             lumels: plan.lumels() as u32,
         };
-        reduction.direction(&mut stages, view, d.weight, &mut tally)?;
+        let frames = plan::view_frames(view, plan.passes);
+        reduction.light(&mut stages, &frames, d.weight, &mut tally)?;
+        progress.inc(1);
+    }
+    for lamp in &plan.lamps {
+        let t = Instant::now();
+        accumulation.write_lamp_facing(ctx, &terrain, &lamp.lamp)?;
+        tally.host_ms += ms_since(t);
+        let mut stages = Stages {
+            ctx,
+            shots: &shots,
+            timer: &mut timer,
+            light: &light,
+            accumulation: &accumulation,
+            lumels: plan.lumels() as u32,
+        };
+        reduction.light(
+            &mut stages,
+            &lamp.frames(plan.passes),
+            lamp.lamp.color,
+            &mut tally,
+        )?;
         progress.inc(1);
     }
     let (data, bytes) = accumulation.read_back(ctx, &shots, &mut timer, plan.flat_ambient)?;
@@ -187,7 +207,7 @@ fn run(
             passes: plan.passes,
             framebuffer: plan.framebuffer,
             tiles: plan.max_tiles,
-            directions: plan.directions.len() as u32,
+            directions: (plan.directions.len() + 6 * plan.lamps.len()) as u32,
             bake_wall_ms,
             bytes_read_back: tally.bytes_read_back,
             reduce: opts.reduce,

@@ -7,10 +7,10 @@ use super::{DEFAULT_TILE_MAX, SKY_VIEW_BUDGET, SUN_RESOLUTION_FACTOR, SUN_VIEW_B
 use crate::bake::quality::{cells_per_lumel, small_meshes, VulkanSampling};
 use crate::bake::BakeOptions;
 use crate::error::{Error, Result};
-use crate::geometry::light_view::LightView;
+use crate::geometry::light_view::{cube_face_clip, jitter, LightView};
 use crate::geometry::terrain::Terrain;
 use crate::geometry::terrain_mesh::{terrain_indices, terrain_points, terrain_skirts};
-use crate::scene::lighting::{sky_directions, sky_weight, LightSet};
+use crate::scene::lighting::{sky_directions, sky_weight, Lamp, LightSet};
 use crate::scene::Scene;
 use glam::Vec3;
 
@@ -25,6 +25,101 @@ pub struct Direction {
     pub pixels_per_lumel: f64,
     /// How tall its view may grow (see [`LightView::fit`]).
     pub budget: f64,
+}
+
+/// One raster of a light: its clip matrix, the viewport it maps onto and the pixels of
+/// it that are drawn (a tile of an orthographic view, or a lamp's cube face).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Frame {
+    /// World → clip.
+    pub clip: glam::Mat4,
+    /// Viewport size in pixels (a whole tile, or the cube face).
+    pub viewport: [u32; 2],
+    /// Pixels drawn and counted, from the framebuffer's corner.
+    pub extent: [u32; 2],
+    /// Whether the terrain is drawn two-sided, back faces as occluders (a lamp may be
+    /// under the ground; a sun never is).
+    pub two_sided: bool,
+}
+
+/// Every frame of an orthographic view: each pass's tiles, jittered.
+pub fn view_frames(view: &LightView, passes: u32) -> Vec<Frame> {
+    let mut out = Vec::new();
+    for p in 0..passes {
+        for ty in 0..view.tiles[1] {
+            for tx in 0..view.tiles[0] {
+                out.push(Frame {
+                    clip: view.clip_matrix(tx, ty, view.tile_size, jitter(p, passes)),
+                    viewport: view.tile_size,
+                    extent: view.tile_extent(tx, ty),
+                    two_sided: false,
+                });
+            }
+        }
+    }
+    out
+}
+
+/// A lamp and its cube map: six 90° perspective faces of `size` pixels, depth over
+/// [`near`, `far`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LampPlan {
+    /// The lamp.
+    pub lamp: Lamp,
+    /// Pixels along a face's side.
+    pub size: u32,
+    /// Near plane distance.
+    pub near: f64,
+    /// Far plane distance: beyond every corner of the scene.
+    pub far: f64,
+}
+
+impl LampPlan {
+    /// Sized so that a lumel at the lamp's range spans `pixels_per_lumel` pixels a
+    /// side (nearer lumels more, farther fewer, as their light falls off), within
+    /// 64..=`max` pixels.
+    fn new(
+        lamp: Lamp,
+        lumel_side: f64,
+        pixels_per_lumel: f64,
+        scene_corners: &[Vec3],
+        max: u32,
+    ) -> Self {
+        let size = (2.0 * lamp.range as f64 * pixels_per_lumel / lumel_side).ceil();
+        let far = scene_corners
+            .iter()
+            .map(|c| (*c - lamp.position).length() as f64)
+            .fold(0.0, f64::max)
+            * 1.01
+            + 1.0;
+        LampPlan {
+            lamp,
+            size: (size as u32).clamp(64.min(max), max),
+            near: (far * 1e-5).max(1e-4),
+            far,
+        }
+    }
+
+    /// The six faces, each pass jittered.
+    pub fn frames(&self, passes: u32) -> Vec<Frame> {
+        (0..passes)
+            .flat_map(|p| {
+                (0..6).map(move |f| Frame {
+                    clip: cube_face_clip(
+                        self.lamp.position,
+                        f,
+                        self.near,
+                        self.far,
+                        jitter(p, passes),
+                        self.size,
+                    ),
+                    viewport: [self.size; 2],
+                    extent: [self.size; 2],
+                    two_sided: true,
+                })
+            })
+            .collect()
+    }
 }
 
 /// The terrain as the light pass draws it: the vertex grid and its skirts, two
@@ -85,6 +180,8 @@ pub struct Plan {
     pub max_tiles: u32,
     /// With K = 0 the sky is plain ambient (A = 1): added to the lightmap on the host.
     pub flat_ambient: [f32; 3],
+    /// The lamps' cube maps.
+    pub lamps: Vec<LampPlan>,
 }
 
 impl Plan {
@@ -100,8 +197,8 @@ impl Plan {
     ) -> Result<Plan> {
         let (w, h) = opts.size;
         let sampling = vulkan_sampling(opts, scene)?;
-        let (directions, flat_ambient) =
-            directions(&LightSet::new(&scene.lights), opts.sky_samples, &sampling);
+        let lights = LightSet::new(&scene.lights);
+        let (directions, flat_ambient) = directions(&lights, opts.sky_samples, &sampling);
         let lumel_side = (terrain.sx as f64 / w as f64).min(terrain.sz as f64 / h as f64);
         let tile_max = opts
             .tile_max
@@ -122,12 +219,29 @@ impl Plan {
                 )
             })
             .collect();
-        let framebuffer = views.iter().fold([1u32, 1u32], |a, v| {
-            [a[0].max(v.tile_size[0]), a[1].max(v.tile_size[1])]
-        });
+        let corners: Vec<Vec3> = points.iter().chain(occluders).copied().collect();
+        let lamps: Vec<LampPlan> = lights
+            .lamps
+            .iter()
+            .map(|l| {
+                LampPlan::new(
+                    *l,
+                    lumel_side,
+                    sampling.sun_pixels_per_lumel,
+                    &corners,
+                    tile_max,
+                )
+            })
+            .collect();
+        let framebuffer = views
+            .iter()
+            .map(|v| v.tile_size)
+            .chain(lamps.iter().map(|l| [l.size; 2]))
+            .fold([1u32, 1u32], |a, s| [a[0].max(s[0]), a[1].max(s[1])]);
         let max_tiles = views
             .iter()
             .map(|v| v.tiles[0] * v.tiles[1])
+            .chain(lamps.iter().map(|_| 6))
             .max()
             .unwrap_or(1);
         Ok(Plan {
@@ -138,6 +252,7 @@ impl Plan {
             passes: sampling.passes.max(1),
             max_tiles,
             flat_ambient,
+            lamps,
         })
     }
 

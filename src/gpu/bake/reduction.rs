@@ -6,10 +6,10 @@
 
 use super::accumulation::Accumulation;
 use super::light_pass::LightPass;
+use super::plan::Frame;
 use super::timer::{DevicePhase, Timer};
 use crate::bake::{ms_since, Reduce};
 use crate::error::Result;
-use crate::geometry::light_view::{jitter, LightView};
 use crate::gpu::commands::{copy_frame, global_barrier, host_barrier, OneShot};
 use crate::gpu::descriptors::DescriptorSet;
 use crate::gpu::pipelines::{compute_pipeline, pipeline_layout};
@@ -38,8 +38,6 @@ pub(super) struct Stages<'a, 'c> {
     pub(super) timer: &'a mut Timer<'c>,
     pub(super) light: &'a LightPass<'c>,
     pub(super) accumulation: &'a Accumulation<'c>,
-    /// Jittered passes per direction.
-    pub(super) passes: u32,
     /// Lumels in the lightmap.
     pub(super) lumels: u32,
 }
@@ -69,27 +67,21 @@ impl<'c> Reduction<'c> {
         })
     }
 
-    /// Draws every tile and pass of `view`, counts its pixels and accumulates its light
-    /// with colour `weight`.
-    pub(super) fn direction(
+    /// Draws every frame of one light (a direction's tiles and passes, or a lamp's cube
+    /// faces), counts their pixels together and accumulates the light with colour
+    /// `weight`.
+    pub(super) fn light(
         &mut self,
         s: &mut Stages<'_, 'c>,
-        view: &LightView,
+        frames: &[Frame],
         weight: [f32; 3],
         tally: &mut Tally,
     ) -> Result<()> {
         match self {
-            Reduction::OnDevice(r) => r.direction(s, view, weight, tally),
-            Reduction::Readback(r) => r.direction(s, view, weight, tally),
+            Reduction::OnDevice(r) => r.light(s, frames, weight, tally),
+            Reduction::Readback(r) => r.light(s, frames, weight, tally),
         }
     }
-}
-
-/// Every tile of every pass of `view`, in drawing order: (pass, [tx, ty]).
-fn tiles(view: &LightView, passes: u32) -> impl Iterator<Item = (u32, [u32; 2])> + '_ {
-    (0..passes).flat_map(move |p| {
-        (0..view.tiles[1]).flat_map(move |ty| (0..view.tiles[0]).map(move |tx| (p, [tx, ty])))
-    })
 }
 
 /// The count shader and the device-local copy of a tile's index image it reads.
@@ -126,23 +118,22 @@ impl<'c> OnDevice<'c> {
         })
     }
 
-    fn direction(
+    fn light(
         &self,
         s: &mut Stages<'_, 'c>,
-        view: &LightView,
+        frames: &[Frame],
         weight: [f32; 3],
         tally: &mut Tally,
     ) -> Result<()> {
-        let (ctx, light, acc, passes, lumels) =
-            (s.ctx, s.light, s.accumulation, s.passes, s.lumels);
+        let (ctx, light, acc, lumels) = (s.ctx, s.light, s.accumulation, s.lumels);
         s.timer.submit(ctx, s.shots, |c, timer| {
             // SAFETY: recording state.
             unsafe { global_barrier(&ctx.device, c) };
-            for (p, tile) in tiles(view, passes) {
+            for frame in frames {
                 let ext = timer.span(ctx, c, DevicePhase::Render, || {
                     // SAFETY: recording outside a render pass; the barrier before the
                     // loop and the pass's external dependency order earlier readers.
-                    unsafe { light.record(ctx, c, view, tile, jitter(p, passes)) }
+                    unsafe { light.record(ctx, c, frame) }
                 });
                 tally.pixels += ext[0] as u64 * ext[1] as u64;
                 timer.span(ctx, c, DevicePhase::Evaluate, || {
@@ -231,15 +222,15 @@ impl<'c> Readback<'c> {
         })
     }
 
-    fn direction(
+    fn light(
         &mut self,
         s: &mut Stages<'_, 'c>,
-        view: &LightView,
+        frames: &[Frame],
         weight: [f32; 3],
         tally: &mut Tally,
     ) -> Result<()> {
-        for (p, tile) in tiles(view, s.passes) {
-            let ext = self.read_tile(s, view, p, tile)?;
+        for frame in frames {
+            let ext = self.read_frame(s, frame)?;
             let n = ext[0] as usize * ext[1] as usize;
             tally.pixels += n as u64;
             tally.bytes_read_back += n as u64 * 4;
@@ -250,22 +241,16 @@ impl<'c> Readback<'c> {
         self.upload_and_accumulate(s, weight)
     }
 
-    /// Draws one tile and copies its index image to the host; returns its extent.
-    fn read_tile(
-        &self,
-        s: &mut Stages<'_, 'c>,
-        view: &LightView,
-        p: u32,
-        tile: [u32; 2],
-    ) -> Result<[u32; 2]> {
-        let (ctx, light, passes) = (s.ctx, s.light, s.passes);
+    /// Draws one frame and copies its index image to the host; returns its extent.
+    fn read_frame(&self, s: &mut Stages<'_, 'c>, frame: &Frame) -> Result<[u32; 2]> {
+        let (ctx, light) = (s.ctx, s.light);
         let mut ext = [0, 0];
         s.timer.submit(ctx, s.shots, |c, timer| {
             // SAFETY: recording state.
             unsafe { global_barrier(&ctx.device, c) };
             ext = timer.span(ctx, c, DevicePhase::Render, || {
                 // SAFETY: outside a render pass; ordered after earlier readers.
-                unsafe { light.record(ctx, c, view, tile, jitter(p, passes)) }
+                unsafe { light.record(ctx, c, frame) }
             });
             timer.span(ctx, c, DevicePhase::Transfer, || {
                 // SAFETY: the index image is in GENERAL after the render pass; the
