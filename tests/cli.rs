@@ -117,7 +117,7 @@ fn every_bad_input_class_exits_2_naming_file_and_line() {
             "light-type",
             format!("[terrain]\n{good}\n[light]\ntype = 9\n"),
             ":5:",
-            "expected 1 (ambient) or 2",
+            "expected 1 (ambient), 2 (directional), 3 (point) or 4 (sun path)",
         ),
         (
             "point-light-range",

@@ -159,6 +159,7 @@ fn cpu_bake(scene: &Scene, sampling: Sampling, size: u32) -> Lightmap {
         sky_samples: scene.bake.sky_samples,
         sampling,
         seed: None,
+        rows: 0..size,
     };
     cpu::bake(&cs, &scene.lights, &params, &lumel::progress::NoProgress).lightmap
 }

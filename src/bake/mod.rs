@@ -3,6 +3,7 @@
 pub mod auto;
 pub mod backend;
 pub mod quality;
+pub mod region;
 pub mod stats;
 
 use crate::bake::quality::Quality;
@@ -68,6 +69,9 @@ pub struct BakeOptions {
     /// Vulkan: light-camera pixels along a lumel's side for the sky, given explicitly
     /// (suns get [`crate::gpu::SUN_RESOLUTION_FACTOR`] times as many).
     pub pixels_per_lumel: Option<f64>,
+    /// cpu: only rows `[start, end)` are baked (a region's or band's rows); the Vulkan
+    /// baker bakes the whole map. None: every row.
+    pub rows: Option<[u32; 2]>,
 }
 
 impl BakeOptions {
@@ -87,6 +91,7 @@ impl BakeOptions {
             validate: false,
             tile_max: None,
             pixels_per_lumel: None,
+            rows: None,
         }
     }
 }
@@ -126,6 +131,10 @@ pub fn bake_cpu(
         sky_samples: opts.sky_samples,
         sampling,
         seed: opts.seed,
+        rows: match opts.rows {
+            Some([a, b]) => a..b,
+            None => 0..opts.size.1,
+        },
     };
     let t = Instant::now();
     let baked = cpu::bake(&cpu_scene, &scene.lights, &params, progress);

@@ -277,6 +277,7 @@ mod tests {
             validate: false,
             tile_max: None,
             pixels_per_lumel: None,
+            rows: None,
         }
     }
 

@@ -6,8 +6,10 @@ use anyhow::{Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use lumel::bake::backend::{self, wants_device};
+use lumel::bake::region::{part_hash, Region};
 use lumel::bake::{ms_since, Backend, BakeOptions, BakeOutput, BakeStats, Phase, Reduce};
 use lumel::lightmap::files::{self, Format};
+use lumel::lightmap::part::{crop, Part, PartHeader};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -52,6 +54,15 @@ pub struct BakeArgs {
     /// vulkan: light-camera pixels along the side of a lumel for the sky at K = 32 (scaled by √(32/K)); suns get four times as many [default: 4].
     #[arg(long, value_parser = ppl_arg)]
     pixels_per_lumel: Option<f64>,
+    /// Bake only this window of the lightmap, U0,V0,W,H, into a part EXR for `merge`.
+    #[arg(long, value_name = "U0,V0,W,H", value_parser = region_arg, conflicts_with_all = ["tiles", "tile_index"])]
+    region: Option<Region>,
+    /// Bake one of N row bands of about equal predicted cost into a part EXR.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=65536))]
+    tiles: Option<u32>,
+    /// Which band, 0-based [default: JOB_COMPLETION_INDEX, else SLURM_ARRAY_TASK_ID].
+    #[arg(long, value_name = "I", requires = "tiles")]
+    tile_index: Option<u32>,
     #[command(flatten)]
     quality: QualityArgs,
 }
@@ -81,7 +92,14 @@ pub fn run(args: BakeArgs) -> Result<bool> {
     }
     let scene = load_scene(&args.scene, args.quiet)?;
     let load_ms = ms_since(start);
-    let opts = args.overrides().options(&scene);
+    let mut opts = args.overrides().options(&scene);
+    let window = part_window(&args, &scene, &opts)?;
+    let blur = opts.blur;
+    if let Some(r) = window {
+        // A part is not blurred (merge blurs the whole) and bakes only its rows.
+        opts.blur = 0.0;
+        opts.rows = Some([r.v0, r.v0 + r.h]);
+    }
     if !args.quiet {
         for w in inapplicable_flags(&opts, args.tile_max.is_some()) {
             eprintln!("warning: {w}");
@@ -89,6 +107,13 @@ pub fn run(args: BakeArgs) -> Result<bool> {
     }
     let out = output_path(&args, &scene)?;
     let format = output_format(&args, &out)?;
+    if window.is_some() && format != Format::Exr {
+        return Err(lumel::Error::Usage(format!(
+            "{}: a part (--region, --tiles) is written as EXR; expected a .exr path",
+            out.display()
+        ))
+        .into());
+    }
     if let Some(p) = &args.stats {
         check_output_dir(p).context("checking the stats path")?;
     }
@@ -113,6 +138,35 @@ pub fn run(args: BakeArgs) -> Result<bool> {
     bar.finish_and_clear();
 
     let t = Instant::now();
+    if let Some(r) = window {
+        let part = Part {
+            header: PartHeader {
+                window: r,
+                full: opts.size,
+                hash: part_hash(&scene, &opts, stats.backend_name()),
+                blur,
+            },
+            lumels: crop(&lightmap, r),
+        };
+        files::write_atomic(&out, |tmp| lumel::lightmap::part::encode(&part, tmp))
+            .context("writing the part")?;
+        stats.phases_ms.set(Phase::Write, ms_since(t));
+        stats.total_ms = ms_since(start);
+        if let Some(path) = &args.stats {
+            let json = serde_json::to_string_pretty(&stats).context("encoding stats")?;
+            files::write_bytes(path, json.as_bytes()).context("writing the stats")?;
+        }
+        outln!(
+            "{}: part {} of a {}x{} lightmap, {} backend, {:.0} ms",
+            out.display(),
+            r.text(),
+            opts.size.0,
+            opts.size.1,
+            stats.backend_name(),
+            stats.total_ms
+        );
+        return Ok(true);
+    }
     let geo = scene.terrain.heightmap.geo.as_ref().and_then(|g| {
         let hm = &scene.terrain.heightmap;
         lumel::lightmap::geotiff::lightmap_georeference(
@@ -142,6 +196,62 @@ pub fn run(args: BakeArgs) -> Result<bool> {
         summary(&stats)
     );
     Ok(true)
+}
+
+/// The part a `--region` or `--tiles` bake makes, checked against the lightmap's size;
+/// None for a whole bake.
+fn part_window(
+    args: &BakeArgs,
+    scene: &lumel::scene::Scene,
+    opts: &BakeOptions,
+) -> Result<Option<Region>> {
+    let usage = |m: String| anyhow::Error::new(lumel::Error::Usage(m));
+    if let Some(r) = args.region {
+        if !r.fits(opts.size) {
+            return Err(usage(format!(
+                "--region {} lies outside the {}x{} lightmap",
+                r.text(),
+                opts.size.0,
+                opts.size.1
+            )));
+        }
+        return Ok(Some(r));
+    }
+    let Some(n) = args.tiles else {
+        return Ok(None);
+    };
+    let index = match args.tile_index {
+        Some(i) => i,
+        None => tile_index_from_env().ok_or_else(|| {
+            usage("--tiles needs --tile-index, or JOB_COMPLETION_INDEX or SLURM_ARRAY_TASK_ID set to a whole number".into())
+        })?,
+    };
+    if index >= n || n > opts.size.1 {
+        return Err(usage(format!(
+            "tile {index} of {n}: expected an index below {n} and at most {} bands (the lightmap's rows)",
+            opts.size.1
+        )));
+    }
+    let costs = lumel::bake::region::row_costs(scene, opts);
+    Ok(Some(lumel::bake::region::band(
+        &costs,
+        n,
+        index,
+        opts.size.0,
+    )))
+}
+
+/// The band index a batch engine gives: Kubernetes Indexed Jobs' JOB_COMPLETION_INDEX,
+/// else Slurm arrays' SLURM_ARRAY_TASK_ID.
+fn tile_index_from_env() -> Option<u32> {
+    ["JOB_COMPLETION_INDEX", "SLURM_ARRAY_TASK_ID"]
+        .iter()
+        .find_map(|k| std::env::var(k).ok())
+        .and_then(|v| v.trim().parse().ok())
+}
+
+fn region_arg(s: &str) -> std::result::Result<Region, String> {
+    Region::parse(s).ok_or_else(|| "expected U0,V0,W,H: four whole numbers, W and H above 0".into())
 }
 
 /// `-o`, else the scene's `lightmap` key; its folder must exist.

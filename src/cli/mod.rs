@@ -23,6 +23,7 @@ mod bake;
 mod compare;
 mod devices;
 mod generate;
+mod merge;
 mod options;
 mod preview;
 mod profile;
@@ -54,6 +55,8 @@ enum Command {
     Profile(profile::ProfileArgs),
     /// Render a picture of the lit terrain (material × lightmap) from a camera.
     Preview(preview::PreviewArgs),
+    /// Merge the parts of a bake (`bake --region` or `--tiles`) into the lightmap.
+    Merge(merge::MergeArgs),
 }
 
 /// On SIGINT or SIGTERM: remove any half-written output and exit 128 + the signal
@@ -84,6 +87,7 @@ pub fn main() -> ExitCode {
         Command::Compare(args) => compare::run(args),
         Command::Profile(args) => profile::run(args),
         Command::Preview(args) => preview::run(args),
+        Command::Merge(args) => merge::run(args),
     };
     match result {
         Ok(true) => ExitCode::SUCCESS,

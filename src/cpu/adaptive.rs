@@ -126,6 +126,10 @@ pub(super) fn bake(
         .par_chunks_mut(w)
         .enumerate()
         .map(|(v, row)| {
+            if !params.rows.contains(&(v as u32)) {
+                progress.inc(1);
+                return 0;
+            }
             let mut acc = vec![[0.0f64; 3]; w];
             let mut rays = 0;
             for class in &classes {

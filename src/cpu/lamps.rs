@@ -39,7 +39,13 @@ pub(crate) fn lamp_light(
 
 /// Adds every lamp's light to `lm`, N×N samples a lumel; returns the shadow segments
 /// traced. Rows in parallel, each lumel by one thread in a fixed order.
-pub fn add(scene: &CpuScene, lamps: &[Lamp], n: u32, lm: &mut Lightmap) -> u64 {
+pub fn add(
+    scene: &CpuScene,
+    lamps: &[Lamp],
+    n: u32,
+    rows: &std::ops::Range<u32>,
+    lm: &mut Lightmap,
+) -> u64 {
     if lamps.is_empty() {
         return 0;
     }
@@ -53,6 +59,9 @@ pub fn add(scene: &CpuScene, lamps: &[Lamp], n: u32, lm: &mut Lightmap) -> u64 {
         .enumerate()
         .map(|(v, row)| {
             let mut rays = 0u64;
+            if !rows.contains(&(v as u32)) {
+                return 0;
+            }
             for (u, out) in row.iter_mut().enumerate() {
                 let mut acc = [0.0f64; 3];
                 let mut weight = 0.0f64;

@@ -15,7 +15,7 @@ use crate::scene::lighting::Light;
 use glam::Vec3;
 
 /// What a cpu bake needs besides the scene's geometry and lights.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct CpuParams {
     /// Lightmap width W in lumels.
     pub width: u32,
@@ -27,6 +27,10 @@ pub struct CpuParams {
     pub sampling: Sampling,
     /// With a seed, each lumel's sky set is turned about y by a pseudo-random angle.
     pub seed: Option<u64>,
+    /// Only these rows are baked (`--region`, `--tiles`); the others stay 0. Every row
+    /// is computed from its own index alone, so a row's bits do not depend on which
+    /// other rows are baked.
+    pub rows: std::ops::Range<u32>,
 }
 
 /// The prepared geometry: the surface and its max-mip pyramid, the meshes' BVH.
@@ -109,7 +113,7 @@ pub fn bake(
         Sampling::Plain(n) => n,
         Sampling::Adaptive(a) => a.sun.samples_per_side().min(LAMP_SAMPLES_MAX),
     };
-    out.rays += lamps::add(scene, &lamps, n, &mut out.lightmap);
+    out.rays += lamps::add(scene, &lamps, n, &params.rows, &mut out.lightmap);
     out
 }
 

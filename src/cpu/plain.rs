@@ -32,6 +32,10 @@ pub(super) fn bake(
         .par_chunks_mut(w)
         .enumerate()
         .map(|(v, row)| {
+            if !params.rows.contains(&(v as u32)) {
+                progress.inc(1);
+                return 0;
+            }
             let mut rays = 0u64;
             let mut dirs = sky.clone();
             for (u, out) in row.iter_mut().enumerate() {

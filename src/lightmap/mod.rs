@@ -4,6 +4,7 @@
 mod blur;
 pub mod files;
 pub mod geotiff;
+pub mod part;
 
 /// W×H linear RGB lumels, row v = z band, column u = x band (SPEC §2).
 #[derive(Debug, Clone, PartialEq)]

@@ -710,13 +710,15 @@ impl Cx<'_> {
                 },
             },
             "4" => LightKind::SunPath(self.sun_path(s.line, &keys)?),
-            _ => return Err(self.err(
-                ty.line,
-                format!(
+            _ => {
+                return Err(self.err(
+                    ty.line,
+                    format!(
                     "`type = {}`: expected 1 (ambient), 2 (directional), 3 (point) or 4 (sun path)",
                     ty.value
                 ),
-            )),
+                ))
+            }
         };
         Ok(Light {
             name: keys

@@ -1,0 +1,50 @@
+//! `lumel merge`: parts of one bake (`--region`, `--tiles`) into the whole lightmap.
+
+use super::check_output_dir;
+use anyhow::{Context, Result};
+use clap::Args;
+use lumel::lightmap::files::{self, Format};
+use lumel::lightmap::part;
+use std::path::PathBuf;
+
+#[derive(Args, Debug)]
+pub struct MergeArgs {
+    /// The parts (EXR files written by `lumel bake --region` or `--tiles`).
+    #[arg(required = true, value_name = "PART.exr")]
+    parts: Vec<PathBuf>,
+    /// The lightmap to write.
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Output format [default: from the extension: .exr → exr, .tif → tiff, else png8].
+    #[arg(long, value_enum)]
+    format: Option<Format>,
+}
+
+/// Checks, assembles, blurs (the parts' σ) and writes.
+pub fn run(args: MergeArgs) -> Result<bool> {
+    check_output_dir(&args.output)?;
+    let format = args
+        .format
+        .or_else(|| Format::from_path(&args.output))
+        .ok_or_else(|| {
+            lumel::Error::Usage(format!(
+                "{}: cannot tell the format from the extension; use .png, .exr or .tif, or --format",
+                args.output.display()
+            ))
+        })?;
+    let mut parts = Vec::with_capacity(args.parts.len());
+    for p in &args.parts {
+        parts.push((p.clone(), part::read(p).context("reading a part")?));
+    }
+    let (mut lm, blur) = part::assemble(&parts).context("merging")?;
+    lm.blur(blur);
+    files::write(&lm, &args.output, format).context("writing the lightmap")?;
+    outln!(
+        "{}: {}x{} lumels from {} parts",
+        args.output.display(),
+        lm.width,
+        lm.height,
+        parts.len()
+    );
+    Ok(true)
+}

@@ -1,0 +1,262 @@
+//! A part of a lightmap (`--region`, `--tiles`): an EXR of the window's lumels whose
+//! header says where they go (`lumel.window`, U0,V0,W,H), in what (`lumel.full`, W,H),
+//! from what (`lumel.hash`, the scene's and flags' hash) and what merge then applies
+//! (`lumel.blur`, σ). Blur is not applied to parts.
+
+use crate::bake::region::Region;
+use crate::error::{Error, Result};
+use crate::lightmap::Lightmap;
+use exr::meta::attribute::{AttributeValue, Text};
+use exr::prelude::*;
+use std::path::Path;
+
+/// What a part's header holds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PartHeader {
+    /// Its window.
+    pub window: Region,
+    /// The whole lightmap's size.
+    pub full: (u32, u32),
+    /// The scene and flags hash.
+    pub hash: String,
+    /// The blur merge applies.
+    pub blur: f32,
+}
+
+/// A part: its header and lumels (window-sized).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Part {
+    /// The header.
+    pub header: PartHeader,
+    /// The window's lumels.
+    pub lumels: Lightmap,
+}
+
+/// The window of `whole` (a full-size bake) as a lightmap of its own.
+pub fn crop(whole: &Lightmap, r: Region) -> Lightmap {
+    let data = (r.v0..r.v0 + r.h)
+        .flat_map(|v| (r.u0..r.u0 + r.w).map(move |u| (u, v)))
+        .map(|(u, v)| whole.get(u, v))
+        .collect();
+    Lightmap {
+        width: r.w,
+        height: r.h,
+        data,
+    }
+}
+
+fn text(s: &str) -> AttributeValue {
+    AttributeValue::Text(Text::from(s))
+}
+
+/// Writes `part` to `path` (not atomically; see [`super::files::write_atomic`]).
+pub fn encode(part: &Part, path: &Path) -> Result<()> {
+    let lm = &part.lumels;
+    let (w, h) = (lm.width as usize, lm.height as usize);
+    let pixels = SpecificChannels::rgb(|Vec2(x, y): Vec2<usize>| {
+        let p = lm.data[y * w + x];
+        (p[0], p[1], p[2])
+    });
+    let layer = Layer::new(
+        (w, h),
+        LayerAttributes::default(),
+        Encoding::FAST_LOSSLESS,
+        pixels,
+    );
+    let mut image = Image::from_layer(layer);
+    let hd = &part.header;
+    let other = &mut image.attributes.other;
+    other.insert(Text::from("lumel.window"), text(&hd.window.text()));
+    other.insert(
+        Text::from("lumel.full"),
+        text(&format!("{},{}", hd.full.0, hd.full.1)),
+    );
+    other.insert(Text::from("lumel.hash"), text(&hd.hash));
+    other.insert(Text::from("lumel.blur"), text(&format!("{:?}", hd.blur)));
+    image.write().to_file(path).map_err(|e| Error::Io {
+        context: format!("writing part {}", path.display()),
+        cause: std::io::Error::other(e.to_string()),
+    })
+}
+
+/// Reads a part written by [`encode`]; a file without the header is bad input.
+pub fn read(path: &Path) -> Result<Part> {
+    let bad = |what: String| Error::input(path, 0, what);
+    let image = read_first_rgba_layer_from_file(
+        path,
+        |res, _| (res.width(), vec![[0.0f32; 3]; res.width() * res.height()]),
+        |(w, px): &mut (usize, Vec<[f32; 3]>), pos, (r, g, b, _a): (f32, f32, f32, f32)| {
+            px[pos.y() * *w + pos.x()] = [r, g, b];
+        },
+    )
+    .map_err(|e| {
+        bad(format!(
+            "cannot read part: {e}; expected an EXR part of `lumel bake --region`"
+        ))
+    })?;
+    // A single-part file keeps custom attributes in its one header, which the reader
+    // may hand back as image or as layer attributes: look in both.
+    let attr = |k: &str| -> Option<String> {
+        let key = Text::from(k);
+        let v = image
+            .attributes
+            .other
+            .get(&key)
+            .or_else(|| image.layer_data.attributes.other.get(&key));
+        match v {
+            Some(AttributeValue::Text(t)) => Some(t.to_string()),
+            _ => None,
+        }
+    };
+    let missing = |k: &str| {
+        bad(format!(
+            "no `{k}` in the header; expected a part written by `lumel bake --region` or `--tiles`"
+        ))
+    };
+    let window = attr("lumel.window")
+        .and_then(|s| Region::parse(&s))
+        .ok_or_else(|| missing("lumel.window"))?;
+    let full = attr("lumel.full")
+        .and_then(|s| crate::scene::parse_size(&s.replace(',', "x")))
+        .ok_or_else(|| missing("lumel.full"))?;
+    let hash = attr("lumel.hash").ok_or_else(|| missing("lumel.hash"))?;
+    let blur = attr("lumel.blur")
+        .and_then(|s| s.parse().ok())
+        .ok_or_else(|| missing("lumel.blur"))?;
+    let (w, px) = image.layer_data.channel_data.pixels;
+    if w != window.w as usize || px.len() != (window.w * window.h) as usize {
+        return Err(bad(format!(
+            "{}x{} lumels for a {}x{} window",
+            w,
+            px.len() / w.max(1),
+            window.w,
+            window.h
+        )));
+    }
+    Ok(Part {
+        header: PartHeader {
+            window,
+            full,
+            hash,
+            blur,
+        },
+        lumels: Lightmap {
+            width: window.w,
+            height: window.h,
+            data: px,
+        },
+    })
+}
+
+/// Assembles `parts` into the whole lightmap: they must share the hash and the full
+/// size and cover every lumel exactly once (else bad input naming the first file that
+/// differs, or the gap's or overlap's lumel rectangle). Returns it with the blur σ.
+pub fn assemble(parts: &[(std::path::PathBuf, Part)]) -> Result<(Lightmap, f32)> {
+    let Some((first_path, first)) = parts.first() else {
+        return Err(Error::Usage("merge needs at least one part".into()));
+    };
+    let hd = &first.header;
+    for (p, part) in &parts[1..] {
+        let h = &part.header;
+        if h.hash != hd.hash {
+            return Err(Error::input(
+                p,
+                0,
+                format!(
+                    "part of another scene or other flags (hash {} vs {} in {})",
+                    h.hash,
+                    hd.hash,
+                    first_path.display()
+                ),
+            ));
+        }
+        if h.full != hd.full {
+            return Err(Error::input(
+                p,
+                0,
+                format!(
+                    "part of a {}x{} lightmap; {} is of {}x{}",
+                    h.full.0,
+                    h.full.1,
+                    first_path.display(),
+                    hd.full.0,
+                    hd.full.1
+                ),
+            ));
+        }
+    }
+    let (w, h) = hd.full;
+    let mut owner: Vec<u32> = vec![u32::MAX; w as usize * h as usize];
+    let mut out = Lightmap::filled(w, h, [0.0; 3]);
+    for (k, (p, part)) in parts.iter().enumerate() {
+        let r = part.header.window;
+        if !r.fits((w, h)) {
+            return Err(Error::input(
+                p,
+                0,
+                format!("window {} lies outside the {w}x{h} lightmap", r.text()),
+            ));
+        }
+        for v in r.v0..r.v0 + r.h {
+            for u in r.u0..r.u0 + r.w {
+                let i = (v * w + u) as usize;
+                if owner[i] != u32::MAX {
+                    let other = &parts[owner[i] as usize];
+                    let o = overlap(r, other.1.header.window);
+                    return Err(Error::input(
+                        p,
+                        0,
+                        format!(
+                            "overlaps {} in lumels {} (U0,V0,W,H)",
+                            other.0.display(),
+                            o.text()
+                        ),
+                    ));
+                }
+                owner[i] = k as u32;
+                out.data[i] = part.lumels.get(u - r.u0, v - r.v0);
+            }
+        }
+    }
+    if let Some(i) = owner.iter().position(|&o| o == u32::MAX) {
+        let gap = gap_rect(&owner, w, h, i);
+        return Err(Error::Usage(format!(
+            "the parts leave lumels {} (U0,V0,W,H) uncovered",
+            gap.text()
+        )));
+    }
+    Ok((out, hd.blur))
+}
+
+fn overlap(a: Region, b: Region) -> Region {
+    let (u0, v0) = (a.u0.max(b.u0), a.v0.max(b.v0));
+    let u1 = (a.u0 + a.w).min(b.u0 + b.w);
+    let v1 = (a.v0 + a.h).min(b.v0 + b.h);
+    Region {
+        u0,
+        v0,
+        w: u1 - u0,
+        h: v1 - v0,
+    }
+}
+
+/// The uncovered rectangle starting at lumel `i`: as wide as the run of uncovered lumels
+/// in its row, as tall as the rows below that are uncovered over that run.
+fn gap_rect(owner: &[u32], w: u32, h: u32, i: usize) -> Region {
+    let (u0, v0) = (i as u32 % w, i as u32 / w);
+    let free = |u: u32, v: u32| owner[(v * w + u) as usize] == u32::MAX;
+    let mut u1 = u0;
+    while u1 < w && free(u1, v0) {
+        u1 += 1;
+    }
+    let mut v1 = v0;
+    while v1 < h && (u0..u1).all(|u| free(u, v1)) {
+        v1 += 1;
+    }
+    Region {
+        u0,
+        v0,
+        w: u1 - u0,
+        h: v1 - v0,
+    }
+}

@@ -1,0 +1,244 @@
+//! Regions and parts (`--region`, `--tiles`, `merge`): parts run as separate processes,
+//! with the index from the batch engines' variables, merge into the whole bake's bytes.
+
+mod common;
+use common::*;
+use std::path::{Path, PathBuf};
+
+fn village() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/village.ini")
+}
+
+/// Bakes `n` bands of `scene` as separate processes, the index given as `how` does
+/// (flag, Kubernetes or Slurm), and merges them; returns the merged bytes.
+fn tiled(dir: &Path, scene: &Path, n: u32, how: &str, flags: &[&str]) -> Vec<u8> {
+    let mut parts = Vec::new();
+    for i in 0..n {
+        let part = dir.join(format!("part-{n}-{i}.exr"));
+        let mut cmd = lumel();
+        cmd.args([
+            "bake",
+            scene.to_str().unwrap(),
+            "-o",
+            part.to_str().unwrap(),
+            "-q",
+        ])
+        .args(["--tiles", &n.to_string()])
+        .args(flags);
+        match how {
+            "flag" => {
+                cmd.args(["--tile-index", &i.to_string()]);
+            }
+            "k8s" => {
+                cmd.env("JOB_COMPLETION_INDEX", i.to_string());
+            }
+            _ => {
+                cmd.env("SLURM_ARRAY_TASK_ID", i.to_string());
+            }
+        }
+        let o = cmd.output().unwrap();
+        assert!(
+            o.status.success(),
+            "part {i}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        parts.push(part);
+    }
+    let out = dir.join(format!("merged-{n}.exr"));
+    let mut args = vec!["merge".to_string()];
+    args.extend(parts.iter().map(|p| p.to_str().unwrap().to_string()));
+    args.extend(["-o".into(), out.to_str().unwrap().into()]);
+    let a: Vec<&str> = args.iter().map(String::as_str).collect();
+    run_ok(&a);
+    std::fs::read(out).unwrap()
+}
+
+fn whole(dir: &Path, scene: &Path, flags: &[&str]) -> Vec<u8> {
+    let out = dir.join("whole.exr");
+    let mut args = vec![
+        "bake",
+        scene.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "-q",
+    ];
+    args.extend_from_slice(flags);
+    run_ok(&args);
+    std::fs::read(out).unwrap()
+}
+
+#[test]
+fn merged_parts_are_the_whole_bake_byte_for_byte() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for q in ["draft", "normal"] {
+        let flags = [
+            "--backend",
+            "cpu",
+            "--size",
+            "48",
+            "--quality",
+            q,
+            "--blur",
+            "1.5",
+        ];
+        let w = whole(d, &village(), &flags);
+        for (n, how) in [(1, "flag"), (3, "k8s"), (7, "slurm")] {
+            assert!(
+                tiled(d, &village(), n, how, &flags) == w,
+                "cpu {q}: {n} parts ({how})"
+            );
+        }
+    }
+    if have_device() {
+        let flags = ["--backend", "vulkan", "--size", "48", "--quality", "draft"];
+        let w = whole(d, &village(), &flags);
+        assert!(
+            tiled(d, &village(), 3, "flag", &flags) == w,
+            "vulkan: 3 parts, identical"
+        );
+    }
+}
+
+#[test]
+fn gaps_overlaps_and_mixed_parts_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let part = |name: &str, region: &str, extra: &[&str]| {
+        let p = d.join(format!("{name}.exr"));
+        let scene = village();
+        let mut a = vec![
+            "bake",
+            scene.to_str().unwrap(),
+            "-o",
+            p.to_str().unwrap(),
+            "-q",
+        ];
+        a.extend([
+            "--backend",
+            "cpu",
+            "--size",
+            "32",
+            "--quality",
+            "draft",
+            "--region",
+            region,
+        ]);
+        a.extend_from_slice(extra);
+        run_ok(&a);
+        p
+    };
+    let top = part("top", "0,0,32,16", &[]);
+    let bottom = part("bottom", "0,16,32,16", &[]);
+    let short = part("short", "0,16,32,15", &[]);
+    let over = part("over", "0,15,32,17", &[]);
+    let other_flags = part("flags", "0,16,32,16", &["--sky-samples", "8"]);
+    let ok = d.join("ok.exr");
+    run_ok(&[
+        "merge",
+        top.to_str().unwrap(),
+        bottom.to_str().unwrap(),
+        "-o",
+        ok.to_str().unwrap(),
+    ]);
+    let merge = |a: &Path, b: &Path| {
+        let out = d.join("bad.exr");
+        let r = run(&[
+            "merge",
+            a.to_str().unwrap(),
+            b.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert!(!out.exists());
+        (
+            r.status.code(),
+            String::from_utf8_lossy(&r.stderr).to_string(),
+        )
+    };
+    let (code, err) = merge(&top, &short);
+    assert_eq!(code, Some(2));
+    assert!(
+        err.contains("lumels 0,31,32,1 (U0,V0,W,H) uncovered"),
+        "{err}"
+    );
+    let (code, err) = merge(&top, &over);
+    assert_eq!(code, Some(2));
+    assert!(
+        err.contains("overlaps") && err.contains("lumels 0,15,32,1"),
+        "{err}"
+    );
+    let (code, err) = merge(&top, &other_flags);
+    assert_eq!(code, Some(2));
+    assert!(err.contains("another scene or other flags"), "{err}");
+    // Another scene, and another size.
+    let hills = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/hills.ini");
+    let hp = d.join("hills.exr");
+    run_ok(&[
+        "bake",
+        hills.to_str().unwrap(),
+        "-o",
+        hp.to_str().unwrap(),
+        "-q",
+        "--backend",
+        "cpu",
+        "--size",
+        "32",
+        "--quality",
+        "draft",
+        "--region",
+        "0,16,32,16",
+    ]);
+    assert_eq!(merge(&top, &hp).0, Some(2));
+    let big = d.join("big.exr");
+    run_ok(&[
+        "bake",
+        village().to_str().unwrap(),
+        "-o",
+        big.to_str().unwrap(),
+        "-q",
+        "--backend",
+        "cpu",
+        "--size",
+        "32x40",
+        "--quality",
+        "draft",
+        "--region",
+        "0,16,32,24",
+    ]);
+    assert_eq!(merge(&top, &big).0, Some(2));
+    // Bad regions and indices are usage errors.
+    for bad in [
+        vec!["--region", "0,0,33,1"],
+        vec!["--tiles", "3", "--tile-index", "3"],
+        vec!["--tiles", "3"],
+        vec!["--region", "1,2,3"],
+    ] {
+        let out = d.join("x.exr");
+        let scene = village();
+        let mut a = vec![
+            "bake",
+            scene.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--size",
+            "32",
+            "--backend",
+            "cpu",
+        ];
+        a.extend(bad.iter());
+        let r = lumel()
+            .args(&a)
+            .env_remove("JOB_COMPLETION_INDEX")
+            .env_remove("SLURM_ARRAY_TASK_ID")
+            .output()
+            .unwrap();
+        assert_eq!(
+            r.status.code(),
+            Some(2),
+            "{bad:?}: {}",
+            String::from_utf8_lossy(&r.stderr)
+        );
+        assert!(!out.exists());
+    }
+}
