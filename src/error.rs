@@ -41,6 +41,14 @@ pub enum Error {
     /// A Vulkan (GPU) failure.
     #[error(transparent)]
     Gpu(#[from] crate::gpu::GpuError),
+    /// A failure in one stage of a bake, named.
+    #[error("{stage}: {cause}")]
+    Stage {
+        /// The stage (e.g. "light pass").
+        stage: &'static str,
+        /// What went wrong there (in the message, not also a `source`).
+        cause: Box<Error>,
+    },
 }
 
 impl Error {
@@ -58,6 +66,7 @@ impl Error {
         match self {
             Error::Input { .. } | Error::Usage(_) => true,
             Error::Gpu(g) => g.is_input(),
+            Error::Stage { cause, .. } => cause.is_input(),
             _ => false,
         }
     }

@@ -766,3 +766,77 @@ fn a_full_disk_exits_1_and_leaves_nothing() {
     assert_eq!(err.matches("No space left").count(), 1, "said once: {err}");
     assert!(left.is_empty(), "left {left:?}");
 }
+
+#[test]
+fn a_bake_that_cannot_fit_is_refused_before_it_starts() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = scenes_dir().join("hills.ini");
+    let out = dir.path().join("big.exr");
+    let mut backends = vec![("cpu", "LUMEL_MEMORY_LIMIT", "host")];
+    if have_device() {
+        backends.push(("vulkan", "LUMEL_DEVICE_MEMORY_LIMIT", "device"));
+    }
+    for (backend, var, what) in backends {
+        let r = lumel()
+            .args(["bake", scene.to_str().unwrap(), "-o", out.to_str().unwrap()])
+            .args(["--backend", backend, "--size", "2048", "-q"])
+            .env(var, "16M")
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{backend}: {err}");
+        assert!(
+            err.contains(&format!("MiB of {what} memory and 16 MiB is available"))
+                && err.contains("lower --size"),
+            "{backend}: {err}"
+        );
+        assert!(!out.exists());
+    }
+    // Negative control: the same bake under a limit it fits.
+    let r = lumel()
+        .args(["bake", scene.to_str().unwrap(), "-o", out.to_str().unwrap()])
+        .args([
+            "--backend",
+            "cpu",
+            "--size",
+            "16",
+            "--quality",
+            "draft",
+            "-q",
+        ])
+        .env("LUMEL_MEMORY_LIMIT", "16M")
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+}
+
+#[test]
+fn a_vulkan_fault_mid_bake_exits_1_naming_the_stage_and_writes_nothing() {
+    if !have_device() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let scene = scenes_dir().join("terraces.ini");
+    for (fault, stage, says) in [
+        ("prepare:oom", "prepare", "out of memory"),
+        ("light pass:lost", "light pass", "device lost"),
+        ("read-back:lost", "read-back", "device lost"),
+    ] {
+        let out = dir.path().join("x.exr");
+        let r = lumel()
+            .args(["bake", scene.to_str().unwrap(), "-o", out.to_str().unwrap()])
+            .args(["--backend", "vulkan", "--size", "32", "-q"])
+            .env("LUMEL_FAULT", fault)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(1), "{fault}: {err}");
+        assert!(
+            err.contains(&format!("baking: {stage}: ")) && err.contains(says),
+            "{fault}: {err}"
+        );
+        assert_eq!(err.matches("injected").count(), 1, "said once: {err}");
+        let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+        assert!(left.is_empty(), "{fault} left {left:?}");
+    }
+}

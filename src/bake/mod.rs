@@ -2,6 +2,7 @@
 
 pub mod auto;
 pub mod backend;
+pub mod memory;
 pub mod quality;
 pub mod region;
 pub mod stats;
@@ -118,6 +119,8 @@ pub fn bake_cpu(
     progress: &dyn Progress,
 ) -> Result<BakeOutput> {
     let start = Instant::now();
+    let need = memory::estimate(scene, opts, false, 0);
+    memory::check(need.host, memory::host_limit(), "host")?;
     let mut phases = Phases::default();
     phases.set(Phase::Load, load_ms);
     let t = Instant::now();

@@ -272,6 +272,18 @@ fn choose(infos: &[DeviceInfo], wanted: Option<&str>) -> Result<usize, GpuError>
 }
 
 impl Context {
+    /// The size of the largest device-local memory heap.
+    pub fn device_local_heap(&self) -> Option<u64> {
+        let m = &self.memory;
+        m.memory_heaps[..m.memory_heap_count as usize]
+            .iter()
+            .filter(|h| h.flags.contains(vk::MemoryHeapFlags::DEVICE_LOCAL))
+            .map(|h| h.size)
+            .max()
+    }
+}
+
+impl Context {
     /// Starts Vulkan headless on the device `wanted` names (index or part of the name),
     /// else the best one: discrete > integrated > virtual > CPU. With `validate`, the
     /// Khronos validation layer and a messenger are enabled when the layer is installed.

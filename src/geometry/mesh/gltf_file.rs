@@ -11,6 +11,7 @@ const MAX_DEPTH: usize = 256;
 
 /// Reads the triangles of a glTF file's default scene.
 pub fn load(path: &Path) -> Result<MeshData, String> {
+    precheck(path)?;
     let gltf = gltf::Gltf::open(path).map_err(|e| format!("not a readable glTF file: {e}"))?;
     let base = path.parent().unwrap_or(Path::new("."));
     let doc = gltf.document;
@@ -29,6 +30,42 @@ pub fn load(path: &Path) -> Result<MeshData, String> {
         visit(&node, Affine3A::IDENTITY, 0, &data, &mut out)?;
     }
     Ok(out)
+}
+
+/// Checks what the `gltf` crate's own validation indexes without checking: a primitive
+/// whose POSITION (or any attribute, its indices or a morph target) names an accessor
+/// the file does not have made `gltf-json` 1.4 panic (found by `examples/fuzz.rs`).
+fn precheck(path: &Path) -> Result<(), String> {
+    let bytes = std::fs::read(path).map_err(|e| format!("cannot read: {e}"))?;
+    let Ok(gltf) = gltf::Gltf::from_slice_without_validation(&bytes) else {
+        return Ok(()); // `open` reports what is wrong with it
+    };
+    let json = gltf.document.as_json();
+    let n = json.accessors.len();
+    for (m, mesh) in json.meshes.iter().enumerate() {
+        for (k, prim) in mesh.primitives.iter().enumerate() {
+            let targets = prim.targets.iter().flatten().flat_map(|t| {
+                [&t.positions, &t.normals, &t.tangents]
+                    .into_iter()
+                    .flatten()
+                    .map(|i| i.value())
+            });
+            let used = prim
+                .attributes
+                .values()
+                .map(|i| i.value())
+                .chain(prim.indices.iter().map(|i| i.value()))
+                .chain(targets);
+            for a in used {
+                if a >= n {
+                    return Err(format!(
+                        "mesh {m} primitive {k} refers to accessor {a}; the file has {n}"
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 fn visit(

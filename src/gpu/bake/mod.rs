@@ -14,6 +14,7 @@ mod timer;
 use super::commands::OneShot;
 use super::mesh_geometry::MeshGeometry;
 use super::{unsupported, Context};
+use crate::bake::memory;
 use crate::bake::{ms_since, BackendStats, BakeOptions, BakeOutput, BakeStats, Phase, VulkanStats};
 use crate::error::Result;
 use crate::geometry::terrain::Terrain;
@@ -97,6 +98,40 @@ pub fn bake_on(
     Ok(out)
 }
 
+/// Names the stage an error came from.
+fn in_stage<T>(stage: &'static str, r: Result<T>) -> Result<T> {
+    r.map_err(|e| match e {
+        e @ crate::Error::Stage { .. } => e,
+        e => crate::Error::Stage {
+            stage,
+            cause: Box::new(e),
+        },
+    })
+}
+
+/// The test hook for faults: `LUMEL_FAULT=STAGE:lost` (or `:oom`) makes the bake fail
+/// at `STAGE` (prepare, light pass, read-back) as a device loss (or an out-of-device-
+/// memory error) would, so that what a user sees then can be tested without a broken
+/// device.
+fn injected_fault(stage: &str) -> Result<()> {
+    let Ok(v) = std::env::var("LUMEL_FAULT") else {
+        return Ok(());
+    };
+    let (at, kind) = v.split_once(':').unwrap_or((v.as_str(), "lost"));
+    if at != stage {
+        return Ok(());
+    }
+    let result = match kind {
+        "oom" => ash::vk::Result::ERROR_OUT_OF_DEVICE_MEMORY,
+        _ => ash::vk::Result::ERROR_DEVICE_LOST,
+    };
+    Err(super::GpuError::Vk {
+        call: "vkQueueSubmit (injected by LUMEL_FAULT)",
+        result,
+    }
+    .into())
+}
+
 fn run(
     ctx: &Context,
     scene: &Scene,
@@ -124,9 +159,21 @@ fn run(
         &meshes.corners,
         max_dim,
     )?;
+    let fb = plan.framebuffer[0] as u64 * plan.framebuffer[1] as u64;
+    let need = memory::estimate(scene, opts, true, fb);
+    memory::check(need.host, memory::host_limit(), "host")?;
+    memory::check(
+        need.device,
+        memory::device_limit(ctx.device_local_heap()),
+        "device",
+    )?;
 
     let shots = OneShot::new(ctx)?;
-    let mut accumulation = Accumulation::new(ctx, &shots, &terrain, plan.size)?;
+    in_stage("prepare", injected_fault("prepare"))?;
+    let mut accumulation = in_stage(
+        "prepare",
+        Accumulation::new(ctx, &shots, &terrain, plan.size),
+    )?;
     let light = LightPass::new(
         ctx,
         &shots,
@@ -163,7 +210,11 @@ fn run(
             lumels: plan.lumels() as u32,
         };
         let frames = plan::view_frames(view, plan.passes);
-        reduction.light(&mut stages, &frames, d.weight, &mut tally)?;
+        in_stage("light pass", injected_fault("light pass"))?;
+        in_stage(
+            "light pass",
+            reduction.light(&mut stages, &frames, d.weight, &mut tally),
+        )?;
         progress.inc(1);
     }
     for lamp in &plan.lamps {
@@ -186,7 +237,11 @@ fn run(
         )?;
         progress.inc(1);
     }
-    let (data, bytes) = accumulation.read_back(ctx, &shots, &mut timer, plan.flat_ambient)?;
+    in_stage("read-back", injected_fault("read-back"))?;
+    let (data, bytes) = in_stage(
+        "read-back",
+        accumulation.read_back(ctx, &shots, &mut timer, plan.flat_ambient),
+    )?;
     tally.bytes_read_back += bytes;
     let bake_wall_ms = ms_since(t_bake);
 

@@ -1,0 +1,128 @@
+//! What a bake will need, estimated before it starts, so that a bake that cannot fit is
+//! refused up front (exit 2, the estimate, the limit and what to lower) instead of
+//! failing half-way when an allocation fails.
+//!
+//! Host: the lightmap in f32 RGB three times over (the bake, the blur's two passes, the
+//! encoder), the surface and its max-mip pyramid, the BVH (about 100 bytes a mesh
+//! triangle), and for Vulkan the patch facets (about 64 bytes a lumel), host counts and
+//! a frame readback. Device: the lumel index texture, seven lumel-sized buffers
+//! (counts, all counts, facing, three light planes, the result readback), the index and
+//! depth images and the device copy of a frame (12 bytes a framebuffer pixel), vertices
+//! and indices. The limits: the host's MemAvailable (`/proc/meminfo`), the device's
+//! largest device-local heap (lavapipe has no VK_EXT_memory_budget); either can be set
+//! lower with `LUMEL_MEMORY_LIMIT` / `LUMEL_DEVICE_MEMORY_LIMIT` (bytes, or with a K, M
+//! or G suffix), for shared machines.
+
+use super::BakeOptions;
+use crate::error::{Error, Result};
+use crate::scene::Scene;
+
+/// Bytes a bake is expected to need.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Estimate {
+    /// Host memory.
+    pub host: u64,
+    /// Device memory (Vulkan only).
+    pub device: u64,
+}
+
+/// The estimate for `opts` on `scene`; `framebuffer` is the Vulkan tile's pixels (0 for
+/// the cpu).
+pub fn estimate(scene: &Scene, opts: &BakeOptions, vulkan: bool, framebuffer: u64) -> Estimate {
+    let lumels = opts.size.0 as u64 * opts.size.1 as u64;
+    let hm = &scene.terrain.heightmap;
+    let vertices = hm.width as u64 * hm.height as u64;
+    let triangles: u64 = scene
+        .meshes
+        .iter()
+        .map(|m| m.mesh.triangles.len() as u64)
+        .sum();
+    let common = 3 * 12 * lumels + vertices * 4 * 3 + triangles * 100;
+    if !vulkan {
+        return Estimate {
+            host: common,
+            device: 0,
+        };
+    }
+    Estimate {
+        host: common + 64 * lumels + 4 * lumels + 4 * framebuffer + 12 * lumels,
+        device: 4 * lumels
+            + 7 * 4 * lumels
+            + 12 * framebuffer
+            + vertices * (12 + 24)
+            + triangles * 60,
+    }
+}
+
+/// Parses `1234`, `64K`, `512M`, `2G`.
+fn bytes(s: &str) -> Option<u64> {
+    let s = s.trim();
+    let (num, mul) = match s.chars().last()?.to_ascii_uppercase() {
+        'K' => (&s[..s.len() - 1], 1u64 << 10),
+        'M' => (&s[..s.len() - 1], 1 << 20),
+        'G' => (&s[..s.len() - 1], 1 << 30),
+        _ => (s, 1),
+    };
+    num.trim().parse::<u64>().ok()?.checked_mul(mul)
+}
+
+/// MemAvailable, or `LUMEL_MEMORY_LIMIT` when set (and smaller).
+pub fn host_limit() -> Option<u64> {
+    let avail = std::fs::read_to_string("/proc/meminfo").ok().and_then(|m| {
+        m.lines()
+            .find_map(|l| l.strip_prefix("MemAvailable:"))
+            .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
+            .map(|kb| kb * 1024)
+    });
+    let set = std::env::var("LUMEL_MEMORY_LIMIT")
+        .ok()
+        .and_then(|v| bytes(&v));
+    match (avail, set) {
+        (Some(a), Some(s)) => Some(a.min(s)),
+        (a, s) => a.or(s),
+    }
+}
+
+/// `heap` (the device's largest device-local heap), or `LUMEL_DEVICE_MEMORY_LIMIT` when
+/// set (and smaller).
+pub fn device_limit(heap: Option<u64>) -> Option<u64> {
+    let set = std::env::var("LUMEL_DEVICE_MEMORY_LIMIT")
+        .ok()
+        .and_then(|v| bytes(&v));
+    match (heap, set) {
+        (Some(h), Some(s)) => Some(h.min(s)),
+        (h, s) => h.or(s),
+    }
+}
+
+fn mib(b: u64) -> String {
+    format!("{:.0} MiB", b as f64 / (1u64 << 20) as f64)
+}
+
+/// Refuses `need` bytes of `what` memory over `limit`, saying what to lower.
+pub fn check(need: u64, limit: Option<u64>, what: &str) -> Result<()> {
+    match limit {
+        Some(l) if need > l => Err(Error::Usage(format!(
+            "this bake needs about {} of {what} memory and {} is available; lower --size (the lightmap: 12 bytes a lumel several times over){}",
+            mib(need),
+            mib(l),
+            if what == "device" { ", or --tile-max and --pixels-per-lumel (the light views), or use --backend cpu" } else { "" }
+        ))),
+        _ => Ok(()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_parse_with_suffixes() {
+        assert_eq!(bytes("1234"), Some(1234));
+        assert_eq!(bytes("64K"), Some(65536));
+        assert_eq!(bytes("2g"), Some(2 << 30));
+        assert_eq!(bytes("x"), None);
+        assert!(check(10, Some(5), "host").is_err());
+        assert!(check(5, Some(5), "host").is_ok() && check(5, None, "host").is_ok());
+    }
+}

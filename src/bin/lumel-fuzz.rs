@@ -1,0 +1,321 @@
+#![deny(unsafe_code)]
+//! A mutation fuzzer for everything a user feeds lumel: the scene parser, heightmap
+//! decoding (PNG, TIFF, BMP, PGM, elevation TIFFs) and the OBJ, glTF and B3D loaders.
+//! Stable Rust (cargo-fuzz needs nightly): seeds are the shipped files and a few
+//! generated ones; each input is a seed after 1–8 random edits (bit flips, byte
+//! changes, inserted and deleted runs, duplicated chunks, numbers in text replaced by
+//! extreme ones, lines swapped), run in-process. A panic is a crash, an input that runs
+//! over 5 s a hang; both are saved and reported, and the exit status is 1 when any was
+//! found.
+//!
+//!     cargo run --release --bin lumel-fuzz -- [SECONDS] [TARGET...]
+//!
+//! TARGET: scene, heightmap, obj, gltf, b3d (default: all, the time split evenly).
+
+use std::path::{Path, PathBuf};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        // SplitMix64.
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n.max(1) as u64) as usize
+    }
+}
+
+const EXTREMES: [&str; 12] = [
+    "0",
+    "-1",
+    "1e39",
+    "-1e39",
+    "NaN",
+    "inf",
+    "4294967296",
+    "18446744073709551616",
+    "1e-45",
+    "65536",
+    "-0",
+    "99999999",
+];
+
+fn mutate(seed: &[u8], text: bool, rng: &mut Rng) -> Vec<u8> {
+    let mut v = seed.to_vec();
+    for _ in 0..1 + rng.below(8) {
+        let len = v.len().max(1);
+        match rng.below(if text { 8 } else { 6 }) {
+            0 if !v.is_empty() => {
+                let i = rng.below(v.len());
+                v[i] ^= 1 << rng.below(8);
+            }
+            1 if !v.is_empty() => {
+                let i = rng.below(v.len());
+                v[i] = [0u8, 0xff, 0x7f, 0x80, 1, b'9'][rng.below(6)];
+            }
+            2 => {
+                let i = rng.below(len);
+                let n = 1 + rng.below(16);
+                let bytes: Vec<u8> = (0..n).map(|_| rng.next() as u8).collect();
+                v.splice(i.min(v.len())..i.min(v.len()), bytes);
+            }
+            3 if !v.is_empty() => {
+                let i = rng.below(v.len());
+                let n = (1 + rng.below(64)).min(v.len() - i);
+                v.drain(i..i + n);
+            }
+            4 if !v.is_empty() => {
+                let i = rng.below(v.len());
+                let n = (1 + rng.below(256)).min(v.len() - i);
+                let chunk = v[i..i + n].to_vec();
+                let at = rng.below(v.len());
+                v.splice(at..at, chunk);
+            }
+            5 if !v.is_empty() => {
+                let cut = rng.below(v.len());
+                v.truncate(cut);
+            }
+            6 => {
+                // A number in text replaced by an extreme one.
+                let s = String::from_utf8_lossy(&v).into_owned();
+                let starts: Vec<usize> = s
+                    .char_indices()
+                    .filter(|(_, c)| c.is_ascii_digit())
+                    .map(|(i, _)| i)
+                    .collect();
+                if let Some(&i) = starts.get(rng.below(starts.len().max(1))) {
+                    let end = s[i..]
+                        .find(|c: char| !(c.is_ascii_digit() || c == '.' || c == 'e' || c == '-'))
+                        .map_or(s.len(), |e| i + e);
+                    let mut t = s[..i].to_string();
+                    t.push_str(EXTREMES[rng.below(EXTREMES.len())]);
+                    t.push_str(&s[end..]);
+                    v = t.into_bytes();
+                }
+            }
+            _ => {
+                // Two lines swapped, or one repeated.
+                let s = String::from_utf8_lossy(&v).into_owned();
+                let mut lines: Vec<&str> = s.lines().collect();
+                if lines.len() > 1 {
+                    let (a, b) = (rng.below(lines.len()), rng.below(lines.len()));
+                    if rng.below(2) == 0 {
+                        lines.swap(a, b);
+                    } else {
+                        let l = lines[a];
+                        lines.insert(b, l);
+                    }
+                    v = lines.join("\n").into_bytes();
+                }
+            }
+        }
+    }
+    v
+}
+
+/// What one target reads: seeds, whether they are text, the file extension, and the
+/// call on a file holding the input.
+struct Target {
+    name: &'static str,
+    seeds: Vec<Vec<u8>>,
+    text: bool,
+    ext: &'static str,
+    run: fn(&Path),
+}
+
+fn scene_run(p: &Path) {
+    if let Ok(text) = std::fs::read_to_string(p) {
+        let _ = lumel::scene::Scene::parse(p, &text);
+    }
+}
+fn heightmap_run(p: &Path) {
+    let mut w = Vec::new();
+    let _ = lumel::scene::heightmap::Heightmap::load(p, p, 1, Default::default(), &mut w);
+}
+fn mesh_run(p: &Path) {
+    let _ = lumel::geometry::mesh::MeshData::load(p);
+}
+
+fn seeds_from(root: &Path, ext: &str) -> Vec<Vec<u8>> {
+    let mut v: Vec<(PathBuf, Vec<u8>)> = std::fs::read_dir(root)
+        .map(|d| {
+            d.flatten()
+                .map(|e| e.path())
+                .filter(|p| p.extension().is_some_and(|e| e == ext))
+                .filter_map(|p| std::fs::read(&p).ok().map(|b| (p, b)))
+                .collect()
+        })
+        .unwrap_or_default();
+    v.sort();
+    v.into_iter().map(|(_, b)| b).collect()
+}
+
+/// Small heightmaps of every kind lumel reads, made here (the shipped ones are 16-bit
+/// PNGs only).
+fn heightmap_seeds(dir: &Path) -> Vec<(Vec<u8>, &'static str)> {
+    use tiff::encoder::{colortype, TiffEncoder};
+    let mut out = Vec::new();
+    let g = image::GrayImage::from_fn(6, 5, |i, j| image::Luma([(i * 40 + j * 7) as u8]));
+    for ext in ["png", "bmp", "pgm", "tif"] {
+        let p = dir.join(format!("seed.{ext}"));
+        if g.save(&p).is_ok() {
+            if let Ok(b) = std::fs::read(&p) {
+                out.push((b, ext));
+            }
+        }
+    }
+    let p = dir.join("seed-f32.tif");
+    if let Ok(f) = std::fs::File::create(&p) {
+        if let Ok(mut enc) = TiffEncoder::new(f) {
+            let data: Vec<f32> = (0..30).map(|k| k as f32 * 1.5 - 3.0).collect();
+            if let Ok(mut img) = enc.new_image::<colortype::Gray32Float>(6, 5) {
+                let _ = img.encoder().write_tag(tiff::tags::Tag::GdalNodata, "-3");
+                let _ = img.write_data(&data);
+            }
+        }
+        if let Ok(b) = std::fs::read(&p) {
+            out.push((b, "tif"));
+        }
+    }
+    out
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let seconds: f64 = args.first().and_then(|s| s.parse().ok()).unwrap_or(60.0);
+    let wanted: Vec<&str> = args.iter().skip(1).map(String::as_str).collect();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let dir = std::env::temp_dir().join(format!("lumel-fuzz-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("a temporary folder");
+    // Scenes with absolute paths, so a mutated scene still finds its files.
+    let scenes: Vec<Vec<u8>> = seeds_from(&root, "ini")
+        .into_iter()
+        .map(|b| {
+            let t = String::from_utf8_lossy(&b).into_owned();
+            t.lines()
+                .map(|l| match l.split_once('=') {
+                    Some((k, v)) if ["heightmap", "material", "file"].contains(&k.trim()) => {
+                        format!("{} = {}", k.trim(), root.join(v.trim()).display())
+                    }
+                    _ => l.to_string(),
+                })
+                .collect::<Vec<_>>()
+                .join("\n")
+                .into_bytes()
+        })
+        .collect();
+    let hm = heightmap_seeds(&dir);
+    let mut targets = vec![
+        Target {
+            name: "scene",
+            seeds: scenes,
+            text: true,
+            ext: "ini",
+            run: scene_run,
+        },
+        Target {
+            name: "obj",
+            seeds: seeds_from(&root, "obj"),
+            text: true,
+            ext: "obj",
+            run: mesh_run,
+        },
+        Target {
+            name: "gltf",
+            seeds: seeds_from(&root, "glb"),
+            text: false,
+            ext: "glb",
+            run: mesh_run,
+        },
+        Target {
+            name: "b3d",
+            seeds: seeds_from(&root, "b3d"),
+            text: false,
+            ext: "b3d",
+            run: mesh_run,
+        },
+    ];
+    for ext in ["png", "bmp", "pgm", "tif"] {
+        let seeds: Vec<Vec<u8>> = hm
+            .iter()
+            .filter(|(_, e)| *e == ext)
+            .map(|(b, _)| b.clone())
+            .collect();
+        let seeds = if ext == "png" {
+            seeds
+                .into_iter()
+                .chain(seeds_from(&root, "png").into_iter().take(1))
+                .collect()
+        } else {
+            seeds
+        };
+        targets.push(Target {
+            name: "heightmap",
+            seeds,
+            text: false,
+            ext,
+            run: heightmap_run,
+        });
+    }
+    targets.retain(|t| (wanted.is_empty() || wanted.contains(&t.name)) && !t.seeds.is_empty());
+    std::panic::set_hook(Box::new(|_| {}));
+    let per = seconds / targets.len().max(1) as f64;
+    let mut rng = Rng(0x1u64);
+    let (mut total, mut bad) = (0u64, 0u64);
+    let start = Instant::now();
+    for t in &targets {
+        let (mut runs, mut crashes, mut hangs) = (0u64, 0u64, 0u64);
+        let until = Instant::now() + Duration::from_secs_f64(per);
+        while Instant::now() < until {
+            let seed = &t.seeds[rng.below(t.seeds.len())];
+            let input = mutate(seed, t.text, &mut rng);
+            let path = dir.join(format!("input-{}.{}", t.name, t.ext));
+            std::fs::write(&path, &input).expect("writable temp folder");
+            let (tx, rx) = mpsc::channel();
+            let (run, p) = (t.run, path.clone());
+            std::thread::spawn(move || {
+                let r = std::panic::catch_unwind(|| run(&p));
+                let _ = tx.send(r.is_ok());
+            });
+            runs += 1;
+            match rx.recv_timeout(Duration::from_secs(5)) {
+                Ok(true) => {}
+                Ok(false) => {
+                    crashes += 1;
+                    let keep = dir.join(format!("crash-{}-{runs}.{}", t.name, t.ext));
+                    let _ = std::fs::write(&keep, &input);
+                    eprintln!("crash: {} ({})", keep.display(), t.name);
+                }
+                Err(_) => {
+                    hangs += 1;
+                    let keep = dir.join(format!("hang-{}-{runs}.{}", t.name, t.ext));
+                    let _ = std::fs::write(&keep, &input);
+                    eprintln!("hang: {} ({})", keep.display(), t.name);
+                    break; // the stuck thread cannot be stopped; report what we have
+                }
+            }
+        }
+        println!(
+            "{:<10} .{:<4} {runs:>8} inputs, {crashes} crashes, {hangs} hangs",
+            t.name, t.ext
+        );
+        total += runs;
+        bad += crashes + hangs;
+    }
+    println!(
+        "total: {total} inputs in {:.0} s, {bad} crashes or hangs (inputs kept in {})",
+        start.elapsed().as_secs_f64(),
+        dir.display()
+    );
+    if bad == 0 {
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    std::process::exit(if bad == 0 { 0 } else { 1 });
+}

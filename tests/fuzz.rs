@@ -1,0 +1,44 @@
+//! What the fuzzer (`src/bin/lumel-fuzz.rs`) found stays fixed, and a short campaign
+//! over every target finds nothing new.
+
+use std::path::Path;
+
+#[test]
+fn gltf_files_with_a_missing_position_accessor_are_errors_not_panics() {
+    // Found by lumel-fuzz: gltf-json 1.4's validation indexed the accessor list with a
+    // primitive's POSITION index unchecked and panicked.
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/fuzz");
+    for k in 1..=3 {
+        let p = dir.join(format!("gltf-position-accessor-{k}.glb"));
+        let r = std::panic::catch_unwind(|| lumel::geometry::mesh::MeshData::load(&p));
+        match r {
+            Ok(Err(e)) => assert!(e.contains("accessor"), "{k}: {e}"),
+            Ok(Ok(_)) => panic!("{k}: a broken file loaded"),
+            Err(_) => panic!("{k}: panicked"),
+        }
+    }
+}
+
+#[test]
+fn a_short_campaign_over_every_target_finds_no_crash_or_hang() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_lumel-fuzz"))
+        .arg("24")
+        .output()
+        .expect("lumel-fuzz runs");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for target in ["scene", "obj", "gltf", "b3d", "heightmap"] {
+        assert!(text.contains(target), "{target} not fuzzed: {text}");
+    }
+    let total: u64 = text
+        .lines()
+        .find_map(|l| l.strip_prefix("total: "))
+        .and_then(|l| l.split_whitespace().next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or(0);
+    assert!(total > 2000, "only {total} inputs: {text}");
+}
