@@ -20,6 +20,22 @@ fn gltf_files_with_a_missing_position_accessor_are_errors_not_panics() {
 }
 
 #[test]
+fn gltf_indices_of_a_float_type_are_errors_not_panics() {
+    // Found by lumel-fuzz: the gltf crate's index reader hits `unreachable!` for index
+    // accessors that are not unsigned integers.
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/fuzz");
+    for k in 1..=2 {
+        let p = dir.join(format!("gltf-index-type-{k}.glb"));
+        let r = std::panic::catch_unwind(|| lumel::geometry::mesh::MeshData::load(&p));
+        match r {
+            Ok(Err(e)) => assert!(e.contains("expected"), "{k}: {e}"),
+            Ok(Ok(_)) => panic!("{k}: a broken file loaded"),
+            Err(_) => panic!("{k}: panicked"),
+        }
+    }
+}
+
+#[test]
 fn a_short_campaign_over_every_target_finds_no_crash_or_hang() {
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_lumel-fuzz"))
         .arg("24")

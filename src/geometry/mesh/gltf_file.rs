@@ -149,8 +149,27 @@ fn primitive(
         .get(&gltf::Semantic::Positions)
         .ok_or("no POSITION attribute")?;
     check_accessor(&pos_acc, data, "POSITION")?;
+    use gltf::accessor::{DataType, Dimensions};
+    if (pos_acc.data_type(), pos_acc.dimensions()) != (DataType::F32, Dimensions::Vec3) {
+        return Err(format!(
+            "POSITION is {:?} {:?}; expected F32 Vec3",
+            pos_acc.data_type(),
+            pos_acc.dimensions()
+        ));
+    }
     if let Some(idx) = prim.indices() {
         check_accessor(&idx, data, "index")?;
+        // The gltf crate's index reader reaches `unreachable!` on any other type (found
+        // by `lumel-fuzz`).
+        let t = idx.data_type();
+        if !matches!(t, DataType::U8 | DataType::U16 | DataType::U32)
+            || idx.dimensions() != Dimensions::Scalar
+        {
+            return Err(format!(
+                "indices are {t:?} {:?}; expected unsigned 8/16/32-bit scalars",
+                idx.dimensions()
+            ));
+        }
     }
     let reader = prim.reader(|b| data.get(b.index()).copied());
     let base = out.positions.len();
