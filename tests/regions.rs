@@ -97,6 +97,49 @@ fn merged_parts_are_the_whole_bake_byte_for_byte() {
             tiled(d, &village(), 3, "flag", &flags) == w,
             "vulkan: 3 parts, identical"
         );
+        // With small tiles a part draws only the tiles its lumels fall in: the same
+        // bytes when merged, fewer pixels a part.
+        let flags = [
+            "--backend",
+            "vulkan",
+            "--size",
+            "48",
+            "--quality",
+            "draft",
+            "--tile-max",
+            "64",
+        ];
+        let w = whole(d, &village(), &flags);
+        assert!(
+            tiled(d, &village(), 4, "flag", &flags) == w,
+            "vulkan, 4 parts of small tiles"
+        );
+        let pixels = |extra: &[&str]| {
+            let stats = d.join("px.json");
+            let out = d.join("px.exr");
+            let scene = village();
+            let mut a = vec![
+                "bake",
+                scene.to_str().unwrap(),
+                "-o",
+                out.to_str().unwrap(),
+                "-q",
+            ];
+            a.extend_from_slice(&flags);
+            a.extend_from_slice(extra);
+            a.extend(["--stats", stats.to_str().unwrap()]);
+            run_ok(&a);
+            let s: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+            s["pixels"].as_u64().unwrap()
+        };
+        let (all, part) = (pixels(&[]), pixels(&["--tiles", "4", "--tile-index", "1"]));
+        // Measured: 2 185 118 of 3 268 770 (67 %): low sky views see a band over much of
+        // their width, and each kept tile is whole.
+        assert!(
+            part * 10 < all * 8,
+            "a quarter band drew {part} of {all} pixels"
+        );
     }
 }
 

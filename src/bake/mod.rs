@@ -73,6 +73,9 @@ pub struct BakeOptions {
     /// cpu: only rows `[start, end)` are baked (a region's or band's rows); the Vulkan
     /// baker bakes the whole map. None: every row.
     pub rows: Option<[u32; 2]>,
+    /// Vulkan: a region U0,V0,W,H: only the light-view tiles its lumels fall in are
+    /// drawn (`--tile-max` sets how fine that cut is). None: every tile.
+    pub region: Option<[u32; 4]>,
 }
 
 impl BakeOptions {
@@ -93,6 +96,7 @@ impl BakeOptions {
             tile_max: None,
             pixels_per_lumel: None,
             rows: None,
+            region: None,
         }
     }
 }

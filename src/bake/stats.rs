@@ -278,6 +278,7 @@ mod tests {
             tile_max: None,
             pixels_per_lumel: None,
             rows: None,
+            region: None,
         }
     }
 

@@ -99,6 +99,7 @@ pub fn run(args: BakeArgs) -> Result<bool> {
         // A part is not blurred (merge blurs the whole) and bakes only its rows.
         opts.blur = 0.0;
         opts.rows = Some([r.v0, r.v0 + r.h]);
+        opts.region = Some([r.u0, r.v0, r.w, r.h]);
     }
     if !args.quiet {
         for w in inapplicable_flags(&opts, args.tile_max.is_some()) {

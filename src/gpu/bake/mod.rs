@@ -209,7 +209,12 @@ fn run(
             accumulation: &accumulation,
             lumels: plan.lumels() as u32,
         };
-        let frames = plan::view_frames(view, plan.passes);
+        // A region draws only the tiles its lumels fall in: each drawn tile is the
+        // whole bake's, pixel for pixel, so the region's lumels are the same.
+        let keep = opts
+            .region
+            .map(|r| plan::region_pixels(view, &terrain, plan.size, r, 2));
+        let frames = plan::view_frames(view, plan.passes, keep);
         in_stage("light pass", injected_fault("light pass"))?;
         in_stage(
             "light pass",

@@ -42,12 +42,19 @@ pub struct Frame {
     pub two_sided: bool,
 }
 
-/// Every frame of an orthographic view: each pass's tiles, jittered.
-pub fn view_frames(view: &LightView, passes: u32) -> Vec<Frame> {
+/// Every frame of an orthographic view: each pass's tiles, jittered; with `keep`, only
+/// the tiles that meet that pixel rectangle ([x0, y0, x1, y1), a region's footprint).
+pub fn view_frames(view: &LightView, passes: u32, keep: Option<[u32; 4]>) -> Vec<Frame> {
     let mut out = Vec::new();
+    let meets = |tx: u32, ty: u32| {
+        keep.is_none_or(|[x0, y0, x1, y1]| {
+            let (a, b) = (tx * view.tile_size[0], ty * view.tile_size[1]);
+            a < x1 && a + view.tile_size[0] > x0 && b < y1 && b + view.tile_size[1] > y0
+        })
+    };
     for p in 0..passes {
         for ty in 0..view.tiles[1] {
-            for tx in 0..view.tiles[0] {
+            for tx in (0..view.tiles[0]).filter(|&tx| meets(tx, ty)) {
                 out.push(Frame {
                     clip: view.clip_matrix(tx, ty, view.tile_size, jitter(p, passes)),
                     viewport: view.tile_size,
@@ -58,6 +65,48 @@ pub fn view_frames(view: &LightView, passes: u32) -> Vec<Frame> {
         }
     }
     out
+}
+
+/// The pixels of `view` that the lumels of `region` (and `margin` lumels around it, for
+/// the accumulation's 3×3 neighbourhoods) can cover, with two pixels more for jitter:
+/// [x0, y0, x1, y1). The terrain vertices over those lumels bound them.
+pub fn region_pixels(
+    view: &LightView,
+    terrain: &Terrain,
+    size: [u32; 2],
+    region: [u32; 4],
+    margin: u32,
+) -> [u32; 4] {
+    let [u0, v0, w, h] = region;
+    let lumel_to_cell = |l: u32, lumels: u32, cells: usize| l as f64 * cells as f64 / lumels as f64;
+    let i0 = lumel_to_cell(u0.saturating_sub(margin), size[0], terrain.cells_x()).floor() as usize;
+    let i1 = (lumel_to_cell((u0 + w + margin).min(size[0]), size[0], terrain.cells_x()).ceil()
+        as usize)
+        .min(terrain.nx - 1);
+    let j0 = lumel_to_cell(v0.saturating_sub(margin), size[1], terrain.cells_z()).floor() as usize;
+    let j1 = (lumel_to_cell((v0 + h + margin).min(size[1]), size[1], terrain.cells_z()).ceil()
+        as usize)
+        .min(terrain.nz - 1);
+    let b = &view.basis;
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for j in j0..=j1 {
+        for i in i0..=i1 {
+            let p = terrain.vertex(i, j).as_dvec3();
+            let c = [p.dot(b.right), p.dot(b.up)];
+            for k in 0..2 {
+                lo[k] = lo[k].min(c[k]);
+                hi[k] = hi[k].max(c[k]);
+            }
+        }
+    }
+    let px = |v: f64, k: usize| (v - view.origin[k]) / view.pitch[k];
+    let clamp = |v: f64, k: usize| v.clamp(0.0, view.extent[k] as f64) as u32;
+    [
+        clamp(px(lo[0], 0).floor() - 2.0, 0),
+        clamp(px(lo[1], 1).floor() - 2.0, 1),
+        clamp(px(hi[0], 0).ceil() + 2.0, 0),
+        clamp(px(hi[1], 1).ceil() + 2.0, 1),
+    ]
 }
 
 /// A lamp and its cube map: six 90° perspective faces of `size` pixels, depth over
