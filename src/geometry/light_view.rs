@@ -140,28 +140,12 @@ impl LightView {
         let h = fb[1] as f64 * py;
         let (d0, d1) = (self.depth[0], self.depth[1]);
         // ndc = A·p + t per row; computed in f64, stored as f32 columns.
-        let rows = [
+        from_rows([
             (b.right * (2.0 / w), -2.0 * x0 / w - 1.0),
             (b.up * (2.0 / h), -2.0 * y0 / h - 1.0),
             (b.forward / (d1 - d0), -d0 / (d1 - d0)),
-        ];
-        let col = |k: usize| -> Vec4 {
-            let pick = |r: &(DVec3, f64)| -> f32 {
-                (match k {
-                    0 => r.0.x,
-                    1 => r.0.y,
-                    2 => r.0.z,
-                    _ => r.1,
-                }) as f32
-            };
-            Vec4::new(
-                pick(&rows[0]),
-                pick(&rows[1]),
-                pick(&rows[2]),
-                if k == 3 { 1.0 } else { 0.0 },
-            )
-        };
-        Mat4::from_cols(col(0), col(1), col(2), col(3))
+            (DVec3::ZERO, 1.0),
+        ])
     }
 }
 
@@ -200,6 +184,12 @@ pub fn cube_face_clip(
         (b.forward * a, -a * b.forward.dot(q) + c),
         (b.forward, -b.forward.dot(q)),
     ];
+    from_rows(rows)
+}
+
+/// The matrix whose rows are (a, t) — row·(p, 1) = a·p + t — computed in f64, stored as
+/// f32 columns.
+fn from_rows(rows: [(DVec3, f64); 4]) -> Mat4 {
     let col = |k: usize| -> Vec4 {
         let pick = |r: &(DVec3, f64)| -> f32 {
             (match k {

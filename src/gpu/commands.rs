@@ -149,23 +149,7 @@ pub(crate) unsafe fn copy_frame(
     dst: vk::Buffer,
     ext: [u32; 2],
 ) {
-    let region = vk::BufferImageCopy {
-        buffer_offset: 0,
-        buffer_row_length: 0,
-        buffer_image_height: 0,
-        image_subresource: vk::ImageSubresourceLayers {
-            aspect_mask: vk::ImageAspectFlags::COLOR,
-            mip_level: 0,
-            base_array_layer: 0,
-            layer_count: 1,
-        },
-        image_offset: vk::Offset3D::default(),
-        image_extent: vk::Extent3D {
-            width: ext[0],
-            height: ext[1],
-            depth: 1,
-        },
-    };
+    let region = color_copy(0, ext);
     // SAFETY: per the function's contract.
     unsafe {
         image_barrier(
@@ -213,5 +197,27 @@ impl<'c> OneShot<'c> {
     ) -> Result<(), GpuError> {
         record(ctx, &self.cmd, f)?;
         submit_and_wait(ctx, &self.cmd, &self.fence)
+    }
+}
+
+/// The copy of a tightly packed `extent` of a colour image's mip 0 from or to a buffer
+/// at `offset`.
+pub(crate) fn color_copy(offset: u64, extent: [u32; 2]) -> vk::BufferImageCopy {
+    vk::BufferImageCopy {
+        buffer_offset: offset,
+        buffer_row_length: 0,
+        buffer_image_height: 0,
+        image_subresource: vk::ImageSubresourceLayers {
+            aspect_mask: vk::ImageAspectFlags::COLOR,
+            mip_level: 0,
+            base_array_layer: 0,
+            layer_count: 1,
+        },
+        image_offset: vk::Offset3D::default(),
+        image_extent: vk::Extent3D {
+            width: extent[0],
+            height: extent[1],
+            depth: 1,
+        },
     }
 }

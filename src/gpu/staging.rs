@@ -1,6 +1,6 @@
 //! Host data packed into one host-visible staging buffer and copied to the device.
 
-use super::commands::image_barrier;
+use super::commands::{color_copy, image_barrier};
 use super::resources::{Buffer, Image};
 use super::Context;
 use crate::error::Result;
@@ -75,23 +75,7 @@ impl<'c> Staging<'c> {
         k: usize,
         img: &Image,
     ) {
-        let region = vk::BufferImageCopy {
-            buffer_offset: self.offsets[k],
-            buffer_row_length: 0,
-            buffer_image_height: 0,
-            image_subresource: vk::ImageSubresourceLayers {
-                aspect_mask: vk::ImageAspectFlags::COLOR,
-                mip_level: 0,
-                base_array_layer: 0,
-                layer_count: 1,
-            },
-            image_offset: vk::Offset3D::default(),
-            image_extent: vk::Extent3D {
-                width: img.extent[0],
-                height: img.extent[1],
-                depth: 1,
-            },
-        };
+        let region = color_copy(self.offsets[k], img.extent);
         // SAFETY: per the function's contract.
         unsafe {
             image_barrier(

@@ -11,8 +11,10 @@ const MAX_DEPTH: usize = 256;
 
 /// Reads the triangles of a glTF file's default scene.
 pub fn load(path: &Path) -> Result<MeshData, String> {
-    precheck(path)?;
-    let gltf = gltf::Gltf::open(path).map_err(|e| format!("not a readable glTF file: {e}"))?;
+    let bytes = std::fs::read(path).map_err(|e| format!("cannot read: {e}"))?;
+    precheck(&bytes)?;
+    let gltf =
+        gltf::Gltf::from_slice(&bytes).map_err(|e| format!("not a readable glTF file: {e}"))?;
     let base = path.parent().unwrap_or(Path::new("."));
     let doc = gltf.document;
     let buffers = gltf::import_buffers(&doc, Some(base), gltf.blob)
@@ -35,10 +37,9 @@ pub fn load(path: &Path) -> Result<MeshData, String> {
 /// Checks what the `gltf` crate's own validation indexes without checking: a primitive
 /// whose POSITION (or any attribute, its indices or a morph target) names an accessor
 /// the file does not have made `gltf-json` 1.4 panic (found by `examples/fuzz.rs`).
-fn precheck(path: &Path) -> Result<(), String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("cannot read: {e}"))?;
-    let Ok(gltf) = gltf::Gltf::from_slice_without_validation(&bytes) else {
-        return Ok(()); // `open` reports what is wrong with it
+fn precheck(bytes: &[u8]) -> Result<(), String> {
+    let Ok(gltf) = gltf::Gltf::from_slice_without_validation(bytes) else {
+        return Ok(()); // `from_slice` reports what is wrong with it
     };
     let json = gltf.document.as_json();
     let n = json.accessors.len();

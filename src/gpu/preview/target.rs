@@ -4,7 +4,7 @@
 
 use super::COLOR;
 use crate::error::Result;
-use crate::gpu::commands::host_barrier;
+use crate::gpu::commands::{color_copy, host_barrier};
 use crate::gpu::resources::{Buffer, Framebuffer, Image, RenderPass};
 use crate::gpu::{unsupported, Context, GpuError};
 use crate::preview::SKY;
@@ -141,23 +141,7 @@ impl<'c> Target<'c> {
     /// # Safety
     /// `c` is recording inside the render pass [`Target::begin`] began.
     pub(super) unsafe fn end_and_read_back(&self, dev: &ash::Device, c: vk::CommandBuffer) {
-        let region = vk::BufferImageCopy {
-            buffer_offset: 0,
-            buffer_row_length: 0,
-            buffer_image_height: 0,
-            image_subresource: vk::ImageSubresourceLayers {
-                aspect_mask: vk::ImageAspectFlags::COLOR,
-                mip_level: 0,
-                base_array_layer: 0,
-                layer_count: 1,
-            },
-            image_offset: vk::Offset3D::default(),
-            image_extent: vk::Extent3D {
-                width: self.extent[0],
-                height: self.extent[1],
-                depth: 1,
-            },
-        };
+        let region = color_copy(0, self.extent);
         // SAFETY: per the function's contract; the render pass leaves the resolved image
         // in TRANSFER_SRC_OPTIMAL and the buffer holds it.
         unsafe {
