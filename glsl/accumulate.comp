@@ -22,11 +22,12 @@ layout(set = 0, binding = 5) buffer LightB { float light_b[]; };
 
 void main() {
     // Workgroups are spread over x and y (at most 65 535 along each).
-    uint i = (gl_WorkGroupID.y * gl_NumWorkGroups.x + gl_WorkGroupID.x) * gl_WorkGroupSize.x
+    uint n = (gl_WorkGroupID.y * gl_NumWorkGroups.x + gl_WorkGroupID.x) * gl_WorkGroupSize.x
         + gl_LocalInvocationID.x;
-    if (i >= pc.lumels) {
+    if (n >= pc.count) {
         return;
     }
+    uint i = pc.first + n;
     uint c = counts[i];
     uint a = all_counts[i];
     if (a == 0u) {

@@ -14,12 +14,12 @@
 //! narrower than a coarse cell; the quality levels choose C for that (see
 //! [`crate::bake::quality`]).
 
+use super::lamps::{lamp_light, lamp_unshadowed};
 use super::{lift, CpuBake, CpuParams, CpuScene};
 use crate::geometry::terrain::Terrain;
 use crate::lightmap::Lightmap;
 use crate::progress::Progress;
-use crate::scene::lighting::LightSet;
-use crate::scene::lighting::{sky_directions, sky_weight, Light};
+use crate::scene::lighting::{sky_directions, sky_weight, Lamp, Light, LightSet};
 use glam::Vec3;
 use rayon::prelude::*;
 
@@ -50,6 +50,21 @@ pub struct Adaptive {
 }
 
 impl Adaptive {
+    /// The grid for a sun that is one of T samples of its light (1 for a directional
+    /// light: the sun grid). A sample weighs 1/T of a sun, and the error a grid leaves on
+    /// a shadow edge goes as weight / C, so C / √T (rounded up, never below the sky's C)
+    /// keeps each sample's share: a day's path in 15-minute steps gets the sky's grid.
+    pub fn grid_for_sun(self, of: u32) -> Grid {
+        if of <= 1 {
+            return self.sun;
+        }
+        let c = (self.sun.coarse as f64 / (of as f64).sqrt()).ceil() as u32;
+        Grid {
+            coarse: c.clamp(self.sky.coarse.min(self.sun.coarse), self.sun.coarse),
+            fine: self.sun.fine,
+        }
+    }
+
     /// Twice the samples per axis, and a lattice twice as fine: C doubles, F stays.
     pub fn doubled(self) -> Self {
         let d = |g: Grid| Grid {
@@ -63,10 +78,89 @@ impl Adaptive {
     }
 }
 
-/// Directions that share a grid, each with the colour weight of one ray along it.
+/// A light as one lattice sees it: a direction (a sun, a sky direction), or a lamp,
+/// whose direction and reach change from point to point.
+#[derive(Debug, Clone, Copy)]
+enum Target {
+    Toward(Vec3),
+    Lamp(Lamp),
+}
+
+impl Target {
+    /// What a lattice point at `origin` (already lifted) with `normal` sees of it.
+    fn seen(&self, scene: &CpuScene, origin: Vec3, normal: Vec3) -> Seen {
+        let (dir, reach) = match self {
+            Target::Toward(s) => (*s, f32::INFINITY),
+            Target::Lamp(lamp) => {
+                let to = lamp.position - origin;
+                let d = to.length();
+                if d <= 0.0 {
+                    return Seen::Back;
+                }
+                (to / d, d)
+            }
+        };
+        if normal.dot(dir) <= 0.0 {
+            Seen::Back
+        } else if scene
+            .mip
+            .occluded_within(&scene.terrain, origin, dir, reach)
+            || scene.meshes.occluded_within(origin, dir, reach)
+        {
+            Seen::Shadow
+        } else {
+            Seen::Lit
+        }
+    }
+}
+
+/// Lights that share a grid, each with the colour weight of one ray toward it.
 struct Class {
-    dirs: Vec<(Vec3, [f32; 3])>,
+    targets: Vec<(Target, [f32; 3])>,
     grid: Grid,
+}
+
+/// The classes of `lights`: suns by [`Adaptive::grid_for_sun`] with the lamps on the
+/// sun grid (a lamp weighs like a sun, and its shadow edges are as sharp), then the
+/// sky; and the flat ambient term when K = 0.
+fn classes(lights: &[Light], k: u32, adaptive: &Adaptive) -> (Vec<Class>, [f32; 3]) {
+    let LightSet {
+        ambient,
+        suns,
+        lamps,
+    } = LightSet::new(lights);
+    let mut classes: Vec<Class> = Vec::new();
+    let mut join = |grid: Grid, target: (Target, [f32; 3])| match classes
+        .iter_mut()
+        .find(|c| c.grid == grid)
+    {
+        Some(c) => c.targets.push(target),
+        None => classes.push(Class {
+            targets: vec![target],
+            grid,
+        }),
+    };
+    for sun in suns {
+        join(
+            adaptive.grid_for_sun(sun.of),
+            (Target::Toward(sun.toward), sun.color),
+        );
+    }
+    for lamp in lamps {
+        join(adaptive.sun, (Target::Lamp(lamp), lamp.color));
+    }
+    let mut flat = [0.0f32; 3];
+    if let Some(amb) = ambient {
+        if k == 0 {
+            flat = amb;
+        } else {
+            let w = sky_weight(k);
+            for d in sky_directions(k) {
+                join(adaptive.sky, (Target::Toward(d), amb.map(|c| c * w)));
+            }
+        }
+    }
+    (classes, flat)
 }
 
 /// What a lattice point sees along one direction.
@@ -81,6 +175,7 @@ enum Seen {
 /// A fine stratum's surface piece: the ray origin, its normal and its area weight.
 #[derive(Debug, Clone, Copy)]
 struct Piece {
+    position: Vec3,
     origin: Vec3,
     normal: Vec3,
     weight: f32,
@@ -95,30 +190,7 @@ pub(super) fn bake(
     adaptive: &Adaptive,
     progress: &dyn Progress,
 ) -> CpuBake {
-    let LightSet { ambient, suns, .. } = LightSet::new(lights);
-    let k = params.sky_samples;
-    let mut classes = Vec::new();
-    if !suns.is_empty() {
-        classes.push(Class {
-            dirs: suns,
-            grid: adaptive.sun,
-        });
-    }
-    let mut flat = [0.0f32; 3];
-    if let Some(amb) = ambient {
-        if k == 0 {
-            flat = amb;
-        } else {
-            let w = sky_weight(k);
-            classes.push(Class {
-                dirs: sky_directions(k)
-                    .into_iter()
-                    .map(|d| (d, amb.map(|c| c * w)))
-                    .collect(),
-                grid: adaptive.sky,
-            });
-        }
-    }
+    let (classes, flat) = classes(lights, params.sky_samples, adaptive);
     let (w, h) = (params.width as usize, params.height as usize);
     progress.set_total(h as u64);
     let mut data = vec![[0.0f32; 3]; w * h];
@@ -165,7 +237,7 @@ fn bake_row(
     let (su, sv) = (t.sx / w as f32, t.sz / params.height as f32);
     let c = class.grid.coarse.max(1) as usize;
     let f = class.grid.fine.max(1) as usize;
-    let nd = class.dirs.len();
+    let nd = class.targets.len();
     let eps = lift(t);
     let mut rays = 0u64;
 
@@ -178,17 +250,9 @@ fn bake_row(
             let x = a as f32 / c as f32 * su;
             let (origin, normal) = lattice_point(t, x, z, eps);
             let at = (b * lw + a) * nd;
-            for (i, (s, _)) in class.dirs.iter().enumerate() {
-                seen[at + i] = if normal.dot(*s) <= 0.0 {
-                    Seen::Back
-                } else {
-                    rays += 1;
-                    if scene.occluded(origin, *s) {
-                        Seen::Shadow
-                    } else {
-                        Seen::Lit
-                    }
-                };
+            for (i, (target, _)) in class.targets.iter().enumerate() {
+                seen[at + i] = target.seen(scene, origin, normal);
+                rays += (seen[at + i] != Seen::Back) as u64;
             }
         }
     }
@@ -217,6 +281,7 @@ fn bake_row(
                         t.for_each_piece(x, z, |sp, share| {
                             let wgt = share / sp.normal.y;
                             pieces.push(Piece {
+                                position: sp.position,
                                 origin: sp.position + sp.normal * eps,
                                 normal: sp.normal,
                                 weight: wgt,
@@ -236,7 +301,7 @@ fn bake_row(
                     ((cb + 1) * lw + a0) * nd,
                     ((cb + 1) * lw + a0 + 1) * nd,
                 ];
-                for (i, (s, col)) in class.dirs.iter().enumerate() {
+                for (i, (target, col)) in class.targets.iter().enumerate() {
                     let (mut lit, mut shadow) = (false, false);
                     for k in corners {
                         match seen[k + i] {
@@ -245,13 +310,17 @@ fn bake_row(
                             Seen::Back => {}
                         }
                     }
-                    let e = match (lit, shadow) {
-                        (true, false) => normals
+                    let e = match (lit, shadow, target) {
+                        (false, true, _) => 0.0,
+                        (true, false, Target::Toward(s)) => normals
                             .iter()
                             .map(|(n, wgt)| n.dot(*s).max(0.0) as f64 * wgt)
                             .sum::<f64>(),
-                        (false, true) => 0.0,
-                        _ => {
+                        (true, false, Target::Lamp(lamp)) => pieces
+                            .iter()
+                            .map(|p| lamp_unshadowed(lamp, p.position, p.normal) * p.weight as f64)
+                            .sum::<f64>(),
+                        (_, _, Target::Toward(s)) => {
                             let mut e = 0.0f64;
                             for p in &pieces {
                                 let cos = p.normal.dot(*s);
@@ -260,6 +329,17 @@ fn bake_row(
                                     if !scene.occluded(p.origin, *s) {
                                         e += cos as f64 * p.weight as f64;
                                     }
+                                }
+                            }
+                            e
+                        }
+                        (_, _, Target::Lamp(lamp)) => {
+                            let mut e = 0.0f64;
+                            for p in &pieces {
+                                rays += 1;
+                                if let Some(l) = lamp_light(scene, lamp, p.position, p.normal, eps)
+                                {
+                                    e += l as f64 * p.weight as f64;
                                 }
                             }
                             e

@@ -1,9 +1,10 @@
 //! Point lights (`type = 3`) in the cpu baker: c · max(0, N·l) · V_seg(p, q) ·
 //! r²/(r² + d²), with V_seg a shadow *segment* to the lamp through the max-mip walk and
-//! the BVH (nothing beyond the lamp counts). Added to a finished bake with N×N
-//! stratified samples a lumel, weighted by the surface area each stands for, as SPEC §2
-//! samples a lumel: a lamp's direction changes from sample to sample, so the adaptive
-//! sampler's shared lattice (one direction a lattice) does not apply to it.
+//! the BVH (nothing beyond the lamp counts). With `--supersample N` (plain sampling)
+//! [`add`] adds them to a finished bake with N×N stratified samples a lumel, weighted by
+//! the surface area each stands for, as SPEC §2 samples a lumel; the quality levels put
+//! lamps on the adaptive sampler's lattice instead (`adaptive.rs`): a lattice point's
+//! segment to the lamp tells its neighbours as much as a sun's ray does.
 
 use super::{lift, CpuScene};
 use crate::lightmap::Lightmap;
@@ -35,6 +36,24 @@ pub(crate) fn lamp_light(
         || scene.meshes.occluded_within(origin, l, reach);
     let r2 = lamp.range * lamp.range;
     (!blocked).then_some(c * r2 / (r2 + d * d))
+}
+
+/// The lamp term at `p` with normal `n` as if nothing were in the way:
+/// max(0, N·l) · r²/(r² + d²). Where a cell's lattice corners all see the lamp, the
+/// adaptive sampler takes this at each of the cell's strata instead of tracing them.
+#[inline]
+pub(crate) fn lamp_unshadowed(lamp: &Lamp, p: glam::Vec3, n: glam::Vec3) -> f64 {
+    let to = lamp.position - p;
+    let d = to.length();
+    if d <= 0.0 {
+        return 0.0;
+    }
+    let c = n.dot(to / d);
+    if c <= 0.0 {
+        return 0.0;
+    }
+    let r2 = lamp.range * lamp.range;
+    (c * r2 / (r2 + d * d)) as f64
 }
 
 /// Adds every lamp's light to `lm`, N×N samples a lumel; returns the shadow segments

@@ -67,9 +67,6 @@ impl CpuScene {
     }
 }
 
-/// The most samples a lumel side the cpu spends on lamps without `--supersample`.
-pub const LAMP_SAMPLES_MAX: u32 = 16;
-
 /// The result of a cpu bake.
 #[derive(Debug, Clone)]
 pub struct CpuBake {
@@ -102,19 +99,16 @@ pub fn bake(
     params: &CpuParams,
     progress: &dyn Progress,
 ) -> CpuBake {
-    let mut out = match params.sampling {
-        Sampling::Plain(n) => plain::bake(scene, lights, params, n, progress),
+    match params.sampling {
+        Sampling::Plain(n) => {
+            let mut out = plain::bake(scene, lights, params, n, progress);
+            let lamps = crate::scene::lighting::LightSet::new(lights).lamps;
+            out.rays += lamps::add(scene, &lamps, n, &params.rows, &mut out.lightmap);
+            out
+        }
+        // Lamps ride on the adaptive lattice with the suns (see `adaptive::classes`).
         Sampling::Adaptive(a) => adaptive::bake(scene, lights, params, &a, progress),
-    };
-    let lamps = crate::scene::lighting::LightSet::new(lights).lamps;
-    // Plain N×N for lamps: N as given, else the quality's sun grid capped at 16 (the
-    // reference's 128² strata a lumel and lamp would take hours at 256²).
-    let n = match params.sampling {
-        Sampling::Plain(n) => n,
-        Sampling::Adaptive(a) => a.sun.samples_per_side().min(LAMP_SAMPLES_MAX),
-    };
-    out.rays += lamps::add(scene, &lamps, n, &params.rows, &mut out.lightmap);
-    out
+    }
 }
 
 /// `acc += c · s`, per channel.

@@ -74,12 +74,12 @@ pub(super) fn bake(
                                 };
                                 add_scaled(&mut e, ambient, a_vis);
                             }
-                            for (s, col) in &suns {
-                                let c = nrm.dot(*s);
+                            for sun in &suns {
+                                let c = nrm.dot(sun.toward);
                                 if c > 0.0 {
                                     rays += 1;
-                                    if !scene.occluded(origin, *s) {
-                                        add_scaled(&mut e, *col, c);
+                                    if !scene.occluded(origin, sun.toward) {
+                                        add_scaled(&mut e, sun.color, c);
                                     }
                                 }
                             }

@@ -147,9 +147,17 @@ pub(crate) unsafe fn copy_frame(
     c: vk::CommandBuffer,
     image: vk::Image,
     dst: vk::Buffer,
+    offset: [u32; 2],
     ext: [u32; 2],
 ) {
-    let region = color_copy(0, ext);
+    let region = vk::BufferImageCopy {
+        image_offset: vk::Offset3D {
+            x: offset[0] as i32,
+            y: offset[1] as i32,
+            z: 0,
+        },
+        ..color_copy(0, ext)
+    };
     // SAFETY: per the function's contract.
     unsafe {
         image_barrier(

@@ -35,6 +35,12 @@ pub struct AccumulatePush {
     pub lumels: u32,
     /// Lumels a row.
     pub width: u32,
+    /// The first lumel index accumulated (a region's first row · width).
+    pub first: u32,
+    /// Lumels accumulated from `first` on.
+    pub count: u32,
+    /// std430 rounds the block to 16 bytes.
+    pub pad: [u32; 2],
 }
 
 /// `preview_push.glsl`: the preview camera and its lights.
@@ -56,5 +62,5 @@ pub struct PreviewPush {
 // The GLSL blocks' std430-like push layout: these sizes are what the shaders declare.
 const _: () = assert!(std::mem::size_of::<LightPush>() == 72);
 const _: () = assert!(std::mem::size_of::<CountPush>() == 12);
-const _: () = assert!(std::mem::size_of::<AccumulatePush>() == 24);
+const _: () = assert!(std::mem::size_of::<AccumulatePush>() == 40);
 const _: () = assert!(std::mem::size_of::<PreviewPush>() == 128);

@@ -171,7 +171,7 @@ impl PreviewScene {
         let lights = LightSet::new(&scene.lights);
         let (ambient, sun) = (
             lights.ambient.unwrap_or([0.0; 3]),
-            lights.suns.first().copied(),
+            lights.suns.first().map(|s| (s.toward, s.color)),
         );
         Ok(PreviewScene {
             terrain,

@@ -167,10 +167,23 @@ impl Light {
 pub struct LightSet {
     /// Σ of the ambient lights' colours, or None without one.
     pub ambient: Option<[f32; 3]>,
-    /// Suns above the horizon: (unit direction toward the sun, colour).
-    pub suns: Vec<(Vec3, [f32; 3])>,
+    /// Suns above the horizon, a directional light's and each sun-path sample's.
+    pub suns: Vec<Sun>,
     /// Point lights.
     pub lamps: Vec<Lamp>,
+}
+
+/// A sun above the horizon as the bakers see it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sun {
+    /// The unit direction toward it, s.
+    pub toward: Vec3,
+    /// Its colour: c for a directional light, c/T for a sample of a T-sample sun path.
+    pub color: [f32; 3],
+    /// T: the samples of the light it belongs to (1 for a directional light). A sample
+    /// weighs 1/T of its light, so the bakers may spend less on each (see
+    /// `cpu::adaptive::Adaptive::grid_for_sun` and `gpu::bake::plan`).
+    pub of: u32,
 }
 
 impl LightSet {
@@ -189,10 +202,14 @@ impl LightSet {
                     range: *range,
                 }),
                 LightKind::SunPath(path) => {
-                    let t = path.sample_count() as f32;
-                    let c = l.color.map(|c| c / t);
+                    let t = path.sample_count();
+                    let color = l.color.map(|c| c / t as f32);
                     set.suns
-                        .extend(path.directions().into_iter().map(|s| (s, c)));
+                        .extend(path.directions().into_iter().map(|toward| Sun {
+                            toward,
+                            color,
+                            of: t as u32,
+                        }));
                 }
                 LightKind::Ambient => {
                     let a = set.ambient.get_or_insert([0.0; 3]);
@@ -200,7 +217,11 @@ impl LightSet {
                 }
                 LightKind::Directional { .. } => {
                     if let Some(s) = l.toward_light() {
-                        set.suns.push((s, l.color));
+                        set.suns.push(Sun {
+                            toward: s,
+                            color: l.color,
+                            of: 1,
+                        });
                     }
                 }
             }
@@ -353,6 +374,9 @@ mod tests {
         };
         let set = LightSet::new(&[light]);
         assert_eq!(set.suns.len(), up);
-        assert!(set.suns.iter().all(|(_, c)| *c == [0.02, 0.01, 0.0]));
+        assert!(set
+            .suns
+            .iter()
+            .all(|s| s.color == [0.02, 0.01, 0.0] && s.of == 24));
     }
 }

@@ -30,15 +30,21 @@ pub(super) struct Accumulation<'c> {
     pipeline: Pipeline<'c>,
     facets: PatchFacets,
     size: [u32; 2],
+    /// The lumel indices the facing is written and light accumulated for: the
+    /// region's rows (`--region`, `--tiles`), else all. A part's cost so shrinks
+    /// with its rows here too, not only in the light pass.
+    lumel_range: std::ops::Range<u32>,
 }
 
 impl<'c> Accumulation<'c> {
-    /// Buffers for a `size` lightmap over `terrain`, cleared on the device.
+    /// Buffers for a `size` lightmap over `terrain`, cleared on the device; light is
+    /// accumulated for the lumels of `rows` only.
     pub(super) fn new(
         ctx: &'c Context,
         shots: &OneShot,
         terrain: &Terrain,
         size: [u32; 2],
+        rows: std::ops::Range<u32>,
     ) -> Result<Self> {
         let lumels = size[0] as u64 * size[1] as u64;
         // One buffer per colour channel: each stays within maxStorageBufferRange (at
@@ -89,6 +95,7 @@ impl<'c> Accumulation<'c> {
         );
         let layout = pipeline_layout::<AccumulatePush>(ctx, &set.layout, stage)?;
         let pipeline = compute_pipeline(ctx, &shaders::ACCUMULATE, &layout)?;
+        let lumel_range = rows.start * size[0]..rows.end * size[0];
         let this = Accumulation {
             counts,
             all_counts,
@@ -99,6 +106,7 @@ impl<'c> Accumulation<'c> {
             pipeline,
             facets: PatchFacets::new(terrain, size[0], size[1]),
             size,
+            lumel_range,
         };
         shots.run(ctx, |c| {
             // SAFETY: recording, outside a render pass; the buffers are live.
@@ -118,14 +126,12 @@ impl<'c> Accumulation<'c> {
         self.size[0] * self.size[1]
     }
 
-    /// Writes every lumel's [`PatchFacets::facing`] toward `s` for the next direction.
+    /// Writes each accumulated lumel's [`PatchFacets::facing`] toward `s` for the next
+    /// direction.
     pub(super) fn write_facing(&mut self, ctx: &Context, s: Vec3) -> Result<()> {
-        let bytes = self
-            .facing
-            .mapped_mut()
-            .ok_or_else(|| unsupported(ctx, "upload memory is not host-visible"))?;
+        let (first, bytes) = facing_in_range(ctx, &mut self.facing, &self.lumel_range)?;
         for (k, out) in bytes.chunks_exact_mut(4).enumerate() {
-            out.copy_from_slice(&self.facets.facing(k, s).to_ne_bytes());
+            out.copy_from_slice(&self.facets.facing(first + k, s).to_ne_bytes());
         }
         Ok(())
     }
@@ -143,12 +149,10 @@ impl<'c> Accumulation<'c> {
         let [w, h] = self.size;
         let (su, sv) = (t.sx / w as f32, t.sz / h as f32);
         let r2 = lamp.range * lamp.range;
-        let bytes = self
-            .facing
-            .mapped_mut()
-            .ok_or_else(|| unsupported(ctx, "upload memory is not host-visible"))?;
+        let (first, bytes) = facing_in_range(ctx, &mut self.facing, &self.lumel_range)?;
         for (k, out) in bytes.chunks_exact_mut(4).enumerate() {
-            let (u, v) = ((k as u32 % w) as f32, (k as u32 / w) as f32);
+            let k = (first + k) as u32;
+            let (u, v) = ((k % w) as f32, (k / w) as f32);
             let (mut acc, mut weight) = (0.0f64, 0.0f64);
             for b in 0..M {
                 for a in 0..M {
@@ -178,12 +182,16 @@ impl<'c> Accumulation<'c> {
     /// `c` is recording outside a render pass; the counts are complete and visible.
     pub(super) unsafe fn record(&self, ctx: &Context, c: vk::CommandBuffer, weight: [f32; 3]) {
         let dev = &ctx.device;
+        let r = &self.lumel_range;
         let push = AccumulatePush {
             weight: [weight[0], weight[1], weight[2], 0.0],
             lumels: self.lumels(),
             width: self.size[0],
+            first: r.start,
+            count: r.end - r.start,
+            pad: [0; 2],
         };
-        let (gx, gy) = accumulate_groups(self.lumels());
+        let (gx, gy) = accumulate_groups(r.end - r.start);
         // SAFETY: per the function's contract; handles live.
         unsafe {
             dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::COMPUTE, self.pipeline.raw);
@@ -276,6 +284,19 @@ impl<'c> Accumulation<'c> {
 
 /// Workgroups for the accumulate shader (256 lumels each), spread over x and y so that
 /// neither exceeds the 65 535 every device supports.
+/// The mapped facing bytes of the lumels in `range`, with the first one's index.
+fn facing_in_range<'a>(
+    ctx: &Context,
+    facing: &'a mut Buffer<'_>,
+    range: &std::ops::Range<u32>,
+) -> Result<(usize, &'a mut [u8])> {
+    let r = range.start as usize..range.end as usize;
+    let bytes = facing
+        .mapped_mut()
+        .ok_or_else(|| unsupported(ctx, "upload memory is not host-visible"))?;
+    Ok((r.start, &mut bytes[r.start * 4..r.end * 4]))
+}
+
 fn accumulate_groups(lumels: u32) -> (u32, u32) {
     let groups = lumels.div_ceil(256);
     let gx = groups.min(32768);

@@ -41,7 +41,6 @@ pub(super) struct LightPass<'c> {
     terrain_two_sided: Pipeline<'c>,
     occluder_two_sided: Pipeline<'c>,
     mesh_pipeline: Option<Pipeline<'c>>,
-    extent: [u32; 2],
 }
 
 impl<'c> LightPass<'c> {
@@ -192,7 +191,6 @@ impl<'c> LightPass<'c> {
             terrain_two_sided,
             occluder_two_sided,
             mesh_pipeline,
-            extent: framebuffer,
         })
     }
 
@@ -210,6 +208,9 @@ impl<'c> LightPass<'c> {
     ) -> [u32; 2] {
         let dev = &ctx.device;
         let ext = frame.extent;
+        // Cleared, drawn and counted only inside the frame's window (a region's
+        // footprint in the tile, or all of it).
+        let window = rect([frame.offset[0] as i32, frame.offset[1] as i32], ext);
         let push = LightPush {
             clip_from_world: frame.clip.to_cols_array(),
             inv_size: self.inv_size,
@@ -228,7 +229,7 @@ impl<'c> LightPass<'c> {
         let begin = vk::RenderPassBeginInfo::default()
             .render_pass(self.render_pass.raw)
             .framebuffer(self.framebuffer.raw)
-            .render_area(rect([0, 0], self.extent))
+            .render_area(window)
             .clear_values(&clear);
         let viewport = vk::Viewport {
             x: 0.0,
@@ -242,7 +243,7 @@ impl<'c> LightPass<'c> {
         unsafe {
             dev.cmd_begin_render_pass(c, &begin, vk::SubpassContents::INLINE);
             dev.cmd_set_viewport(c, 0, &[viewport]);
-            dev.cmd_set_scissor(c, 0, &[rect([0, 0], ext)]);
+            dev.cmd_set_scissor(c, 0, &[window]);
             let (terrain, occluder) = if frame.two_sided {
                 (&self.terrain_two_sided, &self.occluder_two_sided)
             } else {

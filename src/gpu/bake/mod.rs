@@ -172,7 +172,13 @@ fn run(
     in_stage("prepare", injected_fault("prepare"))?;
     let mut accumulation = in_stage(
         "prepare",
-        Accumulation::new(ctx, &shots, &terrain, plan.size),
+        Accumulation::new(
+            ctx,
+            &shots,
+            &terrain,
+            plan.size,
+            accumulated_rows(opts, plan.size),
+        ),
     )?;
     let light = LightPass::new(
         ctx,
@@ -309,5 +315,15 @@ fn device_times(ctx: &Context, mut t: DeviceTimes, tally: &Tally, wall_ms: f64) 
             transfer: 0.0,
             evaluate: tally.host_ms,
         }
+    }
+}
+
+/// The rows a bake accumulates light for: a region's (what the part holds; the
+/// shader still reads the counts of their neighbours, which the drawn tiles' margin
+/// fills as in the whole bake), else all.
+fn accumulated_rows(opts: &BakeOptions, size: [u32; 2]) -> std::ops::Range<u32> {
+    match opts.region {
+        Some([_, v0, _, h]) => v0.min(size[1])..(v0 + h).min(size[1]),
+        None => 0..size[1],
     }
 }

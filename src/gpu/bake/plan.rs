@@ -35,36 +35,63 @@ pub struct Frame {
     pub clip: glam::Mat4,
     /// Viewport size in pixels (a whole tile, or the cube face).
     pub viewport: [u32; 2],
-    /// Pixels drawn and counted, from the framebuffer's corner.
+    /// The corner of the pixels drawn and counted in the framebuffer: (0, 0), or where
+    /// a region's footprint starts in its tile.
+    pub offset: [u32; 2],
+    /// Pixels drawn and counted from `offset` on.
     pub extent: [u32; 2],
     /// Whether the terrain is drawn two-sided, back faces as occluders (a lamp may be
     /// under the ground; a sun never is).
     pub two_sided: bool,
 }
 
-/// Every frame of an orthographic view: each pass's tiles, jittered; with `keep`, only
-/// the tiles that meet that pixel rectangle ([x0, y0, x1, y1), a region's footprint).
+/// Every frame of an orthographic view: each pass's tiles, jittered; with `keep` (a
+/// region's footprint, pixels [x0, y0, x1, y1) of the view), only the tiles that meet
+/// it, each drawn and counted only inside it. The tile's projection and viewport stay
+/// the whole bake's and the rest is scissored away, so every pixel drawn is the whole
+/// bake's to the bit.
 pub fn view_frames(view: &LightView, passes: u32, keep: Option<[u32; 4]>) -> Vec<Frame> {
     let mut out = Vec::new();
-    let meets = |tx: u32, ty: u32| {
-        keep.is_none_or(|[x0, y0, x1, y1]| {
-            let (a, b) = (tx * view.tile_size[0], ty * view.tile_size[1]);
-            a < x1 && a + view.tile_size[0] > x0 && b < y1 && b + view.tile_size[1] > y0
-        })
-    };
     for p in 0..passes {
         for ty in 0..view.tiles[1] {
-            for tx in (0..view.tiles[0]).filter(|&tx| meets(tx, ty)) {
+            for tx in 0..view.tiles[0] {
+                let ext = view.tile_extent(tx, ty);
+                let corner = [tx * view.tile_size[0], ty * view.tile_size[1]];
+                let Some((offset, extent)) = window_in_tile(corner, ext, keep) else {
+                    continue;
+                };
                 out.push(Frame {
                     clip: view.clip_matrix(tx, ty, view.tile_size, jitter(p, passes)),
                     viewport: view.tile_size,
-                    extent: view.tile_extent(tx, ty),
+                    offset,
+                    extent,
                     two_sided: false,
                 });
             }
         }
     }
     out
+}
+
+/// The part of the tile at view pixel `corner` with `extent` that `keep` covers, as
+/// (offset in the tile, extent); None when they do not meet. The whole tile without
+/// `keep`.
+fn window_in_tile(
+    corner: [u32; 2],
+    extent: [u32; 2],
+    keep: Option<[u32; 4]>,
+) -> Option<([u32; 2], [u32; 2])> {
+    let Some([x0, y0, x1, y1]) = keep else {
+        return Some(([0, 0], extent));
+    };
+    let lo = [x0.max(corner[0]), y0.max(corner[1])];
+    let hi = [x1.min(corner[0] + extent[0]), y1.min(corner[1] + extent[1])];
+    (lo[0] < hi[0] && lo[1] < hi[1]).then(|| {
+        (
+            [lo[0] - corner[0], lo[1] - corner[1]],
+            [hi[0] - lo[0], hi[1] - lo[1]],
+        )
+    })
 }
 
 /// The pixels of `view` that the lumels of `region` (and `margin` lumels around it, for
@@ -163,6 +190,7 @@ impl LampPlan {
                         self.size,
                     ),
                     viewport: [self.size; 2],
+                    offset: [0, 0],
                     extent: [self.size; 2],
                     two_sided: true,
                 })
@@ -317,10 +345,10 @@ fn directions(lights: &LightSet, k: u32, sampling: &VulkanSampling) -> (Vec<Dire
     let mut out: Vec<Direction> = lights
         .suns
         .iter()
-        .map(|&(s, color)| Direction {
-            travel: -s,
-            weight: color,
-            pixels_per_lumel: sampling.sun_pixels_per_lumel,
+        .map(|sun| Direction {
+            travel: -sun.toward,
+            weight: sun.color,
+            pixels_per_lumel: sun_path_pixels(sampling, sun.of),
             budget: SUN_VIEW_BUDGET,
         })
         .collect();
@@ -342,6 +370,19 @@ fn directions(lights: &LightSet, k: u32, sampling: &VulkanSampling) -> (Vec<Dire
         budget: SKY_VIEW_BUDGET,
     }));
     (out, [0.0; 3])
+}
+
+/// The resolution for a sun that is one of T samples of its light: a direction's
+/// counting error per lumel goes as weight / (pixels per side)², and a sample weighs
+/// 1/T, so sun resolution / √T keeps its share of the error; never below the sky's
+/// (whose directions weigh about as little). T = 1, a directional light, keeps the sun's.
+fn sun_path_pixels(sampling: &VulkanSampling, of: u32) -> f64 {
+    let scaled = sampling.sun_pixels_per_lumel / (of.max(1) as f64).sqrt();
+    scaled.max(
+        sampling
+            .sky_pixels_per_lumel
+            .min(sampling.sun_pixels_per_lumel),
+    )
 }
 
 /// The resolution and passes for `opts` on `scene`: the quality's (scaled by

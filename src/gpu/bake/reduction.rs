@@ -140,7 +140,7 @@ impl<'c> OnDevice<'c> {
                     // SAFETY: the render pass left the image in GENERAL; the copy fits
                     // the buffer (tile ≤ framebuffer) and the barrier makes it visible
                     // to the count shader.
-                    unsafe { self.count(ctx, c, light.color.image, ext, lumels) }
+                    unsafe { self.count(ctx, c, light.color.image, frame.offset, ext, lumels) }
                 });
             }
             // SAFETY: recording state.
@@ -154,12 +154,14 @@ impl<'c> OnDevice<'c> {
     }
 
     /// # Safety
-    /// `c` is recording outside a render pass; `image` is in GENERAL and holds `ext`.
+    /// `c` is recording outside a render pass; `image` is in GENERAL and holds `ext`
+    /// pixels from `offset`.
     unsafe fn count(
         &self,
         ctx: &Context,
         c: vk::CommandBuffer,
         image: vk::Image,
+        offset: [u32; 2],
         ext: [u32; 2],
         lumels: u32,
     ) {
@@ -170,7 +172,7 @@ impl<'c> OnDevice<'c> {
         };
         // SAFETY: per the function's contract.
         unsafe {
-            copy_frame(dev, c, image, self.frame.buffer, ext);
+            copy_frame(dev, c, image, self.frame.buffer, offset, ext);
             global_barrier(dev, c);
             dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::COMPUTE, self.pipeline.raw);
             dev.cmd_bind_descriptor_sets(
@@ -256,7 +258,14 @@ impl<'c> Readback<'c> {
                 // SAFETY: the index image is in GENERAL after the render pass; the
                 // region fits the buffer (tile ≤ framebuffer).
                 unsafe {
-                    copy_frame(&ctx.device, c, light.color.image, self.frame.buffer, ext);
+                    copy_frame(
+                        &ctx.device,
+                        c,
+                        light.color.image,
+                        self.frame.buffer,
+                        frame.offset,
+                        ext,
+                    );
                     host_barrier(&ctx.device, c);
                 }
             });
