@@ -15,25 +15,27 @@ pub enum Style {
     Terraces,
 }
 
-/// Grey values in [0, 1], `n × n`, row-major; the same for the same arguments.
-pub fn heights(n: usize, seed: u32, style: Style) -> Vec<f32> {
+/// Grey values in [0, 1], `w × h`, row-major; the same for the same arguments. The
+/// noise's features are sized by the longer side, so a rectangle is a window of the
+/// square of that side, not a stretched square.
+pub fn heights(w: usize, h: usize, seed: u32, style: Style) -> Vec<f32> {
     // Features per terrain side and octaves, chosen by eye for each style.
     let (features, octaves) = match style {
         Style::Hills => (3.0, 5),
         Style::Ridged => (2.0, 5),
         Style::Terraces => (2.0, 3),
     };
-    let freq = features / n as f64;
+    let freq = features / w.max(h) as f64;
     let raw: Vec<f64> = match style {
         Style::Hills | Style::Terraces => {
             let f = Fbm::<Perlin>::new(seed)
                 .set_octaves(octaves)
                 .set_persistence(0.45);
-            sample(n, freq, |p| f.get(p))
+            sample(w, h, freq, |p| f.get(p))
         }
         Style::Ridged => {
             let f = RidgedMulti::<SuperSimplex>::new(seed).set_octaves(octaves);
-            sample(n, freq, |p| f.get(p))
+            sample(w, h, freq, |p| f.get(p))
         }
     };
     let (lo, hi) = raw
@@ -53,20 +55,20 @@ pub fn heights(n: usize, seed: u32, style: Style) -> Vec<f32> {
         .collect()
 }
 
-fn sample(n: usize, freq: f64, f: impl Fn([f64; 2]) -> f64) -> Vec<f64> {
-    (0..n * n)
-        .map(|k| f([(k % n) as f64 * freq, (k / n) as f64 * freq]))
+fn sample(w: usize, h: usize, freq: f64, f: impl Fn([f64; 2]) -> f64) -> Vec<f64> {
+    (0..w * h)
+        .map(|k| f([(k % w) as f64 * freq, (k / w) as f64 * freq]))
         .collect()
 }
 
-/// Writes `values` (`n × n`, 0..1) as a 16-bit grey PNG, whole or not at all.
-pub fn write_heightmap(path: &Path, n: usize, values: &[f32]) -> Result<()> {
+/// Writes `values` (`w × h`, 0..1) as a 16-bit grey PNG, whole or not at all.
+pub fn write_heightmap(path: &Path, w: usize, h: usize, values: &[f32]) -> Result<()> {
     let raw: Vec<u16> = values
         .iter()
         .map(|v| (v.clamp(0.0, 1.0) * 65535.0).round() as u16)
         .collect();
-    let img = image::ImageBuffer::<image::Luma<u16>, _>::from_raw(n as u32, n as u32, raw)
-        .expect("buffer matches size");
+    let img = image::ImageBuffer::<image::Luma<u16>, _>::from_raw(w as u32, h as u32, raw)
+        .ok_or_else(|| Error::input(path, 0, "the heightmap does not match its size"))?;
     crate::lightmap::files::write_atomic(path, |tmp| {
         img.save_with_format(tmp, image::ImageFormat::Png)
             .map_err(|source| Error::Encode {
@@ -76,17 +78,34 @@ pub fn write_heightmap(path: &Path, n: usize, values: &[f32]) -> Result<()> {
     })
 }
 
-/// A scene file text for a generated heightmap: size [`SCENE_SIZE`], height
-/// [`SCENE_HEIGHT`], sky and a 30° sun.
-pub fn scene_text(heightmap: &str, lightmap: &str) -> String {
+/// A scene file text for a generated `dims` heightmap: the longer side
+/// [`SCENE_SIZE`] (square cells), height [`SCENE_HEIGHT`], a lightmap of 256 lumels
+/// along the longer side (the other in proportion, SPEC §2), sky and a 30° sun; with
+/// `material`, its `material` line.
+pub fn scene_text(
+    heightmap: &str,
+    dims: [usize; 2],
+    lightmap: &str,
+    material: Option<&str>,
+) -> String {
+    let [sx, sz] = scene_size(dims);
+    // A square scene names its lightmap size as it always did; a rectangle takes the
+    // proportional default.
+    let (size, lightmap_size) = if sx == sz {
+        (format!("{sx}"), "lightmapsize = 256\n")
+    } else {
+        (format!("{sx}, {sz}"), "")
+    };
+    let material = material.map(|m| format!("material = {m}\n")).unwrap_or_default();
     format!(
         "; made by `lumel generate`\n\
          [terrain]\n\
-         size = 256\n\
+         size = {size}\n\
          height = 64\n\
          heightmap = {heightmap}\n\
+         {material}\
          lightmap = {lightmap}\n\
-         lightmapsize = 256\n\
+         {lightmap_size}\
          \n\
          [light]\n\
          name = sky\n\
@@ -106,8 +125,16 @@ pub fn scene_text(heightmap: &str, lightmap: &str) -> String {
     )
 }
 
-/// Side S of a generated scene's terrain (world units).
+/// Side S of a generated scene's terrain (world units; the longer side).
 pub const SCENE_SIZE: f32 = 256.0;
+
+/// (SX, SZ) of a generated scene over a `dims` heightmap: square cells, the longer
+/// side [`SCENE_SIZE`].
+pub fn scene_size(dims: [usize; 2]) -> [f32; 2] {
+    let cells = [dims[0].max(2) - 1, dims[1].max(2) - 1];
+    let longest = cells[0].max(cells[1]) as f32;
+    cells.map(|c| SCENE_SIZE * c as f32 / longest)
+}
 /// Height H of a generated scene's terrain.
 pub const SCENE_HEIGHT: f32 = 64.0;
 
@@ -144,14 +171,14 @@ pub struct Placed {
 }
 
 /// Scatters `trees` trees (6–12 units tall) and `rocks` rocks (1.5–4 across) over a
-/// generated terrain (`values`, `n × n`, side [`SCENE_SIZE`], height [`SCENE_HEIGHT`]),
+/// generated terrain (`values`, `dims`, sides [`scene_size`], height [`SCENE_HEIGHT`]),
 /// each set on the lowest point of the ground under its footprint; the same for the
 /// same arguments.
-pub fn scatter(values: &[f32], n: usize, trees: u32, rocks: u32, seed: u64) -> Vec<Placed> {
+pub fn scatter(values: &[f32], dims: [usize; 2], trees: u32, rocks: u32, seed: u64) -> Vec<Placed> {
     scatter_on(
         values,
-        [n, n],
-        [SCENE_SIZE; 2],
+        dims,
+        scene_size(dims),
         SCENE_HEIGHT,
         trees,
         rocks,

@@ -5,5 +5,6 @@ pub mod chart;
 pub mod compare;
 pub mod generate;
 pub mod heatmap;
+pub mod material;
 pub mod profile;
 pub mod quality_sweep;

@@ -356,7 +356,7 @@ pub fn sweep_scene(base: &Scene, param: SweepParam, value: u32) -> Scene {
             s.terrain.heightmap = crate::scene::heightmap::Heightmap {
                 width: n,
                 height: n,
-                values: generate::heights(n, 1, generate::Style::Hills),
+                values: generate::heights(n, n, 1, generate::Style::Hills),
                 kind: crate::scene::heightmap::SampleKind::Grey,
                 geo: None,
             };
