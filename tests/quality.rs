@@ -1,6 +1,6 @@
 //! `--quality` (SPEC §6, §7): both bakers keep every quality's bound against the cpu
 //! baker at `reference` on every shipped scene; `reference` is converged; the check can
-//! fail (a sun moved by 3°); gpu and readback reductions agree at every quality.
+//! fail (lights moved a little); gpu and readback reductions agree at every quality.
 //!
 //! At 256² lumels, where SPEC §6 states the bounds.
 
@@ -24,7 +24,7 @@ fn scenes() -> Vec<PathBuf> {
         .filter(|p| p.extension().is_some_and(|e| e == "ini"))
         .collect();
     v.sort();
-    assert!(v.len() >= 5, "{v:?}");
+    assert!(v.len() >= 8, "{v:?}");
     v
 }
 
@@ -46,21 +46,24 @@ fn bake(scene: &Path, out: &Path, args: &[&str]) -> Lightmap {
     lumel::lightmap::files::read(out).unwrap()
 }
 
-/// `scene` with every sun's pitch raised by 3°, written into `dir` with its file paths
+/// `scene` with every light moved a little: a sun's pitch raised by 3°, a lamp 3 units
+/// along x, a sun path's day 30 days earlier; written into `dir` with its file paths
 /// made absolute (so nothing is written beside the shipped scene).
-fn moved_sun(scene: &Path, dir: &Path) -> PathBuf {
+fn moved_lights(scene: &Path, dir: &Path) -> PathBuf {
     let base = scene.parent().unwrap();
     let text = std::fs::read_to_string(scene).unwrap();
     let mut section = String::new();
     let mut moved = Vec::new();
+    let shifted = |v: &str, by: f64| format!("{}", v.trim().parse::<f64>().unwrap() + by);
     for l in text.lines() {
         if l.trim_start().starts_with('[') {
             section = l.trim().to_string();
         }
+        let light = section == "[light]";
         moved.push(match l.split_once('=') {
-            Some((k, v)) if k.trim() == "pitch" && section == "[light]" => {
-                format!("pitch = {}", v.trim().parse::<f64>().unwrap() + 3.0)
-            }
+            Some((k, v)) if light && k.trim() == "pitch" => format!("pitch = {}", shifted(v, 3.0)),
+            Some((k, v)) if light && k.trim() == "x" => format!("x = {}", shifted(v, 3.0)),
+            Some((k, v)) if light && k.trim() == "day" => format!("day = {}", shifted(v, -30.0)),
             Some((k, v)) if ["heightmap", "material", "file"].contains(&k.trim()) => {
                 format!("{} = {}", k.trim(), base.join(v.trim()).display())
             }
@@ -128,8 +131,9 @@ fn every_quality_keeps_its_bound_on_every_shipped_scene_and_the_check_can_fail()
                 );
             }
         }
-        // Negative control: a sun moved by 3° is outside the `normal` bound.
-        let moved = moved_sun(&scene, dir.path());
+        // Negative control: lights moved a little (a sun by 3°, a lamp by 3 units, a
+        // sun path by 30 days) are outside the `normal` bound.
+        let moved = moved_lights(&scene, dir.path());
         let b = Quality::Normal.bound();
         let mut backends = vec!["cpu"];
         if device {
@@ -139,12 +143,12 @@ fn every_quality_keeps_its_bound_on_every_shipped_scene_and_the_check_can_fail()
             let lm = bake(&moved, &p("moved"), &["--backend", backend]);
             let m = compare(&reference, &lm, "reference", "moved").unwrap();
             eprintln!(
-                "{name} {backend} moved 3°: mae {:.5} p99 {:.5}",
+                "{name} {backend} lights moved: mae {:.5} p99 {:.5}",
                 m.all.mae, m.all.p99
             );
             assert!(
                 m.all.mae > b.mae || m.all.p99 > b.p99,
-                "{name} {backend}: a sun moved by 3° passes the normal bound"
+                "{name} {backend}: lights moved pass the normal bound"
             );
         }
     }
@@ -168,9 +172,10 @@ fn cpu_bake(scene: &Scene, sampling: Sampling, size: u32) -> Lightmap {
 fn reference_is_within_its_bound_of_itself_at_twice_the_samples() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
     let b = Quality::Reference.bound();
-    // The sharpest shadow edges (terraces) and meshes (village), both 128² heightmaps,
-    // at 128² lumels: a lumel a cell, as at 256² over 256² heightmaps.
-    for name in ["terraces", "village"] {
+    // The sharpest shadow edges (terraces), meshes (village), lamps (village-night)
+    // and a sun path (village-summer), all 128² heightmaps, at 128² lumels: a lumel a
+    // cell, as at 256² over 256² heightmaps.
+    for name in ["terraces", "village", "village-night", "village-summer"] {
         let scene = Scene::load(&dir.join(format!("{name}.ini"))).unwrap();
         let a = Quality::Reference.cpu_sampling();
         let r1 = cpu_bake(&scene, Sampling::Adaptive(a), 128);

@@ -137,7 +137,7 @@ impl<'c> Accumulation<'c> {
     }
 
     /// Writes every lumel's unshadowed lamp term, the patch average of
-    /// max(0, N·l)·r²/(r² + d²) (4×4 stratified samples weighted by the surface area
+    /// max(0, N·l)·r²/(r² + d²) (8×8 stratified samples weighted by the surface area
     /// they stand for, as the cpu samples): the G of the ratio estimator for a lamp.
     pub(super) fn write_lamp_facing(
         &mut self,
@@ -145,7 +145,11 @@ impl<'c> Accumulation<'c> {
         t: &Terrain,
         lamp: &Lamp,
     ) -> Result<()> {
-        const M: u32 = 4;
+        // Measured on village-night at 256², `high`, against the cpu `reference`: p99
+        // |Δ| 0.0103 with 4×4 samples, 0.0082 with 8×8, 0.0055 with 16×16 (twice the
+        // cube-map resolution instead: 0.0085): G's sampling, not the raster, set the
+        // error. 8×8 costs about 0.3 s of host time for six lamps.
+        const M: u32 = 8;
         let [w, h] = self.size;
         let (su, sv) = (t.sx / w as f32, t.sz / h as f32);
         let r2 = lamp.range * lamp.range;
