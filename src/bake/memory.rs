@@ -66,33 +66,45 @@ fn bytes(s: &str) -> Option<u64> {
     num.trim().parse::<u64>().ok()?.checked_mul(mul)
 }
 
+/// How much memory a bake may use, and where that figure comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Limit {
+    /// Bytes.
+    pub bytes: u64,
+    /// What said so (MemAvailable, VK_EXT_memory_budget, a heap's size, an env var).
+    pub source: &'static str,
+}
+
+/// The smaller of what the system reports and what `var` sets.
+fn smaller(reported: Option<Limit>, var: &'static str) -> Option<Limit> {
+    let set = std::env::var(var).ok().and_then(|v| bytes(&v)).map(|b| Limit {
+        bytes: b,
+        source: var,
+    });
+    match (reported, set) {
+        (Some(r), Some(s)) => Some(if s.bytes < r.bytes { s } else { r }),
+        (r, s) => r.or(s),
+    }
+}
+
 /// MemAvailable, or `LUMEL_MEMORY_LIMIT` when set (and smaller).
-pub fn host_limit() -> Option<u64> {
+pub fn host_limit() -> Option<Limit> {
     let avail = std::fs::read_to_string("/proc/meminfo").ok().and_then(|m| {
         m.lines()
             .find_map(|l| l.strip_prefix("MemAvailable:"))
             .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
-            .map(|kb| kb * 1024)
+            .map(|kb| Limit {
+                bytes: kb * 1024,
+                source: "MemAvailable in /proc/meminfo",
+            })
     });
-    let set = std::env::var("LUMEL_MEMORY_LIMIT")
-        .ok()
-        .and_then(|v| bytes(&v));
-    match (avail, set) {
-        (Some(a), Some(s)) => Some(a.min(s)),
-        (a, s) => a.or(s),
-    }
+    smaller(avail, "LUMEL_MEMORY_LIMIT")
 }
 
-/// `heap` (the device's largest device-local heap), or `LUMEL_DEVICE_MEMORY_LIMIT` when
-/// set (and smaller).
-pub fn device_limit(heap: Option<u64>) -> Option<u64> {
-    let set = std::env::var("LUMEL_DEVICE_MEMORY_LIMIT")
-        .ok()
-        .and_then(|v| bytes(&v));
-    match (heap, set) {
-        (Some(h), Some(s)) => Some(h.min(s)),
-        (h, s) => h.or(s),
-    }
+/// What the device reports (its memory budget, else its largest device-local heap),
+/// or `LUMEL_DEVICE_MEMORY_LIMIT` when set (and smaller).
+pub fn device_limit(reported: Option<Limit>) -> Option<Limit> {
+    smaller(reported, "LUMEL_DEVICE_MEMORY_LIMIT")
 }
 
 fn mib(b: u64) -> String {
@@ -100,12 +112,13 @@ fn mib(b: u64) -> String {
 }
 
 /// Refuses `need` bytes of `what` memory over `limit`, saying what to lower.
-pub fn check(need: u64, limit: Option<u64>, what: &str) -> Result<()> {
+pub fn check(need: u64, limit: Option<Limit>, what: &str) -> Result<()> {
     match limit {
-        Some(l) if need > l => Err(Error::Usage(format!(
-            "this bake needs about {} of {what} memory and {} is available; lower --size (the lightmap: 12 bytes a lumel several times over){}",
+        Some(l) if need > l.bytes => Err(Error::Usage(format!(
+            "this bake needs about {} of {what} memory and {} is available ({}); lower --size (the lightmap: 12 bytes a lumel several times over){}",
             mib(need),
-            mib(l),
+            mib(l.bytes),
+            l.source,
             if what == "device" { ", or --tile-max and --pixels-per-lumel (the light views), or use --backend cpu" } else { "" }
         ))),
         _ => Ok(()),
@@ -122,7 +135,12 @@ mod tests {
         assert_eq!(bytes("64K"), Some(65536));
         assert_eq!(bytes("2g"), Some(2 << 30));
         assert_eq!(bytes("x"), None);
-        assert!(check(10, Some(5), "host").is_err());
-        assert!(check(5, Some(5), "host").is_ok() && check(5, None, "host").is_ok());
+        let five = Some(Limit {
+            bytes: 5,
+            source: "test",
+        });
+        let err = check(10, five, "host").unwrap_err().to_string();
+        assert!(err.contains("available (test)"), "{err}");
+        assert!(check(5, five, "host").is_ok() && check(5, None, "host").is_ok());
     }
 }

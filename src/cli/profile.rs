@@ -81,6 +81,8 @@ pub fn run(args: ProfileArgs) -> Result<bool> {
         let label = match param.as_str() {
             "terrain" => profile::SweepParam::Terrain.axis_label(),
             "meshes" => profile::SweepParam::Meshes.axis_label(),
+            "lamps" => profile::SweepParam::Lamps.axis_label(),
+            "sun" => profile::SweepParam::Sun.axis_label(),
             _ => "value",
         };
         let title = args.title.clone().unwrap_or_else(|| {
@@ -181,6 +183,7 @@ fn run_sweep(
     if sweep.param == profile::SweepParam::Quality {
         return run_quality_sweep(args, sweep, base, opts);
     }
+    profile::sweep_applies(base, sweep.param).map_err(lumel::Error::Usage)?;
     let name = sweep.param.name();
     let csv_path = args
         .csv

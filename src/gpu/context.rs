@@ -89,6 +89,8 @@ pub struct Context {
     counter: Box<MessageCounter>,
     /// Whether the validation layer is active.
     pub validation: bool,
+    /// Whether VK_EXT_memory_budget is enabled (see [`Context::device_memory`]).
+    memory_budget: bool,
     /// The chosen physical device.
     pub physical: vk::PhysicalDevice,
     /// Its description.
@@ -138,6 +140,24 @@ unsafe extern "system" fn on_message(
 fn load_entry() -> Result<ash::Entry, GpuError> {
     // SAFETY: loading the system's Vulkan loader library; nothing else is assumed.
     unsafe { ash::Entry::load() }.map_err(|e| GpuError::NoLoader(e.to_string()))
+}
+
+/// Whether `pd` offers VK_EXT_memory_budget (and Vulkan 1.1, whose
+/// vkGetPhysicalDeviceMemoryProperties2 reads it). Lavapipe 22.3 does not.
+fn has_memory_budget(instance: &ash::Instance, pd: vk::PhysicalDevice) -> bool {
+    // SAFETY: valid physical device of `instance`.
+    let props = unsafe { instance.get_physical_device_properties(pd) };
+    if props.api_version < vk::API_VERSION_1_1 {
+        return false;
+    }
+    // SAFETY: as above.
+    unsafe { instance.enumerate_device_extension_properties(pd) }
+        .unwrap_or_default()
+        .iter()
+        .any(|e| {
+            e.extension_name_as_c_str()
+                .is_ok_and(|n| n == ash::ext::memory_budget::NAME)
+        })
 }
 
 fn create_instance(
@@ -281,6 +301,37 @@ impl Context {
             .map(|h| h.size)
             .max()
     }
+
+    /// What this process may still allocate on the device: with VK_EXT_memory_budget,
+    /// the largest device-local heap's budget less what the process already uses
+    /// there (the budget counts other processes' use, the heap size does not); else
+    /// that heap's size.
+    pub fn device_memory(&self) -> Option<crate::bake::memory::Limit> {
+        use crate::bake::memory::Limit;
+        if !self.memory_budget {
+            return self.device_local_heap().map(|bytes| Limit {
+                bytes,
+                source: "the device-local heap's size; the device has no VK_EXT_memory_budget",
+            });
+        }
+        let mut budget = vk::PhysicalDeviceMemoryBudgetPropertiesEXT::default();
+        let mut props = vk::PhysicalDeviceMemoryProperties2::default().push_next(&mut budget);
+        // SAFETY: the extension is enabled on this device (checked at creation) and
+        // `props` chains a structure it defines.
+        unsafe {
+            self.instance
+                .get_physical_device_memory_properties2(self.physical, &mut props)
+        };
+        let heaps = props.memory_properties;
+        (0..heaps.memory_heap_count as usize)
+            .filter(|&i| heaps.memory_heaps[i].flags.contains(vk::MemoryHeapFlags::DEVICE_LOCAL))
+            .map(|i| budget.heap_budget[i].saturating_sub(budget.heap_usage[i]))
+            .max()
+            .map(|bytes| Limit {
+                bytes,
+                source: "VK_EXT_memory_budget",
+            })
+    }
 }
 
 impl Context {
@@ -391,9 +442,16 @@ impl Context {
             });
         }
         let features = vk::PhysicalDeviceFeatures::default().fragment_stores_and_atomics(true);
+        let memory_budget = has_memory_budget(&instance, physical);
+        let extensions = if memory_budget {
+            vec![ash::ext::memory_budget::NAME.as_ptr()]
+        } else {
+            Vec::new()
+        };
         let device_info = vk::DeviceCreateInfo::default()
             .queue_create_infos(&queues)
-            .enabled_features(&features);
+            .enabled_features(&features)
+            .enabled_extension_names(&extensions);
         // SAFETY: `physical` belongs to `instance`; the create info points at locals.
         let device = match unsafe { instance.create_device(physical, &device_info, None) } {
             Ok(d) => d,
@@ -437,6 +495,7 @@ impl Context {
             debug,
             counter,
             validation,
+            memory_budget,
             physical,
             info,
             memory,

@@ -272,6 +272,10 @@ pub enum SweepParam {
     /// `--quality`, by its index in [`crate::bake::quality::Quality::ALL`]: time and error
     /// against `reference` (see [`crate::tools::quality_sweep`]).
     Quality,
+    /// Number of lamps (`type = 3`) spread over the scene's terrain.
+    Lamps,
+    /// Time samples T of the scene's sun paths (`type = 4`).
+    Sun,
 }
 
 impl SweepParam {
@@ -281,6 +285,8 @@ impl SweepParam {
             SweepParam::Terrain => "terrain",
             SweepParam::Meshes => "meshes",
             SweepParam::Quality => "quality",
+            SweepParam::Lamps => "lamps",
+            SweepParam::Sun => "sun",
         }
     }
 
@@ -290,6 +296,8 @@ impl SweepParam {
             SweepParam::Terrain => "heightmap side (vertices)",
             SweepParam::Meshes => "meshes (trees of 152 and rocks of 320 triangles)",
             SweepParam::Quality => "quality",
+            SweepParam::Lamps => "lamps (point lights)",
+            SweepParam::Sun => "sun-path samples T over the path",
         }
     }
 }
@@ -306,7 +314,7 @@ pub struct Sweep {
 impl std::str::FromStr for Sweep {
     type Err = String;
     fn from_str(s: &str) -> std::result::Result<Self, String> {
-        let usage = "expected terrain=N1,N2,... (heightmap sides 2–8192), meshes=M1,M2,... (0–100000) or quality=Q1,Q2,... (draft, normal, high)";
+        let usage = "expected terrain=N1,N2,... (heightmap sides 2–8192), meshes=M1,M2,... (0–100000), lamps=L1,L2,... (0–10000), sun=T1,T2,... (sun-path samples, 1–10000) or quality=Q1,Q2,... (draft, normal, high)";
         let (k, v) = s.split_once('=').ok_or(usage)?;
         if k.trim() == "quality" {
             let values = v
@@ -327,6 +335,8 @@ impl std::str::FromStr for Sweep {
         let (param, range) = match k.trim() {
             "terrain" => (SweepParam::Terrain, 2..=8192),
             "meshes" => (SweepParam::Meshes, 0..=100_000),
+            "lamps" => (SweepParam::Lamps, 0..=10_000),
+            "sun" => (SweepParam::Sun, 1..=10_000),
             _ => return Err(usage.into()),
         };
         let values = v
@@ -343,7 +353,11 @@ impl std::str::FromStr for Sweep {
 /// - terrain = N: the terrain's heightmap replaced by a generated N×N one (hills, seed
 ///   1; same size and height scale), and no meshes, as in the study's Abbildung 6;
 /// - meshes = M: the scene's own meshes replaced by M scattered ones (trees and rocks
-///   in turn, seed 1) standing on its terrain.
+///   in turn, seed 1) standing on its terrain;
+/// - lamps = L: the scene's lamps replaced by L like its first (colour, range, height
+///   over the ground; else warm white, the default range, 4 units up) spread over the
+///   terrain on a Kronecker (R2) sequence;
+/// - sun = T: every sun path's step set so that it has T samples.
 pub fn sweep_scene(base: &Scene, param: SweepParam, value: u32) -> Scene {
     use crate::geometry::mesh::{placement, shapes};
     use crate::tools::generate;
@@ -351,6 +365,14 @@ pub fn sweep_scene(base: &Scene, param: SweepParam, value: u32) -> Scene {
     let mut s = base.clone();
     match param {
         SweepParam::Quality => {}
+        SweepParam::Lamps => s.lights = spread_lamps(&s, value),
+        SweepParam::Sun => {
+            for l in &mut s.lights {
+                if let crate::scene::lighting::LightKind::SunPath(p) = &mut l.kind {
+                    p.step = (p.to - p.from) * 60.0 / value.max(1) as f64;
+                }
+            }
+        }
         SweepParam::Terrain => {
             let n = value as usize;
             s.terrain.heightmap = crate::scene::heightmap::Heightmap {
@@ -402,6 +424,58 @@ pub fn sweep_scene(base: &Scene, param: SweepParam, value: u32) -> Scene {
         }
     }
     s
+}
+
+/// Whether `param` can vary on `scene`: a sun sweep needs a sun path.
+pub fn sweep_applies(scene: &Scene, param: SweepParam) -> std::result::Result<(), String> {
+    use crate::scene::lighting::LightKind;
+    let has_path = scene
+        .lights
+        .iter()
+        .any(|l| matches!(l.kind, LightKind::SunPath(_)));
+    if param == SweepParam::Sun && !has_path {
+        return Err("--sweep sun=... needs a scene with a sun path (`type = 4`)".into());
+    }
+    Ok(())
+}
+
+/// The scene's lights with its lamps replaced by `n` like its first, spread over the
+/// terrain (see [`sweep_scene`]).
+fn spread_lamps(s: &Scene, n: u32) -> Vec<crate::scene::lighting::Light> {
+    use crate::scene::lighting::{Light, LightKind};
+    let terrain = crate::geometry::terrain::Terrain::from_spec(&s.terrain);
+    let [sx, sz] = s.terrain.size;
+    let first = s.lights.iter().find_map(|l| match l.kind {
+        LightKind::Point { position, range } => Some((
+            l.color,
+            range,
+            position.y - terrain.height_at(position.x, position.z),
+        )),
+        _ => None,
+    });
+    let (color, range, up) = first.unwrap_or(([1.0, 0.75, 0.45], sx.max(sz) / 8.0, 4.0));
+    let mut lights: Vec<Light> = s
+        .lights
+        .iter()
+        .filter(|l| !matches!(l.kind, LightKind::Point { .. }))
+        .cloned()
+        .collect();
+    // R2: the plastic number's reciprocal powers, the most even 2-D Kronecker sequence.
+    let (a1, a2) = (0.754_877_666_246_692_7_f64, 0.569_840_290_998_053_3_f64);
+    for k in 0..n as u64 {
+        let u = (0.5 + a1 * k as f64).fract() * 0.9 + 0.05;
+        let v = (0.5 + a2 * k as f64).fract() * 0.9 + 0.05;
+        let (x, z) = ((u * sx as f64) as f32, (v * sz as f64) as f32);
+        lights.push(Light {
+            name: format!("sweep lamp {k}"),
+            kind: LightKind::Point {
+                position: glam::Vec3::new(x, terrain.height_at(x, z) + up, z),
+                range,
+            },
+            color,
+        });
+    }
+    lights
 }
 
 /// One row of a sweep's CSV: a backend at one value.

@@ -3,6 +3,7 @@
 //! direction's facing fractions from the host, and the three light planes, read back
 //! once at the end.
 
+use rayon::prelude::*;
 use super::timer::{DevicePhase, Timer};
 use crate::error::Result;
 use crate::geometry::terrain::{PatchFacets, Terrain};
@@ -130,9 +131,12 @@ impl<'c> Accumulation<'c> {
     /// direction.
     pub(super) fn write_facing(&mut self, ctx: &Context, s: Vec3) -> Result<()> {
         let (first, bytes) = facing_in_range(ctx, &mut self.facing, &self.lumel_range)?;
-        for (k, out) in bytes.chunks_exact_mut(4).enumerate() {
-            out.copy_from_slice(&self.facets.facing(first + k, s).to_ne_bytes());
-        }
+        let facets = &self.facets;
+        // Each lumel's value from its own index: parallel and the same bytes.
+        bytes
+            .par_chunks_exact_mut(4)
+            .enumerate()
+            .for_each(|(k, out)| out.copy_from_slice(&facets.facing(first + k, s).to_ne_bytes()));
         Ok(())
     }
 
@@ -154,7 +158,10 @@ impl<'c> Accumulation<'c> {
         let (su, sv) = (t.sx / w as f32, t.sz / h as f32);
         let r2 = lamp.range * lamp.range;
         let (first, bytes) = facing_in_range(ctx, &mut self.facing, &self.lumel_range)?;
-        for (k, out) in bytes.chunks_exact_mut(4).enumerate() {
+        // Measured (village-night, 100 lamps, 256², normal): 8.0 s of a 10.1 s bake in
+        // this loop on one thread; each lumel from its own index, so parallel gives
+        // the same bytes.
+        bytes.par_chunks_exact_mut(4).enumerate().for_each(|(k, out)| {
             let k = (first + k) as u32;
             let (u, v) = ((k % w) as f32, (k / w) as f32);
             let (mut acc, mut weight) = (0.0f64, 0.0f64);
@@ -175,7 +182,7 @@ impl<'c> Accumulation<'c> {
                 }
             }
             out.copy_from_slice(&((acc / weight) as f32).to_ne_bytes());
-        }
+        });
         Ok(())
     }
 

@@ -164,7 +164,7 @@ fn run(
     memory::check(need.host, memory::host_limit(), "host")?;
     memory::check(
         need.device,
-        memory::device_limit(ctx.device_local_heap()),
+        memory::device_limit(ctx.device_memory()),
         "device",
     )?;
 
