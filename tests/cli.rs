@@ -381,7 +381,8 @@ fn every_shipped_scene_bakes_with_stats() {
                 "--quiet",
             ]);
             let lm = lumel::lightmap::files::read(&out).unwrap();
-            assert_eq!((lm.width, lm.height), (256, 256), "{name}");
+            // 256 along the longer side, the other in proportion (jacksboro: 242 × 256).
+            assert_eq!(lm.width.max(lm.height), 256, "{name}");
             // Shadows and light: not a constant image.
             let (lo, hi) = lm
                 .data
@@ -392,7 +393,7 @@ fn every_shipped_scene_bakes_with_stats() {
                 serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
             assert_eq!(s["backend"], "cpu");
             assert_eq!(s["device"], serde_json::Value::Null);
-            assert_eq!(s["lightmap"], serde_json::json!([256, 256]));
+            assert_eq!(s["lightmap"], serde_json::json!([lm.width, lm.height]));
             assert!(s["rays"].as_u64().unwrap() > 256 * 256);
             let phases = s["phases_ms"].as_object().unwrap();
             for ph in ["load", "prepare", "trace", "blur", "write"] {
@@ -649,6 +650,9 @@ fn seed_repeats_exactly_changes_relief_and_leaves_flat_ground_exact() {
             .lines()
             .map(|l| match l.split_once('=') {
                 Some((k, _)) if k.trim() == "heightmap" => format!("heightmap = {}", hm.display()),
+                Some((k, v)) if k.trim() == "material" => {
+                    format!("material = {}", scenes_dir().join(v.trim()).display())
+                }
                 _ => l.to_string(),
             })
             .collect::<Vec<_>>()

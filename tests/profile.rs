@@ -214,11 +214,62 @@ fn sweeps_write_a_csv_row_per_backend_and_value_and_a_labelled_chart() {
         }
     }
     // A malformed sweep is a usage error.
-    for bad in ["trees=1,2", "meshes=", "terrain=1", "meshes=a"] {
+    for bad in ["trees=1,2", "meshes=", "terrain=1", "meshes=a", "lamps=-1", "sun=0"] {
         let o = run(&["profile", scene.to_str().unwrap(), "--sweep", bad]);
         assert_eq!(o.status.code(), Some(2), "{bad}");
         assert!(String::from_utf8_lossy(&o.stderr).contains("expected terrain="));
     }
+    // A sun sweep over a scene without a sun path is a usage error.
+    let o = run(&["profile", scene.to_str().unwrap(), "--sweep", "sun=4,8"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("needs a scene with a sun path"));
+}
+
+#[test]
+fn the_lamp_sweep_costs_more_rays_with_more_lamps() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write_heightmap(&d.join("h.png"), 17, 17, |i, j| ((i + j) % 5) as f64 / 4.0);
+    let scene = write_scene(
+        d,
+        "lamps",
+        "size = 32\nheightmap = h.png\nheight = 4",
+        "[light]\ntype = 3\nx = 16\ny = 8\nz = 16\n",
+    );
+    let csv = d.join("l.csv");
+    run_ok(&[
+        "profile",
+        scene.to_str().unwrap(),
+        "--sweep",
+        "lamps=1,4",
+        "--runs",
+        "1",
+        "--size",
+        "8",
+        "--backends",
+        "cpu",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--chart",
+        d.join("l.svg").to_str().unwrap(),
+    ]);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let header: Vec<&str> = lines[0].split(',').collect();
+    let rays = |line: &str| -> u64 {
+        let (_, tail) = line.split_once(",\"").unwrap();
+        let (_, rest) = tail.split_once("\",").unwrap();
+        let rest: Vec<&str> = rest.split(',').collect();
+        rest[header.iter().position(|h| *h == "rays").unwrap() - 4]
+            .parse()
+            .unwrap()
+    };
+    assert_eq!(lines.len(), 3, "{text}");
+    // Four lamps trace about four times the segments of one (each lumel, every lamp;
+    // shadows differ from lamp to lamp, so not exactly).
+    let (one, four) = (rays(lines[1]), rays(lines[2]));
+    assert!(four > 2 * one && four < 8 * one, "{one} {four}");
+    assert!(std::fs::read_to_string(d.join("l.svg")).unwrap().contains("lamps (point lights)"));
 }
 
 #[test]

@@ -10,6 +10,10 @@
 //! The cosine factor and the area weights are still evaluated at every fine stratum, so a
 //! lumel the corners see as wholly lit gets the exact plain-N×N value.
 //!
+//! Lamps share the lattice: a lattice point's segment to the lamp stands for its
+//! neighbours as a sun ray does, and a lit cell takes the unshadowed lamp term (which
+//! changes from stratum to stratum, unlike a sun's cosine) at each of its strata.
+//!
 //! What it can miss is a shadow (or a lit gap) that slips between four corners, that is
 //! narrower than a coarse cell; the quality levels choose C for that (see
 //! [`crate::bake::quality`]).
