@@ -21,6 +21,7 @@ for n in 1 2 4 8; do
     "/usr/bin/time -f '%U %S %e' -o $tmp/{}.t $bin bake $scene --backend $backend --size $size --quality normal --tiles $n --tile-index {} -o $tmp/p{}.exr -q --stats $tmp/{}.json > /dev/null"
   cpu=$(cpu_of "$tmp"/*.t)
   [ -z "$whole_cpu" ] && whole_cpu=$cpu
-  read -r slow mean fast < <(awk '{w[NR] = $3} END {m = 0; f = 1e30; s = 0; for (i in w) {s += w[i]; if (w[i] > m) m = w[i]; if (w[i] < f) f = w[i]} printf "%.1f %.1f %.2f\n", m, s / NR, f}' "$tmp"/*.t)
-  echo "| $n | $cpu | $(awk "BEGIN {printf \"%.2f\", $cpu / $whole_cpu}") | $slow | $mean | $(awk "BEGIN {printf \"%.2f\", $slow / $mean}") | $(awk "BEGIN {printf \"%.2f\", $slow / $fast}") |"
+  # Ratios from the unrounded wall times (/usr/bin/time's 0.01 s).
+  read -r slow mean by_mean by_fast < <(awk '{w[NR] = $3} END {m = 0; f = 1e30; s = 0; for (i in w) {s += w[i]; if (w[i] > m) m = w[i]; if (w[i] < f) f = w[i]} printf "%.1f %.1f %.2f %.2f\n", m, s / NR, m / (s / NR), m / f}' "$tmp"/*.t)
+  echo "| $n | $cpu | $(awk "BEGIN {printf \"%.2f\", $cpu / $whole_cpu}") | $slow | $mean | $by_mean | $by_fast |"
 done

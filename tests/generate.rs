@@ -22,8 +22,8 @@ fn mean_colour(img: &image::RgbImage, x0: f64, x1: f64) -> [f64; 3] {
     sum.map(|s| s / n)
 }
 
-/// A 65×17 terrain of side 64 × 16, height 32: level low ground (x < 20), a 60° rise
-/// (20..38), a level top (x > 38) 32 units up.
+/// A 65×17 terrain of side 64 × 16, height 32: level low ground (x < 20), a 61° rise
+/// (20..38), a level top (x > 38) 32 units up (relief half the width: a mountain).
 fn stepped(dir: &Path) -> std::path::PathBuf {
     write_heightmap(&dir.join("h.png"), 65, 17, |i, _| {
         let x = i as f64;
@@ -66,10 +66,27 @@ fn the_material_is_grass_below_rock_on_the_rise_and_snow_on_top() {
     // Grass: green over red and blue.
     assert!(low[1] > low[0] + 0.1 && low[1] > low[2] + 0.15, "{low:?}");
     // Rock (rise 1.78 : 1, 61°): grey, channels within 0.08, darker than snow.
-    let spread = |c: [f64; 3]| c.iter().cloned().fold(0.0, f64::max) - c.iter().cloned().fold(1.0, f64::min);
+    let spread =
+        |c: [f64; 3]| c.iter().cloned().fold(0.0, f64::max) - c.iter().cloned().fold(1.0, f64::min);
     assert!(spread(rise) < 0.08 && rise[0] > 0.3, "{rise:?}");
     // Snow on the level top: bright and neutral.
-    assert!(top.iter().all(|&c| c > 0.85) && spread(top) < 0.06, "{top:?}");
+    assert!(
+        top.iter().all(|&c| c > 0.85) && spread(top) < 0.06,
+        "{top:?}"
+    );
+    // The same shape 3 units high over 64 (relief 5 % of the width, a village's): no
+    // snow on top, grass.
+    let low = write_scene(
+        dir.path(),
+        "low",
+        "size = 64, 16\nheight = 3\nheightmap = h.png",
+        &sky([80, 80, 80]),
+    );
+    let top_low = mean_colour(&paint(&low, &dir.path().join("low.png"), "3"), 0.7, 0.98);
+    assert!(
+        top_low[1] > top_low[2] + 0.15 && top_low[1] < 0.6,
+        "{top_low:?}"
+    );
     // The bake ignores the material and the scene now loads with it.
     let lm = bake_exr(&scene, &["--backend", "cpu", "--size", "16x4"]);
     assert_eq!((lm.width, lm.height), (16, 4));

@@ -214,7 +214,14 @@ fn sweeps_write_a_csv_row_per_backend_and_value_and_a_labelled_chart() {
         }
     }
     // A malformed sweep is a usage error.
-    for bad in ["trees=1,2", "meshes=", "terrain=1", "meshes=a", "lamps=-1", "sun=0"] {
+    for bad in [
+        "trees=1,2",
+        "meshes=",
+        "terrain=1",
+        "meshes=a",
+        "lamps=-1",
+        "sun=0",
+    ] {
         let o = run(&["profile", scene.to_str().unwrap(), "--sweep", bad]);
         assert_eq!(o.status.code(), Some(2), "{bad}");
         assert!(String::from_utf8_lossy(&o.stderr).contains("expected terrain="));
@@ -269,7 +276,9 @@ fn the_lamp_sweep_costs_more_rays_with_more_lamps() {
     // shadows differ from lamp to lamp, so not exactly).
     let (one, four) = (rays(lines[1]), rays(lines[2]));
     assert!(four > 2 * one && four < 8 * one, "{one} {four}");
-    assert!(std::fs::read_to_string(d.join("l.svg")).unwrap().contains("lamps (point lights)"));
+    assert!(std::fs::read_to_string(d.join("l.svg"))
+        .unwrap()
+        .contains("lamps (point lights)"));
 }
 
 #[test]

@@ -77,10 +77,13 @@ pub struct Limit {
 
 /// The smaller of what the system reports and what `var` sets.
 fn smaller(reported: Option<Limit>, var: &'static str) -> Option<Limit> {
-    let set = std::env::var(var).ok().and_then(|v| bytes(&v)).map(|b| Limit {
-        bytes: b,
-        source: var,
-    });
+    let set = std::env::var(var)
+        .ok()
+        .and_then(|v| bytes(&v))
+        .map(|b| Limit {
+            bytes: b,
+            source: var,
+        });
     match (reported, set) {
         (Some(r), Some(s)) => Some(if s.bytes < r.bytes { s } else { r }),
         (r, s) => r.or(s),

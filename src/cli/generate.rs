@@ -69,7 +69,11 @@ pub fn run(args: GenerateArgs) -> Result<bool> {
     let (w, h) = (args.size.0 as usize, args.size.1 as usize);
     let values = generate::heights(w, h, args.seed, args.style);
     generate::write_heightmap(&output, w, h, &values).context("writing the heightmap")?;
-    outln!("{}: {w}x{h} heightmap, seed {}", output.display(), args.seed);
+    outln!(
+        "{}: {w}x{h} heightmap, seed {}",
+        output.display(),
+        args.seed
+    );
     let dims = [w, h];
     if let Some(m) = &args.material {
         let [sx, sz] = generate::scene_size(dims);
@@ -86,12 +90,14 @@ pub fn run(args: GenerateArgs) -> Result<bool> {
 /// `--material M --scene S` without `-o`: paints the terrain of the scene at `scene`.
 fn paint_scene(out: &Path, scene: &Path, seed: u32) -> Result<bool> {
     check_output_dir(out)?;
-    let text = std::fs::read_to_string(scene).map_err(|e| {
-        lumel::Error::input(scene, 0, format!("cannot read scene file: {e}"))
-    })?;
+    let text = std::fs::read_to_string(scene)
+        .map_err(|e| lumel::Error::input(scene, 0, format!("cannot read scene file: {e}")))?;
     // The material it paints may be the one the scene names and not there yet: its
     // `material` lines are blanked (line numbers kept) before the scene is checked.
-    let is_material = |l: &str| l.split_once('=').is_some_and(|(k, _)| k.trim() == "material");
+    let is_material = |l: &str| {
+        l.split_once('=')
+            .is_some_and(|(k, _)| k.trim() == "material")
+    };
     let names_one = text.lines().any(is_material);
     let text: Vec<&str> = text
         .lines()
@@ -149,7 +155,11 @@ fn write_scene(
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "scene".into());
-    let name = |p: &Path| p.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = |p: &Path| {
+        p.file_name()
+            .map(|f| f.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    };
     let size = if dims[0] == dims[1] {
         format!("{}", dims[0])
     } else {

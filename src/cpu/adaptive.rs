@@ -305,50 +305,13 @@ fn bake_row(
                     ((cb + 1) * lw + a0) * nd,
                     ((cb + 1) * lw + a0 + 1) * nd,
                 ];
+                let cell = Cell {
+                    pieces: &pieces,
+                    normals: &normals,
+                    eps,
+                };
                 for (i, (target, col)) in class.targets.iter().enumerate() {
-                    let (mut lit, mut shadow) = (false, false);
-                    for k in corners {
-                        match seen[k + i] {
-                            Seen::Lit => lit = true,
-                            Seen::Shadow => shadow = true,
-                            Seen::Back => {}
-                        }
-                    }
-                    let e = match (lit, shadow, target) {
-                        (false, true, _) => 0.0,
-                        (true, false, Target::Toward(s)) => normals
-                            .iter()
-                            .map(|(n, wgt)| n.dot(*s).max(0.0) as f64 * wgt)
-                            .sum::<f64>(),
-                        (true, false, Target::Lamp(lamp)) => pieces
-                            .iter()
-                            .map(|p| lamp_unshadowed(lamp, p.position, p.normal) * p.weight as f64)
-                            .sum::<f64>(),
-                        (_, _, Target::Toward(s)) => {
-                            let mut e = 0.0f64;
-                            for p in &pieces {
-                                let cos = p.normal.dot(*s);
-                                if cos > 0.0 {
-                                    rays += 1;
-                                    if !scene.occluded(p.origin, *s) {
-                                        e += cos as f64 * p.weight as f64;
-                                    }
-                                }
-                            }
-                            e
-                        }
-                        (_, _, Target::Lamp(lamp)) => {
-                            let mut e = 0.0f64;
-                            for p in &pieces {
-                                rays += 1;
-                                if let Some(l) = lamp_light(scene, lamp, p.position, p.normal, eps)
-                                {
-                                    e += l as f64 * p.weight as f64;
-                                }
-                            }
-                            e
-                        }
-                    };
+                    let e = cell.light(scene, target, corners.map(|k| seen[k + i]), &mut rays);
                     for (o, c) in sum.iter_mut().zip(col) {
                         *o += e * *c as f64;
                     }
@@ -360,6 +323,60 @@ fn bake_row(
         }
     }
     rays
+}
+
+/// One coarse cell's strata: their pieces and, per distinct normal, the summed weight.
+struct Cell<'a> {
+    pieces: &'a [Piece],
+    normals: &'a [(Vec3, f64)],
+    eps: f32,
+}
+
+impl Cell<'_> {
+    /// The cell's weighted light from `target` (before its colour), given what its four
+    /// corners see: none if they all see shadow, the unshadowed term at every stratum if
+    /// they all see light (back-facing corners say nothing), else every stratum traced
+    /// (counted into `rays`).
+    fn light(&self, scene: &CpuScene, target: &Target, corners: [Seen; 4], rays: &mut u64) -> f64 {
+        let lit = corners.contains(&Seen::Lit);
+        let shadow = corners.contains(&Seen::Shadow);
+        match (lit, shadow, target) {
+            (false, true, _) => 0.0,
+            (true, false, Target::Toward(s)) => self
+                .normals
+                .iter()
+                .map(|(n, wgt)| n.dot(*s).max(0.0) as f64 * wgt)
+                .sum::<f64>(),
+            (true, false, Target::Lamp(lamp)) => self
+                .pieces
+                .iter()
+                .map(|p| lamp_unshadowed(lamp, p.position, p.normal) * p.weight as f64)
+                .sum::<f64>(),
+            (_, _, Target::Toward(s)) => {
+                let mut e = 0.0f64;
+                for p in self.pieces {
+                    let cos = p.normal.dot(*s);
+                    if cos > 0.0 {
+                        *rays += 1;
+                        if !scene.occluded(p.origin, *s) {
+                            e += cos as f64 * p.weight as f64;
+                        }
+                    }
+                }
+                e
+            }
+            (_, _, Target::Lamp(lamp)) => {
+                let mut e = 0.0f64;
+                for p in self.pieces {
+                    *rays += 1;
+                    if let Some(l) = lamp_light(scene, lamp, p.position, p.normal, self.eps) {
+                        e += l as f64 * p.weight as f64;
+                    }
+                }
+                e
+            }
+        }
+    }
 }
 
 /// Where in its stratum a fine sample lies, in [0, 1)², from the stratum's place in

@@ -324,7 +324,11 @@ impl Context {
         };
         let heaps = props.memory_properties;
         (0..heaps.memory_heap_count as usize)
-            .filter(|&i| heaps.memory_heaps[i].flags.contains(vk::MemoryHeapFlags::DEVICE_LOCAL))
+            .filter(|&i| {
+                heaps.memory_heaps[i]
+                    .flags
+                    .contains(vk::MemoryHeapFlags::DEVICE_LOCAL)
+            })
             .map(|i| budget.heap_budget[i].saturating_sub(budget.heap_usage[i]))
             .max()
             .map(|bytes| Limit {

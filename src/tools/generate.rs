@@ -96,7 +96,9 @@ pub fn scene_text(
     } else {
         (format!("{sx}, {sz}"), "")
     };
-    let material = material.map(|m| format!("material = {m}\n")).unwrap_or_default();
+    let material = material
+        .map(|m| format!("material = {m}\n"))
+        .unwrap_or_default();
     format!(
         "; made by `lumel generate`\n\
          [terrain]\n\

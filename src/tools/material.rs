@@ -1,6 +1,6 @@
 //! `lumel generate --material`: a material texture painted from the terrain itself, as
 //! terrain tools splat one: grass on gentle ground, scree on moderate slopes up high,
-//! rock on steep slopes, snow on the heights where it can lie, each edge wobbled by
+//! rock on steep slopes, snow on the heights of mountains where it can lie, each edge wobbled by
 //! large-scale noise and every texel's brightness by fine detail noise. The same
 //! terrain and seed give the same bytes (every texel from its own coordinates alone).
 
@@ -34,12 +34,17 @@ pub struct Splat {
 }
 
 /// The splat for slope `angle` (degrees from level) at relative height `t` (0 the
-/// lowest vertex, 1 the highest), with `wobble` in about [−1, 1] moving the edges.
-pub fn splat(angle: f32, t: f32, wobble: f32) -> Splat {
+/// lowest vertex, 1 the highest) on a terrain whose relief is `relief` of its width
+/// (height range over the longer side), with `wobble` in about [−1, 1] moving the edges.
+pub fn splat(angle: f32, t: f32, relief: f32, wobble: f32) -> Splat {
     let rock = smoothstep(30.0, 42.0, angle + 6.0 * wobble);
     let scree = smoothstep(16.0, 26.0, angle + 4.0 * wobble) * smoothstep(0.35, 0.6, t);
-    // Snow lies on the top fifth, but slides off cliffs.
-    let snow = smoothstep(0.8, 0.9, t + 0.05 * wobble) * (1.0 - smoothstep(35.0, 50.0, angle));
+    // Snow lies on the top fifth of mountains (relief over about a tenth of the
+    // width), not on the highest hummock of a village or of low hills, and slides off
+    // cliffs.
+    let snow = smoothstep(0.8, 0.9, t + 0.05 * wobble)
+        * (1.0 - smoothstep(35.0, 50.0, angle))
+        * smoothstep(0.08, 0.15, relief);
     Splat { scree, rock, snow }
 }
 
@@ -67,6 +72,7 @@ pub fn texture_size(terrain: &Terrain) -> [u32; 2] {
 pub fn paint(terrain: &Terrain, size: [u32; 2], seed: u32) -> Vec<u8> {
     let (lo, hi) = terrain.height_range();
     let span = (hi - lo).max(f32::MIN_POSITIVE);
+    let relief = (hi - lo) / terrain.sx.max(terrain.sz);
     let large = Fbm::<Perlin>::new(seed).set_octaves(4);
     let fine = Fbm::<Perlin>::new(seed.wrapping_add(1)).set_octaves(3);
     let [w, h] = size;
@@ -80,7 +86,8 @@ pub fn paint(terrain: &Terrain, size: [u32; 2], seed: u32) -> Vec<u8> {
                 let t = (terrain.height_at(x, z) - lo) / span;
                 let wobble = large.get([fu as f64 * 6.0, fv as f64 * 6.0]) as f32 * 1.5;
                 let detail = fine.get([u as f64 / 6.0, v as f64 / 6.0]) as f32 * 1.5;
-                let c = albedo(splat(slope_degrees(terrain, x, z), t, wobble), t, detail);
+                let s = splat(slope_degrees(terrain, x, z), t, relief, wobble);
+                let c = albedo(s, t, detail);
                 for (o, c) in px.iter_mut().zip(c) {
                     *o = (srgb_encode(c) * 255.0).round() as u8;
                 }
@@ -93,9 +100,8 @@ pub fn paint(terrain: &Terrain, size: [u32; 2], seed: u32) -> Vec<u8> {
 pub fn write(path: &Path, terrain: &Terrain, seed: u32) -> Result<[u32; 2]> {
     let size = texture_size(terrain);
     let rgb = paint(terrain, size, seed);
-    let img = image::RgbImage::from_raw(size[0], size[1], rgb).ok_or_else(|| {
-        Error::input(path, 0, "the material texture does not match its size")
-    })?;
+    let img = image::RgbImage::from_raw(size[0], size[1], rgb)
+        .ok_or_else(|| Error::input(path, 0, "the material texture does not match its size"))?;
     crate::lightmap::files::write_atomic(path, |tmp| {
         img.save_with_format(tmp, image::ImageFormat::Png)
             .map_err(|cause| Error::Encode {
@@ -140,7 +146,7 @@ mod tests {
     fn each_layer_goes_where_its_ground_is() {
         // Level low ground: grass only.
         assert_eq!(
-            splat(0.0, 0.1, 0.0),
+            splat(0.0, 0.1, 0.5, 0.0),
             Splat {
                 scree: 0.0,
                 rock: 0.0,
@@ -148,15 +154,17 @@ mod tests {
             }
         );
         // A 60° cliff: rock, no snow, at any height.
-        let cliff = splat(60.0, 0.95, 0.0);
+        let cliff = splat(60.0, 0.95, 0.5, 0.0);
         assert_eq!((cliff.rock, cliff.snow), (1.0, 0.0));
         // Level summit: snow; a 20° slope halfway up: some scree, no rock.
-        assert_eq!(splat(2.0, 0.98, 0.0).snow, 1.0);
-        let mid = splat(22.0, 0.7, 0.0);
+        assert_eq!(splat(2.0, 0.98, 0.5, 0.0).snow, 1.0);
+        // …but not on the top of low relief (a village's 6 units over 128).
+        assert_eq!(splat(2.0, 0.98, 0.05, 0.0).snow, 0.0);
+        let mid = splat(22.0, 0.7, 0.5, 0.0);
         assert!(mid.scree > 0.3 && mid.rock == 0.0, "{mid:?}");
         // Snow is the brightest layer, rock darker than scree.
-        assert!(albedo(splat(0.0, 1.0, 0.0), 1.0, 0.0)[0] > 0.7);
-        assert!(ROCK[0] < SCREE[0] && GRASS_LOW[1] > GRASS_LOW[0]);
+        assert!(albedo(splat(0.0, 1.0, 0.5, 0.0), 1.0, 0.0)[0] > 0.7);
+        const { assert!(ROCK[0] < SCREE[0] && GRASS_LOW[1] > GRASS_LOW[0]) };
     }
 
     #[test]

@@ -3,7 +3,6 @@
 //! direction's facing fractions from the host, and the three light planes, read back
 //! once at the end.
 
-use rayon::prelude::*;
 use super::timer::{DevicePhase, Timer};
 use crate::error::Result;
 use crate::geometry::terrain::{PatchFacets, Terrain};
@@ -17,6 +16,7 @@ use crate::scene::lighting::Lamp;
 use ash::vk;
 use glam::Vec3;
 use gpu_allocator::MemoryLocation;
+use rayon::prelude::*;
 
 /// The accumulation stage's buffers and pipeline.
 pub(super) struct Accumulation<'c> {
@@ -161,28 +161,31 @@ impl<'c> Accumulation<'c> {
         // Measured (village-night, 100 lamps, 256², normal): 8.0 s of a 10.1 s bake in
         // this loop on one thread; each lumel from its own index, so parallel gives
         // the same bytes.
-        bytes.par_chunks_exact_mut(4).enumerate().for_each(|(k, out)| {
-            let k = (first + k) as u32;
-            let (u, v) = ((k % w) as f32, (k / w) as f32);
-            let (mut acc, mut weight) = (0.0f64, 0.0f64);
-            for b in 0..M {
-                for a in 0..M {
-                    let x = (u + (a as f32 + 0.5) / M as f32) * su;
-                    let z = (v + (b as f32 + 0.5) / M as f32) * sv;
-                    t.for_each_piece(x, z, |sp, share| {
-                        let wgt = share as f64 / sp.normal.y as f64;
-                        weight += wgt;
-                        let to = lamp.position - sp.position;
-                        let d2 = to.length_squared();
-                        if d2 > 0.0 {
-                            let c = sp.normal.dot(to / d2.sqrt()).max(0.0);
-                            acc += (c * r2 / (r2 + d2)) as f64 * wgt;
-                        }
-                    });
+        bytes
+            .par_chunks_exact_mut(4)
+            .enumerate()
+            .for_each(|(k, out)| {
+                let k = (first + k) as u32;
+                let (u, v) = ((k % w) as f32, (k / w) as f32);
+                let (mut acc, mut weight) = (0.0f64, 0.0f64);
+                for b in 0..M {
+                    for a in 0..M {
+                        let x = (u + (a as f32 + 0.5) / M as f32) * su;
+                        let z = (v + (b as f32 + 0.5) / M as f32) * sv;
+                        t.for_each_piece(x, z, |sp, share| {
+                            let wgt = share as f64 / sp.normal.y as f64;
+                            weight += wgt;
+                            let to = lamp.position - sp.position;
+                            let d2 = to.length_squared();
+                            if d2 > 0.0 {
+                                let c = sp.normal.dot(to / d2.sqrt()).max(0.0);
+                                acc += (c * r2 / (r2 + d2)) as f64 * wgt;
+                            }
+                        });
+                    }
                 }
-            }
-            out.copy_from_slice(&((acc / weight) as f32).to_ne_bytes());
-        });
+                out.copy_from_slice(&((acc / weight) as f32).to_ne_bytes());
+            });
         Ok(())
     }
 
