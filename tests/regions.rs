@@ -71,7 +71,20 @@ fn whole(dir: &Path, scene: &Path, flags: &[&str]) -> Vec<u8> {
 fn merged_parts_are_the_whole_bake_byte_for_byte() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    for q in ["draft", "normal"] {
+    // Every quality: the village (meshes) at draft, normal and high, the night village
+    // (lamps on the adaptive lattice) at high, the summer village (a sun path) at
+    // reference (the cheapest scene at reference: 4 s for the whole at 48², where the
+    // grids grow with the 2.7 heightmap cells a lumel spans).
+    let night = village().with_file_name("village-night.ini");
+    let summer = village().with_file_name("village-summer.ini");
+    let cases = [
+        (village(), "draft"),
+        (village(), "normal"),
+        (village(), "high"),
+        (night, "high"),
+        (summer, "reference"),
+    ];
+    for (scene, q) in &cases {
         let flags = [
             "--backend",
             "cpu",
@@ -82,11 +95,12 @@ fn merged_parts_are_the_whole_bake_byte_for_byte() {
             "--blur",
             "1.5",
         ];
-        let w = whole(d, &village(), &flags);
+        let w = whole(d, scene, &flags);
         for (n, how) in [(1, "flag"), (3, "k8s"), (7, "slurm")] {
             assert!(
-                tiled(d, &village(), n, how, &flags) == w,
-                "cpu {q}: {n} parts ({how})"
+                tiled(d, scene, n, how, &flags) == w,
+                "cpu {} {q}: {n} parts ({how})",
+                scene.display()
             );
         }
     }
@@ -96,6 +110,13 @@ fn merged_parts_are_the_whole_bake_byte_for_byte() {
         assert!(
             tiled(d, &village(), 3, "flag", &flags) == w,
             "vulkan: 3 parts, identical"
+        );
+        // Lamps' cube faces are drawn whole by every part: identical too.
+        let night = village().with_file_name("village-night.ini");
+        let w = whole(d, &night, &flags);
+        assert!(
+            tiled(d, &night, 3, "k8s", &flags) == w,
+            "vulkan night: 3 parts, identical"
         );
         // With small tiles a part draws only the tiles its lumels fall in: the same
         // bytes when merged, fewer pixels a part.
