@@ -59,6 +59,9 @@ fn a_lamp_over_flat_ground_matches_the_analytic_term_in_both_bakers() {
     };
     let cpu = bake_exr(&scene, &["--backend", "cpu"]);
     check(&cpu, "cpu", 2e-4, 2e-3);
+    // Plain N×N sampling traces the lamp at every stratum.
+    let plain = bake_exr(&scene, &["--backend", "cpu", "--supersample", "8"]);
+    check(&plain, "cpu plain 8×8", 2e-4, 2e-3);
     // Negative control: the lamp moved by 2 units fails the same check.
     let moved = write_scene(
         dir.path(),

@@ -2,7 +2,7 @@
 
 pub mod adaptive;
 pub mod bvh;
-pub mod lamps;
+mod lamps;
 pub mod maxmip;
 mod plain;
 
@@ -100,13 +100,7 @@ pub fn bake(
     progress: &dyn Progress,
 ) -> CpuBake {
     match params.sampling {
-        Sampling::Plain(n) => {
-            let mut out = plain::bake(scene, lights, params, n, progress);
-            let lamps = crate::scene::lighting::LightSet::new(lights).lamps;
-            out.rays += lamps::add(scene, &lamps, n, &params.rows, &mut out.lightmap);
-            out
-        }
-        // Lamps ride on the adaptive lattice with the suns (see `adaptive::classes`).
+        Sampling::Plain(n) => plain::bake(scene, lights, params, n, progress),
         Sampling::Adaptive(a) => adaptive::bake(scene, lights, params, &a, progress),
     }
 }

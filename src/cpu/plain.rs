@@ -1,5 +1,7 @@
-//! SPEC §2's plain N×N stratified sampling: every sample traces every light direction.
+//! SPEC §2's plain N×N stratified sampling: every sample traces every light direction
+//! and a shadow segment to every lamp.
 
+use super::lamps::lamp_light;
 use super::{add_scaled, hash_angle, lift, CpuBake, CpuParams, CpuScene};
 use crate::lightmap::Lightmap;
 use crate::progress::Progress;
@@ -20,7 +22,11 @@ pub(super) fn bake(
     let n = n.max(1);
     let sky = sky_directions(params.sky_samples);
     let sky_w = sky_weight(params.sky_samples);
-    let LightSet { ambient, suns, .. } = LightSet::new(lights);
+    let LightSet {
+        ambient,
+        suns,
+        lamps,
+    } = LightSet::new(lights);
     let has_ambient = ambient.is_some();
     let ambient = ambient.unwrap_or([0.0; 3]);
     progress.set_total(h as u64);
@@ -81,6 +87,12 @@ pub(super) fn bake(
                                     if !scene.occluded(origin, sun.toward) {
                                         add_scaled(&mut e, sun.color, c);
                                     }
+                                }
+                            }
+                            for lamp in &lamps {
+                                rays += 1;
+                                if let Some(l) = lamp_light(scene, lamp, sp.position, nrm, eps) {
+                                    add_scaled(&mut e, lamp.color, l);
                                 }
                             }
                             // The sample stands for a surface area ∝ share / N.y.

@@ -203,9 +203,28 @@ fn run(
     let t_bake = Instant::now();
     let mut tally = Tally::default();
     progress.set_total((plan.directions.len() + plan.lamps.len()) as u64);
-    for (d, view) in plan.directions.iter().zip(&plan.views) {
+    let views = plan
+        .directions
+        .iter()
+        .zip(&plan.views)
+        .map(|(d, v)| Job::View(d, v));
+    for job in views.chain(plan.lamps.iter().map(Job::Lamp)) {
         let t = Instant::now();
-        accumulation.write_facing(ctx, -d.travel)?;
+        let (frames, weight) = match job {
+            Job::View(d, view) => {
+                accumulation.write_facing(ctx, -d.travel)?;
+                // A region draws, of each tile its lumels fall in, only their pixels:
+                // each pixel drawn is the whole bake's, so the region's lumels are too.
+                let keep = opts
+                    .region
+                    .map(|r| plan::region_pixels(view, &terrain, plan.size, r, 2));
+                (plan::view_frames(view, plan.passes, keep), d.weight)
+            }
+            Job::Lamp(lamp) => {
+                accumulation.write_lamp_facing(ctx, &terrain, &lamp.lamp)?;
+                (lamp.frames(plan.passes), lamp.lamp.color)
+            }
+        };
         tally.host_ms += ms_since(t);
         let mut stages = Stages {
             ctx,
@@ -215,36 +234,10 @@ fn run(
             accumulation: &accumulation,
             lumels: plan.lumels() as u32,
         };
-        // A region draws only the tiles its lumels fall in: each drawn tile is the
-        // whole bake's, pixel for pixel, so the region's lumels are the same.
-        let keep = opts
-            .region
-            .map(|r| plan::region_pixels(view, &terrain, plan.size, r, 2));
-        let frames = plan::view_frames(view, plan.passes, keep);
         in_stage("light pass", injected_fault("light pass"))?;
         in_stage(
             "light pass",
-            reduction.light(&mut stages, &frames, d.weight, &mut tally),
-        )?;
-        progress.inc(1);
-    }
-    for lamp in &plan.lamps {
-        let t = Instant::now();
-        accumulation.write_lamp_facing(ctx, &terrain, &lamp.lamp)?;
-        tally.host_ms += ms_since(t);
-        let mut stages = Stages {
-            ctx,
-            shots: &shots,
-            timer: &mut timer,
-            light: &light,
-            accumulation: &accumulation,
-            lumels: plan.lumels() as u32,
-        };
-        reduction.light(
-            &mut stages,
-            &lamp.frames(plan.passes),
-            lamp.lamp.color,
-            &mut tally,
+            reduction.light(&mut stages, &frames, weight, &mut tally),
         )?;
         progress.inc(1);
     }
@@ -316,6 +309,17 @@ fn device_times(ctx: &Context, mut t: DeviceTimes, tally: &Tally, wall_ms: f64) 
             evaluate: tally.host_ms,
         }
     }
+}
+
+/// One light the bake draws: a direction with its orthographic view, or a lamp's cube
+/// map. Both write their facing term, then go through the same light pass.
+#[derive(Clone, Copy)]
+enum Job<'p> {
+    View(
+        &'p plan::Direction,
+        &'p crate::geometry::light_view::LightView,
+    ),
+    Lamp(&'p plan::LampPlan),
 }
 
 /// The rows a bake accumulates light for: a region's (what the part holds; the
