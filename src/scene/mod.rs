@@ -34,7 +34,7 @@ pub struct TerrainSpec {
     pub heightmap_path: PathBuf,
     /// The decoded heightmap.
     pub heightmap: Heightmap,
-    /// The material texture, if given (checked to decode; used by `preview`).
+    /// The material texture, if given (its header checked; decoded by `preview`).
     pub material: Option<PathBuf>,
     /// How often the material repeats across the terrain.
     pub material_scale: f32,
@@ -492,7 +492,11 @@ impl Cx<'_> {
                             format!("cannot read material {}: {err}", p.display()),
                         )
                     })?
-                    .decode()
+                    // The header only: a bake never uses the texture (decoding the
+                    // jacksboro material was 10 of a bake's 12 ms of loading); the
+                    // preview decodes it, and a body broken behind a sound header is
+                    // its error (exit 2, naming the file).
+                    .into_dimensions()
                     .map_err(|err| {
                         self.err(
                             e.line,
