@@ -41,6 +41,10 @@ pub enum Error {
     /// A Vulkan (GPU) failure.
     #[error(transparent)]
     Gpu(#[from] crate::gpu::GpuError),
+    /// A bug in lumel caught before it reached a file: a non-finite value, a panic in a
+    /// dependency (exit status 1).
+    #[error("internal error: {0}")]
+    Internal(String),
     /// A failure in one stage of a bake, named.
     #[error("{stage}: {cause}")]
     Stage {

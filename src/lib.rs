@@ -8,6 +8,7 @@
 
 pub mod bake;
 pub mod cpu;
+pub mod env;
 pub mod error;
 pub mod geometry;
 pub mod gpu;

@@ -47,7 +47,7 @@ fn a_short_campaign_over_every_target_finds_no_crash_or_hang() {
         "{text}\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    for target in ["scene", "obj", "gltf", "b3d", "heightmap"] {
+    for target in ["scene", "keys", "obj", "gltf", "b3d", "heightmap"] {
         assert!(text.contains(target), "{target} not fuzzed: {text}");
     }
     let total: u64 = text

@@ -220,6 +220,7 @@ fn adaptive_sampling_equals_plain_sampling_where_nothing_casts_a_shadow() {
     let adaptive = lumel::cpu::adaptive::Adaptive {
         sun: g(2, 4),
         sky: g(2, 4),
+        stretch: [1, 1],
     };
     let a = cpu_bake(&scene, Sampling::Adaptive(adaptive), 16);
     let p = cpu_bake(&scene, Sampling::Plain(8), 16);

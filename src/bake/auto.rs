@@ -107,15 +107,18 @@ pub fn predict_cpu_ms(scene: &Scene, opts: &BakeOptions) -> f64 {
         .map(|m| m.mesh.triangles.len() as f64)
         .sum::<f64>();
     let mesh_factor = 1.0 + (1.0 + tris).log2() / 8.0;
-    let points = |g: Grid| {
-        let c = g.coarse as f64;
+    let points = |g: Grid, stretch: [u32; 2]| {
+        let cx = (g.coarse * stretch[0]) as f64;
+        let cz = (g.coarse * stretch[1]) as f64;
         // Lattice points a lumel owns, plus refinement measured at about a fifth of a
         // lattice's worth of fine rays per point.
-        c * (c + 1.0) * (1.0 + 0.2 * g.fine as f64)
+        cx * (cz + 1.0) * (1.0 + 0.2 * g.fine as f64)
     };
     let per_lumel = match crate::bake::cpu_sampling(opts, scene) {
         crate::cpu::Sampling::Plain(n) => (n * n) as f64 * (suns + sky) * 0.5,
-        crate::cpu::Sampling::Adaptive(a) => suns * points(a.sun) + sky * points(a.sky),
+        crate::cpu::Sampling::Adaptive(a) => {
+            suns * points(a.sun, a.stretch) + sky * points(a.sky, a.stretch)
+        }
     };
     lumels * per_lumel * CPU_MS_PER_POINT * mesh_factor
 }
@@ -135,7 +138,13 @@ pub fn predict_vulkan_ms(scene: &Scene, opts: &BakeOptions) -> f64 {
         return f64::INFINITY;
     };
     let passes = s.passes as f64;
+    // Pixels count along the finest of a lumel's and a cell's sides (gpu::bake::plan).
+    let [sx, sz] = scene.terrain.size.map(|v| v as f64);
+    let (su, sv) = (sx / opts.size.0 as f64, sz / opts.size.1 as f64);
+    let (dx, dz) = (sx / (hm.width as f64 - 1.0), sz / (hm.height as f64 - 1.0));
+    let side = su.min(sv).min(dx).min(dz);
     let pixels = lumels
+        * (su * sv / (side * side))
         * passes
         * (sky * s.sky_pixels_per_lumel.powi(2) + suns * s.sun_pixels_per_lumel.powi(2));
     VULKAN_FIXED_MS

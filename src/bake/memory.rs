@@ -37,10 +37,21 @@ pub fn estimate(scene: &Scene, opts: &BakeOptions, vulkan: bool, framebuffer: u6
         .iter()
         .map(|m| m.mesh.triangles.len() as u64)
         .sum();
-    let common = 3 * 12 * lumels + vertices * 4 * 3 + triangles * 100;
+    let set = crate::scene::lighting::LightSet::new(&scene.lights);
+    let directions = (set.suns.len() + set.lamps.len()) as u64 + opts.sky_samples as u64;
+    // Each light direction is held a few times (its light, the baker's plan or class:
+    // about 256 bytes).
+    let common = 3 * 12 * lumels + vertices * 4 * 3 + triangles * 100 + directions * 256;
     if !vulkan {
+        // The cpu's lattice: per worker thread, one byte per lattice point of a row of
+        // lumels and light direction of a class ((C+1)·(W·C+1) points).
+        let [x, z] = crate::bake::quality::cells_per_lumel_axes(scene, opts.size);
+        let c = opts.quality.cpu_sampling().sun.coarse as u64;
+        let (cx, cz) = (c * x.ceil() as u64, c * z.ceil() as u64);
+        let threads = rayon::current_num_threads() as u64;
+        let lattice = (cz + 1) * (opts.size.0 as u64 * cx + 1) * directions * threads;
         return Estimate {
-            host: common,
+            host: common + lattice,
             device: 0,
         };
     }
@@ -75,23 +86,24 @@ pub struct Limit {
     pub source: &'static str,
 }
 
-/// The smaller of what the system reports and what `var` sets.
-fn smaller(reported: Option<Limit>, var: &'static str) -> Option<Limit> {
-    let set = std::env::var(var)
-        .ok()
-        .and_then(|v| bytes(&v))
-        .map(|b| Limit {
-            bytes: b,
-            source: var,
+/// The smaller of what the system reports and what `var` sets (a set but unparsable
+/// `var` is a usage error).
+fn smaller(reported: Option<Limit>, var: &'static str) -> Result<Option<Limit>> {
+    let set =
+        crate::env::parsed(var, "bytes, or a number with a K, M or G suffix", bytes)?.map(|b| {
+            Limit {
+                bytes: b,
+                source: var,
+            }
         });
-    match (reported, set) {
+    Ok(match (reported, set) {
         (Some(r), Some(s)) => Some(if s.bytes < r.bytes { s } else { r }),
         (r, s) => r.or(s),
-    }
+    })
 }
 
 /// MemAvailable, or `LUMEL_MEMORY_LIMIT` when set (and smaller).
-pub fn host_limit() -> Option<Limit> {
+pub fn host_limit() -> Result<Option<Limit>> {
     let avail = std::fs::read_to_string("/proc/meminfo").ok().and_then(|m| {
         m.lines()
             .find_map(|l| l.strip_prefix("MemAvailable:"))
@@ -106,7 +118,7 @@ pub fn host_limit() -> Option<Limit> {
 
 /// What the device reports (its memory budget, else its largest device-local heap),
 /// or `LUMEL_DEVICE_MEMORY_LIMIT` when set (and smaller).
-pub fn device_limit(reported: Option<Limit>) -> Option<Limit> {
+pub fn device_limit(reported: Option<Limit>) -> Result<Option<Limit>> {
     smaller(reported, "LUMEL_DEVICE_MEMORY_LIMIT")
 }
 

@@ -124,7 +124,7 @@ pub fn bake_cpu(
 ) -> Result<BakeOutput> {
     let start = Instant::now();
     let need = memory::estimate(scene, opts, false, 0);
-    memory::check(need.host, memory::host_limit(), "host")?;
+    memory::check(need.host, memory::host_limit()?, "host")?;
     let mut phases = Phases::default();
     phases.set(Phase::Load, load_ms);
     let t = Instant::now();
@@ -177,12 +177,13 @@ pub fn bake_cpu(
 /// the sun grid's N.
 pub fn cpu_sampling(opts: &BakeOptions, scene: &Scene) -> Sampling {
     let mut adaptive = opts.quality.cpu_sampling();
-    let k = crate::bake::quality::cells_per_lumel(scene, opts.size).ceil() as u32;
-    adaptive.sun.coarse *= k;
-    adaptive.sky.coarse *= k;
+    let [x, z] = crate::bake::quality::cells_per_lumel_axes(scene, opts.size);
+    adaptive.stretch = [x.ceil() as u32, z.ceil() as u32];
     match (opts.supersample, opts.seed) {
         (Some(n), _) => Sampling::Plain(n),
-        (None, Some(_)) => Sampling::Plain(adaptive.sun.samples_per_side()),
+        (None, Some(_)) => Sampling::Plain(
+            adaptive.sun.samples_per_side() * adaptive.stretch[0].max(adaptive.stretch[1]),
+        ),
         (None, None) => Sampling::Adaptive(adaptive),
     }
 }
@@ -191,9 +192,16 @@ pub fn cpu_sampling(opts: &BakeOptions, scene: &Scene) -> Sampling {
 pub fn describe(s: Sampling) -> String {
     match s {
         Sampling::Plain(n) => format!("plain {n}x{n}"),
-        Sampling::Adaptive(a) => format!(
+        Sampling::Adaptive(a) if a.stretch[0] == a.stretch[1] => format!(
             "adaptive sun {}x{}, sky {}x{}",
-            a.sun.coarse, a.sun.fine, a.sky.coarse, a.sky.fine
+            a.sun.coarse * a.stretch[0],
+            a.sun.fine,
+            a.sky.coarse * a.stretch[0],
+            a.sky.fine
+        ),
+        Sampling::Adaptive(a) => format!(
+            "adaptive sun {}x{}, sky {}x{} (coarse cells times {} along x, {} along z)",
+            a.sun.coarse, a.sun.fine, a.sky.coarse, a.sky.fine, a.stretch[0], a.stretch[1]
         ),
     }
 }

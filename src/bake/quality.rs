@@ -84,18 +84,22 @@ impl Quality {
             Quality::Draft => Adaptive {
                 sun: g(2, 4),
                 sky: g(1, 2),
+                stretch: [1, 1],
             },
             Quality::Normal => Adaptive {
                 sun: g(4, 4),
                 sky: g(1, 4),
+                stretch: [1, 1],
             },
             Quality::High => Adaptive {
                 sun: g(8, 4),
                 sky: g(2, 4),
+                stretch: [1, 1],
             },
             Quality::Reference => Adaptive {
                 sun: g(16, 8),
                 sky: g(4, 8),
+                stretch: [1, 1],
             },
         }
     }
@@ -125,6 +129,14 @@ impl std::fmt::Display for Quality {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.name())
     }
+}
+
+/// Heightmap cells along a lumel's x side and z side, each at least 1.
+pub fn cells_per_lumel_axes(scene: &crate::scene::Scene, size: (u32, u32)) -> [f64; 2] {
+    let hm = &scene.terrain.heightmap;
+    let x = (hm.width as f64 - 1.0) / size.0 as f64;
+    let z = (hm.height as f64 - 1.0) / size.1 as f64;
+    [x.max(1.0), z.max(1.0)]
 }
 
 /// Heightmap cells along a lumel's side (the larger of x and z), at least 1. Shadow

@@ -10,7 +10,11 @@
 //!
 //!     cargo run --release --bin lumel-fuzz -- [SECONDS] [TARGET...]
 //!
-//! TARGET: scene, heightmap, obj, gltf, b3d (default: all, the time split evenly).
+//! TARGET: scene, keys, heightmap, obj, gltf, b3d (default: all, the time split evenly).
+//! `keys` mutates small scenes around the keys whose extremes once broke a bake (a sun
+//! path's `step`, a lamp's `range`, a mesh's `scale`, the `lightmap` output path) and
+//! bakes each that loads on the cpu at 4×4 lumels: a panic, a hang or a non-finite
+//! lumel is a crash.
 
 use std::path::{Path, PathBuf};
 use std::sync::mpsc;
@@ -32,7 +36,14 @@ impl Rng {
     }
 }
 
-const EXTREMES: [&str; 12] = [
+const EXTREMES: [&str; 19] = [
+    "1e19",
+    "1e20",
+    "1e30",
+    "0.000001",
+    "/dev/null",
+    "/",
+    "..",
     "0",
     "-1",
     "1e39",
@@ -132,9 +143,49 @@ struct Target {
 
 fn scene_run(p: &Path) {
     if let Ok(text) = std::fs::read_to_string(p) {
-        let _ = lumel::scene::Scene::parse(p, &text);
+        let _ = lumel::scene::Scene::parse_with(p, &text, true);
     }
 }
+/// Parses, checks the output path, bakes at 4×4 on the cpu; a non-finite lumel panics.
+fn keys_run(p: &Path) {
+    let Ok(text) = std::fs::read_to_string(p) else {
+        return;
+    };
+    let Ok(scene) = lumel::scene::Scene::parse_with(p, &text, true) else {
+        return;
+    };
+    if let Some(out) = &scene.terrain.lightmap {
+        let _ = lumel::lightmap::output::check(out);
+    }
+    let mut opts = lumel::bake::BakeOptions::from_scene(&scene);
+    opts.size = (4, 4);
+    opts.quality = lumel::bake::quality::Quality::Draft;
+    opts.sky_samples = opts.sky_samples.min(8);
+    if let Ok(out) = lumel::bake::bake_cpu(&scene, &opts, 0.0, &lumel::progress::NoProgress) {
+        assert!(out.lightmap.check_finite().is_ok(), "a non-finite lumel");
+    }
+}
+
+/// Scenes for `keys`: a 9×9 heightmap written beside them, each light type and a mesh.
+fn key_seeds(dir: &Path, root: &Path) -> Vec<Vec<u8>> {
+    let g = image::GrayImage::from_fn(9, 9, |i, j| image::Luma([(i * 20 + j * 9) as u8]));
+    let _ = g.save(dir.join("keys.png"));
+    let mesh = root.join("house.obj");
+    let terrain =
+        "[terrain]\nsize = 64\nheightmap = keys.png\nheight = 16\nlightmap = out/keys.exr\n";
+    [
+        "[light]\ntype = 4\nlatitude = 50\nday = 172\nfrom = 4\nto = 20\nstep = 240\n".to_string(),
+        "[light]\ntype = 3\nx = 32\ny = 20\nz = 32\nrange = 8\nred = 255\n".to_string(),
+        format!(
+            "[light]\ntype = 1\n[light]\ntype = 2\npitch = 40\n[mesh]\nfile = {}\nx = 30\nz = 30\nscale = 0.5\n",
+            mesh.display()
+        ),
+    ]
+    .iter()
+    .map(|l| format!("{terrain}{l}").into_bytes())
+    .collect()
+}
+
 fn heightmap_run(p: &Path) {
     let mut w = Vec::new();
     let _ = lumel::scene::heightmap::Heightmap::load(p, p, 1, Default::default(), &mut w);
@@ -219,6 +270,13 @@ fn main() {
             text: true,
             ext: "ini",
             run: scene_run,
+        },
+        Target {
+            name: "keys",
+            seeds: key_seeds(&dir, &root),
+            text: true,
+            ext: "ini",
+            run: keys_run,
         },
         Target {
             name: "obj",

@@ -9,6 +9,7 @@ use lumel::bake::backend::{self, wants_device};
 use lumel::bake::region::{part_hash, Region};
 use lumel::bake::{ms_since, Backend, BakeOptions, BakeOutput, BakeStats, Phase, Reduce};
 use lumel::lightmap::files::{self, Format};
+use lumel::lightmap::output::Outputs;
 use lumel::lightmap::part::{crop, Part, PartHeader};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -92,7 +93,7 @@ pub fn run(args: BakeArgs) -> Result<bool> {
     }
     let scene = load_scene(&args.scene, args.quiet)?;
     let load_ms = ms_since(start);
-    let mut opts = args.overrides().options(&scene);
+    let mut opts = args.overrides().options(&scene)?;
     let window = part_window(&args, &scene, &opts)?;
     let blur = opts.blur;
     if let Some(r) = window {
@@ -117,6 +118,7 @@ pub fn run(args: BakeArgs) -> Result<bool> {
     }
     if let Some(p) = &args.stats {
         check_output_dir(p).context("checking the stats path")?;
+        lumel::lightmap::output::distinct(&[("-o", &out), ("--stats", p)])?;
     }
 
     let bar = progress_bar(args.quiet, opts.size.1 as u64);
@@ -135,7 +137,10 @@ pub fn run(args: BakeArgs) -> Result<bool> {
     let BakeOutput {
         lightmap,
         mut stats,
-    } = backend::bake(&scene, &opts, &started, load_ms, &bar, &note).context("baking")?;
+    } = super::guarded("baking", || {
+        backend::bake(&scene, &opts, &started, load_ms, &bar, &note).map_err(Into::into)
+    })
+    .context("baking")?;
     bar.finish_and_clear();
 
     let t = Instant::now();
@@ -149,14 +154,15 @@ pub fn run(args: BakeArgs) -> Result<bool> {
             },
             lumels: crop(&lightmap, r),
         };
-        files::write_atomic(&out, |tmp| lumel::lightmap::part::encode(&part, tmp))
+        part.lumels.check_finite().context("writing the part")?;
+        let mut outputs = Outputs::new();
+        outputs
+            .stage(&out, |tmp| lumel::lightmap::part::encode(&part, tmp))
             .context("writing the part")?;
         stats.phases_ms.set(Phase::Write, ms_since(t));
         stats.total_ms = ms_since(start);
-        if let Some(path) = &args.stats {
-            let json = serde_json::to_string_pretty(&stats).context("encoding stats")?;
-            files::write_bytes(path, json.as_bytes()).context("writing the stats")?;
-        }
+        stage_stats(&mut outputs, args.stats.as_deref(), &stats)?;
+        outputs.commit().context("writing the part")?;
         outln!(
             "{}: part {} of a {}x{} lightmap, {} backend, {:.0} ms",
             out.display(),
@@ -176,14 +182,13 @@ pub fn run(args: BakeArgs) -> Result<bool> {
             [lightmap.width, lightmap.height],
         )
     });
-    files::write_georeferenced(&lightmap, &out, format, geo.as_ref())
+    let mut outputs = Outputs::new();
+    files::stage(&mut outputs, &lightmap, &out, format, geo.as_ref())
         .context("writing the lightmap")?;
     stats.phases_ms.set(Phase::Write, ms_since(t));
     stats.total_ms = ms_since(start);
-    if let Some(path) = &args.stats {
-        let json = serde_json::to_string_pretty(&stats).context("encoding stats")?;
-        files::write_bytes(path, json.as_bytes()).context("writing the stats")?;
-    }
+    stage_stats(&mut outputs, args.stats.as_deref(), &stats)?;
+    outputs.commit().context("writing the lightmap")?;
     if args.verbose {
         print_phases(&stats);
     }
@@ -197,6 +202,17 @@ pub fn run(args: BakeArgs) -> Result<bool> {
         summary(&stats)
     );
     Ok(true)
+}
+
+/// Stages the `--stats` JSON beside the lightmap, so both land together or neither.
+fn stage_stats(outputs: &mut Outputs, path: Option<&Path>, stats: &BakeStats) -> Result<()> {
+    let Some(path) = path else { return Ok(()) };
+    let json = serde_json::to_string_pretty(stats).context("encoding stats")?;
+    outputs
+        .stage(path, |tmp| {
+            lumel::lightmap::output::write_file(tmp, json.as_bytes())
+        })
+        .context("writing the stats")
 }
 
 /// The part a `--region` or `--tiles` bake makes, checked against the lightmap's size;
@@ -223,7 +239,7 @@ fn part_window(
     };
     let index = match args.tile_index {
         Some(i) => i,
-        None => tile_index_from_env().ok_or_else(|| {
+        None => tile_index_from_env()?.ok_or_else(|| {
             usage("--tiles needs --tile-index, or JOB_COMPLETION_INDEX or SLURM_ARRAY_TASK_ID set to a whole number".into())
         })?,
     };
@@ -244,11 +260,11 @@ fn part_window(
 
 /// The band index a batch engine gives: Kubernetes Indexed Jobs' JOB_COMPLETION_INDEX,
 /// else Slurm arrays' SLURM_ARRAY_TASK_ID.
-fn tile_index_from_env() -> Option<u32> {
-    ["JOB_COMPLETION_INDEX", "SLURM_ARRAY_TASK_ID"]
-        .iter()
-        .find_map(|k| std::env::var(k).ok())
-        .and_then(|v| v.trim().parse().ok())
+/// A variable that is set must parse, even when the other would do.
+fn tile_index_from_env() -> Result<Option<u32>> {
+    let k8s = lumel::env::index("JOB_COMPLETION_INDEX")?;
+    let slurm = lumel::env::index("SLURM_ARRAY_TASK_ID")?;
+    Ok(k8s.or(slurm))
 }
 
 fn region_arg(s: &str) -> std::result::Result<Region, String> {

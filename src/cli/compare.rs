@@ -72,7 +72,7 @@ fn bake_both(
         backend: Some(Backend::Vulkan),
         ..Overrides::default()
     }
-    .options(&scene);
+    .options(&scene)?;
     if quality == Quality::Reference {
         return Err(lumel::Error::Usage(
             "compare --scene --quality reference: A is the cpu baker at reference already; pick draft, normal or high for B".into(),
@@ -100,6 +100,9 @@ fn bake_both(
 
 /// Prints the metrics and checks the bounds; `Ok(false)` when a bound is exceeded.
 pub fn run(mut args: CompareArgs) -> Result<bool> {
+    if let Some(path) = &args.diff {
+        check_output_dir(path)?;
+    }
     let (a, b, a_name, b_name) = match (args.scene.clone(), args.a.clone(), args.b.clone()) {
         (Some(scene), _, _) => {
             let (a, b) = bake_both(&mut args, &scene)?;
@@ -116,7 +119,6 @@ pub fn run(mut args: CompareArgs) -> Result<bool> {
     let m = compare::compare(&a, &b, &a_name, &b_name)?;
     let mut scale = None;
     if let Some(path) = &args.diff {
-        check_output_dir(path)?;
         let d = compare::abs_diff_map(&a, &b);
         let top = d.iter().copied().fold(0.0f32, f32::max).max(1.0 / 255.0);
         let img = heatmap::render(&d, a.width, a.height, top);
@@ -131,6 +133,13 @@ pub fn run(mut args: CompareArgs) -> Result<bool> {
         scale = Some(top);
     }
     let mut failed = Vec::new();
+    let bounded = args.max_mae.is_some() || args.max_p99.is_some();
+    if bounded && m.all.non_finite > 0 {
+        failed.push(format!(
+            "{} values are NaN or infinite (no bound holds for them)",
+            m.all.non_finite
+        ));
+    }
     if let Some(x) = args.max_mae {
         if m.all.mae > x {
             failed.push(format!("mean |Δ| {:.6} > {x}", m.all.mae));
@@ -181,6 +190,12 @@ pub fn run(mut args: CompareArgs) -> Result<bool> {
         row("all", &m.all);
         for (name, s) in ["red", "green", "blue"].iter().zip(&m.channels) {
             row(name, s);
+        }
+        if m.all.non_finite > 0 {
+            outln!(
+                "non-finite: {} values (NaN or infinite) left out of the statistics above",
+                m.all.non_finite
+            );
         }
         if let (Some(s), Some(p)) = (scale, &args.diff) {
             outln!(

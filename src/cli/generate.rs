@@ -60,12 +60,20 @@ pub fn run(args: GenerateArgs) -> Result<bool> {
             .into()),
         };
     };
-    for p in [Some(&output), args.scene.as_ref(), args.material.as_ref()]
+    for p in [Some(&output), args.material.as_ref()]
         .into_iter()
         .flatten()
     {
         check_output_dir(p)?;
+        png_path(p)?;
     }
+    if let Some(p) = &args.scene {
+        check_output_dir(p)?;
+    }
+    let mut named = vec![("-o", output.as_path())];
+    named.extend(args.material.as_deref().map(|m| ("--material", m)));
+    named.extend(args.scene.as_deref().map(|s| ("--scene", s)));
+    lumel::lightmap::output::distinct(&named)?;
     let (w, h) = (args.size.0 as usize, args.size.1 as usize);
     let values = generate::heights(w, h, args.seed, args.style);
     generate::write_heightmap(&output, w, h, &values).context("writing the heightmap")?;
@@ -87,9 +95,23 @@ pub fn run(args: GenerateArgs) -> Result<bool> {
     Ok(true)
 }
 
+/// `generate` writes PNG (16-bit heightmaps, 8-bit materials): a path that says
+/// otherwise (`g.exr`, `g.txt`) is refused rather than filled with PNG bytes.
+fn png_path(p: &Path) -> Result<()> {
+    match p.extension().and_then(|e| e.to_str()) {
+        Some(e) if e.eq_ignore_ascii_case("png") => Ok(()),
+        _ => Err(lumel::Error::Usage(format!(
+            "{}: generate writes PNG images; expected a .png path",
+            p.display()
+        ))
+        .into()),
+    }
+}
+
 /// `--material M --scene S` without `-o`: paints the terrain of the scene at `scene`.
 fn paint_scene(out: &Path, scene: &Path, seed: u32) -> Result<bool> {
     check_output_dir(out)?;
+    png_path(out)?;
     let text = std::fs::read_to_string(scene)
         .map_err(|e| lumel::Error::input(scene, 0, format!("cannot read scene file: {e}")))?;
     // The material it paints may be the one the scene names and not there yet: its
@@ -103,7 +125,8 @@ fn paint_scene(out: &Path, scene: &Path, seed: u32) -> Result<bool> {
         .lines()
         .map(|l| if is_material(l) { "" } else { l })
         .collect();
-    let s = lumel::scene::Scene::parse(scene, &text.join("\n"))?;
+    let allow = super::ALLOW_OUTSIDE.load(std::sync::atomic::Ordering::Relaxed);
+    let s = lumel::scene::Scene::parse_with(scene, &text.join("\n"), allow)?;
     write_material(out, &Terrain::from_spec(&s.terrain), seed)?;
     if !names_one {
         outln!(

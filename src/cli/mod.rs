@@ -37,9 +37,17 @@ use std::process::ExitCode;
 #[derive(Parser, Debug)]
 #[command(name = "lumel", version, about, propagate_version = true)]
 struct Cli {
+    /// Let a scene (and its mesh files) name files outside the scene's folder: absolute
+    /// paths, `..`, links. Off by default, so a scene from elsewhere cannot read (or,
+    /// through `lightmap`, overwrite) the baker's own files.
+    #[arg(long, global = true)]
+    allow_outside: bool,
     #[command(subcommand)]
     command: Command,
 }
+
+/// `--allow-outside`, for [`load_scene`].
+static ALLOW_OUTSIDE: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
 #[derive(Subcommand, Debug)]
 enum Command {
@@ -76,19 +84,54 @@ fn exit_on_signals() {
     });
 }
 
+/// The last panic's message and place, recorded by the hook [`main`] installs.
+static PANIC: std::sync::Mutex<Option<String>> = std::sync::Mutex::new(None);
+
+/// Runs `work`; a panic inside it (lumel's or a dependency's, on any thread) becomes an
+/// internal error naming `stage` (exit 1) instead of an abort with status 101.
+pub(crate) fn guarded<T>(stage: &str, work: impl FnOnce() -> Result<T>) -> Result<T> {
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(work)) {
+        Ok(r) => r,
+        Err(_) => {
+            let what = PANIC
+                .lock()
+                .ok()
+                .and_then(|mut p| p.take())
+                .unwrap_or_else(|| "a panic".into());
+            Err(lumel::Error::Internal(format!(
+                "{stage}: {what}; nothing written (please report this with the scene)"
+            ))
+            .into())
+        }
+    }
+}
+
+fn record_panics() {
+    std::panic::set_hook(Box::new(|info| {
+        let msg = info
+            .payload()
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| info.payload().downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "a panic".into());
+        let at = info
+            .location()
+            .map(|l| format!(" at {}:{}", l.file(), l.line()))
+            .unwrap_or_default();
+        if let Ok(mut p) = PANIC.lock() {
+            p.get_or_insert(format!("panicked{at}: {msg}"));
+        }
+    }));
+}
+
 /// Runs the command line and maps errors to SPEC §6 exit statuses.
 pub fn main() -> ExitCode {
     exit_on_signals();
+    record_panics();
     let cli = Cli::parse();
-    let result = match cli.command {
-        Command::Bake(args) => bake::run(args),
-        Command::Generate(args) => generate::run(args),
-        Command::Devices(args) => devices::run(args),
-        Command::Compare(args) => compare::run(args),
-        Command::Profile(args) => profile::run(args),
-        Command::Preview(args) => preview::run(args),
-        Command::Merge(args) => merge::run(args),
-    };
+    ALLOW_OUTSIDE.store(cli.allow_outside, std::sync::atomic::Ordering::Relaxed);
+    let name = command_name(&cli.command);
+    let result = guarded(name, || run(cli.command));
     match result {
         Ok(true) => ExitCode::SUCCESS,
         Ok(false) => ExitCode::from(1),
@@ -100,6 +143,30 @@ pub fn main() -> ExitCode {
                 .is_some_and(|le| le.is_input());
             ExitCode::from(if input { 2 } else { 1 })
         }
+    }
+}
+
+fn command_name(c: &Command) -> &'static str {
+    match c {
+        Command::Bake(_) => "bake",
+        Command::Generate(_) => "generate",
+        Command::Devices(_) => "devices",
+        Command::Compare(_) => "compare",
+        Command::Profile(_) => "profile",
+        Command::Preview(_) => "preview",
+        Command::Merge(_) => "merge",
+    }
+}
+
+fn run(command: Command) -> Result<bool> {
+    match command {
+        Command::Bake(args) => bake::run(args),
+        Command::Generate(args) => generate::run(args),
+        Command::Devices(args) => devices::run(args),
+        Command::Compare(args) => compare::run(args),
+        Command::Profile(args) => profile::run(args),
+        Command::Preview(args) => preview::run(args),
+        Command::Merge(args) => merge::run(args),
     }
 }
 
@@ -117,27 +184,18 @@ pub(crate) fn write_out(args: std::fmt::Arguments) {
     }
 }
 
-/// A missing output folder is the user's mistake: say so before baking.
+/// An output path that cannot be written (a folder, a missing folder, a socket) is the
+/// user's mistake: say so before the work.
 fn check_output_dir(path: &Path) -> Result<()> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    if !dir.is_dir() {
-        return Err(lumel::Error::Usage(format!(
-            "{}: folder {} does not exist",
-            path.display(),
-            dir.display()
-        ))
-        .into());
-    }
+    lumel::lightmap::output::check(path)?;
     Ok(())
 }
 
 /// Loads the scene and prints its warnings unless `quiet`.
 fn load_scene(path: &Path, quiet: bool) -> Result<lumel::scene::Scene> {
     use anyhow::Context as _;
-    let scene = lumel::scene::Scene::load(path).context("loading the scene")?;
+    let allow = ALLOW_OUTSIDE.load(std::sync::atomic::Ordering::Relaxed);
+    let scene = lumel::scene::Scene::load_with(path, allow).context("loading the scene")?;
     if !quiet {
         for w in &scene.warnings {
             eprintln!("warning: {w}");

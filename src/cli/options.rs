@@ -9,8 +9,8 @@ use lumel::scene::{parse_size, Scene};
 
 /// Whether the Vulkan validation layer is on: `--validate` or `LUMEL_VALIDATION=1` (the
 /// one place the variable is read).
-pub fn validation(flag: bool) -> bool {
-    flag || std::env::var("LUMEL_VALIDATION").is_ok_and(|v| v == "1")
+pub fn validation(flag: bool) -> lumel::Result<bool> {
+    Ok(flag || lumel::env::switch("LUMEL_VALIDATION")?)
 }
 
 /// What a command line says about a bake; `None` (or false) where it says nothing, so
@@ -33,7 +33,7 @@ pub struct Overrides {
 
 impl Overrides {
     /// The scene's settings ([`BakeOptions::from_scene`]) with every given flag on top.
-    pub fn options(&self, scene: &Scene) -> BakeOptions {
+    pub fn options(&self, scene: &Scene) -> lumel::Result<BakeOptions> {
         let mut o = BakeOptions::from_scene(scene);
         let or = |flag: Option<u32>, scene: Option<u32>| flag.or(scene);
         o.size = self.size.unwrap_or(o.size);
@@ -47,8 +47,8 @@ impl Overrides {
         o.reduce = self.reduce.unwrap_or(o.reduce);
         o.tile_max = self.tile_max.or(o.tile_max);
         o.pixels_per_lumel = self.pixels_per_lumel.or(o.pixels_per_lumel);
-        o.validate = validation(self.validate);
-        o
+        o.validate = validation(self.validate)?;
+        Ok(o)
     }
 }
 
@@ -129,7 +129,10 @@ pub fn size_arg(s: &str) -> Result<(u32, u32), String> {
 
 pub fn sigma_arg(s: &str) -> Result<f32, String> {
     match s.parse::<f32>() {
-        Ok(v) if v.is_finite() && (0.0..=256.0).contains(&v) => Ok(v),
-        _ => Err("expected a blur σ from 0 to 256 lumels".into()),
+        Ok(v) if v.is_finite() && (0.0..=lumel::lightmap::part::MAX_BLUR).contains(&v) => Ok(v),
+        _ => Err(format!(
+            "expected a blur σ from 0 to {} lumels",
+            lumel::lightmap::part::MAX_BLUR
+        )),
     }
 }

@@ -82,7 +82,7 @@ pub fn run(args: PreviewArgs) -> Result<bool> {
     let started = backend::start(
         args.backend,
         args.device.as_deref(),
-        validation(args.validate),
+        validation(args.validate)?,
         true,
     )
     .context("starting vulkan")?;
@@ -95,7 +95,7 @@ pub fn run(args: PreviewArgs) -> Result<bool> {
                 validate: args.validate,
                 ..Overrides::default()
             }
-            .options(&scene);
+            .options(&scene)?;
             let out = backend::bake(&scene, &opts, &started, 0.0, &ProgressBar::hidden(), &note)
                 .context("baking")?;
             note(format!(

@@ -104,7 +104,7 @@ pub fn run(args: ProfileArgs) -> Result<bool> {
         blur: Some(0.0),
         ..args.quality.overrides()
     }
-    .options(&scene);
+    .options(&scene)?;
     if let Some(sweep) = &args.sweep {
         return run_sweep(&args, sweep, &scene, &opts);
     }

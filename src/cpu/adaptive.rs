@@ -51,6 +51,11 @@ pub struct Adaptive {
     pub sun: Grid,
     /// Sky directions.
     pub sky: Grid,
+    /// Coarse cells are multiplied by this along x and along z: the heightmap cells a
+    /// lumel spans along each axis (at least 1), so that a long thin lumel (64 cells by
+    /// 1/64) is cut 64 × 1 times, not 64 × 64 (see
+    /// [`crate::bake::quality::cells_per_lumel_axes`]).
+    pub stretch: [u32; 2],
 }
 
 impl Adaptive {
@@ -78,6 +83,7 @@ impl Adaptive {
         Adaptive {
             sun: d(self.sun),
             sky: d(self.sky),
+            stretch: self.stretch,
         }
     }
 }
@@ -122,6 +128,7 @@ impl Target {
 struct Class {
     targets: Vec<(Target, [f32; 3])>,
     grid: Grid,
+    stretch: [u32; 2],
 }
 
 /// The classes of `lights`: suns by [`Adaptive::grid_for_sun`] with the lamps on the
@@ -142,6 +149,7 @@ fn classes(lights: &[Light], k: u32, adaptive: &Adaptive) -> (Vec<Class>, [f32; 
         None => classes.push(Class {
             targets: vec![target],
             grid,
+            stretch: adaptive.stretch,
         }),
     };
     for sun in suns {
@@ -239,19 +247,20 @@ fn bake_row(
     let t = &scene.terrain;
     let w = params.width as usize;
     let (su, sv) = (t.sx / w as f32, t.sz / params.height as f32);
-    let c = class.grid.coarse.max(1) as usize;
+    let cx = class.grid.coarse.max(1) as usize * class.stretch[0].max(1) as usize;
+    let cz = class.grid.coarse.max(1) as usize * class.stretch[1].max(1) as usize;
     let f = class.grid.fine.max(1) as usize;
     let nd = class.targets.len();
     let eps = lift(t);
     let mut rays = 0u64;
 
-    // The lattice: (C+1) rows of W·C+1 points across the row of lumels.
-    let lw = w * c + 1;
-    let mut seen = vec![Seen::Back; (c + 1) * lw * nd];
-    for b in 0..=c {
-        let z = (v as f32 + b as f32 / c as f32) * sv;
+    // The lattice: (Cz+1) rows of W·Cx+1 points across the row of lumels.
+    let lw = w * cx + 1;
+    let mut seen = vec![Seen::Back; (cz + 1) * lw * nd];
+    for b in 0..=cz {
+        let z = (v as f32 + b as f32 / cz as f32) * sv;
         for a in 0..lw {
-            let x = a as f32 / c as f32 * su;
+            let x = a as f32 / cx as f32 * su;
             let (origin, normal) = lattice_point(t, x, z, eps);
             let at = (b * lw + a) * nd;
             for (i, (target, _)) in class.targets.iter().enumerate() {
@@ -268,20 +277,20 @@ fn bake_row(
     for (u, out) in acc.iter_mut().enumerate() {
         let mut sum = [0.0f64; 3];
         let mut weight = 0.0f64;
-        for cb in 0..c {
-            for ca in 0..c {
+        for cb in 0..cz {
+            for ca in 0..cx {
                 pieces.clear();
                 normals.clear();
                 for fb in 0..f {
                     for fa in 0..f {
                         let [jx, jz] = stratum_jitter(
-                            ((u * c + ca) * f + fa) as u64,
-                            ((v * c + cb) * f + fb) as u64,
+                            ((u * cx + ca) * f + fa) as u64,
+                            ((v * cz + cb) * f + fb) as u64,
                         );
                         let x =
-                            (u as f32 + (ca as f32 + (fa as f32 + jx) / f as f32) / c as f32) * su;
+                            (u as f32 + (ca as f32 + (fa as f32 + jx) / f as f32) / cx as f32) * su;
                         let z =
-                            (v as f32 + (cb as f32 + (fb as f32 + jz) / f as f32) / c as f32) * sv;
+                            (v as f32 + (cb as f32 + (fb as f32 + jz) / f as f32) / cz as f32) * sv;
                         t.for_each_piece(x, z, |sp, share| {
                             let wgt = share / sp.normal.y;
                             pieces.push(Piece {
@@ -298,7 +307,7 @@ fn bake_row(
                     }
                 }
                 weight += pieces.iter().map(|p| p.weight as f64).sum::<f64>();
-                let a0 = u * c + ca;
+                let a0 = u * cx + ca;
                 let corners = [
                     (cb * lw + a0) * nd,
                     (cb * lw + a0 + 1) * nd,

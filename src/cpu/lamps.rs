@@ -31,8 +31,7 @@ pub(crate) fn lamp_light(
     let reach = (lamp.position - origin).length();
     let blocked = scene.mip.occluded_within(&scene.terrain, origin, l, reach)
         || scene.meshes.occluded_within(origin, l, reach);
-    let r2 = lamp.range * lamp.range;
-    (!blocked).then_some(c * r2 / (r2 + d * d))
+    (!blocked).then_some(c * lamp.falloff(d * d))
 }
 
 /// The lamp term at `p` with normal `n` as if nothing were in the way:
@@ -49,6 +48,5 @@ pub(crate) fn lamp_unshadowed(lamp: &Lamp, p: glam::Vec3, n: glam::Vec3) -> f64 
     if c <= 0.0 {
         return 0.0;
     }
-    let r2 = lamp.range * lamp.range;
-    (c * r2 / (r2 + d * d)) as f64
+    (c * lamp.falloff(d * d)) as f64
 }

@@ -3,7 +3,7 @@
 use crate::error::{Error, Result};
 use crate::lightmap::Lightmap;
 use image::{ImageBuffer, Rgb};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// Output file formats.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
@@ -38,68 +38,8 @@ fn quantize(v: f32, max: f32) -> f32 {
     (v.clamp(0.0, 1.0) * max).round()
 }
 
-/// Temporary files being written now, for [`remove_pending`] (a signal handler).
-static PENDING: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
-
-/// Removes every temporary file a [`write_atomic`] is writing now: what a process that
-/// is being interrupted calls before it exits, so that nothing half-written stays.
-pub fn remove_pending() {
-    if let Ok(mut p) = PENDING.lock() {
-        for tmp in p.drain(..) {
-            let _ = std::fs::remove_file(tmp);
-        }
-    }
-}
-
-fn set_pending(tmp: &Path, on: bool) {
-    if let Ok(mut p) = PENDING.lock() {
-        if on {
-            p.push(tmp.to_path_buf());
-        } else {
-            p.retain(|q| q != tmp);
-        }
-    }
-}
-
-/// Writes `path` whole or not at all: `produce` writes a temporary file beside it,
-/// which is renamed over `path` on success and removed on failure (or by
-/// [`remove_pending`] when the process is interrupted).
-pub fn write_atomic(path: &Path, produce: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let name = path
-        .file_name()
-        .ok_or_else(|| Error::Usage(format!("output path {} has no file name", path.display())))?;
-    let tmp = dir.join(format!(
-        ".{}.{}.tmp",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
-    set_pending(&tmp, true);
-    let result = produce(&tmp).and_then(|()| {
-        std::fs::rename(&tmp, path).map_err(|source| Error::Io {
-            context: format!("renaming {} to {}", tmp.display(), path.display()),
-            cause: source,
-        })
-    });
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    set_pending(&tmp, false);
-    result
-}
-
-/// [`write_atomic`] of plain bytes.
-pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
-    write_atomic(path, |tmp| {
-        std::fs::write(tmp, bytes).map_err(|source| Error::Io {
-            context: format!("writing {}", tmp.display()),
-            cause: source,
-        })
-    })
-}
+use super::output::Outputs;
+pub use super::output::{remove_pending, write_atomic, write_bytes};
 
 /// Encodes `lm` as `format` into `path` atomically (see [`write_atomic`]).
 pub fn write(lm: &Lightmap, path: &Path, format: Format) -> Result<()> {
@@ -113,7 +53,22 @@ pub fn write_georeferenced(
     format: Format,
     geo: Option<&crate::scene::heightmap::GeoReference>,
 ) -> Result<()> {
-    write_atomic(path, |tmp| match format {
+    let mut out = Outputs::new();
+    stage(&mut out, lm, path, format, geo)?;
+    out.commit()
+}
+
+/// Checks that `lm` is finite ([`Lightmap::check_finite`]) and stages it as `format`
+/// into `out`, to be written with the command's other outputs.
+pub fn stage(
+    out: &mut Outputs,
+    lm: &Lightmap,
+    path: &Path,
+    format: Format,
+    geo: Option<&crate::scene::heightmap::GeoReference>,
+) -> Result<()> {
+    lm.check_finite()?;
+    out.stage(path, |tmp| match format {
         Format::Tiff => super::geotiff::encode(lm, tmp, geo),
         _ => encode(lm, tmp, format),
     })

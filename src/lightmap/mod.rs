@@ -4,6 +4,7 @@
 mod blur;
 pub mod files;
 pub mod geotiff;
+pub mod output;
 pub mod part;
 
 /// W×H linear RGB lumels, row v = z band, column u = x band (SPEC §2).
@@ -24,6 +25,24 @@ impl Lightmap {
             width,
             height,
             data: vec![value; width as usize * height as usize],
+        }
+    }
+
+    /// Refuses a lightmap holding NaN or an infinity: no input may put one there, so
+    /// one is a bug in lumel (exit 1), and nothing is written.
+    pub fn check_finite(&self) -> crate::Result<()> {
+        let bad = self
+            .data
+            .iter()
+            .filter(|p| !p.iter().all(|c| c.is_finite()))
+            .count();
+        match self.data.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
+            None => Ok(()),
+            Some(i) => Err(crate::Error::Internal(format!(
+                "the lightmap holds {bad} non-finite lumels (the first at u = {}, v = {}); nothing written",
+                i % self.width as usize,
+                i / self.width as usize
+            ))),
         }
     }
 

@@ -120,9 +120,16 @@ pub fn read(path: &Path) -> Result<Part> {
         .and_then(|s| crate::scene::parse_size(&s.replace(',', "x")))
         .ok_or_else(|| missing("lumel.full"))?;
     let hash = attr("lumel.hash").ok_or_else(|| missing("lumel.hash"))?;
-    let blur = attr("lumel.blur")
-        .and_then(|s| s.parse().ok())
-        .ok_or_else(|| missing("lumel.blur"))?;
+    let blur_text = attr("lumel.blur").ok_or_else(|| missing("lumel.blur"))?;
+    let blur = blur_text
+        .parse::<f32>()
+        .ok()
+        .filter(|b| b.is_finite() && (0.0..=MAX_BLUR).contains(b))
+        .ok_or_else(|| {
+            bad(format!(
+                "lumel.blur is {blur_text:?}; expected a blur σ from 0 to {MAX_BLUR} lumels"
+            ))
+        })?;
     let (w, px) = image.layer_data.channel_data.pixels;
     if w != window.w as usize || px.len() != (window.w * window.h) as usize {
         return Err(bad(format!(
@@ -148,6 +155,9 @@ pub fn read(path: &Path) -> Result<Part> {
     })
 }
 
+/// The largest blur σ in lumels, for `--blur`, `[bake] blur` and a part's header.
+pub const MAX_BLUR: f32 = 256.0;
+
 /// Assembles `parts` into the whole lightmap: they must share the hash and the full
 /// size and cover every lumel exactly once (else bad input naming the first file that
 /// differs, or the gap's or overlap's lumel rectangle). Returns it with the blur σ.
@@ -167,6 +177,18 @@ pub fn assemble(parts: &[(std::path::PathBuf, Part)]) -> Result<(Lightmap, f32)>
                     h.hash,
                     hd.hash,
                     first_path.display()
+                ),
+            ));
+        }
+        if h.blur.to_bits() != hd.blur.to_bits() {
+            return Err(Error::input(
+                p,
+                0,
+                format!(
+                    "part blurred with σ = {} but {} with σ = {}; expected parts of one bake",
+                    h.blur,
+                    first_path.display(),
+                    hd.blur
                 ),
             ));
         }

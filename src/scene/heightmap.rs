@@ -208,14 +208,19 @@ fn decode_tiff<R: std::io::Read + std::io::Seek>(r: R) -> std::result::Result<He
             .map(|v| if hole(v) { f32::NAN } else { v as f32 })
             .collect()
     };
+    let grey = |v: &mut dyn Iterator<Item = (f64, f32)>| -> Vec<f32> {
+        v.map(|(raw, g)| if nodata == Some(raw) { f32::NAN } else { g })
+            .collect()
+    };
     let (kind, values) = match image {
+        // Grey samples are holes where they hold GDAL_NODATA, like every other type.
         DecodingResult::U8(v) => (
             SampleKind::Grey,
-            v.iter().map(|&x| x as f32 / 255.0).collect(),
+            grey(&mut v.iter().map(|&x| (x as f64, x as f32 / 255.0))),
         ),
         DecodingResult::U16(v) => (
             SampleKind::Grey,
-            v.iter().map(|&x| x as f32 / 65535.0).collect(),
+            grey(&mut v.iter().map(|&x| (x as f64, x as f32 / 65535.0))),
         ),
         DecodingResult::I8(v) => (
             SampleKind::Elevation,

@@ -28,12 +28,34 @@ pub struct Section {
     pub entries: Vec<Entry>,
 }
 
+/// The scene file's bytes as text: a leading UTF-8 byte-order mark (which some editors
+/// write) is skipped; bytes that are not UTF-8 (a Latin-1 `é`) are bad input naming the
+/// line and column (1-based, in characters) where they start.
+pub fn decode<'b>(file: &Path, bytes: &'b [u8]) -> Result<&'b str> {
+    let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
+    std::str::from_utf8(bytes).map_err(|e| {
+        let good = &bytes[..e.valid_up_to()];
+        let line = 1 + good.iter().filter(|&&b| b == b'\n').count();
+        let start = good.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+        let column = 1 + String::from_utf8_lossy(&good[start..]).chars().count();
+        Error::input(
+            file,
+            line,
+            format!(
+                "column {column}: byte 0x{:02X} is not UTF-8; expected a UTF-8 text file (save the scene as UTF-8)",
+                bytes[e.valid_up_to()]
+            ),
+        )
+    })
+}
+
 /// Parses INI text. `file` is only used in error messages.
 ///
 /// Comments are lines whose first non-blank character is `;` or `#`, and the rest of a
 /// line after a `;` or `#` that follows white space.
 pub fn parse(file: &Path, text: &str) -> Result<Vec<Section>> {
     let mut sections: Vec<Section> = Vec::new();
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     for (index, raw) in text.lines().enumerate() {
         let line = index + 1;
         let content = strip_comment(raw).trim();
@@ -116,6 +138,20 @@ mod tests {
         assert_eq!(s[0].entries[0].value, "1");
         assert_eq!(s[1].entries[0].key, "type");
         assert_eq!(s[1].entries[0].line, 7);
+    }
+
+    #[test]
+    fn a_byte_order_mark_is_skipped_and_latin1_is_located() {
+        let f = Path::new("a.ini");
+        assert_eq!(
+            decode(f, b"\xEF\xBB\xBF[terrain]\n").unwrap(),
+            "[terrain]\n"
+        );
+        let e = decode(f, b"[terrain]\nname = caf\xE9\n").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "a.ini:2: column 11: byte 0xE9 is not UTF-8; expected a UTF-8 text file (save the scene as UTF-8)"
+        );
     }
 
     #[test]

@@ -35,6 +35,16 @@ pub struct Lamp {
     pub range: f32,
 }
 
+impl Lamp {
+    /// r²/(r² + d²) for d² = `d2`, as 1/(1 + d²/r²) in f64: the f32 form overflows to
+    /// ∞/∞ = NaN once r² passes f32's range (`range = 1e20`), this one cannot.
+    #[inline]
+    pub fn falloff(&self, d2: f32) -> f32 {
+        let r = self.range as f64;
+        (1.0 / (1.0 + d2 as f64 / (r * r))) as f32
+    }
+}
+
 /// A sun path's keys: where, which day, which hours.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SunPath {
@@ -50,6 +60,11 @@ pub struct SunPath {
     pub step: f64,
 }
 
+/// The most time samples one sun path may have: a sample every second over a whole day
+/// is 86,400, so a finer step is almost surely a typo (`step = 0.000001` asked for 1.4
+/// billion suns and 34 GB). Each sample costs both bakers as much as a directional light.
+pub const MAX_SUN_SAMPLES: usize = 86_400;
+
 /// The sun's place at one time sample, in degrees.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SolarPosition {
@@ -62,23 +77,21 @@ pub struct SolarPosition {
 }
 
 impl SunPath {
-    /// T = max(1, ⌊(to − from)·60/step⌋) time samples.
+    /// T = max(1, ⌊(to − from)·60/step⌋) time samples (a float that large saturates;
+    /// the scene refuses more than [`MAX_SUN_SAMPLES`]).
     pub fn sample_count(&self) -> usize {
         (((self.to - self.from) * 60.0 / self.step).floor() as i64).max(1) as usize
     }
 
-    /// The solar position at every time sample t_k = from + (k + ½)·step/60: the one
-    /// place both bakers get them from.
+    /// The solar position at every time sample t_k = from + (k + ½)·(to − from)/T: the
+    /// one place both bakers get them from. Spread evenly over the window, so every
+    /// sample lies inside it whatever the step (a step longer than the window gives one
+    /// sample at its middle); where the step divides the window, every step minutes.
     pub fn positions(&self) -> Vec<SolarPosition> {
         let t = self.sample_count();
+        let dt = (self.to - self.from) / t as f64;
         (0..t)
-            .map(|k| {
-                solar_position(
-                    self.latitude,
-                    self.day,
-                    self.from + (k as f64 + 0.5) * self.step / 60.0,
-                )
-            })
+            .map(|k| solar_position(self.latitude, self.day, self.from + (k as f64 + 0.5) * dt))
             .collect()
     }
 

@@ -3,6 +3,7 @@
 pub mod heightmap;
 pub mod ini;
 pub mod lighting;
+pub mod paths;
 
 use self::ini::{Entry, Section};
 use crate::error::{Error, Result};
@@ -21,6 +22,12 @@ pub const MAX_LIGHTMAP_SIDE: u32 = 16384;
 /// small enough that sums and products of a few stay finite in f32 (whose largest value
 /// is 3.4e38).
 pub const MAX_COORDINATE: f64 = 1e30;
+
+/// The narrowest heightmap cell, in world units.
+pub const MIN_CELL: f64 = 1e-12;
+
+/// The highest terrain point, in heightmap cells.
+pub const MAX_RELIEF: f64 = 1e6;
 
 /// The `[terrain]` section, with its heightmap decoded.
 #[derive(Debug, Clone)]
@@ -156,20 +163,33 @@ pub struct Scene {
 }
 
 impl Scene {
-    /// Reads, parses and checks a scene file, decoding its heightmap.
+    /// Reads, parses and checks a scene file, decoding its heightmap; every path it
+    /// names must lie inside its folder ([`paths::Confinement`]).
     pub fn load(path: &Path) -> Result<Scene> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| Error::input(path, 0, format!("cannot read scene file: {e}")))?;
-        Self::parse(path, &text)
+        Self::load_with(path, false)
     }
 
-    /// Parses scene text as if it were the file `path` (paths resolve against its folder).
+    /// [`Scene::load`]; with `allow_outside`, paths may lead anywhere.
+    pub fn load_with(path: &Path, allow_outside: bool) -> Result<Scene> {
+        let bytes = std::fs::read(path)
+            .map_err(|e| Error::input(path, 0, format!("cannot read scene file: {e}")))?;
+        Self::parse_with(path, ini::decode(path, &bytes)?, allow_outside)
+    }
+
+    /// Parses scene text as if it were the file `path` (paths resolve against its
+    /// folder and must stay inside it).
     pub fn parse(path: &Path, text: &str) -> Result<Scene> {
+        Self::parse_with(path, text, false)
+    }
+
+    /// [`Scene::parse`]; with `allow_outside`, paths may lead anywhere.
+    pub fn parse_with(path: &Path, text: &str, allow_outside: bool) -> Result<Scene> {
         let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
         let sections = ini::parse(path, text)?;
         let mut cx = Cx {
             file: path,
             dir: &dir,
+            confinement: paths::Confinement::new(&dir, allow_outside),
             warnings: Vec::new(),
             mesh_files: HashMap::new(),
         };
@@ -230,6 +250,9 @@ impl Scene {
                 }
             }
         }
+        for m in &meshes {
+            check_placement(path, &terrain, m)?;
+        }
         if lights.is_empty() {
             // A valid scene (every lumel holds 0), but almost certainly a forgotten light.
             cx.warnings.push(format!(
@@ -248,10 +271,46 @@ impl Scene {
     }
 }
 
+/// How far from the terrain a placed mesh may reach, in terrain sizes: f32 keeps 24
+/// bits, so at 1000 × the terrain's size from it a coordinate still resolves about
+/// 1/16000 of the terrain's size — its cells' detail. Past that, meshes vanished or
+/// blackened everything, and at `scale = 1e19` the BVH builder (obvhs) panicked.
+pub const MAX_MESH_REACH: f32 = 1000.0;
+
+/// Refuses a placement whose world coordinates leave [`MAX_MESH_REACH`] terrain sizes
+/// around the terrain (or are not finite).
+fn check_placement(file: &Path, terrain: &TerrainSpec, m: &MeshSpec) -> Result<()> {
+    let side = terrain.longer_side();
+    let limit = MAX_MESH_REACH * side;
+    let centre = glam::Vec3::new(terrain.size[0] / 2.0, 0.0, terrain.size[1] / 2.0);
+    let far = m
+        .world_corners()
+        .iter()
+        .map(|c| (*c - centre).abs().max_element())
+        .fold(
+            0.0f32,
+            |a, b| if b.is_nan() { f32::INFINITY } else { a.max(b) },
+        );
+    if far <= limit {
+        return Ok(());
+    }
+    Err(Error::input(
+        file,
+        m.line,
+        format!(
+            "mesh `{}` ({}) reaches {far:e} units from the terrain's centre; expected at most {MAX_MESH_REACH} × the terrain's size ({limit:e}), where f32 coordinates still resolve the terrain (check `scale` and the position)",
+            m.name,
+            m.file.display()
+        ),
+    ))
+}
+
 /// Parsing context: the file for messages, its folder for paths, collected warnings.
 struct Cx<'a> {
     file: &'a Path,
     dir: &'a Path,
+    /// Where the paths it names may lead.
+    confinement: paths::Confinement,
     warnings: Vec<String>,
     /// Mesh files already read, so a file placed a thousand times is read once.
     mesh_files: HashMap<PathBuf, Arc<MeshData>>,
@@ -400,6 +459,9 @@ impl Cx<'_> {
             ));
         }
         let p = self.dir.join(&e.value);
+        self.confinement
+            .check(&e.value, &p)
+            .map_err(|m| self.err(e.line, m))?;
         match std::fs::File::open(&p) {
             Ok(_) if p.is_file() => Ok(p),
             Ok(_) => Err(self.err(
@@ -481,6 +543,24 @@ impl Cx<'_> {
                 format!("heights reach {top:e} (height × the largest value); expected at most {MAX_COORDINATE:e}"),
             ));
         }
+        // f32 squares lengths (normals, distances): cells far below 1e-12 underflow
+        // them, heights a million cells high lose the cells to rounding.
+        let cell = (size[0] / (heightmap.width as f64 - 1.0))
+            .min(size[1] / (heightmap.height as f64 - 1.0));
+        if cell < MIN_CELL {
+            let line = keys.get("size").map_or(s.line, |e| e.line);
+            return Err(self.err(
+                line,
+                format!("a heightmap cell is {cell:e} units wide; expected at least {MIN_CELL:e} (lumel computes in f32)"),
+            ));
+        }
+        if top > MAX_RELIEF * cell {
+            let line = keys.get("height").map_or(hm.line, |e| e.line);
+            return Err(self.err(
+                line,
+                format!("heights reach {top:e}, {:.3e} cells of {cell:e}; expected at most {MAX_RELIEF:e} cells (lumel computes in f32)", top / cell),
+            ));
+        }
         let material = match keys.get("material") {
             Some(e) => {
                 let p = self.file(e, "a material image")?;
@@ -518,7 +598,13 @@ impl Cx<'_> {
             Some(e) if e.value.is_empty() => {
                 return Err(self.err(e.line, "`lightmap` is empty; expected an output path"))
             }
-            Some(e) => Some(self.dir.join(&e.value)),
+            Some(e) => {
+                let p = self.dir.join(&e.value);
+                self.confinement
+                    .check(&e.value, &p)
+                    .map_err(|m| self.err(e.line, m))?;
+                Some(p)
+            }
             None => None,
         };
         let lightmap_size = match keys.get("lightmapsize") {
@@ -571,7 +657,7 @@ impl Cx<'_> {
             "latitude",
             None,
             &|v| v > -90.0 && v < 90.0,
-            "a latitude in degrees between −90 and 90",
+            "a latitude in degrees between −90 and 90 (both exclusive)",
         )?;
         let day = get(
             "day",
@@ -608,13 +694,26 @@ impl Cx<'_> {
                 format!("`from = {from}`, `to = {to}`: expected from < to"),
             ));
         }
-        Ok(SunPath {
+        let path = SunPath {
             latitude,
             day,
             from,
             to,
             step,
-        })
+        };
+        let max = crate::scene::lighting::MAX_SUN_SAMPLES;
+        if path.sample_count() > max {
+            let e = keys.get("step").map_or(line, |e| e.line);
+            return Err(self.err(
+                e,
+                format!(
+                    "`step = {step}`: {from}–{to} h every {step} minutes is {} time samples; expected at most {max} (a step of at least {:.4} minutes)",
+                    ((to - from) * 60.0 / step).floor(),
+                    (to - from) * 60.0 / max as f64
+                ),
+            ));
+        }
+        Ok(path)
     }
 
     fn light(&mut self, s: &Section) -> Result<Light> {
@@ -776,17 +875,17 @@ impl Cx<'_> {
             .get("file")
             .ok_or_else(|| self.err(s.line, "[mesh] has no `file`; expected a path to a mesh"))?;
         let file = self.file(f, "a mesh file (.obj, .gltf, .glb or .b3d)")?;
-        let mesh = match self.mesh_files.get(&file) {
-            Some(m) => m.clone(),
-            None => {
-                let m =
-                    Arc::new(MeshData::load(&file).map_err(|e| {
-                        self.err(f.line, format!("mesh file {}: {e}", file.display()))
-                    })?);
-                self.mesh_files.insert(file.clone(), m.clone());
-                m
-            }
-        };
+        let mesh =
+            match self.mesh_files.get(&file) {
+                Some(m) => m.clone(),
+                None => {
+                    let m = Arc::new(MeshData::load_confined(&file, &self.confinement).map_err(
+                        |e| self.err(f.line, format!("mesh file {}: {e}", file.display())),
+                    )?);
+                    self.mesh_files.insert(file.clone(), m.clone());
+                    m
+                }
+            };
         Ok(MeshSpec {
             transform: placement(position, rotation_deg, scale),
             mesh,
@@ -825,7 +924,18 @@ impl Cx<'_> {
             );
         }
         if let Some(e) = keys.get("blur") {
-            b.blur = self.non_negative(e)? as f32;
+            let max = crate::lightmap::part::MAX_BLUR;
+            let v = self.non_negative(e)?;
+            if v > max as f64 {
+                return Err(self.err(
+                    e.line,
+                    format!(
+                        "`blur = {}`: expected a blur σ from 0 to {max} lumels",
+                        e.value
+                    ),
+                ));
+            }
+            b.blur = v as f32;
         }
         if let Some(e) = keys.get("seed") {
             b.seed = Some(self.integer(e, 0, u64::MAX)?);

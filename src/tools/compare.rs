@@ -27,6 +27,9 @@ pub struct Stats {
     pub frac_over_1_255: f64,
     /// Share of values with |Δ| > 0.02.
     pub frac_over_0_02: f64,
+    /// Values where either side is NaN or infinite: left out of every statistic above,
+    /// counted here, and failing every bound.
+    pub non_finite: u64,
 }
 
 /// Statistics over all channels and per channel.
@@ -39,14 +42,10 @@ pub struct Metrics {
     pub channels: [Stats; 3],
 }
 
-impl Metrics {
-    /// True when the SPEC §7 agreement bound holds.
-    pub fn within_agreement(&self) -> bool {
-        self.all.mae <= AGREEMENT_MAE && self.all.p99 <= AGREEMENT_P99
-    }
-}
-
-fn stats(mut d: Vec<f64>) -> Stats {
+fn stats(all: Vec<f64>) -> Stats {
+    let total = all.len();
+    let mut d: Vec<f64> = all.into_iter().filter(|x| x.is_finite()).collect();
+    let non_finite = (total - d.len()) as u64;
     let n = d.len().max(1) as f64;
     let sum: f64 = d.iter().sum();
     let sq: f64 = d.iter().map(|x| x * x).sum();
@@ -63,6 +62,7 @@ fn stats(mut d: Vec<f64>) -> Stats {
         p99: d.get(rank - 1).copied().unwrap_or(0.0),
         frac_over_1_255: f1,
         frac_over_0_02: f2,
+        non_finite,
     }
 }
 
@@ -85,7 +85,10 @@ pub fn compare(a: &Lightmap, b: &Lightmap, a_name: &str, b_name: &str) -> Result
             .flat_map(|(p, q)| {
                 (0..3)
                     .filter(move |k| c.is_none_or(|c| c == *k))
-                    .map(move |k| (p[k] as f64 - q[k] as f64).abs())
+                    .map(move |k| match (p[k] as f64, q[k] as f64) {
+                        (x, y) if x.is_finite() && y.is_finite() => (x - y).abs(),
+                        _ => f64::NAN,
+                    })
             })
             .collect()
     };
@@ -135,5 +138,17 @@ mod tests {
         assert_eq!(m.all.frac_over_0_02, 0.0);
         assert_eq!(m.all.frac_over_1_255, 1.0);
         assert!(compare(&a, &Lightmap::filled(10, 9, [0.0; 3]), "a", "d").is_err());
+    }
+
+    #[test]
+    fn non_finite_values_are_counted_not_averaged() {
+        let a = Lightmap::filled(10, 10, [0.2, 0.4, 0.6]);
+        let mut b = a.clone();
+        b.data[3] = [f32::NAN, 0.4, f32::INFINITY];
+        let m = compare(&a, &b, "a", "b").unwrap();
+        assert_eq!(m.all.non_finite, 2);
+        assert_eq!(m.channels[0].non_finite, 1);
+        assert_eq!(m.channels[1].non_finite, 0);
+        assert_eq!(m.all.mae, 0.0);
     }
 }

@@ -2,6 +2,7 @@
 //! primitive of the default scene (or the first scene), moved by its node transforms.
 
 use super::MeshData;
+use crate::scene::paths::Confinement;
 use glam::{Affine3A, Mat4, Vec3};
 use gltf::mesh::Mode;
 use std::path::Path;
@@ -10,13 +11,28 @@ use std::path::Path;
 const MAX_DEPTH: usize = 256;
 
 /// Reads the triangles of a glTF file's default scene.
-pub fn load(path: &Path) -> Result<MeshData, String> {
+pub fn load(path: &Path, confinement: &Confinement) -> Result<MeshData, String> {
     let bytes = std::fs::read(path).map_err(|e| format!("cannot read: {e}"))?;
     precheck(&bytes)?;
     let gltf =
         gltf::Gltf::from_slice(&bytes).map_err(|e| format!("not a readable glTF file: {e}"))?;
     let base = path.parent().unwrap_or(Path::new("."));
     let doc = gltf.document;
+    for b in doc.buffers() {
+        if let gltf::buffer::Source::Uri(uri) = b.source() {
+            if !uri.starts_with("data:") {
+                // `file:///etc/passwd` is read as the path after the scheme.
+                let path_part = uri
+                    .strip_prefix("file://")
+                    .or_else(|| uri.strip_prefix("file:"))
+                    .unwrap_or(uri);
+                let named = percent_decoded(path_part);
+                confinement
+                    .check(&named, &base.join(&named))
+                    .map_err(|m| format!("buffer {}: {m}", b.index()))?;
+            }
+        }
+    }
     let buffers = gltf::import_buffers(&doc, Some(base), gltf.blob)
         .map_err(|e| format!("cannot load its buffers: {e}"))?;
     let data: Vec<&[u8]> = buffers.iter().map(|b| &b.0[..]).collect();
@@ -32,6 +48,31 @@ pub fn load(path: &Path) -> Result<MeshData, String> {
         visit(&node, Affine3A::IDENTITY, 0, &data, &mut out)?;
     }
     Ok(out)
+}
+
+/// A URI's `%XX` escapes decoded, as the `gltf` crate reads a buffer's file name.
+fn percent_decoded(uri: &str) -> String {
+    let b = uri.as_bytes();
+    let mut out = Vec::with_capacity(b.len());
+    let mut i = 0;
+    while i < b.len() {
+        let hex = |c: u8| (c as char).to_digit(16);
+        match (
+            b[i],
+            b.get(i + 1).and_then(|&c| hex(c)),
+            b.get(i + 2).and_then(|&c| hex(c)),
+        ) {
+            (b'%', Some(h), Some(l)) => {
+                out.push((h * 16 + l) as u8);
+                i += 3;
+            }
+            (c, _, _) => {
+                out.push(c);
+                i += 1;
+            }
+        }
+    }
+    String::from_utf8_lossy(&out).into_owned()
 }
 
 /// Checks what the `gltf` crate's own validation indexes without checking: a primitive

@@ -26,6 +26,15 @@ impl MeshData {
     /// Reads and checks a mesh file, choosing the format by its extension. The error is
     /// a message saying what is wrong (the caller names the file and the scene line).
     pub fn load(path: &Path) -> Result<MeshData, String> {
+        Self::load_confined(path, &crate::scene::paths::Confinement::anywhere())
+    }
+
+    /// [`MeshData::load`], with every file the mesh file names (a glTF's buffers) held
+    /// to `confinement`.
+    pub fn load_confined(
+        path: &Path,
+        confinement: &crate::scene::paths::Confinement,
+    ) -> Result<MeshData, String> {
         let ext = path
             .extension()
             .and_then(|e| e.to_str())
@@ -33,7 +42,7 @@ impl MeshData {
             .unwrap_or_default();
         let mesh = match ext.as_str() {
             "obj" => obj::load(path)?,
-            "gltf" | "glb" => gltf_file::load(path)?,
+            "gltf" | "glb" => gltf_file::load(path, confinement)?,
             "b3d" => {
                 let bytes = std::fs::read(path).map_err(|e| format!("cannot read: {e}"))?;
                 b3d::parse(&bytes)?

@@ -156,7 +156,6 @@ impl<'c> Accumulation<'c> {
         const M: u32 = 8;
         let [w, h] = self.size;
         let (su, sv) = (t.sx / w as f32, t.sz / h as f32);
-        let r2 = lamp.range * lamp.range;
         let (first, bytes) = facing_in_range(ctx, &mut self.facing, &self.lumel_range)?;
         // Measured (village-night, 100 lamps, 256², normal): 8.0 s of a 10.1 s bake in
         // this loop on one thread; each lumel from its own index, so parallel gives
@@ -179,7 +178,7 @@ impl<'c> Accumulation<'c> {
                             let d2 = to.length_squared();
                             if d2 > 0.0 {
                                 let c = sp.normal.dot(to / d2.sqrt()).max(0.0);
-                                acc += (c * r2 / (r2 + d2)) as f64 * wgt;
+                                acc += (c * lamp.falloff(d2)) as f64 * wgt;
                             }
                         });
                     }

@@ -114,17 +114,31 @@ fn in_stage<T>(stage: &'static str, r: Result<T>) -> Result<T> {
 /// memory error) would, so that what a user sees then can be tested without a broken
 /// device.
 fn injected_fault(stage: &str) -> Result<()> {
-    let Ok(v) = std::env::var("LUMEL_FAULT") else {
+    const STAGES: [&str; 3] = ["prepare", "light pass", "read-back"];
+    let fault = crate::env::parsed(
+        "LUMEL_FAULT",
+        "STAGE or STAGE:lost, STAGE:oom or STAGE:panic, STAGE one of prepare, light pass, read-back",
+        |v| {
+            let (at, kind) = v.split_once(':').unwrap_or((v, "lost"));
+            let result = match kind {
+                "oom" => ash::vk::Result::ERROR_OUT_OF_DEVICE_MEMORY,
+                "lost" => ash::vk::Result::ERROR_DEVICE_LOST,
+                // Stands for a panic in lumel or a dependency (tests/hardening.rs).
+                "panic" => ash::vk::Result::ERROR_UNKNOWN,
+                _ => return None,
+            };
+            STAGES.contains(&at).then(|| (at.to_string(), result))
+        },
+    )?;
+    let Some((at, result)) = fault else {
         return Ok(());
     };
-    let (at, kind) = v.split_once(':').unwrap_or((v.as_str(), "lost"));
     if at != stage {
         return Ok(());
     }
-    let result = match kind {
-        "oom" => ash::vk::Result::ERROR_OUT_OF_DEVICE_MEMORY,
-        _ => ash::vk::Result::ERROR_DEVICE_LOST,
-    };
+    if result == ash::vk::Result::ERROR_UNKNOWN {
+        panic!("injected by LUMEL_FAULT in the {stage} stage");
+    }
     Err(super::GpuError::Vk {
         call: "vkQueueSubmit (injected by LUMEL_FAULT)",
         result,
@@ -161,10 +175,10 @@ fn run(
     )?;
     let fb = plan.framebuffer[0] as u64 * plan.framebuffer[1] as u64;
     let need = memory::estimate(scene, opts, true, fb);
-    memory::check(need.host, memory::host_limit(), "host")?;
+    memory::check(need.host, memory::host_limit()?, "host")?;
     memory::check(
         need.device,
-        memory::device_limit(ctx.device_memory()),
+        memory::device_limit(ctx.device_memory())?,
         "device",
     )?;
 

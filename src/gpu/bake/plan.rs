@@ -4,7 +4,7 @@
 //! Vulkan.
 
 use super::{DEFAULT_TILE_MAX, SKY_VIEW_BUDGET, SUN_RESOLUTION_FACTOR, SUN_VIEW_BUDGET};
-use crate::bake::quality::{cells_per_lumel, small_meshes, VulkanSampling};
+use crate::bake::quality::{small_meshes, VulkanSampling};
 use crate::bake::BakeOptions;
 use crate::error::{Error, Result};
 use crate::geometry::light_view::{cube_face_clip, jitter, LightView};
@@ -276,7 +276,15 @@ impl Plan {
         let sampling = vulkan_sampling(opts, scene)?;
         let lights = LightSet::new(&scene.lights);
         let (directions, flat_ambient) = directions(&lights, opts.sky_samples, &sampling);
-        let lumel_side = (terrain.sx as f64 / w as f64).min(terrain.sz as f64 / h as f64);
+        // Pixels are sized by the finest of a lumel's sides and a heightmap cell's
+        // (shadow edges are as fine as the cells): for square lumels the lumel side /
+        // cells per lumel as before, and a long thin lumel (256 cells by 1/4) no longer
+        // gets its short side divided by its long side's cell count (2 M pixels a
+        // direction instead of 2 G).
+        let lumel_side = (terrain.sx as f64 / w as f64)
+            .min(terrain.sz as f64 / h as f64)
+            .min(terrain.dx as f64)
+            .min(terrain.dz as f64);
         let tile_max = opts
             .tile_max
             .unwrap_or(DEFAULT_TILE_MAX)
@@ -385,8 +393,9 @@ fn sun_path_pixels(sampling: &VulkanSampling, of: u32) -> f64 {
     )
 }
 
-/// The resolution and passes for `opts` on `scene`: the quality's (scaled by
-/// [`cells_per_lumel`]), with explicit flags on top. `reference` is a usage error: only
+/// The resolution and passes for `opts` on `scene`: the quality's, with explicit flags
+/// on top. Pixels per lumel count along the finer of a lumel's side and a heightmap
+/// cell's (see `Plan::new`), so a lumel spanning k cells gets k times as many. `reference` is a usage error: only
 /// the cpu gives it.
 pub fn vulkan_sampling(opts: &BakeOptions, scene: &Scene) -> Result<VulkanSampling> {
     let mut s = opts
@@ -398,9 +407,6 @@ pub fn vulkan_sampling(opts: &BakeOptions, scene: &Scene) -> Result<VulkanSampli
                     .into(),
             )
         })?;
-    let k = cells_per_lumel(scene, opts.size);
-    s.sky_pixels_per_lumel *= k;
-    s.sun_pixels_per_lumel *= k;
     if let Some(p) = opts.pixels_per_lumel {
         s.sky_pixels_per_lumel = p;
         s.sun_pixels_per_lumel = p * SUN_RESOLUTION_FACTOR;
