@@ -661,7 +661,8 @@ fn seed_repeats_exactly_changes_relief_and_leaves_flat_ground_exact() {
         std::fs::write(&p, format!("{t}\n[bake]\nseed = {seed}\n")).unwrap();
         p
     };
-    let size = ["--size", "48", "--sky-samples", "8"];
+    // The copies name the shipped heightmap by its absolute path.
+    let size = ["--size", "48", "--sky-samples", "8", "--allow-outside"];
     let (_, a) = bake_with_stats(&seeded("a", 1), &size);
     let (_, b) = bake_with_stats(&seeded("b", 1), &size);
     let (_, c) = bake_with_stats(&seeded("c", 2), &size);

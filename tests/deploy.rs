@@ -12,7 +12,8 @@ fn deploy(p: &str) -> String {
     std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("deploy").join(p)).unwrap()
 }
 
-/// The village at 48² and `draft`, its files found from anywhere.
+/// The village at 48² and `draft`, with copies of its files beside it (a scene may
+/// only name files in its own folder).
 fn small_scene(dir: &Path) -> PathBuf {
     let scenes = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
     let text = std::fs::read_to_string(scenes.join("village.ini")).unwrap();
@@ -20,7 +21,11 @@ fn small_scene(dir: &Path) -> PathBuf {
         .lines()
         .map(|l| match l.split_once('=') {
             Some((k, v)) if ["heightmap", "material", "file"].contains(&k.trim()) => {
-                format!("{} = {}", k.trim(), scenes.join(v.trim()).display())
+                let name = v.trim();
+                if !dir.join(name).exists() {
+                    std::fs::copy(scenes.join(name), dir.join(name)).unwrap();
+                }
+                l.to_string()
             }
             Some((k, _)) if k.trim() == "lightmapsize" => "lightmapsize = 48".into(),
             _ => l.to_string(),

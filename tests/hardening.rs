@@ -619,6 +619,7 @@ fn set_but_unparsable_environment_variables_are_usage_errors() {
         ("LUMEL_MEMORY_LIMIT", "abc", &[][..]),
         ("LUMEL_VALIDATION", "yes", &[][..]),
         ("JOB_COMPLETION_INDEX", "abc", &["--tiles", "2"][..]),
+        ("RAYON_NUM_THREADS", "many", &[][..]),
     ] {
         let (code, err) = with(k, v, extra);
         assert_eq!(code, Some(2), "{k}={v}: {err}");

@@ -140,7 +140,12 @@ fn every_quality_keeps_its_bound_on_every_shipped_scene_and_the_check_can_fail()
             backends.push("vulkan");
         }
         for backend in backends {
-            let lm = bake(&moved, &p("moved"), &["--backend", backend]);
+            // The moved copy names the shipped files by absolute paths.
+            let lm = bake(
+                &moved,
+                &p("moved"),
+                &["--backend", backend, "--allow-outside"],
+            );
             let m = compare(&reference, &lm, "reference", "moved").unwrap();
             eprintln!(
                 "{name} {backend} lights moved: mae {:.5} p99 {:.5}",

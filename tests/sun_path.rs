@@ -6,14 +6,15 @@ use common::*;
 use lumel::scene::lighting::solar_position;
 
 fn hills_with(dir: &std::path::Path, name: &str, light: &str) -> std::path::PathBuf {
+    // A copy beside the scene: a scene may only name files in its own folder.
     let hm = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/hills.png");
+    if !dir.join("hills.png").exists() {
+        std::fs::copy(hm, dir.join("hills.png")).unwrap();
+    }
     write_scene(
         dir,
         name,
-        &format!(
-            "size = 256\nheightmap = {}\nheight = 48\nlightmapsize = 64",
-            hm.display()
-        ),
+        "size = 256\nheightmap = hills.png\nheight = 48\nlightmapsize = 64",
         &(sky([40, 50, 60]) + light),
     )
 }

@@ -26,7 +26,8 @@ pub enum Backend {
     Cpu,
     /// The Vulkan texel-mapping baker (method B).
     Vulkan,
-    /// Vulkan when a device is there, else cpu.
+    /// The baker a cost model predicts to finish first at the quality (Vulkan on a
+    /// hardware GPU, the cpu for `reference` or without a device); says which on stderr.
     Auto,
 }
 

@@ -15,7 +15,7 @@ pub struct MergeArgs {
     /// The lightmap to write.
     #[arg(short, long)]
     output: PathBuf,
-    /// Output format [default: from the extension: .exr → exr, .tif → tiff, else png8].
+    /// Output format [default: from the extension: .png → png8, .exr → exr, .tif/.tiff → tiff; others are refused].
     #[arg(long, value_enum)]
     format: Option<Format>,
 }

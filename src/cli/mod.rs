@@ -159,6 +159,12 @@ fn command_name(c: &Command) -> &'static str {
 }
 
 fn run(command: Command) -> Result<bool> {
+    // rayon silently ignores a value it cannot parse; a user who set it meant a number.
+    lumel::env::parsed(
+        "RAYON_NUM_THREADS",
+        "a whole number of threads ≥ 1",
+        |v| v.parse::<u32>().ok().filter(|&n| n >= 1),
+    )?;
     match command {
         Command::Bake(args) => bake::run(args),
         Command::Generate(args) => generate::run(args),
