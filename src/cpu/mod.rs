@@ -2,6 +2,7 @@
 
 pub mod adaptive;
 pub mod bvh;
+pub mod horizon;
 mod lamps;
 pub mod maxmip;
 mod plain;
