@@ -88,7 +88,15 @@ fn steepest_slope(terrain: &Terrain, mip: &MaxMip, origin: Vec3, cos: f32, sin: 
                 level -= 1;
                 continue;
             }
-            best = best.max(cell_slope(terrain, i0, j0, [ox, oz, rx, rz], origin.y, t, t_exit));
+            best = best.max(cell_slope(
+                terrain,
+                i0,
+                j0,
+                [ox, oz, rx, rz],
+                origin.y,
+                t,
+                t_exit,
+            ));
         }
         if !t_exit.is_finite() {
             return best;
@@ -230,14 +238,18 @@ mod tests {
             let t = valley(beta);
             let mip = MaxMip::build(&t);
             let b = beta.to_radians();
-            let n = Vec3::new(b.sin(), b.cos(), 0.0); // the face x < c faces +x.
+            // The face x < 32 descends toward the floor, so it faces +x.
+            let n = Vec3::new(b.sin(), b.cos(), 0.0);
             // Near the floor line (x = 32): the far face's truncation at x = 64 costs
             // its horizon a factor (32 − s)/(32 + s) in slope at s cells from the floor.
             let x = 31.9;
             let p = Vec3::new(x, (32.0 - x) * b.tan(), 512.0) + n * 1e-4;
             let m = 256;
             let dirs = sector_directions(m);
-            let g: Vec<f32> = dirs.iter().map(|&(c, s)| horizon(&t, &mip, p, c, s)).collect();
+            let g: Vec<f32> = dirs
+                .iter()
+                .map(|&(c, s)| horizon(&t, &mip, p, c, s))
+                .collect();
             let a = sky_visibility(n, &g, &dirs);
             let want = (b.cos() as f64).powi(2);
             assert!((a - want).abs() < 2e-3, "β {beta}: {a} vs {want}");
@@ -267,7 +279,11 @@ mod tests {
                 best = best.max((t.height_at(x, z) - p.y) / d);
                 d += 0.01;
             }
-            assert!((fast - best.atan()).abs() < 2e-3, "sector {j}: {fast} vs {}", best.atan());
+            assert!(
+                (fast - best.atan()).abs() < 2e-3,
+                "sector {j}: {fast} vs {}",
+                best.atan()
+            );
         }
     }
 }
