@@ -40,8 +40,17 @@ const VULKAN_MS_PER_PIXEL: f64 = 3.5e-5;
 const VULKAN_FIXED_MS: f64 = 80.0;
 /// Measured with one thread: ms per adaptive lattice point and direction (a ray and its
 /// share of the refinement), terrain only; meshes make rays dearer by about
-/// log2(triangles) / 8 (forest: 108 800 triangles, about 2.5×).
+/// log2(triangles) / 16 (forest: 108 800 triangles, about 2×; /8 predicted forest at
+/// 4.4 s and village at 2.4 s for 2.6 s and 0.9 s measured).
 const CPU_MS_PER_POINT: f64 = 2.9e-4;
+/// A lamp's cost a lumel, in lattice points: measured, village-night (six lamps)
+/// against village at 256², `normal`: 0.9 s more, about 4 points a lamp and lumel (a
+/// lamp lights a small part of the terrain; elsewhere its corners are back-facing or
+/// beyond its light).
+const CPU_LAMP_POINTS: f64 = 4.0;
+/// The Vulkan baker's host-side lamp term G (8×8 samples a lumel), ms per lamp and
+/// lumel on 2 threads (100 lamps at 256²: 8.0 s).
+const VULKAN_MS_PER_LAMP_LUMEL: f64 = 0.6e-3;
 
 /// Decides between the bakers for `opts` when a device `device` is up (None: no device).
 pub fn decide(scene: &Scene, opts: &BakeOptions, device: Option<&DeviceInfo>) -> Decision {
@@ -97,16 +106,21 @@ fn directions(scene: &Scene, opts: &BakeOptions) -> (f64, f64) {
     (suns, sky)
 }
 
-/// Predicted single-thread ms of the cpu baker.
+/// Predicted single-thread ms of the cpu baker: lattice points a lumel owns per light
+/// direction, each on its own grid (a sun-path sample on the coarser grid
+/// [`crate::cpu::adaptive::Adaptive::grid_for_sun`] gives it: counting every sample on
+/// the sun grid predicted 29.8 s for village-summer, which bakes in 1.1 s), lamps on
+/// the sun grid with the unshadowed term at every stratum.
 pub fn predict_cpu_ms(scene: &Scene, opts: &BakeOptions) -> f64 {
-    let (suns, sky) = directions(scene, opts);
+    let set = crate::scene::lighting::LightSet::new(&scene.lights);
+    let (_, sky) = directions(scene, opts);
     let lumels = opts.size.0 as f64 * opts.size.1 as f64;
     let tris = scene
         .meshes
         .iter()
         .map(|m| m.mesh.triangles.len() as f64)
         .sum::<f64>();
-    let mesh_factor = 1.0 + (1.0 + tris).log2() / 8.0;
+    let mesh_factor = 1.0 + (1.0 + tris).log2() / 16.0;
     let points = |g: Grid, stretch: [u32; 2]| {
         let cx = (g.coarse * stretch[0]) as f64;
         let cz = (g.coarse * stretch[1]) as f64;
@@ -115,9 +129,18 @@ pub fn predict_cpu_ms(scene: &Scene, opts: &BakeOptions) -> f64 {
         cx * (cz + 1.0) * (1.0 + 0.2 * g.fine as f64)
     };
     let per_lumel = match crate::bake::cpu_sampling(opts, scene) {
-        crate::cpu::Sampling::Plain(n) => (n * n) as f64 * (suns + sky) * 0.5,
+        crate::cpu::Sampling::Plain(n) => {
+            let dirs = set.suns.len() + set.lamps.len();
+            (n * n) as f64 * (dirs as f64 + sky) * 0.5
+        }
         crate::cpu::Sampling::Adaptive(a) => {
-            suns * points(a.sun, a.stretch) + sky * points(a.sky, a.stretch)
+            let suns: f64 = set
+                .suns
+                .iter()
+                .map(|s| points(a.grid_for_sun(s.of), a.stretch))
+                .sum();
+            let lamps = set.lamps.len() as f64 * CPU_LAMP_POINTS;
+            suns + lamps + sky * points(a.sky, a.stretch)
         }
     };
     lumels * per_lumel * CPU_MS_PER_POINT * mesh_factor
@@ -125,7 +148,9 @@ pub fn predict_cpu_ms(scene: &Scene, opts: &BakeOptions) -> f64 {
 
 /// Predicted ms of the Vulkan baker on a software device.
 pub fn predict_vulkan_ms(scene: &Scene, opts: &BakeOptions) -> f64 {
-    let (suns, sky) = directions(scene, opts);
+    use crate::gpu::bake::plan::{sky_pixels, sun_path_pixels};
+    let set = crate::scene::lighting::LightSet::new(&scene.lights);
+    let (_, sky) = directions(scene, opts);
     let hm = &scene.terrain.heightmap;
     let terrain_tris = 2.0 * (hm.width as f64 - 1.0) * (hm.height as f64 - 1.0);
     let mesh_tris = scene
@@ -138,18 +163,26 @@ pub fn predict_vulkan_ms(scene: &Scene, opts: &BakeOptions) -> f64 {
         return f64::INFINITY;
     };
     let passes = s.passes as f64;
-    // Pixels count along the finest of a lumel's and a cell's sides (gpu::bake::plan).
+    // Pixels count along the finest of a lumel's and a cell's sides (gpu::bake::plan);
+    // a sun-path sample gets the sun's resolution / √T, sky directions √(32/K).
     let [sx, sz] = scene.terrain.size.map(|v| v as f64);
     let (su, sv) = (sx / opts.size.0 as f64, sz / opts.size.1 as f64);
     let (dx, dz) = (sx / (hm.width as f64 - 1.0), sz / (hm.height as f64 - 1.0));
     let side = su.min(sv).min(dx).min(dz);
-    let pixels = lumels
-        * (su * sv / (side * side))
-        * passes
-        * (sky * s.sky_pixels_per_lumel.powi(2) + suns * s.sun_pixels_per_lumel.powi(2));
+    let per_lumel: f64 = set
+        .suns
+        .iter()
+        .map(|sun| sun_path_pixels(&s, sun.of).powi(2))
+        .sum::<f64>()
+        + sky * sky_pixels(&s, opts.sky_samples).powi(2);
+    let pixels = lumels * (su * sv / (side * side)) * passes * per_lumel;
+    // A lamp: six cube faces drawn, and its term G on the host at every lumel.
+    let lamps = set.lamps.len() as f64;
+    let views = set.suns.len() as f64 + sky + 6.0 * lamps;
     VULKAN_FIXED_MS
-        + (suns + sky) * passes * (terrain_tris + mesh_tris) * VULKAN_MS_PER_TRIANGLE
+        + views * passes * (terrain_tris + mesh_tris) * VULKAN_MS_PER_TRIANGLE
         + pixels * VULKAN_MS_PER_PIXEL
+        + lamps * lumels * VULKAN_MS_PER_LAMP_LUMEL
 }
 
 #[cfg(test)]

@@ -370,7 +370,7 @@ fn directions(lights: &LightSet, k: u32, sampling: &VulkanSampling) -> (Vec<Dire
     // A direction's counting error per lumel goes as weight / (pixels per side)² and the
     // weight as 1/K: resolution ∝ √(32/K) keeps the sky's error and its pixel count
     // about the same for any K (clamped to ½..4 times the base).
-    let sky_ppl = sampling.sky_pixels_per_lumel * (32.0 / k as f64).sqrt().clamp(0.5, 4.0);
+    let sky_ppl = sky_pixels(sampling, k);
     out.extend(sky_directions(k).into_iter().map(|omega| Direction {
         travel: -omega,
         weight: ambient.map(|c| c * sw),
@@ -380,11 +380,16 @@ fn directions(lights: &LightSet, k: u32, sampling: &VulkanSampling) -> (Vec<Dire
     (out, [0.0; 3])
 }
 
+/// A sky direction's pixels per lumel side among K (see `directions`).
+pub fn sky_pixels(sampling: &VulkanSampling, k: u32) -> f64 {
+    sampling.sky_pixels_per_lumel * (32.0 / k.max(1) as f64).sqrt().clamp(0.5, 4.0)
+}
+
 /// The resolution for a sun that is one of T samples of its light: a direction's
 /// counting error per lumel goes as weight / (pixels per side)², and a sample weighs
 /// 1/T, so sun resolution / √T keeps its share of the error; never below the sky's
 /// (whose directions weigh about as little). T = 1, a directional light, keeps the sun's.
-fn sun_path_pixels(sampling: &VulkanSampling, of: u32) -> f64 {
+pub fn sun_path_pixels(sampling: &VulkanSampling, of: u32) -> f64 {
     let scaled = sampling.sun_pixels_per_lumel / (of.max(1) as f64).sqrt();
     scaled.max(
         sampling
