@@ -378,3 +378,26 @@ fn a_geotiff_lightmap_carries_the_dem_georeferencing_onto_the_lumel_grid() {
         ),
     }
 }
+
+#[test]
+fn lightmapsize_n_means_n_along_the_longer_side() {
+    // As the default 256 does: a 40 × 20 terrain with `lightmapsize = 64` is 64 × 32;
+    // WxH stays as written, and a square terrain gets N×N.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write_heightmap(&d.join("h.png"), 9, 5, |i, _| i as f64 / 8.0);
+    let size = |terrain: &str| {
+        let p = write_scene(
+            d,
+            "s",
+            &format!("heightmap = h.png\n{terrain}"),
+            &sky([1; 3]),
+        );
+        lumel::scene::Scene::load(&p).unwrap().terrain.lightmap_size
+    };
+    assert_eq!(size("size = 40, 20\nlightmapsize = 64"), (64, 32));
+    assert_eq!(size("size = 20, 40\nlightmapsize = 64"), (32, 64));
+    assert_eq!(size("size = 40, 20\nlightmapsize = 64x64"), (64, 64));
+    assert_eq!(size("size = 40, 20"), (256, 128));
+    assert_eq!(size("size = 40\nlightmapsize = 64"), (64, 64));
+}

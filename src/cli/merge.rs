@@ -18,6 +18,10 @@ pub struct MergeArgs {
     /// Output format [default: from the extension: .png → png8, .exr → exr, .tif/.tiff → tiff; others are refused].
     #[arg(long, value_enum)]
     format: Option<Format>,
+    /// Accepted as `bake` accepts it: merge shows no progress and prints no notes; the
+    /// one-line result still goes to stdout.
+    #[arg(short, long)]
+    quiet: bool,
 }
 
 /// Checks, assembles, blurs (the parts' σ) and writes.

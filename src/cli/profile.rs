@@ -31,9 +31,11 @@ pub struct ProfileArgs {
     /// Print JSON instead of a table.
     #[arg(long)]
     json: bool,
-    /// Rerun over a generated terrain size (terrain=64,128,...: N×N heightmaps, no
-    /// meshes) or a mesh count (meshes=0,10,...: scattered on the scene's terrain),
-    /// writing a CSV and an SVG chart.
+    /// Rerun over one parameter, writing a CSV and an SVG chart: terrain=64,128,...
+    /// (N×N generated heightmaps, no meshes), meshes=0,10,... (scattered on the scene's
+    /// terrain), lamps=1,10,... (lamps spread over it), sun=12,48,... (the scene's sun
+    /// path with that many samples), quality=draft,normal,high (error against the cpu
+    /// `reference` and time, every backend).
     #[arg(long, value_name = "PARAM=V1,V2,...")]
     sweep: Option<profile::Sweep>,
     /// --sweep: the CSV to write [default: lumel-sweep-PARAM.csv].

@@ -122,11 +122,6 @@ impl LightView {
         ]
     }
 
-    /// World units² of one pixel.
-    pub fn pixel_area(&self) -> f64 {
-        self.pitch[0] * self.pitch[1]
-    }
-
     /// The clip-space matrix for tile (tx, ty) of a framebuffer `fb` pixels wide and
     /// high, with the scene shifted by `jitter` pixels (each in [−0.5, 0.5)).
     ///

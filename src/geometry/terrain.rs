@@ -349,65 +349,6 @@ impl Terrain {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn pieces_share_edges_and_vertices() {
-        let t = Terrain::from_heights(3, 3, 2.0, vec![0.0, 1.0, 0.0, 2.0, 0.5, 1.0, 0.0, 3.0, 1.0]);
-        let shares = |x: f32, z: f32| -> Vec<f32> {
-            t.surface_pieces(x, z)
-                .as_slice()
-                .iter()
-                .map(|p| p.1)
-                .collect()
-        };
-        assert_eq!(shares(0.7, 0.2), vec![1.0]);
-        assert_eq!(shares(0.5, 0.5), vec![0.5, 0.5]); // the diagonal
-        assert_eq!(shares(1.0, 0.3).len(), 2); // a cell border
-                                               // The centre vertex: 6 triangles, corner angles 90, 45, 45, 90, 45, 45 degrees.
-        let mut v = shares(1.0, 1.0);
-        v.sort_by(f32::total_cmp);
-        let want = [0.125, 0.125, 0.125, 0.125, 0.25, 0.25];
-        assert_eq!(v.len(), 6);
-        assert!(
-            v.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-6),
-            "{v:?}"
-        );
-        // A border vertex: renormalised over the triangles that exist.
-        let s: f32 = shares(1.0, 0.0).iter().sum();
-        assert!((s - 1.0).abs() < 1e-6);
-        // Every piece lies on its plane at the same point.
-        for p in t.surface_pieces(1.0, 1.0) {
-            assert!((p.0.position.y - 0.5).abs() < 1e-6);
-        }
-    }
-
-    #[test]
-    fn triangles_interpolate_their_vertices_and_face_up() {
-        let t = Terrain::from_heights(2, 2, 2.0, vec![0.0, 1.0, 3.0, 7.0]);
-        for (x, z, y) in [
-            (0.0, 0.0, 0.0),
-            (2.0, 0.0, 1.0),
-            (0.0, 2.0, 3.0),
-            (2.0, 2.0, 7.0),
-        ] {
-            let s = t.surface_pieces(x, z)[0].0;
-            assert!((s.position.y - y).abs() < 1e-5, "{x},{z}: {}", s.position.y);
-        }
-        // Midpoint of the diagonal lies on both planes.
-        let lower = t.surface_pieces(1.0, 0.999)[0].0;
-        let upper = t.surface_pieces(0.999, 1.0)[0].0;
-        assert!((lower.position.y - 3.5).abs() < 0.01 && (upper.position.y - 3.5).abs() < 0.01);
-        assert!(lower.normal.y > 0.0 && upper.normal.y > 0.0);
-        // The lower triangle's normal is perpendicular to its edges.
-        let e1 = Vec3::new(2.0, 1.0, 0.0);
-        let e2 = Vec3::new(0.0, 6.0, 2.0);
-        assert!(lower.normal.dot(e1).abs() < 1e-5 && lower.normal.dot(e2).abs() < 1e-5);
-    }
-}
-
 /// Walks every lumel of a W×H lightmap (row-major index k) over the cells its patch
 /// overlaps: `f(k, i, j, lower, rect)` with the horizontal areas, in cell units, of the
 /// lumel rectangle inside cell (i, j) (`rect`) and of its part in the lower triangle.
@@ -646,5 +587,64 @@ mod patch_tests {
                 );
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pieces_share_edges_and_vertices() {
+        let t = Terrain::from_heights(3, 3, 2.0, vec![0.0, 1.0, 0.0, 2.0, 0.5, 1.0, 0.0, 3.0, 1.0]);
+        let shares = |x: f32, z: f32| -> Vec<f32> {
+            t.surface_pieces(x, z)
+                .as_slice()
+                .iter()
+                .map(|p| p.1)
+                .collect()
+        };
+        assert_eq!(shares(0.7, 0.2), vec![1.0]);
+        assert_eq!(shares(0.5, 0.5), vec![0.5, 0.5]); // the diagonal
+        assert_eq!(shares(1.0, 0.3).len(), 2); // a cell border
+                                               // The centre vertex: 6 triangles, corner angles 90, 45, 45, 90, 45, 45 degrees.
+        let mut v = shares(1.0, 1.0);
+        v.sort_by(f32::total_cmp);
+        let want = [0.125, 0.125, 0.125, 0.125, 0.25, 0.25];
+        assert_eq!(v.len(), 6);
+        assert!(
+            v.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-6),
+            "{v:?}"
+        );
+        // A border vertex: renormalised over the triangles that exist.
+        let s: f32 = shares(1.0, 0.0).iter().sum();
+        assert!((s - 1.0).abs() < 1e-6);
+        // Every piece lies on its plane at the same point.
+        for p in t.surface_pieces(1.0, 1.0) {
+            assert!((p.0.position.y - 0.5).abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn triangles_interpolate_their_vertices_and_face_up() {
+        let t = Terrain::from_heights(2, 2, 2.0, vec![0.0, 1.0, 3.0, 7.0]);
+        for (x, z, y) in [
+            (0.0, 0.0, 0.0),
+            (2.0, 0.0, 1.0),
+            (0.0, 2.0, 3.0),
+            (2.0, 2.0, 7.0),
+        ] {
+            let s = t.surface_pieces(x, z)[0].0;
+            assert!((s.position.y - y).abs() < 1e-5, "{x},{z}: {}", s.position.y);
+        }
+        // Midpoint of the diagonal lies on both planes.
+        let lower = t.surface_pieces(1.0, 0.999)[0].0;
+        let upper = t.surface_pieces(0.999, 1.0)[0].0;
+        assert!((lower.position.y - 3.5).abs() < 0.01 && (upper.position.y - 3.5).abs() < 0.01);
+        assert!(lower.normal.y > 0.0 && upper.normal.y > 0.0);
+        // The lower triangle's normal is perpendicular to its edges.
+        let e1 = Vec3::new(2.0, 1.0, 0.0);
+        let e2 = Vec3::new(0.0, 6.0, 2.0);
+        assert!(lower.normal.dot(e1).abs() < 1e-5 && lower.normal.dot(e2).abs() < 1e-5);
     }
 }

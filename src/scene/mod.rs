@@ -62,8 +62,14 @@ impl TerrainSpec {
 /// The default lightmap size for sides `size`: 256 lumels along the longer side, the
 /// other side in proportion (rounded, at least 1).
 pub fn default_lightmap_size(size: [f32; 2]) -> (u32, u32) {
+    proportional_lightmap_size(size, 256)
+}
+
+/// `n` lumels along the longer of the sides `size`, the other in proportion (rounded,
+/// at least 1): what `lightmapsize = N` means, as the default does with N = 256.
+pub fn proportional_lightmap_size(size: [f32; 2], n: u32) -> (u32, u32) {
     let long = size[0].max(size[1]) as f64;
-    let side = |s: f32| ((256.0 * s as f64 / long).round() as u32).clamp(1, 256);
+    let side = |s: f32| ((n as f64 * s as f64 / long).round() as u32).clamp(1, n);
     (side(size[0]), side(size[1]))
 }
 
@@ -608,6 +614,20 @@ impl Cx<'_> {
             None => None,
         };
         let lightmap_size = match keys.get("lightmapsize") {
+            // N alone: N along the longer side, as the default 256 (a square terrain:
+            // N×N); WxH as written.
+            Some(e) if !e.value.contains(['x', 'X']) => {
+                let (n, _) = parse_size(&e.value).ok_or_else(|| {
+                    self.err(
+                        e.line,
+                        format!(
+                            "`lightmapsize = {}`: expected N or WxH, whole numbers from 1 to {MAX_LIGHTMAP_SIDE}",
+                            e.value
+                        ),
+                    )
+                })?;
+                proportional_lightmap_size([size[0] as f32, size[1] as f32], n)
+            }
             Some(e) => parse_size(&e.value).ok_or_else(|| {
                 self.err(
                     e.line,

@@ -249,73 +249,6 @@ pub fn profile_variant(
     })
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_lamp_and_sun_sweeps_change_only_those_lights() {
-        use crate::scene::lighting::LightKind;
-        let dir = std::env::temp_dir().join(format!("lumel-sweep-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let hm: Vec<u16> = (0..81u32).map(|k| (k % 9) as u16 * 4000).collect();
-        image::ImageBuffer::<image::Luma<u16>, _>::from_raw(9, 9, hm)
-            .unwrap()
-            .save(dir.join("h.png"))
-            .unwrap();
-        let text = "[terrain]\nsize = 32\nheight = 4\nheightmap = h.png\n\
-                    [light]\ntype = 1\n\
-                    [light]\ntype = 3\nx = 16\ny = 9\nz = 16\nrange = 5\nred = 10\n\
-                    [light]\ntype = 4\nlatitude = 45\nday = 80\nfrom = 6\nto = 18\n";
-        let base = Scene::parse(&dir.join("s.ini"), text).unwrap();
-        let t = crate::geometry::terrain::Terrain::from_spec(&base.terrain);
-        let up = 9.0 - t.height_at(16.0, 16.0);
-        let s = sweep_scene(&base, SweepParam::Lamps, 7);
-        let lamps: Vec<_> = s
-            .lights
-            .iter()
-            .filter_map(|l| match l.kind {
-                LightKind::Point { position, range } => Some((position, range, l.color)),
-                _ => None,
-            })
-            .collect();
-        assert_eq!(lamps.len(), 7);
-        assert_eq!(s.lights.len(), 9, "the sky and the sun path stay");
-        for (p, r, c) in &lamps {
-            assert!((p.y - t.height_at(p.x, p.z) - up).abs() < 1e-4, "{p}");
-            assert!(p.x > 1.0 && p.x < 31.0 && p.z > 1.0 && p.z < 31.0, "{p}");
-            assert!(*r == 5.0 && (c[0] - 10.0 / 255.0).abs() < 1e-6, "{r} {c:?}");
-        }
-        // Spread out: no two lamps closer than a cell.
-        for (i, a) in lamps.iter().enumerate() {
-            for b in &lamps[i + 1..] {
-                assert!(a.0.distance(b.0) > 4.0, "{} {}", a.0, b.0);
-            }
-        }
-        let s = sweep_scene(&base, SweepParam::Sun, 12);
-        let paths: Vec<_> = s
-            .lights
-            .iter()
-            .filter_map(|l| match &l.kind {
-                LightKind::SunPath(p) => Some(p.sample_count()),
-                _ => None,
-            })
-            .collect();
-        assert_eq!(paths, vec![12]);
-        assert!(sweep_applies(&base, SweepParam::Sun).is_ok());
-        let no_path = sweep_scene(&base, SweepParam::Lamps, 0);
-        assert_eq!(no_path.lights.len(), 2);
-        std::fs::remove_dir_all(&dir).ok();
-    }
-
-    #[test]
-    fn spread_takes_the_middle() {
-        let s = Spread::of(&[5.0, 1.0, 3.0]);
-        assert_eq!((s.median, s.min, s.max), (3.0, 1.0, 5.0));
-        assert_eq!(Spread::of(&[4.0, 1.0, 3.0, 2.0]).median, 2.5);
-    }
-}
-
 /// What `profile --sweep` varies.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -570,4 +503,71 @@ pub fn csv_row(param: SweepParam, value: u32, r: &VariantProfile) -> String {
         opt(tris)
     ));
     row
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_lamp_and_sun_sweeps_change_only_those_lights() {
+        use crate::scene::lighting::LightKind;
+        let dir = std::env::temp_dir().join(format!("lumel-sweep-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let hm: Vec<u16> = (0..81u32).map(|k| (k % 9) as u16 * 4000).collect();
+        image::ImageBuffer::<image::Luma<u16>, _>::from_raw(9, 9, hm)
+            .unwrap()
+            .save(dir.join("h.png"))
+            .unwrap();
+        let text = "[terrain]\nsize = 32\nheight = 4\nheightmap = h.png\n\
+                    [light]\ntype = 1\n\
+                    [light]\ntype = 3\nx = 16\ny = 9\nz = 16\nrange = 5\nred = 10\n\
+                    [light]\ntype = 4\nlatitude = 45\nday = 80\nfrom = 6\nto = 18\n";
+        let base = Scene::parse(&dir.join("s.ini"), text).unwrap();
+        let t = crate::geometry::terrain::Terrain::from_spec(&base.terrain);
+        let up = 9.0 - t.height_at(16.0, 16.0);
+        let s = sweep_scene(&base, SweepParam::Lamps, 7);
+        let lamps: Vec<_> = s
+            .lights
+            .iter()
+            .filter_map(|l| match l.kind {
+                LightKind::Point { position, range } => Some((position, range, l.color)),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(lamps.len(), 7);
+        assert_eq!(s.lights.len(), 9, "the sky and the sun path stay");
+        for (p, r, c) in &lamps {
+            assert!((p.y - t.height_at(p.x, p.z) - up).abs() < 1e-4, "{p}");
+            assert!(p.x > 1.0 && p.x < 31.0 && p.z > 1.0 && p.z < 31.0, "{p}");
+            assert!(*r == 5.0 && (c[0] - 10.0 / 255.0).abs() < 1e-6, "{r} {c:?}");
+        }
+        // Spread out: no two lamps closer than a cell.
+        for (i, a) in lamps.iter().enumerate() {
+            for b in &lamps[i + 1..] {
+                assert!(a.0.distance(b.0) > 4.0, "{} {}", a.0, b.0);
+            }
+        }
+        let s = sweep_scene(&base, SweepParam::Sun, 12);
+        let paths: Vec<_> = s
+            .lights
+            .iter()
+            .filter_map(|l| match &l.kind {
+                LightKind::SunPath(p) => Some(p.sample_count()),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(paths, vec![12]);
+        assert!(sweep_applies(&base, SweepParam::Sun).is_ok());
+        let no_path = sweep_scene(&base, SweepParam::Lamps, 0);
+        assert_eq!(no_path.lights.len(), 2);
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn spread_takes_the_middle() {
+        let s = Spread::of(&[5.0, 1.0, 3.0]);
+        assert_eq!((s.median, s.min, s.max), (3.0, 1.0, 5.0));
+        assert_eq!(Spread::of(&[4.0, 1.0, 3.0, 2.0]).median, 2.5);
+    }
 }
