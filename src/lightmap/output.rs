@@ -8,8 +8,9 @@
 //! left on device"). Folders, sockets and block devices are refused up front.
 
 use crate::error::{Error, Result};
+use crate::scene::paths::lexical;
 use std::os::unix::fs::FileTypeExt;
-use std::path::{Component, Path, PathBuf};
+use std::path::{Path, PathBuf};
 
 /// What an output path names.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -92,22 +93,7 @@ fn same_file(a: &Path, b: &Path) -> bool {
         }
         return ma.dev() == mb.dev() && ma.ino() == mb.ino();
     }
-    normalized(a) == normalized(b)
-}
-
-fn normalized(p: &Path) -> PathBuf {
-    let abs = std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
-    let mut out = PathBuf::new();
-    for c in abs.components() {
-        match c {
-            Component::CurDir => {}
-            Component::ParentDir => {
-                out.pop();
-            }
-            c => out.push(c),
-        }
-    }
-    out
+    lexical(a) == lexical(b)
 }
 
 /// Temporary files being written now, for [`remove_pending`] (a signal handler).

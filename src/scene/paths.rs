@@ -75,7 +75,8 @@ fn resolved(p: &Path) -> PathBuf {
     resolved(parent).join(name)
 }
 
-fn lexical(p: &Path) -> PathBuf {
+/// `p` made absolute with `.` and `..` folded, without touching the file system.
+pub(crate) fn lexical(p: &Path) -> PathBuf {
     let abs = std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
     let mut out = PathBuf::new();
     for c in abs.components() {
