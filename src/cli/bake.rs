@@ -1,7 +1,7 @@
 //! `lumel bake`: one scene to one lightmap file (and `--stats`).
 
 use super::options::{ppl_arg, sigma_arg, Overrides, QualityArgs};
-use super::{check_output_dir, load_scene};
+use super::{check_output, load_scene};
 use anyhow::{Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -117,7 +117,7 @@ pub fn run(args: BakeArgs) -> Result<bool> {
         .into());
     }
     if let Some(p) = &args.stats {
-        check_output_dir(p).context("checking the stats path")?;
+        check_output(p).context("checking the stats path")?;
         lumel::lightmap::output::distinct(&[("-o", &out), ("--stats", p)])?;
     }
 
@@ -154,7 +154,6 @@ pub fn run(args: BakeArgs) -> Result<bool> {
             },
             lumels: crop(&lightmap, r),
         };
-        part.lumels.check_finite().context("writing the part")?;
         let mut outputs = Outputs::new();
         outputs
             .stage(&out, |tmp| lumel::lightmap::part::encode(&part, tmp))
@@ -283,7 +282,7 @@ fn output_path(args: &BakeArgs, scene: &lumel::scene::Scene) -> Result<PathBuf> 
                 scene.path.display()
             ))
         })?;
-    check_output_dir(&out).context("checking the output path")?;
+    check_output(&out).context("checking the output path")?;
     Ok(out)
 }
 

@@ -1,7 +1,7 @@
 //! `lumel compare`: two lightmaps, or both bakers on one scene, against bounds.
 
 use super::options::{bound_arg, size_arg, Overrides};
-use super::{check_output_dir, load_scene};
+use super::{check_output, load_scene};
 use anyhow::{Context, Result};
 use clap::Args;
 use lumel::bake::quality::Quality;
@@ -101,7 +101,7 @@ fn bake_both(
 /// Prints the metrics and checks the bounds; `Ok(false)` when a bound is exceeded.
 pub fn run(mut args: CompareArgs) -> Result<bool> {
     if let Some(path) = &args.diff {
-        check_output_dir(path)?;
+        check_output(path)?;
     }
     let (a, b, a_name, b_name) = match (args.scene.clone(), args.a.clone(), args.b.clone()) {
         (Some(scene), _, _) => {

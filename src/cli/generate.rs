@@ -2,7 +2,7 @@
 //! and a material texture; or, with `--material` and an existing `--scene` but no
 //! `-o`, a material texture for that scene's terrain.
 
-use super::check_output_dir;
+use super::check_output;
 use anyhow::{Context, Result};
 use clap::Args;
 use lumel::geometry::terrain::Terrain;
@@ -64,11 +64,11 @@ pub fn run(args: GenerateArgs) -> Result<bool> {
         .into_iter()
         .flatten()
     {
-        check_output_dir(p)?;
+        check_output(p)?;
         png_path(p)?;
     }
     if let Some(p) = &args.scene {
-        check_output_dir(p)?;
+        check_output(p)?;
     }
     let mut named = vec![("-o", output.as_path())];
     named.extend(args.material.as_deref().map(|m| ("--material", m)));
@@ -110,7 +110,7 @@ fn png_path(p: &Path) -> Result<()> {
 
 /// `--material M --scene S` without `-o`: paints the terrain of the scene at `scene`.
 fn paint_scene(out: &Path, scene: &Path, seed: u32) -> Result<bool> {
-    check_output_dir(out)?;
+    check_output(out)?;
     png_path(out)?;
     let text = std::fs::read_to_string(scene)
         .map_err(|e| lumel::Error::input(scene, 0, format!("cannot read scene file: {e}")))?;

@@ -1,6 +1,6 @@
 //! `lumel merge`: parts of one bake (`--region`, `--tiles`) into the whole lightmap.
 
-use super::check_output_dir;
+use super::check_output;
 use anyhow::{Context, Result};
 use clap::Args;
 use lumel::lightmap::files::{self, Format};
@@ -26,7 +26,7 @@ pub struct MergeArgs {
 
 /// Checks, assembles, blurs (the parts' σ) and writes.
 pub fn run(args: MergeArgs) -> Result<bool> {
-    check_output_dir(&args.output)?;
+    check_output(&args.output)?;
     let format = args
         .format
         .or_else(|| Format::from_path(&args.output))

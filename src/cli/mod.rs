@@ -192,7 +192,7 @@ pub(crate) fn write_out(args: std::fmt::Arguments) {
 
 /// An output path that cannot be written (a folder, a missing folder, a socket) is the
 /// user's mistake: say so before the work.
-fn check_output_dir(path: &Path) -> Result<()> {
+fn check_output(path: &Path) -> Result<()> {
     lumel::lightmap::output::check(path)?;
     Ok(())
 }

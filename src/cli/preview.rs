@@ -1,7 +1,7 @@
 //! `lumel preview`: a picture of the lit terrain from a camera.
 
 use super::options::{validation, vec3_arg, Overrides};
-use super::{check_output_dir, load_scene};
+use super::{check_output, load_scene};
 use anyhow::{Context, Result};
 use clap::Args;
 use indicatif::ProgressBar;
@@ -70,7 +70,7 @@ pub fn run(args: PreviewArgs) -> Result<bool> {
         ))
         .into());
     }
-    check_output_dir(&args.output)?;
+    check_output(&args.output)?;
     let terrain = lumel::geometry::terrain::Terrain::from_spec(&scene.terrain);
     let cam = camera(&args, &scene, &terrain)?;
     let note = |msg: String| {

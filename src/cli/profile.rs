@@ -2,7 +2,7 @@
 //! over terrain size, mesh count or quality with their CSV and chart, and replots.
 
 use super::options::{Overrides, QualityArgs};
-use super::{check_output_dir, load_scene};
+use super::{check_output, load_scene};
 use anyhow::{Context, Result};
 use clap::Args;
 use lumel::bake::quality::Quality;
@@ -63,7 +63,7 @@ pub fn run(args: ProfileArgs) -> Result<bool> {
         if text.starts_with("scene,backend,quality,") {
             let points = lumel::tools::quality_sweep::points_from_csv(&text)
                 .map_err(|e| lumel::Error::input(csv, 0, e))?;
-            check_output_dir(chart)?;
+            check_output(chart)?;
             let title = args.title.clone().unwrap_or_else(|| {
                 format!(
                     "error against time ({})",
@@ -79,7 +79,7 @@ pub fn run(args: ProfileArgs) -> Result<bool> {
         }
         let (param, values, series) = lumel::tools::chart::series_from_csv(&text)
             .map_err(|e| lumel::Error::input(csv, 0, e))?;
-        check_output_dir(chart)?;
+        check_output(chart)?;
         let label = match param.as_str() {
             "terrain" => profile::SweepParam::Terrain.axis_label(),
             "meshes" => profile::SweepParam::Meshes.axis_label(),
@@ -195,8 +195,8 @@ fn run_sweep(
         .chart
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("lumel-sweep-{name}.svg")));
-    check_output_dir(&csv_path).context("checking the --csv path")?;
-    check_output_dir(&chart_path).context("checking the --chart path")?;
+    check_output(&csv_path).context("checking the --csv path")?;
+    check_output(&chart_path).context("checking the --chart path")?;
     let mut csv = profile::csv_header();
     csv.push('\n');
     let mut points = Vec::new();
@@ -277,8 +277,8 @@ fn run_quality_sweep(
         .chart
         .clone()
         .unwrap_or_else(|| PathBuf::from("lumel-sweep-quality.svg"));
-    check_output_dir(&csv_path).context("checking the --csv path")?;
-    check_output_dir(&chart_path).context("checking the --chart path")?;
+    check_output(&csv_path).context("checking the --csv path")?;
+    check_output(&chart_path).context("checking the --chart path")?;
     let qualities: Vec<Quality> = sweep
         .values
         .iter()

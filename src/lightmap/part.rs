@@ -49,9 +49,12 @@ fn text(s: &str) -> AttributeValue {
     AttributeValue::Text(Text::from(s))
 }
 
-/// Writes `part` to `path` (not atomically; see [`super::files::write_atomic`]).
+/// Writes `part` to `path` (not atomically; see [`super::files::write_atomic`]); a
+/// part holding a non-finite lumel is refused ([`Lightmap::check_finite`]) like every
+/// lightmap.
 pub fn encode(part: &Part, path: &Path) -> Result<()> {
     let lm = &part.lumels;
+    lm.check_finite()?;
     let (w, h) = (lm.width as usize, lm.height as usize);
     let pixels = SpecificChannels::rgb(|Vec2(x, y): Vec2<usize>| {
         let p = lm.data[y * w + x];
