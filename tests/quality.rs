@@ -165,7 +165,7 @@ fn cpu_bake(scene: &Scene, sampling: Sampling, size: u32) -> Lightmap {
     let params = CpuParams {
         width: size,
         height: size,
-        sky_samples: scene.bake.sky_samples,
+        sky,
         sampling,
         seed: None,
         rows: 0..size,

@@ -89,8 +89,14 @@ pub fn decide(scene: &Scene, opts: &BakeOptions, device: Option<&DeviceInfo>) ->
     }
 }
 
-/// Light directions of the bake: suns above the horizon, and K sky directions.
-fn directions(scene: &Scene, opts: &BakeOptions) -> (f64, f64) {
+/// One horizon walk in sky rays (measured on hills at 256²: 1.1 M walks/s against
+/// 3.3 M rays/s on one core; `cpu::horizon`).
+const HORIZON_WALK_RAYS: f64 = 3.0;
+
+/// Light directions of the bake: suns above the horizon, and the sky's directions in
+/// rays' worth (the Vulkan baker's K; the cpu's K, or a horizon sky's sectors at
+/// [`HORIZON_WALK_RAYS`] each and its mesh directions where there are meshes).
+fn directions(scene: &Scene, opts: &BakeOptions, cpu: bool) -> (f64, f64) {
     let suns = crate::scene::lighting::LightSet::new(&scene.lights)
         .suns
         .len() as f64;
@@ -99,7 +105,21 @@ fn directions(scene: &Scene, opts: &BakeOptions) -> (f64, f64) {
         .iter()
         .any(|l| l.kind == crate::scene::lighting::LightKind::Ambient)
     {
-        opts.sky_samples as f64
+        match (cpu, opts.cpu_sky()) {
+            (false, _) => opts.sky_directions() as f64,
+            (true, crate::cpu::sky::Sky::Fixed(k)) => k as f64,
+            (
+                true,
+                crate::cpu::sky::Sky::Horizon {
+                    sectors,
+                    mesh_directions,
+                    ..
+                },
+            ) => {
+                let meshes = if scene.meshes.is_empty() { 0.0 } else { 1.0 };
+                sectors as f64 * HORIZON_WALK_RAYS + meshes * mesh_directions as f64
+            }
+        }
     } else {
         0.0
     };
@@ -113,7 +133,7 @@ fn directions(scene: &Scene, opts: &BakeOptions) -> (f64, f64) {
 /// the sun grid with the unshadowed term at every stratum.
 pub fn predict_cpu_ms(scene: &Scene, opts: &BakeOptions) -> f64 {
     let set = crate::scene::lighting::LightSet::new(&scene.lights);
-    let (_, sky) = directions(scene, opts);
+    let (_, sky) = directions(scene, opts, true);
     let lumels = opts.size.0 as f64 * opts.size.1 as f64;
     let tris = scene
         .meshes
@@ -150,7 +170,7 @@ pub fn predict_cpu_ms(scene: &Scene, opts: &BakeOptions) -> f64 {
 pub fn predict_vulkan_ms(scene: &Scene, opts: &BakeOptions) -> f64 {
     use crate::gpu::bake::plan::{sky_pixels, sun_path_pixels};
     let set = crate::scene::lighting::LightSet::new(&scene.lights);
-    let (_, sky) = directions(scene, opts);
+    let (_, sky) = directions(scene, opts, false);
     let hm = &scene.terrain.heightmap;
     let terrain_tris = 2.0 * (hm.width as f64 - 1.0) * (hm.height as f64 - 1.0);
     let mesh_tris = scene
@@ -174,7 +194,7 @@ pub fn predict_vulkan_ms(scene: &Scene, opts: &BakeOptions) -> f64 {
         .iter()
         .map(|sun| sun_path_pixels(&s, sun.of).powi(2))
         .sum::<f64>()
-        + sky * sky_pixels(&s, opts.sky_samples).powi(2);
+        + sky * sky_pixels(&s, opts.sky_directions()).powi(2);
     let pixels = lumels * (su * sv / (side * side)) * passes * per_lumel;
     // A lamp: six cube faces drawn, and its term G on the host at every lumel.
     let lamps = set.lamps.len() as f64;
@@ -248,7 +268,7 @@ mod tests {
         // More sky directions cost both more.
         opts.size = (256, 256);
         let more = BakeOptions {
-            sky_samples: 128,
+            sky_samples: Some(128),
             ..opts.clone()
         };
         assert!(predict_cpu_ms(&scene, &more) > 2.0 * c);

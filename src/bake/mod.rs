@@ -46,8 +46,9 @@ pub enum Reduce {
 pub struct BakeOptions {
     /// Lightmap size W×H.
     pub size: (u32, u32),
-    /// K sky directions.
-    pub sky_samples: u32,
+    /// K sky directions of the fixed set, given explicitly (`--sky-samples`,
+    /// `[bake] skysamples`); None: each baker's sky from the quality.
+    pub sky_samples: Option<u32>,
     /// The promised error (SPEC §6); each baker picks its parameters from it.
     pub quality: Quality,
     /// cpu: plain N×N sampling, given explicitly (flag or `[bake] supersample`).
@@ -80,6 +81,29 @@ pub struct BakeOptions {
 }
 
 impl BakeOptions {
+    /// The Vulkan baker's K sky directions: the explicit K, else the quality's.
+    pub fn sky_directions(&self) -> u32 {
+        self.sky_samples
+            .unwrap_or_else(|| self.quality.vulkan_sky_directions())
+    }
+
+    /// The cpu baker's sky estimator: the fixed set of the explicit K, else the
+    /// quality's horizons.
+    pub fn cpu_sky(&self) -> cpu::sky::Sky {
+        match self.sky_samples {
+            Some(k) => cpu::sky::Sky::Fixed(k),
+            None => self.quality.cpu_sky(),
+        }
+    }
+
+    /// The sky in a few words for titles: "K = 32" when given, else "the quality's sky".
+    pub fn sky_label(&self) -> String {
+        match self.sky_samples {
+            Some(k) => format!("K = {k}"),
+            None => "the quality's sky".into(),
+        }
+    }
+
     /// The scene's own settings, with the vulkan defaults.
     pub fn from_scene(scene: &Scene) -> Self {
         BakeOptions {
@@ -136,7 +160,7 @@ pub fn bake_cpu(
     let params = CpuParams {
         width: opts.size.0,
         height: opts.size.1,
-        sky_samples: opts.sky_samples,
+        sky: opts.cpu_sky(),
         sampling,
         seed: opts.seed,
         rows: match opts.rows {
@@ -162,6 +186,7 @@ pub fn bake_cpu(
                 Sampling::Plain(n) => Some(n),
                 Sampling::Adaptive(_) => None,
             },
+            horizon_walks: baked.horizon_walks,
         }),
     );
     stats.phases_ms = phases;

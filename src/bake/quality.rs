@@ -5,6 +5,7 @@
 //! every shipped scene at 256² lumels against `reference` (README, "Quality and speed").
 
 use crate::cpu::adaptive::{Adaptive, Grid};
+use crate::cpu::sky::Sky;
 use serde::Serialize;
 
 /// How close to the converged lightmap a bake must come.
@@ -98,9 +99,37 @@ impl Quality {
             },
             Quality::Reference => Adaptive {
                 sun: g(16, 8),
-                sky: g(4, 8),
+                sky: g(2, 8),
                 stretch: [1, 1],
             },
+        }
+    }
+
+    /// The cpu baker's sky estimator when `--sky-samples` is not given: the terrain's
+    /// horizons in n sectors (exact in elevation, so n converges far faster than the
+    /// fixed set's K), the meshes' share by K_m directions.
+    pub fn cpu_sky(self) -> Sky {
+        let (sectors, mesh_directions, refine) = match self {
+            Quality::Draft => (8, 16, 0.2),
+            Quality::Normal => (16, 32, 0.1),
+            Quality::High => (32, 64, 0.04),
+            Quality::Reference => (64, 256, 0.02),
+        };
+        Sky::Horizon {
+            sectors,
+            mesh_directions,
+            refine,
+        }
+    }
+
+    /// The Vulkan baker's K sky directions (the fixed set) when `--sky-samples` is not
+    /// given (`reference`: what a cpu bake's plain sampling would use).
+    pub fn vulkan_sky_directions(self) -> u32 {
+        match self {
+            Quality::Draft => 32,
+            Quality::Normal => 96,
+            Quality::High => 256,
+            Quality::Reference => 256,
         }
     }
 
@@ -118,8 +147,8 @@ impl Quality {
         };
         match self {
             Quality::Draft => Some(v(0.75, 3.0, 1)),
-            Quality::Normal => Some(v(1.0, 4.0, 1)),
-            Quality::High => Some(v(2.0, 8.0, 1)),
+            Quality::Normal => Some(v(2.6, 4.0, 1)),
+            Quality::High => Some(v(8.5, 8.0, 1)),
             Quality::Reference => None,
         }
     }

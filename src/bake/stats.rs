@@ -93,6 +93,8 @@ pub struct CpuStats {
     pub sampling: String,
     /// N of plain sampling.
     pub supersample: Option<u32>,
+    /// Horizon walks of a horizon sky (one per sky-lattice point and sector).
+    pub horizon_walks: u64,
 }
 
 /// What the Vulkan baker measures.
@@ -140,8 +142,10 @@ pub struct BakeStats {
     pub total_ms: f64,
     /// Worker threads.
     pub threads: usize,
-    /// K.
-    pub sky_samples: u32,
+    /// K of the fixed sky set when given explicitly (None: the quality's sky).
+    pub sky_samples: Option<u32>,
+    /// The sky estimator this baker used, in a few words.
+    pub sky: String,
     /// The quality asked for.
     pub quality: Quality,
     /// Placed meshes (`[mesh]` sections).
@@ -163,6 +167,12 @@ impl BakeStats {
             total_ms: 0.0,
             threads: rayon::current_num_threads(),
             sky_samples: opts.sky_samples,
+            sky: match backend {
+                BackendStats::Cpu(_) => opts.cpu_sky().describe(),
+                BackendStats::Vulkan(_) => {
+                    crate::cpu::sky::Sky::Fixed(opts.sky_directions()).describe()
+                }
+            },
             quality: opts.quality,
             meshes: 0,
             mesh_triangles: 0,
@@ -215,7 +225,9 @@ struct Flat<'a> {
     bake_wall_ms: Option<f64>,
     bytes_read_back: Option<u64>,
     reduce: Option<Reduce>,
-    sky_samples: u32,
+    sky_samples: Option<u32>,
+    sky: &'a str,
+    horizon_walks: Option<u64>,
     quality: Quality,
     sampling: Option<&'a str>,
     supersample: Option<u32>,
@@ -246,6 +258,8 @@ impl Serialize for BakeStats {
             bytes_read_back: v.map(|v| v.bytes_read_back),
             reduce: v.map(|v| v.reduce),
             sky_samples: self.sky_samples,
+            sky: &self.sky,
+            horizon_walks: c.map(|c| c.horizon_walks),
             quality: self.quality,
             sampling: c.map(|c| c.sampling.as_str()),
             supersample: c.and_then(|c| c.supersample),
@@ -265,7 +279,7 @@ mod tests {
     fn opts() -> BakeOptions {
         BakeOptions {
             size: (4, 3),
-            sky_samples: 8,
+            sky_samples: Some(8),
             quality: Quality::Normal,
             supersample: None,
             blur: 0.0,
@@ -289,6 +303,7 @@ mod tests {
             rays_per_s: 1.0,
             sampling: "plain 2x2".into(),
             supersample: Some(2),
+            horizon_walks: 0,
         });
         let vk = BackendStats::Vulkan(VulkanStats {
             device: "dev".into(),
@@ -327,6 +342,7 @@ mod tests {
             rays_per_s: 1.0,
             sampling: String::new(),
             supersample: None,
+            horizon_walks: 0,
         }));
         assert_eq!(c["backend"], "cpu");
         assert_eq!(c["rays"], 7);

@@ -160,7 +160,7 @@ fn keys_run(p: &Path) {
     let mut opts = lumel::bake::BakeOptions::from_scene(&scene);
     opts.size = (4, 4);
     opts.quality = lumel::bake::quality::Quality::Draft;
-    opts.sky_samples = opts.sky_samples.min(8);
+    opts.sky_samples = Some(opts.sky_samples.unwrap_or(8).min(8));
     if let Ok(out) = lumel::bake::bake_cpu(&scene, &opts, 0.0, &lumel::progress::NoProgress) {
         assert!(out.lightmap.check_finite().is_ok(), "a non-finite lumel");
     }

@@ -37,7 +37,7 @@ impl Overrides {
         let mut o = BakeOptions::from_scene(scene);
         let or = |flag: Option<u32>, scene: Option<u32>| flag.or(scene);
         o.size = self.size.unwrap_or(o.size);
-        o.sky_samples = self.sky_samples.unwrap_or(o.sky_samples);
+        o.sky_samples = self.sky_samples.or(o.sky_samples);
         o.quality = self.quality.unwrap_or(o.quality);
         o.supersample = or(self.supersample, o.supersample);
         o.passes = or(self.passes, o.passes);
@@ -58,7 +58,9 @@ pub struct QualityArgs {
     /// Lightmap size, N or WxH [default: the scene's `lightmapsize`, else 256].
     #[arg(long, value_parser = size_arg)]
     pub size: Option<(u32, u32)>,
-    /// K sky directions (0 = plain ambient) [default: [bake] skysamples, else 32].
+    /// The sky by the SPEC's fixed set of K directions (0 = plain ambient: A = 1), the
+    /// study's way [default: [bake] skysamples, else the quality picks: cpu horizons in
+    /// 8/16/32/64 sectors, Vulkan K = 32/64/128 at draft/normal/high].
     #[arg(long, value_parser = clap::value_parser!(u32).range(0..=4096))]
     pub sky_samples: Option<u32>,
     /// The promised error against the converged lightmap; each baker picks its

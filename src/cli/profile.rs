@@ -230,8 +230,10 @@ fn run_sweep(
     files::write_bytes(&csv_path, csv.as_bytes()).context("writing the CSV")?;
     let title = args.title.clone().unwrap_or_else(|| {
         format!(
-            "{}x{} lightmap, K = {}: bake time against {name}",
-            opts.size.0, opts.size.1, opts.sky_samples
+            "{}x{} lightmap, {}: bake time against {name}",
+            opts.size.0,
+            opts.size.1,
+            opts.sky_label()
         )
     });
     lumel::tools::chart::write_svg(
@@ -306,7 +308,7 @@ fn run_quality_sweep(
     files::write_bytes(&csv_path, csv.as_bytes()).context("writing the CSV")?;
     let title = args.title.clone().unwrap_or_else(|| {
         format!(
-            "{}: error against time, {}x{} lumels, K = {}",
+            "{}: error against time, {}x{} lumels, {}",
             scene
                 .path
                 .file_name()
@@ -314,7 +316,7 @@ fn run_quality_sweep(
                 .unwrap_or_default(),
             opts.size.0,
             opts.size.1,
-            opts.sky_samples
+            opts.sky_label()
         )
     });
     lumel::tools::quality_sweep::write_chart(&chart_path, &title, &points)
@@ -370,8 +372,8 @@ fn print_profile(scene: &Scene, opts: &BakeOptions, runs: u32, results: &[Varian
     let ratio = |a: Variant, b: Variant| profile_ratio(results, a, b);
     let args_runs = runs;
     outln!(
-        "{}: {}x{} lumels, K = {}, quality {} (cpu {}), vulkan passes {}; median (min–max) ms of {} runs",
-        scene.path.display(), opts.size.0, opts.size.1, opts.sky_samples, opts.quality,
+        "{}: {}x{} lumels, {}, quality {} (cpu {}), vulkan passes {}; median (min–max) ms of {} runs",
+        scene.path.display(), opts.size.0, opts.size.1, opts.sky_label(), opts.quality,
         bake::describe(bake::cpu_sampling(opts, scene)),
         opts.passes.map_or("of the quality".to_string(), |p| p.to_string()), args_runs
     );

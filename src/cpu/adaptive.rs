@@ -19,6 +19,7 @@
 //! [`crate::bake::quality`]).
 
 use super::lamps::{lamp_light, lamp_unshadowed};
+use super::sky::{HorizonSky, Sky};
 use super::{lift, CpuBake, CpuParams, CpuScene};
 use crate::geometry::terrain::Terrain;
 use crate::lightmap::Lightmap;
@@ -94,12 +95,25 @@ impl Adaptive {
 enum Target {
     Toward(Vec3),
     Lamp(Lamp),
+    /// A sky direction of a horizon sky's mesh share: "lit" where a mesh hides it and
+    /// the terrain does not (its colour is negative: it takes that sky away).
+    MeshSky(Vec3),
 }
 
 impl Target {
     /// What a lattice point at `origin` (already lifted) with `normal` sees of it.
     fn seen(&self, scene: &CpuScene, origin: Vec3, normal: Vec3) -> Seen {
         let (dir, reach) = match self {
+            Target::MeshSky(d) => {
+                let mut rays = 0;
+                return if normal.dot(*d) <= 0.0 {
+                    Seen::Back
+                } else if HorizonSky::mesh_hides(scene, origin, *d, &mut rays) {
+                    Seen::Lit
+                } else {
+                    Seen::Shadow
+                };
+            }
             Target::Toward(s) => (*s, f32::INFINITY),
             Target::Lamp(lamp) => {
                 let to = lamp.position - origin;
@@ -131,10 +145,19 @@ struct Class {
     stretch: [u32; 2],
 }
 
+/// What [`classes`] returns: the lattices' classes, the flat ambient term (K = 0), and
+/// with a horizon sky its ambient colour and directions.
+struct Classes {
+    classes: Vec<Class>,
+    flat: [f32; 3],
+    horizon: Option<([f32; 3], HorizonSky)>,
+}
+
 /// The classes of `lights`: suns by [`Adaptive::grid_for_sun`] with the lamps on the
 /// sun grid (a lamp weighs like a sun, and its shadow edges are as sharp), then the
-/// sky; and the flat ambient term when K = 0.
-fn classes(lights: &[Light], k: u32, adaptive: &Adaptive) -> (Vec<Class>, [f32; 3]) {
+/// sky's directions (the fixed set, or a horizon sky's mesh share when there are
+/// meshes); the flat ambient term when K = 0; the horizon sky.
+fn classes(lights: &[Light], sky: Sky, adaptive: &Adaptive, meshes: bool) -> Classes {
     let LightSet {
         ambient,
         suns,
@@ -162,17 +185,39 @@ fn classes(lights: &[Light], k: u32, adaptive: &Adaptive) -> (Vec<Class>, [f32; 
         join(adaptive.sun, (Target::Lamp(lamp), lamp.color));
     }
     let mut flat = [0.0f32; 3];
-    if let Some(amb) = ambient {
-        if k == 0 {
-            flat = amb;
-        } else {
+    let mut horizon = None;
+    match (ambient, sky) {
+        (None, _) => {}
+        (Some(amb), Sky::Fixed(0)) => flat = amb,
+        (Some(amb), Sky::Fixed(k)) => {
             let w = sky_weight(k);
             for d in sky_directions(k) {
                 join(adaptive.sky, (Target::Toward(d), amb.map(|c| c * w)));
             }
         }
+        (
+            Some(amb),
+            Sky::Horizon {
+                sectors,
+                mesh_directions,
+                refine,
+            },
+        ) => {
+            let hs = HorizonSky::new(sectors, mesh_directions, refine);
+            if meshes {
+                for d in &hs.mesh_directions {
+                    let col = amb.map(|c| -c * hs.mesh_weight);
+                    join(adaptive.sky, (Target::MeshSky(*d), col));
+                }
+            }
+            horizon = Some((amb, hs));
+        }
     }
-    (classes, flat)
+    Classes {
+        classes,
+        flat,
+        horizon,
+    }
 }
 
 /// What a lattice point sees along one direction.
@@ -202,30 +247,42 @@ pub(super) fn bake(
     adaptive: &Adaptive,
     progress: &dyn Progress,
 ) -> CpuBake {
-    let (classes, flat) = classes(lights, params.sky_samples, adaptive);
+    let meshes = scene.meshes.triangle_count() > 0;
+    let Classes {
+        classes,
+        flat,
+        horizon,
+    } = classes(lights, params.sky, adaptive, meshes);
     let (w, h) = (params.width as usize, params.height as usize);
+    let field = horizon
+        .as_ref()
+        .map(|(_, hs)| HorizonField::new(scene, params, adaptive, hs));
     progress.set_total(h as u64);
     let mut data = vec![[0.0f32; 3]; w * h];
-    let rays: u64 = data
+    let (rays, refined): (u64, u64) = data
         .par_chunks_mut(w)
         .enumerate()
         .map(|(v, row)| {
             if !params.rows.contains(&(v as u32)) {
                 progress.inc(1);
-                return 0;
+                return (0, 0);
             }
             let mut acc = vec![[0.0f64; 3]; w];
             let mut rays = 0;
+            let mut walks = 0;
             for class in &classes {
                 rays += bake_row(scene, params, class, v, &mut acc);
+            }
+            if let (Some((amb, hs)), Some(field)) = (&horizon, &field) {
+                walks += field.add_row(scene, hs, *amb, v, &mut acc);
             }
             for (out, a) in row.iter_mut().zip(&acc) {
                 *out = [0, 1, 2].map(|c| (a[c] + flat[c] as f64) as f32);
             }
             progress.inc(1);
-            rays
+            (rays, walks)
         })
-        .sum();
+        .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
     CpuBake {
         lightmap: Lightmap {
             width: params.width,
@@ -233,7 +290,226 @@ pub(super) fn bake(
             data,
         },
         rays,
+        horizon_walks: field.map_or(0, |f| f.walks) + refined,
     }
+}
+
+/// A grid's coarse cells along x and z of a lumel: C times the stretch.
+fn coarse_cells(grid: Grid, stretch: [u32; 2]) -> (usize, usize) {
+    let c = grid.coarse.max(1) as usize;
+    (
+        c * stretch[0].max(1) as usize,
+        c * stretch[1].max(1) as usize,
+    )
+}
+
+/// Where a lumel row's coarse cells lie: lumel sides su × sv, C_x × C_z coarse cells a
+/// lumel, F × F strata a cell.
+#[derive(Debug, Clone, Copy)]
+struct Layout {
+    su: f32,
+    sv: f32,
+    cx: usize,
+    cz: usize,
+    f: usize,
+}
+
+impl Layout {
+    fn new(t: &Terrain, params: &CpuParams, grid: Grid, stretch: [u32; 2]) -> Self {
+        let (cx, cz) = coarse_cells(grid, stretch);
+        Layout {
+            su: t.sx / params.width as f32,
+            sv: t.sz / params.height as f32,
+            cx,
+            cz,
+            f: grid.fine.max(1) as usize,
+        }
+    }
+
+    /// The strata of coarse cell (ca, cb) of lumel (u, v): their pieces into `pieces`,
+    /// and per distinct normal the summed weight into `normals` (both cleared first).
+    #[allow(clippy::too_many_arguments)]
+    fn strata(
+        &self,
+        t: &Terrain,
+        (u, v): (usize, usize),
+        (ca, cb): (usize, usize),
+        eps: f32,
+        pieces: &mut Vec<Piece>,
+        normals: &mut Vec<(Vec3, f64)>,
+    ) {
+        let Layout { su, sv, cx, cz, f } = *self;
+        pieces.clear();
+        normals.clear();
+        for fb in 0..f {
+            for fa in 0..f {
+                let [jx, jz] = stratum_jitter(
+                    ((u * cx + ca) * f + fa) as u64,
+                    ((v * cz + cb) * f + fb) as u64,
+                );
+                let x = (u as f32 + (ca as f32 + (fa as f32 + jx) / f as f32) / cx as f32) * su;
+                let z = (v as f32 + (cb as f32 + (fb as f32 + jz) / f as f32) / cz as f32) * sv;
+                t.for_each_piece(x, z, |sp, share| {
+                    let wgt = share / sp.normal.y;
+                    pieces.push(Piece {
+                        position: sp.position,
+                        origin: sp.position + sp.normal * eps,
+                        normal: sp.normal,
+                        weight: wgt,
+                    });
+                    match normals.iter_mut().find(|(n, _)| *n == sp.normal) {
+                        Some((_, s)) => *s += wgt as f64,
+                        None => normals.push((sp.normal, wgt as f64)),
+                    }
+                });
+            }
+        }
+    }
+}
+
+/// Every sky-lattice point's horizons over the rows baked, walked once and shared by
+/// the coarse cells that meet there; a coarse cell takes its corners' mean horizon per
+/// sector and integrates it exactly with each of its strata's normals.
+struct HorizonField {
+    layout: Layout,
+    /// Lattice points along x: W·C_x + 1.
+    lw: usize,
+    /// The first lattice row held (the first baked lumel row's top edge).
+    row0: usize,
+    /// Sectors.
+    n: usize,
+    /// γ of lattice point (row, a), sector j at `((row − row0)·lw + a)·n + j`.
+    gammas: Vec<f32>,
+    /// Horizon walks made.
+    walks: u64,
+}
+
+impl HorizonField {
+    fn new(scene: &CpuScene, params: &CpuParams, adaptive: &Adaptive, hs: &HorizonSky) -> Self {
+        let t = &scene.terrain;
+        let layout = Layout::new(t, params, adaptive.sky, adaptive.stretch);
+        let lw = params.width as usize * layout.cx + 1;
+        let n = hs.n;
+        let row0 = params.rows.start as usize * layout.cz;
+        let rows = if params.rows.is_empty() {
+            0
+        } else {
+            params.rows.end as usize * layout.cz + 1 - row0
+        };
+        let eps = lift(t);
+        let mut gammas = vec![0.0f32; rows * lw * n];
+        gammas
+            .par_chunks_mut(lw * n)
+            .enumerate()
+            .for_each(|(r, chunk)| {
+                let z = (row0 + r) as f32 / layout.cz as f32 * layout.sv;
+                for a in 0..lw {
+                    let x = a as f32 / layout.cx as f32 * layout.su;
+                    let (origin, _) = lattice_point(t, x, z, eps);
+                    let r = HorizonSky::rotation(a as u64, (row0 + r) as u64);
+                    hs.horizons(scene, origin, r, &mut chunk[a * n..(a + 1) * n]);
+                }
+            });
+        HorizonField {
+            layout,
+            lw,
+            row0,
+            n,
+            gammas,
+            walks: (rows * lw * n) as u64,
+        }
+    }
+
+    /// Adds the terrain's share of the sky of colour `amb` to every lumel of row `v`;
+    /// returns the horizon walks its refined cells made.
+    fn add_row(
+        &self,
+        scene: &CpuScene,
+        hs: &HorizonSky,
+        amb: [f32; 3],
+        v: usize,
+        acc: &mut [[f64; 3]],
+    ) -> u64 {
+        let t = &scene.terrain;
+        let Layout { cx, cz, .. } = self.layout;
+        let (n, lw) = (self.n, self.lw);
+        let eps = lift(t);
+        let mut pieces = Vec::new();
+        let mut normals = Vec::new();
+        let mut walks = 0u64;
+        for (u, out) in acc.iter_mut().enumerate() {
+            let (mut sum, mut weight) = (0.0f64, 0.0f64);
+            for cb in 0..cz {
+                let row = v * cz + cb - self.row0;
+                for ca in 0..cx {
+                    self.layout
+                        .strata(t, (u, v), (ca, cb), eps, &mut pieces, &mut normals);
+                    weight += pieces.iter().map(|p| p.weight as f64).sum::<f64>();
+                    let a0 = u * cx + ca;
+                    let at = |r: usize, a: usize| {
+                        let g = &self.gammas[(r * lw + a) * n..][..n];
+                        (g, HorizonSky::rotation(a as u64, (r + self.row0) as u64))
+                    };
+                    let corners = [
+                        at(row, a0),
+                        at(row, a0 + 1),
+                        at(row + 1, a0),
+                        at(row + 1, a0 + 1),
+                    ];
+                    let cell = (a0 as u64, (row + self.row0) as u64);
+                    sum += cell_share(scene, hs, corners, cell, &pieces, &normals, &mut walks);
+                }
+            }
+            for (o, c) in out.iter_mut().zip(amb) {
+                *o += c as f64 * sum / weight;
+            }
+        }
+        walks
+    }
+}
+
+/// A coarse cell's weighted terrain share of the sky: per distinct normal of its
+/// strata, the mean of the A its four corners' horizons give; where those differ by
+/// more than the sky's `refine` for some normal (a wall or a ridge inside the cell,
+/// whose horizons change across it), every stratum walks its own horizons instead
+/// (counted into `walks`). Measured on canyon at 128² (walls a few cells high): the
+/// corners' mean alone left mean |Δ| 0.0017, p99 0.024 against the fixed set at
+/// K = 1024.
+fn cell_share(
+    scene: &CpuScene,
+    hs: &HorizonSky,
+    corners: [(&[f32], usize); 4],
+    (ca, cb): (u64, u64),
+    pieces: &[Piece],
+    normals: &[(Vec3, f64)],
+    walks: &mut u64,
+) -> f64 {
+    let mut spread = 0.0f64;
+    let mut total = 0.0f64;
+    for (nrm, w) in normals {
+        let a = corners.map(|(g, r)| hs.terrain_share(*nrm, g, r));
+        let (lo, hi) = a
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| {
+                (l.min(x), h.max(x))
+            });
+        spread = spread.max(hi - lo);
+        total += a.iter().sum::<f64>() / 4.0 * w;
+    }
+    if spread <= hs.refine as f64 {
+        return total;
+    }
+    let mut g = vec![0.0f32; hs.n];
+    pieces
+        .iter()
+        .enumerate()
+        .map(|(k, p)| {
+            let r = HorizonSky::rotation(ca << 12 | k as u64, cb);
+            hs.horizons(scene, p.origin, r, &mut g);
+            *walks += g.len() as u64;
+            hs.terrain_share(p.normal, &g, r) * p.weight as f64
+        })
+        .sum()
 }
 
 /// Adds one class's light to every lumel of row `v`; returns the rays traced.
@@ -246,10 +522,8 @@ fn bake_row(
 ) -> u64 {
     let t = &scene.terrain;
     let w = params.width as usize;
-    let (su, sv) = (t.sx / w as f32, t.sz / params.height as f32);
-    let cx = class.grid.coarse.max(1) as usize * class.stretch[0].max(1) as usize;
-    let cz = class.grid.coarse.max(1) as usize * class.stretch[1].max(1) as usize;
-    let f = class.grid.fine.max(1) as usize;
+    let layout = Layout::new(t, params, class.grid, class.stretch);
+    let Layout { su, sv, cx, cz, .. } = layout;
     let nd = class.targets.len();
     let eps = lift(t);
     let mut rays = 0u64;
@@ -270,7 +544,7 @@ fn bake_row(
         }
     }
 
-    let mut pieces: Vec<Piece> = Vec::with_capacity(f * f * 2);
+    let mut pieces: Vec<Piece> = Vec::with_capacity(layout.f * layout.f * 2);
     // Per distinct normal of a coarse cell: its summed weight (a cell holds a few
     // triangles, so a lit cell costs a few dot products, not F² of them).
     let mut normals: Vec<(Vec3, f64)> = Vec::with_capacity(8);
@@ -279,33 +553,7 @@ fn bake_row(
         let mut weight = 0.0f64;
         for cb in 0..cz {
             for ca in 0..cx {
-                pieces.clear();
-                normals.clear();
-                for fb in 0..f {
-                    for fa in 0..f {
-                        let [jx, jz] = stratum_jitter(
-                            ((u * cx + ca) * f + fa) as u64,
-                            ((v * cz + cb) * f + fb) as u64,
-                        );
-                        let x =
-                            (u as f32 + (ca as f32 + (fa as f32 + jx) / f as f32) / cx as f32) * su;
-                        let z =
-                            (v as f32 + (cb as f32 + (fb as f32 + jz) / f as f32) / cz as f32) * sv;
-                        t.for_each_piece(x, z, |sp, share| {
-                            let wgt = share / sp.normal.y;
-                            pieces.push(Piece {
-                                position: sp.position,
-                                origin: sp.position + sp.normal * eps,
-                                normal: sp.normal,
-                                weight: wgt,
-                            });
-                            match normals.iter_mut().find(|(n, _)| *n == sp.normal) {
-                                Some((_, s)) => *s += wgt as f64,
-                                None => normals.push((sp.normal, wgt as f64)),
-                            }
-                        });
-                    }
-                }
+                layout.strata(t, (u, v), (ca, cb), eps, &mut pieces, &mut normals);
                 weight += pieces.iter().map(|p| p.weight as f64).sum::<f64>();
                 let a0 = u * cx + ca;
                 let corners = [
@@ -351,7 +599,7 @@ impl Cell<'_> {
         let shadow = corners.contains(&Seen::Shadow);
         match (lit, shadow, target) {
             (false, true, _) => 0.0,
-            (true, false, Target::Toward(s)) => self
+            (true, false, Target::Toward(s) | Target::MeshSky(s)) => self
                 .normals
                 .iter()
                 .map(|(n, wgt)| n.dot(*s).max(0.0) as f64 * wgt)
@@ -370,6 +618,16 @@ impl Cell<'_> {
                         if !scene.occluded(p.origin, *s) {
                             e += cos as f64 * p.weight as f64;
                         }
+                    }
+                }
+                e
+            }
+            (_, _, Target::MeshSky(d)) => {
+                let mut e = 0.0f64;
+                for p in self.pieces {
+                    let cos = p.normal.dot(*d);
+                    if cos > 0.0 && HorizonSky::mesh_hides(scene, p.origin, *d, rays) {
+                        e += cos as f64 * p.weight as f64;
                     }
                 }
                 e

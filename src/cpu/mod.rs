@@ -6,6 +6,7 @@ pub mod horizon;
 mod lamps;
 pub mod maxmip;
 mod plain;
+pub mod sky;
 
 use crate::cpu::bvh::Bvh;
 use crate::cpu::maxmip::MaxMip;
@@ -22,8 +23,8 @@ pub struct CpuParams {
     pub width: u32,
     /// Lightmap height H in lumels.
     pub height: u32,
-    /// K sky directions (0 = plain ambient, A = 1).
-    pub sky_samples: u32,
+    /// How A(p) is estimated: the fixed set of K directions, or horizons.
+    pub sky: sky::Sky,
     /// Where the samples go.
     pub sampling: Sampling,
     /// With a seed, each lumel's sky set is turned about y by a pseudo-random angle.
@@ -75,6 +76,8 @@ pub struct CpuBake {
     pub lightmap: Lightmap,
     /// Shadow and sky rays traced.
     pub rays: u64,
+    /// Horizon walks (a horizon sky: one per lattice point and sector).
+    pub horizon_walks: u64,
 }
 
 /// The distance a ray's origin is lifted off the surface along its normal, so it cannot

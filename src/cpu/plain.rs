@@ -2,6 +2,7 @@
 //! and a shadow segment to every lamp.
 
 use super::lamps::lamp_light;
+use super::sky::{HorizonSky, Sky};
 use super::{add_scaled, hash_angle, lift, CpuBake, CpuParams, CpuScene};
 use crate::lightmap::Lightmap;
 use crate::progress::Progress;
@@ -20,8 +21,20 @@ pub(super) fn bake(
 ) -> CpuBake {
     let (w, h) = (params.width as usize, params.height as usize);
     let n = n.max(1);
-    let sky = sky_directions(params.sky_samples);
-    let sky_w = sky_weight(params.sky_samples);
+    let k = match params.sky {
+        Sky::Fixed(k) => k,
+        Sky::Horizon { .. } => 0,
+    };
+    let sky = sky_directions(k);
+    let sky_w = sky_weight(k);
+    let horizon_sky = match params.sky {
+        Sky::Horizon {
+            sectors,
+            mesh_directions,
+            refine,
+        } => Some(HorizonSky::new(sectors, mesh_directions, refine)),
+        Sky::Fixed(_) => None,
+    };
     let LightSet {
         ambient,
         suns,
@@ -63,7 +76,18 @@ pub(super) fn bake(
                             let origin = sp.position + nrm * eps;
                             let mut e = [0.0f32; 3];
                             if has_ambient {
-                                let a_vis = if params.sky_samples == 0 {
+                                let a_vis = if let Some(hs) = &horizon_sky {
+                                    hs.at(
+                                        scene,
+                                        origin,
+                                        nrm,
+                                        HorizonSky::rotation(
+                                            (u as u64) * n as u64 + a as u64,
+                                            (v as u64) * n as u64 + b as u64,
+                                        ),
+                                        &mut rays,
+                                    )
+                                } else if k == 0 {
                                     1.0
                                 } else {
                                     let mut sum = 0.0f32;
@@ -117,5 +141,6 @@ pub(super) fn bake(
             data,
         },
         rays,
+        horizon_walks: 0,
     }
 }

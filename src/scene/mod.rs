@@ -127,8 +127,9 @@ impl Scene {
 /// The `[bake]` section: defaults that command-line flags override.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BakeSettings {
-    /// K, the number of sky directions (default 32; 0 = plain ambient).
-    pub sky_samples: u32,
+    /// K, the number of sky directions of the fixed set (0 = plain ambient); None: the
+    /// quality picks the sky estimator.
+    pub sky_samples: Option<u32>,
     /// N, the cpu baker's plain N×N samples per lumel (default: the quality's sampling).
     pub supersample: Option<u32>,
     /// `quality` (default: normal).
@@ -142,7 +143,7 @@ pub struct BakeSettings {
 impl Default for BakeSettings {
     fn default() -> Self {
         BakeSettings {
-            sky_samples: 32,
+            sky_samples: None,
             supersample: None,
             quality: None,
             blur: 0.0,
@@ -925,7 +926,7 @@ impl Cx<'_> {
         let keys = self.keys(s, &["quality", "skysamples", "supersample", "blur", "seed"])?;
         let mut b = BakeSettings::default();
         if let Some(e) = keys.get("skysamples") {
-            b.sky_samples = self.integer(e, 0, 4096)? as u32;
+            b.sky_samples = Some(self.integer(e, 0, 4096)? as u32);
         }
         if let Some(e) = keys.get("supersample") {
             b.supersample = Some(self.integer(e, 1, 64)? as u32);

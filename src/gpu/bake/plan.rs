@@ -275,7 +275,7 @@ impl Plan {
         let (w, h) = opts.size;
         let sampling = vulkan_sampling(opts, scene)?;
         let lights = LightSet::new(&scene.lights);
-        let (directions, flat_ambient) = directions(&lights, opts.sky_samples, &sampling);
+        let (directions, flat_ambient) = directions(&lights, opts.sky_directions(), &sampling);
         // Pixels are sized by the finest of a lumel's sides and a heightmap cell's
         // (shadow edges are as fine as the cells): for square lumels the lumel side /
         // cells per lumel as before, and a long thin lumel (256 cells by 1/4) no longer

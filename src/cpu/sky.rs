@@ -1,0 +1,173 @@
+//! How the cpu baker estimates the sky visibility A(p) (SPEC §4): the fixed set of K
+//! directions (`--sky-samples K`, the study's way), or the terrain's exact horizon per
+//! azimuth with the meshes by rays (what `--quality` picks without `--sky-samples`).
+//!
+//! With horizons, V = V_terrain · V_mesh splits A into the terrain's part, integrated
+//! exactly in elevation over n azimuth sectors ([`super::horizon`]), less the part of
+//! the sky above the terrain's horizon that meshes hide:
+//!
+//!     A = A_terrain − (1/π) ∫ max(0, N·ω) · V_terrain(ω) · (1 − V_mesh(ω)) dω
+//!
+//! and only the second term is sampled by rays, along the fixed set of K_m directions:
+//! a term that is zero away from meshes, so its sampling error is too.
+
+use super::horizon::{horizon, sky_visibility};
+use super::CpuScene;
+use crate::scene::lighting::{sky_directions, sky_weight};
+use glam::Vec3;
+
+/// The cpu baker's sky estimator.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Sky {
+    /// SPEC §4's fixed set of K directions, weighted 2/K (K = 0: A = 1).
+    Fixed(u32),
+    /// The terrain's horizon over `sectors` azimuths, exact in elevation; the sky that
+    /// meshes hide above it by rays along the fixed set of `mesh_directions`.
+    Horizon {
+        /// n azimuth sectors.
+        sectors: u32,
+        /// K_m directions for the meshes' share (unused without meshes).
+        mesh_directions: u32,
+        /// A coarse cell whose corners' horizons give A differing by more than this
+        /// walks horizons at every stratum (adaptive sampling's refinement).
+        refine: f32,
+    },
+}
+
+impl Sky {
+    /// Twice the directions: K, or n and K_m (for the convergence check of §6).
+    pub fn doubled(self) -> Sky {
+        match self {
+            Sky::Fixed(k) => Sky::Fixed(k * 2),
+            Sky::Horizon {
+                sectors,
+                mesh_directions,
+                refine,
+            } => Sky::Horizon {
+                sectors: sectors * 2,
+                mesh_directions: mesh_directions * 2,
+                refine,
+            },
+        }
+    }
+
+    /// In a few words, for `--stats` and messages.
+    pub fn describe(self) -> String {
+        match self {
+            Sky::Fixed(k) => format!("fixed set of {k} directions"),
+            Sky::Horizon {
+                sectors,
+                mesh_directions,
+                refine,
+            } => format!(
+                "horizons in {sectors} sectors (refined over {refine}), meshes by {mesh_directions} directions"
+            ),
+        }
+    }
+}
+
+/// How many turnings of the sector set a horizon sky uses (see [`HorizonSky`]).
+pub const ROTATIONS: usize = 16;
+
+/// The directions a horizon sky samples, prepared once a bake.
+///
+/// Each point walks its n sectors at azimuths (j + ξ)·2π/n with an offset ξ of its
+/// own, one of [`ROTATIONS`] chosen by hashing the point's place in the lattice: the
+/// midpoint rule's error in azimuth (what is left with exact elevations) then differs
+/// from point to point and averages out over the points of a lumel instead of adding
+/// up. Measured on canyon at 128², `normal` against the fixed set at K = 1024: one set
+/// for every point gave mean |Δ| 0.0043 at n = 16 and 0.00095 at n = 64.
+#[derive(Debug, Clone)]
+pub struct HorizonSky {
+    /// Each rotation's sectors' (cos φ, sin φ), rotation r at `r·n..(r + 1)·n`.
+    pub sectors: Vec<(f32, f32)>,
+    /// n.
+    pub n: usize,
+    /// The fixed set for the meshes' share, and one direction's weight 2/K_m.
+    pub mesh_directions: Vec<Vec3>,
+    /// 2/K_m.
+    pub mesh_weight: f32,
+    /// See [`Sky::Horizon`].
+    pub refine: f32,
+}
+
+impl HorizonSky {
+    /// The sector and mesh directions of a [`Sky::Horizon`].
+    pub fn new(sectors: u32, mesh_directions: u32, refine: f32) -> Self {
+        let n = sectors.max(1) as usize;
+        HorizonSky {
+            refine,
+            n,
+            sectors: (0..ROTATIONS)
+                .flat_map(|r| {
+                    // Golden-ratio offsets: any few rotations cover [0, 1) evenly.
+                    let xi = (0.5 + r as f64 * 0.618_033_988_749_894_9).fract();
+                    (0..n).map(move |j| {
+                        let a = (j as f64 + xi) * std::f64::consts::TAU / n as f64;
+                        (a.cos() as f32, a.sin() as f32)
+                    })
+                })
+                .collect(),
+            mesh_directions: sky_directions(mesh_directions),
+            mesh_weight: sky_weight(mesh_directions),
+        }
+    }
+
+    /// Rotation `r`'s sector directions.
+    fn turned(&self, r: usize) -> &[(f32, f32)] {
+        &self.sectors[(r % ROTATIONS) * self.n..][..self.n]
+    }
+
+    /// The rotation of the point with lattice (or stratum) index (a, b).
+    pub fn rotation(a: u64, b: u64) -> usize {
+        (super::hash_angle(0x5eed_5e7, a, b) / std::f32::consts::TAU * ROTATIONS as f32) as usize
+            % ROTATIONS
+    }
+
+    /// The horizon elevation of every sector of rotation `r` seen from `origin`.
+    pub fn horizons(&self, scene: &CpuScene, origin: Vec3, r: usize, out: &mut [f32]) {
+        for (g, &(c, s)) in out.iter_mut().zip(self.turned(r)) {
+            *g = horizon(&scene.terrain, &scene.mip, origin, c, s);
+        }
+    }
+
+    /// The terrain's A for `normal` under the horizons `gammas` of rotation `r`.
+    pub fn terrain_share(&self, normal: Vec3, gammas: &[f32], r: usize) -> f64 {
+        sky_visibility(normal, gammas, self.turned(r))
+    }
+
+    /// Whether the meshes hide direction `d` from `origin` where the terrain does not:
+    /// the rays of the second term. Counts the rays traced into `rays`.
+    #[inline]
+    pub fn mesh_hides(scene: &CpuScene, origin: Vec3, d: Vec3, rays: &mut u64) -> bool {
+        *rays += 1;
+        scene.meshes.occluded(origin, d) && {
+            *rays += 1;
+            !scene.mip.occluded(&scene.terrain, origin, d)
+        }
+    }
+
+    /// A(p) at one point of rotation `r`: horizons walked from `origin`, the meshes'
+    /// share by rays.
+    pub fn at(
+        &self,
+        scene: &CpuScene,
+        origin: Vec3,
+        normal: Vec3,
+        r: usize,
+        rays: &mut u64,
+    ) -> f32 {
+        let mut gammas = vec![0.0f32; self.n];
+        self.horizons(scene, origin, r, &mut gammas);
+        let mut a = self.terrain_share(normal, &gammas, r);
+        if scene.meshes.triangle_count() > 0 {
+            for d in &self.mesh_directions {
+                let c = normal.dot(*d);
+                if c > 0.0 && Self::mesh_hides(scene, origin, *d, rays) {
+                    a -= (c * self.mesh_weight) as f64;
+                }
+            }
+        }
+        a as f32
+    }
+}

@@ -1,0 +1,131 @@
+//! The sky against its integral (SPEC §4, §6): without `--sky-samples` each baker's sky
+//! estimator keeps its quality's bound against A(p) itself, checked on a terrain whose
+//! A is known in closed form.
+
+mod common;
+use common::*;
+use lumel::bake::quality::Quality;
+use lumel::lightmap::Lightmap;
+use std::path::{Path, PathBuf};
+
+/// The valley's half width L in cells (and units: a cell is 1 × 1) and its length.
+const HALF: u32 = 32;
+const LENGTH: u32 = 1280;
+
+/// A V valley along z, 20 times longer than wide: height |x − L|·tan β, the floor at
+/// x = L, the ridges at the terrain's edges x = 0 and x = 2L. Ambient light only, of
+/// colour 1, so every lumel holds A.
+fn valley(dir: &Path, beta_deg: f64) -> PathBuf {
+    let name = format!("valley{beta_deg}");
+    write_heightmap(
+        &dir.join(format!("{name}.png")),
+        2 * HALF + 1,
+        LENGTH + 1,
+        |i, _| (i as f64 - HALF as f64).abs() / HALF as f64,
+    );
+    let rise = HALF as f64 * beta_deg.to_radians().tan();
+    write_scene(
+        dir,
+        &name,
+        &format!(
+            "size = {}, {LENGTH}\nheightmap = {name}.png\nheight = {rise}\nlightmapsize = {}x{LENGTH}",
+            2 * HALF,
+            2 * HALF
+        ),
+        &sky([255, 255, 255]),
+    )
+}
+
+/// A on a face at distance s from the floor line (in cells), the valley infinitely long.
+///
+/// In an infinitely long valley the cosine-weighted sky of a point is the 2D view
+/// factor of its cross-section: the share of the sky between the directions at angles
+/// ψ₁ < ψ₂ from the normal is (sin ψ₂ − sin ψ₁)/2. On the face x < L (normal tilted by
+/// β toward +x) the terrain hides everything below its own plane up the slope, so
+/// ψ₁ = −π/2; across the floor the far face's ridge, L + s away horizontally and
+/// (L − s)·tan β above the point, is the horizon, at elevation
+/// γ = atan(tan β·(L − s)/(L + s)), i.e. ψ₂ = π/2 − γ − β. So
+/// A(s) = (1 + cos(γ + β))/2, which for faces much wider than s (γ → β) is
+/// (1 + cos 2β)/2 = cos²β: the wedge of opening π − 2β.
+fn analytic(beta: f64, s: f64) -> f64 {
+    let l = HALF as f64;
+    let gamma = (beta.tan() * (l - s) / (l + s)).atan();
+    (1.0 + (gamma + beta).cos()) / 2.0
+}
+
+/// The lumels checked: columns HALF − 8 .. HALF + 8 (up to 8 cells from the floor on
+/// either face), rows of the middle tenth (600 cells and more from the valley's ends).
+fn checked() -> impl Iterator<Item = (u32, u32)> {
+    let rows = LENGTH * 9 / 20..LENGTH * 11 / 20;
+    rows.flat_map(|v| (HALF - 8..HALF + 8).map(move |u| (u, v)))
+}
+
+/// Lumel u's A: the analytic A averaged over its patch (x ∈ [u, u + 1]; the faces are
+/// planes, so every point of the patch weighs the same).
+fn expected(beta: f64, u: u32) -> f64 {
+    let n = 64;
+    (0..n)
+        .map(|k| {
+            let x = u as f64 + (k as f64 + 0.5) / n as f64;
+            analytic(beta, (x - HALF as f64).abs())
+        })
+        .sum::<f64>()
+        / n as f64
+}
+
+/// Mean and 99th percentile of |lumel − expected| over the checked lumels' channels.
+fn errors(lm: &Lightmap, value: impl Fn(u32) -> f64) -> (f64, f64) {
+    let mut d: Vec<f64> = checked()
+        .flat_map(|(u, v)| {
+            let e = value(u);
+            lm.data[(v * lm.width + u) as usize].map(|c| (c as f64 - e).abs())
+        })
+        .collect();
+    d.sort_by(f64::total_cmp);
+    let mean = d.iter().sum::<f64>() / d.len() as f64;
+    (mean, d[(d.len() as f64 * 0.99) as usize])
+}
+
+#[test]
+fn a_v_valley_sees_the_analytic_sky_at_normal_and_high_in_both_bakers() {
+    let dir = tempfile::tempdir().unwrap();
+    let device = have_device();
+    for beta_deg in [20.0f64, 35.0] {
+        let beta = beta_deg.to_radians();
+        let scene = valley(dir.path(), beta_deg);
+        // The analytic values near the floor are cos²β's.
+        assert!((analytic(beta, 0.0) - beta.cos().powi(2)).abs() < 1e-12);
+        // Negative control: a face without horizons (the open slope, (1 + cos β)/2)
+        // is far outside every bound, so a baker that lost its horizons fails.
+        let (open_mae, _) = {
+            let open = (1.0 + beta.cos()) / 2.0;
+            let lm = Lightmap {
+                width: 2 * HALF,
+                height: LENGTH,
+                data: vec![[open as f32; 3]; (2 * HALF * LENGTH) as usize],
+            };
+            errors(&lm, |u| expected(beta, u))
+        };
+        assert!(open_mae > 0.05, "{open_mae}");
+        let mut backends = vec!["cpu"];
+        if device {
+            backends.push("vulkan");
+        }
+        for backend in backends {
+            for q in [Quality::Normal, Quality::High] {
+                let mut flags = vec!["--backend", backend, "--quality", q.name()];
+                if backend == "vulkan" {
+                    flags.push("--validate");
+                }
+                let lm = bake_exr(&scene, &flags);
+                let (mae, p99) = errors(&lm, |u| expected(beta, u));
+                let b = q.bound();
+                eprintln!("β {beta_deg} {backend} {q}: mae {mae:.5} p99 {p99:.5}");
+                assert!(
+                    mae <= b.mae && p99 <= b.p99,
+                    "β {beta_deg} {backend} {q}: mae {mae} p99 {p99} over {b:?}"
+                );
+            }
+        }
+    }
+}
