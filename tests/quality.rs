@@ -7,6 +7,7 @@
 mod common;
 use common::*;
 use lumel::bake::quality::Quality;
+use lumel::cpu::sky::Sky;
 use lumel::cpu::{self, CpuParams, CpuScene, Sampling};
 use lumel::geometry::terrain::Terrain;
 use lumel::lightmap::Lightmap;
@@ -105,16 +106,22 @@ fn every_quality_keeps_its_bound_on_every_shipped_scene_and_the_check_can_fail()
                 let readback = p(&format!("{}-readback", q.name()));
                 let args = ["--backend", "vulkan", "--quality", q.name(), "--validate"];
                 let lm = bake(&scene, &gpu, &[&args[..], &["--reduce", "gpu"]].concat());
-                bake(
-                    &scene,
-                    &readback,
-                    &[&args[..], &["--reduce", "readback"]].concat(),
-                );
-                assert_eq!(
-                    std::fs::read(&gpu).unwrap(),
-                    std::fs::read(&readback).unwrap(),
-                    "{name} {q}: gpu and readback reductions differ"
-                );
+                // The reductions count the same frames whatever the quality (the
+                // quality sets only their number and size), so their identity is
+                // checked at draft, where a bake is cheapest; tests/vulkan.rs checks
+                // it on lamps, meshes, tiles and regions too.
+                if q == Quality::Draft {
+                    bake(
+                        &scene,
+                        &readback,
+                        &[&args[..], &["--reduce", "readback"]].concat(),
+                    );
+                    assert_eq!(
+                        std::fs::read(&gpu).unwrap(),
+                        std::fs::read(&readback).unwrap(),
+                        "{name} {q}: gpu and readback reductions differ"
+                    );
+                }
                 bakes.push(("vulkan", lm));
             }
             for (backend, lm) in bakes {
@@ -159,8 +166,8 @@ fn every_quality_keeps_its_bound_on_every_shipped_scene_and_the_check_can_fail()
     }
 }
 
-/// The library's cpu bake of a scene with `sampling`, at `size`².
-fn cpu_bake(scene: &Scene, sampling: Sampling, size: u32) -> Lightmap {
+/// The library's cpu bake of a scene with `sampling` and `sky`, at `size`².
+fn cpu_bake(scene: &Scene, sampling: Sampling, sky: Sky, size: u32) -> Lightmap {
     let cs = CpuScene::with_meshes(Terrain::from_spec(&scene.terrain), &scene.mesh_triangles());
     let params = CpuParams {
         width: size,
@@ -182,9 +189,14 @@ fn reference_is_within_its_bound_of_itself_at_twice_the_samples() {
     // cell, as at 256² over 256² heightmaps.
     for name in ["terraces", "village", "village-night", "village-summer"] {
         let scene = Scene::load(&dir.join(format!("{name}.ini"))).unwrap();
-        let a = Quality::Reference.cpu_sampling();
-        let r1 = cpu_bake(&scene, Sampling::Adaptive(a), 128);
-        let r2 = cpu_bake(&scene, Sampling::Adaptive(a.doubled()), 128);
+        // Twice the samples per axis and twice the sky's directions (sectors and the
+        // meshes' directions): the sky is converged too, not only the lattice.
+        let (a, sky) = (
+            Quality::Reference.cpu_sampling(),
+            Quality::Reference.cpu_sky(),
+        );
+        let r1 = cpu_bake(&scene, Sampling::Adaptive(a), sky, 128);
+        let r2 = cpu_bake(&scene, Sampling::Adaptive(a.doubled()), sky.doubled(), 128);
         let m = compare(&r2, &r1, "doubled", "reference").unwrap();
         eprintln!(
             "{name}: reference vs doubled mae {:.6} p99 {:.6}",
@@ -195,6 +207,7 @@ fn reference_is_within_its_bound_of_itself_at_twice_the_samples() {
         let d = cpu_bake(
             &scene,
             Sampling::Adaptive(Quality::Draft.cpu_sampling()),
+            Quality::Draft.cpu_sky(),
             128,
         );
         let m = compare(&r2, &d, "doubled", "draft").unwrap();
@@ -227,8 +240,8 @@ fn adaptive_sampling_equals_plain_sampling_where_nothing_casts_a_shadow() {
         sky: g(2, 4),
         stretch: [1, 1],
     };
-    let a = cpu_bake(&scene, Sampling::Adaptive(adaptive), 16);
-    let p = cpu_bake(&scene, Sampling::Plain(8), 16);
+    let a = cpu_bake(&scene, Sampling::Adaptive(adaptive), Sky::Fixed(32), 16);
+    let p = cpu_bake(&scene, Sampling::Plain(8), Sky::Fixed(32), 16);
     let m = compare(&p, &a, "plain", "adaptive").unwrap();
     // f32 per-sample sums against f64 per-triangle sums: rounding only.
     assert!(m.all.max < 1e-4, "{m:?}");

@@ -106,7 +106,7 @@ fn directions(scene: &Scene, opts: &BakeOptions, cpu: bool) -> (f64, f64) {
         .any(|l| l.kind == crate::scene::lighting::LightKind::Ambient)
     {
         match (cpu, opts.cpu_sky()) {
-            (false, _) => opts.sky_directions() as f64,
+            (false, _) => opts.sky_directions(scene) as f64,
             (true, crate::cpu::sky::Sky::Fixed(k)) => k as f64,
             (
                 true,
@@ -194,7 +194,7 @@ pub fn predict_vulkan_ms(scene: &Scene, opts: &BakeOptions) -> f64 {
         .iter()
         .map(|sun| sun_path_pixels(&s, sun.of).powi(2))
         .sum::<f64>()
-        + sky * sky_pixels(&s, opts.sky_directions()).powi(2);
+        + sky * sky_pixels(&s, opts.sky_directions(scene)).powi(2);
     let pixels = lumels * (su * sv / (side * side)) * passes * per_lumel;
     // A lamp: six cube faces drawn, and its term G on the host at every lumel.
     let lamps = set.lamps.len() as f64;

@@ -38,7 +38,7 @@ pub fn estimate(scene: &Scene, opts: &BakeOptions, vulkan: bool, framebuffer: u6
         .map(|m| m.mesh.triangles.len() as u64)
         .sum();
     let set = crate::scene::lighting::LightSet::new(&scene.lights);
-    let directions = (set.suns.len() + set.lamps.len()) as u64 + opts.sky_directions() as u64;
+    let directions = (set.suns.len() + set.lamps.len()) as u64 + opts.sky_directions(scene) as u64;
     // Each light direction is held a few times (its light, the baker's plan or class:
     // about 256 bytes).
     let common = 3 * 12 * lumels + vertices * 4 * 3 + triangles * 100 + directions * 256;

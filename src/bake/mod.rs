@@ -5,6 +5,7 @@ pub mod backend;
 pub mod memory;
 pub mod quality;
 pub mod region;
+pub mod sky_pilot;
 pub mod stats;
 
 use crate::bake::quality::Quality;
@@ -81,10 +82,14 @@ pub struct BakeOptions {
 }
 
 impl BakeOptions {
-    /// The Vulkan baker's K sky directions: the explicit K, else the quality's.
-    pub fn sky_directions(&self) -> u32 {
-        self.sky_samples
-            .unwrap_or_else(|| self.quality.vulkan_sky_directions())
+    /// The Vulkan baker's K sky directions: the explicit K, else the pilot's for the
+    /// quality on `scene` ([`sky_pilot`]; worked out once a scene).
+    pub fn sky_directions(&self, scene: &Scene) -> u32 {
+        self.sky_samples.unwrap_or_else(|| {
+            scene.memo.get_or(&format!("sky {}", self.quality), || {
+                sky_pilot::vulkan_sky_directions(scene, self.quality)
+            })
+        })
     }
 
     /// The cpu baker's sky estimator: the fixed set of the explicit K, else the

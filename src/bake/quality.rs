@@ -99,7 +99,7 @@ impl Quality {
             },
             Quality::Reference => Adaptive {
                 sun: g(16, 8),
-                sky: g(2, 8),
+                sky: g(2, 4),
                 stretch: [1, 1],
             },
         }
@@ -110,10 +110,10 @@ impl Quality {
     /// fixed set's K), the meshes' share by K_m directions.
     pub fn cpu_sky(self) -> Sky {
         let (sectors, mesh_directions, refine) = match self {
-            Quality::Draft => (8, 16, 0.2),
-            Quality::Normal => (16, 32, 0.1),
-            Quality::High => (32, 64, 0.04),
-            Quality::Reference => (64, 256, 0.02),
+            Quality::Draft => (8, 32, 0.2),
+            Quality::Normal => (16, 96, 0.1),
+            Quality::High => (32, 256, 0.04),
+            Quality::Reference => (64, 512, 0.02),
         };
         Sky::Horizon {
             sectors,

@@ -112,6 +112,8 @@ pub struct VulkanStats {
     pub tiles: u32,
     /// Light directions rasterised (suns and sky).
     pub directions: u32,
+    /// K, the sky's directions among them.
+    pub sky_directions: u32,
     /// Wall time of the light passes and reduction.
     pub bake_wall_ms: f64,
     /// Bytes copied from device to host.
@@ -169,8 +171,8 @@ impl BakeStats {
             sky_samples: opts.sky_samples,
             sky: match backend {
                 BackendStats::Cpu(_) => opts.cpu_sky().describe(),
-                BackendStats::Vulkan(_) => {
-                    crate::cpu::sky::Sky::Fixed(opts.sky_directions()).describe()
+                BackendStats::Vulkan(ref v) => {
+                    crate::cpu::sky::Sky::Fixed(v.sky_directions).describe()
                 }
             },
             quality: opts.quality,
@@ -312,6 +314,7 @@ mod tests {
             framebuffer: [4, 4],
             tiles: 1,
             directions: 3,
+            sky_directions: 2,
             bake_wall_ms: 1.0,
             bytes_read_back: 12,
             reduce: Reduce::Readback,

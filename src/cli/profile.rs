@@ -48,6 +48,10 @@ pub struct ProfileArgs {
     /// The chart's title [default: the lightmap size, K and the swept parameter].
     #[arg(long)]
     title: Option<String>,
+    /// --sweep quality: the converged lightmap to measure against (an EXR of the same
+    /// size, e.g. an earlier `--quality reference` bake) instead of baking it.
+    #[arg(long)]
+    reference: Option<PathBuf>,
     /// Draw the chart of an earlier `--sweep` CSV again (to --chart), without baking.
     #[arg(long, value_name = "SWEEP.csv", conflicts_with_all = ["sweep", "scene"], requires = "chart")]
     replot: Option<PathBuf>,
@@ -286,12 +290,46 @@ fn run_quality_sweep(
         .iter()
         .map(|&i| Quality::ALL[i as usize])
         .collect();
+    // The reference is converged in every integral: the quality's own sky, whatever
+    // `--sky-samples` the swept bakes use.
     let mut ref_opts = opts.clone();
     ref_opts.quality = Quality::Reference;
     ref_opts.supersample = None;
-    eprintln!("baking the cpu reference...");
-    let reference = bake::bake_cpu(scene, &ref_opts, 0.0, &lumel::progress::NoProgress)
-        .context("baking the reference")?;
+    ref_opts.sky_samples = None;
+    let reference = match &args.reference {
+        Some(path) => {
+            let lm = lumel::lightmap::files::read(path)
+                .with_context(|| format!("reading the reference {}", path.display()))?;
+            if (lm.width, lm.height) != opts.size {
+                anyhow::bail!(
+                    "{}: {}x{} lumels, the sweep bakes {}x{}",
+                    path.display(),
+                    lm.width,
+                    lm.height,
+                    opts.size.0,
+                    opts.size.1
+                );
+            }
+            bake::BakeOutput {
+                stats: bake::BakeStats::new(
+                    &ref_opts,
+                    bake::BackendStats::Cpu(bake::CpuStats {
+                        rays: 0,
+                        rays_per_s: 0.0,
+                        sampling: "read from a file".into(),
+                        supersample: None,
+                        horizon_walks: 0,
+                    }),
+                ),
+                lightmap: lm,
+            }
+        }
+        None => {
+            eprintln!("baking the cpu reference...");
+            bake::bake_cpu(scene, &ref_opts, 0.0, &lumel::progress::NoProgress)
+                .context("baking the reference")?
+        }
+    };
     let log = |m: String| eprintln!("{m}");
     let points = lumel::tools::quality_sweep::sweep(
         scene,

@@ -167,6 +167,31 @@ pub struct Scene {
     pub bake: BakeSettings,
     /// Warnings (unknown keys, colour heightmaps), each starting with `file:line:`.
     pub warnings: Vec<String>,
+    /// Values worked out from the scene once and kept (see [`Memo`]).
+    pub memo: Memo,
+}
+
+/// What a bake works out from a scene once and keeps for the next bake of it: the
+/// Vulkan baker's sky directions per quality (`bake::sky_pilot`). Clones share it, so
+/// whoever changes a loaded scene's terrain, meshes or lights gives it a new one.
+#[derive(Debug, Clone, Default)]
+pub struct Memo(std::sync::Arc<std::sync::Mutex<Vec<(String, u32)>>>);
+
+impl Memo {
+    /// The value kept under `key`, else `make()`'s, kept.
+    pub fn get_or(&self, key: &str, make: impl FnOnce() -> u32) -> u32 {
+        if let Some(v) = self.lock().iter().find(|(k, _)| k == key).map(|e| e.1) {
+            return v;
+        }
+        let v = make();
+        self.lock().push((key.to_string(), v));
+        v
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, Vec<(String, u32)>> {
+        // A panic while the lock was held leaves whole entries: the data is still good.
+        self.0.lock().unwrap_or_else(|e| e.into_inner())
+    }
 }
 
 impl Scene {
@@ -274,6 +299,7 @@ impl Scene {
             meshes,
             bake: bake.unwrap_or_default(),
             warnings: cx.warnings,
+            memo: Memo::default(),
         })
     }
 }

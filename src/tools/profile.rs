@@ -351,6 +351,7 @@ pub fn sweep_scene(base: &Scene, param: SweepParam, value: u32) -> Scene {
     use crate::tools::generate;
     use std::sync::Arc;
     let mut s = base.clone();
+    s.memo = Default::default();
     match param {
         SweepParam::Quality => {}
         SweepParam::Lamps => s.lights = spread_lamps(&s, value),

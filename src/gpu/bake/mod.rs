@@ -281,6 +281,7 @@ fn run(
             framebuffer: plan.framebuffer,
             tiles: plan.max_tiles,
             directions: (plan.directions.len() + 6 * plan.lamps.len()) as u32,
+            sky_directions: plan.sky_directions,
             bake_wall_ms,
             bytes_read_back: tally.bytes_read_back,
             reduce: opts.reduce,

@@ -257,6 +257,8 @@ pub struct Plan {
     pub max_tiles: u32,
     /// With K = 0 the sky is plain ambient (A = 1): added to the lightmap on the host.
     pub flat_ambient: [f32; 3],
+    /// K, the sky's directions (0 without ambient light).
+    pub sky_directions: u32,
     /// The lamps' cube maps.
     pub lamps: Vec<LampPlan>,
 }
@@ -275,7 +277,7 @@ impl Plan {
         let (w, h) = opts.size;
         let sampling = vulkan_sampling(opts, scene)?;
         let lights = LightSet::new(&scene.lights);
-        let (directions, flat_ambient) = directions(&lights, opts.sky_directions(), &sampling);
+        let (directions, flat_ambient) = directions(&lights, opts.sky_directions(scene), &sampling);
         // Pixels are sized by the finest of a lumel's sides and a heightmap cell's
         // (shadow edges are as fine as the cells): for square lumels the lumel side /
         // cells per lumel as before, and a long thin lumel (256 cells by 1/4) no longer
@@ -337,6 +339,11 @@ impl Plan {
             passes: sampling.passes.max(1),
             max_tiles,
             flat_ambient,
+            sky_directions: if lights.ambient.is_some() {
+                opts.sky_directions(scene)
+            } else {
+                0
+            },
             lamps,
         })
     }
@@ -381,8 +388,15 @@ fn directions(lights: &LightSet, k: u32, sampling: &VulkanSampling) -> (Vec<Dire
 }
 
 /// A sky direction's pixels per lumel side among K (see `directions`).
+///
+/// The √(32/K) factor goes down to 1/8 (K = 2048), so that the large K the sky pilot
+/// picks on rough terrain does not multiply the pixels (canyon at `high`, K = 1024: 80 s
+/// on lavapipe at the old floor of ½, 40 s at 1/8, mean |Δ| 0.0011), but a direction
+/// never gets fewer than half a pixel a lumel side (canyon `draft`, K = 128: 0.375 px
+/// left mean |Δ| 0.0097 against the bound's 0.01).
 pub fn sky_pixels(sampling: &VulkanSampling, k: u32) -> f64 {
-    sampling.sky_pixels_per_lumel * (32.0 / k.max(1) as f64).sqrt().clamp(0.5, 4.0)
+    (sampling.sky_pixels_per_lumel * (32.0 / k.max(1) as f64).sqrt().clamp(0.125, 4.0))
+        .max(0.5_f64.min(sampling.sky_pixels_per_lumel))
 }
 
 /// The resolution for a sun that is one of T samples of its light: a direction's

@@ -1,0 +1,97 @@
+//! The Vulkan baker's K for a quality, chosen by a pilot on the scene itself.
+//!
+//! The Vulkan baker's sky is the fixed set of K raster directions (SPEC §4), the same
+//! for every lumel, so its error against A(p) is a bias that no pass averages away and
+//! that depends on the terrain: mean |Δ| of A at K = 64 is 0.0035 on hills, several
+//! times that in canyon's walls. So before a bake the pilot measures it: at a few
+//! hundred points of the surface it sets the fixed set's A against the cpu's horizon
+//! sky at `reference` (exact in elevation, 64 rotated sectors), and takes the smallest
+//! K ≥ the quality's own whose error, scaled by the ambient colour, is within 3/4 of
+//! the quality's bound (the rest is left to the raster's counting error; a point's
+//! error is larger than a lumel's, whose points' errors partly cancel). Measured on
+//! canyon at 256²: half the bound picked K = 1024 at `normal` (58 s on lavapipe, mean
+//! |Δ| 0.0017 against the bound's 0.004).
+
+use crate::bake::quality::Quality;
+use crate::cpu::sky::HorizonSky;
+use crate::cpu::CpuScene;
+use crate::geometry::terrain::Terrain;
+use crate::scene::lighting::{sky_directions, sky_weight, LightSet};
+use crate::scene::Scene;
+use glam::Vec3;
+use rayon::prelude::*;
+
+/// The pilot's points: a jittered 24 × 24 grid over the terrain.
+const SIDE: usize = 24;
+/// The largest K the pilot picks.
+pub const MAX_K: u32 = 1024;
+
+/// The Vulkan baker's K for `quality` on `scene` (the quality's own K without ambient
+/// light, or for `reference`, which only the cpu bakes).
+pub fn vulkan_sky_directions(scene: &Scene, quality: Quality) -> u32 {
+    let base = quality.vulkan_sky_directions();
+    let Some(ambient) = LightSet::new(&scene.lights).ambient else {
+        return base;
+    };
+    if quality == Quality::Reference {
+        return base;
+    }
+    let scale = ambient.iter().fold(0.0f32, |a, &c| a.max(c)) as f64;
+    let cs = CpuScene::with_meshes(Terrain::from_spec(&scene.terrain), &scene.mesh_triangles());
+    let points = points(&cs.terrain);
+    let truth = HorizonSky::new(64, 256, 0.0);
+    let exact: Vec<f64> = points
+        .par_iter()
+        .enumerate()
+        .map(|(i, &(o, n))| {
+            let mut rays = 0;
+            truth.at(&cs, o, n, HorizonSky::rotation(i as u64, 0), &mut rays) as f64
+        })
+        .collect();
+    let bound = quality.bound();
+    let mut k = base;
+    while k < MAX_K {
+        let dirs = sky_directions(k);
+        let w = sky_weight(k) as f64;
+        let mut err: Vec<f64> = points
+            .par_iter()
+            .zip(&exact)
+            .map(|(&(o, n), a)| {
+                let est: f64 = dirs
+                    .iter()
+                    .filter(|d| n.dot(**d) > 0.0 && !cs.occluded(o, **d))
+                    .map(|d| n.dot(*d) as f64 * w)
+                    .sum();
+                (est - a).abs() * scale
+            })
+            .collect();
+        err.sort_by(f64::total_cmp);
+        let mae = err.iter().sum::<f64>() / err.len() as f64;
+        let p99 = err[(err.len() as f64 * 0.99) as usize];
+        if mae <= bound.mae * 0.75 && p99 <= bound.p99 * 0.75 {
+            break;
+        }
+        k *= 2;
+    }
+    k.min(MAX_K)
+}
+
+/// Surface points (lifted ray origins) and their normals on a jittered grid.
+fn points(t: &Terrain) -> Vec<(Vec3, Vec3)> {
+    let eps = 1e-3 * t.dx.max(t.dz);
+    let mut out = Vec::with_capacity(SIDE * SIDE);
+    for j in 0..SIDE {
+        for i in 0..SIDE {
+            let a = crate::cpu::hash_angle(7, i as u64, j as u64) / std::f32::consts::TAU;
+            let b = crate::cpu::hash_angle(11, i as u64, j as u64) / std::f32::consts::TAU;
+            let x = (i as f32 + a) / SIDE as f32 * t.sx;
+            let z = (j as f32 + b) / SIDE as f32 * t.sz;
+            let mut first = None;
+            t.for_each_piece(x, z, |sp, _| {
+                first.get_or_insert((sp.position + sp.normal * eps, sp.normal));
+            });
+            out.extend(first);
+        }
+    }
+    out
+}
