@@ -84,9 +84,12 @@ fn a_day_of_samples_is_counted_and_both_bakers_agree() {
         let cpu = lumel::lightmap::files::read(&out).unwrap();
         let (vk, vs) = bake_vulkan(&scene, &d.join("vk.exr"), &[]);
         assert_eq!(vs["sun_samples"], up as u64);
+        // The sky's K is the pilot's, at least the quality's 96.
+        let k = vs["sky_directions"].as_u64().unwrap();
+        assert!(k >= 96, "{vs}");
         assert_eq!(
             vs["directions"],
-            (up + 32) as u64,
+            up as u64 + k,
             "every sample rasterised like a sun"
         );
         let mae = cpu

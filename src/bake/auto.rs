@@ -267,11 +267,12 @@ mod tests {
         assert_eq!(decide(&scene, &opts, Some(&sw)).choice, Choice::Vulkan);
         // More sky directions cost both more.
         opts.size = (256, 256);
-        let more = BakeOptions {
-            sky_samples: Some(128),
+        let k = |k| BakeOptions {
+            sky_samples: Some(k),
             ..opts.clone()
         };
-        assert!(predict_cpu_ms(&scene, &more) > 2.0 * c);
-        assert!(predict_vulkan_ms(&scene, &more) > 2.0 * v);
+        let (few, more) = (k(32), k(128));
+        assert!(predict_cpu_ms(&scene, &more) > 2.0 * predict_cpu_ms(&scene, &few));
+        assert!(predict_vulkan_ms(&scene, &more) > 2.0 * predict_vulkan_ms(&scene, &few));
     }
 }

@@ -99,7 +99,7 @@ impl Quality {
             },
             Quality::Reference => Adaptive {
                 sun: g(16, 8),
-                sky: g(2, 4),
+                sky: g(2, 8),
                 stretch: [1, 1],
             },
         }

@@ -431,7 +431,7 @@ impl HorizonField {
         acc: &mut [[f64; 3]],
     ) -> u64 {
         let t = &scene.terrain;
-        let Layout { cx, cz, .. } = self.layout;
+        let Layout { su, sv, cx, cz, .. } = self.layout;
         let (n, lw) = (self.n, self.lw);
         let eps = lift(t);
         let mut pieces = Vec::new();
@@ -456,8 +456,14 @@ impl HorizonField {
                         at(row + 1, a0),
                         at(row + 1, a0 + 1),
                     ];
-                    let cell = (a0 as u64, (row + self.row0) as u64);
-                    sum += cell_share(scene, hs, corners, cell, &pieces, &normals, &mut walks);
+                    let g = row + self.row0;
+                    let cell = Corners {
+                        horizons: corners,
+                        index: (a0 as u64, g as u64),
+                        origin: [a0 as f32 / cx as f32 * su, g as f32 / cz as f32 * sv],
+                        side: [su / cx as f32, sv / cz as f32],
+                    };
+                    sum += cell_share(scene, hs, &cell, &pieces, &normals, &mut walks);
                 }
             }
             for (o, c) in out.iter_mut().zip(amb) {
@@ -468,37 +474,63 @@ impl HorizonField {
     }
 }
 
+/// A coarse cell of the sky lattice as [`cell_share`] sees it.
+struct Corners<'a> {
+    /// Each corner's horizons and rotation: (a, b), (a + 1, b), (a, b + 1), (a + 1, b + 1).
+    horizons: [(&'a [f32], usize); 4],
+    /// The cell's lattice index (a, b), for the rotations of refined strata.
+    index: (u64, u64),
+    /// Its corner (a, b) in x, z and its sides.
+    origin: [f32; 2],
+    side: [f32; 2],
+}
+
 /// A coarse cell's weighted terrain share of the sky: per distinct normal of its
-/// strata, the mean of the A its four corners' horizons give; where those differ by
-/// more than the sky's `refine` for some normal (a wall or a ridge inside the cell,
-/// whose horizons change across it), every stratum walks its own horizons instead
-/// (counted into `walks`). Measured on canyon at 128² (walls a few cells high): the
-/// corners' mean alone left mean |Δ| 0.0017, p99 0.024 against the fixed set at
-/// K = 1024.
+/// strata, the A its four corners' horizons give, interpolated bilinearly to every
+/// stratum; where those differ by more than the sky's `refine` for some normal (a wall
+/// or a ridge inside the cell, whose horizons change across it), every stratum walks
+/// its own horizons instead (counted into `walks`). Measured on canyon at 128² (walls a
+/// few cells high): the corners' mean alone left mean |Δ| 0.0017, p99 0.024 against
+/// the fixed set at K = 1024; on terraces at 128² the mean against the bilinear
+/// interpolation made `reference` differ from itself on a lattice twice as fine by
+/// p99 0.0047 (its bound is 0.004).
 fn cell_share(
     scene: &CpuScene,
     hs: &HorizonSky,
-    corners: [(&[f32], usize); 4],
-    (ca, cb): (u64, u64),
+    cell: &Corners,
     pieces: &[Piece],
     normals: &[(Vec3, f64)],
     walks: &mut u64,
 ) -> f64 {
     let mut spread = 0.0f64;
-    let mut total = 0.0f64;
-    for (nrm, w) in normals {
-        let a = corners.map(|(g, r)| hs.terrain_share(*nrm, g, r));
+    let mut at_corners: Vec<(Vec3, [f64; 4])> = Vec::with_capacity(normals.len());
+    for (nrm, _) in normals {
+        let a = cell.horizons.map(|(g, r)| hs.terrain_share(*nrm, g, r));
         let (lo, hi) = a
             .iter()
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| {
                 (l.min(x), h.max(x))
             });
         spread = spread.max(hi - lo);
-        total += a.iter().sum::<f64>() / 4.0 * w;
+        at_corners.push((*nrm, a));
     }
     if spread <= hs.refine as f64 {
-        return total;
+        return pieces
+            .iter()
+            .map(|p| {
+                let fx = ((p.position.x - cell.origin[0]) / cell.side[0]).clamp(0.0, 1.0) as f64;
+                let fz = ((p.position.z - cell.origin[1]) / cell.side[1]).clamp(0.0, 1.0) as f64;
+                let a = at_corners
+                    .iter()
+                    .find(|(n, _)| *n == p.normal)
+                    .map_or([0.0; 4], |e| e.1);
+                let top = a[0] + (a[1] - a[0]) * fx;
+                let bottom = a[2] + (a[3] - a[2]) * fx;
+                (top + (bottom - top) * fz) * p.weight as f64
+            })
+            .sum();
     }
+    let (ca, cb) = cell.index;
     let mut g = vec![0.0f32; hs.n];
     pieces
         .iter()

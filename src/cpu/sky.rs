@@ -120,7 +120,7 @@ impl HorizonSky {
 
     /// The rotation of the point with lattice (or stratum) index (a, b).
     pub fn rotation(a: u64, b: u64) -> usize {
-        (super::hash_angle(0x5eed_5e7, a, b) / std::f32::consts::TAU * ROTATIONS as f32) as usize
+        (super::hash_angle(0x05ee_d5e7, a, b) / std::f32::consts::TAU * ROTATIONS as f32) as usize
             % ROTATIONS
     }
 
