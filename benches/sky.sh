@@ -9,7 +9,7 @@
 #  2. the shipped DEM warped to UTM (80 m, gdalwarp) under ambient light only: lumel
 #     cpu at normal and high against SAGA GIS's Sky View Factor (64 sectors, 10 km),
 #     time and error against lumel's reference of the same raster.
-#   bash benches/sky.sh [SCENE.ini ...]     RUNS=3 by default; needs saga and gdal-bin
+#   bash benches/sky.sh [SCENE.ini ...]     RUNS=3 by default; DEM_ONLY=1: part 2 alone; needs saga and gdal-bin
 #   for part 2 (bash .ci/setup-tests)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -21,6 +21,7 @@ scenes=("$@")
 [ ${#scenes[@]} -eq 0 ] && scenes=(scenes/*.ini)
 echo "| scene | backend | quality | before ms | before mae / p99 | after ms | after mae / p99 | after / before time |"
 echo "|---|---|---|---|---|---|---|---|"
+[ "${DEM_ONLY:-0}" = 1 ] && scenes=()
 for s in "${scenes[@]}"; do
   n=$(basename "$s" .ini)
   $B bake "$s" --backend cpu --quality reference --size 256 --blur 0 -q -o "$T/$n-ref.exr" >/dev/null
@@ -59,7 +60,7 @@ for q in normal high; do
     [ "$r" -gt 0 ] && t+=("$(ms "$T/s.json")")
   done
   med=$(printf '%s\n' "${t[@]}" | sort -n | sed -n "$(( (${#t[@]} + 1) / 2 ))p")
-  e=$($B compare "$T/utm-ref.exr" "$T/utm-$q.exr" --json | python3 -c 'import json,sys;d=json.load(sys.stdin);print(f"{d[\"mae\"]:.4f} / {d[\"p99\"]:.4f}")')
+  e=$($B compare "$T/utm-ref.exr" "$T/utm-$q.exr" --json | python3 -c 'import json,sys;d=json.load(sys.stdin);print("%.4f / %.4f" % (d["mae"], d["p99"]))')
   echo "| lumel cpu $q | $med | $e |"
 done
 t=()

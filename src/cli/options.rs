@@ -60,7 +60,8 @@ pub struct QualityArgs {
     pub size: Option<(u32, u32)>,
     /// The sky by the SPEC's fixed set of K directions (0 = plain ambient: A = 1), the
     /// study's way [default: [bake] skysamples, else the quality picks: cpu horizons in
-    /// 8/16/32/64 sectors, Vulkan K = 32/64/128 at draft/normal/high].
+    /// 8/16/32/64 sectors, Vulkan K from a pilot, at least 32/96/256 at
+    /// draft/normal/high].
     #[arg(long, value_parser = clap::value_parser!(u32).range(0..=4096))]
     pub sky_samples: Option<u32>,
     /// The promised error against the converged lightmap; each baker picks its
