@@ -78,7 +78,7 @@ pub fn vulkan_sky_directions(scene: &Scene, quality: Quality) -> u32 {
 
 /// Surface points (lifted ray origins) and their normals on a jittered grid.
 fn points(t: &Terrain) -> Vec<(Vec3, Vec3)> {
-    let eps = 1e-3 * t.dx.max(t.dz);
+    let eps = crate::cpu::lift(t);
     let mut out = Vec::with_capacity(SIDE * SIDE);
     for j in 0..SIDE {
         for i in 0..SIDE {

@@ -11,14 +11,9 @@
 //! at 64, 0.0019 at 128, 0.0011 at 256): exact elevations leave only the azimuth's
 //! midpoint rule, which converges with n² where the horizon is smooth.
 //!
-//! Not yet a baker's sky estimator: measured on hills at 256² under a white sky
-//! (2026-12-15, this 2-core VM, both runs beside the same other bake), one horizon
-//! walk costs about three sky rays (1.1 M walks/s against 3.3 M rays/s), so n = 32
-//! sectors with the corners' mean horizon on the `normal` lattice took 1.3 × the time
-//! of K = 64 rays, at about half the error against plain 3×3, K = 2048 (mean |Δ|
-//! 0.0048 against 0.0105); with horizons at every stratum of the `reference` lattice
-//! it would take minutes a scene. Issue 23 (the sky converged in `reference`) builds
-//! on it once the walks are cheaper (a sweep per azimuth over the whole lattice).
+//! The cpu baker's sky estimator without `--sky-samples` ([`super::sky`]): one walk
+//! costs about three sky rays (1.1 M walks/s against 3.3 M rays/s on hills, one core),
+//! so walks are made once per sky-lattice point and shared by the cells around it.
 //!
 //! γ is found exactly on the triangle surface: along the azimuth the surface height is
 //! linear between the crossings of cell edges and cell diagonals, and (h(t) − y₀)/t is
