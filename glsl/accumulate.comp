@@ -4,7 +4,7 @@
 // area over its patch area, exact from the triangles; visible / all, the depth-tested
 // over every fragment's count, is its lit fraction. A lumel that no pixel centre fell
 // on (small, or seen edge-on) takes the lit fraction of its 3×3 neighbourhood instead
-// of losing its light. The counts are cleared by the caller afterwards (neighbours
+// of losing its light (then 5×5, then 9×9). The counts are cleared by the caller afterwards (neighbours
 // read them here).
 // `precise` keeps the arithmetic unfused, so every run gives the same bits.
 
@@ -30,12 +30,16 @@ void main() {
     uint i = pc.first + n;
     uint c = counts[i];
     uint a = all_counts[i];
-    if (a == 0u) {
-        uint u = i % pc.width;
-        uint v = i / pc.width;
-        uint rows = pc.lumels / pc.width;
-        for (uint y = max(v, 1u) - 1u; y <= min(v + 1u, rows - 1u); y++) {
-            for (uint x = max(u, 1u) - 1u; x <= min(u + 1u, pc.width - 1u); x++) {
+    // Rings of radius 1, 2 and 4: a lumel seen almost edge-on (a face nearly parallel
+    // to the direction) can have no pixel in its 3×3 neighbourhood, whose neighbours
+    // lie in the same face; losing its share biased the sky-view factor, where such
+    // directions weigh 1/K each, by −0.004 in a V valley (tests/gis.rs).
+    uint u = i % pc.width;
+    uint v = i / pc.width;
+    uint rows = pc.lumels / pc.width;
+    for (uint r = 1u; a == 0u && r <= 4u; r *= 2u) {
+        for (uint y = max(v, r) - r; y <= min(v + r, rows - 1u); y++) {
+            for (uint x = max(u, r) - r; x <= min(u + r, pc.width - 1u); x++) {
                 c += counts[y * pc.width + x];
                 a += all_counts[y * pc.width + x];
             }

@@ -172,6 +172,8 @@ fn sun_path_samples_are_bounded_and_always_inside_the_window() {
     // (the sun at its highest: the same as a directional light there).
     let p = lumel::scene::lighting::SunPath {
         latitude: 50.0,
+        transmittance: 0.7,
+        beam: false,
         day: 172.0,
         from: 10.0,
         to: 14.0,
@@ -491,7 +493,7 @@ fn outputs_of_one_bake_land_together_or_not_at_all() {
         &lm,
         &d.join("a.exr"),
         lumel::lightmap::files::Format::Exr,
-        None,
+        &Default::default(),
     )
     .unwrap();
     let r = out.stage(&d.join("a.json"), |_| {

@@ -173,6 +173,7 @@ fn cpu_bake(scene: &Scene, sampling: Sampling, sky: Sky, size: u32) -> Lightmap 
         width: size,
         height: size,
         sky,
+        measure: Default::default(),
         sampling,
         seed: None,
         rows: 0..size,

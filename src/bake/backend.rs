@@ -68,6 +68,15 @@ pub fn bake(
     progress: &dyn Progress,
     note: &dyn Fn(String),
 ) -> Result<BakeOutput> {
+    // The sky-view factor and insolation are lights of their own (SPEC §10).
+    let quantity_scene;
+    let scene = match opts.output {
+        crate::scene::quantity::Quantity::Light => scene,
+        q => {
+            quantity_scene = scene.for_quantity(q);
+            &quantity_scene
+        }
+    };
     let vulkan = |ctx: &Context| {
         crate::gpu::bake_on(
             ctx,

@@ -14,6 +14,7 @@ use crate::error::Result;
 use crate::geometry::terrain::Terrain;
 use crate::lightmap::Lightmap;
 use crate::progress::Progress;
+use crate::scene::quantity::Quantity;
 use crate::scene::Scene;
 use serde::Serialize;
 pub use stats::{BackendStats, BakeStats, CpuStats, Phase, Phases, VulkanStats};
@@ -79,6 +80,8 @@ pub struct BakeOptions {
     /// Vulkan: a region U0,V0,W,H: only the light-view tiles its lumels fall in are
     /// drawn (`--tile-max` sets how fine that cut is). None: every tile.
     pub region: Option<[u32; 4]>,
+    /// What the lumels hold: light, the sky-view factor or insolation (SPEC §10).
+    pub output: Quantity,
 }
 
 impl BakeOptions {
@@ -86,18 +89,36 @@ impl BakeOptions {
     /// quality on `scene` ([`sky_pilot`]; worked out once a scene).
     pub fn sky_directions(&self, scene: &Scene) -> u32 {
         self.sky_samples.unwrap_or_else(|| {
-            scene.memo.get_or(&format!("sky {}", self.quality), || {
-                sky_pilot::vulkan_sky_directions(scene, self.quality)
-            })
+            scene.memo.get_or(
+                &format!("sky {} {}", self.quality, self.output.name()),
+                || sky_pilot::vulkan_sky_directions(scene, self.quality, self.sky_measure()),
+            )
         })
     }
 
     /// The cpu baker's sky estimator: the fixed set of the explicit K, else the
     /// quality's horizons.
     pub fn cpu_sky(&self) -> cpu::sky::Sky {
-        match self.sky_samples {
-            Some(k) => cpu::sky::Sky::Fixed(k),
-            None => self.quality.cpu_sky(),
+        match (self.sky_samples, self.quality.cpu_sky()) {
+            (Some(k), _) => cpu::sky::Sky::Fixed(k),
+            // By solid angle the meshes' share weighs the low directions a wall hides
+            // as much as the steep ones, and the fixed set's error is the same for every
+            // point at the same distance from a long wall, so it does not average out:
+            // four times the directions. Measured beside a wall 8 high (tests/gis.rs):
+            // mean |Δ| 0.0072 at K_m = 96, about 0.002 at 512.
+            (
+                None,
+                cpu::sky::Sky::Horizon {
+                    sectors,
+                    mesh_directions,
+                    refine,
+                },
+            ) if self.output == Quantity::Svf => cpu::sky::Sky::Horizon {
+                sectors,
+                mesh_directions: mesh_directions * 4,
+                refine,
+            },
+            (None, sky) => sky,
         }
     }
 
@@ -127,6 +148,16 @@ impl BakeOptions {
             pixels_per_lumel: None,
             rows: None,
             region: None,
+            output: scene.bake.output.map_or(Quantity::Light, |o| o.0),
+        }
+    }
+
+    /// How the bakers count a sky direction for this output: by solid angle for the
+    /// sky-view factor, else by its cosine (A(p)).
+    pub fn sky_measure(&self) -> cpu::sky::Measure {
+        match self.output {
+            Quantity::Svf => cpu::sky::Measure::SolidAngle,
+            _ => cpu::sky::Measure::Cosine,
         }
     }
 }
@@ -166,6 +197,7 @@ pub fn bake_cpu(
         width: opts.size.0,
         height: opts.size.1,
         sky: opts.cpu_sky(),
+        measure: opts.sky_measure(),
         sampling,
         seed: opts.seed,
         rows: match opts.rows {

@@ -126,7 +126,8 @@ pub fn part_hash(scene: &Scene, opts: &BakeOptions, baker: &str) -> String {
         eat(&std::fs::read(&m.file).unwrap_or_default());
     }
     let flags = format!(
-        "{baker} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?}",
+        "{baker} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?}",
+        opts.output,
         opts.tile_max,
         opts.size,
         opts.sky_samples,

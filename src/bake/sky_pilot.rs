@@ -13,10 +13,10 @@
 //! |Δ| 0.0017 against the bound's 0.004).
 
 use crate::bake::quality::Quality;
-use crate::cpu::sky::HorizonSky;
+use crate::cpu::sky::{HorizonSky, Measure};
 use crate::cpu::CpuScene;
 use crate::geometry::terrain::Terrain;
-use crate::scene::lighting::{sky_directions, sky_weight, LightSet};
+use crate::scene::lighting::{sky_directions, LightSet};
 use crate::scene::Scene;
 use glam::Vec3;
 use rayon::prelude::*;
@@ -28,7 +28,7 @@ pub const MAX_K: u32 = 1024;
 
 /// The Vulkan baker's K for `quality` on `scene` (the quality's own K without ambient
 /// light, or for `reference`, which only the cpu bakes).
-pub fn vulkan_sky_directions(scene: &Scene, quality: Quality) -> u32 {
+pub fn vulkan_sky_directions(scene: &Scene, quality: Quality, measure: Measure) -> u32 {
     let base = quality.vulkan_sky_directions();
     let Some(ambient) = LightSet::new(&scene.lights).ambient else {
         return base;
@@ -39,7 +39,7 @@ pub fn vulkan_sky_directions(scene: &Scene, quality: Quality) -> u32 {
     let scale = ambient.iter().fold(0.0f32, |a, &c| a.max(c)) as f64;
     let cs = CpuScene::with_meshes(Terrain::from_spec(&scene.terrain), &scene.mesh_triangles());
     let points = points(&cs.terrain);
-    let truth = HorizonSky::new(64, 256, 0.0);
+    let truth = HorizonSky::new(64, 256, 0.0, measure);
     let exact: Vec<f64> = points
         .par_iter()
         .enumerate()
@@ -52,7 +52,7 @@ pub fn vulkan_sky_directions(scene: &Scene, quality: Quality) -> u32 {
     let mut k = base;
     while k < MAX_K {
         let dirs = sky_directions(k);
-        let w = sky_weight(k) as f64;
+        let w = measure.weight(k) as f64;
         let mut err: Vec<f64> = points
             .par_iter()
             .zip(&exact)
@@ -60,7 +60,7 @@ pub fn vulkan_sky_directions(scene: &Scene, quality: Quality) -> u32 {
                 let est: f64 = dirs
                     .iter()
                     .filter(|d| n.dot(**d) > 0.0 && !cs.occluded(o, **d))
-                    .map(|d| n.dot(*d) as f64 * w)
+                    .map(|d| measure.facing(n.dot(*d)) as f64 * w)
                     .sum();
                 (est - a).abs() * scale
             })

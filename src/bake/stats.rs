@@ -297,6 +297,7 @@ mod tests {
             pixels_per_lumel: None,
             rows: None,
             region: None,
+            output: crate::scene::quantity::Quantity::Light,
         }
     }
 

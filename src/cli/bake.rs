@@ -9,8 +9,10 @@ use lumel::bake::backend::{self, wants_device};
 use lumel::bake::region::{part_hash, Region};
 use lumel::bake::{ms_since, Backend, BakeOptions, BakeOutput, BakeStats, Phase, Reduce};
 use lumel::lightmap::files::{self, Format};
+use lumel::lightmap::meta::FileMeta;
 use lumel::lightmap::output::Outputs;
-use lumel::lightmap::part::{crop, Part, PartHeader};
+use lumel::lightmap::part::{crop, Part, PartHeader, PartMeta};
+use lumel::scene::quantity::Quantity;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -19,9 +21,10 @@ use std::time::Instant;
 pub struct BakeArgs {
     /// The scene file (INI).
     scene: PathBuf,
-    /// Output file [default: the scene's `lightmap` key].
-    #[arg(short, long)]
-    output: Option<PathBuf>,
+    /// Output file [default: the scene's `lightmap` key]. (`--output` names what the
+    /// lumels hold; the long form of `-o` is `--out`.)
+    #[arg(short = 'o', long = "out", value_name = "OUT")]
+    out: Option<PathBuf>,
     /// Which baker runs.
     #[arg(long, value_enum, default_value_t = Backend::Auto)]
     backend: Backend,
@@ -109,6 +112,14 @@ pub fn run(args: BakeArgs) -> Result<bool> {
     }
     let out = output_path(&args, &scene)?;
     let format = output_format(&args, &out)?;
+    if opts.output == Quantity::Insolation && matches!(format, Format::Png8 | Format::Png16) {
+        return Err(lumel::Error::Usage(format!(
+            "{}: insolation is in Wh/m², beyond what a PNG holds; expected an .exr or .tif output",
+            out.display()
+        ))
+        .into());
+    }
+    let meta = FileMeta::for_bake(&scene, opts.output, opts.size);
     if window.is_some() && format != Format::Exr {
         return Err(lumel::Error::Usage(format!(
             "{}: a part (--region, --tiles) is written as EXR; expected a .exr path",
@@ -151,6 +162,7 @@ pub fn run(args: BakeArgs) -> Result<bool> {
                 full: opts.size,
                 hash: part_hash(&scene, &opts, stats.backend_name()),
                 blur,
+                meta: PartMeta::of(&meta, opts.size.0, r),
             },
             lumels: crop(&lightmap, r),
         };
@@ -173,17 +185,8 @@ pub fn run(args: BakeArgs) -> Result<bool> {
         );
         return Ok(true);
     }
-    let geo = scene.terrain.heightmap.geo.as_ref().and_then(|g| {
-        let hm = &scene.terrain.heightmap;
-        lumel::lightmap::geotiff::lightmap_georeference(
-            g,
-            [hm.width, hm.height],
-            [lightmap.width, lightmap.height],
-        )
-    });
     let mut outputs = Outputs::new();
-    files::stage(&mut outputs, &lightmap, &out, format, geo.as_ref())
-        .context("writing the lightmap")?;
+    files::stage(&mut outputs, &lightmap, &out, format, &meta).context("writing the lightmap")?;
     stats.phases_ms.set(Phase::Write, ms_since(t));
     stats.total_ms = ms_since(start);
     stage_stats(&mut outputs, args.stats.as_deref(), &stats)?;
@@ -273,7 +276,7 @@ fn region_arg(s: &str) -> std::result::Result<Region, String> {
 /// `-o`, else the scene's `lightmap` key; its folder must exist.
 fn output_path(args: &BakeArgs, scene: &lumel::scene::Scene) -> Result<PathBuf> {
     let out = args
-        .output
+        .out
         .clone()
         .or_else(|| scene.terrain.lightmap.clone())
         .ok_or_else(|| {

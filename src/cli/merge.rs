@@ -40,9 +40,9 @@ pub fn run(args: MergeArgs) -> Result<bool> {
     for p in &args.parts {
         parts.push((p.clone(), part::read(p).context("reading a part")?));
     }
-    let (mut lm, blur) = part::assemble(&parts).context("merging")?;
+    let (mut lm, blur, meta) = part::assemble(&parts).context("merging")?;
     lm.blur(blur);
-    files::write(&lm, &args.output, format).context("writing the lightmap")?;
+    files::write_with(&lm, &args.output, format, &meta).context("writing the lightmap")?;
     outln!(
         "{}: {}x{} lumels from {} parts",
         args.output.display(),

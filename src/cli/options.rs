@@ -5,7 +5,29 @@
 use clap::Args;
 use lumel::bake::quality::Quality;
 use lumel::bake::{Backend, BakeOptions, Reduce};
+use lumel::scene::quantity::Quantity;
 use lumel::scene::{parse_size, Scene};
+
+/// Insolation needs a sun path (`type = 4`): bad input naming the scene's `output`
+/// line, or a usage error when `--output` asked for it.
+fn check_quantity(scene: &Scene, q: Quantity, from_flag: bool) -> lumel::Result<()> {
+    use lumel::scene::lighting::LightKind;
+    let paths = scene
+        .lights
+        .iter()
+        .any(|l| matches!(l.kind, LightKind::SunPath(_)));
+    if q != Quantity::Insolation || paths {
+        return Ok(());
+    }
+    let what = "output insolation sums the sun paths' beam energy, and the scene has no [light] with `type = 4`; expected at least one sun path";
+    match scene.bake.output {
+        Some((_, line)) if !from_flag => Err(lumel::Error::input(&scene.path, line, what)),
+        _ => Err(lumel::Error::Usage(format!(
+            "{}: {what}",
+            scene.path.display()
+        ))),
+    }
+}
 
 /// Whether the Vulkan validation layer is on: `--validate` or `LUMEL_VALIDATION=1` (the
 /// one place the variable is read).
@@ -29,6 +51,7 @@ pub struct Overrides {
     pub tile_max: Option<u32>,
     pub pixels_per_lumel: Option<f64>,
     pub validate: bool,
+    pub output: Option<Quantity>,
 }
 
 impl Overrides {
@@ -48,6 +71,8 @@ impl Overrides {
         o.tile_max = self.tile_max.or(o.tile_max);
         o.pixels_per_lumel = self.pixels_per_lumel.or(o.pixels_per_lumel);
         o.validate = validation(self.validate)?;
+        o.output = self.output.unwrap_or(o.output);
+        check_quantity(scene, o.output, self.output.is_some())?;
         Ok(o)
     }
 }
@@ -78,6 +103,11 @@ pub struct QualityArgs {
     /// vulkan: device index or name (see `lumel devices`).
     #[arg(long)]
     pub device: Option<String>,
+    /// What the lumels hold: light (RGB), svf (the sky-view factor, one band 0-1) or
+    /// insolation (beam Wh/m² over the sun paths, one band; EXR or TIFF) [default:
+    /// [bake] output, else light].
+    #[arg(long, value_enum, value_name = "light|svf|insolation")]
+    pub output: Option<Quantity>,
 }
 
 impl QualityArgs {
@@ -90,6 +120,7 @@ impl QualityArgs {
             supersample: self.supersample,
             passes: self.passes,
             device: self.device.clone(),
+            output: self.output,
             ..Overrides::default()
         }
     }

@@ -19,12 +19,12 @@
 //! [`crate::bake::quality`]).
 
 use super::lamps::{lamp_light, lamp_unshadowed};
-use super::sky::{HorizonSky, Sky};
+use super::sky::{HorizonSky, Measure, Sky};
 use super::{lift, CpuBake, CpuParams, CpuScene};
 use crate::geometry::terrain::Terrain;
 use crate::lightmap::Lightmap;
 use crate::progress::Progress;
-use crate::scene::lighting::{sky_directions, sky_weight, Lamp, Light, LightSet};
+use crate::scene::lighting::{sky_directions, Lamp, Light, LightSet};
 use glam::Vec3;
 use rayon::prelude::*;
 
@@ -93,18 +93,19 @@ impl Adaptive {
 /// whose direction and reach change from point to point.
 #[derive(Debug, Clone, Copy)]
 enum Target {
-    Toward(Vec3),
+    /// A sun, or a sky direction of the fixed set, counted by its [`Measure`].
+    Toward(Vec3, Measure),
     Lamp(Lamp),
     /// A sky direction of a horizon sky's mesh share: "lit" where a mesh hides it and
     /// the terrain does not (its colour is negative: it takes that sky away).
-    MeshSky(Vec3),
+    MeshSky(Vec3, Measure),
 }
 
 impl Target {
     /// What a lattice point at `origin` (already lifted) with `normal` sees of it.
     fn seen(&self, scene: &CpuScene, origin: Vec3, normal: Vec3) -> Seen {
         let (dir, reach) = match self {
-            Target::MeshSky(d) => {
+            Target::MeshSky(d, _) => {
                 let mut rays = 0;
                 return if normal.dot(*d) <= 0.0 {
                     Seen::Back
@@ -114,7 +115,7 @@ impl Target {
                     Seen::Shadow
                 };
             }
-            Target::Toward(s) => (*s, f32::INFINITY),
+            Target::Toward(s, _) => (*s, f32::INFINITY),
             Target::Lamp(lamp) => {
                 let to = lamp.position - origin;
                 let d = to.length();
@@ -157,7 +158,13 @@ struct Classes {
 /// sun grid (a lamp weighs like a sun, and its shadow edges are as sharp), then the
 /// sky's directions (the fixed set, or a horizon sky's mesh share when there are
 /// meshes); the flat ambient term when K = 0; the horizon sky.
-fn classes(lights: &[Light], sky: Sky, adaptive: &Adaptive, meshes: bool) -> Classes {
+fn classes(
+    lights: &[Light],
+    sky: Sky,
+    measure: Measure,
+    adaptive: &Adaptive,
+    meshes: bool,
+) -> Classes {
     let LightSet {
         ambient,
         suns,
@@ -178,7 +185,7 @@ fn classes(lights: &[Light], sky: Sky, adaptive: &Adaptive, meshes: bool) -> Cla
     for sun in suns {
         join(
             adaptive.grid_for_sun(sun.of),
-            (Target::Toward(sun.toward), sun.color),
+            (Target::Toward(sun.toward, Measure::Cosine), sun.color),
         );
     }
     for lamp in lamps {
@@ -190,9 +197,12 @@ fn classes(lights: &[Light], sky: Sky, adaptive: &Adaptive, meshes: bool) -> Cla
         (None, _) => {}
         (Some(amb), Sky::Fixed(0)) => flat = amb,
         (Some(amb), Sky::Fixed(k)) => {
-            let w = sky_weight(k);
+            let w = measure.weight(k);
             for d in sky_directions(k) {
-                join(adaptive.sky, (Target::Toward(d), amb.map(|c| c * w)));
+                join(
+                    adaptive.sky,
+                    (Target::Toward(d, measure), amb.map(|c| c * w)),
+                );
             }
         }
         (
@@ -203,11 +213,11 @@ fn classes(lights: &[Light], sky: Sky, adaptive: &Adaptive, meshes: bool) -> Cla
                 refine,
             },
         ) => {
-            let hs = HorizonSky::new(sectors, mesh_directions, refine);
+            let hs = HorizonSky::new(sectors, mesh_directions, refine, measure);
             if meshes {
                 for d in &hs.mesh_directions {
                     let col = amb.map(|c| -c * hs.mesh_weight);
-                    join(adaptive.sky, (Target::MeshSky(*d), col));
+                    join(adaptive.sky, (Target::MeshSky(*d, measure), col));
                 }
             }
             horizon = Some((amb, hs));
@@ -252,7 +262,7 @@ pub(super) fn bake(
         classes,
         flat,
         horizon,
-    } = classes(lights, params.sky, adaptive, meshes);
+    } = classes(lights, params.sky, params.measure, adaptive, meshes);
     let (w, h) = (params.width as usize, params.height as usize);
     let field = horizon
         .as_ref()
@@ -631,35 +641,35 @@ impl Cell<'_> {
         let shadow = corners.contains(&Seen::Shadow);
         match (lit, shadow, target) {
             (false, true, _) => 0.0,
-            (true, false, Target::Toward(s) | Target::MeshSky(s)) => self
+            (true, false, Target::Toward(s, m) | Target::MeshSky(s, m)) => self
                 .normals
                 .iter()
-                .map(|(n, wgt)| n.dot(*s).max(0.0) as f64 * wgt)
+                .map(|(n, wgt)| m.facing(n.dot(*s)) as f64 * wgt)
                 .sum::<f64>(),
             (true, false, Target::Lamp(lamp)) => self
                 .pieces
                 .iter()
                 .map(|p| lamp_unshadowed(lamp, p.position, p.normal) * p.weight as f64)
                 .sum::<f64>(),
-            (_, _, Target::Toward(s)) => {
+            (_, _, Target::Toward(s, m)) => {
                 let mut e = 0.0f64;
                 for p in self.pieces {
                     let cos = p.normal.dot(*s);
                     if cos > 0.0 {
                         *rays += 1;
                         if !scene.occluded(p.origin, *s) {
-                            e += cos as f64 * p.weight as f64;
+                            e += m.facing(cos) as f64 * p.weight as f64;
                         }
                     }
                 }
                 e
             }
-            (_, _, Target::MeshSky(d)) => {
+            (_, _, Target::MeshSky(d, m)) => {
                 let mut e = 0.0f64;
                 for p in self.pieces {
                     let cos = p.normal.dot(*d);
                     if cos > 0.0 && HorizonSky::mesh_hides(scene, p.origin, *d, rays) {
-                        e += cos as f64 * p.weight as f64;
+                        e += m.facing(cos) as f64 * p.weight as f64;
                     }
                 }
                 e

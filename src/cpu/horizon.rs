@@ -169,10 +169,7 @@ fn cell_slope(
 #[inline]
 pub fn sector(n: Vec3, cos: f32, sin: f32, gamma: f32, sectors: usize) -> f64 {
     let (a, b) = ((n.x * cos + n.z * sin) as f64, n.y as f64);
-    let mut lo = gamma.max(0.0) as f64;
-    if a < 0.0 {
-        lo = lo.max((-a).atan2(b));
-    }
+    let lo = tangent_floor(n, cos, sin, gamma);
     let hi = std::f64::consts::FRAC_PI_2;
     if lo >= hi {
         return 0.0;
@@ -188,6 +185,33 @@ pub fn sky_visibility(n: Vec3, gammas: &[f32], dirs: &[(f32, f32)]) -> f64 {
         .zip(dirs)
         .map(|(&g, &(c, s))| sector(n, c, s, g, gammas.len()))
         .sum()
+}
+
+/// The sky-view factor (SPEC §10) for normal `n` from the horizon elevations `gammas`
+/// of n sectors (terrain only): Σ (1 − sin γ_j)/n, each γ_j raised to the tangent
+/// plane's elevation in that azimuth (the facet itself hides what lies behind it; a
+/// horizon walked from a point on the facet already finds it).
+pub fn sky_view(n: Vec3, gammas: &[f32], dirs: &[(f32, f32)]) -> f64 {
+    let k = gammas.len() as f64;
+    gammas
+        .iter()
+        .zip(dirs)
+        .map(|(&g, &(c, s))| {
+            let lo = tangent_floor(n, c, s, g);
+            (1.0 - lo.sin().min(1.0)) / k
+        })
+        .sum()
+}
+
+/// max(γ, 0, the elevation of the tangent plane of normal `n` in azimuth (c, s)).
+fn tangent_floor(n: Vec3, c: f32, s: f32, gamma: f32) -> f64 {
+    let (a, b) = ((n.x * c + n.z * s) as f64, n.y as f64);
+    let lo = gamma.max(0.0) as f64;
+    if a < 0.0 {
+        lo.max((-a).atan2(b))
+    } else {
+        lo
+    }
 }
 
 /// The sectors' (cos φ, sin φ).

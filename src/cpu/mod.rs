@@ -25,6 +25,8 @@ pub struct CpuParams {
     pub height: u32,
     /// How A(p) is estimated: the fixed set of K directions, or horizons.
     pub sky: sky::Sky,
+    /// What a sky direction counts: A(p) (cosine) or the sky-view factor.
+    pub measure: sky::Measure,
     /// Where the samples go.
     pub sampling: Sampling,
     /// With a seed, each lumel's sky set is turned about y by a pseudo-random angle.

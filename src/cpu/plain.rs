@@ -7,7 +7,7 @@ use super::{add_scaled, hash_angle, lift, CpuBake, CpuParams, CpuScene};
 use crate::lightmap::Lightmap;
 use crate::progress::Progress;
 use crate::scene::lighting::LightSet;
-use crate::scene::lighting::{sky_directions, sky_weight, Light};
+use crate::scene::lighting::{sky_directions, Light};
 use glam::Vec3;
 use rayon::prelude::*;
 
@@ -26,13 +26,18 @@ pub(super) fn bake(
         Sky::Horizon { .. } => 0,
     };
     let sky = sky_directions(k);
-    let sky_w = sky_weight(k);
+    let sky_w = params.measure.weight(k);
     let horizon_sky = match params.sky {
         Sky::Horizon {
             sectors,
             mesh_directions,
             refine,
-        } => Some(HorizonSky::new(sectors, mesh_directions, refine)),
+        } => Some(HorizonSky::new(
+            sectors,
+            mesh_directions,
+            refine,
+            params.measure,
+        )),
         Sky::Fixed(_) => None,
     };
     let LightSet {
@@ -96,7 +101,7 @@ pub(super) fn bake(
                                         if c > 0.0 {
                                             rays += 1;
                                             if !scene.occluded(origin, *d) {
-                                                sum += c;
+                                                sum += params.measure.facing(c);
                                             }
                                         }
                                     }

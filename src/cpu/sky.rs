@@ -11,9 +11,10 @@
 //! and only the second term is sampled by rays, along the fixed set of K_m directions:
 //! a term that is zero away from meshes, so its sampling error is too.
 
-use super::horizon::{horizon, sky_visibility};
+use super::horizon::{horizon, sky_view, sky_visibility};
 use super::CpuScene;
-use crate::scene::lighting::{sky_directions, sky_weight};
+use crate::scene::lighting::sky_directions;
+pub use crate::scene::lighting::Measure;
 use glam::Vec3;
 
 /// The cpu baker's sky estimator.
@@ -85,18 +86,21 @@ pub struct HorizonSky {
     pub n: usize,
     /// The fixed set for the meshes' share, and one direction's weight 2/K_m.
     pub mesh_directions: Vec<Vec3>,
-    /// 2/K_m.
+    /// 2/K_m (1/K_m by solid angle).
     pub mesh_weight: f32,
+    /// What a direction counts.
+    pub measure: Measure,
     /// See [`Sky::Horizon`].
     pub refine: f32,
 }
 
 impl HorizonSky {
     /// The sector and mesh directions of a [`Sky::Horizon`].
-    pub fn new(sectors: u32, mesh_directions: u32, refine: f32) -> Self {
+    pub fn new(sectors: u32, mesh_directions: u32, refine: f32, measure: Measure) -> Self {
         let n = sectors.max(1) as usize;
         HorizonSky {
             refine,
+            measure,
             n,
             sectors: (0..ROTATIONS)
                 .flat_map(|r| {
@@ -109,7 +113,7 @@ impl HorizonSky {
                 })
                 .collect(),
             mesh_directions: sky_directions(mesh_directions),
-            mesh_weight: sky_weight(mesh_directions),
+            mesh_weight: measure.weight(mesh_directions),
         }
     }
 
@@ -131,9 +135,13 @@ impl HorizonSky {
         }
     }
 
-    /// The terrain's A for `normal` under the horizons `gammas` of rotation `r`.
+    /// The terrain's A (or sky-view factor) for `normal` under the horizons `gammas` of
+    /// rotation `r`.
     pub fn terrain_share(&self, normal: Vec3, gammas: &[f32], r: usize) -> f64 {
-        sky_visibility(normal, gammas, self.turned(r))
+        match self.measure {
+            Measure::Cosine => sky_visibility(normal, gammas, self.turned(r)),
+            Measure::SolidAngle => sky_view(normal, gammas, self.turned(r)),
+        }
     }
 
     /// Whether the meshes hide direction `d` from `origin` where the terrain does not:
@@ -164,7 +172,7 @@ impl HorizonSky {
             for d in &self.mesh_directions {
                 let c = normal.dot(*d);
                 if c > 0.0 && Self::mesh_hides(scene, origin, *d, rays) {
-                    a -= (c * self.mesh_weight) as f64;
+                    a -= (self.measure.facing(c) * self.mesh_weight) as f64;
                 }
             }
         }

@@ -454,14 +454,15 @@ impl PatchFacets {
         out
     }
 
-    /// Lumel k's Σ share · max(0, N·s): the fraction of its patch's light that a
-    /// direction toward `s` brings when nothing is in the way.
-    pub fn facing(&self, k: usize, s: Vec3) -> f32 {
+    /// Lumel k's Σ share · max(0, N·s) (by `m`; by solid angle Σ share · [N·s > 0]):
+    /// the fraction of its patch's light that a direction toward `s` brings when
+    /// nothing is in the way.
+    pub fn facing(&self, k: usize, s: Vec3, m: crate::scene::lighting::Measure) -> f32 {
         let r = self.offsets[k] as usize..self.offsets[k + 1] as usize;
         self.normals[r.clone()]
             .iter()
             .zip(&self.shares[r])
-            .map(|(n, a)| a * n.dot(s).max(0.0))
+            .map(|(n, a)| a * m.facing(n.dot(s)))
             .sum()
     }
 }
@@ -572,7 +573,7 @@ mod patch_tests {
                 let (area, facing) = brute_patch(&t, x, z, s, 300);
                 let rel = (areas[k] - area).abs() / area;
                 assert!(rel < 2e-3, "lumel ({u}, {v}): area {} vs {area}", areas[k]);
-                let f = facets.facing(k, s) as f64;
+                let f = facets.facing(k, s, crate::scene::lighting::Measure::Cosine) as f64;
                 assert!(
                     (f - facing).abs() < 3e-3,
                     "lumel ({u}, {v}): facing {f} vs {facing}"

@@ -11,10 +11,12 @@
 //! DEM's model transformation (or its pixel scale and tie point).
 
 use crate::error::{Error, Result};
+use crate::lightmap::meta::FileMeta;
 use crate::lightmap::Lightmap;
 use crate::scene::heightmap::GeoReference;
 use std::path::Path;
-use tiff::encoder::{colortype::RGB32Float, TiffEncoder};
+use tiff::encoder::colortype::{Gray32Float, RGB32Float};
+use tiff::encoder::{Compression, DeflateLevel, TiffEncoder};
 use tiff::tags::Tag;
 
 /// GTRasterTypeGeoKey and RasterPixelIsArea.
@@ -97,9 +99,11 @@ fn raster_type_area(keys: &[u16]) -> Vec<u16> {
     k
 }
 
-/// Writes `lm` as a float32 RGB TIFF to `path` (not atomically: see
-/// [`super::files::write_atomic`]), with `geo`'s tags when given.
-pub fn encode(lm: &Lightmap, path: &Path, geo: Option<&GeoReference>) -> Result<()> {
+/// Writes `lm` as a deflate-compressed float32 TIFF to `path` (not atomically: see
+/// [`super::files::write_atomic`]): RGB, or one grey band with `meta.one_band`; with
+/// `meta`'s georeferencing, and its nodata lumels written as the nodata value with
+/// GDAL_NODATA set.
+pub fn encode(lm: &Lightmap, path: &Path, meta: &FileMeta) -> Result<()> {
     let io = |e: std::io::Error| Error::Io {
         context: format!("writing {}", path.display()),
         cause: e,
@@ -112,53 +116,88 @@ pub fn encode(lm: &Lightmap, path: &Path, geo: Option<&GeoReference>) -> Result<
         },
     };
     let file = std::fs::File::create(path).map_err(io)?;
-    let mut enc = TiffEncoder::new(std::io::BufWriter::new(file)).map_err(tiff_err)?;
-    let mut img = enc
-        .new_image::<RGB32Float>(lm.width, lm.height)
-        .map_err(tiff_err)?;
-    if let Some(g) = geo {
-        let d = img.encoder();
-        if let Some(v) = &g.pixel_scale {
-            d.write_tag(Tag::ModelPixelScaleTag, &v[..])
+    let mut enc = TiffEncoder::new(std::io::BufWriter::new(file))
+        .map_err(tiff_err)?
+        .with_compression(Compression::Deflate(DeflateLevel::Balanced));
+    let hole = |k: usize| meta.nodata.as_ref().filter(|n| n.lumels[k]);
+    let data: Vec<f32> = if meta.one_band {
+        (0..lm.data.len())
+            .map(|k| hole(k).map_or(lm.data[k][0], |n| n.written()))
+            .collect()
+    } else {
+        (0..lm.data.len())
+            .flat_map(|k| hole(k).map_or(lm.data[k], |n| [n.written(); 3]))
+            .collect()
+    };
+    let tags = |d: &mut tiff::encoder::DirectoryEncoder<'_, _, _>| -> Result<()> {
+        if let Some(g) = &meta.geo {
+            write_geo_tags(d, g).map_err(tiff_err)?;
+        }
+        if let Some(n) = &meta.nodata {
+            let text = n.value.map_or("nan".to_string(), |v| format!("{v}"));
+            d.write_tag(Tag::GdalNodata, text.as_str())
                 .map_err(tiff_err)?;
         }
-        if let Some(v) = &g.tiepoints {
-            d.write_tag(Tag::ModelTiepointTag, &v[..])
-                .map_err(tiff_err)?;
-        }
-        if let Some(v) = &g.transformation {
-            d.write_tag(Tag::ModelTransformationTag, &v[..])
-                .map_err(tiff_err)?;
-        }
-        if !g.geokeys.is_empty() {
-            d.write_tag(Tag::GeoKeyDirectoryTag, &g.geokeys[..])
-                .map_err(tiff_err)?;
-        }
-        if let Some(v) = &g.geo_doubles {
-            d.write_tag(Tag::GeoDoubleParamsTag, &v[..])
-                .map_err(tiff_err)?;
-        }
-        if let Some(v) = &g.geo_ascii {
-            d.write_tag(Tag::GeoAsciiParamsTag, v.as_str())
-                .map_err(tiff_err)?;
-        }
+        Ok(())
+    };
+    if meta.one_band {
+        let mut img = enc
+            .new_image::<Gray32Float>(lm.width, lm.height)
+            .map_err(tiff_err)?;
+        tags(img.encoder())?;
+        img.write_data(&data).map_err(tiff_err)
+    } else {
+        let mut img = enc
+            .new_image::<RGB32Float>(lm.width, lm.height)
+            .map_err(tiff_err)?;
+        tags(img.encoder())?;
+        img.write_data(&data).map_err(tiff_err)
     }
-    let data: Vec<f32> = lm.data.iter().flatten().copied().collect();
-    img.write_data(&data).map_err(tiff_err)
 }
 
-/// Reads a float RGB TIFF lightmap and its georeferencing.
+fn write_geo_tags<W: std::io::Write + std::io::Seek, K: tiff::encoder::TiffKind>(
+    d: &mut tiff::encoder::DirectoryEncoder<'_, W, K>,
+    g: &GeoReference,
+) -> tiff::TiffResult<()> {
+    if let Some(v) = &g.pixel_scale {
+        d.write_tag(Tag::ModelPixelScaleTag, &v[..])?;
+    }
+    if let Some(v) = &g.tiepoints {
+        d.write_tag(Tag::ModelTiepointTag, &v[..])?;
+    }
+    if let Some(v) = &g.transformation {
+        d.write_tag(Tag::ModelTransformationTag, &v[..])?;
+    }
+    if !g.geokeys.is_empty() {
+        d.write_tag(Tag::GeoKeyDirectoryTag, &g.geokeys[..])?;
+    }
+    if let Some(v) = &g.geo_doubles {
+        d.write_tag(Tag::GeoDoubleParamsTag, &v[..])?;
+    }
+    if let Some(v) = &g.geo_ascii {
+        d.write_tag(Tag::GeoAsciiParamsTag, v.as_str())?;
+    }
+    Ok(())
+}
+
+/// Reads a float TIFF lightmap (RGB, or one band as three equal channels) and its
+/// georeferencing.
 pub fn decode(path: &Path) -> std::result::Result<(Lightmap, Option<GeoReference>), String> {
     let file = std::fs::File::open(path).map_err(|e| e.to_string())?;
     let mut d =
         tiff::decoder::Decoder::new(std::io::BufReader::new(file)).map_err(|e| e.to_string())?;
     let (w, h) = d.dimensions().map_err(|e| e.to_string())?;
     let geo = crate::scene::heightmap::geo_reference(&mut d);
+    let n = w as usize * h as usize;
     let data = match d.read_image().map_err(|e| e.to_string())? {
-        tiff::decoder::DecodingResult::F32(v) if v.len() == w as usize * h as usize * 3 => v,
-        _ => return Err("expected 3 float32 samples a pixel".into()),
+        tiff::decoder::DecodingResult::F32(v) if v.len() == n * 3 => {
+            v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect()
+        }
+        tiff::decoder::DecodingResult::F32(v) if v.len() == n => {
+            v.iter().map(|&c| [c; 3]).collect()
+        }
+        _ => return Err("expected 1 or 3 float32 samples a pixel".into()),
     };
-    let data = data.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
     Ok((
         Lightmap {
             width: w,

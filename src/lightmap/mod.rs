@@ -4,6 +4,7 @@
 mod blur;
 pub mod files;
 pub mod geotiff;
+pub mod meta;
 pub mod output;
 pub mod part;
 

@@ -5,6 +5,7 @@
 
 use crate::bake::region::Region;
 use crate::error::{Error, Result};
+use crate::lightmap::meta::{FileMeta, NodataLumels};
 use crate::lightmap::Lightmap;
 use exr::meta::attribute::{AttributeValue, Text};
 use exr::prelude::*;
@@ -21,6 +22,36 @@ pub struct PartHeader {
     pub hash: String,
     /// The blur merge applies.
     pub blur: f32,
+    /// What the whole file carries (bands, georeferencing, nodata) and the window's
+    /// nodata lumels.
+    pub meta: PartMeta,
+}
+
+/// A part's share of the whole lightmap's [`FileMeta`]: stored in the header as JSON
+/// (`lumel.meta`), its nodata lumels as the alpha channel (0 = nodata).
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct PartMeta {
+    /// One band.
+    pub one_band: bool,
+    /// The whole lightmap's georeferencing.
+    pub geo: Option<crate::scene::heightmap::GeoReference>,
+    /// With nodata lumels: the value they are written as (None inside: NaN).
+    pub nodata: Option<Option<f64>>,
+    /// The window's nodata lumels, row-major (empty without nodata).
+    #[serde(skip)]
+    pub holes: Vec<bool>,
+}
+
+impl PartMeta {
+    /// The part of `meta` (of a lightmap `full_width` lumels wide) for window `r`.
+    pub fn of(meta: &FileMeta, full_width: u32, r: Region) -> Self {
+        PartMeta {
+            one_band: meta.one_band,
+            geo: meta.geo.clone(),
+            nodata: meta.nodata.as_ref().map(|n| n.value),
+            holes: meta.crop(full_width, [r.u0, r.v0, r.w, r.h]),
+        }
+    }
 }
 
 /// A part: its header and lumels (window-sized).
@@ -56,9 +87,15 @@ pub fn encode(part: &Part, path: &Path) -> Result<()> {
     let lm = &part.lumels;
     lm.check_finite()?;
     let (w, h) = (lm.width as usize, lm.height as usize);
-    let pixels = SpecificChannels::rgb(|Vec2(x, y): Vec2<usize>| {
+    let holes = &part.header.meta.holes;
+    let pixels = SpecificChannels::rgba(|Vec2(x, y): Vec2<usize>| {
         let p = lm.data[y * w + x];
-        (p[0], p[1], p[2])
+        let a = if holes.get(y * w + x).copied().unwrap_or(false) {
+            0.0f32
+        } else {
+            1.0
+        };
+        (p[0], p[1], p[2], a)
     });
     let layer = Layer::new(
         (w, h),
@@ -76,6 +113,8 @@ pub fn encode(part: &Part, path: &Path) -> Result<()> {
     );
     other.insert(Text::from("lumel.hash"), text(&hd.hash));
     other.insert(Text::from("lumel.blur"), text(&format!("{:?}", hd.blur)));
+    let meta = serde_json::to_string(&hd.meta).map_err(|e| Error::Internal(e.to_string()))?;
+    other.insert(Text::from("lumel.meta"), text(&meta));
     image.write().to_file(path).map_err(|e| Error::Io {
         context: format!("writing part {}", path.display()),
         cause: std::io::Error::other(e.to_string()),
@@ -87,9 +126,15 @@ pub fn read(path: &Path) -> Result<Part> {
     let bad = |what: String| Error::input(path, 0, what);
     let image = read_first_rgba_layer_from_file(
         path,
-        |res, _| (res.width(), vec![[0.0f32; 3]; res.width() * res.height()]),
-        |(w, px): &mut (usize, Vec<[f32; 3]>), pos, (r, g, b, _a): (f32, f32, f32, f32)| {
+        |res, _| {
+            let n = res.width() * res.height();
+            (res.width(), vec![[0.0f32; 3]; n], vec![false; n])
+        },
+        |(w, px, holes): &mut (usize, Vec<[f32; 3]>, Vec<bool>),
+         pos,
+         (r, g, b, a): (f32, f32, f32, f32)| {
             px[pos.y() * *w + pos.x()] = [r, g, b];
+            holes[pos.y() * *w + pos.x()] = a == 0.0;
         },
     )
     .map_err(|e| {
@@ -133,7 +178,15 @@ pub fn read(path: &Path) -> Result<Part> {
                 "lumel.blur is {blur_text:?}; expected a blur σ from 0 to {MAX_BLUR} lumels"
             ))
         })?;
-    let (w, px) = image.layer_data.channel_data.pixels;
+    let mut meta: PartMeta = match attr("lumel.meta") {
+        Some(j) => serde_json::from_str(&j)
+            .map_err(|e| bad(format!("lumel.meta is not what `lumel bake` writes: {e}")))?,
+        None => return Err(missing("lumel.meta")),
+    };
+    let (w, px, holes) = image.layer_data.channel_data.pixels;
+    if meta.nodata.is_some() {
+        meta.holes = holes;
+    }
     if w != window.w as usize || px.len() != (window.w * window.h) as usize {
         return Err(bad(format!(
             "{}x{} lumels for a {}x{} window",
@@ -149,6 +202,7 @@ pub fn read(path: &Path) -> Result<Part> {
             full,
             hash,
             blur,
+            meta,
         },
         lumels: Lightmap {
             width: window.w,
@@ -163,8 +217,9 @@ pub const MAX_BLUR: f32 = 256.0;
 
 /// Assembles `parts` into the whole lightmap: they must share the hash and the full
 /// size and cover every lumel exactly once (else bad input naming the first file that
-/// differs, or the gap's or overlap's lumel rectangle). Returns it with the blur σ.
-pub fn assemble(parts: &[(std::path::PathBuf, Part)]) -> Result<(Lightmap, f32)> {
+/// differs, or the gap's or overlap's lumel rectangle). Returns it with the blur σ and
+/// what the whole file carries.
+pub fn assemble(parts: &[(std::path::PathBuf, Part)]) -> Result<(Lightmap, f32, FileMeta)> {
     let Some((first_path, first)) = parts.first() else {
         return Err(Error::Usage("merge needs at least one part".into()));
     };
@@ -213,6 +268,7 @@ pub fn assemble(parts: &[(std::path::PathBuf, Part)]) -> Result<(Lightmap, f32)>
     let (w, h) = hd.full;
     let mut owner: Vec<u32> = vec![u32::MAX; w as usize * h as usize];
     let mut out = Lightmap::filled(w, h, [0.0; 3]);
+    let mut holes = vec![false; w as usize * h as usize];
     for (k, (p, part)) in parts.iter().enumerate() {
         let r = part.header.window;
         if !r.fits((w, h)) {
@@ -240,6 +296,8 @@ pub fn assemble(parts: &[(std::path::PathBuf, Part)]) -> Result<(Lightmap, f32)>
                 }
                 owner[i] = k as u32;
                 out.data[i] = part.lumels.get(u - r.u0, v - r.v0);
+                let j = ((v - r.v0) * r.w + u - r.u0) as usize;
+                holes[i] = part.header.meta.holes.get(j).copied().unwrap_or(false);
             }
         }
     }
@@ -250,7 +308,15 @@ pub fn assemble(parts: &[(std::path::PathBuf, Part)]) -> Result<(Lightmap, f32)>
             gap.text()
         )));
     }
-    Ok((out, hd.blur))
+    let meta = FileMeta {
+        one_band: hd.meta.one_band,
+        geo: hd.meta.geo.clone(),
+        nodata: hd.meta.nodata.map(|value| NodataLumels {
+            value,
+            lumels: holes,
+        }),
+    };
+    Ok((out, hd.blur, meta))
 }
 
 fn overlap(a: Region, b: Region) -> Region {

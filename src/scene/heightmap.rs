@@ -33,7 +33,7 @@ pub enum Nodata {
 }
 
 /// A GeoTIFF's georeferencing, as stored (GeoTIFF 1.1 tags).
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct GeoReference {
     /// ModelPixelScaleTag (33550): (ScaleX, ScaleY, ScaleZ).
     pub pixel_scale: Option<Vec<f64>>,
@@ -85,6 +85,10 @@ pub struct Heightmap {
     pub kind: SampleKind,
     /// The GeoTIFF georeferencing, if the file had any.
     pub geo: Option<GeoReference>,
+    /// The GDAL_NODATA value, if the file had one.
+    pub nodata_value: Option<f64>,
+    /// Whether each pixel was a hole (`nodata = fill` filled it); empty without holes.
+    pub holes: Vec<bool>,
 }
 
 impl Heightmap {
@@ -158,6 +162,7 @@ impl Heightmap {
                 format!("{where_} and no valid pixel; expected at least one height"),
             )),
             (Nodata::Fill, Some(low)) => {
+                self.holes = self.values.iter().map(|v| !v.is_finite()).collect();
                 self.values
                     .iter_mut()
                     .filter(|v| !v.is_finite())
@@ -259,6 +264,8 @@ fn decode_tiff<R: std::io::Read + std::io::Seek>(r: R) -> std::result::Result<He
         values,
         kind,
         geo,
+        nodata_value: nodata,
+        holes: Vec::new(),
     })
 }
 
@@ -346,6 +353,8 @@ fn read_image(
         values,
         kind: SampleKind::Grey,
         geo: None,
+        nodata_value: None,
+        holes: Vec::new(),
     })
 }
 

@@ -50,6 +50,11 @@ impl Lamp {
 pub struct SunPath {
     /// Latitude φ in degrees, north positive (−90 < φ < 90).
     pub latitude: f64,
+    /// Atmospheric transmittance τ for `output = insolation` (SPEC §10), in (0, 1].
+    pub transmittance: f64,
+    /// Insolation's form (`output = insolation`): each sample's colour is its beam
+    /// energy I_k·(to − from)/T in Wh/m² instead of c/T.
+    pub beam: bool,
     /// Day of the year n, 1–366.
     pub day: f64,
     /// Local solar time of the first sample's interval, hours.
@@ -103,6 +108,20 @@ impl SunPath {
             .map(|p| toward_sun(p.elevation, p.azimuth))
             .collect()
     }
+}
+
+/// The solar constant, W/m².
+pub const SOLAR_CONSTANT: f64 = 1361.0;
+
+/// The beam irradiance on a plane facing the sun at elevation α (degrees) through an
+/// atmosphere of transmittance τ: I = 1361 W/m² · τ^(1/sin α) (SPEC §10); 0 at or
+/// below the horizon.
+pub fn beam_irradiance(transmittance: f64, elevation: f64) -> f64 {
+    let s = elevation.to_radians().sin();
+    if s <= 0.0 {
+        return 0.0;
+    }
+    SOLAR_CONSTANT * transmittance.powf(1.0 / s)
 }
 
 /// The samples above the horizon of every sun path among `lights` (`--stats`
@@ -216,13 +235,27 @@ impl LightSet {
                 }),
                 LightKind::SunPath(path) => {
                     let t = path.sample_count();
+                    let hours = (path.to - path.from) / t as f64;
                     let color = l.color.map(|c| c / t as f32);
                     set.suns
-                        .extend(path.directions().into_iter().map(|toward| Sun {
-                            toward,
-                            color,
-                            of: t as u32,
-                        }));
+                        .extend(
+                            path.positions()
+                                .iter()
+                                .filter(|p| p.elevation > 0.0)
+                                .map(|p| Sun {
+                                    toward: toward_sun(p.elevation, p.azimuth),
+                                    color: match path.beam {
+                                        false => color,
+                                        true => {
+                                            [(beam_irradiance(path.transmittance, p.elevation)
+                                                * hours)
+                                                as f32;
+                                                3]
+                                        }
+                                    },
+                                    of: t as u32,
+                                }),
+                        );
                 }
                 LightKind::Ambient => {
                     let a = set.ambient.get_or_insert([0.0; 3]);
@@ -266,6 +299,39 @@ pub fn sky_directions(k: u32) -> Vec<Vec3> {
             Vec3::new((r * phi.cos()) as f32, y as f32, (r * phi.sin()) as f32)
         })
         .collect()
+}
+
+/// How a sky direction counts: by its cosine with the normal (A(p), SPEC §4) or by
+/// solid angle alone (the sky-view factor, SPEC §10). Either way a direction behind the
+/// surface's tangent plane is blocked, as the horizon of a point on a facet is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Measure {
+    /// max(0, N·ω), directions weighted 2/K: A(p).
+    #[default]
+    Cosine,
+    /// [N·ω > 0], directions weighted 1/K: the fraction of the hemisphere's solid
+    /// angle seen.
+    SolidAngle,
+}
+
+impl Measure {
+    /// A direction at cosine `cos` with the normal, before its weight.
+    #[inline]
+    pub fn facing(self, cos: f32) -> f32 {
+        match self {
+            Measure::Cosine => cos.max(0.0),
+            Measure::SolidAngle => (cos > 0.0) as u8 as f32,
+        }
+    }
+
+    /// One of K fixed directions' weight: 2/K for A, 1/K for the solid angle.
+    pub fn weight(self, k: u32) -> f32 {
+        match self {
+            Measure::Cosine => sky_weight(k),
+            Measure::SolidAngle if k == 0 => 0.0,
+            Measure::SolidAngle => 1.0 / k as f32,
+        }
+    }
 }
 
 /// The weight of one sky direction in A(p): 2/K.
@@ -352,6 +418,8 @@ mod tests {
     fn sun_path_samples_sit_mid_step_and_only_count_above_the_horizon() {
         let path = SunPath {
             latitude: 47.4,
+            transmittance: 0.7,
+            beam: false,
             day: 172.0,
             from: 0.0,
             to: 24.0,

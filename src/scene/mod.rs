@@ -1,9 +1,11 @@
 //! Scene files (SPEC §5): parsing, checking and the scene model both bakers share.
 
+pub mod ground;
 pub mod heightmap;
 pub mod ini;
 pub mod lighting;
 pub mod paths;
+pub mod quantity;
 
 use self::ini::{Entry, Section};
 use crate::error::{Error, Result};
@@ -50,6 +52,9 @@ pub struct TerrainSpec {
     /// Lightmap size W×H in lumels (default 256 along the longer side, the other in
     /// proportion).
     pub lightmap_size: (u32, u32),
+    /// What the heightmap's georeferencing says of its size (`size = auto`), when it
+    /// has a CRS lumel can size.
+    pub ground: Option<ground::GroundSize>,
 }
 
 impl TerrainSpec {
@@ -138,6 +143,8 @@ pub struct BakeSettings {
     pub blur: f32,
     /// With a seed, the cpu baker rotates the sky set about y per lumel, pseudo-randomly.
     pub seed: Option<u64>,
+    /// `output` (default light), with its line for errors.
+    pub output: Option<(quantity::Quantity, usize)>,
 }
 
 impl Default for BakeSettings {
@@ -148,6 +155,7 @@ impl Default for BakeSettings {
             quality: None,
             blur: 0.0,
             seed: None,
+            output: None,
         }
     }
 }
@@ -195,6 +203,38 @@ impl Memo {
 }
 
 impl Scene {
+    /// The scene whose light is `q` (SPEC §10): itself for light; for the sky-view
+    /// factor one white sky (the bakers count it by solid angle); for insolation its
+    /// sun paths alone, each sample weighing its beam energy in Wh/m². A new
+    /// [`Memo`]: what was worked out for the old lights does not hold for the new.
+    pub fn for_quantity(&self, q: quantity::Quantity) -> Scene {
+        use quantity::Quantity;
+        let lights = match q {
+            Quantity::Light => return self.clone(),
+            Quantity::Svf => vec![Light {
+                name: "sky-view factor".into(),
+                kind: LightKind::Ambient,
+                color: [1.0; 3],
+            }],
+            Quantity::Insolation => self
+                .lights
+                .iter()
+                .filter_map(|l| match &l.kind {
+                    LightKind::SunPath(p) => Some(Light {
+                        kind: LightKind::SunPath(SunPath { beam: true, ..*p }),
+                        ..l.clone()
+                    }),
+                    _ => None,
+                })
+                .collect(),
+        };
+        Scene {
+            lights,
+            memo: Memo::default(),
+            ..self.clone()
+        }
+    }
+
     /// Reads, parses and checks a scene file, decoding its heightmap; every path it
     /// names must lie inside its folder ([`paths::Confinement`]).
     pub fn load(path: &Path) -> Result<Scene> {
@@ -224,6 +264,7 @@ impl Scene {
             confinement: paths::Confinement::new(&dir, allow_outside),
             warnings: Vec::new(),
             mesh_files: HashMap::new(),
+            missing_latitude: Vec::new(),
         };
         let mut terrain: Option<TerrainSpec> = None;
         let mut terrain_line = 0;
@@ -285,7 +326,20 @@ impl Scene {
         for m in &meshes {
             check_placement(path, &terrain, m)?;
         }
-        if lights.is_empty() {
+        let centre_latitude = terrain.ground.as_ref().and_then(|g| g.centre_latitude);
+        let mut missing = cx.missing_latitude.iter();
+        for l in &mut lights {
+            if let LightKind::SunPath(p) = &mut l.kind {
+                if p.latitude.is_nan() {
+                    let line = missing.next().copied().unwrap_or(0);
+                    p.latitude = centre_latitude.ok_or_else(|| {
+                        Error::input(path, line, "a sun path (`type = 4`) has no `latitude`; expected a latitude in degrees between −90 and 90 (both exclusive), or a heightmap in a geographic CRS, whose centre latitude is the default")
+                    })?;
+                }
+            }
+        }
+        let svf = matches!(bake, Some(b) if matches!(b.output, Some((quantity::Quantity::Svf, _))));
+        if lights.is_empty() && !svf {
             // A valid scene (every lumel holds 0), but almost certainly a forgotten light.
             cx.warnings.push(format!(
                 "{}: no [light] section: every lumel is 0 (black)",
@@ -347,6 +401,8 @@ struct Cx<'a> {
     warnings: Vec<String>,
     /// Mesh files already read, so a file placed a thousand times is read once.
     mesh_files: HashMap<PathBuf, Arc<MeshData>>,
+    /// The section lines of sun paths without `latitude`, in file order.
+    missing_latitude: Vec<usize>,
 }
 
 impl Cx<'_> {
@@ -523,13 +579,6 @@ impl Cx<'_> {
                 "nodata",
             ],
         )?;
-        let size_entry = keys.get("size").ok_or_else(|| {
-            self.err(
-                s.line,
-                "[terrain] has no `size`; expected a positive number",
-            )
-        })?;
-        let size = self.sides(size_entry)?;
         let nodata = match keys
             .get("nodata")
             .map(|e| (e, e.value.to_ascii_lowercase()))
@@ -558,6 +607,7 @@ impl Cx<'_> {
             nodata,
             &mut self.warnings,
         )?;
+        let (size, ground) = self.terrain_size(hm.line, &keys, &heightmap_path, &heightmap)?;
         let height = match (keys.get("height"), heightmap.kind) {
             (Some(e), _) => self.non_negative(e)?,
             (None, SampleKind::Grey) => size[0].max(size[1]),
@@ -675,7 +725,57 @@ impl Cx<'_> {
             material_scale,
             lightmap,
             lightmap_size,
+            ground,
         })
+    }
+
+    /// `size = S`, `SX, SZ` or `auto` (the default for a georeferenced GeoTIFF): the
+    /// sides, and what the georeferencing says of them. A given size that disagrees
+    /// with the raster's by more than 1 % is a warning naming both.
+    fn terrain_size(
+        &mut self,
+        heightmap_line: usize,
+        keys: &Keys,
+        path: &Path,
+        hm: &Heightmap,
+    ) -> Result<([f64; 2], Option<ground::GroundSize>)> {
+        let entry = keys.get("size");
+        let auto = entry.is_none_or(|e| e.value.trim().eq_ignore_ascii_case("auto"));
+        let line = entry.map_or(heightmap_line, |e| e.line);
+        let Some(geo) = &hm.geo else {
+            return match entry {
+                Some(e) if !auto => Ok((self.sides(e)?, None)),
+                Some(_) => Err(self.err(
+                    line,
+                    format!("`size = auto`: heightmap {} has no georeferencing; expected a GeoTIFF with a CRS, or `size = S` or `SX, SZ`", path.display()),
+                )),
+                None => Err(self.err(
+                    heightmap_line,
+                    "[terrain] has no `size`; expected a positive number (or a georeferenced GeoTIFF heightmap, for `size = auto`)",
+                )),
+            };
+        };
+        let ground = ground::ground_size(geo, hm.width, hm.height);
+        match (entry, ground) {
+            (Some(e), ground) if !auto => {
+                let size = self.sides(e)?;
+                if let Ok(g) = &ground {
+                    let off = (0..2).map(|k| (size[k] / g.size[k] - 1.0).abs()).fold(0.0, f64::max);
+                    if off > 0.01 {
+                        self.warnings.push(format!(
+                            "{}:{}: `size = {}` differs from the raster's {:.1}, {:.1} m ({}) by {:.1} %",
+                            self.file.display(), e.line, e.value, g.size[0], g.size[1], g.crs, off * 100.0
+                        ));
+                    }
+                }
+                Ok((size, ground.ok()))
+            }
+            (_, Ok(g)) => Ok((g.size, Some(g))),
+            (_, Err(why)) => Err(self.err(
+                line,
+                format!("`size = auto`: lumel cannot size heightmap {}: {why}; expected `size = S` or `SX, SZ`", path.display()),
+            )),
+        }
     }
 
     /// A `type = 4` light's keys: `latitude` (required, −90 < φ < 90), `day` (required,
@@ -700,11 +800,19 @@ impl Cx<'_> {
                 )
             }),
         };
+        // Without `latitude`, a geographic heightmap's centre latitude (set in `parse`,
+        // once the terrain is known): NaN until then.
         let latitude = get(
             "latitude",
-            None,
+            Some(f64::NAN),
             &|v| v > -90.0 && v < 90.0,
             "a latitude in degrees between −90 and 90 (both exclusive)",
+        )?;
+        let transmittance = get(
+            "transmittance",
+            Some(0.7),
+            &|v| v > 0.0 && v <= 1.0,
+            "an atmospheric transmittance τ above 0 and at most 1",
         )?;
         let day = get(
             "day",
@@ -743,6 +851,8 @@ impl Cx<'_> {
         }
         let path = SunPath {
             latitude,
+            transmittance,
+            beam: false,
             day,
             from,
             to,
@@ -785,6 +895,7 @@ impl Cx<'_> {
                 "from",
                 "to",
                 "step",
+                "transmittance",
             ],
         )?;
         let mut position = [0.0f32; 3];
@@ -859,7 +970,13 @@ impl Cx<'_> {
                     None => 0.0,
                 },
             },
-            "4" => LightKind::SunPath(self.sun_path(s.line, &keys)?),
+            "4" => {
+                let path = self.sun_path(s.line, &keys)?;
+                if path.latitude.is_nan() {
+                    self.missing_latitude.push(s.line);
+                }
+                LightKind::SunPath(path)
+            }
             _ => {
                 return Err(self.err(
                     ty.line,
@@ -949,8 +1066,27 @@ impl Cx<'_> {
     }
 
     fn bake(&mut self, s: &Section) -> Result<BakeSettings> {
-        let keys = self.keys(s, &["quality", "skysamples", "supersample", "blur", "seed"])?;
+        let keys = self.keys(
+            s,
+            &[
+                "quality",
+                "skysamples",
+                "supersample",
+                "blur",
+                "seed",
+                "output",
+            ],
+        )?;
         let mut b = BakeSettings::default();
+        if let Some(e) = keys.get("output") {
+            let q = quantity::Quantity::parse(&e.value).ok_or_else(|| {
+                self.err(
+                    e.line,
+                    format!("`output = {}`: expected light, svf or insolation", e.value),
+                )
+            })?;
+            b.output = Some((q, e.line));
+        }
         if let Some(e) = keys.get("skysamples") {
             b.sky_samples = Some(self.integer(e, 0, 4096)? as u32);
         }

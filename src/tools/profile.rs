@@ -370,6 +370,8 @@ pub fn sweep_scene(base: &Scene, param: SweepParam, value: u32) -> Scene {
                 values: generate::heights(n, n, 1, generate::Style::Hills),
                 kind: crate::scene::heightmap::SampleKind::Grey,
                 geo: None,
+                nodata_value: None,
+                holes: Vec::new(),
             };
             s.meshes.clear();
         }

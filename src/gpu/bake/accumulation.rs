@@ -4,6 +4,7 @@
 //! once at the end.
 
 use super::timer::{DevicePhase, Timer};
+use crate::cpu::sky::Measure;
 use crate::error::Result;
 use crate::geometry::terrain::{PatchFacets, Terrain};
 use crate::gpu::commands::{global_barrier, host_barrier, OneShot};
@@ -128,15 +129,18 @@ impl<'c> Accumulation<'c> {
     }
 
     /// Writes each accumulated lumel's [`PatchFacets::facing`] toward `s` for the next
-    /// direction.
-    pub(super) fn write_facing(&mut self, ctx: &Context, s: Vec3) -> Result<()> {
+    /// direction, by the direction's measure (for the sky-view factor, the patch's
+    /// share that faces `s`: times the lit fraction, the share that sees it).
+    pub(super) fn write_facing(&mut self, ctx: &Context, s: Vec3, m: Measure) -> Result<()> {
         let (first, bytes) = facing_in_range(ctx, &mut self.facing, &self.lumel_range)?;
         let facets = &self.facets;
         // Each lumel's value from its own index: parallel and the same bytes.
         bytes
             .par_chunks_exact_mut(4)
             .enumerate()
-            .for_each(|(k, out)| out.copy_from_slice(&facets.facing(first + k, s).to_ne_bytes()));
+            .for_each(|(k, out)| {
+                out.copy_from_slice(&facets.facing(first + k, s, m).to_ne_bytes())
+            });
         Ok(())
     }
 

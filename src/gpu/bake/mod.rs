@@ -226,7 +226,7 @@ fn run(
         let t = Instant::now();
         let (frames, weight) = match job {
             Job::View(d, view) => {
-                accumulation.write_facing(ctx, -d.travel)?;
+                accumulation.write_facing(ctx, -d.travel, d.measure)?;
                 // A region draws, of each tile its lumels fall in, only their pixels:
                 // each pixel drawn is the whole bake's, so the region's lumels are too.
                 let keep = opts

@@ -6,11 +6,12 @@
 use super::{DEFAULT_TILE_MAX, SKY_VIEW_BUDGET, SUN_RESOLUTION_FACTOR, SUN_VIEW_BUDGET};
 use crate::bake::quality::{small_meshes, VulkanSampling};
 use crate::bake::BakeOptions;
+use crate::cpu::sky::Measure;
 use crate::error::{Error, Result};
 use crate::geometry::light_view::{cube_face_clip, jitter, LightView};
 use crate::geometry::terrain::Terrain;
 use crate::geometry::terrain_mesh::{terrain_indices, terrain_points, terrain_skirts};
-use crate::scene::lighting::{sky_directions, sky_weight, Lamp, LightSet};
+use crate::scene::lighting::{sky_directions, Lamp, LightSet};
 use crate::scene::Scene;
 use glam::Vec3;
 
@@ -25,6 +26,9 @@ pub struct Direction {
     pub pixels_per_lumel: f64,
     /// How tall its view may grow (see [`LightView::fit`]).
     pub budget: f64,
+    /// How its light counts on a lumel: by cosine (suns, A's sky) or by solid angle
+    /// (the sky-view factor's sky).
+    pub measure: Measure,
 }
 
 /// One raster of a light: its clip matrix, the viewport it maps onto and the pixels of
@@ -277,7 +281,12 @@ impl Plan {
         let (w, h) = opts.size;
         let sampling = vulkan_sampling(opts, scene)?;
         let lights = LightSet::new(&scene.lights);
-        let (directions, flat_ambient) = directions(&lights, opts.sky_directions(scene), &sampling);
+        let (directions, flat_ambient) = directions(
+            &lights,
+            opts.sky_directions(scene),
+            opts.sky_measure(),
+            &sampling,
+        );
         // Pixels are sized by the finest of a lumel's sides and a heightmap cell's
         // (shadow edges are as fine as the cells): for square lumels the lumel side /
         // cells per lumel as before, and a long thin lumel (256 cells by 1/4) no longer
@@ -356,7 +365,12 @@ impl Plan {
 
 /// The directions for `lights` with K = `k` sky samples, and the flat ambient term
 /// (K = 0).
-fn directions(lights: &LightSet, k: u32, sampling: &VulkanSampling) -> (Vec<Direction>, [f32; 3]) {
+fn directions(
+    lights: &LightSet,
+    k: u32,
+    measure: Measure,
+    sampling: &VulkanSampling,
+) -> (Vec<Direction>, [f32; 3]) {
     let mut out: Vec<Direction> = lights
         .suns
         .iter()
@@ -365,6 +379,7 @@ fn directions(lights: &LightSet, k: u32, sampling: &VulkanSampling) -> (Vec<Dire
             weight: sun.color,
             pixels_per_lumel: sun_path_pixels(sampling, sun.of),
             budget: SUN_VIEW_BUDGET,
+            measure: Measure::Cosine,
         })
         .collect();
     let Some(ambient) = lights.ambient else {
@@ -373,16 +388,26 @@ fn directions(lights: &LightSet, k: u32, sampling: &VulkanSampling) -> (Vec<Dire
     if k == 0 {
         return (out, ambient);
     }
-    let sw = sky_weight(k);
+    let sw = measure.weight(k);
     // A direction's counting error per lumel goes as weight / (pixels per side)² and the
     // weight as 1/K: resolution ∝ √(32/K) keeps the sky's error and its pixel count
     // about the same for any K (clamped to ½..4 times the base).
-    let sky_ppl = sky_pixels(sampling, k);
+    let sky_ppl = match measure {
+        Measure::Cosine => sky_pixels(sampling, k),
+        // By solid angle the grazing directions weigh as much as the steep ones, and
+        // seen at a grazing angle a lumel covers few pixels: below a pixel or two a
+        // side, most lumels borrow their neighbours' lit fraction (the 3×3 fallback of
+        // accumulate.comp), which blurs ridges. Measured on jacksboro-svf at 242×256
+        // against the cpu `reference`: K = 768 at 0.53 px, mean |Δ| 0.0063, 54 s; K =
+        // 512 at 2 px, 0.0030, 32 s (`benches/gis.sh`).
+        Measure::SolidAngle => sky_pixels(sampling, k).max(sampling.sky_pixels_per_lumel * 0.75),
+    };
     out.extend(sky_directions(k).into_iter().map(|omega| Direction {
         travel: -omega,
         weight: ambient.map(|c| c * sw),
         pixels_per_lumel: sky_ppl,
         budget: SKY_VIEW_BUDGET,
+        measure,
     }));
     (out, [0.0; 3])
 }
@@ -468,7 +493,7 @@ mod tests {
             light(sun(0.3), [9.0, 9.0, 9.0]), // below the horizon: dropped
             light(LightKind::Ambient, [0.2, 0.0, 0.0]),
         ];
-        let (d, flat) = directions(&LightSet::new(&lights), 8, &sampling());
+        let (d, flat) = directions(&LightSet::new(&lights), 8, Measure::Cosine, &sampling());
         assert_eq!(d.len(), 1 + 8);
         assert_eq!(flat, [0.0; 3]);
         assert_eq!(d[0].weight, [1.0, 0.5, 0.25]);
@@ -489,10 +514,10 @@ mod tests {
     #[test]
     fn k_zero_is_flat_ambient_and_no_sky_views() {
         let lights = [light(LightKind::Ambient, [0.3, 0.2, 0.1])];
-        let (d, flat) = directions(&LightSet::new(&lights), 0, &sampling());
+        let (d, flat) = directions(&LightSet::new(&lights), 0, Measure::Cosine, &sampling());
         assert!(d.is_empty());
         assert_eq!(flat, [0.3, 0.2, 0.1]);
-        let (d, flat) = directions(&LightSet::new(&[]), 32, &sampling());
+        let (d, flat) = directions(&LightSet::new(&[]), 32, Measure::Cosine, &sampling());
         assert!(d.is_empty() && flat == [0.0; 3]);
     }
 
