@@ -30,14 +30,15 @@ void main() {
     uint i = pc.first + n;
     uint c = counts[i];
     uint a = all_counts[i];
-    // Rings of radius 1, 2 and 4: a lumel seen almost edge-on (a face nearly parallel
-    // to the direction) can have no pixel in its 3×3 neighbourhood, whose neighbours
-    // lie in the same face; losing its share biased the sky-view factor, where such
-    // directions weigh 1/K each, by −0.004 in a V valley (tests/gis.rs).
+    // Rings of radius 1, then (pc.reach > 1: the sky-view factor) 2 and 4: a lumel seen
+    // almost edge-on (a face nearly parallel to the direction) can have no pixel in its
+    // 3×3 neighbourhood, whose neighbours lie in the same face; losing its share biased
+    // the sky-view factor, where such directions weigh 1/K each and not N·s/K, by
+    // −0.004 in a V valley (tests/gis.rs). Light keeps 3×3 (its bakes are unchanged).
     uint u = i % pc.width;
     uint v = i / pc.width;
     uint rows = pc.lumels / pc.width;
-    for (uint r = 1u; a == 0u && r <= 4u; r *= 2u) {
+    for (uint r = 1u; a == 0u && r <= pc.reach; r *= 2u) {
         for (uint y = max(v, r) - r; y <= min(v + r, rows - 1u); y++) {
             for (uint x = max(u, r) - r; x <= min(u + r, pc.width - 1u); x++) {
                 c += counts[y * pc.width + x];

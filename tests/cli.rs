@@ -367,7 +367,11 @@ fn every_shipped_scene_bakes_with_stats() {
         let p = entry.unwrap().path();
         if p.extension().is_some_and(|e| e == "ini") {
             let name = p.file_stem().unwrap().to_string_lossy().to_string();
-            let out = dir.path().join(format!("{name}.png"));
+            // GIS outputs (svf, insolation in Wh/m²) as float TIFFs, the rest as PNG.
+            let gis = lumel::scene::Scene::load(&p).unwrap().bake.output.is_some();
+            let out = dir
+                .path()
+                .join(format!("{name}.{}", if gis { "tif" } else { "png" }));
             let stats = dir.path().join(format!("{name}.json"));
             run_ok(&[
                 "bake",
@@ -387,14 +391,18 @@ fn every_shipped_scene_bakes_with_stats() {
             let (lo, hi) = lm
                 .data
                 .iter()
-                .fold((1.0f32, 0.0f32), |(a, b), p| (a.min(p[0]), b.max(p[0])));
-            assert!(hi - lo > 0.3, "{name}: range {lo}..{hi}");
+                .fold((f32::MAX, 0.0f32), |(a, b), p| (a.min(p[0]), b.max(p[0])));
+            // Relative to the largest lumel (insolation is in Wh/m²: jacksboro's June
+            // day spans 5400..7100); an svf of real relief spans 0.7..0.99.
+            assert!((hi - lo) / hi.max(1.0) > 0.2, "{name}: range {lo}..{hi}");
             let s: serde_json::Value =
                 serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
             assert_eq!(s["backend"], "cpu");
             assert_eq!(s["device"], serde_json::Value::Null);
             assert_eq!(s["lightmap"], serde_json::json!([lm.width, lm.height]));
-            assert!(s["rays"].as_u64().unwrap() > 256 * 256);
+            // Rays, or for a sky alone (the svf) horizon walks.
+            let work = s["rays"].as_u64().unwrap() + s["horizon_walks"].as_u64().unwrap_or(0);
+            assert!(work > 256 * 256, "{name}: {work}");
             let phases = s["phases_ms"].as_object().unwrap();
             for ph in ["load", "prepare", "trace", "blur", "write"] {
                 assert!(phases[ph].as_f64().unwrap() >= 0.0, "{name}: {ph}");

@@ -563,6 +563,25 @@ fn refused(args: &[&str], out: &Path, say: &[&str]) {
 fn bad_gis_input_is_refused_by_name() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
+    if have_device() {
+        // The Vulkan svf does not keep `high` yet: refused, not baked outside it.
+        let s = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/jacksboro-svf.ini");
+        let out = d.join("svf.tif");
+        refused(
+            &[
+                "bake",
+                s.to_str().unwrap(),
+                "-o",
+                out.to_str().unwrap(),
+                "--backend",
+                "vulkan",
+                "--quality",
+                "high",
+            ],
+            &out,
+            &["svf", "high", "--backend cpu"],
+        );
+    }
     write_heightmap(&d.join("h.png"), 9, 9, |i, _| i as f64 / 8.0);
     let out = d.join("o.tif");
     let o = out.to_str().unwrap();

@@ -11,6 +11,7 @@ use lumel::cpu::sky::Sky;
 use lumel::cpu::{self, CpuParams, CpuScene, Sampling};
 use lumel::geometry::terrain::Terrain;
 use lumel::lightmap::Lightmap;
+use lumel::scene::quantity::Quantity;
 use lumel::scene::Scene;
 use lumel::tools::compare::compare;
 use std::path::{Path, PathBuf};
@@ -25,7 +26,12 @@ fn scenes() -> Vec<PathBuf> {
         .filter(|p| p.extension().is_some_and(|e| e == "ini"))
         .collect();
     v.sort();
-    assert!(v.len() >= 8, "{v:?}");
+    assert!(v.len() >= 10, "{v:?}");
+    // QUALITY_SCENES=a,b checks only those (while working on them); CI checks all.
+    if let Ok(only) = std::env::var("QUALITY_SCENES") {
+        let only: Vec<&str> = only.split(',').collect();
+        v.retain(|p| only.contains(&p.file_stem().unwrap().to_string_lossy().as_ref()));
+    }
     v
 }
 
@@ -48,11 +54,13 @@ fn bake(scene: &Path, out: &Path, args: &[&str]) -> Lightmap {
 }
 
 /// `scene` with every light moved a little: a sun's pitch raised by 3°, a lamp 3 units
-/// along x, a sun path's day 30 days earlier; written into `dir` with its file paths
-/// made absolute (so nothing is written beside the shipped scene).
+/// along x, a sun path's day 30 days earlier — and, for a sky-view factor, which no
+/// light changes, the relief raised by 10 % (`height`); written into `dir` with its
+/// file paths made absolute (so nothing is written beside the shipped scene).
 fn moved_lights(scene: &Path, dir: &Path) -> PathBuf {
     let base = scene.parent().unwrap();
     let text = std::fs::read_to_string(scene).unwrap();
+    let svf = output(scene) == Quantity::Svf;
     let mut section = String::new();
     let mut moved = Vec::new();
     let shifted = |v: &str, by: f64| format!("{}", v.trim().parse::<f64>().unwrap() + by);
@@ -68,6 +76,7 @@ fn moved_lights(scene: &Path, dir: &Path) -> PathBuf {
             Some((k, v)) if ["heightmap", "material", "file"].contains(&k.trim()) => {
                 format!("{} = {}", k.trim(), base.join(v.trim()).display())
             }
+            _ if l.trim() == "[terrain]" && svf => "[terrain]\nheight = 1.1".to_string(),
             _ => l.to_string(),
         });
     }
@@ -77,6 +86,25 @@ fn moved_lights(scene: &Path, dir: &Path) -> PathBuf {
     ));
     std::fs::write(&p, moved.join("\n")).unwrap();
     p
+}
+
+/// What a shipped scene's lumels hold.
+fn output(scene: &Path) -> Quantity {
+    Scene::load(scene)
+        .unwrap()
+        .bake
+        .output
+        .map_or(Quantity::Light, |o| o.0)
+}
+
+/// SPEC §10: insolation's bounds are relative to the scene's maximum, so its lightmaps
+/// are compared divided by the reference's largest lumel; light and the sky-view
+/// factor (0 to 1) as they are.
+fn scaled(lm: &Lightmap, by: f32) -> Lightmap {
+    Lightmap {
+        data: lm.data.iter().map(|p| p.map(|c| c / by)).collect(),
+        ..lm.clone()
+    }
 }
 
 #[test]
@@ -91,6 +119,11 @@ fn every_quality_keeps_its_bound_on_every_shipped_scene_and_the_check_can_fail()
             &p("ref"),
             &["--backend", "cpu", "--quality", "reference"],
         );
+        let unit = match output(&scene) {
+            Quantity::Insolation => reference.data.iter().fold(0.0f32, |m, p| m.max(p[0])),
+            _ => 1.0,
+        };
+        let reference = scaled(&reference, unit);
         for q in [Quality::Draft, Quality::Normal, Quality::High] {
             let b = q.bound();
             let mut bakes = vec![(
@@ -101,7 +134,10 @@ fn every_quality_keeps_its_bound_on_every_shipped_scene_and_the_check_can_fail()
                     &["--backend", "cpu", "--quality", q.name()],
                 ),
             )];
-            if device {
+            // The Vulkan sky-view factor refuses `high` (its fixed set does not keep
+            // that bound yet: src/gpu/bake/plan.rs, checked in tests/gis.rs).
+            let svf_high = output(&scene) == Quantity::Svf && q == Quality::High;
+            if device && !svf_high {
                 let gpu = p(&format!("{}-gpu", q.name()));
                 let readback = p(&format!("{}-readback", q.name()));
                 let args = ["--backend", "vulkan", "--quality", q.name(), "--validate"];
@@ -125,7 +161,7 @@ fn every_quality_keeps_its_bound_on_every_shipped_scene_and_the_check_can_fail()
                 bakes.push(("vulkan", lm));
             }
             for (backend, lm) in bakes {
-                let m = compare(&reference, &lm, "reference", backend).unwrap();
+                let m = compare(&reference, &scaled(&lm, unit), "reference", backend).unwrap();
                 eprintln!(
                     "{name} {backend} {q}: mae {:.5} p99 {:.5} (bound {} / {})",
                     m.all.mae, m.all.p99, b.mae, b.p99
@@ -153,7 +189,7 @@ fn every_quality_keeps_its_bound_on_every_shipped_scene_and_the_check_can_fail()
                 &p("moved"),
                 &["--backend", backend, "--allow-outside"],
             );
-            let m = compare(&reference, &lm, "reference", "moved").unwrap();
+            let m = compare(&reference, &scaled(&lm, unit), "reference", "moved").unwrap();
             eprintln!(
                 "{name} {backend} lights moved: mae {:.5} p99 {:.5}",
                 m.all.mae, m.all.p99

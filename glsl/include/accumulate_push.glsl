@@ -5,4 +5,5 @@ layout(push_constant) uniform Push {
     uint width;  // lumels a row
     uint first;  // the first lumel accumulated (a region's first row · width)
     uint count;  // lumels accumulated from first on
+    uint reach;  // the widest neighbourhood radius a lumel without pixels borrows from
 } pc;

@@ -60,6 +60,15 @@ pub fn decide(scene: &Scene, opts: &BakeOptions, device: Option<&DeviceInfo>) ->
             reason: "`reference` is the cpu baker's converged bake".into(),
         };
     }
+    if opts.output == crate::scene::quantity::Quantity::Svf {
+        // The cpu's horizons against the Vulkan baker's fixed set of up to 1024
+        // rasters: on jacksboro-svf at `normal` 4.8 s against 45 s on lavapipe
+        // (benches/gis.sh), and the Vulkan svf does not keep `high`.
+        return Decision {
+            choice: Choice::Cpu,
+            reason: "the sky-view factor: the cpu's exact horizons".into(),
+        };
+    }
     let Some(dev) = device else {
         return Decision {
             choice: Choice::Cpu,

@@ -56,6 +56,7 @@ pub fn start(
 /// Whether `opts` would use a device under auto (`reference` is the cpu's alone).
 pub fn wants_device(opts: &BakeOptions) -> bool {
     opts.quality != super::quality::Quality::Reference
+        && opts.output != crate::scene::quantity::Quantity::Svf
 }
 
 /// Bakes with `opts.backend` on what [`start`] found; under auto, `note` hears which

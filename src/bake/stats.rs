@@ -5,6 +5,7 @@
 
 use super::quality::Quality;
 use super::{BakeOptions, Reduce};
+use crate::scene::quantity::Quantity;
 use serde::ser::{SerializeMap, Serializer};
 use serde::Serialize;
 
@@ -150,6 +151,8 @@ pub struct BakeStats {
     pub sky: String,
     /// The quality asked for.
     pub quality: Quality,
+    /// What the lumels hold (light, svf, insolation).
+    pub output: Quantity,
     /// Placed meshes (`[mesh]` sections).
     pub meshes: usize,
     /// Their triangles in the world, all placements together.
@@ -176,6 +179,7 @@ impl BakeStats {
                 }
             },
             quality: opts.quality,
+            output: opts.output,
             meshes: 0,
             mesh_triangles: 0,
             sun_samples: 0,
@@ -232,6 +236,7 @@ struct Flat<'a> {
     sky: &'a str,
     horizon_walks: Option<u64>,
     quality: Quality,
+    output: Quantity,
     sampling: Option<&'a str>,
     supersample: Option<u32>,
     validation_messages: Option<u64>,
@@ -265,6 +270,7 @@ impl Serialize for BakeStats {
             sky: &self.sky,
             horizon_walks: c.map(|c| c.horizon_walks),
             quality: self.quality,
+            output: self.output,
             sampling: c.map(|c| c.sampling.as_str()),
             supersample: c.and_then(|c| c.supersample),
             validation_messages: v.and_then(|v| v.validation_messages),

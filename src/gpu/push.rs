@@ -39,8 +39,11 @@ pub struct AccumulatePush {
     pub first: u32,
     /// Lumels accumulated from `first` on.
     pub count: u32,
+    /// The widest neighbourhood radius a lumel without pixels borrows from: 1 (3×3)
+    /// for light, 4 (up to 9×9) for the sky-view factor's solid-angle sky.
+    pub reach: u32,
     /// std430 rounds the block to 16 bytes.
-    pub pad: [u32; 2],
+    pub pad: u32,
 }
 
 /// `preview_push.glsl`: the preview camera and its lights.

@@ -86,9 +86,11 @@ fn geographic(g: &GeoReference, spans: [f64; 2], n: usize, m: usize) -> Result<G
     let to_deg = match g.geokey(ANGULAR_UNITS) {
         None | Some(DEGREE) => 1.0,
         Some(RADIAN) => 180.0 / std::f64::consts::PI,
-        Some(u) => return Err(format!(
+        Some(u) => {
+            return Err(format!(
             "geographic CRS with angular units {u}; lumel reads degrees (9102) and radians (9101)"
-        )),
+        ))
+        }
     };
     let c = if g.pixel_is_point() { 0.0 } else { 0.5 };
     let centre = model_point(g, (n - 1) as f64 / 2.0 + c, (m - 1) as f64 / 2.0 + c)

@@ -607,7 +607,8 @@ impl Cx<'_> {
             nodata,
             &mut self.warnings,
         )?;
-        let (size, ground) = self.terrain_size(hm.line, &keys, &heightmap_path, &heightmap)?;
+        let (size, ground) =
+            self.terrain_size([s.line, hm.line], &keys, &heightmap_path, &heightmap)?;
         let height = match (keys.get("height"), heightmap.kind) {
             (Some(e), _) => self.non_negative(e)?,
             (None, SampleKind::Grey) => size[0].max(size[1]),
@@ -734,7 +735,7 @@ impl Cx<'_> {
     /// with the raster's by more than 1 % is a warning naming both.
     fn terrain_size(
         &mut self,
-        heightmap_line: usize,
+        [section_line, heightmap_line]: [usize; 2],
         keys: &Keys,
         path: &Path,
         hm: &Heightmap,
@@ -750,7 +751,7 @@ impl Cx<'_> {
                     format!("`size = auto`: heightmap {} has no georeferencing; expected a GeoTIFF with a CRS, or `size = S` or `SX, SZ`", path.display()),
                 )),
                 None => Err(self.err(
-                    heightmap_line,
+                    section_line,
                     "[terrain] has no `size`; expected a positive number (or a georeferenced GeoTIFF heightmap, for `size = auto`)",
                 )),
             };

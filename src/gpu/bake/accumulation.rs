@@ -192,12 +192,18 @@ impl<'c> Accumulation<'c> {
         Ok(())
     }
 
-    /// Records one direction's accumulation with colour `weight`, then clears both
-    /// counts for the next direction.
+    /// Records one direction's accumulation with colour `weight` (counted by
+    /// `measure`), then clears both counts for the next direction.
     ///
     /// # Safety
     /// `c` is recording outside a render pass; the counts are complete and visible.
-    pub(super) unsafe fn record(&self, ctx: &Context, c: vk::CommandBuffer, weight: [f32; 3]) {
+    pub(super) unsafe fn record(
+        &self,
+        ctx: &Context,
+        c: vk::CommandBuffer,
+        weight: [f32; 3],
+        measure: Measure,
+    ) {
         let dev = &ctx.device;
         let r = &self.lumel_range;
         let push = AccumulatePush {
@@ -206,7 +212,11 @@ impl<'c> Accumulation<'c> {
             width: self.size[0],
             first: r.start,
             count: r.end - r.start,
-            pad: [0; 2],
+            reach: match measure {
+                Measure::Cosine => 1,
+                Measure::SolidAngle => 4,
+            },
+            pad: 0,
         };
         let (gx, gy) = accumulate_groups(r.end - r.start);
         // SAFETY: per the function's contract; handles live.

@@ -20,6 +20,7 @@ use crate::error::Result;
 use crate::geometry::terrain::Terrain;
 use crate::lightmap::Lightmap;
 use crate::progress::Progress;
+use crate::scene::lighting::Measure;
 use crate::scene::Scene;
 use accumulation::Accumulation;
 use light_pass::LightPass;
@@ -232,11 +233,14 @@ fn run(
                 let keep = opts
                     .region
                     .map(|r| plan::region_pixels(view, &terrain, plan.size, r, 2));
-                (plan::view_frames(view, plan.passes, keep), d.weight)
+                (
+                    plan::view_frames(view, plan.passes, keep),
+                    (d.weight, d.measure),
+                )
             }
             Job::Lamp(lamp) => {
                 accumulation.write_lamp_facing(ctx, &terrain, &lamp.lamp)?;
-                (lamp.frames(plan.passes), lamp.lamp.color)
+                (lamp.frames(plan.passes), (lamp.lamp.color, Measure::Cosine))
             }
         };
         tally.host_ms += ms_since(t);

@@ -451,6 +451,17 @@ pub fn vulkan_sampling(opts: &BakeOptions, scene: &Scene) -> Result<VulkanSampli
                     .into(),
             )
         })?;
+    if opts.output == crate::scene::quantity::Quantity::Svf
+        && opts.quality == crate::bake::quality::Quality::High
+        && opts.sky_samples.is_none()
+    {
+        // Measured on jacksboro-svf at 242×256 (benches/gis.sh): K = 1024 and 6 px a
+        // lumel side left mean |Δ| 0.0021 against high's 0.0015, in 302 s. Refused
+        // rather than baked outside the promise.
+        return Err(Error::Usage(
+            "--output svf at --quality high: the Vulkan baker's fixed sky set does not yet keep high's bound for the sky-view factor (mean 0.0021 against 0.0015 on jacksboro-svf); use --backend cpu (or auto), or --quality normal".into(),
+        ));
+    }
     if let Some(p) = opts.pixels_per_lumel {
         s.sky_pixels_per_lumel = p;
         s.sun_pixels_per_lumel = p * SUN_RESOLUTION_FACTOR;

@@ -20,6 +20,9 @@ use ash::vk;
 use gpu_allocator::MemoryLocation;
 use std::time::Instant;
 
+/// A direction's colour weight and how its sky counts (see `Accumulation::record`).
+pub(super) type Weight = ([f32; 3], crate::scene::lighting::Measure);
+
 /// What the reduction of the directions so far moved and spent.
 #[derive(Debug, Default, Clone, Copy)]
 pub(super) struct Tally {
@@ -74,7 +77,7 @@ impl<'c> Reduction<'c> {
         &mut self,
         s: &mut Stages<'_, 'c>,
         frames: &[Frame],
-        weight: [f32; 3],
+        weight: Weight,
         tally: &mut Tally,
     ) -> Result<()> {
         match self {
@@ -122,7 +125,7 @@ impl<'c> OnDevice<'c> {
         &self,
         s: &mut Stages<'_, 'c>,
         frames: &[Frame],
-        weight: [f32; 3],
+        weight: Weight,
         tally: &mut Tally,
     ) -> Result<()> {
         let (ctx, light, acc, lumels) = (s.ctx, s.light, s.accumulation, s.lumels);
@@ -147,7 +150,7 @@ impl<'c> OnDevice<'c> {
             unsafe { global_barrier(&ctx.device, c) };
             timer.span(ctx, c, DevicePhase::Evaluate, || {
                 // SAFETY: the counts are complete and visible (barrier above).
-                unsafe { acc.record(ctx, c, weight) }
+                unsafe { acc.record(ctx, c, weight.0, weight.1) }
             });
         })?;
         Ok(())
@@ -228,7 +231,7 @@ impl<'c> Readback<'c> {
         &mut self,
         s: &mut Stages<'_, 'c>,
         frames: &[Frame],
-        weight: [f32; 3],
+        weight: Weight,
         tally: &mut Tally,
     ) -> Result<()> {
         for frame in frames {
@@ -290,7 +293,7 @@ impl<'c> Readback<'c> {
     }
 
     /// Uploads the host's counts (then zeroes them) and accumulates with `weight`.
-    fn upload_and_accumulate(&mut self, s: &mut Stages<'_, 'c>, weight: [f32; 3]) -> Result<()> {
+    fn upload_and_accumulate(&mut self, s: &mut Stages<'_, 'c>, weight: Weight) -> Result<()> {
         let ctx = s.ctx;
         self.upload
             .mapped_mut()
@@ -318,7 +321,7 @@ impl<'c> Readback<'c> {
             unsafe { global_barrier(&ctx.device, c) };
             timer.span(ctx, c, DevicePhase::Evaluate, || {
                 // SAFETY: the counts are in place and visible.
-                unsafe { acc.record(ctx, c, weight) }
+                unsafe { acc.record(ctx, c, weight.0, weight.1) }
             });
         })?;
         Ok(())

@@ -1,0 +1,129 @@
+#!/usr/bin/env bash
+# GIS outputs (SPEC §10, issue 21), side by side in one run on this machine:
+#  1. the shipped DEM warped to UTM 17N at N×N pixels (gdalwarp, bilinear), lightmap
+#     N×N (a value per DEM cell): lumel's sky-view factor and 21 June insolation, cpu
+#     and vulkan at `normal`, median of RUNS runs, beside `gdaldem hillshade` and SAGA's
+#     sky-view factor (`saga_cmd ta_lighting 3`, 64 directions, 10 km) of the same
+#     raster; with REF=1 each lumel bake's mean / p99 |Δ| against the cpu `reference`
+#     (insolation relative to its maximum) — slow: the reference is most of the run;
+#  2. lumel's svf against SAGA's "Visible Sky" (the same GIS definition, in percent)
+#     on that raster: mean and p99 difference, 20 cells in from the edge;
+#  3. the README's pictures: scenes/previews/jacksboro-svf.png beside
+#     jacksboro-hillshade.png, jacksboro-insolation-june.png and -december.png with the
+#     colour scale printed below.
+#   N=512 RUNS=3 REF=0 bash benches/gis.sh      needs gdal-bin and saga (bash .ci/setup-tests)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo build --release -q
+B=$PWD/target/release/lumel
+N=${N:-2048}
+RUNS=${RUNS:-3}
+T=$(mktemp -d); trap 'rm -rf "$T"' EXIT
+median() { sort -n | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }
+ms() { python3 -c "import json;print(round(json.load(open('$1'))['total_ms']))"; }
+timed() { # RUNS+1 runs (the first a warm-up) of "$@"; prints the median ms
+  local t=() a
+  for r in $(seq 0 "$RUNS"); do
+    a=$(date +%s%N); "$@" >/dev/null 2>&1
+    [ "$r" -gt 0 ] && t+=($(( ($(date +%s%N) - a) / 1000000 )))
+  done
+  printf '%s\n' "${t[@]}" | median
+}
+
+gdalwarp -q -t_srs EPSG:32617 -ts "$N" "$N" -r bilinear scenes/jacksboro.tif "$T/dem.tif"
+cat > "$T/svf.ini" <<EOF
+[terrain]
+heightmap = dem.tif
+lightmapsize = ${N}x${N}
+[bake]
+output = svf
+EOF
+sed -e "s/^heightmap = .*/heightmap = dem.tif\nlightmapsize = ${N}x${N}/" -e 's/^lightmap = .*//' \
+  -e 's/^\[light\]/[light]\nlatitude = 36.59/' scenes/jacksboro-insolation.ini > "$T/ins.ini"
+
+echo "| ${N}×${N} UTM DEM, ${N}×${N} lumels | median ms of $RUNS | mean / p99 abs diff against the cpu reference |"
+echo "|---|---|---|"
+for out in svf ins; do
+  ref=""
+  if [ "${REF:-0}" = 1 ]; then
+    $B bake "$T/$out.ini" --backend cpu --quality reference -q -o "$T/$out-ref.tif" >/dev/null
+    ref="$T/$out-ref.tif"
+  fi
+  for backend in cpu vulkan; do
+    t=$(timed $B bake "$T/$out.ini" --backend $backend --quality normal -q -o "$T/$out-$backend.tif")
+    e="not measured (REF=0)"
+    if [ -n "$ref" ]; then
+      e=$(python3 - "$ref" "$T/$out-$backend.tif" "$out" <<'PY'
+import subprocess, sys
+def band(p):
+    t = subprocess.run(["gdal_translate", "-q", "-of", "AAIGrid", "-b", "1", p, "/vsistdout/"],
+                       capture_output=True, text=True, check=True).stdout.split("\n")
+    return [float(v) for l in t if l and not l[0].isalpha() for v in l.split()]
+r, b = band(sys.argv[1]), band(sys.argv[2])
+unit = max(r) if sys.argv[3] == "ins" else 1.0
+d = sorted(abs(x - y) / unit for x, y in zip(r, b))
+print(f"{sum(d) / len(d):.4f} / {d[int(len(d) * 0.99)]:.4f}")
+PY
+)
+    fi
+    name=$([ $out = svf ] && echo "sky-view factor" || echo "insolation 21 June")
+    echo "| lumel $backend $name, normal | $t | $e |"
+  done
+done
+t=$(timed gdaldem hillshade -q "$T/dem.tif" "$T/hillshade.tif")
+echo "| gdaldem hillshade | $t | (a lower bound on a GIS user's wait) |"
+t=$(timed saga_cmd ta_lighting 3 -DEM "$T/dem.tif" -VISIBLE "$T/visible.sdat" -SVF "$T/saga-svf.sdat" -NDIRS 64 -RADIUS 10000)
+echo "| SAGA ta_lighting 3, 64 directions, 10 km | $t | |"
+
+echo
+# SAGA's cells are the DEM's vertices; a lumel lies between four of them: their mean
+# against the lumel, 20 cells in from the edge (as tests/saga.rs).
+$B bake "$T/svf.ini" --backend cpu --quality high -q -o "$T/svf-high.tif" >/dev/null
+gdal_translate -q -of AAIGrid "$T/visible.sdat" "$T/visible.asc"
+gdal_translate -q -of AAIGrid -b 1 "$T/svf-high.tif" "$T/lumel.asc"
+python3 - "$T/visible.asc" "$T/lumel.asc" "$N" <<'PY'
+import sys
+def grid(p):
+    head, vals = {}, []
+    for line in open(p):
+        f = line.split()
+        if f and f[0][0].isalpha():
+            head[f[0].lower()] = f[1]
+        else:
+            vals += [float(v) for v in f]
+    nd = float(head.get("nodata_value", "nan"))
+    return int(head["ncols"]), [v if v != nd else float("nan") for v in vals]
+cols, vis = grid(sys.argv[1])
+w, lm = grid(sys.argv[2])
+h = len(lm) // w
+d, s = [], []
+for v in range(20, h - 20):
+    for u in range(20, w - 20):
+        q = sum(vis[j * cols + i] for i, j in ((u, v), (u + 1, v), (u, v + 1), (u + 1, v + 1))) / 400
+        if q == q:
+            d.append(abs(lm[v * w + u] - q)); s.append(lm[v * w + u] - q)
+d.sort()
+print(f"lumel cpu high svf against SAGA Visible Sky / 100 ({sys.argv[3]}² UTM DEM, interior): "
+      f"mean |Δ| {sum(d) / len(d):.4f}, p99 {d[int(len(d) * 0.99)]:.4f}, mean signed {sum(s) / len(s):+.4f}")
+PY
+
+# Pictures of the shipped scenes (242×256 lumels).
+mkdir -p scenes/previews
+$B bake scenes/jacksboro-svf.ini --backend cpu -q -o "$T/jsvf.tif" >/dev/null
+gdal_translate -q -ot Byte -scale 0.6 1 0 255 -of PNG "$T/jsvf.tif" scenes/previews/jacksboro-svf.png
+gdalwarp -q -ts 242 256 -r average scenes/jacksboro.tif "$T/j256.tif"
+gdaldem hillshade -q -s 111120 -of PNG "$T/j256.tif" scenes/previews/jacksboro-hillshade.png
+cat > "$T/ramp.txt" <<'EOF'
+0 0 0 0
+2000 40 20 90
+4000 170 40 60
+6000 250 150 20
+8000 255 255 200
+EOF
+for day in 172:june 355:december; do
+  sed "s/^day = .*/day = ${day%%:*}/" scenes/jacksboro-insolation.ini > "scenes/.gis-$$.ini"
+  $B bake "scenes/.gis-$$.ini" --backend cpu -q -o "$T/ins.tif" >/dev/null; rm -f "scenes/.gis-$$.ini"
+  gdaldem color-relief -q -of PNG "$T/ins.tif" "$T/ramp.txt" "scenes/previews/jacksboro-insolation-${day#*:}.png"
+  gdalinfo -stats "$T/ins.tif" | sed -n "s/.*Minimum=\([0-9.]*\), Maximum=\([0-9.]*\), Mean=\([0-9.]*\).*/${day#*:}: min \1, max \2, mean \3 Wh\/m²/p"
+done
+echo "colour scale (Wh/m²): 0 black, 2000 violet, 4000 red, 6000 orange, 8000 pale yellow"
