@@ -107,6 +107,23 @@ print(f"lumel cpu high svf against SAGA Visible Sky / 100 ({sys.argv[3]}² UTM D
       f"mean |Δ| {sum(d) / len(d):.4f}, p99 {d[int(len(d) * 0.99)]:.4f}, mean signed {sum(s) / len(s):+.4f}")
 PY
 
+# Why lumel and SAGA differ, on ground whose answer is known: a V valley of 30° sides
+# (33 × 1025 cells of 1 m, UTM), its floor's svf 1 − 2β/π = 0.667 (tests/gis.rs).
+python3 - "$T/v.png" <<'PY'
+import struct, sys, zlib
+w, h = 33, 1025
+raw = b"".join(b"\0" + b"".join(struct.pack(">H", round(abs(i - 16) / 16 * 65535)) for i in range(w)) for _ in range(h))
+c = lambda t, d: struct.pack(">I", len(d)) + t + d + struct.pack(">I", zlib.crc32(t + d))
+open(sys.argv[1], "wb").write(b"\x89PNG\r\n\x1a\n" + c(b"IHDR", struct.pack(">IIBBBBB", w, h, 16, 0, 0, 0, 0)) + c(b"IDAT", zlib.compress(raw)) + c(b"IEND", b""))
+PY
+gdal_translate -q -ot Float32 -scale 0 65535 0 9.2376043 -a_srs EPSG:32617 -a_ullr 500000 4001025 500033 4000000 "$T/v.png" "$T/v.tif"
+saga_cmd ta_lighting 3 -DEM "$T/v.tif" -VISIBLE "$T/v-vis.sdat" -NDIRS 64 -RADIUS 10000 >/dev/null 2>&1
+printf '[terrain]\nheightmap = v.tif\nlightmapsize = 32x1024\n[bake]\noutput = svf\n' > "$T/v.ini"
+$B bake "$T/v.ini" --backend cpu -q -o "$T/v-svf.tif" >/dev/null
+saga=$(gdallocationinfo -valonly "$T/v-vis.sdat" 16 512)
+lumel=$(python3 -c "print(($(gdallocationinfo -valonly "$T/v-svf.tif" 15 512) + $(gdallocationinfo -valonly "$T/v-svf.tif" 16 512)) / 2)")
+echo "V valley floor (β = 30°): exact 0.6667 at the floor line, 0.6751 over the two floor lumels' patches; lumel cpu normal $lumel (those lumels), SAGA Visible Sky $saga %"
+
 # Pictures of the shipped scenes (242×256 lumels).
 mkdir -p scenes/previews
 $B bake scenes/jacksboro-svf.ini --backend cpu -q -o "$T/jsvf.tif" >/dev/null
@@ -122,8 +139,9 @@ cat > "$T/ramp.txt" <<'EOF'
 EOF
 for day in 172:june 355:december; do
   sed "s/^day = .*/day = ${day%%:*}/" scenes/jacksboro-insolation.ini > "scenes/.gis-$$.ini"
-  $B bake "scenes/.gis-$$.ini" --backend cpu -q -o "$T/ins.tif" >/dev/null; rm -f "scenes/.gis-$$.ini"
-  gdaldem color-relief -q -of PNG "$T/ins.tif" "$T/ramp.txt" "scenes/previews/jacksboro-insolation-${day#*:}.png"
-  gdalinfo -stats "$T/ins.tif" | sed -n "s/.*Minimum=\([0-9.]*\), Maximum=\([0-9.]*\), Mean=\([0-9.]*\).*/${day#*:}: min \1, max \2, mean \3 Wh\/m²/p"
+  $B bake "scenes/.gis-$$.ini" --backend cpu -q -o "$T/ins-${day#*:}.tif" >/dev/null; rm -f "scenes/.gis-$$.ini"
+  gdaldem color-relief -q -of PNG "$T/ins-${day#*:}.tif" "$T/ramp.txt" "scenes/previews/jacksboro-insolation-${day#*:}.png"
+  rm -f scenes/previews/*.aux.xml
+  gdalinfo -stats "$T/ins-${day#*:}.tif" | sed -n "s/.*Minimum=\([0-9.]*\), Maximum=\([0-9.]*\), Mean=\([0-9.]*\).*/${day#*:}: min \1, max \2, mean \3 Wh\/m²/p"
 done
 echo "colour scale (Wh/m²): 0 black, 2000 violet, 4000 red, 6000 orange, 8000 pale yellow"
