@@ -56,8 +56,9 @@ impl FileMeta {
         }
     }
 
-    /// The meta of the window `r` (U0, V0, W, H) of a lightmap this meta describes.
-    pub fn crop(&self, full_width: u32, r: [u32; 4]) -> Vec<bool> {
+    /// The nodata flags of the window `r` (U0, V0, W, H) of the `full_width`-wide
+    /// lightmap this meta describes, row-major; empty without nodata.
+    pub fn nodata_window(&self, full_width: u32, r: [u32; 4]) -> Vec<bool> {
         let Some(n) = &self.nodata else {
             return Vec::new();
         };

@@ -49,7 +49,7 @@ impl PartMeta {
             one_band: meta.one_band,
             geo: meta.geo.clone(),
             nodata: meta.nodata.as_ref().map(|n| n.value),
-            holes: meta.crop(full_width, [r.u0, r.v0, r.w, r.h]),
+            holes: meta.nodata_window(full_width, [r.u0, r.v0, r.w, r.h]),
         }
     }
 }
