@@ -1,17 +1,18 @@
 #!/usr/bin/env bash
-# GIS outputs (SPEC §10, issue 21), side by side in one run on this machine:
+# GIS outputs (docs/gis.md, issue 21), side by side in one run on this machine:
 #  1. the shipped DEM warped to UTM 17N at N×N pixels (gdalwarp, bilinear), lightmap
 #     N×N (a value per DEM cell): lumel's sky-view factor and 21 June insolation, cpu
 #     and vulkan at `normal`, median of RUNS runs, beside `gdaldem hillshade` and SAGA's
 #     sky-view factor (`saga_cmd ta_lighting 3`, 64 directions, 10 km) of the same
 #     raster; with REF=1 each lumel bake's mean / p99 |Δ| against the cpu `reference`
-#     (insolation relative to its maximum) — slow: the reference is most of the run;
+#     (insolation relative to its maximum) on a 256² window at the centre (the reference
+#     of the whole map would take hours here); TIME=0 skips the timed bakes;
 #  2. lumel's svf against SAGA's "Visible Sky" (the same GIS definition, in percent)
 #     on that raster: mean and p99 difference, 20 cells in from the edge;
 #  3. the README's pictures: scenes/previews/jacksboro-svf.png beside
 #     jacksboro-hillshade.png, jacksboro-insolation-june.png and -december.png with the
 #     colour scale printed below.
-#   N=512 RUNS=3 REF=0 bash benches/gis.sh      needs gdal-bin and saga (bash .ci/setup-tests)
+#   N=512 RUNS=3 REF=0 WARMUP=1 bash benches/gis.sh      needs gdal-bin and saga (bash .ci/setup-tests)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release -q
@@ -21,9 +22,9 @@ RUNS=${RUNS:-3}
 T=$(mktemp -d); trap 'rm -rf "$T"' EXIT
 median() { sort -n | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }
 ms() { python3 -c "import json;print(round(json.load(open('$1'))['total_ms']))"; }
-timed() { # RUNS+1 runs (the first a warm-up) of "$@"; prints the median ms
-  local t=() a
-  for r in $(seq 0 "$RUNS"); do
+timed() { # WARMUP (default 1) + RUNS runs of "$@"; prints the median ms of the RUNS
+  local t=() a w=${WARMUP:-1}
+  for r in $(seq $((1 - w)) "$RUNS"); do
     a=$(date +%s%N); "$@" >/dev/null 2>&1
     [ "$r" -gt 0 ] && t+=($(( ($(date +%s%N) - a) / 1000000 )))
   done
@@ -43,28 +44,31 @@ sed -e "s/^heightmap = .*/heightmap = dem.tif\nlightmapsize = ${N}x${N}/" -e 's/
 
 echo "| ${N}×${N} UTM DEM, ${N}×${N} lumels | median ms of $RUNS | mean / p99 abs diff against the cpu reference |"
 echo "|---|---|---|"
+# REF=1: the cpu `reference` of a W×W window at the map's centre (`--region`), against
+# the same window of each baker at `normal` (`--region` too: a part's lumels are the
+# whole bake's, so the error is the timed bake's there); insolation relative to the
+# scene's largest lumel (the whole cpu bake's). TIME=0 skips the timed whole bakes.
+W=$(( N < 256 ? N : 256 )); U0=$(( (N - W) / 2 )); win="$U0,$U0,$W,$W"
 for out in svf ins; do
-  ref=""
   if [ "${REF:-0}" = 1 ]; then
-    $B bake "$T/$out.ini" --backend cpu --quality reference -q -o "$T/$out-ref.tif" >/dev/null
-    ref="$T/$out-ref.tif"
+    $B bake "$T/$out.ini" --backend cpu --quality reference -q --region "$win" -o "$T/$out-ref.exr" >/dev/null
   fi
   for backend in cpu vulkan; do
-    t=$(timed $B bake "$T/$out.ini" --backend $backend --quality normal -q -o "$T/$out-$backend.tif")
+    t="not timed (TIME=0)"
+    if [ "${TIME:-1}" = 1 ]; then
+      t=$(timed $B bake "$T/$out.ini" --backend $backend --quality normal -q -o "$T/$out-$backend.tif")
+    fi
     e="not measured (REF=0)"
-    if [ -n "$ref" ]; then
-      e=$(python3 - "$ref" "$T/$out-$backend.tif" "$out" <<'PY'
-import subprocess, sys
-def band(p):
-    t = subprocess.run(["gdal_translate", "-q", "-of", "AAIGrid", "-b", "1", p, "/vsistdout/"],
-                       capture_output=True, text=True, check=True).stdout.split("\n")
-    return [float(v) for l in t if l and not l[0].isalpha() for v in l.split()]
-r, b = band(sys.argv[1]), band(sys.argv[2])
-unit = max(r) if sys.argv[3] == "ins" else 1.0
-d = sorted(abs(x - y) / unit for x, y in zip(r, b))
-print(f"{sum(d) / len(d):.4f} / {d[int(len(d) * 0.99)]:.4f}")
-PY
-)
+    if [ "${REF:-0}" = 1 ]; then
+      $B bake "$T/$out.ini" --backend $backend --quality normal -q --region "$win" -o "$T/$out-$backend-win.exr" >/dev/null
+      unit=1
+      if [ $out = ins ]; then # the scene's largest lumel, from the whole cpu bake
+        [ -f "$T/ins-cpu.tif" ] || $B bake "$T/ins.ini" --backend cpu -q -o "$T/ins-cpu.tif" >/dev/null
+        unit=$(gdalinfo -mm "$T/ins-cpu.tif" | sed -n 's/.*Computed Min\/Max=[-0-9.e+]*,\([-0-9.e+]*\).*/\1/p')
+      fi
+      e=$($B compare "$T/$out-ref.exr" "$T/$out-$backend-win.exr" --json | python3 -c "
+import json, sys; m = json.load(sys.stdin); u = float('$unit')
+print(f\"{m['mae'] / u:.4f} / {m['p99'] / u:.4f} ($W² window)\")")
     fi
     name=$([ $out = svf ] && echo "sky-view factor" || echo "insolation 21 June")
     echo "| lumel $backend $name, normal | $t | $e |"

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Regenerates the README's "Quality and speed" figures on this machine:
+# Regenerates docs/quality.md's figures on this machine:
 #  1. `lumel profile SCENE --sweep quality=draft,normal,high` for every shipped scene at
 #     256² (cpu reference once, then cpu / vulkan-gpu / vulkan-readback, medians of
 #     RUNS runs): scenes/quality-NAME.csv and .svg, and the markdown table on stdout;
@@ -19,12 +19,16 @@ scenes=("$@")
 [ ${#scenes[@]} -eq 0 ] && scenes=(scenes/*.ini)
 for s in "${scenes[@]}"; do
   n=$(basename "$s" .ini)
-  $B profile "$s" --size 256 --runs "$RUNS" --sweep quality=draft,normal,high \
+  # The stored cpu `reference` (tests/references/make.sh; tests/quality.rs checks it
+  # is today's) instead of baking it again, when there is one.
+  ref=(); [ -f "tests/references/$n.exr" ] && ref=(--reference "tests/references/$n.exr")
+  $B profile "$s" --size 256 --runs "$RUNS" --sweep quality=draft,normal,high "${ref[@]}" \
     --csv "scenes/quality-$n.csv" --chart "scenes/quality-$n.svg" >/dev/null 2>&1
   python3 - "scenes/quality-$n.csv" "$n" <<'PY'
 import csv, sys
 rows = list(csv.DictReader(open(sys.argv[1])))
-print(f"| {sys.argv[2]} | cpu | reference | {float(rows[0]['reference_ms']):.0f} | | | |")
+if float(rows[0].get('reference_ms') or 0) > 0:
+    print(f"| {sys.argv[2]} | cpu | reference | {float(rows[0]['reference_ms']):.0f} | | | |")
 for r in rows:
     print(f"| {sys.argv[2]} | {r['backend']} | {r['quality']} | {float(r['total_median_ms']):.0f} | {float(r['mae']):.4f} | {float(r['p99']):.4f} | {r['within_bound']} |")
 PY

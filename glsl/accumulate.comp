@@ -1,5 +1,5 @@
 #version 450
-// Turns one light direction's counts into light (SPEC §4, the ratio estimator):
+// Turns one light direction's counts into light (docs/lumels.md, the ratio estimator):
 // light += weight · G · visible / all. G is the lumel's max(0, N·s)-weighted surface
 // area over its patch area, exact from the triangles; visible / all, the depth-tested
 // over every fragment's count, is its lit fraction. A lumel that no pixel centre fell

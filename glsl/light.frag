@@ -5,7 +5,7 @@
 // It also counts every fragment of every lumel, hidden or not (the shader has side
 // effects and does not ask for early fragment tests, so it runs before the depth test):
 // the depth-tested count over this one is the lumel's visible fraction, and the lumel
-// borders' pixel quantisation, the same in both counts, cancels (SPEC §4).
+// borders' pixel quantisation, the same in both counts, cancels (docs/lumels.md).
 
 layout(set = 0, binding = 0) uniform usampler2D lumel_index;
 layout(set = 0, binding = 1) buffer AllCounts { uint all_counts[]; };

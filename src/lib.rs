@@ -1,6 +1,6 @@
 //! lumel: a baker of static terrain lighting.
 //!
-//! Two bakers compute the same quantity (SPEC §4): [`cpu`], a ray tracer over the exact
+//! Two bakers compute the same quantity (docs/lumels.md): [`cpu`], a ray tracer over the exact
 //! terrain surface through a maximum mipmap, and [`gpu`], the "texel mapping" method on
 //! Vulkan. Both start from a [`scene::Scene`] and return a [`lightmap::Lightmap`].
 #![deny(unsafe_code)]

@@ -1,4 +1,4 @@
-//! The command line: bad input (SPEC §5), shipped scenes, formats, stats.
+//! The command line: bad input (docs/scene-format.md), shipped scenes, formats, stats.
 
 mod common;
 use common::*;

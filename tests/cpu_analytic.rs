@@ -1,4 +1,4 @@
-//! The cpu baker against analytic answers (SPEC §4).
+//! The cpu baker against analytic answers (docs/lumels.md).
 
 mod common;
 use common::*;

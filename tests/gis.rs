@@ -1,4 +1,4 @@
-//! Terrain outputs for GIS (SPEC §10): the sky-view factor and insolation against
+//! Terrain outputs for GIS (docs/gis.md): the sky-view factor and insolation against
 //! closed forms in both bakers, `size = auto` from real GeoTIFFs made by GDAL, nodata
 //! and georeferencing carried through bakes and merges, and the bad inputs.
 
@@ -54,7 +54,7 @@ const LENGTH: u32 = 1024;
 /// The sky-view factor on a face of a long V valley with side slopes β, at distance s
 /// from the floor line.
 ///
-/// SPEC §10: svf = 1 − (1/2π)∫ sin γ(φ) dφ, γ the horizon's elevation in azimuth φ.
+/// docs/gis.md: svf = 1 − (1/2π)∫ sin γ(φ) dφ, γ the horizon's elevation in azimuth φ.
 /// Across a long valley the terrain along azimuth φ (measured from the direction across
 /// it) rises with the cross-section's slope times |cos φ|: where the cross-section's
 /// steepest rise from the point has slope m, γ(φ) = atan(m·|cos φ|), and over the half
@@ -97,6 +97,17 @@ fn middle(cols: std::ops::Range<u32>, length: u32) -> Vec<(u32, u32)> {
         .collect()
 }
 
+/// The window `middle` checks: only it is baked (`--region`: a whole bake's lumels).
+fn middle_window(cols: std::ops::Range<u32>, length: u32) -> [u32; 4] {
+    let rows = length * 9 / 20..length * 11 / 20;
+    [
+        cols.start,
+        rows.start,
+        cols.end - cols.start,
+        rows.end - rows.start,
+    ]
+}
+
 #[test]
 fn svf_is_one_on_open_ground_and_analytic_in_a_v_valley_in_both_bakers() {
     let dir = tempfile::tempdir().unwrap();
@@ -107,6 +118,7 @@ fn svf_is_one_on_open_ground_and_analytic_in_a_v_valley_in_both_bakers() {
     let beta = beta_deg.to_radians();
     let scene = valley(d, beta_deg, "");
     let lumels = middle(HALF - 6..HALF + 6, LENGTH);
+    let window = middle_window(HALF - 6..HALF + 6, LENGTH);
     let expected = |u: u32| {
         patch_mean(u as f64, u as f64 + 1.0, |x| {
             valley_svf(beta, (x - HALF as f64).abs())
@@ -117,7 +129,7 @@ fn svf_is_one_on_open_ground_and_analytic_in_a_v_valley_in_both_bakers() {
     // Negative control: A, the cosine-weighted sky an ambient `light` bake holds, is
     // another quantity (cos²β = 0.75 on the floor against svf's 0.667).
     let light = valley(d, beta_deg, &sky([255, 255, 255]));
-    let a = bake_exr(&light, &["--backend", "cpu", "--quality", "draft"]);
+    let a = bake_window(&light, &["--backend", "cpu", "--quality", "draft"], window);
     let (a_mae, _) = errors(&a, &lumels, expected);
     assert!(a_mae > 10.0 * b.mae, "A against svf: {a_mae}");
     for backend in backends() {
@@ -131,9 +143,10 @@ fn svf_is_one_on_open_ground_and_analytic_in_a_v_valley_in_both_bakers() {
             .map(|p| (p[0] - 1.0).abs())
             .fold(0.0, f32::max);
         assert!(off < 1e-4, "{backend}: open flat ground off 1 by {off}");
-        let lm = bake_exr(
+        let lm = bake_window(
             &scene,
             &flags(backend, Quality::Normal, &["--output", "svf"]),
+            window,
         );
         let (mae, p99) = errors(&lm, &lumels, expected);
         eprintln!("valley β {beta_deg} {backend} normal: mae {mae:.5} p99 {p99:.5}");
@@ -205,6 +218,7 @@ fn svf_beside_a_long_wall_mesh_is_analytic_in_both_bakers() {
     let svf = |x: f64| 1.0 - (WALL / x).atan() / std::f64::consts::PI;
     let first = X0 as u32 + 2;
     let lumels = middle(first..first + 16, LENGTH);
+    let window = middle_window(first..first + 16, LENGTH);
     let expected = |u: u32| patch_mean(u as f64, u as f64 + 1.0, |x| svf(x - X0 - 1.0));
     let b = Quality::Normal.bound();
     // Negative control: without the mesh's share (open ground, 1) the lumels near the
@@ -212,7 +226,7 @@ fn svf_beside_a_long_wall_mesh_is_analytic_in_both_bakers() {
     let open = Lightmap::filled(40, LENGTH, [1.0; 3]);
     assert!(errors(&open, &lumels, expected).0 > 10.0 * b.mae);
     for backend in backends() {
-        let lm = bake_exr(&scene, &flags(backend, Quality::Normal, &[]));
+        let lm = bake_window(&scene, &flags(backend, Quality::Normal, &[]), window);
         let (mae, p99) = errors(&lm, &lumels, expected);
         eprintln!("wall {backend} normal: mae {mae:.5} p99 {p99:.5}");
         assert!(
@@ -222,7 +236,7 @@ fn svf_beside_a_long_wall_mesh_is_analytic_in_both_bakers() {
     }
 }
 
-/// Beam insolation on a horizontal open plane, by hand: the SPEC's solar position at
+/// Beam insolation on a horizontal open plane, by hand: the solar position (docs/lights.md) at
 /// every sample, I = 1361·τ^(1/sin α), times sin α (the plane's N·s) and the step.
 fn flat_insolation(latitude: f64, day: f64, step_min: f64, tau: f64) -> f64 {
     let t = (24.0 * 60.0 / step_min).floor();

@@ -1,8 +1,8 @@
-//! `--quality` (SPEC §6, §7): both bakers keep every quality's bound against the cpu
+//! `--quality` (docs/command-line.md, docs/quality.md): both bakers keep every quality's bound against the cpu
 //! baker at `reference` on every shipped scene; `reference` is converged; the check can
 //! fail (lights moved a little); gpu and readback reductions agree at every quality.
 //!
-//! At 256² lumels, where SPEC §6 states the bounds.
+//! At 256² lumels, where docs/command-line.md states the bounds.
 
 mod common;
 use common::*;
@@ -18,21 +18,105 @@ use std::path::{Path, PathBuf};
 
 const SIZE: &str = "256";
 
-fn scenes() -> Vec<PathBuf> {
+/// The shipped scenes, each checked by its own test below (cargo runs two at a time).
+const SCENES: [&str; 10] = [
+    "canyon",
+    "forest",
+    "hills",
+    "jacksboro",
+    "jacksboro-insolation",
+    "jacksboro-svf",
+    "terraces",
+    "village",
+    "village-night",
+    "village-summer",
+];
+
+fn scene_path(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenes")
+        .join(format!("{name}.ini"))
+}
+
+#[test]
+fn every_shipped_scene_has_its_quality_test_and_stored_reference() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
-    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+    let mut shipped: Vec<String> = std::fs::read_dir(dir)
         .unwrap()
         .map(|e| e.unwrap().path())
         .filter(|p| p.extension().is_some_and(|e| e == "ini"))
+        .map(|p| p.file_stem().unwrap().to_string_lossy().to_string())
         .collect();
-    v.sort();
-    assert!(v.len() >= 10, "{v:?}");
-    // QUALITY_SCENES=a,b checks only those (while working on them); CI checks all.
-    if let Ok(only) = std::env::var("QUALITY_SCENES") {
-        let only: Vec<&str> = only.split(',').collect();
-        v.retain(|p| only.contains(&p.file_stem().unwrap().to_string_lossy().as_ref()));
+    shipped.sort();
+    assert_eq!(
+        shipped, SCENES,
+        "add a test (and a stored reference) for each scene"
+    );
+    for name in SCENES {
+        assert!(reference_path(name).exists(), "{name}: {REGENERATE}");
     }
-    v
+}
+
+const REGENERATE: &str = "regenerate the stored references with `bash tests/references/make.sh` \
+     (the cpu `reference` of every shipped scene at 256², about 25 minutes on two cores)";
+
+fn reference_path(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/references")
+        .join(format!("{name}.exr"))
+}
+
+/// The cpu `reference` of a shipped scene at 256², stored (`tests/references/`): it is
+/// most of the cost of these tests (forest alone 6 minutes here), so it is baked once
+/// by `tests/references/make.sh` and each test checks that the stored file is what
+/// today's code bakes, on 8 rows across the middle of the map (`--region`: a part's
+/// lumels are the whole bake's to the bit on the cpu). A change to the cpu baker that
+/// moves any of those lumels fails here, naming the command that regenerates them.
+fn stored_reference(name: &str, dir: &Path) -> Lightmap {
+    let stored = lumel::lightmap::files::read(&reference_path(name))
+        .unwrap_or_else(|e| panic!("{name}: {e}; {REGENERATE}"));
+    let (w, h) = (stored.width, stored.height);
+    let band = [0, h / 2 - 4, w, 8];
+    let region = band.map(|x| x.to_string()).join(",");
+    let part = dir.join(format!("{name}-band.exr"));
+    let scene = scene_path(name);
+    let args = [
+        "bake",
+        scene.to_str().unwrap(),
+        "-o",
+        part.to_str().unwrap(),
+        "--size",
+        SIZE,
+        "--blur",
+        "0",
+        "--quiet",
+        "--backend",
+        "cpu",
+        "--quality",
+        "reference",
+        "--region",
+        &region,
+    ];
+    run_ok(&args);
+    let part = lumel::lightmap::part::read(&part).unwrap();
+    assert_eq!(part.header.full, (w, h), "{name}: {REGENERATE}");
+    let bands = if output(&scene) == Quantity::Light {
+        3
+    } else {
+        1
+    };
+    for v in 0..8 {
+        for u in 0..w {
+            let (a, b) = (stored.get(u, band[1] + v), part.lumels.get(u, v));
+            assert!(
+                a[..bands] == b[..bands],
+                "{name}: the stored reference is stale at lumel ({u}, {}): {a:?} stored, \
+                 {b:?} baked now; {REGENERATE}",
+                band[1] + v
+            );
+        }
+    }
+    stored
 }
 
 /// Bakes `scene` at 256², no blur, into `out` with `args`; returns the lightmap.
@@ -97,7 +181,7 @@ fn output(scene: &Path) -> Quantity {
         .map_or(Quantity::Light, |o| o.0)
 }
 
-/// SPEC §10: insolation's bounds are relative to the scene's maximum, so its lightmaps
+/// docs/gis.md: insolation's bounds are relative to the scene's maximum, so its lightmaps
 /// are compared divided by the reference's largest lumel; light and the sky-view
 /// factor (0 to 1) as they are.
 fn scaled(lm: &Lightmap, by: f32) -> Lightmap {
@@ -107,18 +191,38 @@ fn scaled(lm: &Lightmap, by: f32) -> Lightmap {
     }
 }
 
-#[test]
-fn every_quality_keeps_its_bound_on_every_shipped_scene_and_the_check_can_fail() {
+macro_rules! quality_tests {
+    ($($test:ident: $name:literal,)*) => {$(
+        #[test]
+        fn $test() {
+            every_quality_keeps_its_bound_and_the_check_can_fail($name);
+        }
+    )*};
+}
+
+quality_tests! {
+    canyon_keeps_every_quality_bound: "canyon",
+    forest_keeps_every_quality_bound: "forest",
+    hills_keeps_every_quality_bound: "hills",
+    jacksboro_keeps_every_quality_bound: "jacksboro",
+    jacksboro_insolation_keeps_every_quality_bound: "jacksboro-insolation",
+    jacksboro_svf_keeps_every_quality_bound: "jacksboro-svf",
+    terraces_keeps_every_quality_bound: "terraces",
+    village_keeps_every_quality_bound: "village",
+    village_night_keeps_every_quality_bound: "village-night",
+    village_summer_keeps_every_quality_bound: "village-summer",
+}
+
+/// docs/quality.md: each baker at draft, normal and high within that quality's bound
+/// of the cpu `reference` on the shipped scene `name` at 256², gpu and readback
+/// reductions identical, and lights moved a little outside the `normal` bound.
+fn every_quality_keeps_its_bound_and_the_check_can_fail(name: &str) {
     let device = have_device();
     let dir = tempfile::tempdir().unwrap();
-    for scene in scenes() {
-        let name = scene.file_stem().unwrap().to_string_lossy().to_string();
+    {
+        let scene = scene_path(name);
         let p = |s: &str| dir.path().join(format!("{name}-{s}.exr"));
-        let reference = bake(
-            &scene,
-            &p("ref"),
-            &["--backend", "cpu", "--quality", "reference"],
-        );
+        let reference = stored_reference(name, dir.path());
         let unit = match output(&scene) {
             Quantity::Insolation => reference.data.iter().fold(0.0f32, |m, p| m.max(p[0])),
             _ => 1.0,
@@ -202,8 +306,14 @@ fn every_quality_keeps_its_bound_on_every_shipped_scene_and_the_check_can_fail()
     }
 }
 
-/// The library's cpu bake of a scene with `sampling` and `sky`, at `size`².
-fn cpu_bake(scene: &Scene, sampling: Sampling, sky: Sky, size: u32) -> Lightmap {
+/// The library's cpu bake of a scene with `sampling` and `sky`, at `size`², only `rows`.
+fn cpu_bake(
+    scene: &Scene,
+    sampling: Sampling,
+    sky: Sky,
+    size: u32,
+    rows: std::ops::Range<u32>,
+) -> Lightmap {
     let cs = CpuScene::with_meshes(Terrain::from_spec(&scene.terrain), &scene.mesh_triangles());
     let params = CpuParams {
         width: size,
@@ -212,28 +322,68 @@ fn cpu_bake(scene: &Scene, sampling: Sampling, sky: Sky, size: u32) -> Lightmap 
         measure: Default::default(),
         sampling,
         seed: None,
-        rows: 0..size,
+        rows,
     };
     cpu::bake(&cs, &scene.lights, &params, &lumel::progress::NoProgress).lightmap
 }
 
+/// The scenes `reference`'s convergence is checked on: the sharpest shadow edges
+/// (terraces), meshes (village), lamps (village-night) and a sun path
+/// (village-summer), all 128² heightmaps, at 128² lumels: a lumel a cell, as at 256²
+/// over 256² heightmaps.
+const CONVERGED: [&str; 4] = ["terraces", "village", "village-night", "village-summer"];
+
+/// `reference` and `reference` with twice the samples per axis and twice the sky's
+/// directions (sectors and the meshes' directions: the sky is converged too, not only
+/// the lattice), at 128², `rows` only.
+fn reference_and_doubled(scene: &Scene, rows: std::ops::Range<u32>) -> [Lightmap; 2] {
+    let (a, sky) = (
+        Quality::Reference.cpu_sampling(),
+        Quality::Reference.cpu_sky(),
+    );
+    [
+        cpu_bake(scene, Sampling::Adaptive(a), sky, 128, rows.clone()),
+        cpu_bake(
+            scene,
+            Sampling::Adaptive(a.doubled()),
+            sky.doubled(),
+            128,
+            rows,
+        ),
+    ]
+}
+
+fn doubled_paths(name: &str) -> [PathBuf; 2] {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/references");
+    [
+        dir.join(format!("{name}-128.exr")),
+        dir.join(format!("{name}-128-doubled.exr")),
+    ]
+}
+
 #[test]
 fn reference_is_within_its_bound_of_itself_at_twice_the_samples() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
     let b = Quality::Reference.bound();
-    // The sharpest shadow edges (terraces), meshes (village), lamps (village-night)
-    // and a sun path (village-summer), all 128² heightmaps, at 128² lumels: a lumel a
-    // cell, as at 256² over 256² heightmaps.
-    for name in ["terraces", "village", "village-night", "village-summer"] {
-        let scene = Scene::load(&dir.join(format!("{name}.ini"))).unwrap();
-        // Twice the samples per axis and twice the sky's directions (sectors and the
-        // meshes' directions): the sky is converged too, not only the lattice.
-        let (a, sky) = (
-            Quality::Reference.cpu_sampling(),
-            Quality::Reference.cpu_sky(),
-        );
-        let r1 = cpu_bake(&scene, Sampling::Adaptive(a), sky, 128);
-        let r2 = cpu_bake(&scene, Sampling::Adaptive(a.doubled()), sky.doubled(), 128);
+    for name in CONVERGED {
+        let scene = Scene::load(&scene_path(name)).unwrap();
+        // Both bakes are stored (tests/references/make.sh: 5 minutes here); 8 rows of
+        // each are baked again and must equal the stored ones to the bit.
+        let stored = doubled_paths(name).map(|p| {
+            lumel::lightmap::files::read(&p).unwrap_or_else(|e| panic!("{name}: {e}; {REGENERATE}"))
+        });
+        let rows = 60..68;
+        let fresh = reference_and_doubled(&scene, rows.clone());
+        for (s, f) in stored.iter().zip(&fresh) {
+            for v in rows.clone() {
+                for u in 0..128 {
+                    assert!(
+                        s.get(u, v) == f.get(u, v),
+                        "{name}: stored 128² reference stale at ({u}, {v}); {REGENERATE}"
+                    );
+                }
+            }
+        }
+        let [r1, r2] = stored;
         let m = compare(&r2, &r1, "doubled", "reference").unwrap();
         eprintln!(
             "{name}: reference vs doubled mae {:.6} p99 {:.6}",
@@ -246,6 +396,7 @@ fn reference_is_within_its_bound_of_itself_at_twice_the_samples() {
             Sampling::Adaptive(Quality::Draft.cpu_sampling()),
             Quality::Draft.cpu_sky(),
             128,
+            0..128,
         );
         let m = compare(&r2, &d, "doubled", "draft").unwrap();
         assert!(
@@ -253,6 +404,67 @@ fn reference_is_within_its_bound_of_itself_at_twice_the_samples() {
             "{name}: draft {m:?}"
         );
     }
+}
+
+/// Writes every stored reference (`bash tests/references/make.sh` runs it): the cpu
+/// `reference` of each shipped scene at 256² by the command line, as the quality tests
+/// bake it, and the 128² pair of the convergence test; EXR with ZIP compression
+/// (lossless). Ignored unless asked for, and only with LUMEL_WRITE_REFERENCES=1: tests
+/// never write into the tree otherwise.
+#[test]
+#[ignore]
+fn write_references() {
+    assert_eq!(
+        std::env::var("LUMEL_WRITE_REFERENCES").as_deref(),
+        Ok("1"),
+        "run through tests/references/make.sh"
+    );
+    let only = std::env::var("LUMEL_REFERENCES").unwrap_or_default();
+    let wanted = |n: &str| only.is_empty() || only.split(',').any(|o| o == n);
+    let tmp = tempfile::tempdir().unwrap();
+    for name in SCENES.into_iter().filter(|n| wanted(n)) {
+        let t = std::time::Instant::now();
+        let lm = bake(
+            &scene_path(name),
+            &tmp.path().join(format!("{name}.exr")),
+            &["--backend", "cpu", "--quality", "reference"],
+        );
+        write_exr(&lm, &reference_path(name));
+        eprintln!(
+            "{name}: 256² reference in {:.0} s",
+            t.elapsed().as_secs_f64()
+        );
+    }
+    for name in CONVERGED.into_iter().filter(|n| wanted(n)) {
+        let t = std::time::Instant::now();
+        let scene = Scene::load(&scene_path(name)).unwrap();
+        for (lm, p) in reference_and_doubled(&scene, 0..128)
+            .iter()
+            .zip(doubled_paths(name))
+        {
+            write_exr(lm, &p);
+        }
+        eprintln!("{name}: 128² pair in {:.0} s", t.elapsed().as_secs_f64());
+    }
+}
+
+fn write_exr(lm: &Lightmap, path: &Path) {
+    use exr::prelude::*;
+    let w = lm.width as usize;
+    let pixels = SpecificChannels::rgb(|p: Vec2<usize>| {
+        let [r, g, b] = lm.data[p.y() * w + p.x()];
+        (r, g, b)
+    });
+    let layer = Layer::new(
+        (w, lm.height as usize),
+        LayerAttributes::default(),
+        Encoding {
+            compression: Compression::ZIP16,
+            ..Encoding::default()
+        },
+        pixels,
+    );
+    Image::from_layer(layer).write().to_file(path).unwrap();
 }
 
 #[test]
@@ -277,8 +489,14 @@ fn adaptive_sampling_equals_plain_sampling_where_nothing_casts_a_shadow() {
         sky: g(2, 4),
         stretch: [1, 1],
     };
-    let a = cpu_bake(&scene, Sampling::Adaptive(adaptive), Sky::Fixed(32), 16);
-    let p = cpu_bake(&scene, Sampling::Plain(8), Sky::Fixed(32), 16);
+    let a = cpu_bake(
+        &scene,
+        Sampling::Adaptive(adaptive),
+        Sky::Fixed(32),
+        16,
+        0..16,
+    );
+    let p = cpu_bake(&scene, Sampling::Plain(8), Sky::Fixed(32), 16, 0..16);
     let m = compare(&p, &a, "plain", "adaptive").unwrap();
     // f32 per-sample sums against f64 per-triangle sums: rounding only.
     assert!(m.all.max < 1e-4, "{m:?}");

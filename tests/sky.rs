@@ -1,4 +1,4 @@
-//! The sky against its integral (SPEC §4, §6): without `--sky-samples` each baker's sky
+//! The sky against its integral (docs/lumels.md, docs/command-line.md): without `--sky-samples` each baker's sky
 //! estimator keeps its quality's bound against A(p) itself, checked on a terrain whose
 //! A is known in closed form.
 
@@ -55,9 +55,17 @@ fn analytic(beta: f64, s: f64) -> f64 {
 
 /// The lumels checked: columns HALF − 8 .. HALF + 8 (up to 8 cells from the floor on
 /// either face), rows of the middle tenth (600 cells and more from the valley's ends).
+/// Only this window is baked (`--region`: the same lumels a whole bake gives).
+const WINDOW: [u32; 4] = [
+    HALF - 8,
+    LENGTH * 9 / 20,
+    16,
+    LENGTH * 11 / 20 - LENGTH * 9 / 20,
+];
+
 fn checked() -> impl Iterator<Item = (u32, u32)> {
-    let rows = LENGTH * 9 / 20..LENGTH * 11 / 20;
-    rows.flat_map(|v| (HALF - 8..HALF + 8).map(move |u| (u, v)))
+    let [u0, v0, w, h] = WINDOW;
+    (v0..v0 + h).flat_map(move |v| (u0..u0 + w).map(move |u| (u, v)))
 }
 
 /// Lumel u's A: the analytic A averaged over its patch (x ∈ [u, u + 1]; the faces are
@@ -117,7 +125,7 @@ fn a_v_valley_sees_the_analytic_sky_at_normal_and_high_in_both_bakers() {
                 if backend == "vulkan" {
                     flags.push("--validate");
                 }
-                let lm = bake_exr(&scene, &flags);
+                let lm = bake_window(&scene, &flags, WINDOW);
                 let (mae, p99) = errors(&lm, |u| expected(beta, u));
                 let b = q.bound();
                 eprintln!("β {beta_deg} {backend} {q}: mae {mae:.5} p99 {p99:.5}");

@@ -1,5 +1,5 @@
 //! The Vulkan texel-mapping baker on whatever device is there (lavapipe in CI), with
-//! the validation layer on: against the cpu baker (SPEC §7), against analytic answers,
+//! the validation layer on: against the cpu baker (docs/quality.md), against analytic answers,
 //! gpu reduction against readback, and its failure modes.
 //!
 //! Outside CI, with no Vulkan device, each test prints why and returns; with `CI=true`
@@ -57,7 +57,7 @@ fn gpu_and_readback_reductions_give_identical_lightmaps() {
     }
 }
 
-// SPEC §7 on every shipped scene, with its 3° negative control: tests/quality.rs.
+// docs/quality.md on every shipped scene, with its 3° negative control: tests/quality.rs.
 
 #[test]
 fn flat_terrain_is_within_001_of_the_analytic_value() {

@@ -1,4 +1,4 @@
-//! `--backend auto` (SPEC §6): the baker expected to finish first on this machine at
+//! `--backend auto` (docs/command-line.md): the baker expected to finish first on this machine at
 //! the requested quality, and why, in one line.
 //!
 //! A hardware GPU rasterises a light view in well under a millisecond, so it wins
@@ -30,6 +30,32 @@ pub struct Decision {
     pub choice: Choice,
     /// One line saying why.
     pub reason: String,
+    /// The predicted ms of the cpu and the Vulkan baker, where they were compared.
+    pub predicted: Option<(f64, f64)>,
+}
+
+impl Decision {
+    fn without_prediction(choice: Choice, reason: impl Into<String>) -> Decision {
+        Decision {
+            choice,
+            reason: reason.into(),
+            predicted: None,
+        }
+    }
+
+    /// The `--stats` record of this decision.
+    pub fn stats(&self) -> crate::bake::stats::AutoStats {
+        crate::bake::stats::AutoStats {
+            picked: match self.choice {
+                Choice::Cpu => "cpu",
+                Choice::Vulkan => "vulkan",
+            },
+            predicted_ms: crate::bake::stats::Predicted {
+                cpu: self.predicted.map(|p| p.0),
+                vulkan: self.predicted.map(|p| p.1),
+            },
+        }
+    }
 }
 
 /// Measured on lavapipe, 2 threads: ms per triangle drawn in one light view, and per
@@ -55,31 +81,28 @@ const VULKAN_MS_PER_LAMP_LUMEL: f64 = 0.6e-3;
 /// Decides between the bakers for `opts` when a device `device` is up (None: no device).
 pub fn decide(scene: &Scene, opts: &BakeOptions, device: Option<&DeviceInfo>) -> Decision {
     if opts.quality == Quality::Reference {
-        return Decision {
-            choice: Choice::Cpu,
-            reason: "`reference` is the cpu baker's converged bake".into(),
-        };
+        return Decision::without_prediction(
+            Choice::Cpu,
+            "`reference` is the cpu baker's converged bake",
+        );
     }
     if opts.output == crate::scene::quantity::Quantity::Svf {
         // The cpu's horizons against the Vulkan baker's fixed set of up to 1024
         // rasters: on jacksboro-svf at `normal` 4.8 s against 45 s on lavapipe
         // (benches/gis.sh), and the Vulkan svf does not keep `high`.
-        return Decision {
-            choice: Choice::Cpu,
-            reason: "the sky-view factor: the cpu's exact horizons".into(),
-        };
+        return Decision::without_prediction(
+            Choice::Cpu,
+            "the sky-view factor: the cpu's exact horizons",
+        );
     }
     let Some(dev) = device else {
-        return Decision {
-            choice: Choice::Cpu,
-            reason: "no Vulkan device".into(),
-        };
+        return Decision::without_prediction(Choice::Cpu, "no Vulkan device");
     };
     if dev.device_type != "cpu" {
-        return Decision {
-            choice: Choice::Vulkan,
-            reason: format!("{} is a hardware GPU", dev.name),
-        };
+        return Decision::without_prediction(
+            Choice::Vulkan,
+            format!("{} is a hardware GPU", dev.name),
+        );
     }
     let threads = rayon::current_num_threads().max(1) as f64;
     let cpu = predict_cpu_ms(scene, opts) / threads;
@@ -95,6 +118,7 @@ pub fn decide(scene: &Scene, opts: &BakeOptions, device: Option<&DeviceInfo>) ->
             "{} is a software device; predicted at quality {}: vulkan {:.0} ms, cpu {:.0} ms",
             dev.name, opts.quality, vulkan, cpu
         ),
+        predicted: Some((cpu, vulkan)),
     }
 }
 

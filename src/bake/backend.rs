@@ -69,7 +69,7 @@ pub fn bake(
     progress: &dyn Progress,
     note: &dyn Fn(String),
 ) -> Result<BakeOutput> {
-    // The sky-view factor and insolation are lights of their own (SPEC §10).
+    // The sky-view factor and insolation are lights of their own (docs/gis.md).
     let quantity_scene;
     let scene = match opts.output {
         crate::scene::quantity::Quantity::Light => scene,
@@ -96,11 +96,13 @@ pub fn bake(
         (Backend::Auto, None) if started.fallback.is_some() => {
             let why = started.fallback.clone().unwrap_or_default();
             note(format!("using the cpu baker: {why}"));
-            bake_cpu(scene, opts, load_ms + started.init_ms, progress)
+            let mut out = bake_cpu(scene, opts, load_ms + started.init_ms, progress)?;
+            out.stats.auto = Some(decide(scene, opts, None).stats());
+            Ok(out)
         }
         (Backend::Auto, ctx) => {
             let decision = decide(scene, opts, ctx.as_ref().map(|c| &c.info));
-            match decision.choice {
+            let mut out = match decision.choice {
                 Choice::Vulkan => {
                     note(format!("auto: vulkan baker ({})", decision.reason));
                     match ctx {
@@ -112,7 +114,9 @@ pub fn bake(
                     note(format!("auto: cpu baker ({})", decision.reason));
                     bake_cpu(scene, opts, load_ms + started.init_ms, progress)
                 }
-            }
+            }?;
+            out.stats.auto = Some(decision.stats());
+            Ok(out)
         }
     }
 }

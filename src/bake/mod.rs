@@ -51,7 +51,7 @@ pub struct BakeOptions {
     /// K sky directions of the fixed set, given explicitly (`--sky-samples`,
     /// `[bake] skysamples`); None: each baker's sky from the quality.
     pub sky_samples: Option<u32>,
-    /// The promised error (SPEC §6); each baker picks its parameters from it.
+    /// The promised error (docs/command-line.md); each baker picks its parameters from it.
     pub quality: Quality,
     /// cpu: plain N×N sampling, given explicitly (flag or `[bake] supersample`).
     pub supersample: Option<u32>,
@@ -80,7 +80,7 @@ pub struct BakeOptions {
     /// Vulkan: a region U0,V0,W,H: only the light-view tiles its lumels fall in are
     /// drawn (`--tile-max` sets how fine that cut is). None: every tile.
     pub region: Option<[u32; 4]>,
-    /// What the lumels hold: light, the sky-view factor or insolation (SPEC §10).
+    /// What the lumels hold: light, the sky-view factor or insolation (docs/gis.md).
     pub output: Quantity,
 }
 

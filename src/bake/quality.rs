@@ -1,4 +1,4 @@
-//! `--quality` (SPEC §6): one promise about error, the same for both bakers, and the
+//! `--quality` (docs/command-line.md): one promise about error, the same for both bakers, and the
 //! parameters each baker picks to keep it at the least cost.
 //!
 //! The parameters were chosen by measurement: `lumel profile --sweep quality=...` on

@@ -1,6 +1,6 @@
 //! The Vulkan baker's K for a quality, chosen by a pilot on the scene itself.
 //!
-//! The Vulkan baker's sky is the fixed set of K raster directions (SPEC §4), the same
+//! The Vulkan baker's sky is the fixed set of K raster directions (docs/lumels.md), the same
 //! for every lumel, so its error against A(p) is a bias that no pass averages away and
 //! that depends on the terrain: mean |Δ| of A at K = 64 is 0.0035 on hills, several
 //! times that in canyon's walls. So before a bake the pilot measures it: at a few

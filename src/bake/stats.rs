@@ -1,6 +1,6 @@
-//! The `--stats` record (SPEC §6), typed: phases are a [`Phase`] enum in the order they
+//! The `--stats` record (docs/command-line.md), typed: phases are a [`Phase`] enum in the order they
 //! ran, and what only one backend measures lives in that backend's variant of
-//! [`BackendStats`]. The JSON keeps one flat shape for both backends (every SPEC key is
+//! [`BackendStats`]. The JSON keeps one flat shape for both backends (every documented key is
 //! there, null where the other backend measures it), so readers need not branch.
 
 use super::quality::Quality;
@@ -161,6 +161,29 @@ pub struct BakeStats {
     pub sun_samples: usize,
     /// What only this backend measures.
     pub backend: BackendStats,
+    /// Under `--backend auto`: what it picked and the times it predicted.
+    pub auto: Option<AutoStats>,
+}
+
+/// `--backend auto`'s choice, for `--stats`: `{"picked", "predicted_ms": {"cpu",
+/// "vulkan"}}`, a prediction null where auto did not need it (no device, `reference`,
+/// a hardware GPU, the sky-view factor), so predicted and measured times can be set
+/// side by side (benches/auto.sh).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AutoStats {
+    /// "cpu" or "vulkan".
+    pub picked: &'static str,
+    /// The predicted milliseconds of each baker.
+    pub predicted_ms: Predicted,
+}
+
+/// Predicted milliseconds of each baker.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Predicted {
+    /// The cpu baker.
+    pub cpu: Option<f64>,
+    /// The Vulkan baker.
+    pub vulkan: Option<f64>,
 }
 
 impl BakeStats {
@@ -184,6 +207,7 @@ impl BakeStats {
             mesh_triangles: 0,
             sun_samples: 0,
             backend,
+            auto: None,
         }
     }
 
@@ -243,6 +267,7 @@ struct Flat<'a> {
     meshes: usize,
     mesh_triangles: u64,
     sun_samples: usize,
+    auto: Option<&'a AutoStats>,
 }
 
 impl Serialize for BakeStats {
@@ -277,6 +302,7 @@ impl Serialize for BakeStats {
             meshes: self.meshes,
             mesh_triangles: self.mesh_triangles,
             sun_samples: self.sun_samples,
+            auto: self.auto.as_ref(),
         }
         .serialize(s)
     }

@@ -357,7 +357,7 @@ fn summary(stats: &BakeStats) -> String {
     }
 }
 
-/// The options given that the chosen backend does not use (SPEC §6 lists which are
+/// The options given that the chosen backend does not use (docs/command-line.md lists which are
 /// whose), one line each; auto may run either, so nothing is said for it.
 fn inapplicable_flags(opts: &BakeOptions, tile_max: bool) -> Vec<String> {
     let mut out = Vec::new();

@@ -19,17 +19,17 @@ pub struct CompareArgs {
     #[arg(required_unless_present = "scene")]
     b: Option<PathBuf>,
     /// Instead of two files: bake this scene with the cpu baker (A) and the vulkan baker
-    /// (B) and compare them, by default against the SPEC §7 bounds.
+    /// (B) and compare them, by default against the docs/quality.md bounds.
     #[arg(long, conflicts_with_all = ["a", "b"])]
     scene: Option<PathBuf>,
-    /// --scene: lightmap size [default: 256, as SPEC §7].
+    /// --scene: lightmap size [default: 256, as docs/quality.md].
     #[arg(long, value_parser = size_arg, requires = "scene")]
     size: Option<(u32, u32)>,
     /// --scene: K sky directions [default: the scene's, else 32].
     #[arg(long, value_parser = clap::value_parser!(u32).range(0..=4096), requires = "scene")]
     sky_samples: Option<u32>,
     /// --scene: the quality the vulkan bake (B) is held to against the cpu baker at
-    /// `reference` (A), with that quality's bounds (SPEC §7) [default: normal].
+    /// `reference` (A), with that quality's bounds (docs/quality.md) [default: normal].
     #[arg(long, value_enum, requires = "scene")]
     quality: Option<Quality>,
     /// --scene: the cpu baker's plain N instead of `reference` sampling.
@@ -55,7 +55,7 @@ pub struct CompareArgs {
     max_p99: Option<f64>,
 }
 
-/// `compare --scene`: both bakers on one scene, SPEC §7 settings by default.
+/// `compare --scene`: both bakers on one scene, docs/quality.md settings by default.
 fn bake_both(
     args: &mut CompareArgs,
     scene_path: &Path,

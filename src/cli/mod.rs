@@ -124,7 +124,7 @@ fn record_panics() {
     }));
 }
 
-/// Runs the command line and maps errors to SPEC §6 exit statuses.
+/// Runs the command line and maps errors to docs/command-line.md exit statuses.
 pub fn main() -> ExitCode {
     exit_on_signals();
     record_panics();

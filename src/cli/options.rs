@@ -83,7 +83,7 @@ pub struct QualityArgs {
     /// Lightmap size, N or WxH [default: the scene's `lightmapsize`, else 256].
     #[arg(long, value_parser = size_arg)]
     pub size: Option<(u32, u32)>,
-    /// The sky by the SPEC's fixed set of K directions (0 = plain ambient: A = 1), the
+    /// The sky by the fixed set (docs/lumels.md) of K directions (0 = plain ambient: A = 1), the
     /// study's way [default: [bake] skysamples, else the quality picks: cpu horizons in
     /// 8/16/32/64 sectors, Vulkan K from a pilot, at least 32/96/256 at
     /// draft/normal/high].

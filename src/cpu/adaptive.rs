@@ -1,6 +1,6 @@
 //! Adaptive sampling: rays where a lumel's visibility changes, none where it does not.
 //!
-//! Plain N×N sampling (SPEC §2) spends nearly all its rays on lumels that are wholly lit
+//! Plain N×N sampling (docs/lumels.md) spends nearly all its rays on lumels that are wholly lit
 //! or wholly in shadow for a direction, where one ray would tell as much. Here each lumel
 //! is cut into C×C coarse cells and each coarse cell into F×F fine strata, so the fine
 //! strata are exactly those of plain sampling with N = C·F. For every light direction the

@@ -1,4 +1,4 @@
-//! The sky by horizons: SPEC §4's A(p) = (1/π)∫ max(0, N·ω)·V(p, ω) dω integrated
+//! The sky by horizons: docs/lumels.md's A(p) = (1/π)∫ max(0, N·ω)·V(p, ω) dω integrated
 //! exactly in elevation, with the azimuth cut into n sectors.
 //!
 //! Seen from a point on a heightfield, what the terrain hides along one azimuth is
@@ -133,7 +133,7 @@ fn cell_slope(
     let height = |t: f32| {
         let fx = (ox + rx * t - i as f32).clamp(0.0, 1.0);
         let fz = (oz + rz * t - j as f32).clamp(0.0, 1.0);
-        // The split runs from (i, j) to (i+1, j+1) (SPEC §1).
+        // The split runs from (i, j) to (i+1, j+1) (docs/lumels.md).
         if fx >= fz {
             h00 + fx * (h10 - h00) + fz * (h11 - h10)
         } else {
@@ -187,7 +187,7 @@ pub fn sky_visibility(n: Vec3, gammas: &[f32], dirs: &[(f32, f32)]) -> f64 {
         .sum()
 }
 
-/// The sky-view factor (SPEC §10) for normal `n` from the horizon elevations `gammas`
+/// The sky-view factor (docs/gis.md) for normal `n` from the horizon elevations `gammas`
 /// of n sectors (terrain only): Σ (1 − sin γ_j)/n, each γ_j raised to the tangent
 /// plane's elevation in that azimuth (the facet itself hides what lies behind it; a
 /// horizon walked from a point on the facet already finds it).

@@ -91,13 +91,13 @@ pub(crate) fn lift(terrain: &Terrain) -> f32 {
 /// How a cpu bake places its samples in a lumel.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Sampling {
-    /// SPEC §2's N×N stratified samples for every light direction (`--supersample N`).
+    /// docs/lumels.md's N×N stratified samples for every light direction (`--supersample N`).
     Plain(u32),
     /// Sampling that spends rays where a lumel's visibility changes (see [`adaptive`]).
     Adaptive(adaptive::Adaptive),
 }
 
-/// Bakes SPEC §4's E averaged over each lumel's patch. `progress` is told of each
+/// Bakes docs/lumels.md's E averaged over each lumel's patch. `progress` is told of each
 /// finished row. The result does not depend on the number of threads.
 pub fn bake(
     scene: &CpuScene,

@@ -1,4 +1,4 @@
-//! SPEC §2's plain N×N stratified sampling: every sample traces every light direction
+//! docs/lumels.md's plain N×N stratified sampling: every sample traces every light direction
 //! and a shadow segment to every lamp.
 
 use super::lamps::lamp_light;

@@ -1,4 +1,4 @@
-//! How the cpu baker estimates the sky visibility A(p) (SPEC §4): the fixed set of K
+//! How the cpu baker estimates the sky visibility A(p) (docs/lumels.md): the fixed set of K
 //! directions (`--sky-samples K`, the study's way), or the terrain's exact horizon per
 //! azimuth with the meshes by rays (what `--quality` picks without `--sky-samples`).
 //!
@@ -20,7 +20,7 @@ use glam::Vec3;
 /// The cpu baker's sky estimator.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Sky {
-    /// SPEC §4's fixed set of K directions, weighted 2/K (K = 0: A = 1).
+    /// docs/lumels.md's fixed set of K directions, weighted 2/K (K = 0: A = 1).
     Fixed(u32),
     /// The terrain's horizon over `sectors` azimuths, exact in elevation; the sky that
     /// meshes hide above it by rays along the fixed set of `mesh_directions`.

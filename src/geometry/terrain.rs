@@ -1,4 +1,4 @@
-//! The terrain surface of SPEC §1: a triangle mesh over the heightmap's vertex grid.
+//! The terrain surface of docs/lumels.md: a triangle mesh over the heightmap's vertex grid.
 
 use super::triangle::{ray_triangle, TERRAIN_EDGE_SLACK};
 use crate::scene::TerrainSpec;
@@ -397,7 +397,7 @@ fn slope_factor(p: &TrianglePlane) -> f64 {
     (1.0 + gx * gx + gz * gz).sqrt()
 }
 
-/// The surface area of each lumel's patch (SPEC §2): the terrain whose horizontal
+/// The surface area of each lumel's patch (docs/lumels.md): the terrain whose horizontal
 /// projection lies in lumel (u, v), summed exactly over the triangle pieces (horizontal
 /// area / N.y). Row-major, W×H.
 pub fn patch_areas(t: &Terrain, w: u32, h: u32) -> Vec<f64> {

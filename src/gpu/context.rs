@@ -79,14 +79,8 @@ struct MessageCounter {
 /// dropped before it; its own `Drop` waits for the device and then destroys in reverse
 /// order of creation.
 pub struct Context {
-    /// The loader; kept alive for as long as the instance.
-    _entry: ash::Entry,
-    /// The instance.
+    /// The instance's functions (a copy of the owner's handle; never destroyed here).
     pub instance: ash::Instance,
-    /// Debug-utils instance functions and the messenger, when validation is on.
-    debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
-    /// The counter the messenger writes to; boxed so its address is stable.
-    counter: Box<MessageCounter>,
     /// Whether the validation layer is active.
     pub validation: bool,
     /// Whether VK_EXT_memory_budget is enabled (see [`Context::device_memory`]).
@@ -109,6 +103,156 @@ pub struct Context {
     pub pipeline_cache: vk::PipelineCache,
     /// Where the cache lives, and how many bytes were loaded from it.
     cache_file: Option<(std::path::PathBuf, usize)>,
+    /// The loader, instance and messenger; declared last, so dropped after `Drop for
+    /// Context` has destroyed the device.
+    owner: InstanceOwner,
+}
+
+/// The loader, the instance and the validation messenger, destroyed in reverse order
+/// when dropped: the first step of [`Context::new`], and what a failure in a later
+/// step leaves to clean up by itself.
+struct InstanceOwner {
+    /// Kept alive for as long as the instance.
+    _entry: ash::Entry,
+    instance: ash::Instance,
+    /// Debug-utils instance functions and the messenger, when validation is on.
+    debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
+    /// The counter the messenger writes to; boxed so its address is stable.
+    counter: Box<MessageCounter>,
+    validation: bool,
+}
+
+impl Drop for InstanceOwner {
+    fn drop(&mut self) {
+        // SAFETY: every object created from the instance (the device and its children)
+        // has been destroyed by then: the Context destroys them in its own Drop, which
+        // runs before its fields are dropped, and the steps of `Context::new` destroy
+        // what they made before returning an error.
+        unsafe {
+            if let Some((du, m)) = self.debug.take() {
+                du.destroy_debug_utils_messenger(m, None);
+            }
+            self.instance.destroy_instance(None);
+        }
+    }
+}
+
+impl InstanceOwner {
+    /// Loads Vulkan and creates the instance; with `validate`, the Khronos validation
+    /// layer and a messenger counting its warnings and errors, when the layer is there.
+    fn new(validate: bool) -> Result<InstanceOwner, GpuError> {
+        let entry = load_entry()?;
+        let validation = validate && validation_layer_installed(&entry)?;
+        let layers = if validation {
+            vec![VALIDATION_LAYER.as_ptr()]
+        } else {
+            Vec::new()
+        };
+        let instance = create_instance(&entry, &layers, validation)?;
+        let mut owner = InstanceOwner {
+            _entry: entry,
+            instance,
+            debug: None,
+            counter: Box::new(MessageCounter::default()),
+            validation,
+        };
+        if validation {
+            owner.debug = Some(owner.messenger()?);
+        }
+        Ok(owner)
+    }
+
+    fn messenger(
+        &self,
+    ) -> Result<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT), GpuError> {
+        let du = ash::ext::debug_utils::Instance::new(&self._entry, &self.instance);
+        let info = vk::DebugUtilsMessengerCreateInfoEXT::default()
+            .message_severity(
+                vk::DebugUtilsMessageSeverityFlagsEXT::WARNING
+                    | vk::DebugUtilsMessageSeverityFlagsEXT::ERROR,
+            )
+            .message_type(
+                vk::DebugUtilsMessageTypeFlagsEXT::GENERAL
+                    | vk::DebugUtilsMessageTypeFlagsEXT::VALIDATION
+                    | vk::DebugUtilsMessageTypeFlagsEXT::PERFORMANCE,
+            )
+            .pfn_user_callback(Some(on_message))
+            .user_data(&*self.counter as *const MessageCounter as *mut c_void);
+        // SAFETY: the counter is boxed in the owner, which destroys the messenger
+        // before the box is freed.
+        let m = unsafe { du.create_debug_utils_messenger(&info, None) }
+            .call("vkCreateDebugUtilsMessengerEXT")?;
+        Ok((du, m))
+    }
+}
+
+fn validation_layer_installed(entry: &ash::Entry) -> Result<bool, GpuError> {
+    // SAFETY: plain enumeration through a loaded entry.
+    let available = unsafe { entry.enumerate_instance_layer_properties() }
+        .call("vkEnumerateInstanceLayerProperties")?;
+    let found = available
+        .iter()
+        .any(|l| l.layer_name_as_c_str().is_ok_and(|n| n == VALIDATION_LAYER));
+    if !found {
+        eprintln!("warning: --validate: the Vulkan validation layer is not installed (apt-get install vulkan-validationlayers)");
+    }
+    Ok(found)
+}
+
+/// The physical device `wanted` names (or the best one), its description, checked
+/// for what the bake needs.
+fn pick_adapter(
+    instance: &ash::Instance,
+    wanted: Option<&str>,
+) -> Result<(vk::PhysicalDevice, DeviceInfo), GpuError> {
+    // SAFETY: valid instance.
+    let pds =
+        unsafe { instance.enumerate_physical_devices() }.call("vkEnumeratePhysicalDevices")?;
+    let infos: Vec<DeviceInfo> = pds
+        .iter()
+        .enumerate()
+        .map(|(i, &pd)| describe(instance, i, pd))
+        .collect();
+    let chosen = choose(&infos, wanted)?;
+    let (physical, info) = (pds[chosen], infos[chosen].clone());
+    // The light pass counts every fragment with a storage-buffer atomic.
+    // SAFETY: valid physical device.
+    let supported = unsafe { instance.get_physical_device_features(physical) };
+    if supported.fragment_stores_and_atomics == vk::FALSE {
+        return Err(GpuError::Unsupported {
+            device: info.name.clone(),
+            what: "fragmentStoresAndAtomics (the light pass counts fragments)".into(),
+        });
+    }
+    Ok((physical, info))
+}
+
+/// The logical device with one graphics+compute queue of `family`, and whether
+/// VK_EXT_memory_budget was enabled on it.
+fn create_device(
+    instance: &ash::Instance,
+    physical: vk::PhysicalDevice,
+    family: u32,
+) -> Result<(ash::Device, bool), GpuError> {
+    let priorities = [1.0f32];
+    let queues = [vk::DeviceQueueCreateInfo::default()
+        .queue_family_index(family)
+        .queue_priorities(&priorities)];
+    let features = vk::PhysicalDeviceFeatures::default().fragment_stores_and_atomics(true);
+    let memory_budget = has_memory_budget(instance, physical);
+    let extensions = if memory_budget {
+        vec![ash::ext::memory_budget::NAME.as_ptr()]
+    } else {
+        Vec::new()
+    };
+    let device_info = vk::DeviceCreateInfo::default()
+        .queue_create_infos(&queues)
+        .enabled_features(&features)
+        .enabled_extension_names(&extensions);
+    // SAFETY: `physical` belongs to `instance`; the create info points at locals.
+    let device =
+        unsafe { instance.create_device(physical, &device_info, None) }.call("vkCreateDevice")?;
+    Ok((device, memory_budget))
 }
 
 unsafe extern "system" fn on_message(
@@ -343,162 +487,40 @@ impl Context {
     /// else the best one: discrete > integrated > virtual > CPU. With `validate`, the
     /// Khronos validation layer and a messenger are enabled when the layer is installed.
     pub fn new(wanted: Option<&str>, validate: bool) -> Result<Context, GpuError> {
-        let entry = load_entry()?;
-        let mut validation = false;
-        let mut layers = Vec::new();
-        if validate {
-            // SAFETY: plain enumeration through a loaded entry.
-            let available = unsafe { entry.enumerate_instance_layer_properties() }
-                .call("vkEnumerateInstanceLayerProperties")?;
-            validation = available
-                .iter()
-                .any(|l| l.layer_name_as_c_str().is_ok_and(|n| n == VALIDATION_LAYER));
-            if validation {
-                layers.push(VALIDATION_LAYER.as_ptr());
-            } else {
-                eprintln!("warning: --validate: the Vulkan validation layer is not installed (apt-get install vulkan-validationlayers)");
-            }
-        }
-        let instance = create_instance(&entry, &layers, validation)?;
-        // From here on, a failure must destroy what was made: build a partial Context
-        // whose Drop handles null handles.
-        let counter = Box::new(MessageCounter::default());
-        let debug = if validation {
-            let du = ash::ext::debug_utils::Instance::new(&entry, &instance);
-            let info = vk::DebugUtilsMessengerCreateInfoEXT::default()
-                .message_severity(
-                    vk::DebugUtilsMessageSeverityFlagsEXT::WARNING
-                        | vk::DebugUtilsMessageSeverityFlagsEXT::ERROR,
-                )
-                .message_type(
-                    vk::DebugUtilsMessageTypeFlagsEXT::GENERAL
-                        | vk::DebugUtilsMessageTypeFlagsEXT::VALIDATION
-                        | vk::DebugUtilsMessageTypeFlagsEXT::PERFORMANCE,
-                )
-                .pfn_user_callback(Some(on_message))
-                .user_data(&*counter as *const MessageCounter as *mut c_void);
-            // SAFETY: the counter outlives the messenger (both owned by the Context,
-            // messenger destroyed first).
-            match unsafe { du.create_debug_utils_messenger(&info, None) } {
-                Ok(m) => Some((du, m)),
-                Err(result) => {
-                    // SAFETY: nothing else was created from the instance.
-                    unsafe { instance.destroy_instance(None) };
-                    return Err(GpuError::Vk {
-                        call: "vkCreateDebugUtilsMessengerEXT",
-                        result,
-                    });
-                }
-            }
-        } else {
-            None
-        };
-        let destroy_early =
-            |debug: &Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>| {
-                // SAFETY: only the messenger and the instance exist at this point.
-                unsafe {
-                    if let Some((du, m)) = debug {
-                        du.destroy_debug_utils_messenger(*m, None);
-                    }
-                    instance.destroy_instance(None);
-                }
-            };
-        // SAFETY: valid instance.
-        let pds = match unsafe { instance.enumerate_physical_devices() } {
-            Ok(p) => p,
-            Err(result) => {
-                destroy_early(&debug);
-                return Err(GpuError::Vk {
-                    call: "vkEnumeratePhysicalDevices",
-                    result,
-                });
-            }
-        };
-        let infos: Vec<DeviceInfo> = pds
-            .iter()
-            .enumerate()
-            .map(|(i, &pd)| describe(&instance, i, pd))
-            .collect();
-        let chosen = match choose(&infos, wanted) {
-            Ok(c) => c,
-            Err(e) => {
-                destroy_early(&debug);
-                return Err(e);
-            }
-        };
-        let physical = pds[chosen];
-        let info = infos[chosen].clone();
+        let owner = InstanceOwner::new(validate)?;
+        let (physical, info) = pick_adapter(&owner.instance, wanted)?;
         let family = info
             .queue_family
             .expect("chosen devices have a queue family");
-        let priorities = [1.0f32];
-        let queues = [vk::DeviceQueueCreateInfo::default()
-            .queue_family_index(family)
-            .queue_priorities(&priorities)];
-        // The light pass counts every fragment with a storage-buffer atomic.
-        // SAFETY: valid physical device.
-        let supported = unsafe { instance.get_physical_device_features(physical) };
-        if supported.fragment_stores_and_atomics == vk::FALSE {
-            destroy_early(&debug);
-            return Err(GpuError::Unsupported {
-                device: info.name.clone(),
-                what: "fragmentStoresAndAtomics (the light pass counts fragments)".into(),
-            });
-        }
-        let features = vk::PhysicalDeviceFeatures::default().fragment_stores_and_atomics(true);
-        let memory_budget = has_memory_budget(&instance, physical);
-        let extensions = if memory_budget {
-            vec![ash::ext::memory_budget::NAME.as_ptr()]
-        } else {
-            Vec::new()
-        };
-        let device_info = vk::DeviceCreateInfo::default()
-            .queue_create_infos(&queues)
-            .enabled_features(&features)
-            .enabled_extension_names(&extensions);
-        // SAFETY: `physical` belongs to `instance`; the create info points at locals.
-        let device = match unsafe { instance.create_device(physical, &device_info, None) } {
-            Ok(d) => d,
-            Err(result) => {
-                destroy_early(&debug);
-                return Err(GpuError::Vk {
-                    call: "vkCreateDevice",
-                    result,
-                });
-            }
-        };
+        let (device, memory_budget) = create_device(&owner.instance, physical, family)?;
         // SAFETY: family index was used to create the device with one queue.
         let queue = unsafe { device.get_device_queue(family, 0) };
         // SAFETY: valid physical device.
-        let memory = unsafe { instance.get_physical_device_memory_properties(physical) };
-        let allocator = match Allocator::new(&AllocatorCreateDesc {
-            instance: instance.clone(),
+        let memory = unsafe {
+            owner
+                .instance
+                .get_physical_device_memory_properties(physical)
+        };
+        let allocator = Allocator::new(&AllocatorCreateDesc {
+            instance: owner.instance.clone(),
             device: device.clone(),
             physical_device: physical,
             debug_settings: Default::default(),
             buffer_device_address: false,
             allocation_sizes: Default::default(),
-        }) {
-            Ok(a) => a,
-            Err(source) => {
-                // SAFETY: the device has no child objects yet.
-                unsafe { device.destroy_device(None) };
-                destroy_early(&debug);
-                return Err(GpuError::Alloc {
-                    what: "the allocator".into(),
-                    source,
-                });
+        })
+        .map_err(|source| {
+            // SAFETY: the device has no child objects yet; the owner then destroys
+            // the instance as it drops.
+            unsafe { device.destroy_device(None) };
+            GpuError::Alloc {
+                what: "the allocator".into(),
+                source,
             }
-        };
-        let pool_info = vk::CommandPoolCreateInfo::default()
-            .queue_family_index(family)
-            .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
+        })?;
         let mut ctx = Context {
-            _entry: entry,
-            instance,
-            debug,
-            counter,
-            validation,
+            instance: owner.instance.clone(),
+            validation: owner.validation,
             memory_budget,
             physical,
             info,
@@ -509,24 +531,38 @@ impl Context {
             command_pool: vk::CommandPool::null(),
             pipeline_cache: vk::PipelineCache::null(),
             cache_file: None,
+            owner,
         };
-        // SAFETY: valid device; on failure Drop tears down what exists.
-        ctx.command_pool = unsafe { ctx.device.create_command_pool(&pool_info, None) }
+        // From here on a failure drops the Context, whose Drop tears down what exists.
+        ctx.create_pool_and_cache(family)?;
+        Ok(ctx)
+    }
+
+    fn create_pool_and_cache(&mut self, family: u32) -> Result<(), GpuError> {
+        let pool_info = vk::CommandPoolCreateInfo::default()
+            .queue_family_index(family)
+            .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
+        // SAFETY: valid device.
+        self.command_pool = unsafe { self.device.create_command_pool(&pool_info, None) }
             .call("vkCreateCommandPool")?;
-        let path = super::pipeline_cache::path_for(&ctx.info.pipeline_cache_uuid);
+        let uuid = self.info.pipeline_cache_uuid;
+        let path = super::pipeline_cache::path_for(&uuid);
         let initial = path
             .as_deref()
-            .map(|p| super::pipeline_cache::load(p, &ctx.info.pipeline_cache_uuid))
+            .map(|p| super::pipeline_cache::load(p, &uuid))
             .unwrap_or_default();
-        ctx.pipeline_cache =
-            super::pipeline_cache::create(&ctx.device, &initial).call("vkCreatePipelineCache")?;
-        ctx.cache_file = path.map(|p| (p, initial.len()));
-        Ok(ctx)
+        self.pipeline_cache =
+            super::pipeline_cache::create(&self.device, &initial).call("vkCreatePipelineCache")?;
+        self.cache_file = path.map(|p| (p, initial.len()));
+        Ok(())
     }
 
     /// Validation messages of warning or error severity so far.
     pub fn validation_messages(&self) -> u64 {
-        self.counter.warnings_and_errors.load(Ordering::Relaxed)
+        self.owner
+            .counter
+            .warnings_and_errors
+            .load(Ordering::Relaxed)
     }
 
     /// The allocator, locked.
@@ -555,10 +591,7 @@ impl Drop for Context {
             }
             ManuallyDrop::drop(&mut self.allocator);
             self.device.destroy_device(None);
-            if let Some((du, m)) = self.debug.take() {
-                du.destroy_debug_utils_messenger(m, None);
-            }
-            self.instance.destroy_instance(None);
         }
+        // `owner` drops next, destroying the messenger and the instance.
     }
 }

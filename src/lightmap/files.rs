@@ -1,4 +1,5 @@
-//! Writing and reading lightmap files: PNG 8-bit, PNG 16-bit, EXR 32-bit float (SPEC §4).
+//! Writing and reading lightmap files: PNG 8/16-bit (linear, gAMA 1.0), EXR and TIFF
+//! 32-bit float (docs/lumels.md, docs/engines.md).
 
 use crate::error::{Error, Result};
 use crate::lightmap::Lightmap;
@@ -9,13 +10,14 @@ use std::path::Path;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Format {
-    /// 8-bit RGB PNG: round(clamp(E, 0, 1)·255).
+    /// 8-bit PNG (RGB; grey for one band): round(clamp(E, 0, 1)·255), linear (gAMA 1.0).
     Png8,
-    /// 16-bit RGB PNG: round(clamp(E, 0, 1)·65535).
+    /// 16-bit PNG (RGB; grey for one band): round(clamp(E, 0, 1)·65535), linear (gAMA 1.0).
     Png16,
-    /// OpenEXR, 32-bit float RGB, unclamped.
+    /// OpenEXR, 32-bit float RGB (`Y` for one band), unclamped.
     Exr,
-    /// TIFF, 32-bit float RGB, unclamped; a GeoTIFF when the heightmap was one.
+    /// TIFF, 32-bit float RGB (one sample for one band), unclamped, deflate; a GeoTIFF
+    /// when the heightmap was one.
     Tiff,
 }
 
@@ -90,47 +92,13 @@ fn encode_exr_band(lm: &Lightmap, path: &Path) -> Result<()> {
 
 fn encode(lm: &Lightmap, path: &Path, format: Format, one_band: bool) -> Result<()> {
     let (w, h) = (lm.width, lm.height);
-    let fmt = match format {
-        Format::Exr => image::ImageFormat::OpenExr,
-        _ => image::ImageFormat::Png,
-    };
-    let grey = |max: f32| -> Vec<f32> { lm.data.iter().map(|p| quantize(p[0], max)).collect() };
     let result = match format {
-        Format::Png8 if one_band => {
-            let raw: Vec<u8> = grey(255.0).into_iter().map(|v| v as u8).collect();
-            image::GrayImage::from_raw(w, h, raw)
-                .expect("buffer matches size")
-                .save_with_format(path, fmt)
-        }
-        Format::Png16 if one_band => {
-            let raw: Vec<u16> = grey(65535.0).into_iter().map(|v| v as u16).collect();
-            ImageBuffer::<image::Luma<u16>, _>::from_raw(w, h, raw)
-                .expect("buffer matches size")
-                .save_with_format(path, fmt)
-        }
-        Format::Png8 => {
-            let raw: Vec<u8> = lm
-                .data
-                .iter()
-                .flatten()
-                .map(|&v| quantize(v, 255.0) as u8)
-                .collect();
-            ImageBuffer::<Rgb<u8>, _>::from_raw(w, h, raw)
-                .expect("buffer matches size")
-                .save_with_format(path, fmt)
-        }
-        Format::Png16 => {
-            let raw: Vec<u16> = lm
-                .data
-                .iter()
-                .flatten()
-                .map(|&v| quantize(v, 65535.0) as u16)
-                .collect();
-            ImageBuffer::<Rgb<u16>, _>::from_raw(w, h, raw)
-                .expect("buffer matches size")
-                .save_with_format(path, fmt)
-        }
+        Format::Png8 | Format::Png16 => return encode_png(lm, path, format, one_band),
         Format::Exr | Format::Tiff => {
+            let fmt = match format {
+                Format::Exr => image::ImageFormat::OpenExr,
+                _ => image::ImageFormat::Tiff,
+            };
             let raw: Vec<f32> = lm.data.iter().flatten().copied().collect();
             ImageBuffer::<Rgb<f32>, _>::from_raw(w, h, raw)
                 .expect("buffer matches size")
@@ -147,6 +115,50 @@ fn encode(lm: &Lightmap, path: &Path, format: Format, one_band: bool) -> Result<
             cause: source,
         },
     })
+}
+
+/// PNG 8/16-bit, grey (one band) or RGB, with a gAMA chunk of 1.0: the values are
+/// linear light, and a reader that honours gAMA (browsers, Blender, GIMP) shows them
+/// as such instead of taking them for sRGB (docs/engines.md).
+fn encode_png(lm: &Lightmap, path: &Path, format: Format, one_band: bool) -> Result<()> {
+    let sixteen = format == Format::Png16;
+    let max = if sixteen { 65535.0 } else { 255.0 };
+    let channels = if one_band { 1 } else { 3 };
+    let mut bytes = Vec::with_capacity(lm.data.len() * channels * (1 + sixteen as usize));
+    for p in &lm.data {
+        for &v in &p[..channels] {
+            let q = quantize(v, max);
+            if sixteen {
+                bytes.extend_from_slice(&(q as u16).to_be_bytes());
+            } else {
+                bytes.push(q as u8);
+            }
+        }
+    }
+    let io = |cause: std::io::Error| Error::Io {
+        context: format!("writing {}", path.display()),
+        cause,
+    };
+    let file = std::fs::File::create(path).map_err(io)?;
+    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), lm.width, lm.height);
+    enc.set_color(if one_band {
+        png::ColorType::Grayscale
+    } else {
+        png::ColorType::Rgb
+    });
+    enc.set_depth(if sixteen {
+        png::BitDepth::Sixteen
+    } else {
+        png::BitDepth::Eight
+    });
+    enc.set_source_gamma(png::ScaledFloat::new(1.0));
+    let png_err = |e: png::EncodingError| match e {
+        png::EncodingError::IoError(cause) => io(cause),
+        e => io(std::io::Error::other(e.to_string())),
+    };
+    let mut writer = enc.write_header().map_err(png_err)?;
+    writer.write_image_data(&bytes).map_err(png_err)?;
+    writer.finish().map_err(png_err)
 }
 
 /// Reads a lightmap file (PNG 8/16-bit, EXR or float TIFF) as linear floats (PNG:
@@ -237,4 +249,40 @@ fn read_exr_band(path: &Path) -> Option<Lightmap> {
         height: (px.len() / w.max(1)) as u32,
         data: px,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The PNG's gAMA chunk: 4 bytes of gamma × 100 000 after the chunk type.
+    fn gama(path: &Path) -> Option<u32> {
+        let d = std::fs::read(path).unwrap();
+        let i = d.windows(4).position(|w| w == b"gAMA")?;
+        Some(u32::from_be_bytes(d[i + 4..i + 8].try_into().unwrap()))
+    }
+
+    #[test]
+    fn pngs_say_they_are_linear_and_read_back_to_the_lumels() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut lm = Lightmap::filled(3, 2, [0.0; 3]);
+        lm.data = (0..6).map(|i| [i as f32 / 5.0, 0.5, 1.0]).collect();
+        for (format, one_band, step) in [
+            (Format::Png8, false, 1.0 / 255.0),
+            (Format::Png16, false, 1.0 / 65535.0),
+            (Format::Png8, true, 1.0 / 255.0),
+        ] {
+            let p = dir.path().join(format!("{format:?}-{one_band}.png"));
+            encode(&lm, &p, format, one_band).unwrap();
+            assert_eq!(gama(&p), Some(100_000), "{format:?}: gAMA 1.0");
+            let back = read(&p).unwrap();
+            assert_eq!((back.width, back.height), (3, 2));
+            for (a, b) in lm.data.iter().zip(&back.data) {
+                let channels = if one_band { 1 } else { 3 };
+                for c in 0..channels {
+                    assert!((a[c] - b[c]).abs() <= step / 2.0 + 1e-6, "{a:?} {b:?}");
+                }
+            }
+        }
+    }
 }

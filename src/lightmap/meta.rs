@@ -1,4 +1,4 @@
-//! What a lightmap file carries besides its lumels (SPEC §10): one band or three, the
+//! What a lightmap file carries besides its lumels (docs/gis.md): one band or three, the
 //! DEM's georeferencing moved onto the lumel grid, and which lumels are nodata. A
 //! whole bake and `merge` of its parts build the same one, so both write the same
 //! file.
@@ -71,7 +71,7 @@ impl FileMeta {
 }
 
 /// Which lumels of a W×H lightmap over `hm` have a patch touching a hole: lumel (u, v)
-/// spans vertex columns [u·(n−1)/W, (u+1)·(n−1)/W] (SPEC §2), so its surface uses
+/// spans vertex columns [u·(n−1)/W, (u+1)·(n−1)/W] (docs/lumels.md), so its surface uses
 /// the vertices from the floor of the first to the ceiling of the second.
 pub fn hole_lumels(hm: &Heightmap, w: u32, h: u32) -> Vec<bool> {
     let (n, m) = (hm.width, hm.height);

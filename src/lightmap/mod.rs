@@ -8,7 +8,7 @@ pub mod meta;
 pub mod output;
 pub mod part;
 
-/// W×H linear RGB lumels, row v = z band, column u = x band (SPEC §2).
+/// W×H linear RGB lumels, row v = z band, column u = x band (docs/lumels.md).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Lightmap {
     /// Lumels along x.

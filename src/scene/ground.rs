@@ -1,4 +1,4 @@
-//! `size = auto` (SPEC §10): a georeferenced raster's sides in metres, read from its
+//! `size = auto` (docs/gis.md): a georeferenced raster's sides in metres, read from its
 //! GeoTIFF tags and GeoKey directory alone (no PROJ): a projected CRS in metres gives
 //! the sides from the pixel size; a geographic CRS (degrees) converts its spans to
 //! metres on the WGS84 ellipsoid at the raster's centre latitude. Anything else —

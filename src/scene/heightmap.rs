@@ -13,7 +13,7 @@ use std::path::Path;
 use tiff::decoder::{Decoder, DecodingResult};
 use tiff::tags::Tag;
 
-/// What the samples of a heightmap mean (SPEC: H's default depends on it).
+/// What the samples of a heightmap mean (docs/scene-format.md: H's default depends on it).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SampleKind {
     /// An 8/16-bit unsigned grey image: v ∈ [0, 1].

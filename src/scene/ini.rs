@@ -1,7 +1,7 @@
 //! A small INI reader that keeps repeated sections and line numbers.
 //!
 //! Written by hand because the crates that keep repeated sections (rust-ini) do not
-//! report the line a key stood on, and every error of SPEC §5 must name it.
+//! report the line a key stood on, and every error of docs/scene-format.md must name it.
 
 use crate::error::{Error, Result};
 use std::path::Path;

@@ -1,4 +1,4 @@
-//! Lights (SPEC §3) and the fixed sky-direction set (SPEC §4).
+//! Lights (docs/lights.md) and the fixed sky-direction set (docs/lumels.md).
 
 use glam::Vec3;
 
@@ -50,7 +50,7 @@ impl Lamp {
 pub struct SunPath {
     /// Latitude φ in degrees, north positive (−90 < φ < 90).
     pub latitude: f64,
-    /// Atmospheric transmittance τ for `output = insolation` (SPEC §10), in (0, 1].
+    /// Atmospheric transmittance τ for `output = insolation` (docs/gis.md), in (0, 1].
     pub transmittance: f64,
     /// Insolation's form (`output = insolation`): each sample's colour is its beam
     /// energy I_k·(to − from)/T in Wh/m² instead of c/T.
@@ -114,7 +114,7 @@ impl SunPath {
 pub const SOLAR_CONSTANT: f64 = 1361.0;
 
 /// The beam irradiance on a plane facing the sun at elevation α (degrees) through an
-/// atmosphere of transmittance τ: I = 1361 W/m² · τ^(1/sin α) (SPEC §10); 0 at or
+/// atmosphere of transmittance τ: I = 1361 W/m² · τ^(1/sin α) (docs/gis.md); 0 at or
 /// below the horizon.
 pub fn beam_irradiance(transmittance: f64, elevation: f64) -> f64 {
     let s = elevation.to_radians().sin();
@@ -287,7 +287,7 @@ pub fn travel_from_angles(pitch_deg: f64, yaw_deg: f64) -> Vec3 {
     )
 }
 
-/// The K sky directions of SPEC §4, uniform in solid angle over the upper hemisphere.
+/// The K sky directions of docs/lumels.md, uniform in solid angle over the upper hemisphere.
 /// Computed in f64 so both bakers see the same f32 vectors.
 pub fn sky_directions(k: u32) -> Vec<Vec3> {
     let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
@@ -301,8 +301,8 @@ pub fn sky_directions(k: u32) -> Vec<Vec3> {
         .collect()
 }
 
-/// How a sky direction counts: by its cosine with the normal (A(p), SPEC §4) or by
-/// solid angle alone (the sky-view factor, SPEC §10). Either way a direction behind the
+/// How a sky direction counts: by its cosine with the normal (A(p), docs/lumels.md) or by
+/// solid angle alone (the sky-view factor, docs/gis.md). Either way a direction behind the
 /// surface's tangent plane is blocked, as the horizon of a point on a facet is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Measure {

@@ -1,4 +1,4 @@
-//! Scene files (SPEC §5): parsing, checking and the scene model both bakers share.
+//! Scene files (docs/scene-format.md): parsing, checking and the scene model both bakers share.
 
 pub mod ground;
 pub mod heightmap;
@@ -77,6 +77,57 @@ pub fn proportional_lightmap_size(size: [f32; 2], n: u32) -> (u32, u32) {
     let side = |s: f32| ((n as f64 * s as f64 / long).round() as u32).clamp(1, n);
     (side(size[0]), side(size[1]))
 }
+
+/// Every key a `[terrain]` section may hold (docs/scene-format.md lists each; others warn).
+pub const TERRAIN_KEYS: &[&str] = &[
+    "size",
+    "heightmap",
+    "material",
+    "materialscale",
+    "lightmap",
+    "height",
+    "lightmapsize",
+    "name",
+    "nodata",
+];
+
+/// Every key a `[light]` section may hold.
+pub const LIGHT_KEYS: &[&str] = &[
+    "name",
+    "x",
+    "y",
+    "z",
+    "pitch",
+    "yaw",
+    "roll",
+    "type",
+    "red",
+    "green",
+    "blue",
+    "direction",
+    "range",
+    "latitude",
+    "day",
+    "from",
+    "to",
+    "step",
+    "transmittance",
+];
+
+/// Every key a `[mesh]` section may hold.
+pub const MESH_KEYS: &[&str] = &[
+    "name", "x", "y", "z", "pitch", "yaw", "roll", "file", "scale",
+];
+
+/// Every key a `[bake]` section may hold.
+pub const BAKE_KEYS: &[&str] = &[
+    "quality",
+    "skysamples",
+    "supersample",
+    "blur",
+    "seed",
+    "output",
+];
 
 /// One `[mesh]` section: a loaded mesh file and where it stands.
 #[derive(Debug, Clone)]
@@ -203,7 +254,7 @@ impl Memo {
 }
 
 impl Scene {
-    /// The scene whose light is `q` (SPEC §10): itself for light; for the sky-view
+    /// The scene whose light is `q` (docs/gis.md): itself for light; for the sky-view
     /// factor one white sky (the bakers count it by solid angle); for insolation its
     /// sun paths alone, each sample weighing its beam energy in Wh/m². A new
     /// [`Memo`]: what was worked out for the old lights does not hold for the new.
@@ -565,20 +616,7 @@ impl Cx<'_> {
     }
 
     fn terrain(&mut self, s: &Section) -> Result<TerrainSpec> {
-        let keys = self.keys(
-            s,
-            &[
-                "size",
-                "heightmap",
-                "material",
-                "materialscale",
-                "lightmap",
-                "height",
-                "lightmapsize",
-                "name",
-                "nodata",
-            ],
-        )?;
+        let keys = self.keys(s, TERRAIN_KEYS)?;
         let nodata = match keys
             .get("nodata")
             .map(|e| (e, e.value.to_ascii_lowercase()))
@@ -875,30 +913,7 @@ impl Cx<'_> {
     }
 
     fn light(&mut self, s: &Section) -> Result<Light> {
-        let keys = self.keys(
-            s,
-            &[
-                "name",
-                "x",
-                "y",
-                "z",
-                "pitch",
-                "yaw",
-                "roll",
-                "type",
-                "red",
-                "green",
-                "blue",
-                "direction",
-                "range",
-                "latitude",
-                "day",
-                "from",
-                "to",
-                "step",
-                "transmittance",
-            ],
-        )?;
+        let keys = self.keys(s, LIGHT_KEYS)?;
         let mut position = [0.0f32; 3];
         for (i, k) in ["x", "y", "z", "roll"].iter().enumerate() {
             if let Some(e) = keys.get(k) {
@@ -999,12 +1014,7 @@ impl Cx<'_> {
     }
 
     fn mesh(&mut self, s: &Section) -> Result<MeshSpec> {
-        let keys = self.keys(
-            s,
-            &[
-                "name", "x", "y", "z", "pitch", "yaw", "roll", "file", "scale",
-            ],
-        )?;
+        let keys = self.keys(s, MESH_KEYS)?;
         let num = |k: &str| -> Result<f32> {
             keys.get(k)
                 .map(|e| self.number(e, "a number"))
@@ -1067,17 +1077,7 @@ impl Cx<'_> {
     }
 
     fn bake(&mut self, s: &Section) -> Result<BakeSettings> {
-        let keys = self.keys(
-            s,
-            &[
-                "quality",
-                "skysamples",
-                "supersample",
-                "blur",
-                "seed",
-                "output",
-            ],
-        )?;
+        let keys = self.keys(s, BAKE_KEYS)?;
         let mut b = BakeSettings::default();
         if let Some(e) = keys.get("output") {
             let q = quantity::Quantity::parse(&e.value).ok_or_else(|| {

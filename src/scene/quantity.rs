@@ -1,4 +1,4 @@
-//! What a bake's lumels hold (`[bake] output`, `--output`; SPEC §10).
+//! What a bake's lumels hold (`[bake] output`, `--output`; docs/gis.md).
 
 use serde::Serialize;
 
@@ -6,7 +6,7 @@ use serde::Serialize;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Quantity {
-    /// E of SPEC §4: every light, RGB.
+    /// E of docs/lumels.md: every light, RGB.
     #[default]
     Light,
     /// The sky-view factor, the GIS definition: the fraction of the sky hemisphere's

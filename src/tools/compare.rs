@@ -1,12 +1,12 @@
-//! Differences between two lightmaps (SPEC §6 `compare`, SPEC §7 bounds).
+//! Differences between two lightmaps (docs/command-line.md `compare`, docs/quality.md bounds).
 
 use crate::error::{Error, Result};
 use crate::lightmap::Lightmap;
 use serde::Serialize;
 
-/// SPEC §7: the largest mean |Δ| allowed between the bakers.
+/// docs/quality.md: the largest mean |Δ| allowed between the bakers.
 pub const AGREEMENT_MAE: f64 = 0.01;
-/// SPEC §7: the largest 99th-percentile |Δ| allowed between the bakers.
+/// docs/quality.md: the largest 99th-percentile |Δ| allowed between the bakers.
 pub const AGREEMENT_P99: f64 = 0.08;
 
 /// Difference statistics over a set of values (1.0 = full scale).

@@ -80,7 +80,7 @@ pub fn write_heightmap(path: &Path, w: usize, h: usize, values: &[f32]) -> Resul
 
 /// A scene file text for a generated `dims` heightmap: the longer side
 /// [`SCENE_SIZE`] (square cells), height [`SCENE_HEIGHT`], a lightmap of 256 lumels
-/// along the longer side (the other in proportion, SPEC §2), sky and a 30° sun; with
+/// along the longer side (the other in proportion, docs/lumels.md), sky and a 30° sun; with
 /// `material`, its `material` line.
 pub fn scene_text(
     heightmap: &str,

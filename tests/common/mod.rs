@@ -77,6 +77,37 @@ pub fn bake_exr(scene: &Path, extra: &[&str]) -> lumel::lightmap::Lightmap {
     lumel::lightmap::files::read(&out).unwrap()
 }
 
+/// Bakes only the window `[u0, v0, w, h]` of `scene`'s lightmap (`--region`: its lumels
+/// are the whole bake's, to the bit on the cpu) and returns it placed in a full-size
+/// lightmap whose other lumels are NaN, so a check that strays outside the window it
+/// asked for fails instead of reading zeros.
+pub fn bake_window(scene: &Path, extra: &[&str], window: [u32; 4]) -> lumel::lightmap::Lightmap {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("part.exr");
+    let region = window.map(|x| x.to_string()).join(",");
+    let mut args = vec![
+        "bake",
+        scene.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--region",
+        &region,
+    ];
+    args.extend_from_slice(extra);
+    run_ok(&args);
+    let part = lumel::lightmap::part::read(&out).unwrap();
+    let (fw, fh) = part.header.full;
+    let mut lm = lumel::lightmap::Lightmap::filled(fw, fh, [f32::NAN; 3]);
+    let [u0, v0, w, h] = window;
+    for v in 0..h {
+        for u in 0..w {
+            lm.data[((v0 + v) * fw + u0 + u) as usize] = part.lumels.get(u, v);
+        }
+    }
+    lm
+}
+
 /// True when a Vulkan device is usable. Outside CI a missing device prints why and the
 /// caller skips; with `CI=true` it panics, since CI installs lavapipe.
 pub fn have_device() -> bool {

@@ -1,5 +1,5 @@
-//! Meshes (SPEC §5 `[mesh]`): triangle lists read from `.obj`, `.gltf`/`.glb` and `.b3d`
-//! files, and their placement in the world. Meshes only occlude (SPEC §4): the bakers
+//! Meshes (docs/scene-format.md `[mesh]`): triangle lists read from `.obj`, `.gltf`/`.glb` and `.b3d`
+//! files, and their placement in the world. Meshes only occlude (docs/lumels.md): the bakers
 //! need their triangles' positions and nothing else, so normals, UVs and materials are
 //! not kept.
 
@@ -92,7 +92,7 @@ impl MeshData {
 /// The rotation of `pitch yaw roll` (degrees), in the order Blitz3D applied them (the
 /// 2007 program's engine): roll about z first, then pitch about x, then yaw about y.
 /// Yaw 90 turns +z toward −x and pitch 90 turns +z toward −y (down), as the light angles
-/// of SPEC §3 do; roll 90 turns +x toward +y.
+/// of docs/lights.md do; roll 90 turns +x toward +y.
 pub fn rotation(pitch_deg: f32, yaw_deg: f32, roll_deg: f32) -> Mat3 {
     Mat3::from_rotation_y(-yaw_deg.to_radians())
         * Mat3::from_rotation_x(pitch_deg.to_radians())
@@ -116,7 +116,7 @@ mod tests {
 
     #[test]
     fn angles_follow_the_light_convention() {
-        // SPEC §3: yaw 90 travels toward −x, pitch 90 straight down.
+        // docs/lights.md: yaw 90 travels toward −x, pitch 90 straight down.
         assert!(close(rotation(0.0, 90.0, 0.0) * Vec3::Z, -Vec3::X));
         assert!(close(rotation(90.0, 0.0, 0.0) * Vec3::Z, -Vec3::Y));
         assert!(close(rotation(0.0, 0.0, 90.0) * Vec3::X, Vec3::Y));

@@ -1,4 +1,4 @@
-//! Counts to light (`glsl/accumulate.comp`, SPEC §4's ratio estimator): the per-lumel
+//! Counts to light (`glsl/accumulate.comp`, docs/lumels.md's ratio estimator): the per-lumel
 //! counts the reduction fills, the all-fragment counts the light pass fills, each
 //! direction's facing fractions from the host, and the three light planes, read back
 //! once at the end.

@@ -1,6 +1,6 @@
 //! The light pass: the terrain (lumel indices), its skirts and the meshes (occluder
 //! value) drawn from one light view's tile into an R32_UINT index image with a depth
-//! buffer; the fragment shader also counts every fragment per lumel (SPEC §4).
+//! buffer; the fragment shader also counts every fragment per lumel (docs/lumels.md).
 
 use super::plan::{Frame, TerrainGeometry};
 use crate::error::Result;
