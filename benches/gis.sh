@@ -12,7 +12,7 @@
 #  3. the README's pictures: scenes/previews/jacksboro-svf.png beside
 #     jacksboro-hillshade.png, jacksboro-insolation-june.png and -december.png with the
 #     colour scale printed below.
-#   N=512 RUNS=3 REF=0 WARMUP=1 bash benches/gis.sh      needs gdal-bin and saga (bash .ci/setup-tests)
+#   N=512 RUNS=3 REF=0 WARMUP=1 TIME=1 TOOLS=1 bash benches/gis.sh   (TOOLS=0: lumel's table only)      needs gdal-bin and saga (bash .ci/setup-tests)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release -q
@@ -74,6 +74,7 @@ print(f\"{m['mae'] / u:.4f} / {m['p99'] / u:.4f} ($W² window)\")")
     echo "| lumel $backend $name, normal | $t | $e |"
   done
 done
+[ "${TOOLS:-1}" = 1 ] || exit 0
 t=$(timed gdaldem hillshade -q "$T/dem.tif" "$T/hillshade.tif")
 echo "| gdaldem hillshade | $t | (a lower bound on a GIS user's wait) |"
 t=$(timed saga_cmd ta_lighting 3 -DEM "$T/dem.tif" -VISIBLE "$T/visible.sdat" -SVF "$T/saga-svf.sdat" -NDIRS 64 -RADIUS 10000)

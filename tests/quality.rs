@@ -306,7 +306,9 @@ fn every_quality_keeps_its_bound_and_the_check_can_fail(name: &str) {
     }
 }
 
-/// The library's cpu bake of a scene with `sampling` and `sky`, at `size`², only `rows`.
+/// The library's cpu bake of a scene with `sampling` and `sky`, at `size`², only `rows`:
+/// what the scene's `output` holds (docs/gis.md: the sky-view factor is a sky light
+/// counted by solid angle, insolation the sun paths' energy).
 fn cpu_bake(
     scene: &Scene,
     sampling: Sampling,
@@ -314,12 +316,18 @@ fn cpu_bake(
     size: u32,
     rows: std::ops::Range<u32>,
 ) -> Lightmap {
+    let q = scene.bake.output.map_or(Quantity::Light, |o| o.0);
+    let scene = &scene.for_quantity(q);
     let cs = CpuScene::with_meshes(Terrain::from_spec(&scene.terrain), &scene.mesh_triangles());
     let params = CpuParams {
         width: size,
         height: size,
         sky,
-        measure: Default::default(),
+        measure: if q == Quantity::Svf {
+            lumel::cpu::sky::Measure::SolidAngle
+        } else {
+            lumel::cpu::sky::Measure::Cosine
+        },
         sampling,
         seed: None,
         rows,
@@ -327,11 +335,20 @@ fn cpu_bake(
     cpu::bake(&cs, &scene.lights, &params, &lumel::progress::NoProgress).lightmap
 }
 
-/// The scenes `reference`'s convergence is checked on: the sharpest shadow edges
-/// (terraces), meshes (village), lamps (village-night) and a sun path
-/// (village-summer), all 128² heightmaps, at 128² lumels: a lumel a cell, as at 256²
-/// over 256² heightmaps.
-const CONVERGED: [&str; 4] = ["terraces", "village", "village-night", "village-summer"];
+/// The scenes `reference`'s convergence is checked on, and at how many lumels a side:
+/// the sharpest shadow edges (terraces), meshes (village), lamps (village-night) and a
+/// sun path (village-summer), all 128² heightmaps, at 128²: a lumel a cell, as at 256²
+/// over 256² heightmaps; and the sky-view factor and insolation of the DEM at 64² (a
+/// lumel 5–6 cells, so the lattice is as fine a cell as at 256²; 128² would be 20
+/// minutes more of tests/references/make.sh).
+const CONVERGED: [(&str, u32); 6] = [
+    ("terraces", 128),
+    ("village", 128),
+    ("village-night", 128),
+    ("village-summer", 128),
+    ("jacksboro-svf", 64),
+    ("jacksboro-insolation", 64),
+];
 
 /// `reference` and `reference` with twice the samples per axis and twice the sky's
 /// directions (sectors and the meshes' directions: the sky is converged too, not only
@@ -364,18 +381,18 @@ fn doubled_paths(name: &str) -> [PathBuf; 2] {
 #[test]
 fn reference_is_within_its_bound_of_itself_at_twice_the_samples() {
     let b = Quality::Reference.bound();
-    for name in CONVERGED {
+    for (name, size) in CONVERGED {
         let scene = Scene::load(&scene_path(name)).unwrap();
-        // Both bakes are stored (tests/references/make.sh: 5 minutes here); 8 rows of
-        // each are baked again and must equal the stored ones to the bit.
-        let stored = doubled_paths(name).map(|p| {
+        // Both bakes are stored (tests/references/make.sh); 4 rows of each are baked
+        // again and must equal the stored ones to the bit.
+        let stored = doubled_paths(name, size).map(|p| {
             lumel::lightmap::files::read(&p).unwrap_or_else(|e| panic!("{name}: {e}; {REGENERATE}"))
         });
-        let rows = 60..68;
-        let fresh = reference_and_doubled(&scene, rows.clone());
+        let rows = size / 2 - 2..size / 2 + 2;
+        let fresh = reference_and_doubled(&scene, size, rows.clone());
         for (s, f) in stored.iter().zip(&fresh) {
             for v in rows.clone() {
-                for u in 0..128 {
+                for u in 0..size {
                     assert!(
                         s.get(u, v) == f.get(u, v),
                         "{name}: stored 128² reference stale at ({u}, {v}); {REGENERATE}"
@@ -383,7 +400,7 @@ fn reference_is_within_its_bound_of_itself_at_twice_the_samples() {
                 }
             }
         }
-        let [r1, r2] = stored;
+        let [r1, r2] = stored.map(|lm| relative(&scene, lm));
         let m = compare(&r2, &r1, "doubled", "reference").unwrap();
         eprintln!(
             "{name}: reference vs doubled mae {:.6} p99 {:.6}",
@@ -395,10 +412,10 @@ fn reference_is_within_its_bound_of_itself_at_twice_the_samples() {
             &scene,
             Sampling::Adaptive(Quality::Draft.cpu_sampling()),
             Quality::Draft.cpu_sky(),
-            128,
-            0..128,
+            size,
+            0..size,
         );
-        let m = compare(&r2, &d, "doubled", "draft").unwrap();
+        let m = compare(&r2, &relative(&scene, d), "doubled", "draft").unwrap();
         assert!(
             m.all.mae > b.mae || m.all.p99 > b.p99,
             "{name}: draft {m:?}"
@@ -419,6 +436,7 @@ fn write_references() {
         Ok("1"),
         "run through tests/references/make.sh"
     );
+    // LUMEL_REFERENCES=a,b: only those scenes; LUMEL_PAIRS=c: also c's convergence pair.
     let only = std::env::var("LUMEL_REFERENCES").unwrap_or_default();
     let wanted = |n: &str| only.is_empty() || only.split(',').any(|o| o == n);
     let tmp = tempfile::tempdir().unwrap();

@@ -32,8 +32,11 @@ fn gpu_and_readback_reductions_give_identical_lightmaps() {
         let name = scene.file_stem().unwrap().to_string_lossy().to_string();
         let a = dir.path().join(format!("{name}-gpu.exr"));
         let b = dir.path().join(format!("{name}-readback.exr"));
-        let (_, sa) = bake_vulkan(&scene, &a, &["--reduce", "gpu", "--size", "128"]);
-        let (_, sb) = bake_vulkan(&scene, &b, &["--reduce", "readback", "--size", "128"]);
+        // At draft: the reductions count the same frames whatever the quality (it sets
+        // only their number and size), and tests/quality.rs checks them at 256² too.
+        let flags = |reduce| ["--reduce", reduce, "--size", "128", "--quality", "draft"];
+        let (_, sa) = bake_vulkan(&scene, &a, &flags("gpu"));
+        let (_, sb) = bake_vulkan(&scene, &b, &flags("readback"));
         assert_eq!(
             std::fs::read(&a).unwrap(),
             std::fs::read(&b).unwrap(),

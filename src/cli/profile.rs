@@ -201,8 +201,7 @@ fn run_sweep(
         .unwrap_or_else(|| PathBuf::from(format!("lumel-sweep-{name}.svg")));
     check_output(&csv_path).context("checking the --csv path")?;
     check_output(&chart_path).context("checking the --chart path")?;
-    let mut csv = profile::csv_header();
-    csv.push('\n');
+    let mut csv = lumel::tools::csv::Csv::new(&profile::csv_header());
     let mut points = Vec::new();
     let mut series: Vec<lumel::tools::chart::Series> = args
         .backends
@@ -217,8 +216,7 @@ fn run_sweep(
         eprintln!("{name} = {value}:");
         let results = profile_backends(&scene, opts, &args.backends, args.runs)?;
         for (r, s) in results.iter().zip(series.iter_mut()) {
-            csv.push_str(&profile::csv_row(sweep.param, value, r));
-            csv.push('\n');
+            csv.row(&profile::csv_row(sweep.param, value, r));
             s.points.push((value, r.total_ms.median));
         }
         if args.json {
@@ -231,7 +229,7 @@ fn run_sweep(
             outln!();
         }
     }
-    files::write_bytes(&csv_path, csv.as_bytes()).context("writing the CSV")?;
+    files::write_bytes(&csv_path, csv.finish().as_bytes()).context("writing the CSV")?;
     let title = args.title.clone().unwrap_or_else(|| {
         format!(
             "{}x{} lightmap, {}: bake time against {name}",

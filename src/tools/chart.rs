@@ -81,6 +81,16 @@ pub struct Series {
     pub points: Vec<(u32, f64)>,
 }
 
+/// One colour per backend, the same in every chart lumel draws.
+pub fn backend_colour(label: &str) -> RGBColor {
+    match label {
+        "vulkan-gpu" => RGBColor(200, 60, 40),
+        "vulkan-readback" => RGBColor(40, 90, 200),
+        "cpu" => RGBColor(30, 150, 70),
+        _ => RGBColor(150, 80, 170),
+    }
+}
+
 /// Writes an SVG line chart: the x axis places the swept values evenly (they are
 /// usually powers of two or ten, and 0 has no place on a log axis) and labels them;
 /// the y axis is logarithmic milliseconds.
@@ -134,15 +144,8 @@ pub fn write_svg(
             .y_label_formatter(&|y| format!("{y:.0}"))
             .draw()
             .map_err(|e| err(e.to_string()))?;
-        // One colour per backend, the same in every chart.
-        let color = |label: &str| match label {
-            "vulkan-gpu" => RGBColor(200, 60, 40),
-            "vulkan-readback" => RGBColor(40, 90, 200),
-            "cpu" => RGBColor(30, 150, 70),
-            _ => RGBColor(150, 80, 170),
-        };
         for s in series {
-            let c = color(&s.label);
+            let c = backend_colour(&s.label);
             let pts: Vec<(f64, f64)> = s
                 .points
                 .iter()

@@ -3,6 +3,7 @@
 
 pub mod chart;
 pub mod compare;
+pub mod csv;
 pub mod generate;
 pub mod heatmap;
 pub mod material;

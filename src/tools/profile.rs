@@ -469,42 +469,50 @@ fn spread_lamps(s: &Scene, n: u32) -> Vec<crate::scene::lighting::Light> {
     lights
 }
 
-/// One row of a sweep's CSV: a backend at one value.
-pub fn csv_header() -> String {
-    let mut h =
-        String::from("param,value,backend,device,runs,total_median_ms,total_min_ms,total_max_ms");
-    for p in PHASES {
-        h.push_str(&format!(",{}_median_ms", p.name()));
-    }
-    h.push_str(",bytes_read_back,pixels,rays,mesh_triangles");
+/// The header of a sweep's CSV: one row per backend and value.
+pub fn csv_header() -> Vec<String> {
+    let mut h: Vec<String> = [
+        "param",
+        "value",
+        "backend",
+        "device",
+        "runs",
+        "total_median_ms",
+        "total_min_ms",
+        "total_max_ms",
+    ]
+    .map(String::from)
+    .to_vec();
+    h.extend(PHASES.iter().map(|p| format!("{}_median_ms", p.name())));
+    h.extend(["bytes_read_back", "pixels", "rays", "mesh_triangles"].map(String::from));
     h
 }
 
-/// The CSV row of `r`, measured at `param = value`.
-pub fn csv_row(param: SweepParam, value: u32, r: &VariantProfile) -> String {
+/// The CSV fields of `r`, measured at `param = value`.
+pub fn csv_row(param: SweepParam, value: u32, r: &VariantProfile) -> Vec<String> {
     let opt = |v: Option<u64>| v.map(|v| v.to_string()).unwrap_or_default();
-    let mut row = format!(
-        "{},{value},{},\"{}\",{},{:.3},{:.3},{:.3}",
-        param.name(),
-        r.label,
-        r.device.clone().unwrap_or_default().replace('"', "'"),
-        r.runs.len(),
-        r.total_ms.median,
-        r.total_ms.min,
-        r.total_ms.max
+    let mut row = vec![
+        param.name().to_string(),
+        value.to_string(),
+        r.label.to_string(),
+        r.device.clone().unwrap_or_default(),
+        r.runs.len().to_string(),
+        format!("{:.3}", r.total_ms.median),
+        format!("{:.3}", r.total_ms.min),
+        format!("{:.3}", r.total_ms.max),
+    ];
+    row.extend(
+        PHASES
+            .iter()
+            .map(|&p| format!("{:.3}", r.phases_ms.get(p).median)),
     );
-    for p in PHASES {
-        let m = r.phases_ms.get(p).median;
-        row.push_str(&format!(",{m:.3}"));
-    }
     let tris = r.runs.first().map(|s| s.mesh_triangles);
-    row.push_str(&format!(
-        ",{},{},{},{}",
+    row.extend([
         opt(r.bytes_read_back),
         opt(r.pixels),
         opt(r.rays),
-        opt(tris)
-    ));
+        opt(tris),
+    ]);
     row
 }
 

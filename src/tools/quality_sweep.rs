@@ -69,27 +69,38 @@ pub fn sweep(
 
 /// The CSV of a quality sweep, one row per backend and quality.
 pub fn csv(scene: &str, reference_ms: f64, points: &[QualityPoint]) -> String {
-    let mut s = String::from(
-        "scene,backend,quality,total_median_ms,total_min_ms,total_max_ms,mae,p99,bound_mae,bound_p99,within_bound,reference_ms\n",
-    );
+    let mut c = super::csv::Csv::new(&[
+        "scene",
+        "backend",
+        "quality",
+        "total_median_ms",
+        "total_min_ms",
+        "total_max_ms",
+        "mae",
+        "p99",
+        "bound_mae",
+        "bound_p99",
+        "within_bound",
+        "reference_ms",
+    ]);
     for p in points {
         let b = p.quality.bound();
-        s.push_str(&format!(
-            "{scene},{},{},{:.1},{:.1},{:.1},{:.6},{:.6},{},{},{},{:.1}\n",
-            p.backend,
-            p.quality,
-            p.total_ms.median,
-            p.total_ms.min,
-            p.total_ms.max,
-            p.mae,
-            p.p99,
-            b.mae,
-            b.p99,
-            p.within_bound,
-            reference_ms
-        ));
+        c.row(&[
+            scene.to_string(),
+            p.backend.to_string(),
+            p.quality.to_string(),
+            format!("{:.1}", p.total_ms.median),
+            format!("{:.1}", p.total_ms.min),
+            format!("{:.1}", p.total_ms.max),
+            format!("{:.6}", p.mae),
+            format!("{:.6}", p.p99),
+            b.mae.to_string(),
+            b.p99.to_string(),
+            p.within_bound.to_string(),
+            format!("{reference_ms:.1}"),
+        ]);
     }
-    s
+    c.finish()
 }
 
 /// Reads the points back from a CSV written by [`csv`] (for `profile --replot`).
@@ -186,12 +197,7 @@ pub fn write_chart(path: &Path, title: &str, points: &[QualityPoint]) -> Result<
             }
         }
         for label in labels {
-            let c = match label {
-                "vulkan-gpu" => RGBColor(200, 60, 40),
-                "vulkan-readback" => RGBColor(40, 90, 200),
-                "cpu" => RGBColor(30, 150, 70),
-                _ => RGBColor(150, 80, 170),
-            };
+            let c = super::chart::backend_colour(label);
             let pts: Vec<(f64, f64, Quality)> = points
                 .iter()
                 .filter(|p| p.backend == label)

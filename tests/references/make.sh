@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
 # Writes the stored cpu `reference` bakes tests/quality.rs compares against (it checks
 # on 8 rows of each that they are what today's code bakes, and names this script when
-# they are not): every shipped scene at 256² and the 128² pair of the convergence test.
-# About 25 minutes on a 2-core machine.
+# they are not): every shipped scene at 256² and the pairs (reference, doubled) of the
+# convergence test. About 40 minutes on a 2-core machine.
 #   bash tests/references/make.sh                 every reference
-#   LUMEL_REFERENCES=hills,forest bash tests/references/make.sh
+#   LUMEL_REFERENCES=hills,forest bash tests/references/make.sh     those scenes only
+#   LUMEL_REFERENCES=none LUMEL_PAIRS=jacksboro-svf bash tests/references/make.sh   a pair only
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 LUMEL_WRITE_REFERENCES=1 cargo test --release --test quality -- --ignored --exact write_references --nocapture
