@@ -69,27 +69,6 @@ fn valley_svf(beta: f64, s: f64) -> f64 {
     1.0 - (beta + gamma) / std::f64::consts::PI
 }
 
-fn valley(dir: &Path, beta_deg: f64, light: &str) -> PathBuf {
-    let name = format!("valley{beta_deg}");
-    write_heightmap(
-        &dir.join(format!("{name}.png")),
-        2 * HALF + 1,
-        LENGTH + 1,
-        |i, _| (i as f64 - HALF as f64).abs() / HALF as f64,
-    );
-    let rise = HALF as f64 * beta_deg.to_radians().tan();
-    write_scene(
-        dir,
-        &name,
-        &format!(
-            "size = {}, {LENGTH}\nheightmap = {name}.png\nheight = {rise}\nlightmapsize = {}x{LENGTH}",
-            2 * HALF,
-            2 * HALF
-        ),
-        light,
-    )
-}
-
 /// The middle tenth of the rows, `cols` columns.
 fn middle(cols: std::ops::Range<u32>, length: u32) -> Vec<(u32, u32)> {
     (length * 9 / 20..length * 11 / 20)
@@ -116,7 +95,7 @@ fn svf_is_one_on_open_ground_and_analytic_in_a_v_valley_in_both_bakers() {
     let flat = write_scene(d, "flat", "size = 16\nheightmap = flat.png\nheight = 1", "");
     let beta_deg = 30.0f64;
     let beta = beta_deg.to_radians();
-    let scene = valley(d, beta_deg, "");
+    let scene = v_valley(d, HALF, LENGTH, beta_deg, "");
     let lumels = middle(HALF - 6..HALF + 6, LENGTH);
     let window = middle_window(HALF - 6..HALF + 6, LENGTH);
     let expected = |u: u32| {
@@ -128,7 +107,7 @@ fn svf_is_one_on_open_ground_and_analytic_in_a_v_valley_in_both_bakers() {
     let b = Quality::Normal.bound();
     // Negative control: A, the cosine-weighted sky an ambient `light` bake holds, is
     // another quantity (cos²β = 0.75 on the floor against svf's 0.667).
-    let light = valley(d, beta_deg, &sky([255, 255, 255]));
+    let light = v_valley(d, HALF, LENGTH, beta_deg, &sky([255, 255, 255]));
     let a = bake_window(&light, &["--backend", "cpu", "--quality", "draft"], window);
     let (a_mae, _) = errors(&a, &lumels, expected);
     assert!(a_mae > 10.0 * b.mae, "A against svf: {a_mae}");

@@ -352,30 +352,41 @@ const CONVERGED: [(&str, u32); 6] = [
 
 /// `reference` and `reference` with twice the samples per axis and twice the sky's
 /// directions (sectors and the meshes' directions: the sky is converged too, not only
-/// the lattice), at 128², `rows` only.
-fn reference_and_doubled(scene: &Scene, rows: std::ops::Range<u32>) -> [Lightmap; 2] {
+/// the lattice), at `size`², `rows` only.
+fn reference_and_doubled(scene: &Scene, size: u32, rows: std::ops::Range<u32>) -> [Lightmap; 2] {
     let (a, sky) = (
         Quality::Reference.cpu_sampling(),
         Quality::Reference.cpu_sky(),
     );
     [
-        cpu_bake(scene, Sampling::Adaptive(a), sky, 128, rows.clone()),
+        cpu_bake(scene, Sampling::Adaptive(a), sky, size, rows.clone()),
         cpu_bake(
             scene,
             Sampling::Adaptive(a.doubled()),
             sky.doubled(),
-            128,
+            size,
             rows,
         ),
     ]
 }
 
-fn doubled_paths(name: &str) -> [PathBuf; 2] {
+fn doubled_paths(name: &str, size: u32) -> [PathBuf; 2] {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/references");
     [
-        dir.join(format!("{name}-128.exr")),
-        dir.join(format!("{name}-128-doubled.exr")),
+        dir.join(format!("{name}-{size}.exr")),
+        dir.join(format!("{name}-{size}-doubled.exr")),
     ]
+}
+
+/// A lightmap divided by its largest lumel (insolation's bounds are relative to the
+/// scene's maximum); light and the sky-view factor as they are.
+fn relative(scene: &Scene, lm: Lightmap) -> Lightmap {
+    if scene.bake.output.map(|o| o.0) == Some(Quantity::Insolation) {
+        let max = lm.data.iter().fold(0.0f32, |m, p| m.max(p[0]));
+        scaled(&lm, max)
+    } else {
+        lm
+    }
 }
 
 #[test]
@@ -453,16 +464,18 @@ fn write_references() {
             t.elapsed().as_secs_f64()
         );
     }
-    for name in CONVERGED.into_iter().filter(|n| wanted(n)) {
+    let pairs = std::env::var("LUMEL_PAIRS").unwrap_or_default();
+    for (name, size) in CONVERGED
+        .into_iter()
+        .filter(|(n, _)| wanted(n) || pairs.split(',').any(|p| p == *n))
+    {
         let t = std::time::Instant::now();
         let scene = Scene::load(&scene_path(name)).unwrap();
-        for (lm, p) in reference_and_doubled(&scene, 0..128)
-            .iter()
-            .zip(doubled_paths(name))
-        {
+        let pair = reference_and_doubled(&scene, size, 0..size);
+        for (lm, p) in pair.iter().zip(doubled_paths(name, size)) {
             write_exr(lm, &p);
         }
-        eprintln!("{name}: 128² pair in {:.0} s", t.elapsed().as_secs_f64());
+        eprintln!("{name}: {size}² pair in {:.0} s", t.elapsed().as_secs_f64());
     }
 }
 

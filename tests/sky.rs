@@ -6,35 +6,10 @@ mod common;
 use common::*;
 use lumel::bake::quality::Quality;
 use lumel::lightmap::Lightmap;
-use std::path::{Path, PathBuf};
 
 /// The valley's half width L in cells (and units: a cell is 1 × 1) and its length.
 const HALF: u32 = 32;
 const LENGTH: u32 = 1280;
-
-/// A V valley along z, 20 times longer than wide: height |x − L|·tan β, the floor at
-/// x = L, the ridges at the terrain's edges x = 0 and x = 2L. Ambient light only, of
-/// colour 1, so every lumel holds A.
-fn valley(dir: &Path, beta_deg: f64) -> PathBuf {
-    let name = format!("valley{beta_deg}");
-    write_heightmap(
-        &dir.join(format!("{name}.png")),
-        2 * HALF + 1,
-        LENGTH + 1,
-        |i, _| (i as f64 - HALF as f64).abs() / HALF as f64,
-    );
-    let rise = HALF as f64 * beta_deg.to_radians().tan();
-    write_scene(
-        dir,
-        &name,
-        &format!(
-            "size = {}, {LENGTH}\nheightmap = {name}.png\nheight = {rise}\nlightmapsize = {}x{LENGTH}",
-            2 * HALF,
-            2 * HALF
-        ),
-        &sky([255, 255, 255]),
-    )
-}
 
 /// A on a face at distance s from the floor line (in cells), the valley infinitely long.
 ///
@@ -100,7 +75,9 @@ fn a_v_valley_sees_the_analytic_sky_at_normal_and_high_in_both_bakers() {
     let device = have_device();
     for beta_deg in [20.0f64, 35.0] {
         let beta = beta_deg.to_radians();
-        let scene = valley(dir.path(), beta_deg);
+        // A V valley 20 times longer than wide (common::v_valley), ambient light only,
+        // of colour 1, so every lumel holds A.
+        let scene = v_valley(dir.path(), HALF, LENGTH, beta_deg, &sky([255, 255, 255]));
         // The analytic values near the floor are cos²β's.
         assert!((analytic(beta, 0.0) - beta.cos().powi(2)).abs() < 1e-12);
         // Negative control: a face without horizons (the open slope, (1 + cos β)/2)

@@ -157,3 +157,31 @@ pub fn bake_vulkan(
     );
     (lumel::lightmap::files::read(out).unwrap(), s)
 }
+
+/// A V valley along z, `2·half` cells wide and `length` long (a cell is 1 × 1): height
+/// |x − half|·tan β, the floor at x = half, the ridges at the terrain's edges; a lumel a
+/// cell; `rest` the scene's lights (and `[bake]`). Written into `dir` as `NAME.ini`,
+/// NAME from β and whether there is light, so two variants can sit side by side.
+pub fn v_valley(dir: &Path, half: u32, length: u32, beta_deg: f64, rest: &str) -> PathBuf {
+    let name = format!(
+        "valley{beta_deg}{}",
+        if rest.is_empty() { "" } else { "-lit" }
+    );
+    write_heightmap(
+        &dir.join(format!("{name}.png")),
+        2 * half + 1,
+        length + 1,
+        |i, _| (i as f64 - half as f64).abs() / half as f64,
+    );
+    let rise = half as f64 * beta_deg.to_radians().tan();
+    write_scene(
+        dir,
+        &name,
+        &format!(
+            "size = {}, {length}\nheightmap = {name}.png\nheight = {rise}\nlightmapsize = {}x{length}",
+            2 * half,
+            2 * half
+        ),
+        rest,
+    )
+}
