@@ -152,17 +152,15 @@ fn sweeps_write_a_csv_row_per_backend_and_value_and_a_labelled_chart() {
         let param = sweep.split('=').next().unwrap();
         for (k, v) in values.iter().enumerate() {
             for line in &lines[1 + k * n_backends..1 + (k + 1) * n_backends] {
-                // The device column is quoted and may hold commas: split around it.
-                let (head, tail) = line.split_once(",\"").unwrap();
-                let (_, rest) = tail.split_once("\",").unwrap();
-                let head: Vec<&str> = head.split(',').collect();
-                let rest: Vec<&str> = rest.split(',').collect();
-                assert_eq!(head[0], param);
-                assert_eq!(head[1], v.to_string());
-                let total: f64 = rest[1].parse().unwrap();
+                // The device column may hold commas (quoted): read it as CSV.
+                let f = lumel::tools::csv::split(line);
+                assert_eq!(f.len(), header.len(), "{line}");
+                assert_eq!(f[0], param);
+                assert_eq!(f[1], v.to_string());
+                let total: f64 = f[col("total_median_ms")].parse().unwrap();
                 assert!(total > 0.0, "{line}");
                 // Mesh triangles: none in a terrain sweep; 152–320 per mesh in a mesh sweep.
-                let tris: u64 = rest[col("mesh_triangles") - 4].parse().unwrap();
+                let tris: u64 = f[col("mesh_triangles")].parse().unwrap();
                 if param == "meshes" {
                     assert!(tris >= 150 * *v as u64 && tris <= 400 * *v as u64, "{line}");
                 } else {
@@ -264,10 +262,7 @@ fn the_lamp_sweep_costs_more_rays_with_more_lamps() {
     let lines: Vec<&str> = text.lines().collect();
     let header: Vec<&str> = lines[0].split(',').collect();
     let rays = |line: &str| -> u64 {
-        let (_, tail) = line.split_once(",\"").unwrap();
-        let (_, rest) = tail.split_once("\",").unwrap();
-        let rest: Vec<&str> = rest.split(',').collect();
-        rest[header.iter().position(|h| *h == "rays").unwrap() - 4]
+        lumel::tools::csv::split(line)[header.iter().position(|h| *h == "rays").unwrap()]
             .parse()
             .unwrap()
     };

@@ -58,7 +58,7 @@ fn every_shipped_scene_has_its_quality_test_and_stored_reference() {
 }
 
 const REGENERATE: &str = "regenerate the stored references with `bash tests/references/make.sh` \
-     (the cpu `reference` of every shipped scene at 256², about 25 minutes on two cores)";
+     (the cpu `reference` of every shipped scene at 256² and the convergence pairs, about 45 minutes on two cores)";
 
 fn reference_path(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))

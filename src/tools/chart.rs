@@ -60,16 +60,7 @@ pub fn series_from_csv(text: &str) -> std::result::Result<(String, Vec<u32>, Vec
 
 /// Splits one CSV line, keeping double-quoted cells (with their commas) whole.
 fn split_csv(line: &str) -> Vec<String> {
-    let mut cells = vec![String::new()];
-    let mut quoted = false;
-    for ch in line.chars() {
-        match ch {
-            '"' => quoted = !quoted,
-            ',' if !quoted => cells.push(String::new()),
-            c => cells.last_mut().expect("one cell").push(c),
-        }
-    }
-    cells
+    super::csv::split(line)
 }
 
 /// One backend's line: its label and (value, median ms) points in sweep order.

@@ -43,6 +43,25 @@ impl Csv {
     }
 }
 
+/// The fields of one line written by [`Csv`] (quoted fields unquoted, `""` → `"`).
+pub fn split(line: &str) -> Vec<String> {
+    let mut fields = vec![String::new()];
+    let mut quoted = false;
+    let mut chars = line.chars().peekable();
+    while let Some(c) = chars.next() {
+        match c {
+            '"' if quoted && chars.peek() == Some(&'"') => {
+                chars.next();
+                fields.last_mut().expect("one field").push('"');
+            }
+            '"' => quoted = !quoted,
+            ',' if !quoted => fields.push(String::new()),
+            c => fields.last_mut().expect("one field").push(c),
+        }
+    }
+    fields
+}
+
 fn quote(field: &str) -> String {
     if field.contains([',', '"', '\n', '\r']) {
         format!("\"{}\"", field.replace('"', "\"\""))
@@ -60,9 +79,13 @@ mod tests {
         let mut c = Csv::new(&["a", "b"]);
         c.row(&["llvmpipe (LLVM 15.0.6, 256 bits)", "say \"hi\""]);
         c.row(&["1", ""]);
+        let text = c.finish();
         assert_eq!(
-            c.finish(),
+            text,
             "a,b\n\"llvmpipe (LLVM 15.0.6, 256 bits)\",\"say \"\"hi\"\"\"\n1,\n"
         );
+        let lines: Vec<Vec<String>> = text.lines().map(split).collect();
+        assert_eq!(lines[1], ["llvmpipe (LLVM 15.0.6, 256 bits)", "say \"hi\""]);
+        assert_eq!(lines[2], ["1", ""]);
     }
 }
