@@ -19,9 +19,9 @@ echo "| scene | picked | cpu predicted / measured ms | vulkan predicted / measur
 echo "|---|---|---|---|---|---|"
 for s in "${scenes[@]}"; do
   n=$(basename "$s" .ini)
-  $B bake "$s" --allow-outside -q -o "$T/a.exr" --stats "$T/auto.json" 2>/dev/null
-  $B bake "$s" --allow-outside -q -o "$T/c.exr" --backend cpu --stats "$T/cpu.json"
-  $B bake "$s" --allow-outside -q -o "$T/v.exr" --backend vulkan --stats "$T/vulkan.json" 2>/dev/null \
+  $B bake "$s" --allow-outside -q -o "$T/a.exr" --stats "$T/auto.json" >/dev/null 2>&1
+  $B bake "$s" --allow-outside -q -o "$T/c.exr" --backend cpu --stats "$T/cpu.json" >/dev/null
+  $B bake "$s" --allow-outside -q -o "$T/v.exr" --backend vulkan --stats "$T/vulkan.json" >/dev/null 2>&1 \
     || echo '{"total_ms": null}' > "$T/vulkan.json"
   python3 - "$n" "$T" <<'PY'
 import json, sys
