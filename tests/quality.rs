@@ -72,47 +72,36 @@ fn reference_path(name: &str) -> PathBuf {
 /// today's code bakes, on 8 rows across the middle of the map (`--region`: a part's
 /// lumels are the whole bake's to the bit on the cpu). A change to the cpu baker that
 /// moves any of those lumels fails here, naming the command that regenerates them.
-fn stored_reference(name: &str, dir: &Path) -> Lightmap {
+fn stored_reference(name: &str) -> Lightmap {
     let stored = lumel::lightmap::files::read(&reference_path(name))
         .unwrap_or_else(|e| panic!("{name}: {e}; {REGENERATE}"));
     let (w, h) = (stored.width, stored.height);
     let band = [0, h / 2 - 4, w, 8];
-    let region = band.map(|x| x.to_string()).join(",");
-    let part = dir.join(format!("{name}-band.exr"));
     let scene = scene_path(name);
-    let args = [
-        "bake",
-        scene.to_str().unwrap(),
-        "-o",
-        part.to_str().unwrap(),
+    let flags = [
         "--size",
         SIZE,
         "--blur",
         "0",
-        "--quiet",
         "--backend",
         "cpu",
         "--quality",
         "reference",
-        "--region",
-        &region,
     ];
-    run_ok(&args);
-    let part = lumel::lightmap::part::read(&part).unwrap();
-    assert_eq!(part.header.full, (w, h), "{name}: {REGENERATE}");
+    let fresh = bake_window(&scene, &flags, band);
+    assert_eq!((fresh.width, fresh.height), (w, h), "{name}: {REGENERATE}");
     let bands = if output(&scene) == Quantity::Light {
         3
     } else {
         1
     };
-    for v in 0..8 {
+    for v in band[1]..band[1] + band[3] {
         for u in 0..w {
-            let (a, b) = (stored.get(u, band[1] + v), part.lumels.get(u, v));
+            let (a, b) = (stored.get(u, v), fresh.get(u, v));
             assert!(
                 a[..bands] == b[..bands],
-                "{name}: the stored reference is stale at lumel ({u}, {}): {a:?} stored, \
-                 {b:?} baked now; {REGENERATE}",
-                band[1] + v
+                "{name}: the stored reference is stale at lumel ({u}, {v}): {a:?} stored, \
+                 {b:?} baked now; {REGENERATE}"
             );
         }
     }
@@ -222,7 +211,7 @@ fn every_quality_keeps_its_bound_and_the_check_can_fail(name: &str) {
     {
         let scene = scene_path(name);
         let p = |s: &str| dir.path().join(format!("{name}-{s}.exr"));
-        let reference = stored_reference(name, dir.path());
+        let reference = stored_reference(name);
         let unit = match output(&scene) {
             Quantity::Insolation => reference.data.iter().fold(0.0f32, |m, p| m.max(p[0])),
             _ => 1.0,

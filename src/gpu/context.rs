@@ -81,8 +81,6 @@ struct MessageCounter {
 pub struct Context {
     /// The instance's functions (a copy of the owner's handle; never destroyed here).
     pub instance: ash::Instance,
-    /// Whether the validation layer is active.
-    pub validation: bool,
     /// Whether VK_EXT_memory_budget is enabled (see [`Context::device_memory`]).
     memory_budget: bool,
     /// The chosen physical device.
@@ -119,6 +117,7 @@ struct InstanceOwner {
     debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
     /// The counter the messenger writes to; boxed so its address is stable.
     counter: Box<MessageCounter>,
+    /// Whether the validation layer is active.
     validation: bool,
 }
 
@@ -520,7 +519,6 @@ impl Context {
         })?;
         let mut ctx = Context {
             instance: owner.instance.clone(),
-            validation: owner.validation,
             memory_budget,
             physical,
             info,
@@ -555,6 +553,11 @@ impl Context {
             super::pipeline_cache::create(&self.device, &initial).call("vkCreatePipelineCache")?;
         self.cache_file = path.map(|p| (p, initial.len()));
         Ok(())
+    }
+
+    /// Whether the validation layer is active.
+    pub fn validation(&self) -> bool {
+        self.owner.validation
     }
 
     /// Validation messages of warning or error severity so far.

@@ -70,7 +70,8 @@ pub fn stage(
     out.stage(path, |tmp| match format {
         Format::Tiff => super::geotiff::encode(lm, tmp, meta),
         Format::Exr if meta.one_band => encode_exr_band(lm, tmp),
-        _ => encode(lm, tmp, format, meta.one_band),
+        Format::Exr => encode_exr_rgb(lm, tmp),
+        Format::Png8 | Format::Png16 => encode_png(lm, tmp, format, meta.one_band),
     })
 }
 
@@ -90,21 +91,12 @@ fn encode_exr_band(lm: &Lightmap, path: &Path) -> Result<()> {
         })
 }
 
-fn encode(lm: &Lightmap, path: &Path, format: Format, one_band: bool) -> Result<()> {
-    let (w, h) = (lm.width, lm.height);
-    let result = match format {
-        Format::Png8 | Format::Png16 => return encode_png(lm, path, format, one_band),
-        Format::Exr | Format::Tiff => {
-            let fmt = match format {
-                Format::Exr => image::ImageFormat::OpenExr,
-                _ => image::ImageFormat::Tiff,
-            };
-            let raw: Vec<f32> = lm.data.iter().flatten().copied().collect();
-            ImageBuffer::<Rgb<f32>, _>::from_raw(w, h, raw)
-                .expect("buffer matches size")
-                .save_with_format(path, fmt)
-        }
-    };
+/// A three-channel EXR, 32-bit float RGB, through `image`.
+fn encode_exr_rgb(lm: &Lightmap, path: &Path) -> Result<()> {
+    let raw: Vec<f32> = lm.data.iter().flatten().copied().collect();
+    let result = ImageBuffer::<Rgb<f32>, _>::from_raw(lm.width, lm.height, raw)
+        .expect("buffer matches size")
+        .save_with_format(path, image::ImageFormat::OpenExr);
     result.map_err(|source| match source {
         image::ImageError::IoError(source) => Error::Io {
             context: format!("writing {}", path.display()),
@@ -273,7 +265,7 @@ mod tests {
             (Format::Png8, true, 1.0 / 255.0),
         ] {
             let p = dir.path().join(format!("{format:?}-{one_band}.png"));
-            encode(&lm, &p, format, one_band).unwrap();
+            encode_png(&lm, &p, format, one_band).unwrap();
             assert_eq!(gama(&p), Some(100_000), "{format:?}: gAMA 1.0");
             let back = read(&p).unwrap();
             assert_eq!((back.width, back.height), (3, 2));

@@ -60,11 +60,8 @@ pub fn write_scene(dir: &Path, name: &str, terrain: &str, rest: &str) -> PathBuf
     p
 }
 
-/// Bakes `scene` to an EXR (in a temporary folder, never beside the scene) with extra
-/// flags and reads it back.
-pub fn bake_exr(scene: &Path, extra: &[&str]) -> lumel::lightmap::Lightmap {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("lightmap.exr");
+/// Runs `lumel bake scene -o out --quiet` with `extra` flags.
+fn bake_into(scene: &Path, out: &Path, extra: &[&str]) {
     let mut args = vec![
         "bake",
         scene.to_str().unwrap(),
@@ -74,6 +71,14 @@ pub fn bake_exr(scene: &Path, extra: &[&str]) -> lumel::lightmap::Lightmap {
     ];
     args.extend_from_slice(extra);
     run_ok(&args);
+}
+
+/// Bakes `scene` to an EXR (in a temporary folder, never beside the scene) with extra
+/// flags and reads it back.
+pub fn bake_exr(scene: &Path, extra: &[&str]) -> lumel::lightmap::Lightmap {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("lightmap.exr");
+    bake_into(scene, &out, extra);
     lumel::lightmap::files::read(&out).unwrap()
 }
 
@@ -85,17 +90,11 @@ pub fn bake_window(scene: &Path, extra: &[&str], window: [u32; 4]) -> lumel::lig
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("part.exr");
     let region = window.map(|x| x.to_string()).join(",");
-    let mut args = vec![
-        "bake",
-        scene.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "--quiet",
-        "--region",
-        &region,
-    ];
-    args.extend_from_slice(extra);
-    run_ok(&args);
+    bake_into(
+        scene,
+        &out,
+        &[&["--region", region.as_str()], extra].concat(),
+    );
     let part = lumel::lightmap::part::read(&out).unwrap();
     let (fw, fh) = part.header.full;
     let mut lm = lumel::lightmap::Lightmap::filled(fw, fh, [f32::NAN; 3]);

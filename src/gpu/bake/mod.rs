@@ -94,7 +94,7 @@ pub fn bake_on(
     }
     let mut out = result?;
     if let BackendStats::Vulkan(v) = &mut out.stats.backend {
-        v.validation_messages = ctx.validation.then(|| ctx.validation_messages());
+        v.validation_messages = ctx.validation().then(|| ctx.validation_messages());
     }
     Ok(out)
 }

@@ -92,7 +92,7 @@ pub fn render_on_device(
     cam: &Camera,
 ) -> Result<(Vec<u8>, String)> {
     let img = render(ctx, scene, p, cam)?;
-    if ctx.validation && ctx.validation_messages() > 0 {
+    if ctx.validation() && ctx.validation_messages() > 0 {
         return Err(unsupported(
             ctx,
             &format!(
