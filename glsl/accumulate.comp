@@ -35,14 +35,14 @@ void main() {
     // 3×3 neighbourhood, whose neighbours lie in the same face; losing its share biased
     // the sky-view factor, where such directions weigh 1/K each and not N·s/K, by
     // −0.004 in a V valley (tests/gis.rs). Light keeps 3×3 (its bakes are unchanged).
-    uint u = i % pc.width;
-    uint v = i / pc.width;
+    uint u = (i - pc.base) % pc.width;
+    uint v = (i - pc.base) / pc.width;
     uint rows = pc.lumels / pc.width;
     for (uint r = 1u; a == 0u && r <= pc.reach; r *= 2u) {
         for (uint y = max(v, r) - r; y <= min(v + r, rows - 1u); y++) {
             for (uint x = max(u, r) - r; x <= min(u + r, pc.width - 1u); x++) {
-                c += counts[y * pc.width + x];
-                a += all_counts[y * pc.width + x];
+                c += counts[pc.base + y * pc.width + x];
+                a += all_counts[pc.base + y * pc.width + x];
             }
         }
     }

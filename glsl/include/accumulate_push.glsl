@@ -1,9 +1,10 @@
 // Accumulate-shader push constants; the host's `gpu::push::AccumulatePush`, 40 bytes.
 layout(push_constant) uniform Push {
     vec4 weight; // rgb: colour (· 2/K for a sky direction)
-    uint lumels;
-    uint width;  // lumels a row
+    uint lumels; // in the grid: the lightmap's, or the object atlas's
+    uint width;  // lumels a row of it
     uint first;  // the first lumel accumulated (a region's first row · width)
     uint count;  // lumels accumulated from first on
     uint reach;  // the widest neighbourhood radius a lumel without pixels borrows from
+    uint base;   // the grid's first index (0, or the lightmap's lumels for the atlas)
 } pc;

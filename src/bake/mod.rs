@@ -3,6 +3,7 @@
 pub mod auto;
 pub mod backend;
 pub mod memory;
+pub mod objects;
 pub mod quality;
 pub mod region;
 pub mod sky_pilot;
@@ -17,7 +18,7 @@ use crate::progress::Progress;
 use crate::scene::quantity::Quantity;
 use crate::scene::Scene;
 use serde::Serialize;
-pub use stats::{BackendStats, BakeStats, CpuStats, Phase, Phases, VulkanStats};
+pub use stats::{BackendStats, BakeStats, CpuStats, ObjectStats, Phase, Phases, VulkanStats};
 use std::time::Instant;
 
 /// Which baker runs.
@@ -82,6 +83,10 @@ pub struct BakeOptions {
     pub region: Option<[u32; 4]>,
     /// What the lumels hold: light, the sky-view factor or insolation (docs/gis.md).
     pub output: Quantity,
+    /// Object lightmaps (docs/objects.md): the meshes get lumels of their own.
+    pub objects: bool,
+    /// The object atlas's texel size in world units (None: the terrain's lumel size).
+    pub texel: Option<f32>,
 }
 
 impl BakeOptions {
@@ -149,6 +154,8 @@ impl BakeOptions {
             rows: None,
             region: None,
             output: scene.bake.output.map_or(Quantity::Light, |o| o.0),
+            objects: scene.bake.objects,
+            texel: scene.bake.texel,
         }
     }
 
@@ -169,6 +176,8 @@ pub struct BakeOutput {
     pub lightmap: Lightmap,
     /// Timings and counts (the `write` phase is added by whoever writes the file).
     pub stats: BakeStats,
+    /// With objects on: the object atlas and its texels.
+    pub objects: Option<objects::BakedObjects>,
 }
 
 /// Milliseconds since `t`.
@@ -207,8 +216,27 @@ pub fn bake_cpu(
     };
     let t = Instant::now();
     let baked = cpu::bake(&cpu_scene, &scene.lights, &params, progress);
+    let mut rays = baked.rays;
     let trace_ms = ms_since(t);
     phases.set(Phase::Trace, trace_ms);
+    let objects = match objects::atlas(scene, opts)? {
+        Some((atlas, atlas_ms)) => {
+            let t = Instant::now();
+            let (data, texel_rays) = cpu::objects::bake(
+                &cpu_scene,
+                &scene.lights,
+                &atlas,
+                params.sky,
+                objects::texel_grid(opts.quality),
+                opts.seed,
+                progress,
+            );
+            rays += texel_rays;
+            phases.set(Phase::Objects, ms_since(t));
+            Some(objects::finish(atlas, data, atlas_ms))
+        }
+        None => None,
+    };
     let t = Instant::now();
     let mut lightmap = baked.lightmap;
     lightmap.blur(opts.blur);
@@ -216,7 +244,7 @@ pub fn bake_cpu(
     let mut stats = BakeStats::new(
         opts,
         BackendStats::Cpu(CpuStats {
-            rays: baked.rays,
+            rays,
             rays_per_s: baked.rays as f64 / (trace_ms / 1e3).max(1e-9),
             sampling: describe(sampling),
             supersample: match sampling {
@@ -230,8 +258,13 @@ pub fn bake_cpu(
     stats.meshes = scene.meshes.len();
     stats.mesh_triangles = cpu_scene.meshes.triangle_count() as u64;
     stats.sun_samples = crate::scene::lighting::sun_path_samples(&scene.lights);
+    stats.objects = objects.as_ref().map(|o| o.stats());
     stats.total_ms = load_ms + ms_since(start);
-    Ok(BakeOutput { lightmap, stats })
+    Ok(BakeOutput {
+        lightmap,
+        stats,
+        objects,
+    })
 }
 
 /// The cpu baker's sampling for `opts`: plain N×N when N was given, else the quality's

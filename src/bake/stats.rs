@@ -26,6 +26,8 @@ pub enum Phase {
     Transfer,
     /// Counting and accumulating (vulkan).
     Evaluate,
+    /// Baking the object atlas's texels (objects on).
+    Objects,
     /// The Gaussian blur.
     Blur,
     /// Writing the output file.
@@ -43,6 +45,7 @@ impl Phase {
             Phase::Render => "render",
             Phase::Transfer => "transfer",
             Phase::Evaluate => "evaluate",
+            Phase::Objects => "objects",
             Phase::Blur => "blur",
             Phase::Write => "write",
         }
@@ -163,6 +166,28 @@ pub struct BakeStats {
     pub backend: BackendStats,
     /// Under `--backend auto`: what it picked and the times it predicted.
     pub auto: Option<AutoStats>,
+    /// With objects on: the object atlas and what baking it took.
+    pub objects: Option<ObjectStats>,
+}
+
+/// The object atlas of a bake with objects on (docs/objects.md).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ObjectStats {
+    /// [W, H] texels.
+    pub atlas: [u32; 2],
+    /// World units a texel spans.
+    pub texel: f32,
+    /// Instances with texels.
+    pub instances: usize,
+    /// Texels some triangle maps to (the ones baked).
+    pub mapped_texels: u64,
+    /// Mapped over all texels.
+    pub fill: f64,
+    /// Milliseconds xatlas took generating UVs.
+    pub unwrap_ms: f64,
+    /// Milliseconds laying out the atlas and clipping triangles to texels, unwrapping
+    /// included.
+    pub atlas_ms: f64,
 }
 
 /// `--backend auto`'s choice, for `--stats`: `{"picked", "predicted_ms": {"cpu",
@@ -208,6 +233,7 @@ impl BakeStats {
             sun_samples: 0,
             backend,
             auto: None,
+            objects: None,
         }
     }
 
@@ -268,6 +294,8 @@ struct Flat<'a> {
     mesh_triangles: u64,
     sun_samples: usize,
     auto: Option<&'a AutoStats>,
+    object_texels: Option<u64>,
+    objects: Option<&'a ObjectStats>,
 }
 
 impl Serialize for BakeStats {
@@ -303,6 +331,8 @@ impl Serialize for BakeStats {
             mesh_triangles: self.mesh_triangles,
             sun_samples: self.sun_samples,
             auto: self.auto.as_ref(),
+            object_texels: self.objects.as_ref().map(|o| o.mapped_texels),
+            objects: self.objects.as_ref(),
         }
         .serialize(s)
     }
@@ -330,6 +360,8 @@ mod tests {
             rows: None,
             region: None,
             output: crate::scene::quantity::Quantity::Light,
+            objects: false,
+            texel: None,
         }
     }
 

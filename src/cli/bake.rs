@@ -98,6 +98,13 @@ pub fn run(args: BakeArgs) -> Result<bool> {
     let load_ms = ms_since(start);
     let mut opts = args.overrides().options(&scene)?;
     let window = part_window(&args, &scene, &opts)?;
+    if window.is_some() && opts.objects {
+        return Err(lumel::Error::Usage(format!(
+            "{}: objects are baked in a whole bake only; a part (--region, --tiles) holds terrain lumels (bake the objects once without --region/--tiles)",
+            args.scene.display()
+        ))
+        .into());
+    }
     let blur = opts.blur;
     if let Some(r) = window {
         // A part is not blurred (merge blurs the whole) and bakes only its rows.
@@ -148,6 +155,7 @@ pub fn run(args: BakeArgs) -> Result<bool> {
     let BakeOutput {
         lightmap,
         mut stats,
+        objects,
     } = super::guarded("baking", || {
         backend::bake(&scene, &opts, &started, load_ms, &bar, &note).map_err(Into::into)
     })
@@ -187,6 +195,9 @@ pub fn run(args: BakeArgs) -> Result<bool> {
     }
     let mut outputs = Outputs::new();
     files::stage(&mut outputs, &lightmap, &out, format, &meta).context("writing the lightmap")?;
+    if let Some(o) = &objects {
+        stage_objects(&mut outputs, o, &out, format, args.quiet)?;
+    }
     stats.phases_ms.set(Phase::Write, ms_since(t));
     stats.total_ms = ms_since(start);
     stage_stats(&mut outputs, args.stats.as_deref(), &stats)?;
@@ -204,6 +215,35 @@ pub fn run(args: BakeArgs) -> Result<bool> {
         summary(&stats)
     );
     Ok(true)
+}
+
+/// Stages the object atlas and its JSON beside the lightmap `out` (docs/objects.md),
+/// saying on stderr what laying it out warned of.
+fn stage_objects(
+    outputs: &mut Outputs,
+    o: &lumel::bake::objects::BakedObjects,
+    out: &Path,
+    format: Format,
+    quiet: bool,
+) -> Result<()> {
+    if !quiet {
+        for w in &o.atlas.warnings {
+            eprintln!("warning: {w}");
+        }
+    }
+    let (atlas, json) = lumel::bake::objects::paths(out);
+    lumel::lightmap::output::distinct(&[("-o", out), ("the object atlas", &atlas)])?;
+    // An empty atlas (every mesh opted out) has no image, only its JSON.
+    if o.atlas.texel_count() > 0 {
+        files::stage(outputs, &o.lightmap, &atlas, format, &FileMeta::default())
+            .context("writing the object atlas")?;
+    }
+    let text = serde_json::to_string_pretty(&o.json()).context("encoding the atlas JSON")?;
+    outputs
+        .stage(&json, |tmp| {
+            lumel::lightmap::output::write_file(tmp, text.as_bytes())
+        })
+        .context("writing the atlas JSON")
 }
 
 /// Stages the `--stats` JSON beside the lightmap, so both land together or neither.
@@ -347,6 +387,16 @@ fn print_phases(stats: &BakeStats) {
 
 /// The end of the summary line: the backend's work.
 fn summary(stats: &BakeStats) -> String {
+    let objects = stats.objects.as_ref().map_or(String::new(), |o| {
+        format!(
+            "; objects: {}x{} atlas, {} texels mapped",
+            o.atlas[0], o.atlas[1], o.mapped_texels
+        )
+    });
+    backend_summary(stats) + &objects
+}
+
+fn backend_summary(stats: &BakeStats) -> String {
     match (stats.cpu(), stats.vulkan()) {
         (Some(c), _) => format!(", {} rays, {:.2} M rays/s", c.rays, c.rays_per_s / 1e6),
         (_, Some(v)) => format!(

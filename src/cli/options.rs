@@ -52,6 +52,7 @@ pub struct Overrides {
     pub pixels_per_lumel: Option<f64>,
     pub validate: bool,
     pub output: Option<Quantity>,
+    pub objects: bool,
 }
 
 impl Overrides {
@@ -73,6 +74,14 @@ impl Overrides {
         o.validate = validation(self.validate)?;
         o.output = self.output.unwrap_or(o.output);
         check_quantity(scene, o.output, self.output.is_some())?;
+        o.objects |= self.objects;
+        if o.objects && o.output != Quantity::Light {
+            return Err(lumel::Error::Usage(format!(
+                "{}: objects are lit only for `output = light`; the {} output is the terrain's alone (drop --objects or `[bake] objects`)",
+                scene.path.display(),
+                o.output.name()
+            )));
+        }
         Ok(o)
     }
 }
@@ -108,6 +117,11 @@ pub struct QualityArgs {
     /// [bake] output, else light].
     #[arg(long, value_enum, value_name = "light|svf|insolation")]
     pub output: Option<Quantity>,
+    /// Lightmaps for the meshes too: every [mesh] (but `lightmap = no`) gets texels in
+    /// one object atlas, written as OUT-objects.<ext> with OUT-objects.json [default:
+    /// [bake] objects, else off].
+    #[arg(long)]
+    pub objects: bool,
 }
 
 impl QualityArgs {
@@ -121,6 +135,7 @@ impl QualityArgs {
             passes: self.passes,
             device: self.device.clone(),
             output: self.output,
+            objects: self.objects,
             ..Overrides::default()
         }
     }

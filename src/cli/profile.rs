@@ -320,6 +320,7 @@ fn run_quality_sweep(
                     }),
                 ),
                 lightmap: lm,
+                objects: None,
             }
         }
         None => {

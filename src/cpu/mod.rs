@@ -3,8 +3,9 @@
 pub mod adaptive;
 pub mod bvh;
 pub mod horizon;
-mod lamps;
+pub(crate) mod lamps;
 pub mod maxmip;
+pub mod objects;
 mod plain;
 pub mod sky;
 

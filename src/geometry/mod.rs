@@ -3,6 +3,7 @@
 
 pub mod light_view;
 pub mod mesh;
+pub mod objects;
 pub mod terrain;
 pub mod terrain_mesh;
 pub mod triangle;

@@ -102,18 +102,31 @@ impl MeshGeometry {
     }
 
     pub(crate) fn new(scene: &Scene) -> Self {
+        Self::of(scene, |_| true)
+    }
+
+    /// The meshes `keep(i)` selects (by index in the scene), e.g. the occluders that
+    /// have no object texels.
+    pub(crate) fn of(scene: &Scene, keep: impl Fn(usize) -> bool) -> Self {
         let mut g = MeshGeometry::default();
         let mut files: Vec<*const crate::geometry::mesh::MeshData> = Vec::new();
-        for m in &scene.meshes {
+        let kept: Vec<&crate::scene::MeshSpec> = scene
+            .meshes
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| keep(*i))
+            .map(|(_, m)| m)
+            .collect();
+        for m in kept.iter().copied() {
             let key = std::sync::Arc::as_ptr(&m.mesh);
             if !files.contains(&key) {
                 files.push(key);
             }
         }
         for key in files {
-            let placed: Vec<_> = scene
-                .meshes
+            let placed: Vec<_> = kept
                 .iter()
+                .copied()
                 .filter(|m| std::sync::Arc::as_ptr(&m.mesh) == key)
                 .collect();
             let mesh = &placed[0].mesh;

@@ -91,6 +91,8 @@ pub(crate) fn compute_pipeline<'c>(
 pub(crate) struct GraphicsDesc {
     /// Adds a per-instance affine 3×4 (locations 1–3) at binding 1.
     pub(crate) instanced: bool,
+    /// Vertices carry a vec2 after the position (location 1): atlas coordinates.
+    pub(crate) uv: bool,
     /// Which faces are culled.
     pub(crate) cull: vk::CullModeFlags,
     /// Rasterisation samples.
@@ -121,7 +123,7 @@ pub(crate) fn graphics_pipeline<'c>(
     ];
     let mut bindings = vec![vk::VertexInputBindingDescription {
         binding: 0,
-        stride: 12,
+        stride: if desc.uv { 20 } else { 12 },
         input_rate: vk::VertexInputRate::VERTEX,
     }];
     let mut attrs = vec![vk::VertexInputAttributeDescription {
@@ -130,6 +132,14 @@ pub(crate) fn graphics_pipeline<'c>(
         format: vk::Format::R32G32B32_SFLOAT,
         offset: 0,
     }];
+    if desc.uv {
+        attrs.push(vk::VertexInputAttributeDescription {
+            location: 1,
+            binding: 0,
+            format: vk::Format::R32G32_SFLOAT,
+            offset: 12,
+        });
+    }
     if desc.instanced {
         bindings.push(vk::VertexInputBindingDescription {
             binding: 1,

@@ -13,6 +13,11 @@ pub struct LightPush {
     pub clip_from_world: [f32; 16],
     /// (1 / SX, 1 / SZ), turning x and z into lightmap u and v.
     pub inv_size: [f32; 2],
+    /// std430 puts the uvec4 on 16 bytes.
+    pub pad: [f32; 2],
+    /// Objects: the index offset of the atlas (the terrain's lumel count), the atlas's
+    /// width and height; w unused.
+    pub atlas: [u32; 4],
 }
 
 /// `count_push.glsl`: the tile's extent in pixels and the lumel count.
@@ -31,9 +36,9 @@ pub struct CountPush {
 pub struct AccumulatePush {
     /// RGB weight (the sun's colour, or ambient · 2/K for a sky direction); w unused.
     pub weight: [f32; 4],
-    /// Lumels in the lightmap.
+    /// Lumels in the grid accumulated (the lightmap's, or the object atlas's texels).
     pub lumels: u32,
-    /// Lumels a row.
+    /// Lumels a row of that grid.
     pub width: u32,
     /// The first lumel index accumulated (a region's first row · width).
     pub first: u32,
@@ -42,8 +47,9 @@ pub struct AccumulatePush {
     /// The widest neighbourhood radius a lumel without pixels borrows from: 1 (3×3)
     /// for light, 4 (up to 9×9) for the sky-view factor's solid-angle sky.
     pub reach: u32,
-    /// std430 rounds the block to 16 bytes.
-    pub pad: u32,
+    /// The grid's first index: 0 for the lightmap, its lumel count for the atlas
+    /// that follows it (neighbours are looked up within the grid).
+    pub base: u32,
 }
 
 /// `preview_push.glsl`: the preview camera and its lights.
@@ -63,7 +69,7 @@ pub struct PreviewPush {
 }
 
 // The GLSL blocks' std430-like push layout: these sizes are what the shaders declare.
-const _: () = assert!(std::mem::size_of::<LightPush>() == 72);
+const _: () = assert!(std::mem::size_of::<LightPush>() == 96);
 const _: () = assert!(std::mem::size_of::<CountPush>() == 12);
 const _: () = assert!(std::mem::size_of::<AccumulatePush>() == 40);
 const _: () = assert!(std::mem::size_of::<PreviewPush>() == 128);

@@ -41,6 +41,16 @@ pub const MESH_VERT: Source = Source {
     name: "mesh.vert",
     spirv: include_bytes!(concat!(env!("OUT_DIR"), "/mesh.vert.spv")),
 };
+/// Object-lightmap vertex shader: world positions with atlas coordinates.
+pub const OBJECT_VERT: Source = Source {
+    name: "object.vert",
+    spirv: include_bytes!(concat!(env!("OUT_DIR"), "/object.vert.spv")),
+};
+/// Object-lightmap fragment shader: the atlas texel's index, counted.
+pub const OBJECT_FRAG: Source = Source {
+    name: "object.frag",
+    spirv: include_bytes!(concat!(env!("OUT_DIR"), "/object.frag.spv")),
+};
 /// Per-lumel pixel counting.
 pub const COUNT: Source = Source {
     name: "count.comp",
@@ -74,7 +84,7 @@ pub const PREVIEW_MESH_FRAG: Source = Source {
 };
 
 /// Every shader lumel uses.
-pub const ALL: [Source; 12] = [
+pub const ALL: [Source; 14] = [
     PREVIEW_TERRAIN_VERT,
     PREVIEW_TERRAIN_FRAG,
     PREVIEW_MESH_VERT,
@@ -85,6 +95,8 @@ pub const ALL: [Source; 12] = [
     OCCLUDER_VERT,
     OCCLUDER_FRAG,
     MESH_VERT,
+    OBJECT_VERT,
+    OBJECT_FRAG,
     COUNT,
     ACCUMULATE,
 ];

@@ -116,7 +116,7 @@ pub const LIGHT_KEYS: &[&str] = &[
 
 /// Every key a `[mesh]` section may hold.
 pub const MESH_KEYS: &[&str] = &[
-    "name", "x", "y", "z", "pitch", "yaw", "roll", "file", "scale",
+    "name", "x", "y", "z", "pitch", "yaw", "roll", "file", "scale", "lightmap",
 ];
 
 /// Every key a `[bake]` section may hold.
@@ -127,6 +127,8 @@ pub const BAKE_KEYS: &[&str] = &[
     "blur",
     "seed",
     "output",
+    "objects",
+    "texel",
 ];
 
 /// One `[mesh]` section: a loaded mesh file and where it stands.
@@ -148,6 +150,9 @@ pub struct MeshSpec {
     pub mesh: Arc<MeshData>,
     /// Local → world: see [`crate::geometry::mesh::placement`].
     pub transform: Affine3A,
+    /// `lightmap` (default yes): whether the mesh gets lumels of its own when objects
+    /// are on (docs/objects.md); with `no` it only casts shadows.
+    pub lightmap: bool,
 }
 
 impl MeshSpec {
@@ -196,6 +201,10 @@ pub struct BakeSettings {
     pub seed: Option<u64>,
     /// `output` (default light), with its line for errors.
     pub output: Option<(quantity::Quantity, usize)>,
+    /// `objects` (default no): lightmaps for the meshes too (docs/objects.md).
+    pub objects: bool,
+    /// `texel`: the world size of an object-atlas texel (default: the terrain's lumel).
+    pub texel: Option<f32>,
 }
 
 impl Default for BakeSettings {
@@ -207,6 +216,8 @@ impl Default for BakeSettings {
             blur: 0.0,
             seed: None,
             output: None,
+            objects: false,
+            texel: None,
         }
     }
 }
@@ -1073,7 +1084,23 @@ impl Cx<'_> {
             rotation_deg,
             scale,
             line: s.line,
+            lightmap: match keys.get("lightmap") {
+                Some(e) => self.yes_no(e)?,
+                None => true,
+            },
         })
+    }
+
+    /// `yes` or `no` (also `true`/`false`, `1`/`0`).
+    fn yes_no(&self, e: &Entry) -> Result<bool> {
+        match e.value.to_ascii_lowercase().as_str() {
+            "yes" | "true" | "1" => Ok(true),
+            "no" | "false" | "0" => Ok(false),
+            _ => Err(self.err(
+                e.line,
+                format!("`{} = {}`: expected yes or no", e.key, e.value),
+            )),
+        }
     }
 
     fn bake(&mut self, s: &Section) -> Result<BakeSettings> {
@@ -1123,6 +1150,22 @@ impl Cx<'_> {
         }
         if let Some(e) = keys.get("seed") {
             b.seed = Some(self.integer(e, 0, u64::MAX)?);
+        }
+        if let Some(e) = keys.get("objects") {
+            b.objects = self.yes_no(e)?;
+        }
+        if let Some(e) = keys.get("texel") {
+            let v = self.number(e, "a texel size > 0 in world units")?;
+            if v <= 0.0 {
+                return Err(self.err(
+                    e.line,
+                    format!(
+                        "`texel = {}`: expected a texel size > 0 in world units",
+                        e.value
+                    ),
+                ));
+            }
+            b.texel = Some(v as f32);
         }
         Ok(b)
     }

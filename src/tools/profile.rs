@@ -410,6 +410,7 @@ pub fn sweep_scene(base: &Scene, param: SweepParam, value: u32) -> Scene {
                         glam::Vec3::new(0.0, p.yaw, 0.0),
                         glam::Vec3::splat(p.scale),
                     ),
+                    lightmap: true,
                 })
                 .collect();
         }

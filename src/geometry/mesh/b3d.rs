@@ -10,7 +10,7 @@
 //! are skipped by their length.
 
 use super::MeshData;
-use glam::{Affine3A, Mat3, Quat, Vec3};
+use glam::{Affine3A, Mat3, Quat, Vec2, Vec3};
 
 /// Deeper node nesting than this is refused rather than recursed into.
 const MAX_DEPTH: usize = 256;
@@ -40,10 +40,7 @@ pub fn parse(bytes: &[u8]) -> Result<MeshData, String> {
             "BB3D version {version}; expected version 1 (0.01), as Blitz3D writes"
         ));
     }
-    let mut out = MeshData {
-        positions: Vec::new(),
-        triangles: Vec::new(),
-    };
+    let mut out = MeshData::collecting("b3d-set-1");
     while r.pos < top.end {
         let c = r.chunk(top.end)?;
         if &c.tag == b"NODE" {
@@ -267,10 +264,28 @@ fn vrts(r: &mut Reader, c: &Chunk, world: Affine3A, out: &mut MeshData) -> Resul
     }
     let n = bytes / stride;
     out.positions.reserve(n);
+    // The second texture-coordinate set is the lightmap set, as Blitz3D's own
+    // lightmapped meshes use it; its first two floats are (u, v).
+    let uv1 = (sets >= 2 && size >= 2).then(|| {
+        let before = 3 + 3 * (flags & 1) as usize + 4 * ((flags >> 1) & 1) as usize;
+        (before + size as usize) * 4
+    });
+    if uv1.is_none() {
+        out.missing_uvs();
+    }
     for _ in 0..n {
+        let start = r.pos;
         let p = r.vec3(c.end, "a vertex")?;
-        r.bytes(stride - 12, c.end, "a vertex")?;
+        let rest = r.bytes(stride - 12, c.end, "a vertex")?;
         out.positions.push(world.transform_point3(p));
+        if let (Some(at), Some(set)) = (uv1, out.lightmap_uvs.as_mut()) {
+            let f = |k: usize| {
+                let o = at - 12 + 4 * k;
+                f32::from_le_bytes([rest[o], rest[o + 1], rest[o + 2], rest[o + 3]])
+            };
+            set.uvs.push(Vec2::new(f(0), f(1)));
+        }
+        debug_assert_eq!(r.pos, start + stride);
     }
     Ok(n)
 }

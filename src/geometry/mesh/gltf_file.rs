@@ -3,7 +3,7 @@
 
 use super::MeshData;
 use crate::scene::paths::Confinement;
-use glam::{Affine3A, Mat4, Vec3};
+use glam::{Affine3A, Mat4, Vec2, Vec3};
 use gltf::mesh::Mode;
 use std::path::Path;
 
@@ -40,10 +40,7 @@ pub fn load(path: &Path, confinement: &Confinement) -> Result<MeshData, String> 
         .default_scene()
         .or_else(|| doc.scenes().next())
         .ok_or("the file has no scene; expected at least one")?;
-    let mut out = MeshData {
-        positions: Vec::new(),
-        triangles: Vec::new(),
-    };
+    let mut out = MeshData::collecting("TEXCOORD_1");
     for node in scene.nodes() {
         visit(&node, Affine3A::IDENTITY, 0, &data, &mut out)?;
     }
@@ -230,6 +227,7 @@ fn primitive(
             "index {bad} is out of range; the primitive has {n} vertices"
         ));
     }
+    lightmap_uvs(prim, &reader, data, positions.len(), out)?;
     out.positions.extend(positions);
     let b = base as u32;
     match mode {
@@ -250,5 +248,41 @@ fn primitive(
             (2..indices.len()).map(|k| [b + indices[0], b + indices[k - 1], b + indices[k]]),
         ),
     }
+    Ok(())
+}
+
+/// Appends the primitive's `TEXCOORD_1` (the lightmap set, as glTF exporters write it)
+/// to the mesh's set, or drops the set when this primitive has none.
+fn lightmap_uvs<'a, 's, F>(
+    prim: &gltf::Primitive,
+    reader: &gltf::mesh::Reader<'a, 's, F>,
+    data: &[&[u8]],
+    n: usize,
+    out: &mut MeshData,
+) -> Result<(), String>
+where
+    F: Clone + Fn(gltf::Buffer<'a>) -> Option<&'s [u8]>,
+{
+    let Some(acc) = prim.get(&gltf::Semantic::TexCoords(1)) else {
+        out.missing_uvs();
+        return Ok(());
+    };
+    check_accessor(&acc, data, "TEXCOORD_1")?;
+    let Some(set) = out.lightmap_uvs.as_mut() else {
+        return Ok(());
+    };
+    let uvs: Vec<Vec2> = reader
+        .read_tex_coords(1)
+        .ok_or("cannot read TEXCOORD_1")?
+        .into_f32()
+        .map(Vec2::from)
+        .collect();
+    if uvs.len() != n {
+        return Err(format!(
+            "TEXCOORD_1 has {} elements; POSITION has {n}",
+            uvs.len()
+        ));
+    }
+    set.uvs.extend(uvs);
     Ok(())
 }

@@ -1,7 +1,7 @@
 //! Meshes (docs/scene-format.md `[mesh]`): triangle lists read from `.obj`, `.gltf`/`.glb` and `.b3d`
-//! files, and their placement in the world. Meshes only occlude (docs/lumels.md): the bakers
-//! need their triangles' positions and nothing else, so normals, UVs and materials are
-//! not kept.
+//! files, and their placement in the world. The bakers need the triangles' positions
+//! and, for object lightmaps (docs/objects.md), the file's own lightmap UV set where it
+//! has one (glTF `TEXCOORD_1`, a B3D's second set); normals and materials are not kept.
 
 mod b3d;
 mod gltf_file;
@@ -9,7 +9,7 @@ mod obj;
 pub mod shapes;
 pub mod write;
 
-use glam::{Affine3A, Mat3, Vec3};
+use glam::{Affine3A, Mat3, Vec2, Vec3};
 use std::path::Path;
 
 /// One mesh file's triangles, in the file's own coordinates (node transforms inside the
@@ -18,8 +18,22 @@ use std::path::Path;
 pub struct MeshData {
     /// Vertex positions.
     pub positions: Vec<Vec3>,
-    /// Triangles as indices into `positions`.
+    /// Triangles as indices into `positions`. A triangle's front is the side
+    /// (b − a) × (c − a) points to: counter-clockwise seen from the front in glTF's and
+    /// OBJ's right-handed frame, clockwise in Blitz3D's left-handed one, the same
+    /// numbers either way.
     pub triangles: Vec<[u32; 3]>,
+    /// The file's own lightmap UVs, one per vertex, when every part of it has them.
+    pub lightmap_uvs: Option<FileUvs>,
+}
+
+/// A mesh file's own lightmap UV set.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FileUvs {
+    /// One UV per vertex of [`MeshData::positions`].
+    pub uvs: Vec<Vec2>,
+    /// Which set it is, as `OUT-objects.json` names it: "TEXCOORD_1" or "b3d-set-1".
+    pub set: &'static str,
 }
 
 impl MeshData {
@@ -53,8 +67,42 @@ impl MeshData {
                 ))
             }
         };
+        let mut mesh = mesh;
+        if mesh
+            .lightmap_uvs
+            .as_ref()
+            .is_some_and(|u| u.uvs.len() != mesh.positions.len())
+        {
+            mesh.missing_uvs();
+        }
         mesh.check()?;
         Ok(mesh)
+    }
+
+    /// A mesh of these triangles with no UV set of its own.
+    pub fn new(positions: Vec<Vec3>, triangles: Vec<[u32; 3]>) -> Self {
+        MeshData {
+            positions,
+            triangles,
+            lightmap_uvs: None,
+        }
+    }
+
+    /// An empty mesh whose loader collects the UV set `set` (dropped by
+    /// [`MeshData::missing_uvs`] at the first part without it).
+    pub(crate) fn collecting(set: &'static str) -> Self {
+        MeshData {
+            lightmap_uvs: Some(FileUvs {
+                uvs: Vec::new(),
+                set,
+            }),
+            ..MeshData::new(Vec::new(), Vec::new())
+        }
+    }
+
+    /// A part of the file without the lightmap UV set: the file has none as a whole.
+    pub(crate) fn missing_uvs(&mut self) {
+        self.lightmap_uvs = None;
     }
 
     /// Checks what every loader must guarantee: at least one triangle, every index in
@@ -143,10 +191,7 @@ mod tests {
 
     #[test]
     fn check_rejects_bad_meshes() {
-        let mut m = MeshData {
-            positions: vec![Vec3::ZERO, Vec3::X, Vec3::Z],
-            triangles: vec![[0, 1, 2]],
-        };
+        let mut m = MeshData::new(vec![Vec3::ZERO, Vec3::X, Vec3::Z], vec![[0, 1, 2]]);
         assert!(m.check().is_ok());
         m.triangles.push([0, 1, 3]);
         assert!(m.check().unwrap_err().contains("vertex 3"));

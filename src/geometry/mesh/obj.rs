@@ -18,10 +18,7 @@ pub fn load(path: &Path) -> Result<MeshData, String> {
     let (models, _materials) =
         tobj::load_obj_buf(&mut reader, &opts, |_| Err(tobj::LoadError::OpenFileFailed))
             .map_err(|e| format!("not a readable OBJ file: {e}"))?;
-    let mut out = MeshData {
-        positions: Vec::new(),
-        triangles: Vec::new(),
-    };
+    let mut out = MeshData::new(Vec::new(), Vec::new());
     for m in &models {
         let base = out.positions.len() as u32;
         if !m.mesh.positions.len().is_multiple_of(3) || !m.mesh.indices.len().is_multiple_of(3) {

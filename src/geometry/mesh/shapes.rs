@@ -20,12 +20,10 @@ pub fn cuboid(size: Vec3) -> MeshData {
     ];
     let triangles = quads
         .iter()
-        .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
+        // Counter-clockwise seen from outside: (b − a) × (c − a) points out.
+        .flat_map(|q| [[q[0], q[2], q[1]], [q[0], q[3], q[2]]])
         .collect();
-    MeshData {
-        positions,
-        triangles,
-    }
+    MeshData::new(positions, triangles)
 }
 
 /// A UV sphere of `radius` about the origin, `segments` around and `rings` pole to pole.
@@ -65,10 +63,7 @@ pub fn uv_sphere(radius: f32, segments: u32, rings: u32) -> MeshData {
             triangles.push([a, d, c]);
         }
     }
-    MeshData {
-        positions,
-        triangles,
-    }
+    MeshData::new(positions, triangles)
 }
 
 /// A small pseudo-random generator (SplitMix64), so shapes and scatterings are the
@@ -147,10 +142,7 @@ fn frustum(m: &mut MeshData, n: u32, y0: f32, r0: f32, y1: f32, r1: f32, wobble:
 /// (152 triangles).
 pub fn tree(seed: u64) -> MeshData {
     let mut rng = Rng::new(seed);
-    let mut m = MeshData {
-        positions: Vec::new(),
-        triangles: Vec::new(),
-    };
+    let mut m = MeshData::new(Vec::new(), Vec::new());
     frustum(&mut m, 8, -0.05, 0.045, 0.3, 0.035, &mut rng);
     for (y0, r, y1) in [(0.2, 0.32, 0.62), (0.42, 0.25, 0.82), (0.62, 0.17, 1.0)] {
         frustum(&mut m, 20, y0, r, y1, 0.0, &mut rng);
@@ -227,14 +219,31 @@ pub fn rock(seed: u64) -> MeshData {
     for p in &mut positions {
         *p = *p * squash * rng.range(0.88, 1.1) + Vec3::new(0.0, squash.y * 0.7, 0.0);
     }
-    MeshData {
-        positions,
-        triangles,
-    }
+    MeshData::new(positions, triangles)
 }
 
 #[cfg(test)]
 mod tests {
+    /// Every face's (b − a) × (c − a) points away from the shape's inside (docs/objects.md:
+    /// the front is the outside), checked against each shape's own axis or centre.
+    #[test]
+    fn shapes_are_wound_outward() {
+        let outward = |m: &super::MeshData, inside: &dyn Fn(glam::Vec3) -> glam::Vec3| {
+            m.triangles.iter().all(|t| {
+                let [a, b, c] = t.map(|i| m.positions[i as usize]);
+                let n = (b - a).cross(c - a);
+                n.length() < 1e-9 || n.dot((a + b + c) / 3.0 - inside((a + b + c) / 3.0)) > 0.0
+            })
+        };
+        let centre = |_: glam::Vec3| glam::Vec3::ZERO;
+        assert!(outward(
+            &super::cuboid(glam::Vec3::new(1.0, 2.0, 3.0)),
+            &|_| glam::Vec3::Y
+        ));
+        assert!(outward(&super::uv_sphere(1.0, 12, 8), &centre));
+        assert!(outward(&super::rock(3), &centre));
+    }
+
     use super::*;
 
     #[test]

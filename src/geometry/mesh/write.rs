@@ -73,12 +73,21 @@ fn gltf_parts(mesh: &MeshData, uri: Option<&str>) -> (serde_json::Value, Vec<u8>
         }
     }
     let idx_len = bin.len() - pos_len;
+    // The file's own lightmap UVs, as TEXCOORD_1 (docs/objects.md).
+    let uvs = mesh.lightmap_uvs.as_ref().map(|u| {
+        let at = bin.len();
+        for p in &u.uvs {
+            bin.extend_from_slice(&p.x.to_le_bytes());
+            bin.extend_from_slice(&p.y.to_le_bytes());
+        }
+        (at, bin.len() - at)
+    });
     let (lo, hi) = mesh.bounds();
     let mut buffer = json!({ "byteLength": bin.len() });
     if let Some(uri) = uri {
         buffer["uri"] = json!(uri);
     }
-    let doc = json!({
+    let mut doc = json!({
         "asset": { "version": "2.0", "generator": "lumel" },
         "scene": 0,
         "scenes": [{ "nodes": [0] }],
@@ -96,6 +105,16 @@ fn gltf_parts(mesh: &MeshData, uri: Option<&str>) -> (serde_json::Value, Vec<u8>
               "type": "SCALAR" }
         ]
     });
+    if let Some((at, len)) = uvs {
+        doc["bufferViews"]
+            .as_array_mut()
+            .expect("an array")
+            .push(json!({ "buffer": 0, "byteOffset": at, "byteLength": len, "target": 34962 }));
+        doc["accessors"].as_array_mut().expect("an array").push(json!({
+            "bufferView": 2, "componentType": 5126, "count": mesh.positions.len(), "type": "VEC2"
+        }));
+        doc["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_1"] = json!(2);
+    }
     (doc, bin)
 }
 
@@ -143,6 +162,7 @@ mod tests {
                 Vec3::new(0.5, -0.5, 1.5),
             ],
             triangles: vec![[0, 1, 2], [0, 2, 3], [1, 3, 2], [0, 3, 1]],
+            lightmap_uvs: None,
         }
     }
 

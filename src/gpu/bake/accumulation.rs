@@ -4,8 +4,10 @@
 //! once at the end.
 
 use super::timer::{DevicePhase, Timer};
+use crate::cpu::lamps::lamp_unshadowed;
 use crate::cpu::sky::Measure;
 use crate::error::Result;
+use crate::geometry::objects::ObjectAtlas;
 use crate::geometry::terrain::{PatchFacets, Terrain};
 use crate::gpu::commands::{global_barrier, host_barrier, OneShot};
 use crate::gpu::descriptors::DescriptorSet;
@@ -36,6 +38,9 @@ pub(super) struct Accumulation<'c> {
     /// region's rows (`--region`, `--tiles`), else all. A part's cost so shrinks
     /// with its rows here too, not only in the light pass.
     lumel_range: std::ops::Range<u32>,
+    /// With objects on: the atlas, whose texels follow the terrain's lumels in every
+    /// buffer (docs/objects.md).
+    objects: Option<ObjectAtlas>,
 }
 
 impl<'c> Accumulation<'c> {
@@ -47,8 +52,10 @@ impl<'c> Accumulation<'c> {
         terrain: &Terrain,
         size: [u32; 2],
         rows: std::ops::Range<u32>,
+        objects: Option<ObjectAtlas>,
     ) -> Result<Self> {
-        let lumels = size[0] as u64 * size[1] as u64;
+        let texels = objects.as_ref().map_or(0, |a| a.texel_count() as u64);
+        let lumels = size[0] as u64 * size[1] as u64 + texels;
         // One buffer per colour channel: each stays within maxStorageBufferRange (at
         // least 128 MiB by the spec, so 4096² lumels fit everywhere).
         let plane_bytes = lumels * 4;
@@ -109,6 +116,7 @@ impl<'c> Accumulation<'c> {
             facets: PatchFacets::new(terrain, size[0], size[1]),
             size,
             lumel_range,
+            objects,
         };
         shots.run(ctx, |c| {
             // SAFETY: recording, outside a render pass; the buffers are live.
@@ -128,10 +136,35 @@ impl<'c> Accumulation<'c> {
         self.size[0] * self.size[1]
     }
 
+    /// The atlas's texels in every buffer: after the terrain's lumels.
+    fn texel_range(&self) -> Option<std::ops::Range<u32>> {
+        let a = self.objects.as_ref()?;
+        Some(self.lumels()..self.lumels() + a.texel_count() as u32)
+    }
+
+    /// Writes every texel's facing term `g(atlas, texel)` (piece-area-weighted, exact
+    /// from the triangles for a direction; from the pieces' centroids for a lamp).
+    fn write_texel_facing(
+        &mut self,
+        ctx: &Context,
+        g: impl Fn(&ObjectAtlas, usize) -> f32 + Sync,
+    ) -> Result<()> {
+        let (Some(range), Some(atlas)) = (self.texel_range(), self.objects.as_ref()) else {
+            return Ok(());
+        };
+        let (_, bytes) = facing_in_range(ctx, &mut self.facing, &range)?;
+        bytes
+            .par_chunks_exact_mut(4)
+            .enumerate()
+            .for_each(|(t, out)| out.copy_from_slice(&g(atlas, t).to_ne_bytes()));
+        Ok(())
+    }
+
     /// Writes each accumulated lumel's [`PatchFacets::facing`] toward `s` for the next
     /// direction, by the direction's measure (for the sky-view factor, the patch's
     /// share that faces `s`: times the lit fraction, the share that sees it).
     pub(super) fn write_facing(&mut self, ctx: &Context, s: Vec3, m: Measure) -> Result<()> {
+        self.write_texel_facing(ctx, |a, t| a.texels.facing(t, &a.triangles, s))?;
         let (first, bytes) = facing_in_range(ctx, &mut self.facing, &self.lumel_range)?;
         let facets = &self.facets;
         // Each lumel's value from its own index: parallel and the same bytes.
@@ -158,6 +191,12 @@ impl<'c> Accumulation<'c> {
         // cube-map resolution instead: 0.0085): G's sampling, not the raster, set the
         // error. 8×8 costs about 0.3 s of host time for six lamps.
         const M: u32 = 8;
+        self.write_texel_facing(ctx, |a, t| {
+            a.texels.weighted(t, |p| {
+                let tri = &a.triangles[p.triangle as usize];
+                lamp_unshadowed(lamp, tri.world_at(p.centroid), tri.normal) as f32
+            })
+        })?;
         let [w, h] = self.size;
         let (su, sv) = (t.sx / w as f32, t.sz / h as f32);
         let (first, bytes) = facing_in_range(ctx, &mut self.facing, &self.lumel_range)?;
@@ -205,20 +244,34 @@ impl<'c> Accumulation<'c> {
         measure: Measure,
     ) {
         let dev = &ctx.device;
+        let reach = match measure {
+            Measure::Cosine => 1,
+            Measure::SolidAngle => 4,
+        };
         let r = &self.lumel_range;
-        let push = AccumulatePush {
+        let terrain = AccumulatePush {
             weight: [weight[0], weight[1], weight[2], 0.0],
             lumels: self.lumels(),
             width: self.size[0],
             first: r.start,
             count: r.end - r.start,
-            reach: match measure {
-                Measure::Cosine => 1,
-                Measure::SolidAngle => 4,
-            },
-            pad: 0,
+            reach,
+            base: 0,
         };
-        let (gx, gy) = accumulate_groups(r.end - r.start);
+        // The atlas as a grid of its own, after the terrain's lumels. A small face
+        // seen almost edge-on (a box's top under a low sky direction) has no pixel in
+        // its whole chart: it borrows the lit fraction of texels up to 8 away (up to
+        // 17×17), its instance's other faces (tests/objects.rs: without, the top of an
+        // open box held 0.991 of its sky at K = 32, the lowest three directions lost).
+        let texels = self.objects.as_ref().map(|a| AccumulatePush {
+            reach: reach.max(8),
+            lumels: a.texel_count() as u32,
+            width: a.size[0],
+            first: self.lumels(),
+            count: a.texel_count() as u32,
+            base: self.lumels(),
+            ..terrain
+        });
         // SAFETY: per the function's contract; handles live.
         unsafe {
             dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::COMPUTE, self.pipeline.raw);
@@ -230,14 +283,17 @@ impl<'c> Accumulation<'c> {
                 &[self.set.raw],
                 &[],
             );
-            dev.cmd_push_constants(
-                c,
-                self.layout.raw,
-                vk::ShaderStageFlags::COMPUTE,
-                0,
-                bytemuck::bytes_of(&push),
-            );
-            dev.cmd_dispatch(c, gx, gy, 1);
+            for push in std::iter::once(terrain).chain(texels) {
+                dev.cmd_push_constants(
+                    c,
+                    self.layout.raw,
+                    vk::ShaderStageFlags::COMPUTE,
+                    0,
+                    bytemuck::bytes_of(&push),
+                );
+                let (gx, gy) = accumulate_groups(push.count);
+                dev.cmd_dispatch(c, gx, gy, 1);
+            }
             // The shader reads neighbours' counts, so they are cleared after it.
             global_barrier(dev, c);
             self.clear(ctx, c);
@@ -256,16 +312,17 @@ impl<'c> Accumulation<'c> {
         }
     }
 
-    /// The one readback of the finished light: interleaved RGB with `flat` added, and
-    /// the bytes it copied.
+    /// The one readback of the finished light: interleaved RGB with `flat` added, the
+    /// terrain's lumels and the atlas's texels (empty without objects), and the bytes
+    /// it copied.
     pub(super) fn read_back(
         &self,
         ctx: &Context,
         shots: &OneShot,
         timer: &mut Timer,
         flat: [f32; 3],
-    ) -> Result<(Vec<[f32; 3]>, u64)> {
-        let lumels = self.lumels() as usize;
+    ) -> Result<ReadBack> {
+        let lumels = self.lumels() as usize + self.texel_range().map_or(0, |r| r.len());
         let plane_bytes = lumels as u64 * 4;
         let result = Buffer::new(
             ctx,
@@ -302,12 +359,17 @@ impl<'c> Accumulation<'c> {
             let o = k * lumels * 4 + i * 4;
             f32::from_ne_bytes([raw[o], raw[o + 1], raw[o + 2], raw[o + 3]]) + flat[k]
         };
-        let data = (0..lumels)
+        let mut data: Vec<[f32; 3]> = (0..lumels)
             .map(|i| [plane(0, i), plane(1, i), plane(2, i)])
             .collect();
-        Ok((data, plane_bytes * 3))
+        let texels = data.split_off(self.lumels() as usize);
+        Ok((data, texels, plane_bytes * 3))
     }
 }
+
+/// What the read-back brings: the terrain's lumels, the atlas's texels (empty without
+/// objects), the bytes copied.
+pub(super) type ReadBack = (Vec<[f32; 3]>, Vec<[f32; 3]>, u64);
 
 /// Workgroups for the accumulate shader (256 lumels each), spread over x and y so that
 /// neither exceeds the 65 535 every device supports.

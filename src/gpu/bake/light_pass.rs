@@ -1,9 +1,12 @@
 //! The light pass: the terrain (lumel indices), its skirts and the meshes (occluder
 //! value) drawn from one light view's tile into an R32_UINT index image with a depth
 //! buffer; the fragment shader also counts every fragment per lumel (docs/lumels.md).
+//! With objects on, the meshes that have texels are drawn with their atlas texels'
+//! indices instead, in the same raster (docs/objects.md).
 
 use super::plan::{Frame, TerrainGeometry};
 use crate::error::Result;
+use crate::geometry::objects::ObjectAtlas;
 use crate::gpu::commands::OneShot;
 use crate::gpu::descriptors::DescriptorSet;
 use crate::gpu::mesh_geometry::MeshGeometry;
@@ -41,6 +44,32 @@ pub(super) struct LightPass<'c> {
     terrain_two_sided: Pipeline<'c>,
     occluder_two_sided: Pipeline<'c>,
     mesh_pipeline: Option<Pipeline<'c>>,
+    objects: Option<ObjectDraw<'c>>,
+}
+
+/// The object meshes' triangles in world space with atlas coordinates, and the
+/// pipeline that draws them with their texels' indices.
+struct ObjectDraw<'c> {
+    vertices: Buffer<'c>,
+    count: u32,
+    pipeline: Pipeline<'c>,
+    /// The push block's `atlas`: index offset, width, height.
+    atlas: [u32; 4],
+}
+
+/// Vertex data for `atlas`'s triangles: x, y, z, u, v per corner, each triangle wound
+/// as the terrain's are for the same front (its (b − a) × (c − a) points to the back).
+pub(super) fn object_vertices(atlas: &ObjectAtlas) -> Vec<f32> {
+    atlas
+        .triangles
+        .iter()
+        .flat_map(|t| {
+            [0usize, 2, 1].into_iter().flat_map(move |k| {
+                let (p, uv) = (t.world[k], t.uv[k]);
+                [p.x, p.y, p.z, uv.x, uv.y]
+            })
+        })
+        .collect()
 }
 
 impl<'c> LightPass<'c> {
@@ -57,8 +86,10 @@ impl<'c> LightPass<'c> {
         framebuffer: [u32; 2],
         inv_size: [f32; 2],
         all_counts: &Buffer,
+        objects: Option<&ObjectAtlas>,
     ) -> Result<Self> {
         let vertex_data = geometry.vertices();
+        let object_data = objects.map(object_vertices).filter(|v| !v.is_empty());
         let index_texels: Vec<u32> = (1..=size[0] * size[1]).collect();
         let gpu_buffer = |name: &str, bytes: usize, usage| {
             Buffer::new(
@@ -81,6 +112,21 @@ impl<'c> LightPass<'c> {
         )?;
         // Mesh buffers exist only with meshes (Vulkan has no empty buffers).
         let mesh_buffers = meshes.buffers(ctx)?;
+        let object_buffer = match &object_data {
+            Some(v) => Some(gpu_buffer(
+                "object vertices",
+                v.len() * 4,
+                vk::BufferUsageFlags::VERTEX_BUFFER,
+            )?),
+            None => None,
+        };
+        let mut copies: Vec<(&[u8], &Buffer)> = vec![
+            (bytemuck::cast_slice(&vertex_data), &vertices),
+            (bytemuck::cast_slice(&geometry.indices), &indices),
+        ];
+        if let (Some(v), Some(b)) = (&object_data, &object_buffer) {
+            copies.push((bytemuck::cast_slice(v), b));
+        }
         let index_texture = Image::new(
             ctx,
             "lumel index texture",
@@ -92,10 +138,7 @@ impl<'c> LightPass<'c> {
         upload(
             ctx,
             shots,
-            &[
-                (bytemuck::cast_slice(&vertex_data), &vertices),
-                (bytemuck::cast_slice(&geometry.indices), &indices),
-            ],
+            &copies,
             &meshes,
             &mesh_buffers,
             (bytemuck::cast_slice(&index_texels), &index_texture),
@@ -170,6 +213,18 @@ impl<'c> LightPass<'c> {
             )?),
             None => None,
         };
+        let objects = match (object_buffer, objects, &object_data) {
+            (Some(vertices), Some(a), Some(v)) => Some(ObjectDraw {
+                vertices,
+                count: (v.len() / 5) as u32,
+                pipeline: pipeline(
+                    [&shaders::OBJECT_VERT, &shaders::OBJECT_FRAG],
+                    Geometry::Object,
+                )?,
+                atlas: [size[0] * size[1], a.size[0], a.size[1], 0],
+            }),
+            _ => None,
+        };
         Ok(LightPass {
             vertices,
             indices,
@@ -191,6 +246,7 @@ impl<'c> LightPass<'c> {
             terrain_two_sided,
             occluder_two_sided,
             mesh_pipeline,
+            objects,
         })
     }
 
@@ -214,6 +270,8 @@ impl<'c> LightPass<'c> {
         let push = LightPush {
             clip_from_world: frame.clip.to_cols_array(),
             inv_size: self.inv_size,
+            pad: [0.0; 2],
+            atlas: self.objects.as_ref().map_or([0; 4], |o| o.atlas),
         };
         let clear = [
             vk::ClearValue {
@@ -272,6 +330,11 @@ impl<'c> LightPass<'c> {
             dev.cmd_draw_indexed(c, self.occluder_indices, 1, self.surface_indices, 0, 0);
             if let (Some(pipe), Some(bufs)) = (&self.mesh_pipeline, &self.mesh_buffers) {
                 self.meshes.draw(dev, c, pipe, bufs);
+            }
+            if let Some(o) = &self.objects {
+                dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::GRAPHICS, o.pipeline.raw);
+                dev.cmd_bind_vertex_buffers(c, 0, &[o.vertices.buffer], &[0]);
+                dev.cmd_draw(c, o.count, 1, 0, 0);
             }
             dev.cmd_end_render_pass(c);
         }
@@ -418,6 +481,9 @@ enum Geometry {
     Mesh,
     /// World-space positions, both sides drawn (a lamp's cube faces).
     TwoSided,
+    /// Object triangles with atlas coordinates, both sides drawn: the fragment shader
+    /// makes back faces occluders.
+    Object,
 }
 
 fn create_light_pipeline<'c>(
@@ -434,9 +500,10 @@ fn create_light_pipeline<'c>(
         sources,
         &GraphicsDesc {
             instanced: geometry == Geometry::Mesh,
+            uv: geometry == Geometry::Object,
             cull: match geometry {
                 Geometry::Terrain => vk::CullModeFlags::BACK,
-                Geometry::Mesh | Geometry::TwoSided => vk::CullModeFlags::NONE,
+                Geometry::Mesh | Geometry::TwoSided | Geometry::Object => vk::CullModeFlags::NONE,
             },
             samples: vk::SampleCountFlags::TYPE_1,
             color_mask: vk::ColorComponentFlags::R,

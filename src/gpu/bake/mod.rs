@@ -165,15 +165,33 @@ fn run(
     }
     let terrain = Terrain::from_spec(&scene.terrain);
     let geometry = TerrainGeometry::new(&terrain);
-    let meshes = MeshGeometry::new(scene);
-    let plan = Plan::new(
-        scene,
-        opts,
-        &terrain,
-        &geometry.points,
-        &meshes.corners,
-        max_dim,
-    )?;
+    let atlas = crate::bake::objects::atlas(scene, opts)?;
+    if let Some((a, _)) = &atlas {
+        if a.size[0] > max_dim || a.size[1] > max_dim {
+            return Err(unsupported(
+                ctx,
+                &format!(
+                    "a {}x{} object atlas exceeds maxImageDimension2D {max_dim}",
+                    a.size[0], a.size[1]
+                ),
+            ));
+        }
+    }
+    // With objects on, the meshes with texels are drawn by the object pipeline; the
+    // others stay occluders.
+    let in_atlas = |i: usize| {
+        atlas
+            .as_ref()
+            .is_some_and(|(a, _)| a.instances.iter().any(|inst| inst.mesh == i))
+    };
+    let meshes = MeshGeometry::of(scene, |i| !in_atlas(i));
+    let corners: Vec<glam::Vec3> = scene
+        .meshes
+        .iter()
+        .flat_map(|m| m.world_corners())
+        .collect();
+    let plan = Plan::new(scene, opts, &terrain, &geometry.points, &corners, max_dim)?;
+    let texels = atlas.as_ref().map_or(0, |(a, _)| a.texel_count());
     let fb = plan.framebuffer[0] as u64 * plan.framebuffer[1] as u64;
     let need = memory::estimate(scene, opts, true, fb);
     memory::check(need.host, memory::host_limit()?, "host")?;
@@ -193,6 +211,7 @@ fn run(
             &terrain,
             plan.size,
             accumulated_rows(opts, plan.size),
+            atlas.as_ref().map(|(a, _)| a.clone()),
         ),
     )?;
     let light = LightPass::new(
@@ -204,12 +223,13 @@ fn run(
         plan.framebuffer,
         [1.0 / terrain.sx, 1.0 / terrain.sz],
         &accumulation.all_counts,
+        atlas.as_ref().map(|(a, _)| a),
     )?;
     let mut reduction = Reduction::new(
         ctx,
         opts.reduce,
         plan.framebuffer,
-        plan.lumels(),
+        plan.lumels() + texels,
         &accumulation.counts,
     )?;
     let mut timer = Timer::new(ctx, (plan.passes * plan.max_tiles * 4 + 4).max(8))?;
@@ -250,7 +270,7 @@ fn run(
             timer: &mut timer,
             light: &light,
             accumulation: &accumulation,
-            lumels: plan.lumels() as u32,
+            lumels: (plan.lumels() + texels) as u32,
         };
         in_stage("light pass", injected_fault("light pass"))?;
         in_stage(
@@ -260,10 +280,20 @@ fn run(
         progress.inc(1);
     }
     in_stage("read-back", injected_fault("read-back"))?;
-    let (data, bytes) = in_stage(
+    let (data, texel_data, bytes) = in_stage(
         "read-back",
         accumulation.read_back(ctx, &shots, &mut timer, plan.flat_ambient),
     )?;
+    let objects = atlas.map(|(a, ms)| {
+        let mut texel_data = texel_data;
+        // Unmapped texels hold nothing; the flat ambient went to every one.
+        for (t, e) in texel_data.iter_mut().enumerate() {
+            if !a.texels.is_mapped(t) {
+                *e = [0.0; 3];
+            }
+        }
+        crate::bake::objects::finish(a, texel_data, ms)
+    });
     tally.bytes_read_back += bytes;
     let bake_wall_ms = ms_since(t_bake);
 
@@ -310,8 +340,13 @@ fn run(
     ] {
         stats.phases_ms.set(phase, ms);
     }
+    stats.objects = objects.as_ref().map(|o| o.stats());
     stats.total_ms = clock.load_ms + ms_since(clock.start);
-    Ok(BakeOutput { lightmap, stats })
+    Ok(BakeOutput {
+        lightmap,
+        stats,
+        objects,
+    })
 }
 
 /// The device's phases with the host's counting added to evaluate. Without timestamps

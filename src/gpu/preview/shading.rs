@@ -121,6 +121,7 @@ fn pipeline<'c>(
         sources,
         &GraphicsDesc {
             instanced: mesh,
+            uv: false,
             cull: vk::CullModeFlags::NONE,
             samples,
             color_mask: vk::ColorComponentFlags::RGBA,

@@ -1,0 +1,137 @@
+//! Object lightmaps in a bake, whichever baker (docs/objects.md): the atlas laid out
+//! once from the options, the texels each baker computes dilated into the atlas, and
+//! what is written beside the lightmap (`OUT-objects.<ext>`, `OUT-objects.json`).
+
+use super::quality::Quality;
+use super::{ms_since, BakeOptions, ObjectStats};
+use crate::cpu::objects::TexelGrid;
+use crate::error::Result;
+use crate::geometry::objects::{texels, unwrap::PADDING, ObjectAtlas};
+use crate::lightmap::Lightmap;
+use crate::scene::Scene;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// A bake's objects: the atlas and its texels, unmapped ones dilated.
+#[derive(Debug, Clone)]
+pub struct BakedObjects {
+    /// The layout.
+    pub atlas: ObjectAtlas,
+    /// The atlas's texels as a lightmap (its size is the atlas's).
+    pub lightmap: Lightmap,
+    /// Which texels some triangle maps to (the others are dilated or 0).
+    pub mapped: Vec<bool>,
+    /// What laying out the atlas took.
+    pub atlas_ms: f64,
+}
+
+/// The atlas of `scene` when `opts` has objects on, and the milliseconds it took.
+pub fn atlas(scene: &Scene, opts: &BakeOptions) -> Result<Option<(ObjectAtlas, f64)>> {
+    if !opts.objects {
+        return Ok(None);
+    }
+    let t = Instant::now();
+    let atlas = ObjectAtlas::build(scene, opts.texel, opts.size)?;
+    Ok(Some((atlas, ms_since(t))))
+}
+
+/// The texels baked (`data`, 0 where unmapped) with the unmapped ones filled from
+/// their neighbours over the padding's width.
+pub fn finish(atlas: ObjectAtlas, data: Vec<[f32; 3]>, atlas_ms: f64) -> BakedObjects {
+    let mapped: Vec<bool> = (0..atlas.texel_count())
+        .map(|t| atlas.texels.is_mapped(t))
+        .collect();
+    let mut data = data;
+    texels::dilate(&mut data, atlas.size, &mapped, PADDING);
+    BakedObjects {
+        lightmap: Lightmap {
+            width: atlas.size[0],
+            height: atlas.size[1],
+            data,
+        },
+        atlas,
+        mapped,
+        atlas_ms,
+    }
+}
+
+/// The cpu baker's samples per texel side for a quality (suns and lamps; sky).
+/// Measured against `reference` on the box and village scenes (tests/objects.rs).
+pub fn texel_grid(q: Quality) -> TexelGrid {
+    let (direct, sky) = match q {
+        Quality::Draft => (3, 1),
+        Quality::Normal => (6, 2),
+        Quality::High => (10, 3),
+        Quality::Reference => (16, 6),
+    };
+    TexelGrid { direct, sky }
+}
+
+impl BakedObjects {
+    /// `--stats`' `objects`.
+    pub fn stats(&self) -> ObjectStats {
+        let mapped = self.mapped.iter().filter(|m| **m).count() as u64;
+        ObjectStats {
+            atlas: self.atlas.size,
+            texel: self.atlas.texel,
+            instances: self.atlas.instances.len(),
+            mapped_texels: mapped,
+            fill: mapped as f64 / (self.mapped.len().max(1)) as f64,
+            unwrap_ms: self.atlas.unwrap_ms,
+            atlas_ms: self.atlas_ms,
+        }
+    }
+
+    /// `OUT-objects.json`: the atlas's size and texel, and every instance's rectangle.
+    pub fn json(&self) -> serde_json::Value {
+        let instances: Vec<serde_json::Value> = self
+            .atlas
+            .instances
+            .iter()
+            .map(|i| {
+                serde_json::json!({
+                    "name": i.name,
+                    "file": i.file.display().to_string(),
+                    "section": i.section,
+                    "rect": i.rect,
+                    "uv": i.uv,
+                })
+            })
+            .collect();
+        serde_json::json!({
+            "atlas": self.atlas.size,
+            "texel": self.atlas.texel,
+            "instances": instances,
+        })
+    }
+}
+
+/// Where the atlas and its description go beside the lightmap `out`:
+/// `NAME-objects.EXT` and `NAME-objects.json`.
+pub fn paths(out: &Path) -> (PathBuf, PathBuf) {
+    let stem = out
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let ext = out
+        .extension()
+        .map(|e| format!(".{}", e.to_string_lossy()))
+        .unwrap_or_default();
+    let dir = out.parent().unwrap_or(Path::new(""));
+    (
+        dir.join(format!("{stem}-objects{ext}")),
+        dir.join(format!("{stem}-objects.json")),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn outputs_sit_beside_the_lightmap() {
+        let (a, j) = paths(Path::new("out/village.png"));
+        assert_eq!(a, Path::new("out/village-objects.png"));
+        assert_eq!(j, Path::new("out/village-objects.json"));
+    }
+}

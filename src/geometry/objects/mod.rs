@@ -1,0 +1,290 @@
+//! Object lightmaps (docs/objects.md): every placed mesh with `lightmap` on gets a
+//! rectangle of one scene-wide **object atlas**, its triangles mapped into it by the
+//! file's own lightmap UVs or by xatlas ([`unwrap`]), and every texel the list of
+//! triangle pieces it covers ([`texels`]), which both bakers read: the cpu samples
+//! them, the Vulkan baker draws the triangles with the texels' indices and takes each
+//! texel's facing term from its pieces.
+
+pub mod pack;
+pub mod texels;
+pub mod unwrap;
+
+use crate::error::{Error, Result};
+use crate::scene::Scene;
+use glam::{Vec2, Vec3};
+use std::path::PathBuf;
+use std::sync::Arc;
+
+/// No atlas side may exceed this (the largest 2D image lavapipe and most GPUs allow).
+pub const MAX_ATLAS_SIDE: u32 = 16384;
+
+/// One placed mesh's place in the atlas.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Instance {
+    /// The `[mesh]`'s `name`.
+    pub name: String,
+    /// Its mesh file.
+    pub file: PathBuf,
+    /// The line of its `[mesh]` header.
+    pub section: usize,
+    /// Its rectangle `[u0, v0, w, h]` in texels.
+    pub rect: [u32; 4],
+    /// Where its UVs came from: "TEXCOORD_1", "b3d-set-1" or "generated".
+    pub uv: &'static str,
+    /// Its index in [`Scene::meshes`].
+    pub mesh: usize,
+}
+
+/// A mesh triangle in world space with its atlas UVs, wound so that
+/// (b − a) × (c − a) points to its front.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AtlasTriangle {
+    /// World-space corners.
+    pub world: [Vec3; 3],
+    /// Atlas coordinates in texels (texel (x, y) covers [x, x + 1] × [y, y + 1]).
+    pub uv: [Vec2; 3],
+    /// The unit front normal.
+    pub normal: Vec3,
+    /// World area over atlas area (world units² a texel² of this triangle stands for).
+    pub density: f32,
+}
+
+impl AtlasTriangle {
+    /// The world point at atlas coordinates `p` (barycentric in the UV triangle).
+    pub fn world_at(&self, p: Vec2) -> Vec3 {
+        let [a, b, c] = self.uv;
+        let d = (b - a).perp_dot(c - a);
+        let l1 = (p - a).perp_dot(c - a) / d;
+        let l2 = (b - a).perp_dot(p - a) / d;
+        self.world[0] + (self.world[1] - self.world[0]) * l1 + (self.world[2] - self.world[0]) * l2
+    }
+
+    /// Whether atlas point `p` lies inside the UV triangle (edges included).
+    pub fn contains(&self, p: Vec2) -> bool {
+        let [a, b, c] = self.uv;
+        let s = (b - a).perp_dot(c - a).signum();
+        [(a, b), (b, c), (c, a)]
+            .iter()
+            .all(|(e0, e1)| (*e1 - *e0).perp_dot(p - *e0) * s >= 0.0)
+    }
+}
+
+/// The scene's object atlas.
+#[derive(Debug, Clone)]
+pub struct ObjectAtlas {
+    /// Width and height in texels.
+    pub size: [u32; 2],
+    /// The world size a texel spans (about).
+    pub texel: f32,
+    /// Every instance with lumels, in scene order.
+    pub instances: Vec<Instance>,
+    /// Every mapped triangle of every instance.
+    pub triangles: Vec<AtlasTriangle>,
+    /// Each texel's pieces: who covers it and how much.
+    pub texels: texels::TexelPieces,
+    /// Milliseconds xatlas took over all files.
+    pub unwrap_ms: f64,
+    /// Messages for stderr (a file's own UVs replaced, every mesh opted out).
+    pub warnings: Vec<String>,
+}
+
+impl ObjectAtlas {
+    /// Lays out the atlas of `scene`'s meshes at `texel` world units a texel (None:
+    /// the terrain's lumel size for a `size` lightmap). Meshes with `lightmap = no` are
+    /// left out. An atlas that would exceed [`MAX_ATLAS_SIDE`] is bad input.
+    pub fn build(scene: &Scene, texel: Option<f32>, size: (u32, u32)) -> Result<ObjectAtlas> {
+        let [sx, sz] = scene.terrain.size;
+        let texel = texel.unwrap_or((sx / size.0 as f32).min(sz / size.1 as f32));
+        let mut warnings = Vec::new();
+        let placed: Vec<usize> = (0..scene.meshes.len())
+            .filter(|&i| scene.meshes[i].lightmap)
+            .collect();
+        if placed.is_empty() && !scene.meshes.is_empty() {
+            warnings.push(format!(
+                "{}: objects are on, but every [mesh] has `lightmap = no`: the object atlas is empty",
+                scene.path.display()
+            ));
+        }
+        // The surface alone needs area / texel² texels: refuse before unwrapping at a
+        // density the atlas could never hold (xatlas would pack for minutes).
+        let surface: f64 = placed.iter().map(|&i| world_area(&scene.meshes[i])).sum();
+        let least = surface / (texel as f64 * texel as f64);
+        let most = MAX_ATLAS_SIDE as f64 * MAX_ATLAS_SIDE as f64;
+        if least > most {
+            return Err(too_large(
+                scene,
+                &placed,
+                texel,
+                format!(
+                    "at least {least:.3e} texels (the meshes' {surface:.3e} units² of surface)"
+                ),
+            ));
+        }
+        let (layouts, unwrap_ms) = file_layouts(scene, &placed, texel, &mut warnings)?;
+        let rects: Vec<[u32; 2]> = placed
+            .iter()
+            .map(|&i| layouts[&Arc::as_ptr(&scene.meshes[i].mesh)].size)
+            .collect();
+        let (atlas_size, origins) = pack::shelves(&rects);
+        if atlas_size[0] > MAX_ATLAS_SIDE || atlas_size[1] > MAX_ATLAS_SIDE {
+            let asked = format!(
+                "{}x{} texels, {} texels",
+                atlas_size[0],
+                atlas_size[1],
+                atlas_size[0] as u64 * atlas_size[1] as u64
+            );
+            return Err(too_large(scene, &placed, texel, asked));
+        }
+        let mut instances = Vec::with_capacity(placed.len());
+        let mut triangles = Vec::new();
+        for (k, &i) in placed.iter().enumerate() {
+            let m = &scene.meshes[i];
+            let layout = &layouts[&Arc::as_ptr(&m.mesh)];
+            let origin = Vec2::new(origins[k][0] as f32, origins[k][1] as f32);
+            triangles.extend(placed_triangles(m, layout, origin));
+            instances.push(Instance {
+                name: m.name.clone(),
+                file: m.file.clone(),
+                section: m.line,
+                rect: [origins[k][0], origins[k][1], rects[k][0], rects[k][1]],
+                uv: layout.source,
+                mesh: i,
+            });
+        }
+        let texels = texels::TexelPieces::new(&triangles, atlas_size);
+        Ok(ObjectAtlas {
+            size: atlas_size,
+            texel,
+            instances,
+            triangles,
+            texels,
+            unwrap_ms,
+            warnings,
+        })
+    }
+
+    /// Texels in the atlas.
+    pub fn texel_count(&self) -> usize {
+        self.size[0] as usize * self.size[1] as usize
+    }
+
+    /// Texels some triangle maps to (the ones baked and counted in error statistics).
+    pub fn mapped_count(&self) -> usize {
+        (0..self.texel_count())
+            .filter(|&t| self.texels.is_mapped(t))
+            .count()
+    }
+}
+
+/// One layout per distinct mesh file among `placed`, at the density of its largest
+/// placement; and the unwrapper's total time.
+fn file_layouts(
+    scene: &Scene,
+    placed: &[usize],
+    texel: f32,
+    warnings: &mut Vec<String>,
+) -> Result<(
+    std::collections::HashMap<*const crate::geometry::mesh::MeshData, unwrap::Layout>,
+    f64,
+)> {
+    let mut layouts = std::collections::HashMap::new();
+    let mut unwrap_ms = 0.0;
+    for &i in placed {
+        let m = &scene.meshes[i];
+        let key = Arc::as_ptr(&m.mesh);
+        if layouts.contains_key(&key) {
+            continue;
+        }
+        // Every instance of the file shares its layout, sized for the largest one so
+        // that no instance's texel is coarser than `texel`.
+        let stretch = placed
+            .iter()
+            .map(|&j| &scene.meshes[j])
+            .filter(|o| Arc::as_ptr(&o.mesh) == key)
+            .map(|o| max_stretch(o.transform.matrix3.into()))
+            .fold(0.0f32, f32::max);
+        let (layout, warning) = unwrap::layout(&m.mesh, stretch / texel).map_err(|e| {
+            Error::input(
+                &scene.path,
+                m.line,
+                format!("mesh file {}: {e}", m.file.display()),
+            )
+        })?;
+        if let Some(w) = warning {
+            warnings.push(format!(
+                "{}:{}: mesh file {}: {w}",
+                scene.path.display(),
+                m.line,
+                m.file.display()
+            ));
+        }
+        unwrap_ms += layout.unwrap_ms;
+        layouts.insert(key, layout);
+    }
+    Ok((layouts, unwrap_ms))
+}
+
+/// The atlas would exceed [`MAX_ATLAS_SIDE`]: bad input at the first mesh's line.
+fn too_large(scene: &Scene, placed: &[usize], texel: f32, asked: String) -> Error {
+    Error::input(
+        &scene.path,
+        scene.meshes[placed[0]].line,
+        format!(
+            "the object atlas would need {asked} asked by {} meshes at texel = {texel}; expected at most {MAX_ATLAS_SIDE} texels along each side: raise `[bake] texel` or set `lightmap = no` on some meshes",
+            placed.len()
+        ),
+    )
+}
+
+/// A placed mesh's surface area in world units².
+fn world_area(m: &crate::scene::MeshSpec) -> f64 {
+    m.mesh
+        .triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| m.transform.transform_point3(m.mesh.positions[i as usize]));
+            (b - a).cross(c - a).length() as f64 * 0.5
+        })
+        .sum()
+}
+
+/// The largest factor by which a linear map stretches a length.
+fn max_stretch(m: glam::Mat3) -> f32 {
+    // The largest column length bounds the stretch of the axes; for the rotations and
+    // per-axis scales a placement holds it is the stretch.
+    m.x_axis
+        .length()
+        .max(m.y_axis.length())
+        .max(m.z_axis.length())
+}
+
+/// A placed mesh's triangles in world space with their atlas UVs at `origin`.
+fn placed_triangles(
+    m: &crate::scene::MeshSpec,
+    layout: &unwrap::Layout,
+    origin: Vec2,
+) -> Vec<AtlasTriangle> {
+    let mirrored = m.transform.matrix3.determinant() < 0.0;
+    m.mesh
+        .triangles
+        .iter()
+        .zip(&layout.corners)
+        .filter_map(|(t, c)| {
+            let mut world = t.map(|i| m.transform.transform_point3(m.mesh.positions[i as usize]));
+            let mut uv = c.map(|p| p + origin);
+            // A mirroring placement turns the winding: swap back so the front stays.
+            if mirrored {
+                world.swap(1, 2);
+                uv.swap(1, 2);
+            }
+            let n = (world[1] - world[0]).cross(world[2] - world[0]);
+            let uv_area = unwrap::uv_area(uv);
+            (n.length() > 0.0 && uv_area > 0.0).then(|| AtlasTriangle {
+                world,
+                uv,
+                normal: n.normalize(),
+                density: n.length() * 0.5 / uv_area,
+            })
+        })
+        .collect()
+}

@@ -1,0 +1,244 @@
+//! Which triangle pieces each atlas texel holds: every mapped triangle clipped to the
+//! texels its UVs cover, with the piece's world area. A texel's value is the
+//! area-weighted average of E over its pieces (docs/objects.md).
+
+use super::AtlasTriangle;
+use glam::{Vec2, Vec3};
+use rayon::prelude::*;
+
+/// A triangle's part inside one texel.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Piece {
+    /// The triangle (index into the atlas's triangles).
+    pub triangle: u32,
+    /// World area of the part.
+    pub area: f32,
+    /// The part's centroid in atlas coordinates.
+    pub centroid: Vec2,
+}
+
+/// Every texel's pieces, texel after texel.
+#[derive(Debug, Clone, Default)]
+pub struct TexelPieces {
+    offsets: Vec<u32>,
+    pieces: Vec<Piece>,
+}
+
+impl TexelPieces {
+    /// Clips `triangles` to the texels of a `size` atlas.
+    pub fn new(triangles: &[AtlasTriangle], size: [u32; 2]) -> Self {
+        let n = size[0] as usize * size[1] as usize;
+        let mut all: Vec<(u32, Piece)> = triangles
+            .par_iter()
+            .enumerate()
+            .flat_map_iter(|(t, tri)| clip_to_texels(t as u32, tri, size))
+            .collect();
+        // Stable: pieces of a texel stay in triangle order, whatever the threads.
+        all.sort_by_key(|(texel, p)| (*texel, p.triangle));
+        let mut offsets = vec![0u32; n + 1];
+        for (texel, _) in &all {
+            offsets[*texel as usize + 1] += 1;
+        }
+        for i in 0..n {
+            offsets[i + 1] += offsets[i];
+        }
+        TexelPieces {
+            offsets,
+            pieces: all.into_iter().map(|(_, p)| p).collect(),
+        }
+    }
+
+    /// The pieces of texel `t` (y·W + x).
+    pub fn of(&self, t: usize) -> &[Piece] {
+        &self.pieces[self.offsets[t] as usize..self.offsets[t + 1] as usize]
+    }
+
+    /// Whether some triangle maps to texel `t`.
+    pub fn is_mapped(&self, t: usize) -> bool {
+        self.offsets[t + 1] > self.offsets[t]
+    }
+
+    /// The texel's area-weighted max(0, N·s): the G of the Vulkan estimator for a
+    /// direction toward `s` (0 for an unmapped texel).
+    pub fn facing(&self, t: usize, triangles: &[AtlasTriangle], s: Vec3) -> f32 {
+        self.weighted(t, |p| triangles[p.triangle as usize].normal.dot(s).max(0.0))
+    }
+
+    /// The texel's area-weighted average of `f` over its pieces (0 when unmapped).
+    pub fn weighted(&self, t: usize, f: impl Fn(&Piece) -> f32) -> f32 {
+        let (mut acc, mut area) = (0.0f64, 0.0f64);
+        for p in self.of(t) {
+            acc += (f(p) * p.area) as f64;
+            area += p.area as f64;
+        }
+        if area > 0.0 {
+            (acc / area) as f32
+        } else {
+            0.0
+        }
+    }
+}
+
+/// The pieces of one triangle, with their texels' indices.
+fn clip_to_texels(t: u32, tri: &AtlasTriangle, size: [u32; 2]) -> Vec<(u32, Piece)> {
+    let lo = tri.uv[0].min(tri.uv[1]).min(tri.uv[2]).max(Vec2::ZERO);
+    let hi = tri.uv[0].max(tri.uv[1]).max(tri.uv[2]);
+    let x1 = (hi.x.ceil() as u32).min(size[0]);
+    let y1 = (hi.y.ceil() as u32).min(size[1]);
+    let mut out = Vec::new();
+    for y in lo.y.floor() as u32..y1 {
+        for x in lo.x.floor() as u32..x1 {
+            let poly = clip_square(&tri.uv, Vec2::new(x as f32, y as f32));
+            let (area, centroid) = area_centroid(&poly);
+            if area > 0.0 {
+                out.push((
+                    y * size[0] + x,
+                    Piece {
+                        triangle: t,
+                        area: area * tri.density,
+                        centroid,
+                    },
+                ));
+            }
+        }
+    }
+    out
+}
+
+/// The triangle clipped to the unit square at `corner` (Sutherland–Hodgman).
+fn clip_square(tri: &[Vec2; 3], corner: Vec2) -> Vec<Vec2> {
+    let mut poly = tri.to_vec();
+    // Inside when d(p) ≥ 0, for each of the square's four edges.
+    let planes: [(Vec2, f32); 4] = [
+        (Vec2::X, -corner.x),
+        (-Vec2::X, corner.x + 1.0),
+        (Vec2::Y, -corner.y),
+        (-Vec2::Y, corner.y + 1.0),
+    ];
+    for (n, c) in planes {
+        let d = |p: Vec2| n.dot(p) + c;
+        let mut next = Vec::with_capacity(poly.len() + 1);
+        for i in 0..poly.len() {
+            let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+            let (da, db) = (d(a), d(b));
+            if da >= 0.0 {
+                next.push(a);
+            }
+            if (da >= 0.0) != (db >= 0.0) {
+                next.push(a + (b - a) * (da / (da - db)));
+            }
+        }
+        poly = next;
+        if poly.len() < 3 {
+            return Vec::new();
+        }
+    }
+    poly
+}
+
+/// A polygon's (unsigned) area and centroid.
+fn area_centroid(poly: &[Vec2]) -> (f32, Vec2) {
+    if poly.len() < 3 {
+        return (0.0, Vec2::ZERO);
+    }
+    let (mut a2, mut c) = (0.0f32, Vec2::ZERO);
+    for i in 0..poly.len() {
+        let (p, q) = (poly[i], poly[(i + 1) % poly.len()]);
+        let cross = p.perp_dot(q);
+        a2 += cross;
+        c += (p + q) * cross;
+    }
+    if a2.abs() < 1e-12 {
+        return (0.0, Vec2::ZERO);
+    }
+    ((a2 * 0.5).abs(), c / (3.0 * a2))
+}
+
+/// Fills unmapped texels from their mapped or already filled 8-neighbours (their
+/// mean), ring after ring, `rings` times: bilinear sampling near a chart's edge then
+/// reads the chart's own values, not black.
+pub fn dilate(data: &mut [[f32; 3]], size: [u32; 2], mapped: &[bool], rings: u32) {
+    let (w, h) = (size[0] as usize, size[1] as usize);
+    let mut filled = mapped.to_vec();
+    for _ in 0..rings {
+        let before = filled.clone();
+        let snapshot = data.to_vec();
+        for y in 0..h {
+            for x in 0..w {
+                let i = y * w + x;
+                if before[i] {
+                    continue;
+                }
+                let (mut sum, mut n) = ([0.0f32; 3], 0);
+                for ny in y.saturating_sub(1)..(y + 2).min(h) {
+                    for nx in x.saturating_sub(1)..(x + 2).min(w) {
+                        let j = ny * w + nx;
+                        if before[j] {
+                            for (s, v) in sum.iter_mut().zip(snapshot[j]) {
+                                *s += v;
+                            }
+                            n += 1;
+                        }
+                    }
+                }
+                if n > 0 {
+                    data[i] = sum.map(|s| s / n as f32);
+                    filled[i] = true;
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tri(uv: [Vec2; 3], density: f32) -> AtlasTriangle {
+        AtlasTriangle {
+            world: [Vec3::ZERO, Vec3::X, Vec3::Z],
+            uv,
+            normal: Vec3::Y,
+            density,
+        }
+    }
+
+    #[test]
+    fn pieces_add_up_to_the_triangle() {
+        let t = tri(
+            [
+                Vec2::new(0.3, 0.2),
+                Vec2::new(5.7, 1.1),
+                Vec2::new(2.2, 4.9),
+            ],
+            2.5,
+        );
+        let p = TexelPieces::new(&[t], [8, 8]);
+        let total: f32 = (0..64).flat_map(|k| p.of(k)).map(|p| p.area).sum();
+        let uv_area = super::super::unwrap::uv_area(t.uv);
+        assert!(
+            (total - uv_area * 2.5).abs() < 1e-4,
+            "{total} vs {}",
+            uv_area * 2.5
+        );
+        // A texel wholly inside holds one whole texel's area.
+        assert!((p.of(2 * 8 + 2)[0].area - 2.5).abs() < 1e-5);
+        assert!(!p.is_mapped(7 * 8 + 7));
+    }
+
+    #[test]
+    fn dilation_fills_from_neighbours_only() {
+        let mut data = vec![[0.0; 3]; 9];
+        data[4] = [1.0, 2.0, 3.0];
+        let mut mapped = vec![false; 9];
+        mapped[4] = true;
+        dilate(&mut data, [3, 3], &mapped, 1);
+        assert!(data.iter().all(|d| *d == [1.0, 2.0, 3.0]));
+        let mut far = vec![[0.0; 3]; 5];
+        far[0] = [1.0; 3];
+        let m: Vec<bool> = (0..5).map(|i| i == 0).collect();
+        dilate(&mut far, [5, 1], &m, 2);
+        assert_eq!(far[2], [1.0; 3]);
+        assert_eq!(far[3], [0.0; 3]);
+    }
+}

@@ -1,0 +1,393 @@
+//! Object lightmaps (docs/objects.md) against analytic answers, in both bakers: boxes
+//! on flat ground under a noon sun and under the sky, a box half in a taller one's
+//! shadow (the shadow's area on its top worked out from the geometry, not from a
+//! baker), a file's own TEXCOORD_1 kept, and bad input refused.
+
+mod common;
+use common::*;
+use glam::{Vec2, Vec3};
+use lumel::bake::objects::BakedObjects;
+use lumel::bake::quality::Quality;
+use lumel::bake::{Backend, BakeOptions, BakeOutput};
+use lumel::geometry::mesh::{shapes, write, FileUvs, MeshData};
+use lumel::progress::NoProgress;
+use lumel::scene::Scene;
+use std::path::{Path, PathBuf};
+
+/// A flat 16 × 16 ground of 32² lumels (texel 0.5) with `meshes` (`[mesh]` sections
+/// naming box.obj, the unit cube on its base) and `lights`, objects on.
+fn flat_scene(dir: &Path, name: &str, lights: &str, meshes: &str) -> PathBuf {
+    write_heightmap(&dir.join("flat.png"), 17, 17, |_, _| 0.0);
+    let cube = shapes::cuboid(Vec3::ONE);
+    std::fs::write(dir.join("box.obj"), write::to_obj(&cube)).unwrap();
+    write_scene(
+        dir,
+        name,
+        "size = 16\nheightmap = flat.png\nlightmapsize = 32\n",
+        &format!("{lights}\n{meshes}\n[bake]\nobjects = yes\n"),
+    )
+}
+
+fn placed(name: &str, x: f32, z: f32, scale: &str) -> String {
+    format!("[mesh]\nname = {name}\nfile = box.obj\nx = {x}\nz = {z}\nscale = {scale}\n")
+}
+
+fn bake(scene: &Path, backend: Backend, quality: Quality) -> BakeOutput {
+    let scene = Scene::load(scene).unwrap();
+    let mut opts = BakeOptions::from_scene(&scene);
+    opts.quality = quality;
+    opts.backend = backend;
+    match backend {
+        Backend::Vulkan => {
+            opts.validate = true;
+            let out = lumel::gpu::bake(&scene, &opts, 0.0, &NoProgress).unwrap();
+            assert_eq!(out.stats.vulkan().unwrap().validation_messages, Some(0));
+            out
+        }
+        _ => lumel::bake::bake_cpu(&scene, &opts, 0.0, &NoProgress).unwrap(),
+    }
+}
+
+fn backends() -> Vec<Backend> {
+    let mut b = vec![Backend::Cpu];
+    if have_device() {
+        b.push(Backend::Vulkan);
+    }
+    b
+}
+
+/// The mapped texels whose every piece lies on triangles of normal ≈ `n` and of the
+/// instance `inst`, with their value (first channel) and their area.
+fn texels_facing(o: &BakedObjects, inst: usize, n: Vec3) -> Vec<(usize, f32, f32)> {
+    let a = &o.atlas;
+    let [u0, v0, w, h] = a.instances[inst].rect;
+    let mut out = Vec::new();
+    for y in v0..v0 + h {
+        for x in u0..u0 + w {
+            let t = (y * a.size[0] + x) as usize;
+            let pieces = a.texels.of(t);
+            if pieces.is_empty() {
+                continue;
+            }
+            let all = pieces
+                .iter()
+                .all(|p| a.triangles[p.triangle as usize].normal.dot(n) > 0.999);
+            if all {
+                let area = pieces.iter().map(|p| p.area).sum();
+                out.push((t, o.lightmap.data[t][0], area));
+            }
+        }
+    }
+    out
+}
+
+/// The area-weighted fraction of texel `t` whose surface point passes `lit`, by a
+/// 64×64 grid over the texel (geometry only: the atlas's triangles and UVs).
+fn texel_fraction(o: &BakedObjects, t: usize, lit: impl Fn(Vec3) -> bool) -> f64 {
+    let a = &o.atlas;
+    let (x, y) = (
+        (t % a.size[0] as usize) as f32,
+        (t / a.size[0] as usize) as f32,
+    );
+    let (mut yes, mut all) = (0.0f64, 0.0f64);
+    let n = 64;
+    for j in 0..n {
+        for i in 0..n {
+            let p = Vec2::new(
+                x + (i as f32 + 0.5) / n as f32,
+                y + (j as f32 + 0.5) / n as f32,
+            );
+            for pc in a.texels.of(t) {
+                let tri = &a.triangles[pc.triangle as usize];
+                if tri.contains(p) {
+                    all += tri.density as f64;
+                    if lit(tri.world_at(p)) {
+                        yes += tri.density as f64;
+                    }
+                    break;
+                }
+            }
+        }
+    }
+    yes / all
+}
+
+#[test]
+fn a_box_under_a_noon_sun_lights_its_top_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = flat_scene(
+        dir.path(),
+        "noon",
+        &sun(90.0, 0.0, [255; 3]),
+        &placed("box", 8.0, 8.0, "1"),
+    );
+    for backend in backends() {
+        let out = bake(&scene, backend, Quality::Normal);
+        let o = out.objects.as_ref().unwrap();
+        let top = texels_facing(o, 0, Vec3::Y);
+        let walls: Vec<_> = [Vec3::X, -Vec3::X, Vec3::Z, -Vec3::Z]
+            .iter()
+            .flat_map(|n| texels_facing(o, 0, *n))
+            .collect();
+        assert!(
+            top.len() >= 4 && walls.len() >= 16,
+            "{} top, {} wall texels",
+            top.len(),
+            walls.len()
+        );
+        for (t, v, _) in &top {
+            assert!(
+                (v - 1.0).abs() < 1e-3,
+                "{backend:?}: top texel {t} holds {v}"
+            );
+        }
+        for (t, v, _) in &walls {
+            assert!(v.abs() < 1e-6, "{backend:?}: wall texel {t} holds {v}");
+        }
+        assert_eq!(
+            out.stats.objects.as_ref().unwrap().mapped_texels as usize,
+            o.mapped.iter().filter(|m| **m).count()
+        );
+    }
+}
+
+#[test]
+fn an_isolated_box_under_the_sky_sees_half_of_it_on_its_walls() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = flat_scene(
+        dir.path(),
+        "sky",
+        &sky([255; 3]),
+        &placed("box", 8.0, 8.0, "1"),
+    );
+    for backend in backends() {
+        let out = bake(&scene, backend, Quality::Normal);
+        let o = out.objects.as_ref().unwrap();
+        let mean = |v: &[(usize, f32, f32)]| {
+            v.iter().map(|e| (e.1 * e.2) as f64).sum::<f64>()
+                / v.iter().map(|e| e.2 as f64).sum::<f64>()
+        };
+        let top = texels_facing(o, 0, Vec3::Y);
+        assert!(
+            (mean(&top) - 1.0).abs() < 0.004,
+            "{backend:?}: top {}",
+            mean(&top)
+        );
+        for n in [Vec3::X, -Vec3::X, Vec3::Z, -Vec3::Z] {
+            let wall = texels_facing(o, 0, n);
+            // docs/lumels.md: an open vertical wall sees half the sky (the ground
+            // counts as blocked).
+            assert!(
+                (mean(&wall) - 0.5).abs() < 0.01,
+                "{backend:?}: wall {n} {}",
+                mean(&wall)
+            );
+        }
+    }
+}
+
+#[test]
+fn a_box_in_a_taller_ones_shadow_loses_the_shadows_area() {
+    // A sun at 45° travelling toward +x (yaw −90); a box 2 high at x ∈ [7.5, 8.5] and
+    // the unit box at x ∈ [9, 10], both over z ∈ [7.5, 8.5]: at y = 1 the tall box's
+    // shadow reaches x = 8.5 + (2 − 1)/tan 45° = 9.5, half the small box's top.
+    let dir = tempfile::tempdir().unwrap();
+    let light = sun(45.0, -90.0, [255; 3]);
+    let boxes = placed("small", 9.5, 8.0, "1") + &placed("tall", 8.0, 8.0, "1, 2, 1");
+    let scene = flat_scene(dir.path(), "shadow", &light, &boxes);
+    let alone = flat_scene(dir.path(), "alone", &light, &placed("small", 9.5, 8.0, "1"));
+    let c = 45f64.to_radians().sin();
+    for backend in backends() {
+        for (scene, shadowed) in [(&scene, true), (&alone, false)] {
+            let out = bake(scene, backend, Quality::High);
+            let o = out.objects.as_ref().unwrap();
+            let top = texels_facing(o, 0, Vec3::Y);
+            assert!(top.len() >= 2);
+            let (mut err, mut area, mut total, mut lit_area) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+            for (t, v, a) in &top {
+                let frac = texel_fraction(o, *t, |p| !shadowed || p.x > 9.5);
+                err += (*v as f64 - c * frac).abs() * *a as f64;
+                total += *v as f64 * *a as f64;
+                lit_area += c * frac * *a as f64;
+                area += *a as f64;
+            }
+            assert!(
+                err / area < 0.01,
+                "{backend:?} shadowed={shadowed}: mean |Δ| {}",
+                err / area
+            );
+            assert!(
+                (total - lit_area).abs() / area < 0.005,
+                "{backend:?}: {total} vs {lit_area}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_gltf_keeps_its_own_lightmap_uvs() {
+    // A 2 × 2 quad standing at x = 8 facing −x, its TEXCOORD_1 the unit square: at
+    // texel 0.25 its rectangle is 8 texels plus padding, and texel centres land where
+    // the set puts them: atlas (x, y) ↔ UV ((x − 2 + ½)/8, …).
+    let dir = tempfile::tempdir().unwrap();
+    let mut quad = MeshData::new(
+        vec![
+            Vec3::new(0.0, 0.0, -1.0),
+            Vec3::new(0.0, 0.0, 1.0),
+            Vec3::new(0.0, 2.0, 1.0),
+            Vec3::new(0.0, 2.0, -1.0),
+        ],
+        vec![[0, 2, 1], [0, 3, 2]],
+    );
+    quad.lightmap_uvs = Some(FileUvs {
+        uvs: vec![Vec2::ZERO, Vec2::X, Vec2::ONE, Vec2::Y],
+        set: "TEXCOORD_1",
+    });
+    std::fs::write(dir.path().join("quad.glb"), write::to_glb(&quad)).unwrap();
+    assert_eq!(
+        MeshData::load(&dir.path().join("quad.glb"))
+            .unwrap()
+            .lightmap_uvs,
+        quad.lightmap_uvs
+    );
+    let scene = flat_scene(
+        dir.path(),
+        "quad",
+        &sky([255; 3]),
+        "[mesh]\nfile = quad.glb\nx = 8\nz = 8\n",
+    );
+    std::fs::write(
+        &scene,
+        std::fs::read_to_string(&scene).unwrap() + "texel = 0.25\n",
+    )
+    .unwrap();
+    let out = bake(&scene, Backend::Cpu, Quality::Draft);
+    let o = out.objects.unwrap();
+    assert_eq!(o.atlas.instances[0].uv, "TEXCOORD_1");
+    assert_eq!(o.atlas.instances[0].rect[2..], [12, 12]);
+    for (x, y) in [(2u32, 2u32), (5, 8), (9, 9)] {
+        let t = (y * o.atlas.size[0] + x) as usize;
+        let pc = o.atlas.texels.of(t)[0];
+        let tri = &o.atlas.triangles[pc.triangle as usize];
+        let p = tri.world_at(Vec2::new(x as f32 + 0.5, y as f32 + 0.5));
+        // UV (s, t) ↦ corner 0 + s·(corner 1 − corner 0) + t·(corner 3 − corner 0).
+        let (s, tt) = ((x as f32 - 2.0 + 0.5) / 8.0, (y as f32 - 2.0 + 0.5) / 8.0);
+        let want = Vec3::new(8.0, 2.0 * tt, 8.0 - 1.0 + 2.0 * s);
+        assert!(
+            (p - want).length() < 1e-4,
+            "texel ({x}, {y}): {p} vs {want}"
+        );
+    }
+}
+
+#[test]
+fn bad_object_settings_are_refused_with_file_and_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = flat_scene(
+        dir.path(),
+        "ok",
+        &sky([255; 3]),
+        &placed("box", 8.0, 8.0, "1"),
+    );
+    let text = std::fs::read_to_string(&scene).unwrap();
+    let line = text.lines().position(|l| l == "objects = yes").unwrap() + 1;
+    for (bad, want) in [
+        ("objects = maybe", "expected yes or no"),
+        ("objects = yes\ntexel = 0", "expected a texel size > 0"),
+        ("objects = yes\ntexel = -1", "expected a texel size > 0"),
+        ("objects = yes\ntexel = nan", "expected a texel size > 0"),
+        (
+            "objects = yes\ntexel = 0.0001",
+            "the object atlas would need at least",
+        ),
+    ] {
+        let path = dir.path().join("bad.ini");
+        std::fs::write(&path, text.replace("objects = yes", bad)).unwrap();
+        let out = dir.path().join("bad.png");
+        let o = run(&[
+            "bake",
+            path.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--backend",
+            "cpu",
+        ]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{bad}: {err}");
+        assert!(err.contains(want), "{bad}: {err}");
+        let at = if bad.contains("0.0001") {
+            // The atlas names the first [mesh]'s line.
+            text.lines().position(|l| l == "[mesh]").unwrap() + 1
+        } else {
+            line + usize::from(bad.contains("texel"))
+        };
+        assert!(err.contains(&format!("bad.ini:{at}:")), "{bad}: {err}");
+        assert!(!out.exists() && !dir.path().join("bad-objects.png").exists());
+    }
+    // Every mesh opted out: a warning, and an empty atlas.
+    let path = dir.path().join("none.ini");
+    std::fs::write(&path, text.replace("scale = 1", "scale = 1\nlightmap = no")).unwrap();
+    let out = dir.path().join("none.exr");
+    let o = run_ok(&[
+        "bake",
+        path.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--backend",
+        "cpu",
+    ]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("every [mesh] has `lightmap = no`"));
+}
+
+#[test]
+fn the_atlas_and_its_json_land_beside_the_lightmap() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = flat_scene(
+        dir.path(),
+        "files",
+        &sun(60.0, 30.0, [200, 180, 160]),
+        &placed("box", 8.0, 8.0, "1"),
+    );
+    let out = dir.path().join("files.exr");
+    let stats = dir.path().join("stats.json");
+    run_ok(&[
+        "bake",
+        scene.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--stats",
+        stats.to_str().unwrap(),
+    ]);
+    let json: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("files-objects.json")).unwrap(),
+    )
+    .unwrap();
+    let atlas = lumel::lightmap::files::read(&dir.path().join("files-objects.exr")).unwrap();
+    assert_eq!(
+        json["atlas"],
+        serde_json::json!([atlas.width, atlas.height])
+    );
+    assert_eq!(json["instances"][0]["uv"], "generated");
+    let mesh_line = std::fs::read_to_string(&scene)
+        .unwrap()
+        .lines()
+        .position(|l| l == "[mesh]")
+        .unwrap()
+        + 1;
+    assert_eq!(json["instances"][0]["section"], mesh_line);
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+    assert!(s["object_texels"].as_u64().unwrap() > 20, "{s}");
+    // Objects with a part are refused (the atlas is baked whole).
+    let o = run(&[
+        "bake",
+        scene.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--region",
+        "0,0,4,4",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+}
