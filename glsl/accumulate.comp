@@ -28,6 +28,12 @@ void main() {
         return;
     }
     uint i = pc.first + n;
+    // A lumel (or atlas texel) that faces away, or that no triangle maps to, takes no
+    // light: skip its neighbourhood search (the atlas's padding texels would walk the
+    // widest rings every direction: 23 s of a 26 s village bake with objects).
+    if (facing[i] == 0.0) {
+        return;
+    }
     uint c = counts[i];
     uint a = all_counts[i];
     // Rings of radius 1, then (pc.reach > 1: the sky-view factor) 2 and 4: a lumel seen

@@ -22,6 +22,7 @@ macro_rules! out {
 mod bake;
 mod compare;
 mod devices;
+mod export;
 mod generate;
 mod merge;
 mod options;
@@ -65,6 +66,8 @@ enum Command {
     Preview(preview::PreviewArgs),
     /// Merge the parts of a bake (`bake --region` or `--tiles`) into the lightmap.
     Merge(merge::MergeArgs),
+    /// Write the baked scene as one binary glTF (.glb): terrain and meshes, lit.
+    Export(export::ExportArgs),
 }
 
 /// On SIGINT or SIGTERM: remove any half-written output and exit 128 + the signal
@@ -155,6 +158,7 @@ fn command_name(c: &Command) -> &'static str {
         Command::Profile(_) => "profile",
         Command::Preview(_) => "preview",
         Command::Merge(_) => "merge",
+        Command::Export(_) => "export",
     }
 }
 
@@ -173,6 +177,7 @@ fn run(command: Command) -> Result<bool> {
         Command::Profile(args) => profile::run(args),
         Command::Preview(args) => preview::run(args),
         Command::Merge(args) => merge::run(args),
+        Command::Export(args) => export::run(args),
     }
 }
 

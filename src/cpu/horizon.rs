@@ -170,7 +170,16 @@ fn cell_slope(
 pub fn sector(n: Vec3, cos: f32, sin: f32, gamma: f32, sectors: usize) -> f64 {
     let (a, b) = ((n.x * cos + n.z * sin) as f64, n.y as f64);
     let lo = tangent_floor(n, cos, sin, gamma);
-    let hi = std::f64::consts::FRAC_PI_2;
+    // A face turned downward (an overhang, a mesh's underside; never the terrain)
+    // faces the sky in this azimuth only below the elevation where N·ω = 0.
+    let hi = if b < 0.0 {
+        if a <= 0.0 {
+            return 0.0;
+        }
+        a.atan2(-b)
+    } else {
+        std::f64::consts::FRAC_PI_2
+    };
     if lo >= hi {
         return 0.0;
     }
@@ -244,6 +253,21 @@ mod tests {
         let dirs = sector_directions(16);
         let a = sky_visibility(Vec3::Y, &[0.0; 16], &dirs);
         assert!((a - 1.0).abs() < 1e-9, "{a}");
+    }
+
+    #[test]
+    fn a_tilted_face_under_an_open_sky_sees_its_view_factor() {
+        // A face tilted Σ from facing up sees (1 + cos Σ)/2 of the sky when the ground
+        // counts as blocked: 1 up, 0.5 a wall, 0 facing down; past Σ = 90° (a mesh's
+        // overhang) N·ω turns negative at high elevations and must not count.
+        let dirs = sector_directions(64);
+        for tilt in [0.0f32, 60.0, 90.0, 120.0, 135.0, 180.0] {
+            let t = tilt.to_radians();
+            let n = Vec3::new(t.sin(), t.cos(), 0.0);
+            let a = sky_visibility(n, &[0.0; 64], &dirs);
+            let want = (1.0 + t.cos() as f64) / 2.0;
+            assert!((a - want).abs() < 1e-3, "tilt {tilt}: {a} vs {want}");
+        }
     }
 
     #[test]

@@ -4,6 +4,7 @@
 pub mod chart;
 pub mod compare;
 pub mod csv;
+pub mod export;
 pub mod generate;
 pub mod heatmap;
 pub mod material;

@@ -123,7 +123,7 @@ impl ObjectAtlas {
         let (layouts, unwrap_ms) = file_layouts(scene, &placed, texel, &mut warnings)?;
         let rects: Vec<[u32; 2]> = placed
             .iter()
-            .map(|&i| layouts[&Arc::as_ptr(&scene.meshes[i].mesh)].size)
+            .map(|&i| layouts[&layout_key(&scene.meshes[i])].size)
             .collect();
         let (atlas_size, origins) = pack::shelves(&rects);
         if atlas_size[0] > MAX_ATLAS_SIDE || atlas_size[1] > MAX_ATLAS_SIDE {
@@ -139,7 +139,7 @@ impl ObjectAtlas {
         let mut triangles = Vec::new();
         for (k, &i) in placed.iter().enumerate() {
             let m = &scene.meshes[i];
-            let layout = &layouts[&Arc::as_ptr(&m.mesh)];
+            let layout = &layouts[&layout_key(m)];
             let origin = Vec2::new(origins[k][0] as f32, origins[k][1] as f32);
             triangles.extend(placed_triangles(m, layout, origin));
             instances.push(Instance {
@@ -176,34 +176,49 @@ impl ObjectAtlas {
     }
 }
 
-/// One layout per distinct mesh file among `placed`, at the density of its largest
-/// placement; and the unwrapper's total time.
+/// Which layout a placed mesh shares: its file and the shape of its scale (the scale
+/// over its largest factor, to 1/1000): instances scaled alike share one unwrap; a
+/// tower and a hall made of one house file each get charts of their own proportions.
+type LayoutKey = (*const crate::geometry::mesh::MeshData, [i64; 3]);
+
+fn layout_key(m: &crate::scene::MeshSpec) -> LayoutKey {
+    let shape = m.scale / m.scale.max_element();
+    (
+        Arc::as_ptr(&m.mesh),
+        shape.to_array().map(|c| (c * 1000.0).round() as i64),
+    )
+}
+
+/// One layout per distinct mesh file and scale shape among `placed`, at the density
+/// of the largest such placement; and the unwrapper's total time.
 fn file_layouts(
     scene: &Scene,
     placed: &[usize],
     texel: f32,
     warnings: &mut Vec<String>,
-) -> Result<(
-    std::collections::HashMap<*const crate::geometry::mesh::MeshData, unwrap::Layout>,
-    f64,
-)> {
+) -> Result<(std::collections::HashMap<LayoutKey, unwrap::Layout>, f64)> {
     let mut layouts = std::collections::HashMap::new();
     let mut unwrap_ms = 0.0;
     for &i in placed {
         let m = &scene.meshes[i];
-        let key = Arc::as_ptr(&m.mesh);
+        let key = layout_key(m);
         if layouts.contains_key(&key) {
             continue;
         }
-        // Every instance of the file shares its layout, sized for the largest one so
+        // Every instance of the key shares its layout, sized for the largest one so
         // that no instance's texel is coarser than `texel`.
         let stretch = placed
             .iter()
             .map(|&j| &scene.meshes[j])
-            .filter(|o| Arc::as_ptr(&o.mesh) == key)
-            .map(|o| max_stretch(o.transform.matrix3.into()))
+            .filter(|o| layout_key(o) == key)
+            .map(|o| o.scale.max_element())
             .fold(0.0f32, f32::max);
-        let (layout, warning) = unwrap::layout(&m.mesh, stretch / texel).map_err(|e| {
+        let shape = m.scale / m.scale.max_element();
+        let mut shaped = (*m.mesh).clone();
+        for p in &mut shaped.positions {
+            *p *= shape;
+        }
+        let (layout, warning) = unwrap::layout(&shaped, stretch / texel).map_err(|e| {
             Error::input(
                 &scene.path,
                 m.line,
@@ -246,16 +261,6 @@ fn world_area(m: &crate::scene::MeshSpec) -> f64 {
             (b - a).cross(c - a).length() as f64 * 0.5
         })
         .sum()
-}
-
-/// The largest factor by which a linear map stretches a length.
-fn max_stretch(m: glam::Mat3) -> f32 {
-    // The largest column length bounds the stretch of the axes; for the rotations and
-    // per-axis scales a placement holds it is the stretch.
-    m.x_axis
-        .length()
-        .max(m.y_axis.length())
-        .max(m.z_axis.length())
 }
 
 /// A placed mesh's triangles in world space with their atlas UVs at `origin`.

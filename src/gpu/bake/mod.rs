@@ -190,7 +190,18 @@ fn run(
         .iter()
         .flat_map(|m| m.world_corners())
         .collect();
-    let plan = Plan::new(scene, opts, &terrain, &geometry.points, &corners, max_dim)?;
+    // A lit mesh must be in the views, not only between the light and the ground: its
+    // corners join the points the views fit (a tower 45 high over a terrain 6 high lost
+    // its top to low sky directions, its roof half its sky, without).
+    let mut fitted = geometry.points.clone();
+    if let Some((a, _)) = &atlas {
+        fitted.extend(
+            a.instances
+                .iter()
+                .flat_map(|i| scene.meshes[i.mesh].world_corners()),
+        );
+    }
+    let plan = Plan::new(scene, opts, &terrain, &fitted, &corners, max_dim)?;
     let texels = atlas.as_ref().map_or(0, |(a, _)| a.texel_count());
     let fb = plan.framebuffer[0] as u64 * plan.framebuffer[1] as u64;
     let need = memory::estimate(scene, opts, true, fb);

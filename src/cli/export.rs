@@ -1,0 +1,104 @@
+//! `lumel export`: a baked scene as one binary glTF (docs/objects.md, "Export").
+
+use super::{check_output, load_scene};
+use anyhow::{Context, Result};
+use clap::Args;
+use lumel::geometry::objects::ObjectAtlas;
+use lumel::lightmap::files;
+use lumel::lightmap::output::Outputs;
+use lumel::tools::export::{glb, ExportInput};
+use std::path::PathBuf;
+
+#[derive(Args, Debug)]
+pub struct ExportArgs {
+    /// The scene file.
+    scene: PathBuf,
+    /// The .glb to write.
+    #[arg(short, long, value_name = "SCENE.glb")]
+    output: PathBuf,
+    /// The terrain's lightmap (PNG, EXR or TIFF) [default: the scene's `lightmap`].
+    #[arg(long, value_name = "LM")]
+    lightmap: Option<PathBuf>,
+    /// The object atlas of the same bake [default: LM-objects.<ext> beside the
+    /// lightmap when it is there; without one the meshes are written grey].
+    #[arg(long, value_name = "ATLAS")]
+    objects: Option<PathBuf>,
+    /// No notes on stderr (errors still print).
+    #[arg(short, long)]
+    quiet: bool,
+}
+
+/// Writes the .glb.
+pub fn run(args: ExportArgs) -> Result<bool> {
+    let scene = load_scene(&args.scene, args.quiet)?;
+    check_output(&args.output)?;
+    let lm_path = args
+        .lightmap
+        .clone()
+        .or_else(|| scene.terrain.lightmap.clone())
+        .ok_or_else(|| {
+            lumel::Error::Usage(format!(
+                "{}: the scene names no `lightmap`; expected --lightmap LM",
+                args.scene.display()
+            ))
+        })?;
+    let lightmap =
+        files::read(&lm_path).with_context(|| format!("reading {}", lm_path.display()))?;
+    let atlas_path = args.objects.clone().or_else(|| {
+        let (p, _) = lumel::bake::objects::paths(&lm_path);
+        p.exists().then_some(p)
+    });
+    let objects = match &atlas_path {
+        Some(p) => Some(atlas_for(&scene, p, &lightmap)?),
+        None => None,
+    };
+    let input = ExportInput {
+        scene: &scene,
+        lightmap: &lightmap,
+        objects: objects.as_ref().map(|(a, l)| (a, l)),
+    };
+    let (bytes, summary) = glb(&input).context("building the glTF")?;
+    let mut outputs = Outputs::new();
+    outputs
+        .stage(&args.output, |tmp| {
+            lumel::lightmap::output::write_file(tmp, &bytes)
+        })
+        .context("writing the glTF")?;
+    outputs.commit().context("writing the glTF")?;
+    outln!(
+        "{}: {} triangles, {} images, {} bytes{}",
+        args.output.display(),
+        summary.triangles,
+        summary.images,
+        bytes.len(),
+        if objects.is_some() {
+            ", objects lit"
+        } else {
+            ""
+        }
+    );
+    Ok(true)
+}
+
+/// The scene's atlas laid out again (the same scene, texel and lightmap size give the
+/// same layout) and the atlas image, which must match it.
+fn atlas_for(
+    scene: &lumel::scene::Scene,
+    path: &std::path::Path,
+    lightmap: &lumel::lightmap::Lightmap,
+) -> Result<(ObjectAtlas, lumel::lightmap::Lightmap)> {
+    let image = files::read(path).with_context(|| format!("reading {}", path.display()))?;
+    let atlas = ObjectAtlas::build(scene, scene.bake.texel, (lightmap.width, lightmap.height))?;
+    if [image.width, image.height] != atlas.size {
+        return Err(lumel::Error::input(
+            path,
+            0,
+            format!(
+                "the object atlas is {}x{}; the scene with a {}x{} lightmap lays out {}x{} (bake the lightmap and its objects together, at the scene's `texel`)",
+                image.width, image.height, lightmap.width, lightmap.height, atlas.size[0], atlas.size[1]
+            ),
+        )
+        .into());
+    }
+    Ok((atlas, image))
+}
