@@ -58,13 +58,13 @@ pub fn finish(atlas: ObjectAtlas, data: Vec<[f32; 3]>, atlas_ms: f64) -> BakedOb
 /// The cpu baker's samples per texel side for a quality (suns and lamps; sky).
 /// Measured against `reference` on the box and village scenes (tests/objects.rs).
 pub fn texel_grid(q: Quality) -> TexelGrid {
-    let (direct, sky) = match q {
-        Quality::Draft => (3, 1),
-        Quality::Normal => (6, 2),
-        Quality::High => (10, 3),
-        Quality::Reference => (16, 6),
+    let (direct, fine, sky) = match q {
+        Quality::Draft => (3, 8, 1),
+        Quality::Normal => (6, 18, 4),
+        Quality::High => (8, 32, 6),
+        Quality::Reference => (8, 40, 6),
     };
-    TexelGrid { direct, sky }
+    TexelGrid { direct, fine, sky }
 }
 
 impl BakedObjects {

@@ -13,11 +13,14 @@ use crate::scene::lighting::{sky_directions, Light, LightSet};
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 
-/// Samples per texel side: `direct` for suns and lamps, `sky` for the sky.
+/// Samples per texel side: `direct` for suns and lamps, `fine` where those differ
+/// within the texel (a shadow edge crosses it), `sky` for the sky.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct TexelGrid {
     /// n: sun and lamp samples per side.
     pub direct: u32,
+    /// The grid a texel whose n×n direct samples differ is traced again with.
+    pub fine: u32,
     /// m: sky samples per side.
     pub sky: u32,
 }
@@ -47,20 +50,41 @@ pub fn bake(
                     continue;
                 }
                 let corner = Vec2::new(x as f32, y as f32);
+                let exposed = light.exposed(&atlas.triangles, pieces, corner);
+                if exposed == 0.0 {
+                    continue;
+                }
                 let mut e = [0.0f32; 3];
                 let sky_part =
                     light.texel_average(&atlas.triangles, pieces, corner, grid.sky, |p, n, k| {
                         light.sky(p, n, t, k, &mut rays)
                     });
-                let direct = light.texel_average(
+                // Coarse first; a texel whose samples disagree (a shadow edge, a lamp's
+                // terminator) is traced again at the fine grid.
+                let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+                let mut direct = light.texel_average(
                     &atlas.triangles,
                     pieces,
                     corner,
                     grid.direct,
-                    |p, n, _| light.direct(p, n, &mut rays),
+                    |p, n, _| {
+                        let e = light.direct(p, n, &mut rays);
+                        let sum = e[0] + e[1] + e[2];
+                        (lo, hi) = (lo.min(sum), hi.max(sum));
+                        e
+                    },
                 );
+                if hi - lo > REFINE * hi.max(1e-6) && grid.fine > grid.direct {
+                    direct = light.texel_average(
+                        &atlas.triangles,
+                        pieces,
+                        corner,
+                        grid.fine,
+                        |p, n, _| light.direct(p, n, &mut rays),
+                    );
+                }
                 for c in 0..3 {
-                    e[c] = sky_part[c] + direct[c];
+                    e[c] = (sky_part[c] + direct[c]) * exposed;
                 }
                 *out = e;
             }
@@ -70,6 +94,11 @@ pub fn bake(
         .sum();
     (data, rays)
 }
+
+/// A texel's direct samples differing by more than this share of the largest are
+/// refined: where the sun's N·s alone varies across a curved texel (a rock) they
+/// differ by a few percent, where a shadow edge crosses it by all of it.
+const REFINE: f32 = 0.1;
 
 /// What lights a point: the scene's lights gathered, the sky prepared.
 struct TexelLight<'s> {
@@ -113,9 +142,10 @@ impl<'s> TexelLight<'s> {
         }
     }
 
-    /// The area-weighted mean of `f(point, normal, sample index)` over the texel at
-    /// `corner`, from an `n`×`n` grid; a piece no grid point falls in is sampled at its
-    /// centroid with its own area, so that no sliver of surface is lost.
+    /// The area-weighted mean of `f(point, normal, sample index)` over the exposed part
+    /// of the texel at `corner` (see [`TexelLight::exposed`]), from an `n`×`n` grid; a
+    /// piece no grid point falls in is sampled at its centroid with its own area, so
+    /// that no sliver of surface is lost.
     fn texel_average(
         &self,
         tris: &[AtlasTriangle],
@@ -146,19 +176,22 @@ impl<'s> TexelLight<'s> {
                 };
                 hit[k] = true;
                 let tri = &tris[pieces[k].triangle as usize];
-                let e = f(tri.world_at(p), tri.normal, (b * n + a) as u64);
-                add(e, tri.density as f64 * cell);
+                let p = tri.world_at(p);
+                if !self.buried(p) {
+                    add(
+                        f(p, tri.normal, (b * n + a) as u64),
+                        tri.density as f64 * cell,
+                    );
+                }
             }
         }
         for (k, pc) in pieces.iter().enumerate() {
             if !hit[k] {
                 let tri = &tris[pc.triangle as usize];
-                let e = f(
-                    tri.world_at(pc.centroid),
-                    tri.normal,
-                    (n * n) as u64 + k as u64,
-                );
-                add(e, pc.area as f64);
+                let at = tri.world_at(pc.centroid);
+                if !self.buried(at) {
+                    add(f(at, tri.normal, (n * n) as u64 + k as u64), pc.area as f64);
+                }
             }
         }
         if weight > 0.0 {
@@ -166,6 +199,50 @@ impl<'s> TexelLight<'s> {
         } else {
             [0.0; 3]
         }
+    }
+
+    /// Whether `p` lies under the terrain: a mesh's buried part gets no light (the
+    /// Vulkan raster hides it behind the ground; a horizon walked from below the
+    /// surface would still find sky downhill).
+    fn buried(&self, p: Vec3) -> bool {
+        let t = &self.scene.terrain;
+        let inside = (0.0..=t.sx).contains(&p.x) && (0.0..=t.sz).contains(&p.z);
+        inside && p.y < t.height_at(p.x, p.z)
+    }
+
+    /// The area-weighted share of the texel at `corner` above the ground, from a
+    /// 16×16 grid (height look-ups, no rays): a wall's texel at the ground line holds
+    /// its light times this share, so the ground line's place within the texel is not
+    /// left to the light samples' few points.
+    fn exposed(&self, tris: &[AtlasTriangle], pieces: &[Piece], corner: Vec2) -> f32 {
+        const M: u32 = 16;
+        let (mut up, mut all) = (0.0f64, 0.0f64);
+        for b in 0..M {
+            for a in 0..M {
+                let p =
+                    corner + Vec2::new((a as f32 + 0.5) / M as f32, (b as f32 + 0.5) / M as f32);
+                if let Some(pc) = pieces
+                    .iter()
+                    .find(|pc| tris[pc.triangle as usize].contains(p))
+                {
+                    let tri = &tris[pc.triangle as usize];
+                    all += tri.density as f64;
+                    if !self.buried(tri.world_at(p)) {
+                        up += tri.density as f64;
+                    }
+                }
+            }
+        }
+        if all == 0.0 {
+            // A sliver between the grid's points: its centroid decides.
+            let tri = &tris[pieces[0].triangle as usize];
+            return if self.buried(tri.world_at(pieces[0].centroid)) {
+                0.0
+            } else {
+                1.0
+            };
+        }
+        (up / all) as f32
     }
 
     /// The ambient term at `p` (normal `n`), sample `k` of texel `t`.
