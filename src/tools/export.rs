@@ -109,9 +109,7 @@ fn lit_terrain(input: &ExportInput) -> crate::Result<image::RgbImage> {
         None => Texture::grey(NEUTRAL),
     };
     let lm = input.lightmap;
-    let scale = (LIT_MAX as f32 / lm.width.max(lm.height) as f32)
-        .min(4.0)
-        .max(1.0);
+    let scale = (LIT_MAX as f32 / lm.width.max(lm.height) as f32).clamp(1.0, 4.0);
     let (w, h) = (
         (lm.width as f32 * scale) as u32,
         (lm.height as f32 * scale) as u32,
@@ -217,7 +215,7 @@ struct Builder {
 impl Builder {
     /// A buffer view of `bytes` (4-byte aligned in the binary chunk).
     fn view(&mut self, bytes: &[u8], target: Option<u32>) -> usize {
-        while self.bin.len() % 4 != 0 {
+        while !self.bin.len().is_multiple_of(4) {
             self.bin.push(0);
         }
         let mut v = json!({ "buffer": 0, "byteOffset": self.bin.len(), "byteLength": bytes.len() });
@@ -333,7 +331,7 @@ impl Builder {
 
     /// The GLB: header, JSON chunk, BIN chunk, each padded to 4 bytes.
     fn finish(mut self, nodes: Vec<usize>, extras: Value) -> Vec<u8> {
-        while self.bin.len() % 4 != 0 {
+        while !self.bin.len().is_multiple_of(4) {
             self.bin.push(0);
         }
         let doc = json!({
@@ -353,7 +351,7 @@ impl Builder {
             "extras": { "lumel": extras }
         });
         let mut json = doc.to_string().into_bytes();
-        while json.len() % 4 != 0 {
+        while !json.len().is_multiple_of(4) {
             json.push(b' ');
         }
         let total = 12 + 8 + json.len() + 8 + self.bin.len();
