@@ -79,6 +79,55 @@ impl TexelPieces {
     }
 }
 
+/// Each mapped texel's surface by normal: the distinct normals of its pieces with their
+/// share of its area. Most texels lie on one flat face, so a direction's facing term
+/// costs one dot product there instead of a walk over the pieces (the Vulkan baker
+/// writes it for every texel and direction: forest's 385 directions × 757 000 texels).
+#[derive(Debug, Clone, Default)]
+pub struct NormalShares {
+    /// The mapped texels, ascending.
+    pub texels: Vec<u32>,
+    offsets: Vec<u32>,
+    shares: Vec<(Vec3, f32)>,
+}
+
+impl NormalShares {
+    /// The shares of every mapped texel of `pieces` (over `triangles`).
+    pub fn new(pieces: &TexelPieces, triangles: &[AtlasTriangle]) -> Self {
+        let mut out = NormalShares {
+            offsets: vec![0],
+            ..Default::default()
+        };
+        for t in 0..pieces.offsets.len() - 1 {
+            let of = pieces.of(t);
+            if of.is_empty() {
+                continue;
+            }
+            let total: f64 = of.iter().map(|p| p.area as f64).sum();
+            let start = out.shares.len();
+            for p in of {
+                let n = triangles[p.triangle as usize].normal;
+                let w = (p.area as f64 / total) as f32;
+                match out.shares[start..].iter_mut().find(|(m, _)| *m == n) {
+                    Some(e) => e.1 += w,
+                    None => out.shares.push((n, w)),
+                }
+            }
+            out.texels.push(t as u32);
+            out.offsets.push(out.shares.len() as u32);
+        }
+        out
+    }
+
+    /// The area-weighted max(0, N·s) of the k-th mapped texel.
+    pub fn facing(&self, k: usize, s: Vec3) -> f32 {
+        self.shares[self.offsets[k] as usize..self.offsets[k + 1] as usize]
+            .iter()
+            .map(|(n, w)| n.dot(s).max(0.0) * w)
+            .sum()
+    }
+}
+
 /// The pieces of one triangle, with their texels' indices.
 fn clip_to_texels(t: u32, tri: &AtlasTriangle, size: [u32; 2]) -> Vec<(u32, Piece)> {
     let lo = tri.uv[0].min(tri.uv[1]).min(tri.uv[2]).max(Vec2::ZERO);
@@ -224,6 +273,39 @@ mod tests {
         // A texel wholly inside holds one whole texel's area.
         assert!((p.of(2 * 8 + 2)[0].area - 2.5).abs() < 1e-5);
         assert!(!p.is_mapped(7 * 8 + 7));
+    }
+
+    #[test]
+    fn normal_shares_give_the_pieces_facing() {
+        let a = tri(
+            [
+                Vec2::new(0.2, 0.2),
+                Vec2::new(3.8, 0.2),
+                Vec2::new(0.2, 3.8),
+            ],
+            1.5,
+        );
+        let mut b = tri(
+            [
+                Vec2::new(3.8, 3.8),
+                Vec2::new(0.3, 3.8),
+                Vec2::new(3.8, 0.3),
+            ],
+            0.5,
+        );
+        b.normal = Vec3::new(0.6, 0.8, 0.0);
+        let tris = [a, b];
+        let p = TexelPieces::new(&tris, [4, 4]);
+        let shares = NormalShares::new(&p, &tris);
+        let s = Vec3::new(0.3, 0.5, -0.81).normalize();
+        for (k, &t) in shares.texels.iter().enumerate() {
+            let want = p.facing(t as usize, &tris, s);
+            assert!((shares.facing(k, s) - want).abs() < 1e-6, "texel {t}");
+        }
+        assert_eq!(
+            shares.texels.len(),
+            (0..16).filter(|&t| p.is_mapped(t)).count()
+        );
     }
 
     #[test]

@@ -7,6 +7,7 @@ use super::timer::{DevicePhase, Timer};
 use crate::cpu::lamps::lamp_unshadowed;
 use crate::cpu::sky::Measure;
 use crate::error::Result;
+use crate::geometry::objects::texels::NormalShares;
 use crate::geometry::objects::ObjectAtlas;
 use crate::geometry::terrain::{PatchFacets, Terrain};
 use crate::gpu::commands::{global_barrier, host_barrier, OneShot};
@@ -41,6 +42,8 @@ pub(super) struct Accumulation<'c> {
     /// With objects on: the atlas, whose texels follow the terrain's lumels in every
     /// buffer (docs/objects.md).
     objects: Option<ObjectAtlas>,
+    /// Its mapped texels' normals, for a direction's facing terms.
+    normals: NormalShares,
 }
 
 impl<'c> Accumulation<'c> {
@@ -105,7 +108,7 @@ impl<'c> Accumulation<'c> {
         let layout = pipeline_layout::<AccumulatePush>(ctx, &set.layout, stage)?;
         let pipeline = compute_pipeline(ctx, &shaders::ACCUMULATE, &layout)?;
         let lumel_range = rows.start * size[0]..rows.end * size[0];
-        let this = Accumulation {
+        let mut this = Accumulation {
             counts,
             all_counts,
             facing,
@@ -116,8 +119,14 @@ impl<'c> Accumulation<'c> {
             facets: PatchFacets::new(terrain, size[0], size[1]),
             size,
             lumel_range,
+            normals: objects
+                .as_ref()
+                .map(|a| NormalShares::new(&a.texels, &a.triangles))
+                .unwrap_or_default(),
             objects,
         };
+        // The atlas's unmapped texels face nothing, in every direction.
+        this.write_texel_facing(ctx, |_, _| 0.0)?;
         shots.run(ctx, |c| {
             // SAFETY: recording, outside a render pass; the buffers are live.
             unsafe {
@@ -142,6 +151,24 @@ impl<'c> Accumulation<'c> {
         Some(self.lumels()..self.lumels() + a.texel_count() as u32)
     }
 
+    /// Writes the mapped texels' facing terms toward `s` (the unmapped ones stay 0:
+    /// zeroed with the buffer, and a lamp's writes give them 0).
+    fn write_mapped_facing(&mut self, ctx: &Context, s: Vec3) -> Result<()> {
+        let Some(range) = self.texel_range() else {
+            return Ok(());
+        };
+        let normals = &self.normals;
+        let values: Vec<f32> = (0..normals.texels.len())
+            .into_par_iter()
+            .map(|k| normals.facing(k, s))
+            .collect();
+        let (_, bytes) = facing_in_range(ctx, &mut self.facing, &range)?;
+        for (&t, v) in normals.texels.iter().zip(values) {
+            bytes[t as usize * 4..][..4].copy_from_slice(&v.to_ne_bytes());
+        }
+        Ok(())
+    }
+
     /// Writes every texel's facing term `g(atlas, texel)` (piece-area-weighted, exact
     /// from the triangles for a direction; from the pieces' centroids for a lamp).
     fn write_texel_facing(
@@ -164,7 +191,7 @@ impl<'c> Accumulation<'c> {
     /// direction, by the direction's measure (for the sky-view factor, the patch's
     /// share that faces `s`: times the lit fraction, the share that sees it).
     pub(super) fn write_facing(&mut self, ctx: &Context, s: Vec3, m: Measure) -> Result<()> {
-        self.write_texel_facing(ctx, |a, t| a.texels.facing(t, &a.triangles, s))?;
+        self.write_mapped_facing(ctx, s)?;
         let (first, bytes) = facing_in_range(ctx, &mut self.facing, &self.lumel_range)?;
         let facets = &self.facets;
         // Each lumel's value from its own index: parallel and the same bytes.
