@@ -330,10 +330,7 @@ impl Builder {
     }
 
     /// The GLB: header, JSON chunk, BIN chunk, each padded to 4 bytes.
-    fn finish(mut self, nodes: Vec<usize>, extras: Value) -> Vec<u8> {
-        while !self.bin.len().is_multiple_of(4) {
-            self.bin.push(0);
-        }
+    fn finish(self, nodes: Vec<usize>, extras: Value) -> Vec<u8> {
         let doc = json!({
             "asset": { "version": "2.0", "generator": concat!("lumel ", env!("CARGO_PKG_VERSION")) },
             "extensionsUsed": ["KHR_materials_unlit"],
@@ -350,22 +347,7 @@ impl Builder {
             "buffers": [{ "byteLength": self.bin.len() }],
             "extras": { "lumel": extras }
         });
-        let mut json = doc.to_string().into_bytes();
-        while !json.len().is_multiple_of(4) {
-            json.push(b' ');
-        }
-        let total = 12 + 8 + json.len() + 8 + self.bin.len();
-        let mut out = Vec::with_capacity(total);
-        out.extend_from_slice(b"glTF");
-        out.extend_from_slice(&2u32.to_le_bytes());
-        out.extend_from_slice(&(total as u32).to_le_bytes());
-        out.extend_from_slice(&(json.len() as u32).to_le_bytes());
-        out.extend_from_slice(b"JSON");
-        out.extend(json);
-        out.extend_from_slice(&(self.bin.len() as u32).to_le_bytes());
-        out.extend_from_slice(b"BIN\0");
-        out.extend(self.bin);
-        out
+        crate::geometry::mesh::write::glb(&doc, self.bin)
     }
 }
 

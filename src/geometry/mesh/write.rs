@@ -126,12 +126,18 @@ pub fn to_gltf(mesh: &MeshData, bin_uri: &str) -> (String, Vec<u8>) {
 
 /// A binary `.glb`: header, JSON chunk, BIN chunk (each padded to 4 bytes).
 pub fn to_glb(mesh: &MeshData) -> Vec<u8> {
-    let (doc, mut bin) = gltf_parts(mesh, None);
+    let (doc, bin) = gltf_parts(mesh, None);
+    glb(&doc, bin)
+}
+
+/// A GLB container of `doc` and its binary chunk: header, JSON chunk, BIN chunk, each
+/// padded to 4 bytes (also `lumel export`'s).
+pub fn glb(doc: &serde_json::Value, mut bin: Vec<u8>) -> Vec<u8> {
     let mut json = doc.to_string().into_bytes();
-    while json.len() % 4 != 0 {
+    while !json.len().is_multiple_of(4) {
         json.push(b' ');
     }
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let total = 12 + 8 + json.len() + 8 + bin.len();
