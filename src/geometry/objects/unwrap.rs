@@ -263,4 +263,17 @@ mod tests {
         let (_, w) = layout(&quad, 8.0).unwrap();
         assert!(w.unwrap().contains("outside [0, 1]"));
     }
+
+    #[test]
+    fn xatlas_is_built_without_its_thread_pool() {
+        // .cargo/config.toml builds xatlas with XA_MULTITHREADED=0: its threaded
+        // scheduler (16 threads per atlas) hung an unwrap on the CI machine. An atlas
+        // must start no threads (other tests' threads come and go: far fewer than 16).
+        let threads = || std::fs::read_dir("/proc/self/task").unwrap().count();
+        let before = threads();
+        let atlas = xatlas_rs::Xatlas::new();
+        let during = threads();
+        drop(atlas);
+        assert!(during < before + 16, "{before} threads, {during} with an atlas");
+    }
 }
