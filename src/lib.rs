@@ -15,6 +15,7 @@ pub mod gpu;
 pub mod lightmap;
 pub mod preview;
 pub mod progress;
+pub mod quality;
 pub mod scene;
 pub mod tools;
 

@@ -25,3 +25,8 @@ impl Progress for indicatif::ProgressBar {
         indicatif::ProgressBar::inc(self, n);
     }
 }
+
+/// Milliseconds since `t` (every phase time in `--stats` is taken with it).
+pub fn ms_since(t: std::time::Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}

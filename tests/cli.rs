@@ -1,7 +1,6 @@
 //! The command line: bad input (docs/scene-format.md), shipped scenes, formats, stats.
 
-mod common;
-use common::*;
+use crate::common::*;
 use std::path::Path;
 
 fn scenes_dir() -> std::path::PathBuf {
@@ -670,7 +669,17 @@ fn seed_repeats_exactly_changes_relief_and_leaves_flat_ground_exact() {
         p
     };
     // The copies name the shipped heightmap by its absolute path.
-    let size = ["--size", "48", "--sky-samples", "8", "--allow-outside"];
+    // `--supersample 4`: a fixed sky set otherwise takes plain sampling at the cells a
+    // lumel spans (96×96 here, 14 s a bake); the seed turns the set either way.
+    let size = [
+        "--size",
+        "48",
+        "--sky-samples",
+        "8",
+        "--supersample",
+        "4",
+        "--allow-outside",
+    ];
     let (_, a) = bake_with_stats(&seeded("a", 1), &size);
     let (_, b) = bake_with_stats(&seeded("b", 1), &size);
     let (_, c) = bake_with_stats(&seeded("c", 2), &size);

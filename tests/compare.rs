@@ -1,7 +1,6 @@
 //! `lumel compare`: exact metrics on synthetic lightmaps, bounds and exit statuses.
 
-mod common;
-use common::*;
+use crate::common::*;
 use lumel::lightmap::files::{write, Format};
 use lumel::lightmap::Lightmap;
 

@@ -1,7 +1,6 @@
 //! The cpu baker against analytic answers (docs/lumels.md).
 
-mod common;
-use common::*;
+use crate::common::*;
 
 #[test]
 fn flat_terrain_is_ambient_plus_sun_cosine() {

@@ -2,8 +2,7 @@
 //! of the Kubernetes manifests and the Slurm scripts, run as separate processes with the
 //! engine's index variable set, and their merge gives the whole bake's bytes.
 
-mod common;
-use common::*;
+use crate::common::*;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -4,8 +4,7 @@
 //! example sets is known; every field `--stats` writes is in docs/command-line.md;
 //! every link of the README and docs/ resolves inside the repository.
 
-mod common;
-use common::*;
+use crate::common::*;
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 

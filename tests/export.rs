@@ -3,8 +3,7 @@
 //! back here: glTF's frame (z mirrored, fronts counter-clockwise), TEXCOORD_1 on the
 //! lit primitives, the images there.
 
-mod common;
-use common::*;
+use crate::common::*;
 use glam::Vec3;
 use lumel::geometry::mesh::{shapes, write};
 use std::path::{Path, PathBuf};

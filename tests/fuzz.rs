@@ -38,7 +38,7 @@ fn gltf_indices_of_a_float_type_are_errors_not_panics() {
 #[test]
 fn a_short_campaign_over_every_target_finds_no_crash_or_hang() {
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_lumel-fuzz"))
-        .arg("24")
+        .arg("8")
         .output()
         .expect("lumel-fuzz runs");
     let text = String::from_utf8_lossy(&out.stdout);

@@ -1,8 +1,7 @@
 //! `lumel generate`: rectangular heightmaps (`--size WxH`) and material textures
 //! (`--material`), painted by slope and height, deterministic.
 
-mod common;
-use common::*;
+use crate::common::*;
 use std::path::Path;
 
 /// The mean sRGB colour of the material texels over world x ∈ [x0, x1] (whole depth),

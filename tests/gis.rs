@@ -2,8 +2,7 @@
 //! closed forms in both bakers, `size = auto` from real GeoTIFFs made by GDAL, nodata
 //! and georeferencing carried through bakes and merges, and the bad inputs.
 
-mod common;
-use common::*;
+use crate::common::*;
 use lumel::bake::quality::Quality;
 use lumel::lightmap::Lightmap;
 use std::path::{Path, PathBuf};

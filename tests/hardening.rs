@@ -3,8 +3,7 @@
 //! writes nothing; faults while running exit 1; nothing a user gives puts a NaN into a
 //! lightmap or lets a panic through.
 
-mod common;
-use common::*;
+use crate::common::*;
 use std::path::{Path, PathBuf};
 use std::process::Output;
 

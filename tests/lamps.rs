@@ -1,7 +1,6 @@
 //! Point lights (`type = 3`) in both bakers against analytic answers.
 
-mod common;
-use common::*;
+use crate::common::*;
 
 fn lamp(x: f64, y: f64, z: f64, range: f64, rgb: [u8; 3]) -> String {
     format!(
@@ -140,5 +139,93 @@ fn a_wall_casts_the_shadow_similar_triangles_give_and_a_buried_lamp_adds_nothing
             let max = vk.data.iter().map(|p| p[0]).fold(0.0, f32::max);
             assert!(max < 1e-3, "vulkan {name}: {max}");
         }
+    }
+}
+
+/// docs/scene-format.md: `intensity` multiplies a light's colour — `red = 100,
+/// intensity = 2` is `red = 200` to the byte in both bakers, a sun of 255 at intensity
+/// 4 gives 4·sin(pitch) on flat ground, a lamp's light grows by its intensity, and a
+/// negative or non-finite intensity is refused with the line.
+#[test]
+fn intensity_multiplies_a_lights_colour() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write_heightmap(&d.join("flat.png"), 9, 9, |_, _| 0.5);
+    let terrain = "size = 32\nheightmap = flat.png\nheight = 2\nlightmapsize = 8";
+    let lights = |sun_extra: &str, lamp_extra: &str| {
+        sun(40.0, 10.0, [100, 50, 20])
+            + sun_extra
+            + &lamp(16.0, 3.0, 16.0, 8.0, [60, 60, 60])
+            + lamp_extra
+    };
+    let doubled = write_scene(
+        d,
+        "doubled",
+        terrain,
+        &lights("intensity = 2\n", "intensity = 2\n"),
+    );
+    let plain = write_scene(
+        d,
+        "plain",
+        terrain,
+        &(sun(40.0, 10.0, [200, 100, 40]) + &lamp(16.0, 3.0, 16.0, 8.0, [120, 120, 120])),
+    );
+    let once = write_scene(d, "once", terrain, &lights("", ""));
+    let mut backends = vec!["cpu"];
+    if have_device() {
+        backends.push("vulkan");
+    }
+    for backend in backends {
+        let flags = ["--backend", backend, "--format", "exr"];
+        let (a, b) = (bake_exr(&doubled, &flags), bake_exr(&plain, &flags));
+        assert_eq!(
+            a.data, b.data,
+            "{backend}: intensity 2 is the colour doubled"
+        );
+        // Negative control: without intensity the light is half as strong.
+        let c = bake_exr(&once, &flags);
+        for (p, q) in a.data.iter().zip(&c.data) {
+            assert!(
+                (p[0] - 2.0 * q[0]).abs() < 1e-5 * p[0].max(1.0),
+                "{backend}: {p:?} {q:?}"
+            );
+        }
+        // Brighter than 255: a white sun at intensity 4.
+        let bright = write_scene(
+            d,
+            "bright",
+            terrain,
+            &(sun(40.0, 10.0, [255, 255, 255]) + "intensity = 4\n"),
+        );
+        let lm = bake_exr(&bright, &flags);
+        let want = 4.0 * 40f32.to_radians().sin();
+        let tol = if backend == "cpu" { 1e-4 } else { 0.04 };
+        assert!(
+            lm.data.iter().all(|p| (p[1] - want).abs() < tol),
+            "{backend}: {:?}, expected {want}",
+            &lm.data[..3]
+        );
+    }
+    for bad in ["-1", "nan", "inf", "x"] {
+        let s = write_scene(
+            d,
+            "bad",
+            terrain,
+            &(sun(40.0, 10.0, [255; 3]) + &format!("intensity = {bad}\n")),
+        );
+        let r = run(&[
+            "bake",
+            s.to_str().unwrap(),
+            "-o",
+            d.join("o.png").to_str().unwrap(),
+            "-q",
+        ]);
+        assert_eq!(r.status.code(), Some(2), "intensity = {bad}");
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(
+            err.contains("bad.ini:13") && err.contains("intensity"),
+            "{err}"
+        );
+        assert!(!d.join("o.png").exists());
     }
 }

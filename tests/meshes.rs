@@ -4,8 +4,7 @@
 //! Vulkan runs use lavapipe with the validation layer; outside CI, with no Vulkan
 //! device, the Vulkan halves print why and are skipped (with `CI=true` they fail).
 
-mod common;
-use common::*;
+use crate::common::*;
 use glam::Vec3;
 use lumel::geometry::mesh::{shapes, write, MeshData};
 use lumel::lightmap::Lightmap;

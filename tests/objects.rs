@@ -3,8 +3,7 @@
 //! shadow (the shadow's area on its top worked out from the geometry, not from a
 //! baker), a file's own TEXCOORD_1 kept, and bad input refused.
 
-mod common;
-use common::*;
+use crate::common::*;
 use glam::{Vec2, Vec3};
 use lumel::bake::objects::BakedObjects;
 use lumel::bake::quality::Quality;
@@ -40,7 +39,7 @@ fn bake(scene: &Path, backend: Backend, quality: Quality) -> BakeOutput {
     match backend {
         Backend::Vulkan => {
             opts.validate = true;
-            let out = lumel::gpu::bake(&scene, &opts, 0.0, &NoProgress).unwrap();
+            let out = lumel::bake::vulkan::bake(&scene, &opts, 0.0, &NoProgress).unwrap();
             assert_eq!(out.stats.vulkan().unwrap().validation_messages, Some(0));
             out
         }
@@ -488,9 +487,9 @@ fn gpu_and_readback_count_the_same_object_pixels() {
     let scene = Scene::load(&yard(dir.path(), "yard", 40.0)).unwrap();
     let mut opts = BakeOptions::from_scene(&scene);
     opts.quality = Quality::Draft;
-    let gpu = lumel::gpu::bake(&scene, &opts, 0.0, &NoProgress).unwrap();
+    let gpu = lumel::bake::vulkan::bake(&scene, &opts, 0.0, &NoProgress).unwrap();
     opts.reduce = lumel::bake::Reduce::Readback;
-    let back = lumel::gpu::bake(&scene, &opts, 0.0, &NoProgress).unwrap();
+    let back = lumel::bake::vulkan::bake(&scene, &opts, 0.0, &NoProgress).unwrap();
     let (g, b) = (gpu.objects.unwrap(), back.objects.unwrap());
     assert!(g.lightmap.data.iter().any(|e| e[0] > 0.1));
     assert_eq!(g.lightmap.data, b.lightmap.data);

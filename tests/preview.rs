@@ -1,8 +1,7 @@
 //! `lumel preview`: the default camera sees every shipped scene, a flat constant scene
 //! renders one colour, the Vulkan and cpu pictures agree, bad cameras exit 2.
 
-mod common;
-use common::*;
+use crate::common::*;
 use lumel::preview::{decode_srgb, encode_srgb, SKY};
 use std::path::{Path, PathBuf};
 

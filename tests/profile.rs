@@ -1,7 +1,6 @@
 //! `lumel profile` on a tiny scene: every backend, sane phases, readback bytes.
 
-mod common;
-use common::*;
+use crate::common::*;
 
 #[test]
 fn profile_runs_every_backend_with_consistent_phases() {

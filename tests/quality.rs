@@ -1,11 +1,10 @@
 //! `--quality` (docs/command-line.md, docs/quality.md): both bakers keep every quality's bound against the cpu
 //! baker at `reference` on every shipped scene; `reference` is converged; the check can
-//! fail (lights moved a little); gpu and readback reductions agree at every quality.
+//! fail (lights moved a little). (gpu and readback reductions: tests/vulkan.rs.)
 //!
 //! At 256² lumels, where docs/command-line.md states the bounds.
 
-mod common;
-use common::*;
+use crate::common::*;
 use lumel::bake::quality::Quality;
 use lumel::cpu::sky::Sky;
 use lumel::cpu::{self, CpuParams, CpuScene, Sampling};
@@ -122,7 +121,13 @@ fn bake(scene: &Path, out: &Path, args: &[&str]) -> Lightmap {
         "--quiet",
     ];
     a.extend_from_slice(args);
+    let t = std::time::Instant::now();
     run_ok(&a);
+    eprintln!(
+        "  {} {args:?}: {:.1} s",
+        scene.display(),
+        t.elapsed().as_secs_f64()
+    );
     lumel::lightmap::files::read(out).unwrap()
 }
 
@@ -203,8 +208,8 @@ quality_tests! {
 }
 
 /// docs/quality.md: each baker at draft, normal and high within that quality's bound
-/// of the cpu `reference` on the shipped scene `name` at 256², gpu and readback
-/// reductions identical, and lights moved a little outside the `normal` bound.
+/// of the cpu `reference` on the shipped scene `name` at 256², and lights moved a
+/// little outside the `normal` bound.
 fn every_quality_keeps_its_bound_and_the_check_can_fail(name: &str) {
     let device = have_device();
     let dir = tempfile::tempdir().unwrap();
@@ -232,25 +237,10 @@ fn every_quality_keeps_its_bound_and_the_check_can_fail(name: &str) {
             let svf_high = output(&scene) == Quantity::Svf && q == Quality::High;
             if device && !svf_high {
                 let gpu = p(&format!("{}-gpu", q.name()));
-                let readback = p(&format!("{}-readback", q.name()));
                 let args = ["--backend", "vulkan", "--quality", q.name(), "--validate"];
                 let lm = bake(&scene, &gpu, &[&args[..], &["--reduce", "gpu"]].concat());
-                // The reductions count the same frames whatever the quality (the
-                // quality sets only their number and size), so their identity is
-                // checked at draft, where a bake is cheapest; tests/vulkan.rs checks
-                // it on lamps, meshes, tiles and regions too.
-                if q == Quality::Draft {
-                    bake(
-                        &scene,
-                        &readback,
-                        &[&args[..], &["--reduce", "readback"]].concat(),
-                    );
-                    assert_eq!(
-                        std::fs::read(&gpu).unwrap(),
-                        std::fs::read(&readback).unwrap(),
-                        "{name} {q}: gpu and readback reductions differ"
-                    );
-                }
+                // gpu and readback reductions: identical on every shipped scene at 64²
+                // (tests/vulkan.rs; they count the same frames whatever the size).
                 bakes.push(("vulkan", lm));
             }
             for (backend, lm) in bakes {
@@ -268,30 +258,27 @@ fn every_quality_keeps_its_bound_and_the_check_can_fail(name: &str) {
             }
         }
         // Negative control: lights moved a little (a sun by 3°, a lamp by 3 units, a
-        // sun path by 30 days) are outside the `normal` bound.
+        // sun path by 30 days) are outside the `normal` bound. It shows the bound and
+        // the comparison can tell them apart, which does not depend on the baker: the
+        // cpu's bake of the moved scene (the Vulkan one was 95 s more of the suite, and
+        // the Vulkan bakes above are held to the same bound by the same comparison).
         let moved = moved_lights(&scene, dir.path());
         let b = Quality::Normal.bound();
-        let mut backends = vec!["cpu"];
-        if device {
-            backends.push("vulkan");
-        }
-        for backend in backends {
-            // The moved copy names the shipped files by absolute paths.
-            let lm = bake(
-                &moved,
-                &p("moved"),
-                &["--backend", backend, "--allow-outside"],
-            );
-            let m = compare(&reference, &scaled(&lm, unit), "reference", "moved").unwrap();
-            eprintln!(
-                "{name} {backend} lights moved: mae {:.5} p99 {:.5}",
-                m.all.mae, m.all.p99
-            );
-            assert!(
-                m.all.mae > b.mae || m.all.p99 > b.p99,
-                "{name} {backend}: lights moved pass the normal bound"
-            );
-        }
+        // The moved copy names the shipped files by absolute paths.
+        let lm = bake(
+            &moved,
+            &p("moved"),
+            &["--backend", "cpu", "--allow-outside"],
+        );
+        let m = compare(&reference, &scaled(&lm, unit), "reference", "moved").unwrap();
+        eprintln!(
+            "{name} cpu lights moved: mae {:.5} p99 {:.5}",
+            m.all.mae, m.all.p99
+        );
+        assert!(
+            m.all.mae > b.mae || m.all.p99 > b.p99,
+            "{name}: lights moved pass the normal bound"
+        );
     }
 }
 

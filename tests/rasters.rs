@@ -1,8 +1,7 @@
 //! Elevation rasters (float and signed TIFFs, nodata), rectangular terrains and
 //! GeoTIFF lightmaps, through the command line.
 
-mod common;
-use common::*;
+use crate::common::*;
 use std::path::Path;
 use tiff::encoder::{colortype, TiffEncoder};
 use tiff::tags::Tag;

@@ -1,8 +1,7 @@
 //! Regions and parts (`--region`, `--tiles`, `merge`): parts run as separate processes,
 //! with the index from the batch engines' variables, merge into the whole bake's bytes.
 
-mod common;
-use common::*;
+use crate::common::*;
 use std::path::{Path, PathBuf};
 
 fn village() -> PathBuf {
@@ -77,14 +76,18 @@ fn merged_parts_are_the_whole_bake_byte_for_byte() {
     // grids grow with the 2.7 heightmap cells a lumel spans).
     let night = village().with_file_name("village-night.ini");
     let summer = village().with_file_name("village-summer.ini");
+    // Each case splits one way; together they use every index source (flag, Kubernetes,
+    // Slurm) and 1, 3 and 7 parts (every way for every case was 60 s more of the suite:
+    // the index source and the part count do not depend on the quality).
     let cases = [
-        (village(), "draft"),
-        (village(), "normal"),
-        (village(), "high"),
-        (night, "high"),
-        (summer, "reference"),
+        (village(), "draft", 1, "flag"),
+        (village(), "draft", 7, "slurm"),
+        (village(), "normal", 3, "k8s"),
+        (village(), "high", 7, "flag"),
+        (night, "high", 3, "slurm"),
+        (summer, "reference", 3, "k8s"),
     ];
-    for (scene, q) in &cases {
+    for (scene, q, n, how) in &cases {
         let flags = [
             "--backend",
             "cpu",
@@ -96,13 +99,11 @@ fn merged_parts_are_the_whole_bake_byte_for_byte() {
             "1.5",
         ];
         let w = whole(d, scene, &flags);
-        for (n, how) in [(1, "flag"), (3, "k8s"), (7, "slurm")] {
-            assert!(
-                tiled(d, scene, n, how, &flags) == w,
-                "cpu {} {q}: {n} parts ({how})",
-                scene.display()
-            );
-        }
+        assert!(
+            tiled(d, scene, *n, how, &flags) == w,
+            "cpu {} {q}: {n} parts ({how})",
+            scene.display()
+        );
     }
     if have_device() {
         let flags = ["--backend", "vulkan", "--size", "48", "--quality", "draft"];

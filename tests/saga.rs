@@ -12,8 +12,7 @@
 //! Needs `saga_cmd`, `gdalwarp` and `gdal_translate` (`.ci/setup-tests` installs them);
 //! outside CI it says so and skips when they are missing, in CI it fails.
 
-mod common;
-use common::*;
+use crate::common::*;
 use std::path::Path;
 use std::process::Command;
 

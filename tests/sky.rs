@@ -2,8 +2,7 @@
 //! estimator keeps its quality's bound against A(p) itself, checked on a terrain whose
 //! A is known in closed form.
 
-mod common;
-use common::*;
+use crate::common::*;
 use lumel::bake::quality::Quality;
 use lumel::lightmap::Lightmap;
 

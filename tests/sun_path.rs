@@ -1,8 +1,7 @@
 //! The sun path (`type = 4`) through the command line: one sample is the directional
 //! light with that direction, byte for byte; both bakers agree; the stats count samples.
 
-mod common;
-use common::*;
+use crate::common::*;
 use lumel::scene::lighting::solar_position;
 
 fn hills_with(dir: &std::path::Path, name: &str, light: &str) -> std::path::PathBuf {

@@ -5,8 +5,7 @@
 //! Outside CI, with no Vulkan device, each test prints why and returns; with `CI=true`
 //! a missing device is a failure.
 
-mod common;
-use common::*;
+use crate::common::*;
 use lumel::tools::compare::{compare, AGREEMENT_MAE, AGREEMENT_P99};
 use std::path::{Path, PathBuf};
 
@@ -33,8 +32,8 @@ fn gpu_and_readback_reductions_give_identical_lightmaps() {
         let a = dir.path().join(format!("{name}-gpu.exr"));
         let b = dir.path().join(format!("{name}-readback.exr"));
         // At draft: the reductions count the same frames whatever the quality (it sets
-        // only their number and size), and tests/quality.rs checks them at 256² too.
-        let flags = |reduce| ["--reduce", reduce, "--size", "128", "--quality", "draft"];
+        // only their number and size; tests/quality.rs bakes every scene at 256²).
+        let flags = |reduce| ["--reduce", reduce, "--size", "64", "--quality", "draft"];
         let (_, sa) = bake_vulkan(&scene, &a, &flags("gpu"));
         let (_, sb) = bake_vulkan(&scene, &b, &flags("readback"));
         assert_eq!(
@@ -46,7 +45,7 @@ fn gpu_and_readback_reductions_give_identical_lightmaps() {
         assert_eq!(sa["reduce"], "gpu");
         assert_eq!(sb["reduce"], "readback");
         // Only the lightmap comes back with --reduce gpu; every frame with readback.
-        let lm_bytes = 128 * 128 * 12;
+        let lm_bytes = 64 * 64 * 12;
         assert_eq!(sa["bytes_read_back"], lm_bytes);
         let rb = sb["bytes_read_back"].as_u64().unwrap();
         assert!(

@@ -212,7 +212,7 @@ pub fn predict_vulkan_ms(scene: &Scene, opts: &BakeOptions) -> f64 {
         .map(|m| m.mesh.triangles.len() as f64)
         .sum::<f64>();
     let lumels = opts.size.0 as f64 * opts.size.1 as f64;
-    let Ok(s) = crate::gpu::bake::vulkan_sampling(opts, scene) else {
+    let Ok(s) = super::vulkan::vulkan_sampling(opts, scene) else {
         return f64::INFINITY;
     };
     let passes = s.passes as f64;

@@ -79,13 +79,12 @@ pub fn bake(
         }
     };
     let vulkan = |ctx: &Context| {
-        crate::gpu::bake_on(
+        super::vulkan::bake_on(
             ctx,
             scene,
             opts,
             progress,
-            load_ms,
-            started.init_ms,
+            [load_ms, started.init_ms],
             started.at,
         )
     };

@@ -77,14 +77,10 @@ fn bytes(s: &str) -> Option<u64> {
     num.trim().parse::<u64>().ok()?.checked_mul(mul)
 }
 
-/// How much memory a bake may use, and where that figure comes from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Limit {
-    /// Bytes.
-    pub bytes: u64,
-    /// What said so (MemAvailable, VK_EXT_memory_budget, a heap's size, an env var).
-    pub source: &'static str,
-}
+/// How much memory a bake may use, and where that figure comes from (MemAvailable,
+/// VK_EXT_memory_budget, a heap's size, an env var): the device's own type, which the
+/// host's and the variables' limits share.
+pub use crate::gpu::context::MemoryLimit as Limit;
 
 /// The smaller of what the system reports and what `var` sets (a set but unparsable
 /// `var` is a usage error).

@@ -8,17 +8,19 @@ pub mod quality;
 pub mod region;
 pub mod sky_pilot;
 pub mod stats;
+pub mod vulkan;
 
 use crate::bake::quality::Quality;
 use crate::cpu::{self, CpuParams, CpuScene, Sampling};
 use crate::error::Result;
 use crate::geometry::terrain::Terrain;
+pub use crate::gpu::{Reduce, VulkanStats};
 use crate::lightmap::Lightmap;
 use crate::progress::Progress;
 use crate::scene::quantity::Quantity;
 use crate::scene::Scene;
 use serde::Serialize;
-pub use stats::{BackendStats, BakeStats, CpuStats, ObjectStats, Phase, Phases, VulkanStats};
+pub use stats::{BackendStats, BakeStats, CpuStats, ObjectStats, Phase, Phases};
 use std::time::Instant;
 
 /// Which baker runs.
@@ -32,16 +34,6 @@ pub enum Backend {
     /// The baker a cost model predicts to finish first at the quality (Vulkan on a
     /// hardware GPU, the cpu for `reference` or without a device); says which on stderr.
     Auto,
-}
-
-/// Where the Vulkan baker counts pixels.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Reduce {
-    /// A compute shader counts on the device; only the lightmap is read back.
-    Gpu,
-    /// Every pass's index image is copied to the host and counted there (2007).
-    Readback,
 }
 
 /// Everything a bake needs besides the scene; flags already merged with `[bake]`.
@@ -180,10 +172,7 @@ pub struct BakeOutput {
     pub objects: Option<objects::BakedObjects>,
 }
 
-/// Milliseconds since `t`.
-pub fn ms_since(t: Instant) -> f64 {
-    t.elapsed().as_secs_f64() * 1e3
-}
+pub use crate::progress::ms_since;
 
 /// Bakes with the cpu baker. `load_ms` is the time spent loading the scene.
 pub fn bake_cpu(
@@ -241,25 +230,22 @@ pub fn bake_cpu(
     let mut lightmap = baked.lightmap;
     lightmap.blur(opts.blur);
     phases.set(Phase::Blur, ms_since(t));
-    let mut stats = BakeStats::new(
-        opts,
-        BackendStats::Cpu(CpuStats {
-            rays,
-            rays_per_s: baked.rays as f64 / (trace_ms / 1e3).max(1e-9),
-            sampling: describe(sampling),
-            supersample: match sampling {
-                Sampling::Plain(n) => Some(n),
-                Sampling::Adaptive(_) => None,
-            },
-            horizon_walks: baked.horizon_walks,
-        }),
-    );
-    stats.phases_ms = phases;
-    stats.meshes = scene.meshes.len();
-    stats.mesh_triangles = cpu_scene.meshes.triangle_count() as u64;
-    stats.sun_samples = crate::scene::lighting::sun_path_samples(&scene.lights);
-    stats.objects = objects.as_ref().map(|o| o.stats());
-    stats.total_ms = load_ms + ms_since(start);
+    let backend = BackendStats::Cpu(CpuStats {
+        rays,
+        rays_per_s: baked.rays as f64 / (trace_ms / 1e3).max(1e-9),
+        sampling: describe(sampling),
+        supersample: match sampling {
+            Sampling::Plain(n) => Some(n),
+            Sampling::Adaptive(_) => None,
+        },
+        horizon_walks: baked.horizon_walks,
+    });
+    let stats = stats::Tail {
+        phases,
+        objects: objects.as_ref(),
+        total_ms: load_ms + ms_since(start),
+    }
+    .stats(opts, scene, backend);
     Ok(BakeOutput {
         lightmap,
         stats,

@@ -4,7 +4,7 @@
 //! there, null where the other backend measures it), so readers need not branch.
 
 use super::quality::Quality;
-use super::{BakeOptions, Reduce};
+use super::{BakeOptions, Reduce, VulkanStats};
 use crate::scene::quantity::Quantity;
 use serde::ser::{SerializeMap, Serializer};
 use serde::Serialize;
@@ -101,33 +101,6 @@ pub struct CpuStats {
     pub horizon_walks: u64,
 }
 
-/// What the Vulkan baker measures.
-#[derive(Debug, Clone, PartialEq)]
-pub struct VulkanStats {
-    /// The device's name.
-    pub device: String,
-    /// Framebuffer pixels counted.
-    pub pixels: u64,
-    /// Passes per light direction.
-    pub passes: u32,
-    /// Framebuffer size [w, h] of one tile.
-    pub framebuffer: [u32; 2],
-    /// Most tiles one light view was cut into.
-    pub tiles: u32,
-    /// Light directions rasterised (suns and sky).
-    pub directions: u32,
-    /// K, the sky's directions among them.
-    pub sky_directions: u32,
-    /// Wall time of the light passes and reduction.
-    pub bake_wall_ms: f64,
-    /// Bytes copied from device to host.
-    pub bytes_read_back: u64,
-    /// Where pixels were counted.
-    pub reduce: Reduce,
-    /// Validation messages of warning or error severity (with validation on).
-    pub validation_messages: Option<u64>,
-}
-
 /// The backend's own numbers.
 #[derive(Debug, Clone, PartialEq)]
 pub enum BackendStats {
@@ -209,6 +182,40 @@ pub struct Predicted {
     pub cpu: Option<f64>,
     /// The Vulkan baker.
     pub vulkan: Option<f64>,
+}
+
+/// What a finished bake adds to its backend's numbers: the same for both bakers, so
+/// that both build their statistics here, in one shape.
+pub struct Tail<'a> {
+    /// Milliseconds per phase, in the order they ran.
+    pub phases: Phases,
+    /// With objects on: the baked atlas.
+    pub objects: Option<&'a super::objects::BakedObjects>,
+    /// Wall time of the whole bake (loading the scene included).
+    pub total_ms: f64,
+}
+
+impl Tail<'_> {
+    /// The statistics of a bake of `scene` with `opts` whose backend measured `backend`.
+    pub fn stats(
+        self,
+        opts: &BakeOptions,
+        scene: &crate::scene::Scene,
+        backend: BackendStats,
+    ) -> BakeStats {
+        let mut stats = BakeStats::new(opts, backend);
+        stats.phases_ms = self.phases;
+        stats.meshes = scene.meshes.len();
+        stats.mesh_triangles = scene
+            .meshes
+            .iter()
+            .map(|m| m.mesh.triangles.len() as u64)
+            .sum();
+        stats.sun_samples = crate::scene::lighting::sun_path_samples(&scene.lights);
+        stats.objects = self.objects.map(|o| o.stats());
+        stats.total_ms = self.total_ms;
+        stats
+    }
 }
 
 impl BakeStats {

@@ -91,7 +91,7 @@ fn bake_both(
     );
     let a = bake::bake_cpu(&scene, &cpu_opts, 0.0, &lumel::progress::NoProgress)
         .context("baking with cpu")?;
-    let b = lumel::gpu::bake(&scene, &opts, 0.0, &lumel::progress::NoProgress)
+    let b = lumel::bake::vulkan::bake(&scene, &opts, 0.0, &lumel::progress::NoProgress)
         .context("baking with vulkan")?;
     args.max_mae = args.max_mae.or(Some(quality.bound().mae));
     args.max_p99 = args.max_p99.or(Some(quality.bound().p99));

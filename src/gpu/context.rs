@@ -449,8 +449,8 @@ impl Context {
     /// the largest device-local heap's budget less what the process already uses
     /// there (the budget counts other processes' use, the heap size does not); else
     /// that heap's size.
-    pub fn device_memory(&self) -> Option<crate::bake::memory::Limit> {
-        use crate::bake::memory::Limit;
+    pub fn device_memory(&self) -> Option<MemoryLimit> {
+        use MemoryLimit as Limit;
         if !self.memory_budget {
             return self.device_local_heap().map(|bytes| Limit {
                 bytes,
@@ -597,4 +597,14 @@ impl Drop for Context {
         }
         // `owner` drops next, destroying the messenger and the instance.
     }
+}
+
+/// Bytes a bake may allocate, and what said so (here: VK_EXT_memory_budget or the
+/// largest device-local heap; bake/memory.rs uses it for the host's limits too).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct MemoryLimit {
+    /// Bytes.
+    pub bytes: u64,
+    /// What said so.
+    pub source: &'static str,
 }

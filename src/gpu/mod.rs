@@ -22,7 +22,10 @@ mod resources;
 pub mod shaders;
 mod staging;
 
-pub use bake::{bake, bake_on, SUN_RESOLUTION_FACTOR};
+pub use bake::{
+    bake, Reduce, VulkanBaked, VulkanParams, VulkanPhases, VulkanSampling, VulkanStats,
+    SUN_RESOLUTION_FACTOR,
+};
 pub use context::{list_devices, Context, DeviceInfo};
 
 use ash::vk;

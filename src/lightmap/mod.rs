@@ -7,6 +7,7 @@ pub mod geotiff;
 pub mod meta;
 pub mod output;
 pub mod part;
+pub mod region;
 
 /// W×H linear RGB lumels, row v = z band, column u = x band (docs/lumels.md).
 #[derive(Debug, Clone, PartialEq)]

@@ -3,7 +3,7 @@
 //! from what (`lumel.hash`, the scene's and flags' hash) and what merge then applies
 //! (`lumel.blur`, σ). Blur is not applied to parts.
 
-use crate::bake::region::Region;
+use super::region::Region;
 use crate::error::{Error, Result};
 use crate::lightmap::meta::{FileMeta, NodataLumels};
 use crate::lightmap::Lightmap;

@@ -111,6 +111,7 @@ pub const LIGHT_KEYS: &[&str] = &[
     "from",
     "to",
     "step",
+    "intensity",
     "transmittance",
 ];
 
@@ -194,7 +195,7 @@ pub struct BakeSettings {
     /// N, the cpu baker's plain N×N samples per lumel (default: the quality's sampling).
     pub supersample: Option<u32>,
     /// `quality` (default: normal).
-    pub quality: Option<crate::bake::quality::Quality>,
+    pub quality: Option<crate::quality::Quality>,
     /// Gaussian blur σ in lumels (default 0 = off).
     pub blur: f32,
     /// With a seed, the cpu baker rotates the sky set about y per lumel, pseudo-randomly.
@@ -953,6 +954,24 @@ impl Cx<'_> {
                 color[i] = (v / 255.0) as f32;
             }
         }
+        // `intensity` multiplies the colour (a lamp brighter than 255 is `intensity =
+        // 4`); the product is taken in f64 from value/255, so `red = 100, intensity = 2`
+        // is `red = 200` to the bit.
+        if let Some(e) = keys.get("intensity") {
+            let k = self.number(e, "a number ≥ 0")?;
+            if !(k >= 0.0 && k.is_finite()) {
+                return Err(self.err(
+                    e.line,
+                    format!("`intensity = {}`: expected a finite number ≥ 0", e.value),
+                ));
+            }
+            for (i, key) in ["red", "green", "blue"].iter().enumerate() {
+                let v = keys
+                    .get(key)
+                    .map_or(Ok(255.0), |e| self.number(e, "a colour value"))?;
+                color[i] = (v / 255.0 * k) as f32;
+            }
+        }
         let angle = |k: &str| -> Result<f64> {
             keys.get(k)
                 .map(|e| self.number(e, "an angle in degrees"))
@@ -1122,17 +1141,15 @@ impl Cx<'_> {
             b.supersample = Some(self.integer(e, 1, 64)? as u32);
         }
         if let Some(e) = keys.get("quality") {
-            b.quality = Some(
-                crate::bake::quality::Quality::parse(&e.value).ok_or_else(|| {
-                    self.err(
-                        e.line,
-                        format!(
-                            "`quality = {}`: expected draft, normal, high or reference",
-                            e.value
-                        ),
-                    )
-                })?,
-            );
+            b.quality = Some(crate::quality::Quality::parse(&e.value).ok_or_else(|| {
+                self.err(
+                    e.line,
+                    format!(
+                        "`quality = {}`: expected draft, normal, high or reference",
+                        e.value
+                    ),
+                )
+            })?);
         }
         if let Some(e) = keys.get("blur") {
             let max = crate::lightmap::part::MAX_BLUR;

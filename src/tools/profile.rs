@@ -204,7 +204,7 @@ pub fn profile_variant(
         let start = std::time::Instant::now();
         let mut baked = match variant {
             Variant::Cpu => bake_cpu(scene, &o, 0.0, &NoProgress)?,
-            _ => crate::gpu::bake(scene, &o, 0.0, &NoProgress)?,
+            _ => crate::bake::vulkan::bake(scene, &o, 0.0, &NoProgress)?,
         };
         let t = std::time::Instant::now();
         crate::lightmap::files::write(&baked.lightmap, &out, crate::lightmap::files::Format::Exr)?;

@@ -274,6 +274,9 @@ mod tests {
         let atlas = xatlas_rs::Xatlas::new();
         let during = threads();
         drop(atlas);
-        assert!(during < before + 16, "{before} threads, {during} with an atlas");
+        assert!(
+            during < before + 16,
+            "{before} threads, {during} with an atlas"
+        );
     }
 }

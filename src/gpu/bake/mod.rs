@@ -7,6 +7,7 @@
 
 mod accumulation;
 mod light_pass;
+pub mod params;
 pub mod plan;
 mod reduction;
 mod timer;
@@ -14,12 +15,9 @@ mod timer;
 use super::commands::OneShot;
 use super::mesh_geometry::MeshGeometry;
 use super::{unsupported, Context};
-use crate::bake::memory;
-use crate::bake::{ms_since, BackendStats, BakeOptions, BakeOutput, BakeStats, Phase, VulkanStats};
 use crate::error::Result;
 use crate::geometry::terrain::Terrain;
-use crate::lightmap::Lightmap;
-use crate::progress::Progress;
+use crate::progress::{ms_since, Progress};
 use crate::scene::lighting::Measure;
 use crate::scene::Scene;
 use accumulation::Accumulation;
@@ -29,12 +27,12 @@ use reduction::{Reduction, Stages, Tally};
 use std::time::Instant;
 use timer::{DeviceTimes, Timer};
 
-pub use plan::vulkan_sampling;
+pub use params::{Reduce, VulkanBaked, VulkanParams, VulkanPhases, VulkanSampling, VulkanStats};
 
 /// With an explicit `--pixels-per-lumel P` (the sky's), how many times finer a sun is
 /// rasterised. A sun weighs as much as the whole sky set together, and one direction's
 /// counting error does not average out over K directions, so it gets the finer grid.
-/// Without the flag the quality level sets both (see [`crate::bake::quality`]).
+/// Without the flag the quality level sets both (bake/ resolves them).
 pub const SUN_RESOLUTION_FACTOR: f64 = 4.0;
 
 /// How many times the ground's own height in pixels a sky direction's view may grow
@@ -49,53 +47,23 @@ pub const SUN_VIEW_BUDGET: f64 = 4.0;
 /// 4096² keeps them at 128 MiB.
 pub const DEFAULT_TILE_MAX: u32 = 4096;
 
-/// Timings a bake collects besides the device's own.
-struct Clock {
-    start: Instant,
-    load_ms: f64,
-    init_ms: f64,
-}
-
-/// Bakes `scene` with the Vulkan texel-mapping baker on a context it starts.
+/// Bakes `scene` with the texel-mapping baker on `ctx`: the lumels (before blur), the
+/// atlas's texels and the device's numbers. Waits for the device to go idle before it
+/// returns, whatever happened.
 pub fn bake(
-    scene: &Scene,
-    opts: &BakeOptions,
-    load_ms: f64,
-    progress: &dyn Progress,
-) -> Result<BakeOutput> {
-    let start = Instant::now();
-    let ctx = Context::new(opts.device.as_deref(), opts.validate)?;
-    let init_ms = ms_since(start);
-    bake_on(&ctx, scene, opts, progress, load_ms, init_ms, start)
-}
-
-/// Bakes on a context that is already up (`auto` starts one to look at the device;
-/// `preview` shares one with its bake); `init_ms` is what starting it took, `start`
-/// when the bake began.
-pub fn bake_on(
     ctx: &Context,
     scene: &Scene,
-    opts: &BakeOptions,
+    params: &VulkanParams,
     progress: &dyn Progress,
-    load_ms: f64,
-    init_ms: f64,
-    start: Instant,
-) -> Result<BakeOutput> {
-    let clock = Clock {
-        start,
-        load_ms,
-        init_ms,
-    };
-    let result = run(ctx, scene, opts, progress, &clock);
+) -> Result<VulkanBaked> {
+    let result = run(ctx, scene, params, progress);
     // SAFETY: idle wait before the context goes (every resource of `run` is dropped,
     // each after the fence of its last submission).
     unsafe {
         let _ = ctx.device.device_wait_idle();
     }
     let mut out = result?;
-    if let BackendStats::Vulkan(v) = &mut out.stats.backend {
-        v.validation_messages = ctx.validation().then(|| ctx.validation_messages());
-    }
+    out.stats.validation_messages = ctx.validation().then(|| ctx.validation_messages());
     Ok(out)
 }
 
@@ -150,12 +118,11 @@ fn injected_fault(stage: &str) -> Result<()> {
 fn run(
     ctx: &Context,
     scene: &Scene,
-    opts: &BakeOptions,
+    params: &VulkanParams,
     progress: &dyn Progress,
-    clock: &Clock,
-) -> Result<BakeOutput> {
+) -> Result<VulkanBaked> {
     let t_prepare = Instant::now();
-    let (w, h) = opts.size;
+    let [w, h] = params.size;
     let max_dim = ctx.info.max_image_dimension_2d;
     if w > max_dim || h > max_dim {
         return Err(unsupported(
@@ -165,8 +132,8 @@ fn run(
     }
     let terrain = Terrain::from_spec(&scene.terrain);
     let geometry = TerrainGeometry::new(&terrain);
-    let atlas = crate::bake::objects::atlas(scene, opts)?;
-    if let Some((a, _)) = &atlas {
+    let atlas = params.atlas;
+    if let Some(a) = atlas {
         if a.size[0] > max_dim || a.size[1] > max_dim {
             return Err(unsupported(
                 ctx,
@@ -179,11 +146,7 @@ fn run(
     }
     // With objects on, the meshes with texels are drawn by the object pipeline; the
     // others stay occluders.
-    let in_atlas = |i: usize| {
-        atlas
-            .as_ref()
-            .is_some_and(|(a, _)| a.instances.iter().any(|inst| inst.mesh == i))
-    };
+    let in_atlas = |i: usize| atlas.is_some_and(|a| a.instances.iter().any(|inst| inst.mesh == i));
     let meshes = MeshGeometry::of(scene, |i| !in_atlas(i));
     let corners: Vec<glam::Vec3> = scene
         .meshes
@@ -194,23 +157,16 @@ fn run(
     // corners join the points the views fit (a tower 45 high over a terrain 6 high lost
     // its top to low sky directions, its roof half its sky, without).
     let mut fitted = geometry.points.clone();
-    if let Some((a, _)) = &atlas {
+    if let Some(a) = atlas {
         fitted.extend(
             a.instances
                 .iter()
                 .flat_map(|i| scene.meshes[i.mesh].world_corners()),
         );
     }
-    let plan = Plan::new(scene, opts, &terrain, &fitted, &corners, max_dim)?;
-    let texels = atlas.as_ref().map_or(0, |(a, _)| a.texel_count());
-    let fb = plan.framebuffer[0] as u64 * plan.framebuffer[1] as u64;
-    let need = memory::estimate(scene, opts, true, fb);
-    memory::check(need.host, memory::host_limit()?, "host")?;
-    memory::check(
-        need.device,
-        memory::device_limit(ctx.device_memory())?,
-        "device",
-    )?;
+    let plan = Plan::new(scene, params, &terrain, &fitted, &corners, max_dim)?;
+    let texels = atlas.map_or(0, |a| a.texel_count());
+    (params.memory_check)(plan.framebuffer[0] as u64 * plan.framebuffer[1] as u64)?;
 
     let shots = OneShot::new(ctx)?;
     in_stage("prepare", injected_fault("prepare"))?;
@@ -221,8 +177,8 @@ fn run(
             &shots,
             &terrain,
             plan.size,
-            accumulated_rows(opts, plan.size),
-            atlas.as_ref().map(|(a, _)| a.clone()),
+            accumulated_rows(params.region, plan.size),
+            atlas.cloned(),
         ),
     )?;
     let light = LightPass::new(
@@ -234,11 +190,11 @@ fn run(
         plan.framebuffer,
         [1.0 / terrain.sx, 1.0 / terrain.sz],
         &accumulation.all_counts,
-        atlas.as_ref().map(|(a, _)| a),
+        atlas,
     )?;
     let mut reduction = Reduction::new(
         ctx,
-        opts.reduce,
+        params.reduce,
         plan.framebuffer,
         plan.lumels() + texels,
         &accumulation.counts,
@@ -261,7 +217,7 @@ fn run(
                 accumulation.write_facing(ctx, -d.travel, d.measure)?;
                 // A region draws, of each tile its lumels fall in, only their pixels:
                 // each pixel drawn is the whole bake's, so the region's lumels are too.
-                let keep = opts
+                let keep = params
                     .region
                     .map(|r| plan::region_pixels(view, &terrain, plan.size, r, 2));
                 (
@@ -291,35 +247,17 @@ fn run(
         progress.inc(1);
     }
     in_stage("read-back", injected_fault("read-back"))?;
-    let (data, texel_data, bytes) = in_stage(
+    let (lumels, texel_data, bytes) = in_stage(
         "read-back",
         accumulation.read_back(ctx, &shots, &mut timer, plan.flat_ambient),
     )?;
-    let objects = atlas.map(|(a, ms)| {
-        let mut texel_data = texel_data;
-        // Unmapped texels hold nothing; the flat ambient went to every one.
-        for (t, e) in texel_data.iter_mut().enumerate() {
-            if !a.texels.is_mapped(t) {
-                *e = [0.0; 3];
-            }
-        }
-        crate::bake::objects::finish(a, texel_data, ms)
-    });
     tally.bytes_read_back += bytes;
     let bake_wall_ms = ms_since(t_bake);
-
-    let mut lightmap = Lightmap {
-        width: w,
-        height: h,
-        data,
-    };
-    let t_blur = Instant::now();
-    lightmap.blur(opts.blur);
-    let blur_ms = ms_since(t_blur);
     let times = device_times(ctx, timer.times, &tally, bake_wall_ms);
-    let mut stats = BakeStats::new(
-        opts,
-        BackendStats::Vulkan(VulkanStats {
+    Ok(VulkanBaked {
+        lumels,
+        texels: texel_data,
+        stats: VulkanStats {
             device: ctx.info.name.clone(),
             pixels: tally.pixels,
             passes: plan.passes,
@@ -329,34 +267,15 @@ fn run(
             sky_directions: plan.sky_directions,
             bake_wall_ms,
             bytes_read_back: tally.bytes_read_back,
-            reduce: opts.reduce,
+            reduce: params.reduce,
             validation_messages: None,
-        }),
-    );
-    stats.meshes = scene.meshes.len();
-    stats.sun_samples = crate::scene::lighting::sun_path_samples(&scene.lights);
-    stats.mesh_triangles = scene
-        .meshes
-        .iter()
-        .map(|m| m.mesh.triangles.len() as u64)
-        .sum();
-    for (phase, ms) in [
-        (Phase::Load, clock.load_ms),
-        (Phase::Init, clock.init_ms),
-        (Phase::Prepare, prepare_ms),
-        (Phase::Render, times.render),
-        (Phase::Transfer, times.transfer),
-        (Phase::Evaluate, times.evaluate),
-        (Phase::Blur, blur_ms),
-    ] {
-        stats.phases_ms.set(phase, ms);
-    }
-    stats.objects = objects.as_ref().map(|o| o.stats());
-    stats.total_ms = clock.load_ms + ms_since(clock.start);
-    Ok(BakeOutput {
-        lightmap,
-        stats,
-        objects,
+        },
+        phases: VulkanPhases {
+            prepare: prepare_ms,
+            render: times.render,
+            transfer: times.transfer,
+            evaluate: times.evaluate,
+        },
     })
 }
 
@@ -390,8 +309,8 @@ enum Job<'p> {
 /// The rows a bake accumulates light for: a region's (what the part holds; the
 /// shader still reads the counts of their neighbours, which the drawn tiles' margin
 /// fills as in the whole bake), else all.
-fn accumulated_rows(opts: &BakeOptions, size: [u32; 2]) -> std::ops::Range<u32> {
-    match opts.region {
+fn accumulated_rows(region: Option<[u32; 4]>, size: [u32; 2]) -> std::ops::Range<u32> {
+    match region {
         Some([_, v0, _, h]) => v0.min(size[1])..(v0 + h).min(size[1]),
         None => 0..size[1],
     }

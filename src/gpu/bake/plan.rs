@@ -3,14 +3,13 @@
 //! the largest tile, and the terrain's triangles. Device-free, so it is tested without
 //! Vulkan.
 
-use super::{DEFAULT_TILE_MAX, SKY_VIEW_BUDGET, SUN_RESOLUTION_FACTOR, SUN_VIEW_BUDGET};
-use crate::bake::quality::{small_meshes, VulkanSampling};
-use crate::bake::BakeOptions;
-use crate::cpu::sky::Measure;
-use crate::error::{Error, Result};
+use super::params::{VulkanParams, VulkanSampling};
+use super::{DEFAULT_TILE_MAX, SKY_VIEW_BUDGET, SUN_VIEW_BUDGET};
+use crate::error::Result;
 use crate::geometry::light_view::{cube_face_clip, jitter, LightView};
 use crate::geometry::terrain::Terrain;
 use crate::geometry::terrain_mesh::{terrain_indices, terrain_points, terrain_skirts};
+use crate::scene::lighting::Measure;
 use crate::scene::lighting::{sky_directions, Lamp, LightSet};
 use crate::scene::Scene;
 use glam::Vec3;
@@ -268,23 +267,23 @@ pub struct Plan {
 }
 
 impl Plan {
-    /// The plan for `scene` with `opts`: views fit around `points` (the terrain's) and
+    /// The plan for `scene` with `params`: views fit around `points` (the terrain's) and
     /// `occluders` (the meshes' corners); no tile side exceeds `max_dim`.
     pub fn new(
         scene: &Scene,
-        opts: &BakeOptions,
+        params: &VulkanParams,
         terrain: &Terrain,
         points: &[Vec3],
         occluders: &[Vec3],
         max_dim: u32,
     ) -> Result<Plan> {
-        let (w, h) = opts.size;
-        let sampling = vulkan_sampling(opts, scene)?;
+        let [w, h] = params.size;
+        let sampling = params.sampling;
         let lights = LightSet::new(&scene.lights);
         let (directions, flat_ambient) = directions(
             &lights,
-            opts.sky_directions(scene),
-            opts.sky_measure(),
+            params.sky_directions,
+            params.sky_measure,
             &sampling,
         );
         // Pixels are sized by the finest of a lumel's sides and a heightmap cell's
@@ -296,7 +295,7 @@ impl Plan {
             .min(terrain.sz as f64 / h as f64)
             .min(terrain.dx as f64)
             .min(terrain.dz as f64);
-        let tile_max = opts
+        let tile_max = params
             .tile_max
             .unwrap_or(DEFAULT_TILE_MAX)
             .min(max_dim)
@@ -349,7 +348,7 @@ impl Plan {
             max_tiles,
             flat_ambient,
             sky_directions: if lights.ambient.is_some() {
-                opts.sky_directions(scene)
+                params.sky_directions
             } else {
                 0
             },
@@ -435,41 +434,6 @@ pub fn sun_path_pixels(sampling: &VulkanSampling, of: u32) -> f64 {
             .sky_pixels_per_lumel
             .min(sampling.sun_pixels_per_lumel),
     )
-}
-
-/// The resolution and passes for `opts` on `scene`: the quality's, with explicit flags
-/// on top. Pixels per lumel count along the finer of a lumel's side and a heightmap
-/// cell's (see `Plan::new`), so a lumel spanning k cells gets k times as many. `reference` is a usage error: only
-/// the cpu gives it.
-pub fn vulkan_sampling(opts: &BakeOptions, scene: &Scene) -> Result<VulkanSampling> {
-    let mut s = opts
-        .quality
-        .vulkan_sampling(small_meshes(scene, opts.size))
-        .ok_or_else(|| {
-            Error::Usage(
-                "--quality reference is the cpu baker's converged bake; use --backend cpu (or auto)"
-                    .into(),
-            )
-        })?;
-    if opts.output == crate::scene::quantity::Quantity::Svf
-        && opts.quality == crate::bake::quality::Quality::High
-        && opts.sky_samples.is_none()
-    {
-        // Measured on jacksboro-svf at 242×256 (benches/gis.sh): K = 1024 and 6 px a
-        // lumel side left mean |Δ| 0.0021 against high's 0.0015, in 302 s. Refused
-        // rather than baked outside the promise.
-        return Err(Error::Usage(
-            "--output svf at --quality high: the Vulkan baker's fixed sky set does not yet keep high's bound for the sky-view factor (mean 0.0021 against 0.0015 on jacksboro-svf); use --backend cpu (or auto), or --quality normal".into(),
-        ));
-    }
-    if let Some(p) = opts.pixels_per_lumel {
-        s.sky_pixels_per_lumel = p;
-        s.sun_pixels_per_lumel = p * SUN_RESOLUTION_FACTOR;
-    }
-    if let Some(p) = opts.passes {
-        s.passes = p;
-    }
-    Ok(s)
 }
 
 #[cfg(test)]
