@@ -13,8 +13,9 @@ const SUBCOMMANDS: [&str; 7] = [
 ];
 
 /// Flags other programs take, named in the docs' shell lines (cargo, gdal, kubectl, …).
-const NOT_LUMELS: [&str; 14] = [
+const NOT_LUMELS: [&str; 15] = [
     "--bin",
+    "--no-fail-fast",
     "--bench",
     "--release",
     "--path",

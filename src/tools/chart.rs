@@ -82,6 +82,31 @@ pub fn backend_colour(label: &str) -> RGBColor {
     }
 }
 
+/// Draws an 800×500 SVG with `draw` and writes it to `path` whole: the one SVG writer
+/// of both charts (`profile --sweep` and `--sweep quality`); plotters' errors become
+/// an I/O error naming the file.
+pub fn svg_file(
+    path: &Path,
+    draw: impl FnOnce(
+        &DrawingArea<SVGBackend, plotters::coord::Shift>,
+    ) -> std::result::Result<(), String>,
+) -> Result<()> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (800, 500)).into_drawing_area();
+        let drawn = root
+            .fill(&WHITE)
+            .map_err(|e| e.to_string())
+            .and_then(|()| draw(&root))
+            .and_then(|()| root.present().map_err(|e| e.to_string()));
+        drawn.map_err(|e| Error::Io {
+            context: format!("drawing {}", path.display()),
+            cause: std::io::Error::other(e),
+        })?;
+    }
+    crate::lightmap::files::write_bytes(path, svg.as_bytes())
+}
+
 /// Writes an SVG line chart: the x axis places the swept values evenly (they are
 /// usually powers of two or ten, and 0 has no place on a log axis) and labels them;
 /// the y axis is logarithmic milliseconds.
@@ -92,10 +117,6 @@ pub fn write_svg(
     values: &[u32],
     series: &[Series],
 ) -> Result<()> {
-    let err = |e: String| Error::Io {
-        context: format!("drawing {}", path.display()),
-        cause: std::io::Error::other(e),
-    };
     let (lo, hi) = series
         .iter()
         .flat_map(|s| s.points.iter().map(|p| p.1))
@@ -105,18 +126,15 @@ pub fn write_svg(
     } else {
         (1.0, 10.0)
     };
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (800, 500)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+    svg_file(path, |root| {
         let n = values.len().max(1);
-        let mut chart = ChartBuilder::on(&root)
+        let mut chart = ChartBuilder::on(root)
             .caption(title, ("sans-serif", 20))
             .margin(15)
             .x_label_area_size(45)
             .y_label_area_size(70)
             .build_cartesian_2d(-0.3f64..(n as f64 - 0.7), (lo..hi).log_scale())
-            .map_err(|e| err(e.to_string()))?;
+            .map_err(|e| e.to_string())?;
         chart
             .configure_mesh()
             .x_desc(x_label)
@@ -134,7 +152,7 @@ pub fn write_svg(
             .max_light_lines(1)
             .y_label_formatter(&|y| format!("{y:.0}"))
             .draw()
-            .map_err(|e| err(e.to_string()))?;
+            .map_err(|e| e.to_string())?;
         for s in series {
             let c = backend_colour(&s.label);
             let pts: Vec<(f64, f64)> = s
@@ -149,14 +167,14 @@ pub fn write_svg(
                 .collect();
             chart
                 .draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))
-                .map_err(|e| err(e.to_string()))?
+                .map_err(|e| e.to_string())?
                 .label(s.label.clone())
                 .legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
                 });
             chart
                 .draw_series(pts.iter().map(|p| Circle::new(*p, 4, c.filled())))
-                .map_err(|e| err(e.to_string()))?;
+                .map_err(|e| e.to_string())?;
         }
         chart
             .configure_series_labels()
@@ -164,8 +182,6 @@ pub fn write_svg(
             .border_style(BLACK)
             .position(SeriesLabelPosition::UpperLeft)
             .draw()
-            .map_err(|e| err(e.to_string()))?;
-        root.present().map_err(|e| err(e.to_string()))?;
-    }
-    crate::lightmap::files::write_bytes(path, svg.as_bytes())
+            .map_err(|e| e.to_string())
+    })
 }

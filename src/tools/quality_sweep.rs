@@ -153,10 +153,6 @@ pub fn points_from_csv(text: &str) -> std::result::Result<Vec<QualityPoint>, Str
 /// Draws mean |Δ| against median bake time, both logarithmic, one line per backend
 /// through its qualities, each point labelled with its quality.
 pub fn write_chart(path: &Path, title: &str, points: &[QualityPoint]) -> Result<()> {
-    let err = |e: String| Error::Io {
-        context: format!("drawing {}", path.display()),
-        cause: std::io::Error::other(e),
-    };
     let range = |f: &dyn Fn(&QualityPoint) -> f64| {
         let (lo, hi) = points
             .iter()
@@ -170,17 +166,14 @@ pub fn write_chart(path: &Path, title: &str, points: &[QualityPoint]) -> Result<
     };
     let (t0, t1) = range(&|p| p.total_ms.median);
     let (e0, e1) = range(&|p| p.mae);
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (800, 500)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
-        let mut chart = ChartBuilder::on(&root)
+    super::chart::svg_file(path, |root| {
+        let mut chart = ChartBuilder::on(root)
             .caption(title, ("sans-serif", 20))
             .margin(15)
             .x_label_area_size(45)
             .y_label_area_size(80)
             .build_cartesian_2d((t0..t1).log_scale(), (e0..e1).log_scale())
-            .map_err(|e| err(e.to_string()))?;
+            .map_err(|e| e.to_string())?;
         chart
             .configure_mesh()
             .x_desc("bake time, median (ms)")
@@ -189,7 +182,7 @@ pub fn write_chart(path: &Path, title: &str, points: &[QualityPoint]) -> Result<
             .y_label_formatter(&|y| format!("{y:.4}"))
             .max_light_lines(1)
             .draw()
-            .map_err(|e| err(e.to_string()))?;
+            .map_err(|e| e.to_string())?;
         let mut labels: Vec<&str> = Vec::new();
         for p in points {
             if !labels.contains(&p.backend) {
@@ -208,7 +201,7 @@ pub fn write_chart(path: &Path, title: &str, points: &[QualityPoint]) -> Result<
                     pts.iter().map(|p| (p.0, p.1)),
                     c.stroke_width(2),
                 ))
-                .map_err(|e| err(e.to_string()))?
+                .map_err(|e| e.to_string())?
                 .label(label)
                 .legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
@@ -219,7 +212,7 @@ pub fn write_chart(path: &Path, title: &str, points: &[QualityPoint]) -> Result<
                         + Circle::new((0, 0), 4, c.filled())
                         + Text::new(p.2.name(), (6, -14), ("sans-serif", 13))
                 }))
-                .map_err(|e| err(e.to_string()))?;
+                .map_err(|e| e.to_string())?;
         }
         chart
             .configure_series_labels()
@@ -227,8 +220,6 @@ pub fn write_chart(path: &Path, title: &str, points: &[QualityPoint]) -> Result<
             .border_style(BLACK)
             .position(SeriesLabelPosition::UpperRight)
             .draw()
-            .map_err(|e| err(e.to_string()))?;
-        root.present().map_err(|e| err(e.to_string()))?;
-    }
-    crate::lightmap::files::write_bytes(path, svg.as_bytes())
+            .map_err(|e| e.to_string())
+    })
 }

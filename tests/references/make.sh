@@ -8,4 +8,4 @@
 #   LUMEL_REFERENCES=none LUMEL_PAIRS=jacksboro-svf bash tests/references/make.sh   a pair only
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-LUMEL_WRITE_REFERENCES=1 cargo test --release --test quality -- --ignored --exact write_references --nocapture
+LUMEL_WRITE_REFERENCES=1 cargo test --release --test suite -- --ignored --exact quality::write_references --nocapture
