@@ -69,6 +69,13 @@ const VULKAN_FIXED_MS: f64 = 80.0;
 /// log2(triangles) / 16 (forest: 108 800 triangles, about 2×; /8 predicted forest at
 /// 4.4 s and village at 2.4 s for 2.6 s and 0.9 s measured).
 const CPU_MS_PER_POINT: f64 = 2.9e-4;
+/// The ray tracer's cost per point grows with the heightmap (a ray crosses more cells,
+/// and the max-mip pyramid is deeper): × (cells / 255²)^0.27, times 0.76 at 255² cells.
+/// Fitted on `bash benches/auto.sh` (2026-12-18, this VM), where without it measured /
+/// predicted went 0.51 on terraces (127² cells), 0.72–0.91 on hills and canyon (255²),
+/// 0.77 on jacksboro (402×343) and 1.55 on the generated 1024² scene.
+const CPU_CELLS_EXPONENT: f64 = 0.27;
+const CPU_AT_255_CELLS: f64 = 0.76;
 /// A lamp's cost a lumel, in lattice points: measured, village-night (six lamps)
 /// against village at 256², `normal`: 0.9 s more, about 4 points a lamp and lumel (a
 /// lamp lights a small part of the terrain; elsewhere its corners are back-facing or
@@ -196,7 +203,10 @@ pub fn predict_cpu_ms(scene: &Scene, opts: &BakeOptions) -> f64 {
             suns + lamps + sky * points(a.sky, a.stretch)
         }
     };
-    lumels * per_lumel * CPU_MS_PER_POINT * mesh_factor
+    let hm = &scene.terrain.heightmap;
+    let cells = (hm.width as f64 - 1.0).max(1.0) * (hm.height as f64 - 1.0).max(1.0);
+    let walk = CPU_AT_255_CELLS * (cells / (255.0 * 255.0)).powf(CPU_CELLS_EXPONENT);
+    lumels * per_lumel * CPU_MS_PER_POINT * mesh_factor * walk
 }
 
 /// Predicted ms of the Vulkan baker on a software device.
