@@ -398,7 +398,18 @@ fn summary(stats: &BakeStats) -> String {
 
 fn backend_summary(stats: &BakeStats) -> String {
     match (stats.cpu(), stats.vulkan()) {
-        (Some(c), _) => format!(", {} rays, {:.2} M rays/s", c.rays, c.rays_per_s / 1e6),
+        (Some(c), _) => {
+            // A sky-view factor traces no rays on open terrain (horizons are walked, not
+            // sampled): say what was done rather than "0 rays, 0.00 M rays/s".
+            let mut s = format!(", {} rays", c.rays);
+            if c.rays > 0 {
+                s += &format!(", {:.2} M rays/s", c.rays_per_s / 1e6);
+            }
+            if c.horizon_walks > 0 {
+                s += &format!(", {} horizon walks", c.horizon_walks);
+            }
+            s
+        }
         (_, Some(v)) => format!(
             " on {}, {} pixels counted, {} bytes read back",
             v.device, v.pixels, v.bytes_read_back
