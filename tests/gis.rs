@@ -689,36 +689,20 @@ fn bad_gis_input_is_refused_by_name() {
 #[test]
 fn an_svf_bake_says_it_walked_horizons_not_that_it_traced_nothing() {
     let dir = tempfile::tempdir().unwrap();
-    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/jacksboro-svf.ini");
-    let out = dir.path().join("svf.exr");
-    let r = run_ok(&[
-        "bake",
-        scene.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "--backend",
-        "cpu",
-        "--size",
-        "16",
-    ]);
-    let said = String::from_utf8_lossy(&r.stdout);
+    let out = dir.path().join("o.exr");
+    // The summary line (stdout) of a 16² cpu bake of a shipped scene.
+    let summary = |name: &str| {
+        let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scenes/{name}.ini"));
+        let (s, o) = (scene.to_str().unwrap(), out.to_str().unwrap());
+        let r = run_ok(&["bake", s, "-o", o, "--backend", "cpu", "--size", "16"]);
+        String::from_utf8_lossy(&r.stdout).to_string()
+    };
+    let svf = summary("jacksboro-svf");
     assert!(
-        said.contains("horizon walks") && !said.contains("M rays/s"),
-        "{said}"
+        svf.contains("horizon walks") && !svf.contains("M rays/s"),
+        "{svf}"
     );
-    // Negative control: a light bake traces rays and says at what rate. (The summary
-    // goes to stdout.)
-    let hills = scene.with_file_name("hills.ini");
-    let r = run_ok(&[
-        "bake",
-        hills.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "--backend",
-        "cpu",
-        "--size",
-        "16",
-    ]);
-    let said = String::from_utf8_lossy(&r.stdout);
-    assert!(said.contains("M rays/s"), "{said}");
+    // Negative control: a light bake traces rays and says at what rate.
+    let light = summary("hills");
+    assert!(light.contains("M rays/s"), "{light}");
 }

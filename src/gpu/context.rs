@@ -450,9 +450,8 @@ impl Context {
     /// there (the budget counts other processes' use, the heap size does not); else
     /// that heap's size.
     pub fn device_memory(&self) -> Option<MemoryLimit> {
-        use MemoryLimit as Limit;
         if !self.memory_budget {
-            return self.device_local_heap().map(|bytes| Limit {
+            return self.device_local_heap().map(|bytes| MemoryLimit {
                 bytes,
                 source: "the device-local heap's size; the device has no VK_EXT_memory_budget",
             });
@@ -474,7 +473,7 @@ impl Context {
             })
             .map(|i| budget.heap_budget[i].saturating_sub(budget.heap_usage[i]))
             .max()
-            .map(|bytes| Limit {
+            .map(|bytes| MemoryLimit {
                 bytes,
                 source: "VK_EXT_memory_budget",
             })

@@ -941,7 +941,23 @@ impl Cx<'_> {
                 "[light] has no `type`; expected 1 (ambient), 2 (directional), 3 (point) or 4 (sun path)",
             )
         })?;
-        let mut color = [1.0f32; 3];
+        // `intensity` multiplies the colour (a lamp brighter than 255 is `intensity =
+        // 4`); the product is taken in f64 from value/255, so `red = 100, intensity = 2`
+        // is `red = 200` to the bit.
+        let intensity = match keys.get("intensity") {
+            Some(e) => {
+                let k = self.number(e, "a number ≥ 0")?;
+                if !(k >= 0.0 && k.is_finite()) {
+                    return Err(self.err(
+                        e.line,
+                        format!("`intensity = {}`: expected a finite number ≥ 0", e.value),
+                    ));
+                }
+                k
+            }
+            None => 1.0,
+        };
+        let mut color = [intensity as f32; 3];
         for (i, k) in ["red", "green", "blue"].iter().enumerate() {
             if let Some(e) = keys.get(k) {
                 let v = self.number(e, "a colour value from 0 to 255")?;
@@ -951,25 +967,7 @@ impl Cx<'_> {
                         format!("`{k} = {}`: expected a colour value from 0 to 255", e.value),
                     ));
                 }
-                color[i] = (v / 255.0) as f32;
-            }
-        }
-        // `intensity` multiplies the colour (a lamp brighter than 255 is `intensity =
-        // 4`); the product is taken in f64 from value/255, so `red = 100, intensity = 2`
-        // is `red = 200` to the bit.
-        if let Some(e) = keys.get("intensity") {
-            let k = self.number(e, "a number ≥ 0")?;
-            if !(k >= 0.0 && k.is_finite()) {
-                return Err(self.err(
-                    e.line,
-                    format!("`intensity = {}`: expected a finite number ≥ 0", e.value),
-                ));
-            }
-            for (i, key) in ["red", "green", "blue"].iter().enumerate() {
-                let v = keys
-                    .get(key)
-                    .map_or(Ok(255.0), |e| self.number(e, "a colour value"))?;
-                color[i] = (v / 255.0 * k) as f32;
+                color[i] = (v / 255.0 * intensity) as f32;
             }
         }
         let angle = |k: &str| -> Result<f64> {
