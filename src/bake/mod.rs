@@ -2,6 +2,7 @@
 
 pub mod auto;
 pub mod backend;
+pub mod bounce;
 pub mod memory;
 pub mod objects;
 pub mod quality;
@@ -79,6 +80,8 @@ pub struct BakeOptions {
     pub objects: bool,
     /// The object atlas's texel size in world units (None: the terrain's lumel size).
     pub texel: Option<f32>,
+    /// Diffuse bounces (0–8, docs/bounces.md).
+    pub bounces: u32,
 }
 
 impl BakeOptions {
@@ -148,6 +151,7 @@ impl BakeOptions {
             output: scene.bake.output.map_or(Quantity::Light, |o| o.0),
             objects: scene.bake.objects,
             texel: scene.bake.texel,
+            bounces: scene.bake.bounces,
         }
     }
 
@@ -208,26 +212,56 @@ pub fn bake_cpu(
     let mut rays = baked.rays;
     let trace_ms = ms_since(t);
     phases.set(Phase::Trace, trace_ms);
-    let objects = match objects::atlas(scene, opts)? {
-        Some((atlas, atlas_ms)) => {
-            let t = Instant::now();
-            let (data, texel_rays) = cpu::objects::bake(
-                &cpu_scene,
-                &scene.lights,
-                &atlas,
-                params.sky,
-                objects::texel_grid(opts.quality),
-                opts.seed,
-                progress,
-            );
-            rays += texel_rays;
-            phases.set(Phase::Objects, ms_since(t));
-            Some(objects::finish(atlas, data, atlas_ms))
+    if opts.bounces > 0 && opts.rows.is_some() {
+        return Err(crate::Error::Usage(format!(
+            "{}: bounced light needs the whole lightmap (a bounce reads every lumel's light); drop --bounces, or bake without --region, --tiles or a part",
+            scene.path.display()
+        )));
+    }
+    let (atlas, hidden) = match objects::atlas(scene, opts)? {
+        Some((a, ms)) => (Some((a, ms)), false),
+        None if opts.bounces > 0 => (bounce::hidden_atlas(scene, opts)?.map(|a| (a, 0.0)), true),
+        None => (None, false),
+    };
+    let mut mesh_light = bounce::MeshLight {
+        atlas: None,
+        hidden,
+    };
+    let mut atlas_ms = 0.0;
+    if let Some((atlas, ms)) = atlas {
+        let t = Instant::now();
+        let (data, texel_rays) = cpu::objects::bake(
+            &cpu_scene,
+            &scene.lights,
+            &atlas,
+            params.sky,
+            objects::texel_grid(opts.quality),
+            opts.seed,
+            progress,
+        );
+        rays += texel_rays;
+        phases.set(Phase::Objects, ms_since(t));
+        atlas_ms = ms;
+        mesh_light.atlas = Some((atlas, data));
+    }
+    let mut lightmap = baked.lightmap;
+    let mut bounce_stats = None;
+    if opts.bounces > 0 {
+        let b = bounce::cpu(scene, &cpu_scene, opts, &lightmap, &mesh_light, progress)?;
+        for (k, ms) in b.stats.bounce_ms.iter().enumerate() {
+            phases.set(Phase::Bounce(k as u8 + 1), *ms);
         }
-        None => None,
+        lightmap = b.lightmap;
+        if let (Some((_, data)), Some(texels)) = (&mut mesh_light.atlas, b.texels) {
+            *data = texels;
+        }
+        bounce_stats = Some(b.stats);
+    }
+    let objects = match mesh_light.atlas {
+        Some((atlas, data)) if !hidden => Some(objects::finish(atlas, data, atlas_ms)),
+        _ => None,
     };
     let t = Instant::now();
-    let mut lightmap = baked.lightmap;
     lightmap.blur(opts.blur);
     phases.set(Phase::Blur, ms_since(t));
     let backend = BackendStats::Cpu(CpuStats {
@@ -240,12 +274,13 @@ pub fn bake_cpu(
         },
         horizon_walks: baked.horizon_walks,
     });
-    let stats = stats::Tail {
+    let mut stats = stats::Tail {
         phases,
         objects: objects.as_ref(),
         total_ms: load_ms + ms_since(start),
     }
     .stats(opts, scene, backend);
+    stats.bounce = bounce_stats;
     Ok(BakeOutput {
         lightmap,
         stats,

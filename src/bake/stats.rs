@@ -28,6 +28,8 @@ pub enum Phase {
     Evaluate,
     /// Baking the object atlas's texels (objects on).
     Objects,
+    /// Bounce k of `bounces` (1–8, docs/bounces.md).
+    Bounce(u8),
     /// The Gaussian blur.
     Blur,
     /// Writing the output file.
@@ -46,11 +48,17 @@ impl Phase {
             Phase::Transfer => "transfer",
             Phase::Evaluate => "evaluate",
             Phase::Objects => "objects",
+            Phase::Bounce(k) => BOUNCE_NAMES[(k.clamp(1, 8) - 1) as usize],
             Phase::Blur => "blur",
             Phase::Write => "write",
         }
     }
 }
+
+/// The JSON keys of the bounces' phases.
+const BOUNCE_NAMES: [&str; 8] = [
+    "bounce1", "bounce2", "bounce3", "bounce4", "bounce5", "bounce6", "bounce7", "bounce8",
+];
 
 /// Milliseconds per phase, in the order the phases ran; serialised as a JSON object.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -141,6 +149,25 @@ pub struct BakeStats {
     pub auto: Option<AutoStats>,
     /// With objects on: the object atlas and what baking it took.
     pub objects: Option<ObjectStats>,
+    /// Diffuse bounces asked for (0: none).
+    pub bounces: u32,
+    /// With bounces: how they were gathered.
+    pub bounce: Option<BounceStats>,
+}
+
+/// How a bake's bounces were computed (docs/bounces.md).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BounceStats {
+    /// Gather rays over all bounces (cpu).
+    pub rays: u64,
+    /// Gather points per lumel side (cpu).
+    pub points: u32,
+    /// Directions per gather point (cpu).
+    pub directions: u32,
+    /// Milliseconds per bounce, first to last.
+    pub bounce_ms: Vec<f64>,
+    /// Object texels lit only so that meshes reflect (objects off, meshes in the scene).
+    pub hidden_texels: u64,
 }
 
 /// The object atlas of a bake with objects on (docs/objects.md).
@@ -241,6 +268,8 @@ impl BakeStats {
             backend,
             auto: None,
             objects: None,
+            bounces: opts.bounces,
+            bounce: None,
         }
     }
 
@@ -303,6 +332,8 @@ struct Flat<'a> {
     auto: Option<&'a AutoStats>,
     object_texels: Option<u64>,
     objects: Option<&'a ObjectStats>,
+    bounces: u32,
+    bounce: Option<&'a BounceStats>,
 }
 
 impl Serialize for BakeStats {
@@ -340,6 +371,8 @@ impl Serialize for BakeStats {
             auto: self.auto.as_ref(),
             object_texels: self.objects.as_ref().map(|o| o.mapped_texels),
             objects: self.objects.as_ref(),
+            bounces: self.bounces,
+            bounce: self.bounce.as_ref(),
         }
         .serialize(s)
     }
@@ -369,6 +402,7 @@ mod tests {
             output: crate::scene::quantity::Quantity::Light,
             objects: false,
             texel: None,
+            bounces: 0,
         }
     }
 

@@ -38,6 +38,12 @@ pub fn bake_on(
     ms: [f64; 2],
     start: Instant,
 ) -> Result<BakeOutput> {
+    if opts.bounces > 0 {
+        return Err(crate::Error::Usage(format!(
+            "{}: the Vulkan baker does not bounce light yet (docs/bounces.md); bake bounces with --backend cpu (or auto)",
+            scene.path.display()
+        )));
+    }
     let sampling = vulkan_sampling(opts, scene)?;
     let atlas = objects::atlas(scene, opts)?;
     let device_limit = ctx.device_memory();

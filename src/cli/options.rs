@@ -53,6 +53,7 @@ pub struct Overrides {
     pub validate: bool,
     pub output: Option<Quantity>,
     pub objects: bool,
+    pub bounces: Option<u32>,
 }
 
 impl Overrides {
@@ -75,6 +76,13 @@ impl Overrides {
         o.output = self.output.unwrap_or(o.output);
         check_quantity(scene, o.output, self.output.is_some())?;
         o.objects |= self.objects;
+        o.bounces = self.bounces.unwrap_or(o.bounces);
+        if o.bounces > 0 && o.output == Quantity::Svf {
+            return Err(lumel::Error::Usage(format!(
+                "{}: bounces light only light and insolation; the sky-view factor is geometry (drop --bounces or `[bake] bounces`)",
+                scene.path.display()
+            )));
+        }
         if o.objects && o.output != Quantity::Light {
             return Err(lumel::Error::Usage(format!(
                 "{}: objects are lit only for `output = light`; the {} output is the terrain's alone (drop --objects or `[bake] objects`)",
@@ -122,6 +130,10 @@ pub struct QualityArgs {
     /// [bake] objects, else off].
     #[arg(long)]
     pub objects: bool,
+    /// Diffuse bounces of light off the terrain and meshes, 0-8 (docs/bounces.md; cpu
+    /// baker) [default: [bake] bounces, else 0].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(0..=8))]
+    pub bounces: Option<u32>,
 }
 
 impl QualityArgs {
@@ -136,6 +148,7 @@ impl QualityArgs {
             device: self.device.clone(),
             output: self.output,
             objects: self.objects,
+            bounces: self.bounces,
             ..Overrides::default()
         }
     }

@@ -87,6 +87,24 @@ impl MaxMip {
     /// As [`MaxMip::occluded`] for the segment t ∈ (0, `t_max`] (a lamp's shadow ray,
     /// `dir` unit length, `t_max` the distance to the lamp): nothing beyond counts.
     pub fn occluded_within(&self, terrain: &Terrain, origin: Vec3, dir: Vec3, t_max: f32) -> bool {
+        self.first_hit_within(terrain, origin, dir, t_max).is_some()
+    }
+
+    /// The nearest t in (0, ∞) where the ray meets the terrain (a bounce's gather ray):
+    /// the walk visits cells in the ray's order, so the first cell with a hit holds
+    /// the nearest one.
+    pub fn first_hit(&self, terrain: &Terrain, origin: Vec3, dir: Vec3) -> Option<f32> {
+        self.first_hit_within(terrain, origin, dir, f32::INFINITY)
+    }
+
+    /// The walk itself, for t in (0, `t_max`]: the first hit's t.
+    fn first_hit_within(
+        &self,
+        terrain: &Terrain,
+        origin: Vec3,
+        dir: Vec3,
+        t_max: f32,
+    ) -> Option<f32> {
         // Cell units along x and z, so node bounds are integers.
         let ox = origin.x * terrain.inv_dx;
         let oz = origin.z * terrain.inv_dz;
@@ -98,7 +116,7 @@ impl MaxMip {
         let top = self.level_count() - 1;
         let global_max = self.node_max(top, 0, 0);
         if !(ox >= 0.0 && oz >= 0.0 && ox <= cx as f32 && oz <= cz as f32) {
-            return false;
+            return None;
         }
         let mut i0 = (ox as i64).min(cx - 1);
         let mut j0 = (oz as i64).min(cz - 1);
@@ -132,7 +150,7 @@ impl MaxMip {
                     continue;
                 }
                 let t_out = t_exit.min(t_max);
-                if hits_cell(
+                if let Some(hit) = hits_cell(
                     terrain,
                     i0 as usize,
                     j0 as usize,
@@ -142,11 +160,11 @@ impl MaxMip {
                     t_out,
                     t_max,
                 ) {
-                    return true;
+                    return Some(hit);
                 }
             }
             if !t_exit.is_finite() || t_exit >= t_max {
-                return false;
+                return None;
             }
             // Step into the neighbour across the face the ray leaves by; the other
             // index comes from the exit point, clamped into this node (truncation is
@@ -159,11 +177,11 @@ impl MaxMip {
                 i0 = ((ox + rx * t_exit) as i64).clamp(x0, x1 - 1);
             }
             if i0 < 0 || j0 < 0 || i0 >= cx || j0 >= cz {
-                return false;
+                return None;
             }
             t = t_exit;
             if dir.y > 0.0 && origin.y + dir.y * t > global_max {
-                return false;
+                return None;
             }
             level = (level + 1).min(top);
         }
@@ -171,7 +189,7 @@ impl MaxMip {
 }
 
 /// Exact ray test against the two triangles of cell (i, j) for t in (0, ∞) and near
-/// the cell's interval [t_in, t_out].
+/// the cell's interval [t_in, t_out]: the nearer hit's t.
 #[inline]
 #[allow(clippy::too_many_arguments)]
 fn hits_cell(
@@ -183,11 +201,12 @@ fn hits_cell(
     t_in: f32,
     t_out: f32,
     t_max: f32,
-) -> bool {
+) -> Option<f32> {
     let x0 = i as f32 * terrain.dx;
     let z0 = j as f32 * terrain.dz;
     let lx = origin.x - x0;
     let lz = origin.z - z0;
+    let mut best = None;
     for (k, p) in terrain.cell_planes(i, j).iter().enumerate() {
         let denom = dir.y - p.gx * dir.x - p.gz * dir.z;
         if denom == 0.0 {
@@ -207,10 +226,10 @@ fn hits_cell(
             fz + EDGE_SLACK >= fx
         };
         if inside_cell && inside_half {
-            return true;
+            best = Some(best.map_or(t, |b: f32| b.min(t)));
         }
     }
-    false
+    best
 }
 
 #[cfg(test)]
@@ -220,7 +239,8 @@ mod tests {
     /// Brute force: every triangle of every cell.
     fn brute(t: &Terrain, o: Vec3, d: Vec3) -> bool {
         (0..t.cells_z()).any(|j| {
-            (0..t.cells_x()).any(|i| hits_cell(t, i, j, o, d, f32::MIN, f32::MAX, f32::INFINITY))
+            (0..t.cells_x())
+                .any(|i| hits_cell(t, i, j, o, d, f32::MIN, f32::MAX, f32::INFINITY).is_some())
         })
     }
 
@@ -262,6 +282,43 @@ mod tests {
         }
         assert!(hits > 200 && hits < 3800, "hits {hits}");
         assert_eq!(disagreements, 0);
+    }
+
+    /// The walk's first hit against the terrain's own cell-by-cell walk (a different
+    /// traversal and triangle test): the same t wherever both hit.
+    #[test]
+    fn first_hit_is_the_nearest() {
+        let n = 31;
+        let heights: Vec<f32> = (0..n * n)
+            .map(|k| {
+                let (i, j) = ((k % n) as f32, (k / n) as f32);
+                4.0 * (i * 0.5).sin() * (j * 0.35).cos() + 0.3 * ((k * 7919) % 13) as f32
+            })
+            .collect();
+        let t = Terrain::from_heights(n, n, 60.0, heights);
+        let m = MaxMip::build(&t);
+        let (mut both, mut far) = (0, 0);
+        for k in 0..3000u32 {
+            let f = |s: u32| {
+                ((k.wrapping_mul(2654435761).wrapping_add(s * 40503)) % 10007) as f32 / 10007.0
+            };
+            let o = Vec3::new(f(1) * 60.0, 3.0 + f(2) * 4.0, f(3) * 60.0);
+            let d = Vec3::new(f(4) - 0.5, f(5) * 0.5 - 0.35, f(6) - 0.5).normalize();
+            match (m.first_hit(&t, o, d), t.first_hit(o, d)) {
+                (Some(a), Some(b)) => {
+                    both += 1;
+                    assert!(
+                        (a - b).abs() < 1e-3 * b.max(1.0),
+                        "{a} vs {b} from {o} along {d}"
+                    );
+                    // A ray that crosses a ridge first must not report a later valley.
+                    far += (b > 20.0) as u32;
+                }
+                (None, None) => {}
+                (a, b) => panic!("walk {a:?}, cell walk {b:?} from {o} along {d}"),
+            }
+        }
+        assert!(both > 1000 && far > 50, "{both} hits, {far} far");
     }
 
     /// An oracle that shares nothing with the walk: every terrain triangle, built from

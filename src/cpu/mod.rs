@@ -1,6 +1,7 @@
 //! Method A: the CPU ray-tracing baker, the reference for every other baker.
 
 pub mod adaptive;
+pub mod bounce;
 pub mod bvh;
 pub mod horizon;
 pub(crate) mod lamps;

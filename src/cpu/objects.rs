@@ -8,6 +8,7 @@ use super::lamps::lamp_light;
 use super::sky::{HorizonSky, Measure, Sky};
 use super::{add_scaled, hash_angle, lift, CpuScene};
 use crate::geometry::objects::{texels::Piece, AtlasTriangle, ObjectAtlas};
+use crate::geometry::terrain::Terrain;
 use crate::progress::Progress;
 use crate::scene::lighting::{sky_directions, Light, LightSet};
 use glam::{Vec2, Vec3};
@@ -142,107 +143,19 @@ impl<'s> TexelLight<'s> {
         }
     }
 
-    /// The area-weighted mean of `f(point, normal, sample index)` over the exposed part
-    /// of the texel at `corner` (see [`TexelLight::exposed`]), from an `n`×`n` grid; a
-    /// piece no grid point falls in is sampled at its centroid with its own area, so
-    /// that no sliver of surface is lost.
     fn texel_average(
         &self,
         tris: &[AtlasTriangle],
         pieces: &[Piece],
         corner: Vec2,
         n: u32,
-        mut f: impl FnMut(Vec3, Vec3, u64) -> [f32; 3],
+        f: impl FnMut(Vec3, Vec3, u64) -> [f32; 3],
     ) -> [f32; 3] {
-        let n = n.max(1);
-        let cell = 1.0 / (n * n) as f64;
-        let mut hit = vec![false; pieces.len()];
-        let (mut acc, mut weight) = ([0.0f64; 3], 0.0f64);
-        let mut add = |e: [f32; 3], w: f64| {
-            weight += w;
-            for (a, e) in acc.iter_mut().zip(e) {
-                *a += e as f64 * w;
-            }
-        };
-        for b in 0..n {
-            for a in 0..n {
-                let p =
-                    corner + Vec2::new((a as f32 + 0.5) / n as f32, (b as f32 + 0.5) / n as f32);
-                let Some(k) = pieces
-                    .iter()
-                    .position(|pc| tris[pc.triangle as usize].contains(p))
-                else {
-                    continue;
-                };
-                hit[k] = true;
-                let tri = &tris[pieces[k].triangle as usize];
-                let p = tri.world_at(p);
-                if !self.buried(p) {
-                    add(
-                        f(p, tri.normal, (b * n + a) as u64),
-                        tri.density as f64 * cell,
-                    );
-                }
-            }
-        }
-        for (k, pc) in pieces.iter().enumerate() {
-            if !hit[k] {
-                let tri = &tris[pc.triangle as usize];
-                let at = tri.world_at(pc.centroid);
-                if !self.buried(at) {
-                    add(f(at, tri.normal, (n * n) as u64 + k as u64), pc.area as f64);
-                }
-            }
-        }
-        if weight > 0.0 {
-            acc.map(|a| (a / weight) as f32)
-        } else {
-            [0.0; 3]
-        }
+        texel_average(&self.scene.terrain, tris, pieces, corner, n, f)
     }
 
-    /// Whether `p` lies under the terrain: a mesh's buried part gets no light (the
-    /// Vulkan raster hides it behind the ground; a horizon walked from below the
-    /// surface would still find sky downhill).
-    fn buried(&self, p: Vec3) -> bool {
-        let t = &self.scene.terrain;
-        let inside = (0.0..=t.sx).contains(&p.x) && (0.0..=t.sz).contains(&p.z);
-        inside && p.y < t.height_at(p.x, p.z)
-    }
-
-    /// The area-weighted share of the texel at `corner` above the ground, from a
-    /// 16×16 grid (height look-ups, no rays): a wall's texel at the ground line holds
-    /// its light times this share, so the ground line's place within the texel is not
-    /// left to the light samples' few points.
     fn exposed(&self, tris: &[AtlasTriangle], pieces: &[Piece], corner: Vec2) -> f32 {
-        const M: u32 = 16;
-        let (mut up, mut all) = (0.0f64, 0.0f64);
-        for b in 0..M {
-            for a in 0..M {
-                let p =
-                    corner + Vec2::new((a as f32 + 0.5) / M as f32, (b as f32 + 0.5) / M as f32);
-                if let Some(pc) = pieces
-                    .iter()
-                    .find(|pc| tris[pc.triangle as usize].contains(p))
-                {
-                    let tri = &tris[pc.triangle as usize];
-                    all += tri.density as f64;
-                    if !self.buried(tri.world_at(p)) {
-                        up += tri.density as f64;
-                    }
-                }
-            }
-        }
-        if all == 0.0 {
-            // A sliver between the grid's points: its centroid decides.
-            let tri = &tris[pieces[0].triangle as usize];
-            return if self.buried(tri.world_at(pieces[0].centroid)) {
-                0.0
-            } else {
-                1.0
-            };
-        }
-        (up / all) as f32
+        exposed(&self.scene.terrain, tris, pieces, corner)
     }
 
     /// The ambient term at `p` (normal `n`), sample `k` of texel `t`.
@@ -306,4 +219,109 @@ impl<'s> TexelLight<'s> {
         }
         e
     }
+}
+
+/// The area-weighted mean of `f(point, normal, sample index)` over the exposed part
+/// of the texel at `corner` (see [`exposed`]), from an `n`×`n` grid; a
+/// piece no grid point falls in is sampled at its centroid with its own area, so
+/// that no sliver of surface is lost.
+pub(crate) fn texel_average(
+    terrain: &Terrain,
+    tris: &[AtlasTriangle],
+    pieces: &[Piece],
+    corner: Vec2,
+    n: u32,
+    mut f: impl FnMut(Vec3, Vec3, u64) -> [f32; 3],
+) -> [f32; 3] {
+    let n = n.max(1);
+    let cell = 1.0 / (n * n) as f64;
+    let mut hit = vec![false; pieces.len()];
+    let (mut acc, mut weight) = ([0.0f64; 3], 0.0f64);
+    let mut add = |e: [f32; 3], w: f64| {
+        weight += w;
+        for (a, e) in acc.iter_mut().zip(e) {
+            *a += e as f64 * w;
+        }
+    };
+    for b in 0..n {
+        for a in 0..n {
+            let p = corner + Vec2::new((a as f32 + 0.5) / n as f32, (b as f32 + 0.5) / n as f32);
+            let Some(k) = pieces
+                .iter()
+                .position(|pc| tris[pc.triangle as usize].contains(p))
+            else {
+                continue;
+            };
+            hit[k] = true;
+            let tri = &tris[pieces[k].triangle as usize];
+            let p = tri.world_at(p);
+            if !buried(terrain, p) {
+                add(
+                    f(p, tri.normal, (b * n + a) as u64),
+                    tri.density as f64 * cell,
+                );
+            }
+        }
+    }
+    for (k, pc) in pieces.iter().enumerate() {
+        if !hit[k] {
+            let tri = &tris[pc.triangle as usize];
+            let at = tri.world_at(pc.centroid);
+            if !buried(terrain, at) {
+                add(f(at, tri.normal, (n * n) as u64 + k as u64), pc.area as f64);
+            }
+        }
+    }
+    if weight > 0.0 {
+        acc.map(|a| (a / weight) as f32)
+    } else {
+        [0.0; 3]
+    }
+}
+
+/// Whether `p` lies under the terrain: a mesh's buried part gets no light (the
+/// Vulkan raster hides it behind the ground; a horizon walked from below the
+/// surface would still find sky downhill).
+pub(crate) fn buried(t: &Terrain, p: Vec3) -> bool {
+    let inside = (0.0..=t.sx).contains(&p.x) && (0.0..=t.sz).contains(&p.z);
+    inside && p.y < t.height_at(p.x, p.z)
+}
+
+/// The area-weighted share of the texel at `corner` above the ground, from a
+/// 16×16 grid (height look-ups, no rays): a wall's texel at the ground line holds
+/// its light times this share, so the ground line's place within the texel is not
+/// left to the light samples' few points.
+pub(crate) fn exposed(
+    terrain: &Terrain,
+    tris: &[AtlasTriangle],
+    pieces: &[Piece],
+    corner: Vec2,
+) -> f32 {
+    const M: u32 = 16;
+    let (mut up, mut all) = (0.0f64, 0.0f64);
+    for b in 0..M {
+        for a in 0..M {
+            let p = corner + Vec2::new((a as f32 + 0.5) / M as f32, (b as f32 + 0.5) / M as f32);
+            if let Some(pc) = pieces
+                .iter()
+                .find(|pc| tris[pc.triangle as usize].contains(p))
+            {
+                let tri = &tris[pc.triangle as usize];
+                all += tri.density as f64;
+                if !buried(terrain, tri.world_at(p)) {
+                    up += tri.density as f64;
+                }
+            }
+        }
+    }
+    if all == 0.0 {
+        // A sliver between the grid's points: its centroid decides.
+        let tri = &tris[pieces[0].triangle as usize];
+        return if buried(terrain, tri.world_at(pieces[0].centroid)) {
+            0.0
+        } else {
+            1.0
+        };
+    }
+    (up / all) as f32
 }

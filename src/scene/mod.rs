@@ -55,7 +55,19 @@ pub struct TerrainSpec {
     /// What the heightmap's georeferencing says of its size (`size = auto`), when it
     /// has a CRS lumel can size.
     pub ground: Option<ground::GroundSize>,
+    /// `albedo` (linear RGB, docs/bounces.md); None: the material's mean over each
+    /// lumel's patch, else [`DEFAULT_TERRAIN_ALBEDO`].
+    pub albedo: Option<[f32; 3]>,
 }
+
+/// The terrain's albedo without an `albedo` key or a material.
+pub const DEFAULT_TERRAIN_ALBEDO: f32 = 0.3;
+
+/// A mesh's albedo without an `albedo` key or a colour in its file.
+pub const DEFAULT_MESH_ALBEDO: f32 = 0.5;
+
+/// The most diffuse bounces a bake may ask for.
+pub const MAX_BOUNCES: u32 = 8;
 
 impl TerrainSpec {
     /// The longer side, max(SX, SZ).
@@ -89,6 +101,7 @@ pub const TERRAIN_KEYS: &[&str] = &[
     "lightmapsize",
     "name",
     "nodata",
+    "albedo",
 ];
 
 /// Every key a `[light]` section may hold.
@@ -117,7 +130,7 @@ pub const LIGHT_KEYS: &[&str] = &[
 
 /// Every key a `[mesh]` section may hold.
 pub const MESH_KEYS: &[&str] = &[
-    "name", "x", "y", "z", "pitch", "yaw", "roll", "file", "scale", "lightmap",
+    "name", "x", "y", "z", "pitch", "yaw", "roll", "file", "scale", "lightmap", "albedo",
 ];
 
 /// Every key a `[bake]` section may hold.
@@ -130,6 +143,7 @@ pub const BAKE_KEYS: &[&str] = &[
     "output",
     "objects",
     "texel",
+    "bounces",
 ];
 
 /// One `[mesh]` section: a loaded mesh file and where it stands.
@@ -154,6 +168,8 @@ pub struct MeshSpec {
     /// `lightmap` (default yes): whether the mesh gets lumels of its own when objects
     /// are on (docs/objects.md); with `no` it only casts shadows.
     pub lightmap: bool,
+    /// `albedo` (linear RGB); None: the file's own colour, else [`DEFAULT_MESH_ALBEDO`].
+    pub albedo: Option<[f32; 3]>,
 }
 
 impl MeshSpec {
@@ -206,6 +222,8 @@ pub struct BakeSettings {
     pub objects: bool,
     /// `texel`: the world size of an object-atlas texel (default: the terrain's lumel).
     pub texel: Option<f32>,
+    /// `bounces` (default 0): diffuse bounces of light (docs/bounces.md).
+    pub bounces: u32,
 }
 
 impl Default for BakeSettings {
@@ -219,6 +237,7 @@ impl Default for BakeSettings {
             output: None,
             objects: false,
             texel: None,
+            bounces: 0,
         }
     }
 }
@@ -777,6 +796,7 @@ impl Cx<'_> {
             lightmap,
             lightmap_size,
             ground,
+            albedo: keys.get("albedo").map(|e| self.albedo(e)).transpose()?,
         })
     }
 
@@ -1105,7 +1125,34 @@ impl Cx<'_> {
                 Some(e) => self.yes_no(e)?,
                 None => true,
             },
+            albedo: keys.get("albedo").map(|e| self.albedo(e)).transpose()?,
         })
+    }
+
+    /// `albedo = a` or `r, g, b`: linear reflectances, each in [0, 1].
+    fn albedo(&self, e: &Entry) -> Result<[f32; 3]> {
+        let bad = || {
+            self.err(
+                e.line,
+                format!(
+                    "`albedo = {}`: expected an albedo a or r, g, b, each from 0 to 1 (linear)",
+                    e.value
+                ),
+            )
+        };
+        let v = self
+            .vector(e, "an albedo a or r, g, b")
+            .map_err(|_| bad())?;
+        let rgb = match v[..] {
+            [a] => [a; 3],
+            [r, g, b] => [r, g, b],
+            _ => return Err(bad()),
+        };
+        if rgb.iter().all(|c| (0.0..=1.0).contains(c)) {
+            Ok(rgb.map(|c| c as f32))
+        } else {
+            Err(bad())
+        }
     }
 
     /// `yes` or `no` (also `true`/`false`, `1`/`0`).
@@ -1181,6 +1228,9 @@ impl Cx<'_> {
                 ));
             }
             b.texel = Some(v as f32);
+        }
+        if let Some(e) = keys.get("bounces") {
+            b.bounces = self.integer(e, 0, MAX_BOUNCES as u64)? as u32;
         }
         Ok(b)
     }

@@ -411,6 +411,7 @@ pub fn sweep_scene(base: &Scene, param: SweepParam, value: u32) -> Scene {
                         glam::Vec3::splat(p.scale),
                     ),
                     lightmap: true,
+                    albedo: None,
                 })
                 .collect();
         }

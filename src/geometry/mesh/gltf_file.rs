@@ -41,9 +41,11 @@ pub fn load(path: &Path, confinement: &Confinement) -> Result<MeshData, String> 
         .or_else(|| doc.scenes().next())
         .ok_or("the file has no scene; expected at least one")?;
     let mut out = MeshData::collecting("TEXCOORD_1");
+    let mut colours = Vec::new();
     for node in scene.nodes() {
-        visit(&node, Affine3A::IDENTITY, 0, &data, &mut out)?;
+        visit(&node, Affine3A::IDENTITY, 0, &data, &mut out, &mut colours)?;
     }
+    out.albedo = out.mean_colour(&colours);
     Ok(out)
 }
 
@@ -113,6 +115,7 @@ fn visit(
     depth: usize,
     data: &[&[u8]],
     out: &mut MeshData,
+    colours: &mut Vec<(usize, usize, [f32; 3])>,
 ) -> Result<(), String> {
     if depth >= MAX_DEPTH {
         return Err(format!(
@@ -124,12 +127,20 @@ fn visit(
     let world = parent * local;
     if let Some(mesh) = node.mesh() {
         for prim in mesh.primitives() {
+            let first = out.triangles.len();
             primitive(&prim, world, data, out)
                 .map_err(|e| format!("mesh {} primitive {}: {e}", mesh.index(), prim.index()))?;
+            // The base colour factor is linear RGB already (glTF 2.0, 3.9.2); a base
+            // colour texture's mean is not read (docs/bounces.md says so).
+            let material = prim.material();
+            if material.index().is_some() {
+                let [r, g, b, _] = material.pbr_metallic_roughness().base_color_factor();
+                colours.push((first, out.triangles.len(), [r, g, b]));
+            }
         }
     }
     for child in node.children() {
-        visit(&child, world, depth + 1, data, out)?;
+        visit(&child, world, depth + 1, data, out, colours)?;
     }
     Ok(())
 }

@@ -25,6 +25,9 @@ pub struct MeshData {
     pub triangles: Vec<[u32; 3]>,
     /// The file's own lightmap UVs, one per vertex, when every part of it has them.
     pub lightmap_uvs: Option<FileUvs>,
+    /// The file's own diffuse colour, linear RGB, area-weighted over its triangles
+    /// (glTF's base colour factor, OBJ's `Kd`); None when the file gives none.
+    pub albedo: Option<[f32; 3]>,
 }
 
 /// A mesh file's own lightmap UV set.
@@ -55,7 +58,7 @@ impl MeshData {
             .map(str::to_ascii_lowercase)
             .unwrap_or_default();
         let mesh = match ext.as_str() {
-            "obj" => obj::load(path)?,
+            "obj" => obj::load(path, confinement)?,
             "gltf" | "glb" => gltf_file::load(path, confinement)?,
             "b3d" => {
                 let bytes = std::fs::read(path).map_err(|e| format!("cannot read: {e}"))?;
@@ -85,6 +88,7 @@ impl MeshData {
             positions,
             triangles,
             lightmap_uvs: None,
+            albedo: None,
         }
     }
 
@@ -103,6 +107,23 @@ impl MeshData {
     /// A part of the file without the lightmap UV set: the file has none as a whole.
     pub(crate) fn missing_uvs(&mut self) {
         self.lightmap_uvs = None;
+    }
+
+    /// The area-weighted mean of the colours given to triangle ranges `parts`
+    /// (`(first, end, colour)`); None without parts.
+    pub(crate) fn mean_colour(&self, parts: &[(usize, usize, [f32; 3])]) -> Option<[f32; 3]> {
+        let (mut sum, mut area) = ([0.0f64; 3], 0.0f64);
+        for &(a, b, c) in parts {
+            for t in self.triangles.get(a..b).unwrap_or(&[]) {
+                let [p, q, r] = t.map(|i| self.positions[i as usize]);
+                let w = (q - p).cross(r - p).length() as f64;
+                area += w;
+                for k in 0..3 {
+                    sum[k] += c[k] as f64 * w;
+                }
+            }
+        }
+        (area > 0.0).then(|| sum.map(|s| (s / area) as f32))
     }
 
     /// Checks what every loader must guarantee: at least one triangle, every index in

@@ -1,12 +1,14 @@
 //! Wavefront `.obj` through `tobj`: every object and group, polygons triangulated.
 
 use super::MeshData;
+use crate::scene::paths::Confinement;
 use glam::Vec3;
 use std::path::Path;
 
-/// Reads every model of an `.obj` file into one triangle list. Materials are not read
-/// (a missing `.mtl` does not matter: meshes only occlude).
-pub fn load(path: &Path) -> Result<MeshData, String> {
+/// Reads every model of an `.obj` file into one triangle list, and its materials' `Kd`
+/// as the mesh's albedo (a `.mtl` that is missing, or lies outside `confinement`, is
+/// passed over: the albedo then falls back to the default, docs/bounces.md).
+pub fn load(path: &Path, confinement: &Confinement) -> Result<MeshData, String> {
     let opts = tobj::LoadOptions {
         triangulate: true,
         single_index: true,
@@ -15,12 +17,21 @@ pub fn load(path: &Path) -> Result<MeshData, String> {
     };
     let file = std::fs::File::open(path).map_err(|e| format!("cannot read: {e}"))?;
     let mut reader = std::io::BufReader::new(file);
-    let (models, _materials) =
-        tobj::load_obj_buf(&mut reader, &opts, |_| Err(tobj::LoadError::OpenFileFailed))
-            .map_err(|e| format!("not a readable OBJ file: {e}"))?;
+    let base = path.parent().unwrap_or(Path::new("."));
+    let (models, materials) = tobj::load_obj_buf(&mut reader, &opts, |mtl| {
+        let named = mtl.to_string_lossy();
+        let full = base.join(mtl);
+        if confinement.check(&named, &full).is_err() {
+            return Err(tobj::LoadError::OpenFileFailed);
+        }
+        tobj::load_mtl(&full)
+    })
+    .map_err(|e| format!("not a readable OBJ file: {e}"))?;
+    let materials = materials.unwrap_or_default();
+    let mut parts = Vec::new();
     let mut out = MeshData::new(Vec::new(), Vec::new());
     for m in &models {
-        let base = out.positions.len() as u32;
+        let first_vertex = out.positions.len() as u32;
         if !m.mesh.positions.len().is_multiple_of(3) || !m.mesh.indices.len().is_multiple_of(3) {
             return Err(format!(
                 "object `{}` has {} coordinates and {} indices; expected whole vertices and triangles",
@@ -35,12 +46,24 @@ pub fn load(path: &Path) -> Result<MeshData, String> {
                 .chunks_exact(3)
                 .map(|p| Vec3::new(p[0], p[1], p[2])),
         );
-        out.triangles.extend(
-            m.mesh
-                .indices
-                .chunks_exact(3)
-                .map(|t| [base + t[0], base + t[1], base + t[2]]),
-        );
+        let first = out.triangles.len();
+        out.triangles
+            .extend(m.mesh.indices.chunks_exact(3).map(|t| {
+                [
+                    first_vertex + t[0],
+                    first_vertex + t[1],
+                    first_vertex + t[2],
+                ]
+            }));
+        let kd = m
+            .mesh
+            .material_id
+            .and_then(|k| materials.get(k))
+            .and_then(|mat| mat.diffuse);
+        if let Some(kd) = kd {
+            parts.push((first, out.triangles.len(), kd));
+        }
     }
+    out.albedo = out.mean_colour(&parts);
     Ok(out)
 }

@@ -169,6 +169,7 @@ mod tests {
             ],
             triangles: vec![[0, 1, 2], [0, 2, 3], [1, 3, 2], [0, 3, 1]],
             lightmap_uvs: None,
+            albedo: None,
         }
     }
 

@@ -47,6 +47,8 @@ pub struct AtlasTriangle {
     pub normal: Vec3,
     /// World area over atlas area (world units² a texel² of this triangle stands for).
     pub density: f32,
+    /// Its index in [`Scene::mesh_triangles`] (the ray tracer's triangle numbers).
+    pub source: usize,
 }
 
 impl AtlasTriangle {
@@ -137,11 +139,20 @@ impl ObjectAtlas {
         }
         let mut instances = Vec::with_capacity(placed.len());
         let mut triangles = Vec::new();
+        let first_source: Vec<usize> = scene
+            .meshes
+            .iter()
+            .scan(0, |n, m| {
+                let first = *n;
+                *n += m.mesh.triangles.len();
+                Some(first)
+            })
+            .collect();
         for (k, &i) in placed.iter().enumerate() {
             let m = &scene.meshes[i];
             let layout = &layouts[&layout_key(m)];
             let origin = Vec2::new(origins[k][0] as f32, origins[k][1] as f32);
-            triangles.extend(placed_triangles(m, layout, origin));
+            triangles.extend(placed_triangles(m, layout, origin, first_source[i]));
             instances.push(Instance {
                 name: m.name.clone(),
                 file: m.file.clone(),
@@ -268,13 +279,15 @@ fn placed_triangles(
     m: &crate::scene::MeshSpec,
     layout: &unwrap::Layout,
     origin: Vec2,
+    first_source: usize,
 ) -> Vec<AtlasTriangle> {
     let mirrored = m.transform.matrix3.determinant() < 0.0;
     m.mesh
         .triangles
         .iter()
         .zip(&layout.corners)
-        .filter_map(|(t, c)| {
+        .enumerate()
+        .filter_map(|(k, (t, c))| {
             let mut world = t.map(|i| m.transform.transform_point3(m.mesh.positions[i as usize]));
             let mut uv = c.map(|p| p + origin);
             // A mirroring placement turns the winding: swap back so the front stays.
@@ -289,6 +302,7 @@ fn placed_triangles(
                 uv,
                 normal: n.normalize(),
                 density: n.length() * 0.5 / uv_area,
+                source: first_source + k,
             })
         })
         .collect()

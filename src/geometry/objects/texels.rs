@@ -249,6 +249,7 @@ mod tests {
             uv,
             normal: Vec3::Y,
             density,
+            source: 0,
         }
     }
 

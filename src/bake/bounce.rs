@@ -1,0 +1,161 @@
+//! Bounced light in a bake (docs/bounces.md): the albedos the surfaces reflect with,
+//! the gather density each quality asks for, the object atlas meshes reflect from when
+//! objects are off, and the cpu baker's bounces run over E_0.
+
+use super::quality::Quality;
+use super::stats::BounceStats;
+use super::{objects, BakeOptions};
+use crate::cpu::bounce::{self, Gather, Reflectors};
+use crate::cpu::CpuScene;
+use crate::error::Result;
+use crate::geometry::objects::ObjectAtlas;
+use crate::lightmap::Lightmap;
+use crate::preview::Texture;
+use crate::progress::Progress;
+use crate::scene::{Scene, DEFAULT_MESH_ALBEDO, DEFAULT_TERRAIN_ALBEDO};
+
+/// The cpu gather per quality: points per lumel side and directions per point side.
+/// Measured against `reference` on hills and canyon (tests/bounces.rs, docs/bounces.md).
+pub fn gather(q: Quality) -> Gather {
+    let (points, rays) = match q {
+        Quality::Draft => (1, 6),
+        Quality::Normal => (2, 8),
+        Quality::High => (3, 12),
+        Quality::Reference => (4, 24),
+    };
+    Gather { points, rays }
+}
+
+/// The terrain's albedo per lumel of a `size` lightmap: the `albedo` key, else the
+/// material's mean over the lumel's patch (as the preview maps it: repeated
+/// `materialscale` times, sRGB-decoded, bilinear, at up to 8×8 points a lumel), else
+/// [`DEFAULT_TERRAIN_ALBEDO`].
+pub fn terrain_albedo(scene: &Scene, size: (u32, u32)) -> Result<Vec<[f32; 3]>> {
+    let n = size.0 as usize * size.1 as usize;
+    let spec = &scene.terrain;
+    if let Some(a) = spec.albedo {
+        return Ok(vec![a; n]);
+    }
+    let Some(path) = &spec.material else {
+        return Ok(vec![[DEFAULT_TERRAIN_ALBEDO; 3]; n]);
+    };
+    let tex = Texture::load(path)?;
+    let scale = spec.material_scale;
+    let per_lumel =
+        (tex.width as f32 * scale / size.0 as f32).max(tex.height as f32 * scale / size.1 as f32);
+    let m = (per_lumel.ceil() as u32).clamp(2, 8);
+    let mut out = Vec::with_capacity(n);
+    for v in 0..size.1 {
+        for u in 0..size.0 {
+            let mut acc = [0.0f32; 3];
+            for b in 0..m {
+                for a in 0..m {
+                    let s = (u as f32 + (a as f32 + 0.5) / m as f32) / size.0 as f32;
+                    let t = (v as f32 + (b as f32 + 0.5) / m as f32) / size.1 as f32;
+                    let c = tex.sample(s * scale, t * scale);
+                    for k in 0..3 {
+                        acc[k] += c[k];
+                    }
+                }
+            }
+            out.push(acc.map(|c| c / (m * m) as f32));
+        }
+    }
+    Ok(out)
+}
+
+/// Each atlas triangle's albedo: its `[mesh]`'s `albedo`, else its file's colour, else
+/// [`DEFAULT_MESH_ALBEDO`].
+pub fn mesh_albedo(scene: &Scene, atlas: &ObjectAtlas) -> Vec<[f32; 3]> {
+    let mut owner = Vec::new();
+    let mut first = 0;
+    for m in &scene.meshes {
+        let a = m
+            .albedo
+            .or(m.mesh.albedo)
+            .unwrap_or([DEFAULT_MESH_ALBEDO; 3]);
+        owner.push((first, a));
+        first += m.mesh.triangles.len();
+    }
+    atlas
+        .triangles
+        .iter()
+        .map(|t| {
+            let k = owner.partition_point(|(f, _)| *f <= t.source);
+            owner[k.saturating_sub(1)].1
+        })
+        .collect()
+}
+
+/// E_0 with the bounces added, and what they took.
+pub struct WithBounces {
+    /// The terrain's lumels, E_0 + … + E_N.
+    pub lightmap: Lightmap,
+    /// The atlas's texels, E_0 + … + E_N (None without objects on).
+    pub texels: Option<Vec<[f32; 3]>>,
+    /// `--stats` `bounce`.
+    pub stats: BounceStats,
+}
+
+/// The light meshes reflect: the atlas the bake already has (objects on), else one laid
+/// out and lit here so that meshes reflect with objects off too (none without meshes).
+pub struct MeshLight {
+    /// The atlas and its E_0 texels.
+    pub atlas: Option<(ObjectAtlas, Vec<[f32; 3]>)>,
+    /// Whether it was made for the bounces alone (not written out).
+    pub hidden: bool,
+}
+
+/// The cpu baker's bounces over E_0 (`lightmap`, `mesh.atlas`'s texels).
+pub fn cpu(
+    scene: &Scene,
+    cpu_scene: &CpuScene,
+    opts: &BakeOptions,
+    lightmap: &Lightmap,
+    mesh: &MeshLight,
+    progress: &dyn Progress,
+) -> Result<WithBounces> {
+    let terrain = terrain_albedo(scene, opts.size)?;
+    let atlas = mesh.atlas.as_ref().map(|(a, _)| a);
+    let albedo = atlas.map(|a| mesh_albedo(scene, a)).unwrap_or_default();
+    let triangles = cpu_scene.meshes.triangle_count();
+    let refl = Reflectors::new(&terrain, atlas, albedo, triangles);
+    let g = gather(opts.quality);
+    let texels = mesh.atlas.as_ref().map(|(_, t)| t.as_slice());
+    let b = bounce::bounce(
+        cpu_scene,
+        lightmap,
+        texels,
+        &refl,
+        opts.bounces,
+        g,
+        progress,
+    );
+    let hidden_texels = match (&mesh.atlas, mesh.hidden) {
+        (Some((a, _)), true) => a.mapped_count() as u64,
+        _ => 0,
+    };
+    Ok(WithBounces {
+        lightmap: b.lightmap,
+        texels: if mesh.hidden { None } else { b.texels },
+        stats: BounceStats {
+            rays: b.rays,
+            points: g.points,
+            directions: g.rays * g.rays,
+            bounce_ms: b.bounce_ms,
+            hidden_texels,
+        },
+    })
+}
+
+/// The atlas meshes reflect from under objects off: laid out as `--objects` would.
+pub fn hidden_atlas(scene: &Scene, opts: &BakeOptions) -> Result<Option<ObjectAtlas>> {
+    if scene.meshes.iter().all(|m| !m.lightmap) {
+        return Ok(None);
+    }
+    let on = BakeOptions {
+        objects: true,
+        ..opts.clone()
+    };
+    Ok(objects::atlas(scene, &on)?.map(|(a, _)| a))
+}

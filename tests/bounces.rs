@@ -1,0 +1,297 @@
+//! Bounced light (docs/bounces.md) against analytic answers: a long wall's first bounce
+//! onto black ground, open flat ground (no bounce at all), black surfaces (nothing
+//! changes), the Neumann series' growth and bound, and bad input refused.
+
+use crate::common::*;
+use glam::Vec3;
+use lumel::bake::quality::Quality;
+use lumel::bake::{Backend, BakeOptions, BakeOutput};
+use lumel::geometry::mesh::{shapes, write};
+use lumel::progress::NoProgress;
+use lumel::scene::Scene;
+use std::path::{Path, PathBuf};
+
+/// Flat black ground 32 × 4 (64 × 8 lumels) under a sun at pitch 45 coming from −x,
+/// and a wall 4 high, 0.5 thick, along z 80 past both edges, its lit face at x = 7.75
+/// (texels 2 wide: its faces' E_0 is uniform).
+fn wall_scene(dir: &Path, name: &str, wall_albedo: f32) -> PathBuf {
+    write_heightmap(&dir.join("flat.png"), 33, 5, |_, _| 0.0);
+    let cube = shapes::cuboid(Vec3::ONE);
+    std::fs::write(dir.join("box.obj"), write::to_obj(&cube)).unwrap();
+    write_scene(
+        dir,
+        name,
+        "size = 32, 4\nheightmap = flat.png\nlightmapsize = 64x8\nalbedo = 0\n",
+        &format!(
+            "{}\n[mesh]\nname = wall\nfile = box.obj\nx = 8\nz = 2\nscale = 0.5, {WALL_H}, 160\nalbedo = {wall_albedo}\n[bake]\ntexel = 2\n",
+            // yaw −90: travelling toward +x, onto the wall's −x face.
+            sun(45.0, -90.0, [255, 255, 255])
+        ),
+    )
+}
+
+const WALL_H: f32 = 4.0;
+const FACE_X: f32 = 7.75;
+
+fn bake(scene: &Path, bounces: u32, quality: Quality) -> BakeOutput {
+    let scene = Scene::load(scene).unwrap();
+    let mut opts = BakeOptions::from_scene(&scene);
+    opts.quality = quality;
+    opts.backend = Backend::Cpu;
+    opts.bounces = bounces;
+    lumel::bake::bake_cpu(&scene, &opts, 0.0, &NoProgress).unwrap()
+}
+
+/// E_1 at distance x from the foot of an infinitely long wall of height h whose face
+/// holds e (albedo 1): e·(1 − x/√(x² + h²))/2, averaged over [x0, x1].
+fn wall_bounce(e: f32, x0: f32, x1: f32) -> f32 {
+    let n = 256;
+    (0..n)
+        .map(|k| {
+            let x = x0 + (x1 - x0) * (k as f32 + 0.5) / n as f32;
+            e * (1.0 - x / (x * x + WALL_H * WALL_H).sqrt()) / 2.0
+        })
+        .sum::<f32>()
+        / n as f32
+}
+
+#[test]
+fn a_walls_first_bounce_is_the_analytic_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let lit = wall_scene(dir.path(), "wall", 1.0);
+    let half = wall_scene(dir.path(), "half", 0.5);
+    let e0 = bake(&lit, 0, Quality::Reference).lightmap;
+    let e1 = bake(&lit, 1, Quality::Reference);
+    let h1 = bake(&half, 1, Quality::Reference).lightmap;
+    let s = e1.stats.bounce.as_ref().expect("bounce stats");
+    assert_eq!(e1.stats.bounces, 1);
+    assert!(
+        s.hidden_texels > 0,
+        "the wall reflects with objects off: {s:?}"
+    );
+    let e = std::f32::consts::FRAC_1_SQRT_2; // the face's E_0: c·cos 45°
+    let (w, v) = (64usize, 4usize);
+    let mut checked = 0;
+    for u in 0..15 {
+        let k = v * w + u;
+        let bounce = e1.lightmap.data[k][0] - e0.data[k][0];
+        let (x0, x1) = (FACE_X - (u + 1) as f32 * 0.5, FACE_X - u as f32 * 0.5);
+        let want = wall_bounce(e, x0, x1);
+        if want > 0.02 {
+            checked += 1;
+            assert!(
+                (bounce - want).abs() <= 0.02 * want,
+                "lumel {u}: E_1 {bounce}, analytic {want}"
+            );
+            let halved = h1.data[k][0] - e0.data[k][0];
+            assert!(
+                (halved - want / 2.0).abs() <= 0.02 * want / 2.0,
+                "lumel {u}: ρ = 0.5 gives {halved}, want {}",
+                want / 2.0
+            );
+        }
+    }
+    assert!(checked >= 8, "only {checked} lumels above 0.02");
+    // Behind the wall the ground sees only the shadowed back face (E_0 = 0 there, no
+    // sky): nothing comes back. Its own E_0 is 0 in the shadow, c·sin 45° beyond it.
+    for u in 18..64 {
+        let k = v * w + u;
+        assert_eq!(e1.lightmap.data[k], e0.data[k], "lumel {u} behind the wall");
+    }
+}
+
+#[test]
+fn open_flat_ground_and_black_surfaces_bounce_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    write_heightmap(&dir.path().join("flat.png"), 17, 17, |_, _| 0.0);
+    let flat = write_scene(
+        dir.path(),
+        "flat",
+        "size = 16\nheightmap = flat.png\nlightmapsize = 16\nalbedo = 1\n",
+        &format!(
+            "{}{}",
+            sun(50.0, 30.0, [255, 200, 100]),
+            sky([90, 100, 120])
+        ),
+    );
+    let b0 = bake(&flat, 0, Quality::Draft).lightmap;
+    let b3 = bake(&flat, 3, Quality::Draft).lightmap;
+    // Every gather ray from flat ground goes up and meets nothing: E_1 = 0 exactly.
+    assert_eq!(b0, b3);
+    // Black everywhere (a valley's walls and a box in it): bounces change no bit.
+    let cube = shapes::cuboid(Vec3::ONE);
+    std::fs::write(dir.path().join("box.obj"), write::to_obj(&cube)).unwrap();
+    let black = v_valley(
+        dir.path(),
+        12,
+        16,
+        45.0,
+        &format!(
+            "{}{}[mesh]\nfile = box.obj\nx = 12\nz = 8\nscale = 3\nalbedo = 0, 0, 0\n",
+            sun(30.0, 60.0, [255, 255, 255]),
+            sky([100, 110, 130])
+        ),
+    );
+    let text = std::fs::read_to_string(&black).unwrap().replacen(
+        "[terrain]\n",
+        "[terrain]\nalbedo = 0\n",
+        1,
+    );
+    std::fs::write(&black, text).unwrap();
+    let a0 = bake(&black, 0, Quality::Draft).lightmap;
+    let a2 = bake(&black, 2, Quality::Draft).lightmap;
+    assert_eq!(a0, a2);
+    // The negative control: the same valley with albedo 0.5 does change.
+    let grey = std::fs::read_to_string(&black)
+        .unwrap()
+        .replace("albedo = 0\n", "albedo = 0.5\n");
+    std::fs::write(&black, grey).unwrap();
+    let g2 = bake(&black, 2, Quality::Draft).lightmap;
+    let changed = a0.data.iter().zip(&g2.data).filter(|(a, b)| a != b).count();
+    assert!(changed > a0.data.len() / 4, "{changed} lumels changed");
+}
+
+#[test]
+fn the_series_grows_with_bounces_and_stays_under_its_bound() {
+    let dir = tempfile::tempdir().unwrap();
+    let rho = 0.6f32;
+    let scene = v_valley(
+        dir.path(),
+        16,
+        24,
+        50.0,
+        &format!(
+            "{}{}",
+            sun(35.0, 80.0, [255, 255, 255]),
+            sky([120, 130, 150])
+        ),
+    );
+    let text = std::fs::read_to_string(&scene).unwrap().replacen(
+        "[terrain]\n",
+        &format!("[terrain]\nalbedo = {rho}\n"),
+        1,
+    );
+    std::fs::write(&scene, text).unwrap();
+    let runs: Vec<_> = [0, 1, 2, 4]
+        .iter()
+        .map(|&n| bake(&scene, n, Quality::Draft).lightmap)
+        .collect();
+    let sum = |lm: &lumel::lightmap::Lightmap| lm.data.iter().map(|p| p[0] as f64).sum::<f64>();
+    for pair in runs.windows(2) {
+        assert!(
+            pair[1]
+                .data
+                .iter()
+                .zip(&pair[0].data)
+                .all(|(a, b)| a[0] >= b[0]),
+            "a bounce took light away"
+        );
+        assert!(sum(&pair[1]) > sum(&pair[0]), "no growth");
+    }
+    let e0_max = runs[0].data.iter().map(|p| p[0]).fold(0.0, f32::max);
+    let top = runs[3].data.iter().map(|p| p[0]).fold(0.0, f32::max);
+    assert!(
+        top <= e0_max / (1.0 - rho),
+        "E_total {top} above E_0/(1 − ρ) = {}",
+        e0_max / (1.0 - rho)
+    );
+    // Each bounce adds less than the one before (ρ < 1 and the valley's walls see
+    // part of the sky).
+    let added: Vec<f64> = runs.windows(2).map(|p| sum(&p[1]) - sum(&p[0])).collect();
+    assert!(
+        added[1] < added[0] && added[0] > 0.05 * sum(&runs[0]),
+        "{added:?}"
+    );
+}
+
+#[test]
+fn bad_bounces_and_albedos_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    write_heightmap(&dir.path().join("flat.png"), 9, 9, |_, _| 0.0);
+    let cases = [
+        ("albedo = 1.5", "", "`albedo = 1.5`"),
+        ("albedo = 0.2, 0.3", "", "expected an albedo"),
+        ("albedo = nan", "", "expected an albedo"),
+        ("", "[bake]\nbounces = 9\n", "`bounces = 9`"),
+        ("", "[bake]\nbounces = -1\n", "`bounces = -1`"),
+        ("", "[bake]\nbounces = two\n", "`bounces = two`"),
+    ];
+    for (k, (terrain, bake, what)) in cases.iter().enumerate() {
+        let p = write_scene(
+            dir.path(),
+            &format!("bad{k}"),
+            &format!("size = 8\nheightmap = flat.png\nlightmapsize = 8\n{terrain}\n"),
+            &format!("{}{bake}", sky([100, 100, 100])),
+        );
+        let out = dir.path().join(format!("bad{k}.png"));
+        let o = run(&["bake", p.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{terrain}{bake}: {err}");
+        assert!(
+            err.contains(what) && err.contains(&format!("bad{k}.ini:")),
+            "{err}"
+        );
+        assert!(!out.exists());
+    }
+    let ok = write_scene(
+        dir.path(),
+        "ok",
+        "size = 8\nheightmap = flat.png\nlightmapsize = 8\n",
+        &sky([100, 100, 100]),
+    );
+    for (flags, what) in [
+        (&["--bounces", "9"][..], "--bounces"),
+        (
+            &["--bounces", "1", "--output", "svf"][..],
+            "sky-view factor",
+        ),
+        (
+            &["--bounces", "1", "--backend", "vulkan"][..],
+            "does not bounce light yet",
+        ),
+        (
+            &["--bounces", "1", "--region", "0,0,4,4"][..],
+            "whole lightmap",
+        ),
+    ] {
+        let out = dir.path().join(if flags.contains(&"--region") {
+            "ok.exr"
+        } else {
+            "ok.png"
+        });
+        let mut args = vec!["bake", ok.to_str().unwrap(), "-o", out.to_str().unwrap()];
+        args.extend_from_slice(flags);
+        let o = run(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{flags:?}: {err}");
+        assert!(err.contains(what), "{flags:?}: {err}");
+        assert!(!out.exists(), "{flags:?} wrote output");
+    }
+}
+
+#[test]
+fn bounces_are_the_same_bytes_on_any_thread_count() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = wall_scene(dir.path(), "wall", 0.8);
+    let mut outs = Vec::new();
+    for threads in ["1", "2"] {
+        let out = dir.path().join(format!("t{threads}.exr"));
+        let o = lumel()
+            .args(["bake", scene.to_str().unwrap(), "-o", out.to_str().unwrap()])
+            .args([
+                "--backend",
+                "cpu",
+                "--quality",
+                "draft",
+                "--bounces",
+                "2",
+                "--quiet",
+            ])
+            .env("RAYON_NUM_THREADS", threads)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        outs.push(std::fs::read(out).unwrap());
+    }
+    assert_eq!(outs[0], outs[1]);
+}
