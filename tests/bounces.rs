@@ -11,7 +11,7 @@ use lumel::progress::NoProgress;
 use lumel::scene::Scene;
 use std::path::{Path, PathBuf};
 
-/// Flat black ground 32 × 4 (64 × 8 lumels) under a sun at pitch 45 coming from −x,
+/// Flat black ground 32 × 4 (32 × 4 lumels) under a sun at pitch 45 coming from −x,
 /// and a wall 4 high, 0.5 thick, along z 80 past both edges, its lit face at x = 7.75
 /// (texels 2 wide: its faces' E_0 is uniform).
 fn wall_scene(dir: &Path, name: &str, wall_albedo: f32) -> PathBuf {
@@ -21,7 +21,7 @@ fn wall_scene(dir: &Path, name: &str, wall_albedo: f32) -> PathBuf {
     write_scene(
         dir,
         name,
-        "size = 32, 4\nheightmap = flat.png\nlightmapsize = 64x8\nalbedo = 0\n",
+        "size = 32, 4\nheightmap = flat.png\nlightmapsize = 32x4\nalbedo = 0\n",
         &format!(
             "{}\n[mesh]\nname = wall\nfile = box.obj\nx = 8\nz = 2\nscale = 0.5, {WALL_H}, 160\nalbedo = {wall_albedo}\n[bake]\ntexel = 2\n",
             // yaw −90: travelling toward +x, onto the wall's −x face.
@@ -34,12 +34,45 @@ const WALL_H: f32 = 4.0;
 const FACE_X: f32 = 7.75;
 
 fn bake(scene: &Path, bounces: u32, quality: Quality) -> BakeOutput {
+    bake_with(Backend::Cpu, scene, bounces, quality)
+}
+
+/// A bake by `backend` (Vulkan with the validation layer, which must stay silent).
+fn bake_with(backend: Backend, scene: &Path, bounces: u32, quality: Quality) -> BakeOutput {
+    bake_directions(backend, scene, bounces, quality, None)
+}
+
+fn bake_directions(
+    backend: Backend,
+    scene: &Path,
+    bounces: u32,
+    quality: Quality,
+    directions: Option<u32>,
+) -> BakeOutput {
     let scene = Scene::load(scene).unwrap();
     let mut opts = BakeOptions::from_scene(&scene);
+    opts.bounce_directions = directions;
     opts.quality = quality;
-    opts.backend = Backend::Cpu;
+    opts.backend = backend;
     opts.bounces = bounces;
-    lumel::bake::bake_cpu(&scene, &opts, 0.0, &NoProgress).unwrap()
+    match backend {
+        Backend::Vulkan => {
+            opts.validate = true;
+            let out = lumel::bake::vulkan::bake(&scene, &opts, 0.0, &NoProgress).unwrap();
+            assert_eq!(out.stats.vulkan().unwrap().validation_messages, Some(0));
+            out
+        }
+        _ => lumel::bake::bake_cpu(&scene, &opts, 0.0, &NoProgress).unwrap(),
+    }
+}
+
+/// The bakers this machine has: the cpu, and Vulkan where a device is.
+fn backends() -> Vec<Backend> {
+    let mut b = vec![Backend::Cpu];
+    if have_device() {
+        b.push(Backend::Vulkan);
+    }
+    b
 }
 
 /// E_1 at distance x from the foot of an infinitely long wall of height h whose face
@@ -60,43 +93,71 @@ fn a_walls_first_bounce_is_the_analytic_one() {
     let dir = tempfile::tempdir().unwrap();
     let lit = wall_scene(dir.path(), "wall", 1.0);
     let half = wall_scene(dir.path(), "half", 0.5);
-    let e0 = bake(&lit, 0, Quality::Reference).lightmap;
-    let e1 = bake(&lit, 1, Quality::Reference);
-    let h1 = bake(&half, 1, Quality::Reference).lightmap;
+    for backend in backends() {
+        // The cpu at its converged gather; the Vulkan baker at high with four times
+        // its directions.
+        let (q, d) = match backend {
+            Backend::Vulkan => (Quality::High, Some(4096)),
+            _ => (Quality::Reference, None),
+        };
+        let e0 = bake_directions(backend, &lit, 0, q, d).lightmap;
+        let e1 = bake_directions(backend, &lit, 1, q, d);
+        let h1 = bake_directions(backend, &half, 1, q, d).lightmap;
+        check_wall(backend, &e0, &e1, &h1);
+    }
+}
+
+fn check_wall(
+    backend: Backend,
+    e0: &lumel::lightmap::Lightmap,
+    e1: &BakeOutput,
+    h1: &lumel::lightmap::Lightmap,
+) {
     let s = e1.stats.bounce.as_ref().expect("bounce stats");
     assert_eq!(e1.stats.bounces, 1);
-    assert!(
-        s.hidden_texels > 0,
-        "the wall reflects with objects off: {s:?}"
-    );
+    if backend == Backend::Cpu {
+        assert!(
+            s.hidden_texels > 0,
+            "the wall reflects with objects off: {s:?}"
+        );
+    }
     let e = std::f32::consts::FRAC_1_SQRT_2; // the face's E_0: c·cos 45°
-    let (w, v) = (64usize, 4usize);
+    let (w, v) = (32usize, 2usize);
     let mut checked = 0;
-    for u in 0..15 {
+    for u in 0..7 {
         let k = v * w + u;
         let bounce = e1.lightmap.data[k][0] - e0.data[k][0];
-        let (x0, x1) = (FACE_X - (u + 1) as f32 * 0.5, FACE_X - u as f32 * 0.5);
+        let (x0, x1) = (FACE_X - (u + 1) as f32, FACE_X - u as f32);
         let want = wall_bounce(e, x0, x1);
         if want > 0.02 {
             checked += 1;
             assert!(
                 (bounce - want).abs() <= 0.02 * want,
-                "lumel {u}: E_1 {bounce}, analytic {want}"
+                "{backend:?} lumel {u}: E_1 {bounce}, analytic {want}"
             );
             let halved = h1.data[k][0] - e0.data[k][0];
             assert!(
                 (halved - want / 2.0).abs() <= 0.02 * want / 2.0,
-                "lumel {u}: ρ = 0.5 gives {halved}, want {}",
+                "{backend:?} lumel {u}: ρ = 0.5 gives {halved}, want {}",
                 want / 2.0
             );
         }
     }
-    assert!(checked >= 8, "only {checked} lumels above 0.02");
+    assert!(checked >= 4, "only {checked} lumels above 0.02");
     // Behind the wall the ground sees only the shadowed back face (E_0 = 0 there, no
     // sky): nothing comes back. Its own E_0 is 0 in the shadow, c·sin 45° beyond it.
-    for u in 18..64 {
+    // The Vulkan baker's lumel 8 (a quarter under the wall's foot) takes, for lines it
+    // has no pixel on, the mean of its neighbours, lumel 7 in front of the wall among
+    // them (0.007 measured); from lumel 9 on, its back-face texels' E_0 (counted, not
+    // exactly 0) is all that comes.
+    let (first, slack) = match backend {
+        Backend::Vulkan => (9, 2e-3),
+        _ => (8, 0.0),
+    };
+    for u in first..32 {
         let k = v * w + u;
-        assert_eq!(e1.lightmap.data[k], e0.data[k], "lumel {u} behind the wall");
+        let d = (e1.lightmap.data[k][0] - e0.data[k][0]).abs();
+        assert!(d <= slack, "{backend:?} lumel {u} behind the wall: {d}");
     }
 }
 
@@ -246,8 +307,15 @@ fn bad_bounces_and_albedos_are_refused() {
             "sky-view factor",
         ),
         (
-            &["--bounces", "1", "--backend", "vulkan"][..],
-            "does not bounce light yet",
+            &[
+                "--bounces",
+                "1",
+                "--backend",
+                "vulkan",
+                "--region",
+                "0,0,4,4",
+            ][..],
+            "whole lightmap",
         ),
         (
             &["--bounces", "1", "--region", "0,0,4,4"][..],

@@ -93,12 +93,6 @@ pub fn decide(scene: &Scene, opts: &BakeOptions, device: Option<&DeviceInfo>) ->
             "`reference` is the cpu baker's converged bake",
         );
     }
-    if opts.bounces > 0 {
-        return Decision::without_prediction(
-            Choice::Cpu,
-            "bounced light is the cpu baker's (the Vulkan baker has no bounces yet)",
-        );
-    }
     if opts.output == crate::scene::quantity::Quantity::Svf {
         // The cpu's horizons against the Vulkan baker's fixed set of up to 1024
         // rasters: on jacksboro-svf at `normal` 4.8 s against 45 s on lavapipe

@@ -57,7 +57,6 @@ pub fn start(
 pub fn wants_device(opts: &BakeOptions) -> bool {
     opts.quality != super::quality::Quality::Reference
         && opts.output != crate::scene::quantity::Quantity::Svf
-        && opts.bounces == 0
 }
 
 /// Bakes with `opts.backend` on what [`start`] found; under auto, `note` hears which

@@ -144,6 +144,8 @@ pub fn cpu(
             directions: g.rays * g.rays,
             bounce_ms: b.bounce_ms,
             hidden_texels,
+            framebuffer: None,
+            long_lists: None,
         },
     })
 }
@@ -158,4 +160,87 @@ pub fn hidden_atlas(scene: &Scene, opts: &BakeOptions) -> Result<Option<ObjectAt
         ..opts.clone()
     };
     Ok(objects::atlas(scene, &on)?.map(|(a, _)| a))
+}
+
+/// The Vulkan baker's directions a bounce per quality (each a line both ways).
+/// Measured against the cpu `reference` on hills and canyon (docs/bounces.md).
+pub fn vulkan_directions(q: Quality) -> u32 {
+    match q {
+        Quality::Draft => 32,
+        Quality::Normal => 96,
+        Quality::High => 256,
+        Quality::Reference => 512,
+    }
+}
+
+/// What the ray bundles start from: E_0 per lumel then texel, albedos, inverse areas,
+/// and the meshes that only block.
+pub fn vulkan_input<'a>(
+    scene: &Scene,
+    opts: &BakeOptions,
+    terrain: &'a crate::geometry::terrain::Terrain,
+    atlas: Option<&'a ObjectAtlas>,
+    lumels: &[[f32; 3]],
+    texels: &[[f32; 3]],
+) -> Result<crate::gpu::BounceInput<'a>> {
+    let (w, h) = opts.size;
+    let mut albedo = terrain_albedo(scene, opts.size)?;
+    let patches = crate::geometry::terrain::PatchFacets::new(terrain, w, h);
+    let mut facets: Vec<[f32; 4]> = patches
+        .normals
+        .iter()
+        .zip(&patches.shares)
+        .map(|(n, s)| [n.x, n.y, n.z, *s])
+        .collect();
+    let mut offsets = patches.offsets;
+    let mut light = lumels.to_vec();
+    if let Some(a) = atlas {
+        let tri_albedo = mesh_albedo(scene, a);
+        for t in 0..a.texel_count() {
+            let pieces = a.texels.of(t);
+            let area: f32 = pieces.iter().map(|p| p.area).sum();
+            albedo.push(
+                pieces
+                    .first()
+                    .map_or([0.0; 3], |p| tri_albedo[p.triangle as usize]),
+            );
+            for p in pieces.iter().filter(|_| area > 0.0) {
+                let n = a.triangles[p.triangle as usize].normal;
+                facets.push([n.x, n.y, n.z, p.area / area]);
+            }
+            offsets.push(facets.len() as u32);
+        }
+        light.extend_from_slice(texels);
+    }
+    let in_atlas = |i: usize| atlas.is_some_and(|a| a.instances.iter().any(|inst| inst.mesh == i));
+    let mut blockers = Vec::new();
+    for (i, m) in scene.meshes.iter().enumerate() {
+        if !in_atlas(i) {
+            blockers.extend(
+                m.mesh
+                    .triangles
+                    .iter()
+                    .map(|t| t.map(|k| m.transform.transform_point3(m.mesh.positions[k as usize]))),
+            );
+        }
+    }
+    // A pixel under 0.7 of a lumel (texel) keeps neighbouring surfaces from leaking
+    // into each other's gaps; half of one is what the quality tests were measured at.
+    let lumel = (terrain.sx / w as f32).min(terrain.sz / h as f32);
+    let side = atlas.map_or(lumel, |a| lumel.min(a.texel));
+    Ok(crate::gpu::BounceInput {
+        size: [w, h],
+        terrain,
+        atlas,
+        blockers,
+        light,
+        albedo,
+        facets,
+        offsets,
+        bounces: opts.bounces,
+        directions: opts
+            .bounce_directions
+            .unwrap_or_else(|| vulkan_directions(opts.quality)),
+        pitch: 0.5 * side as f64,
+    })
 }

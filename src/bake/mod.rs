@@ -82,6 +82,8 @@ pub struct BakeOptions {
     pub texel: Option<f32>,
     /// Diffuse bounces (0–8, docs/bounces.md).
     pub bounces: u32,
+    /// Vulkan: ray-bundle directions a bounce, given explicitly (None: the quality's).
+    pub bounce_directions: Option<u32>,
 }
 
 impl BakeOptions {
@@ -152,6 +154,7 @@ impl BakeOptions {
             objects: scene.bake.objects,
             texel: scene.bake.texel,
             bounces: scene.bake.bounces,
+            bounce_directions: None,
         }
     }
 

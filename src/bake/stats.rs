@@ -168,6 +168,11 @@ pub struct BounceStats {
     pub bounce_ms: Vec<f64>,
     /// Object texels lit only so that meshes reflect (objects off, meshes in the scene).
     pub hidden_texels: u64,
+    /// Vulkan: the ray bundles' raster [w, h].
+    pub framebuffer: Option<[u32; 2]>,
+    /// Vulkan: pixel lists longer than the pairs shader keeps (their farthest
+    /// surfaces dropped).
+    pub long_lists: Option<u64>,
 }
 
 /// The object atlas of a bake with objects on (docs/objects.md).
@@ -403,6 +408,7 @@ mod tests {
             objects: false,
             texel: None,
             bounces: 0,
+            bounce_directions: None,
         }
     }
 

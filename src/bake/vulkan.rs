@@ -4,8 +4,9 @@
 //! a [`BakeOutput`]: texels finished, blur, and the statistics built as the cpu's are.
 
 use super::quality::{small_meshes, Quality};
+use super::stats::BounceStats;
 use super::stats::Tail;
-use super::{memory, objects, BackendStats, BakeOptions, BakeOutput, Phase, Phases};
+use super::{bounce, memory, objects, BackendStats, BakeOptions, BakeOutput, Phase, Phases};
 use crate::error::{Error, Result};
 use crate::gpu::{Context, VulkanParams, VulkanSampling, SUN_RESOLUTION_FACTOR};
 use crate::lightmap::Lightmap;
@@ -38,14 +39,19 @@ pub fn bake_on(
     ms: [f64; 2],
     start: Instant,
 ) -> Result<BakeOutput> {
-    if opts.bounces > 0 {
-        return Err(crate::Error::Usage(format!(
-            "{}: the Vulkan baker does not bounce light yet (docs/bounces.md); bake bounces with --backend cpu (or auto)",
+    if opts.bounces > 0 && opts.region.is_some() {
+        return Err(Error::Usage(format!(
+            "{}: bounced light needs the whole lightmap (a bounce reads every lumel's light); drop --bounces, or bake without --region, --tiles or a part",
             scene.path.display()
         )));
     }
     let sampling = vulkan_sampling(opts, scene)?;
-    let atlas = objects::atlas(scene, opts)?;
+    // With bounces, meshes reflect from texels of their own even with objects off.
+    let (atlas, hidden) = match objects::atlas(scene, opts)? {
+        Some(a) => (Some(a), false),
+        None if opts.bounces > 0 => (bounce::hidden_atlas(scene, opts)?.map(|a| (a, 0.0)), true),
+        None => (None, false),
+    };
     let device_limit = ctx.device_memory();
     let memory_check = |framebuffer: u64| {
         let need = memory::estimate(scene, opts, true, framebuffer);
@@ -63,17 +69,29 @@ pub fn bake_on(
         atlas: atlas.as_ref().map(|(a, _)| a),
         memory_check: &memory_check,
     };
-    let baked = crate::gpu::bake(ctx, scene, &params, progress)?;
-    let objects = atlas.map(|(a, atlas_ms)| {
-        let mut texels = baked.texels;
+    let mut baked = crate::gpu::bake(ctx, scene, &params, progress)?;
+    if let Some((a, _)) = &atlas {
         // Unmapped texels hold nothing; the flat ambient went to every one.
-        for (t, e) in texels.iter_mut().enumerate() {
+        for (t, e) in baked.texels.iter_mut().enumerate() {
             if !a.texels.is_mapped(t) {
                 *e = [0.0; 3];
             }
         }
-        objects::finish(a, texels, atlas_ms)
-    });
+    }
+    let bounced = match opts.bounces {
+        0 => None,
+        _ => Some(bounce_on(
+            ctx,
+            scene,
+            opts,
+            atlas.as_ref().map(|(a, _)| a),
+            &mut baked,
+        )?),
+    };
+    let objects = match atlas {
+        Some((a, atlas_ms)) if !hidden => Some(objects::finish(a, baked.texels, atlas_ms)),
+        _ => None,
+    };
     let mut lightmap = Lightmap {
         width: opts.size.0,
         height: opts.size.1,
@@ -89,20 +107,54 @@ pub fn bake_on(
         (Phase::Render, baked.phases.render),
         (Phase::Transfer, baked.phases.transfer),
         (Phase::Evaluate, baked.phases.evaluate),
-        (Phase::Blur, ms_since(t_blur)),
     ] {
         phases.set(phase, ms);
     }
-    let stats = Tail {
+    if let Some(b) = &bounced {
+        for (k, ms) in b.bounce_ms.iter().enumerate() {
+            phases.set(Phase::Bounce(k as u8 + 1), *ms);
+        }
+    }
+    phases.set(Phase::Blur, ms_since(t_blur));
+    let mut stats = Tail {
         phases,
         objects: objects.as_ref(),
         total_ms: ms[0] + ms_since(start),
     }
     .stats(opts, scene, BackendStats::Vulkan(baked.stats));
+    stats.bounce = bounced;
     Ok(BakeOutput {
         lightmap,
         stats,
         objects,
+    })
+}
+
+/// Adds the bounces to `baked`'s lumels and texels by ray bundles on `ctx`.
+fn bounce_on(
+    ctx: &Context,
+    scene: &Scene,
+    opts: &BakeOptions,
+    atlas: Option<&crate::geometry::objects::ObjectAtlas>,
+    baked: &mut crate::gpu::VulkanBaked,
+) -> Result<BounceStats> {
+    let terrain = crate::geometry::terrain::Terrain::from_spec(&scene.terrain);
+    let input = bounce::vulkan_input(scene, opts, &terrain, atlas, &baked.lumels, &baked.texels)?;
+    let out = crate::gpu::bounce(ctx, &input)?;
+    let mut light = out.light;
+    let texels = light.split_off(baked.lumels.len());
+    baked.lumels = light;
+    if atlas.is_some() {
+        baked.texels = texels;
+    }
+    Ok(BounceStats {
+        rays: 0,
+        points: 0,
+        directions: input.directions,
+        bounce_ms: out.bounce_ms,
+        hidden_texels: 0,
+        framebuffer: Some(out.framebuffer),
+        long_lists: Some(out.long_lists),
     })
 }
 

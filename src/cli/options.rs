@@ -54,6 +54,7 @@ pub struct Overrides {
     pub output: Option<Quantity>,
     pub objects: bool,
     pub bounces: Option<u32>,
+    pub bounce_directions: Option<u32>,
 }
 
 impl Overrides {
@@ -77,6 +78,7 @@ impl Overrides {
         check_quantity(scene, o.output, self.output.is_some())?;
         o.objects |= self.objects;
         o.bounces = self.bounces.unwrap_or(o.bounces);
+        o.bounce_directions = self.bounce_directions;
         if o.bounces > 0 && o.output == Quantity::Svf {
             return Err(lumel::Error::Usage(format!(
                 "{}: bounces light only light and insolation; the sky-view factor is geometry (drop --bounces or `[bake] bounces`)",
@@ -134,6 +136,10 @@ pub struct QualityArgs {
     /// baker) [default: [bake] bounces, else 0].
     #[arg(long, value_parser = clap::value_parser!(u32).range(0..=8))]
     pub bounces: Option<u32>,
+    /// vulkan: ray-bundle directions a bounce, each a line both ways (docs/bounces.md)
+    /// [default: the quality's, 32/96/256 at draft/normal/high].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=65536))]
+    pub bounce_directions: Option<u32>,
 }
 
 impl QualityArgs {
@@ -149,6 +155,7 @@ impl QualityArgs {
             output: self.output,
             objects: self.objects,
             bounces: self.bounces,
+            bounce_directions: self.bounce_directions,
             ..Overrides::default()
         }
     }

@@ -73,3 +73,51 @@ const _: () = assert!(std::mem::size_of::<LightPush>() == 96);
 const _: () = assert!(std::mem::size_of::<CountPush>() == 12);
 const _: () = assert!(std::mem::size_of::<AccumulatePush>() == 40);
 const _: () = assert!(std::mem::size_of::<PreviewPush>() == 128);
+
+/// `bundle_push.glsl`: one ray-bundle direction's raster (docs/bounces.md).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct BundlePush {
+    /// Column-major clip-from-world matrix.
+    pub clip_from_world: [f32; 16],
+    /// (1 / SX, 1 / SZ).
+    pub inv_size: [f32; 2],
+    /// std430 puts the uvec4 on 16 bytes.
+    pub pad: [f32; 2],
+    /// Lightmap W, H, lumels W·H, framebuffer width.
+    pub grid: [u32; 4],
+    /// Atlas W, H, node capacity, framebuffer height.
+    pub atlas: [u32; 4],
+}
+
+/// `bundle_pairs.comp`'s block.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct BundlePairsPush {
+    /// Lightmap W, H, lumels W·H, framebuffer width.
+    pub grid: [u32; 4],
+    /// This direction's pixels along x and y, node capacity; w unused.
+    pub view: [u32; 4],
+}
+
+/// `bundle_direction.comp`'s block.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct BundleDirectionPush {
+    /// The direction v (the camera's travel), then 2/D.
+    pub dir: [f32; 4],
+    /// Lumels and texels, lightmap W, H; w unused.
+    pub grid: [u32; 4],
+    /// Atlas W, H; z, w unused.
+    pub atlas: [u32; 4],
+}
+
+/// `bundle_finish.comp`'s block.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct BundleFinishPush {
+    /// Lumels and texels.
+    pub ids: u32,
+}
+
+const _: () = assert!(std::mem::size_of::<BundlePush>() == 112);

@@ -83,8 +83,39 @@ pub const PREVIEW_MESH_FRAG: Source = Source {
     spirv: include_bytes!(concat!(env!("OUT_DIR"), "/preview_mesh.frag.spv")),
 };
 
+/// Ray bundles: surfaces into per-pixel lists.
+pub const BUNDLE_VERT: Source = Source {
+    name: "bundle.vert",
+    spirv: include_bytes!(concat!(env!("OUT_DIR"), "/bundle.vert.spv")),
+};
+/// Ray bundles: a fragment joins its pixel's list.
+pub const BUNDLE_FRAG: Source = Source {
+    name: "bundle.frag",
+    spirv: include_bytes!(concat!(env!("OUT_DIR"), "/bundle.frag.spv")),
+};
+/// Ray bundles: each gap's two surfaces exchange light.
+pub const BUNDLE_PAIRS: Source = Source {
+    name: "bundle_pairs.comp",
+    spirv: include_bytes!(concat!(env!("OUT_DIR"), "/bundle_pairs.comp.spv")),
+};
+/// Ray bundles: one direction's counts to light.
+pub const BUNDLE_DIRECTION: Source = Source {
+    name: "bundle_direction.comp",
+    spirv: include_bytes!(concat!(env!("OUT_DIR"), "/bundle_direction.comp.spv")),
+};
+/// Ray bundles: a bounce's light to the total and the next bounce's source.
+pub const BUNDLE_FINISH: Source = Source {
+    name: "bundle_finish.comp",
+    spirv: include_bytes!(concat!(env!("OUT_DIR"), "/bundle_finish.comp.spv")),
+};
+
 /// Every shader lumel uses.
-pub const ALL: [Source; 14] = [
+pub const ALL: [Source; 19] = [
+    BUNDLE_VERT,
+    BUNDLE_FRAG,
+    BUNDLE_PAIRS,
+    BUNDLE_DIRECTION,
+    BUNDLE_FINISH,
     PREVIEW_TERRAIN_VERT,
     PREVIEW_TERRAIN_FRAG,
     PREVIEW_MESH_VERT,

@@ -1,0 +1,737 @@
+//! Bounced light by global ray bundles (docs/bounces.md): for each of D parallel
+//! directions a bounce, every surface (terrain, meshes with texels, meshes that only
+//! block) is rasterised without a depth test into per-pixel lists; a compute shader
+//! sorts each pixel's list and lets the two surfaces of every gap between neighbours
+//! exchange ρE of the previous bounce; after the D directions a second shader turns
+//! the sums into E_k, adds it to the total and keeps it for bounce k + 1. Every bounce
+//! stays on the device; the total is read back once.
+
+use crate::error::Result;
+use crate::geometry::light_view::{LightBasis, LightView};
+use crate::geometry::objects::ObjectAtlas;
+use crate::geometry::terrain::Terrain;
+use crate::gpu::commands::{global_barrier, host_barrier, OneShot};
+use crate::gpu::descriptors::DescriptorSet;
+use crate::gpu::pipelines::{compute_pipeline, graphics_pipeline, pipeline_layout, GraphicsDesc};
+use crate::gpu::push::{BundleDirectionPush, BundleFinishPush, BundlePairsPush, BundlePush};
+use crate::gpu::resources::{Buffer, Framebuffer, Image, Pipeline, PipelineLayout, RenderPass};
+use crate::gpu::staging::Staging;
+use crate::gpu::{shaders, unsupported, Context, GpuError};
+use crate::progress::ms_since;
+use ash::vk;
+use glam::{DVec3, Vec3};
+use gpu_allocator::MemoryLocation;
+use std::time::Instant;
+
+/// What the bounces start from, per id: the lumels (row-major) then the atlas's texels.
+pub struct BounceInput<'a> {
+    /// Lightmap W×H.
+    pub size: [u32; 2],
+    /// The terrain surface.
+    pub terrain: &'a Terrain,
+    /// The object atlas meshes reflect from (None: no mesh has texels).
+    pub atlas: Option<&'a ObjectAtlas>,
+    /// World triangles of meshes without texels: they block, reflect nothing.
+    pub blockers: Vec<[Vec3; 3]>,
+    /// E_0 per id.
+    pub light: Vec<[f32; 3]>,
+    /// ρ per id.
+    pub albedo: Vec<[f32; 3]>,
+    /// Every id's surface pieces: unit normal and share of the id's area.
+    pub facets: Vec<[f32; 4]>,
+    /// Id k's pieces are `offsets[k]..offsets[k + 1]`.
+    pub offsets: Vec<u32>,
+    /// Bounces N.
+    pub bounces: u32,
+    /// Directions D a bounce (each line serves both ways).
+    pub directions: u32,
+    /// Pixel side in world units.
+    pub pitch: f64,
+}
+
+/// E_0 + … + E_N per id, and what it took.
+pub struct Bounced {
+    /// The total per id.
+    pub light: Vec<[f32; 3]>,
+    /// Milliseconds per bounce.
+    pub bounce_ms: Vec<f64>,
+    /// The framebuffer's [w, h].
+    pub framebuffer: [u32; 2],
+    /// Pixel lists longer than the shader keeps (their farthest surfaces dropped).
+    pub long_lists: u64,
+    /// Node capacity of a direction.
+    pub capacity: u64,
+}
+
+const MAX_STORAGE: u64 = 128 << 20;
+
+/// Runs `input.bounces` bounces on `ctx`.
+pub fn bounce(ctx: &Context, input: &BounceInput) -> Result<Bounced> {
+    let views = views(input);
+    let fb = views.iter().fold([1u32, 1], |m, v| {
+        [m[0].max(v.view.extent[0]), m[1].max(v.view.extent[1])]
+    });
+    let max = ctx.info.max_image_dimension_2d;
+    if fb[0] > max || fb[1] > max {
+        return Err(unsupported(
+            ctx,
+            &format!(
+                "a {}x{} ray-bundle raster exceeds maxImageDimension2D {max}",
+                fb[0], fb[1]
+            ),
+        ));
+    }
+    let shots = OneShot::new(ctx)?;
+    let pass = BundlePass::new(ctx, &shots, input, fb)?;
+    let mut bounce_ms = Vec::new();
+    for k in 0..input.bounces as usize {
+        let t = Instant::now();
+        let dirs = &views[k * input.directions as usize..(k + 1) * input.directions as usize];
+        shots.run(ctx, |c| {
+            // SAFETY: recording, outside a render pass; every handle lives in `pass`.
+            unsafe { pass.record_bounce(ctx, c, dirs) }
+        })?;
+        bounce_ms.push(ms_since(t));
+    }
+    let (light, counter) = pass.read_back(ctx, &shots)?;
+    if counter[1] > 0 {
+        return Err(crate::Error::Internal(format!(
+            "{} ray-bundle fragments found their lists full ({} nodes a direction); nothing written",
+            counter[1], pass.capacity
+        )));
+    }
+    Ok(Bounced {
+        light,
+        bounce_ms,
+        framebuffer: fb,
+        long_lists: counter[2] as u64,
+        capacity: pass.capacity,
+    })
+}
+
+/// One direction's raster.
+struct BundleView {
+    view: LightView,
+    clip: [f32; 16],
+    travel: Vec3,
+}
+
+/// The views of every bounce: D directions over the lower hemisphere of uniform solid
+/// angle (a spherical Fibonacci set), turned about y per bounce and shifted by a
+/// pseudo-random fraction of a pixel each, so bounces do not share one set of lines.
+fn views(input: &BounceInput) -> Vec<BundleView> {
+    let corners = scene_corners(input);
+    let d = input.directions.max(1);
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    let mut out = Vec::new();
+    for k in 0..input.bounces {
+        let turn = crate::cpu::hash_angle(0x5eed, k as u64, 1) as f64;
+        for i in 0..d {
+            let cos_t = (i as f64 + 0.5) / d as f64;
+            let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
+            let phi = i as f64 * golden + turn;
+            let travel = DVec3::new(sin_t * phi.cos(), -cos_t, sin_t * phi.sin()).as_vec3();
+            let view = fit(travel, &corners, input.pitch);
+            let h = crate::cpu::hash_angle(0x0ff5e7, k as u64, i as u64) as f64;
+            let jitter = [h.sin() * 0.5, h.cos() * 0.5];
+            out.push(BundleView {
+                clip: [0.0; 16],
+                view,
+                travel: travel.normalize(),
+            });
+            let last = out.last_mut().expect("pushed");
+            last.clip = last
+                .view
+                .clip_matrix(0, 0, last.view.extent, jitter)
+                .to_cols_array();
+        }
+    }
+    out
+}
+
+/// The eight corners of the box around the terrain and every mesh triangle.
+fn scene_corners(input: &BounceInput) -> Vec<Vec3> {
+    let (lo_h, hi_h) = input.terrain.height_range();
+    let mut lo = Vec3::new(0.0, lo_h, 0.0);
+    let mut hi = Vec3::new(input.terrain.sx, hi_h, input.terrain.sz);
+    let atlas = input
+        .atlas
+        .iter()
+        .flat_map(|a| a.triangles.iter().map(|t| t.world));
+    for tri in atlas.chain(input.blockers.iter().copied()) {
+        for p in tri {
+            lo = lo.min(p);
+            hi = hi.max(p);
+        }
+    }
+    crate::geometry::box_corners(lo, hi).to_vec()
+}
+
+/// An orthographic view along `travel` around `corners` with square pixels `pitch`
+/// wide, one pixel of margin for the jitter.
+fn fit(travel: Vec3, corners: &[Vec3], pitch: f64) -> LightView {
+    let basis = LightBasis::new(travel);
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for p in corners {
+        let p = p.as_dvec3();
+        let c = [p.dot(basis.right), p.dot(basis.up), p.dot(basis.forward)];
+        for k in 0..3 {
+            lo[k] = lo[k].min(c[k]);
+            hi[k] = hi[k].max(c[k]);
+        }
+    }
+    let extent = [0, 1].map(|k| ((hi[k] - lo[k]) / pitch).ceil() as u32 + 2);
+    let margin = 1e-3 * (hi[2] - lo[2]).max(1e-6);
+    LightView {
+        basis,
+        pitch: [pitch; 2],
+        origin: [lo[0] - pitch, lo[1] - pitch],
+        depth: [lo[2] - margin, hi[2] + margin],
+        extent,
+        tiles: [1, 1],
+        tile_size: extent,
+    }
+}
+
+/// The device side: geometry, lists, light and the three pipelines.
+struct BundlePass<'c> {
+    terrain: Buffer<'c>,
+    indices: Buffer<'c>,
+    index_count: u32,
+    meshes: Option<(Buffer<'c>, u32)>,
+    heads: Buffer<'c>,
+    counter: Buffer<'c>,
+    buffers: Vec<Buffer<'c>>,
+    capacity: u64,
+    ids: u32,
+    size: [u32; 2],
+    atlas: [u32; 2],
+    inv_size: [f32; 2],
+    weight: f32,
+    _image: Image<'c>,
+    render_pass: RenderPass<'c>,
+    framebuffer: Framebuffer<'c>,
+    set: DescriptorSet<'c>,
+    draw_layout: PipelineLayout<'c>,
+    pairs_layout: PipelineLayout<'c>,
+    direction_layout: PipelineLayout<'c>,
+    finish_layout: PipelineLayout<'c>,
+    draw: Pipeline<'c>,
+    pairs: Pipeline<'c>,
+    direction: Pipeline<'c>,
+    finish: Pipeline<'c>,
+}
+
+/// Indices into `BundlePass::buffers`, in binding order after heads (0) and the
+/// counter (3): nodes 1, next 2, prev 4, albedo 5, sums 6, total 7, facets 8,
+/// offsets 9, the bounce's light 10.
+const NODES: usize = 0;
+const NEXT: usize = 1;
+const PREV: usize = 2;
+const ALBEDO: usize = 3;
+const SUMS: usize = 4;
+const TOTAL: usize = 5;
+const FACETS: usize = 6;
+const OFFSETS: usize = 7;
+const ACC: usize = 8;
+
+/// u32 words of `bundle_pairs.comp`'s sums per id.
+const SUM_WORDS: u64 = 14;
+
+impl<'c> BundlePass<'c> {
+    fn new(ctx: &'c Context, shots: &OneShot, input: &BounceInput, fb: [u32; 2]) -> Result<Self> {
+        let ids = input.light.len() as u64;
+        let capacity = node_capacity(input);
+        for (what, bytes) in [
+            ("lists", capacity * 16),
+            ("sums", ids * SUM_WORDS * 4),
+            ("light", ids * 16),
+            ("facets", input.facets.len() as u64 * 16),
+        ] {
+            if bytes > MAX_STORAGE.min(ctx.info.max_storage_buffer_range as u64) {
+                return Err(unsupported(
+                    ctx,
+                    &format!("ray-bundle {what} of {bytes} bytes exceed maxStorageBufferRange"),
+                ));
+            }
+        }
+        let (terrain_v, index_data) = terrain_vertices(input.terrain);
+        let mesh_v = mesh_vertices(input);
+        let storage = vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST;
+        let gpu = |name: &str, bytes: u64, usage: vk::BufferUsageFlags| {
+            Buffer::new(
+                ctx,
+                name,
+                bytes,
+                usage | vk::BufferUsageFlags::TRANSFER_DST,
+                MemoryLocation::GpuOnly,
+            )
+        };
+        let vertex = vk::BufferUsageFlags::VERTEX_BUFFER;
+        let terrain = gpu("bundle terrain", terrain_v.len() as u64 * 4, vertex)?;
+        let indices = gpu(
+            "bundle indices",
+            index_data.len() as u64 * 4,
+            vk::BufferUsageFlags::INDEX_BUFFER,
+        )?;
+        let meshes = match mesh_v.is_empty() {
+            true => None,
+            false => Some((
+                gpu("bundle meshes", mesh_v.len() as u64 * 4, vertex)?,
+                (mesh_v.len() / 5) as u32,
+            )),
+        };
+        let heads = gpu("bundle heads", fb[0] as u64 * fb[1] as u64 * 4, storage)?;
+        let counter = Buffer::new(
+            ctx,
+            "bundle counter",
+            16,
+            storage | vk::BufferUsageFlags::TRANSFER_SRC,
+            MemoryLocation::GpuOnly,
+        )?;
+        let src = vk::BufferUsageFlags::TRANSFER_SRC;
+        let buffers = vec![
+            gpu("bundle nodes", capacity * 16, storage)?,
+            gpu("bundle next", capacity * 4, storage)?,
+            gpu("bundle previous bounce", ids * 16, storage)?,
+            gpu("bundle albedo", ids * 16, storage)?,
+            gpu("bundle sums", ids * SUM_WORDS * 4, storage)?,
+            gpu("bundle total", ids * 16, storage | src)?,
+            gpu(
+                "bundle facets",
+                input.facets.len().max(1) as u64 * 16,
+                storage,
+            )?,
+            gpu("bundle offsets", input.offsets.len() as u64 * 4, storage)?,
+            gpu("bundle bounce light", ids * 16, storage)?,
+        ];
+        let vec4s = |v: &[[f32; 3]]| -> Vec<f32> {
+            v.iter().flat_map(|c| [c[0], c[1], c[2], 0.0]).collect()
+        };
+        let light = vec4s(&input.light);
+        let albedo = vec4s(&input.albedo);
+        let parts: Vec<(&[u8], &Buffer)> = vec![
+            (bytemuck::cast_slice(&terrain_v), &terrain),
+            (bytemuck::cast_slice(&index_data), &indices),
+            (bytemuck::cast_slice(&light), &buffers[PREV]),
+            (bytemuck::cast_slice(&light), &buffers[TOTAL]),
+            (bytemuck::cast_slice(&albedo), &buffers[ALBEDO]),
+            (bytemuck::cast_slice(&input.facets), &buffers[FACETS]),
+            (bytemuck::cast_slice(&input.offsets), &buffers[OFFSETS]),
+        ];
+        let mut parts = parts;
+        if let Some((b, _)) = &meshes {
+            parts.push((bytemuck::cast_slice(&mesh_v), b));
+        }
+        upload(
+            ctx,
+            shots,
+            &parts,
+            &[&buffers[SUMS], &buffers[ACC], &counter],
+        )?;
+        let image = Image::new(
+            ctx,
+            "bundle target",
+            fb,
+            vk::Format::R32_UINT,
+            vk::ImageUsageFlags::COLOR_ATTACHMENT,
+            vk::ImageAspectFlags::COLOR,
+        )?;
+        let render_pass = render_pass(ctx)?;
+        let views = [image.view];
+        let framebuffer = Framebuffer::create(
+            ctx,
+            &vk::FramebufferCreateInfo::default()
+                .render_pass(render_pass.raw)
+                .attachments(&views)
+                .width(fb[0])
+                .height(fb[1])
+                .layers(1),
+        )?;
+        let stages = vk::ShaderStageFlags::FRAGMENT | vk::ShaderStageFlags::COMPUTE;
+        let set = DescriptorSet::new(ctx, &[(vk::DescriptorType::STORAGE_BUFFER, stages); 11])?;
+        let b = &buffers;
+        set.write_storage_buffers(
+            ctx,
+            0,
+            &[
+                &heads,
+                &b[NODES],
+                &b[NEXT],
+                &counter,
+                &b[PREV],
+                &b[ALBEDO],
+                &b[SUMS],
+                &b[TOTAL],
+                &b[FACETS],
+                &b[OFFSETS],
+                &b[ACC],
+            ],
+        );
+        let draw_stages = vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT;
+        let draw_layout = pipeline_layout::<BundlePush>(ctx, &set.layout, draw_stages)?;
+        let pairs_layout =
+            pipeline_layout::<BundlePairsPush>(ctx, &set.layout, vk::ShaderStageFlags::COMPUTE)?;
+        let direction_layout = pipeline_layout::<BundleDirectionPush>(
+            ctx,
+            &set.layout,
+            vk::ShaderStageFlags::COMPUTE,
+        )?;
+        let finish_layout =
+            pipeline_layout::<BundleFinishPush>(ctx, &set.layout, vk::ShaderStageFlags::COMPUTE)?;
+        let draw = graphics_pipeline(
+            ctx,
+            &render_pass,
+            &draw_layout,
+            [&shaders::BUNDLE_VERT, &shaders::BUNDLE_FRAG],
+            &GraphicsDesc {
+                instanced: false,
+                uv: true,
+                cull: vk::CullModeFlags::NONE,
+                samples: vk::SampleCountFlags::TYPE_1,
+                color_mask: vk::ColorComponentFlags::empty(),
+            },
+        )?;
+        let pairs = compute_pipeline(ctx, &shaders::BUNDLE_PAIRS, &pairs_layout)?;
+        let direction = compute_pipeline(ctx, &shaders::BUNDLE_DIRECTION, &direction_layout)?;
+        let finish = compute_pipeline(ctx, &shaders::BUNDLE_FINISH, &finish_layout)?;
+        Ok(BundlePass {
+            terrain,
+            indices,
+            index_count: index_data.len() as u32,
+            meshes,
+            heads,
+            counter,
+            buffers,
+            capacity,
+            ids: ids as u32,
+            size: input.size,
+            atlas: input.atlas.map_or([1, 1], |a| a.size),
+            inv_size: [1.0 / input.terrain.sx, 1.0 / input.terrain.sz],
+            weight: 2.0 / input.directions.max(1) as f32,
+            _image: image,
+            render_pass,
+            framebuffer,
+            set,
+            draw_layout,
+            pairs_layout,
+            direction_layout,
+            finish_layout,
+            draw,
+            pairs,
+            direction,
+            finish,
+        })
+    }
+
+    /// Records one bounce: every direction's raster and pairs, then the finish.
+    ///
+    /// # Safety
+    /// `c` is recording outside a render pass; nothing else uses the pass's buffers.
+    unsafe fn record_bounce(&self, ctx: &Context, c: vk::CommandBuffer, dirs: &[BundleView]) {
+        let dev = &ctx.device;
+        // SAFETY: per the function's contract.
+        unsafe {
+            for d in dirs {
+                dev.cmd_fill_buffer(c, self.heads.buffer, 0, vk::WHOLE_SIZE, u32::MAX);
+                dev.cmd_fill_buffer(c, self.counter.buffer, 0, 4, 0);
+                global_barrier(dev, c);
+                self.record_raster(dev, c, d);
+                global_barrier(dev, c);
+                let push = BundlePairsPush {
+                    grid: [
+                        self.size[0],
+                        self.size[1],
+                        self.size[0] * self.size[1],
+                        self.framebuffer_width(d),
+                    ],
+                    view: [d.view.extent[0], d.view.extent[1], self.capacity as u32, 0],
+                };
+                dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::COMPUTE, self.pairs.raw);
+                self.bind(dev, c, vk::PipelineBindPoint::COMPUTE, &self.pairs_layout);
+                dev.cmd_push_constants(
+                    c,
+                    self.pairs_layout.raw,
+                    vk::ShaderStageFlags::COMPUTE,
+                    0,
+                    bytemuck::bytes_of(&push),
+                );
+                dispatch(dev, c, d.view.extent[0] * d.view.extent[1]);
+                global_barrier(dev, c);
+                let push = BundleDirectionPush {
+                    dir: [d.travel.x, d.travel.y, d.travel.z, self.weight],
+                    grid: [self.ids, self.size[0], self.size[1], 0],
+                    atlas: [self.atlas[0], self.atlas[1], 0, 0],
+                };
+                dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::COMPUTE, self.direction.raw);
+                self.bind(
+                    dev,
+                    c,
+                    vk::PipelineBindPoint::COMPUTE,
+                    &self.direction_layout,
+                );
+                dev.cmd_push_constants(
+                    c,
+                    self.direction_layout.raw,
+                    vk::ShaderStageFlags::COMPUTE,
+                    0,
+                    bytemuck::bytes_of(&push),
+                );
+                dispatch(dev, c, self.ids);
+                global_barrier(dev, c);
+                dev.cmd_fill_buffer(c, self.buffers[SUMS].buffer, 0, vk::WHOLE_SIZE, 0);
+            }
+            global_barrier(dev, c);
+            let push = BundleFinishPush { ids: self.ids };
+            dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::COMPUTE, self.finish.raw);
+            self.bind(dev, c, vk::PipelineBindPoint::COMPUTE, &self.finish_layout);
+            dev.cmd_push_constants(
+                c,
+                self.finish_layout.raw,
+                vk::ShaderStageFlags::COMPUTE,
+                0,
+                bytemuck::bytes_of(&push),
+            );
+            dispatch(dev, c, self.ids);
+            global_barrier(dev, c);
+        }
+    }
+
+    /// The width pixel rows are laid out with in the heads buffer.
+    fn framebuffer_width(&self, _d: &BundleView) -> u32 {
+        self._image.extent[0]
+    }
+
+    /// # Safety
+    /// As [`BundlePass::record_bounce`].
+    unsafe fn bind(
+        &self,
+        dev: &ash::Device,
+        c: vk::CommandBuffer,
+        at: vk::PipelineBindPoint,
+        layout: &PipelineLayout,
+    ) {
+        // SAFETY: per the caller's contract.
+        unsafe { dev.cmd_bind_descriptor_sets(c, at, layout.raw, 0, &[self.set.raw], &[]) };
+    }
+
+    /// # Safety
+    /// As [`BundlePass::record_bounce`].
+    unsafe fn record_raster(&self, dev: &ash::Device, c: vk::CommandBuffer, d: &BundleView) {
+        let fb = self._image.extent;
+        let area = vk::Rect2D {
+            offset: vk::Offset2D::default(),
+            extent: vk::Extent2D {
+                width: fb[0],
+                height: fb[1],
+            },
+        };
+        let scissor = vk::Rect2D {
+            offset: vk::Offset2D::default(),
+            extent: vk::Extent2D {
+                width: d.view.extent[0].min(fb[0]),
+                height: d.view.extent[1].min(fb[1]),
+            },
+        };
+        let begin = vk::RenderPassBeginInfo::default()
+            .render_pass(self.render_pass.raw)
+            .framebuffer(self.framebuffer.raw)
+            .render_area(area);
+        // The clip matrix maps the view's extent to the whole NDC square: the viewport
+        // is the extent, pixel for pixel.
+        let viewport = vk::Viewport {
+            x: 0.0,
+            y: 0.0,
+            width: d.view.extent[0] as f32,
+            height: d.view.extent[1] as f32,
+            min_depth: 0.0,
+            max_depth: 1.0,
+        };
+        let push = BundlePush {
+            clip_from_world: d.clip,
+            inv_size: self.inv_size,
+            pad: [0.0; 2],
+            grid: [
+                self.size[0],
+                self.size[1],
+                self.size[0] * self.size[1],
+                fb[0],
+            ],
+            atlas: [self.atlas[0], self.atlas[1], self.capacity as u32, fb[1]],
+        };
+        let stages = vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT;
+        // SAFETY: per the caller's contract; all handles live.
+        unsafe {
+            dev.cmd_begin_render_pass(c, &begin, vk::SubpassContents::INLINE);
+            dev.cmd_set_viewport(c, 0, &[viewport]);
+            dev.cmd_set_scissor(c, 0, &[scissor]);
+            dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::GRAPHICS, self.draw.raw);
+            self.bind(dev, c, vk::PipelineBindPoint::GRAPHICS, &self.draw_layout);
+            dev.cmd_push_constants(
+                c,
+                self.draw_layout.raw,
+                stages,
+                0,
+                bytemuck::bytes_of(&push),
+            );
+            dev.cmd_bind_vertex_buffers(c, 0, &[self.terrain.buffer], &[0]);
+            dev.cmd_bind_index_buffer(c, self.indices.buffer, 0, vk::IndexType::UINT32);
+            dev.cmd_draw_indexed(c, self.index_count, 1, 0, 0, 0);
+            if let Some((b, n)) = &self.meshes {
+                dev.cmd_bind_vertex_buffers(c, 0, &[b.buffer], &[0]);
+                dev.cmd_draw(c, *n, 1, 0, 0);
+            }
+            dev.cmd_end_render_pass(c);
+        }
+    }
+
+    /// The total per id and the counter (nodes, overflowing fragments, long lists).
+    fn read_back(&self, ctx: &Context, shots: &OneShot) -> Result<(Vec<[f32; 3]>, [u32; 4])> {
+        let bytes = self.ids as u64 * 16;
+        let result = Buffer::new(
+            ctx,
+            "bundle readback",
+            bytes + 16,
+            vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuToCpu,
+        )?;
+        shots.run(ctx, |c| {
+            let copy = |dst_offset, size| vk::BufferCopy {
+                src_offset: 0,
+                dst_offset,
+                size,
+            };
+            // SAFETY: recording; both buffers live and large enough.
+            unsafe {
+                global_barrier(&ctx.device, c);
+                ctx.device.cmd_copy_buffer(
+                    c,
+                    self.buffers[TOTAL].buffer,
+                    result.buffer,
+                    &[copy(0, bytes)],
+                );
+                ctx.device.cmd_copy_buffer(
+                    c,
+                    self.counter.buffer,
+                    result.buffer,
+                    &[copy(bytes, 16)],
+                );
+                host_barrier(&ctx.device, c);
+            }
+        })?;
+        let raw = result
+            .mapped()
+            .ok_or_else(|| unsupported(ctx, "readback memory is not host-visible"))?;
+        let f: &[f32] = bytemuck::cast_slice(&raw[..bytes as usize]);
+        let light = f.chunks_exact(4).map(|c| [c[0], c[1], c[2]]).collect();
+        let u: &[u32] = bytemuck::cast_slice(&raw[bytes as usize..bytes as usize + 16]);
+        Ok((light, [u[0], u[1], u[2], u[3]]))
+    }
+}
+
+/// Nodes one direction may need: every surface's area in pixels (a surface seen
+/// face-on covers area / pixel² of them, edge-on fewer) with a fifth more, two a
+/// triangle for the small ones, and some room.
+fn node_capacity(input: &BounceInput) -> u64 {
+    let pixel = input.pitch * input.pitch;
+    let t = input.terrain;
+    let terrain: f64 = crate::geometry::terrain::patch_areas(t, input.size[0], input.size[1])
+        .iter()
+        .sum();
+    let tri_area = |w: &[Vec3; 3]| 0.5 * (w[1] - w[0]).cross(w[2] - w[0]).length() as f64;
+    let atlas = input.atlas.map_or(0.0, |a| {
+        a.triangles.iter().map(|x| tri_area(&x.world)).sum()
+    });
+    let blockers: f64 = input.blockers.iter().map(tri_area).sum();
+    let triangles = input.atlas.map_or(0, |a| a.triangles.len()) + input.blockers.len();
+    ((terrain + atlas + blockers) * 1.2 / pixel) as u64 + 2 * triangles as u64 + 65536
+}
+
+/// The terrain grid as x, y, z, −1, 0 per vertex, and its triangles' indices (wound
+/// as the light pass's: front faces clockwise in the camera's framebuffer).
+fn terrain_vertices(t: &Terrain) -> (Vec<f32>, Vec<u32>) {
+    let g = super::plan::TerrainGeometry::new(t);
+    let surface = (t.cells_x() + 1) * (t.cells_z() + 1);
+    let v = g.points[..surface]
+        .iter()
+        .flat_map(|p| [p.x, p.y, p.z, -1.0, 0.0])
+        .collect();
+    (v, g.indices[..g.surface_indices as usize].to_vec())
+}
+
+/// Mesh triangles: the atlas's with their texel coordinates, the blockers' at −2.
+fn mesh_vertices(input: &BounceInput) -> Vec<f32> {
+    let mut v = input
+        .atlas
+        .map(super::light_pass::object_vertices)
+        .unwrap_or_default();
+    for t in &input.blockers {
+        for p in t {
+            v.extend([p.x, p.y, p.z, -2.0, 0.0]);
+        }
+    }
+    v
+}
+
+/// Dispatches `n` invocations in groups of 64, spread over x and y.
+///
+/// # Safety
+/// `c` is recording with a compute pipeline bound.
+unsafe fn dispatch(dev: &ash::Device, c: vk::CommandBuffer, n: u32) {
+    let groups = n.div_ceil(64).max(1);
+    let x = groups.min(65535);
+    // SAFETY: per the function's contract.
+    unsafe { dev.cmd_dispatch(c, x, groups.div_ceil(x), 1) };
+}
+
+/// Copies `parts` to their buffers and zeroes `zeroed`, in one submission.
+fn upload(
+    ctx: &Context,
+    shots: &OneShot,
+    parts: &[(&[u8], &Buffer)],
+    zeroed: &[&Buffer],
+) -> Result<()> {
+    let bytes: Vec<&[u8]> = parts.iter().map(|p| p.0).collect();
+    let staging = Staging::new(ctx, &bytes)?;
+    shots.run(ctx, |c| {
+        // SAFETY: recording; each part fits its buffer; all handles live.
+        unsafe {
+            for (k, (_, dst)) in parts.iter().enumerate() {
+                staging.copy_to_buffer(&ctx.device, c, k, dst);
+            }
+            for b in zeroed {
+                ctx.device
+                    .cmd_fill_buffer(c, b.buffer, 0, vk::WHOLE_SIZE, 0);
+            }
+            global_barrier(&ctx.device, c);
+        }
+    })?;
+    Ok(())
+}
+
+/// One subpass, one R32_UINT colour attachment nothing is kept of (the lists are the
+/// output), no depth: every fragment runs.
+fn render_pass(ctx: &Context) -> Result<RenderPass<'_>, GpuError> {
+    let attachments = [vk::AttachmentDescription::default()
+        .format(vk::Format::R32_UINT)
+        .samples(vk::SampleCountFlags::TYPE_1)
+        .load_op(vk::AttachmentLoadOp::DONT_CARE)
+        .store_op(vk::AttachmentStoreOp::DONT_CARE)
+        .stencil_load_op(vk::AttachmentLoadOp::DONT_CARE)
+        .stencil_store_op(vk::AttachmentStoreOp::DONT_CARE)
+        .initial_layout(vk::ImageLayout::UNDEFINED)
+        .final_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)];
+    let color = [vk::AttachmentReference {
+        attachment: 0,
+        layout: vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+    }];
+    let subpass = [vk::SubpassDescription::default()
+        .pipeline_bind_point(vk::PipelineBindPoint::GRAPHICS)
+        .color_attachments(&color)];
+    RenderPass::create(
+        ctx,
+        &vk::RenderPassCreateInfo::default()
+            .attachments(&attachments)
+            .subpasses(&subpass),
+    )
+}
