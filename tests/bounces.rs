@@ -115,12 +115,10 @@ fn check_wall(
 ) {
     let s = e1.stats.bounce.as_ref().expect("bounce stats");
     assert_eq!(e1.stats.bounces, 1);
-    if backend == Backend::Cpu {
-        assert!(
-            s.hidden_texels > 0,
-            "the wall reflects with objects off: {s:?}"
-        );
-    }
+    assert!(
+        s.hidden_texels > 0,
+        "the wall reflects with objects off: {s:?}"
+    );
     let e = std::f32::consts::FRAC_1_SQRT_2; // the face's E_0: c·cos 45°
     let (w, v) = (32usize, 2usize);
     let mut checked = 0;
@@ -341,25 +339,162 @@ fn bad_bounces_and_albedos_are_refused() {
 fn bounces_are_the_same_bytes_on_any_thread_count() {
     let dir = tempfile::tempdir().unwrap();
     let scene = wall_scene(dir.path(), "wall", 0.8);
-    let mut outs = Vec::new();
-    for threads in ["1", "2"] {
-        let out = dir.path().join(format!("t{threads}.exr"));
-        let o = lumel()
-            .args(["bake", scene.to_str().unwrap(), "-o", out.to_str().unwrap()])
-            .args([
-                "--backend",
-                "cpu",
-                "--quality",
-                "draft",
-                "--bounces",
-                "2",
-                "--quiet",
-            ])
-            .env("RAYON_NUM_THREADS", threads)
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        outs.push(std::fs::read(out).unwrap());
+    let mut backends = vec!["cpu"];
+    if have_device() {
+        backends.push("vulkan");
     }
-    assert_eq!(outs[0], outs[1]);
+    for backend in backends {
+        let mut outs = Vec::new();
+        for threads in ["1", "2"] {
+            let out = dir.path().join(format!("{backend}{threads}.exr"));
+            let o = lumel()
+                .args(["bake", scene.to_str().unwrap(), "-o", out.to_str().unwrap()])
+                .args([
+                    "--backend",
+                    backend,
+                    "--quality",
+                    "draft",
+                    "--bounces",
+                    "2",
+                    "--quiet",
+                ])
+                .env("RAYON_NUM_THREADS", threads)
+                .env("LP_NUM_THREADS", threads)
+                .output()
+                .unwrap();
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            outs.push(std::fs::read(out).unwrap());
+        }
+        assert_eq!(
+            outs[0], outs[1],
+            "{backend}: thread counts changed the bytes"
+        );
+    }
+}
+
+/// The shipped scenes the bounce bounds are held on, their bounces, at 64².
+const AGAINST_REFERENCE: [(&str, u32); 3] = [("hills", 1), ("canyon", 2), ("village-summer", 1)];
+
+fn shipped(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenes")
+        .join(format!("{name}.ini"))
+}
+
+fn stored_reference(name: &str, bounces: u32) -> lumel::lightmap::Lightmap {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/references")
+        .join(format!("{name}-64-bounces{bounces}.exr"));
+    lumel::lightmap::files::read(&p).unwrap_or_else(|e| {
+        panic!(
+            "{}: {e}; regenerate with `lumel bake scenes/{name}.ini --backend cpu --quality reference --bounces {bounces} --size 64 -o {}`",
+            p.display(),
+            p.display()
+        )
+    })
+}
+
+fn bake_at_64(
+    scene: &Path,
+    backend: Backend,
+    quality: Quality,
+    bounces: u32,
+) -> lumel::lightmap::Lightmap {
+    let scene = Scene::load(scene).unwrap();
+    let mut opts = BakeOptions::from_scene(&scene);
+    opts.size = (64, 64);
+    opts.quality = quality;
+    opts.backend = backend;
+    opts.bounces = bounces;
+    match backend {
+        Backend::Vulkan => {
+            opts.validate = true;
+            let out = lumel::bake::vulkan::bake(&scene, &opts, 0.0, &NoProgress).unwrap();
+            assert_eq!(out.stats.vulkan().unwrap().validation_messages, Some(0));
+            out.lightmap
+        }
+        _ => {
+            lumel::bake::bake_cpu(&scene, &opts, 0.0, &NoProgress)
+                .unwrap()
+                .lightmap
+        }
+    }
+}
+
+#[test]
+fn both_bakers_keep_the_bound_with_bounces() {
+    for (name, bounces) in AGAINST_REFERENCE {
+        let reference = stored_reference(name, bounces);
+        for backend in backends() {
+            for q in [Quality::Draft, Quality::Normal] {
+                let lm = bake_at_64(&shipped(name), backend, q, bounces);
+                let m =
+                    lumel::tools::compare::compare(&reference, &lm, "reference", "bake").unwrap();
+                let b = q.bound();
+                eprintln!(
+                    "{name}, {bounces} bounces, {backend:?} at {q}: mean {:.5} / p99 {:.5}",
+                    m.all.mae, m.all.p99
+                );
+                assert!(
+                    m.all.mae <= b.mae && m.all.p99 <= b.p99,
+                    "{name}, {bounces} bounces, {backend:?} at {q}: mean {:.5} / p99 {:.5} against {} / {}",
+                    m.all.mae,
+                    m.all.p99,
+                    b.mae,
+                    b.p99
+                );
+            }
+        }
+    }
+    // The control: canyon's material (its albedo) 20 % brighter, in linear light, falls
+    // outside `normal` against the same reference, so the bound can tell.
+    let dir = tempfile::tempdir().unwrap();
+    let scenes = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    std::fs::copy(scenes.join("canyon.ini"), dir.path().join("canyon.ini")).unwrap();
+    std::fs::copy(scenes.join("canyon.png"), dir.path().join("canyon.png")).unwrap();
+    let mut material = image::open(scenes.join("canyon-material.png"))
+        .unwrap()
+        .to_rgb8();
+    let srgb = |c: f32| {
+        if c <= 0.0031308 {
+            12.92 * c
+        } else {
+            1.055 * c.powf(1.0 / 2.4) - 0.055
+        }
+    };
+    let linear = |c: f32| {
+        if c <= 0.04045 {
+            c / 12.92
+        } else {
+            ((c + 0.055) / 1.055).powf(2.4)
+        }
+    };
+    for p in material.pixels_mut() {
+        for c in p.0.iter_mut() {
+            let l = (linear(*c as f32 / 255.0) * 1.2).min(1.0);
+            *c = (srgb(l) * 255.0).round() as u8;
+        }
+    }
+    material
+        .save(dir.path().join("canyon-material.png"))
+        .unwrap();
+    let reference = stored_reference("canyon", 2);
+    let brighter = bake_at_64(
+        &dir.path().join("canyon.ini"),
+        Backend::Cpu,
+        Quality::Normal,
+        2,
+    );
+    let m = lumel::tools::compare::compare(&reference, &brighter, "reference", "bake").unwrap();
+    let b = Quality::Normal.bound();
+    eprintln!(
+        "canyon, albedo +20 %, cpu at normal: mean {:.5} / p99 {:.5}",
+        m.all.mae, m.all.p99
+    );
+    assert!(
+        m.all.mae > b.mae || m.all.p99 > b.p99,
+        "albedo +20 % still within normal: mean {:.5} / p99 {:.5}",
+        m.all.mae,
+        m.all.p99
+    );
 }

@@ -85,6 +85,7 @@ pub fn bake_on(
             scene,
             opts,
             atlas.as_ref().map(|(a, _)| a),
+            hidden,
             &mut baked,
         )?),
     };
@@ -136,6 +137,7 @@ fn bounce_on(
     scene: &Scene,
     opts: &BakeOptions,
     atlas: Option<&crate::geometry::objects::ObjectAtlas>,
+    hidden: bool,
     baked: &mut crate::gpu::VulkanBaked,
 ) -> Result<BounceStats> {
     let terrain = crate::geometry::terrain::Terrain::from_spec(&scene.terrain);
@@ -152,7 +154,10 @@ fn bounce_on(
         points: 0,
         directions: input.directions,
         bounce_ms: out.bounce_ms,
-        hidden_texels: 0,
+        hidden_texels: match (atlas, hidden) {
+            (Some(a), true) => a.mapped_count() as u64,
+            _ => 0,
+        },
         framebuffer: Some(out.framebuffer),
         long_lists: Some(out.long_lists),
     })

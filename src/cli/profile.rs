@@ -34,8 +34,9 @@ pub struct ProfileArgs {
     /// Rerun over one parameter, writing a CSV and an SVG chart: terrain=64,128,...
     /// (N×N generated heightmaps, no meshes), meshes=0,10,... (scattered on the scene's
     /// terrain), lamps=1,10,... (lamps spread over it), sun=12,48,... (the scene's sun
-    /// path with that many samples), quality=draft,normal,high (error against the cpu
-    /// `reference` and time, every backend).
+    /// path with that many samples), bounces=0,1,2 (time and error against the cpu
+    /// `reference` with the same bounces, every backend), quality=draft,normal,high
+    /// (error against the cpu `reference` and time, every backend).
     #[arg(long, value_name = "PARAM=V1,V2,...")]
     sweep: Option<profile::Sweep>,
     /// --sweep: the CSV to write [default: lumel-sweep-PARAM.csv].
@@ -189,6 +190,9 @@ fn run_sweep(
     if sweep.param == profile::SweepParam::Quality {
         return run_quality_sweep(args, sweep, base, opts);
     }
+    if sweep.param == profile::SweepParam::Bounces {
+        return run_bounce_sweep(args, sweep, base, opts);
+    }
     profile::sweep_applies(base, sweep.param).map_err(lumel::Error::Usage)?;
     let name = sweep.param.name();
     let csv_path = args
@@ -262,6 +266,121 @@ fn run_sweep(
         outln!("{}: CSV", csv_path.display());
         outln!("{}: chart", chart_path.display());
     }
+    Ok(true)
+}
+
+/// `profile --sweep bounces=...`: at every N, the cpu `reference` with N bounces, then
+/// every backend at the quality with N bounces, timed and measured against it; a table,
+/// a CSV and a chart of time against N.
+fn run_bounce_sweep(
+    args: &ProfileArgs,
+    sweep: &profile::Sweep,
+    scene: &Scene,
+    opts: &BakeOptions,
+) -> Result<bool> {
+    let csv_path = args
+        .csv
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("lumel-sweep-bounces.csv"));
+    let chart_path = args
+        .chart
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("lumel-sweep-bounces.svg"));
+    check_output(&csv_path).context("checking the --csv path")?;
+    check_output(&chart_path).context("checking the --chart path")?;
+    let mut csv = lumel::tools::csv::Csv::new(&[
+        "bounces",
+        "backend",
+        "quality",
+        "total_median_ms",
+        "reference_ms",
+        "mae",
+        "p99",
+        "within_bound",
+    ]);
+    let mut series: Vec<lumel::tools::chart::Series> = args
+        .backends
+        .iter()
+        .map(|v| lumel::tools::chart::Series {
+            label: v.label().to_string(),
+            points: Vec::new(),
+        })
+        .collect();
+    let log = |m: String| eprintln!("{m}");
+    outln!(
+        "{}: {}x{} lumels at {}, median of {} runs; error against the cpu reference with the same bounces",
+        scene.path.display(),
+        opts.size.0,
+        opts.size.1,
+        opts.quality,
+        args.runs
+    );
+    outln!(
+        "{:>7} {:<16} {:>10} {:>9} {:>9}",
+        "bounces",
+        "backend",
+        "median ms",
+        "mean |Δ|",
+        "p99 |Δ|"
+    );
+    for &n in &sweep.values {
+        let mut o = opts.clone();
+        o.bounces = n;
+        let mut ref_opts = o.clone();
+        ref_opts.quality = Quality::Reference;
+        ref_opts.supersample = None;
+        ref_opts.sky_samples = None;
+        eprintln!("bounces = {n}: baking the cpu reference...");
+        let reference = bake::bake_cpu(scene, &ref_opts, 0.0, &lumel::progress::NoProgress)
+            .context("baking the reference")?;
+        let points = lumel::tools::quality_sweep::sweep(
+            scene,
+            &o,
+            &reference.lightmap,
+            &args.backends,
+            &[o.quality],
+            args.runs,
+            &log,
+        )
+        .context("profiling")?;
+        for (p, s) in points.iter().zip(series.iter_mut()) {
+            csv.row(&[
+                n.to_string(),
+                p.backend.to_string(),
+                p.quality.to_string(),
+                format!("{:.1}", p.total_ms.median),
+                format!("{:.1}", reference.stats.total_ms),
+                format!("{:.6}", p.mae),
+                format!("{:.6}", p.p99),
+                p.within_bound.to_string(),
+            ]);
+            s.points.push((n, p.total_ms.median));
+            outln!(
+                "{n:>7} {:<16} {:>10.0} {:>9.5} {:>9.5}",
+                p.backend,
+                p.total_ms.median,
+                p.mae,
+                p.p99
+            );
+        }
+    }
+    files::write_bytes(&csv_path, csv.finish().as_bytes()).context("writing the CSV")?;
+    let title = args.title.clone().unwrap_or_else(|| {
+        format!(
+            "{}x{} lightmap at {}: bake time against bounces",
+            opts.size.0, opts.size.1, opts.quality
+        )
+    });
+    lumel::tools::chart::write_svg(
+        &chart_path,
+        &title,
+        sweep.param.axis_label(),
+        &sweep.values,
+        &series,
+    )
+    .context("writing the chart")?;
+    outln!("{}: CSV", csv_path.display());
+    outln!("{}: chart", chart_path.display());
     Ok(true)
 }
 

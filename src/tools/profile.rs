@@ -264,6 +264,8 @@ pub enum SweepParam {
     Lamps,
     /// Time samples T of the scene's sun paths (`type = 4`).
     Sun,
+    /// `--bounces N`: time and error against the cpu `reference` with the same bounces.
+    Bounces,
 }
 
 impl SweepParam {
@@ -275,6 +277,7 @@ impl SweepParam {
             SweepParam::Quality => "quality",
             SweepParam::Lamps => "lamps",
             SweepParam::Sun => "sun",
+            SweepParam::Bounces => "bounces",
         }
     }
 
@@ -286,6 +289,7 @@ impl SweepParam {
             SweepParam::Quality => "quality",
             SweepParam::Lamps => "lamps (point lights)",
             SweepParam::Sun => "sun-path samples T over the path",
+            SweepParam::Bounces => "diffuse bounces",
         }
     }
 }
@@ -302,7 +306,7 @@ pub struct Sweep {
 impl std::str::FromStr for Sweep {
     type Err = String;
     fn from_str(s: &str) -> std::result::Result<Self, String> {
-        let usage = "expected terrain=N1,N2,... (heightmap sides 2–8192), meshes=M1,M2,... (0–100000), lamps=L1,L2,... (0–10000), sun=T1,T2,... (sun-path samples, 1–10000) or quality=Q1,Q2,... (draft, normal, high)";
+        let usage = "expected terrain=N1,N2,... (heightmap sides 2–8192), meshes=M1,M2,... (0–100000), lamps=L1,L2,... (0–10000), sun=T1,T2,... (sun-path samples, 1–10000), bounces=N1,N2,... (0–8) or quality=Q1,Q2,... (draft, normal, high)";
         let (k, v) = s.split_once('=').ok_or(usage)?;
         if k.trim() == "quality" {
             let values = v
@@ -325,6 +329,7 @@ impl std::str::FromStr for Sweep {
             "meshes" => (SweepParam::Meshes, 0..=100_000),
             "lamps" => (SweepParam::Lamps, 0..=10_000),
             "sun" => (SweepParam::Sun, 1..=10_000),
+            "bounces" => (SweepParam::Bounces, 0..=crate::scene::MAX_BOUNCES),
             _ => return Err(usage.into()),
         };
         let values = v
@@ -353,7 +358,7 @@ pub fn sweep_scene(base: &Scene, param: SweepParam, value: u32) -> Scene {
     let mut s = base.clone();
     s.memo = Default::default();
     match param {
-        SweepParam::Quality => {}
+        SweepParam::Quality | SweepParam::Bounces => {}
         SweepParam::Lamps => s.lights = spread_lamps(&s, value),
         SweepParam::Sun => {
             for l in &mut s.lights {

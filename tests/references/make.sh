@@ -2,10 +2,20 @@
 # Writes the stored cpu `reference` bakes tests/quality.rs compares against (it checks
 # on 8 rows of each that they are what today's code bakes, and names this script when
 # they are not): every shipped scene at 256² and the pairs (reference, doubled) of the
-# convergence test. About 40 minutes on a 2-core machine.
+# convergence test; and the 64² bounce references of tests/bounces.rs (LUMEL_BOUNCE_REFERENCES=0
+# skips them). About 45 minutes on a 2-core machine.
 #   bash tests/references/make.sh                 every reference
 #   LUMEL_REFERENCES=hills,forest bash tests/references/make.sh     those scenes only
 #   LUMEL_REFERENCES=none LUMEL_PAIRS=jacksboro-svf bash tests/references/make.sh   a pair only
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 LUMEL_WRITE_REFERENCES=1 cargo test --release --test suite -- --ignored --exact quality::write_references --nocapture
+# The bounce references tests/bounces.rs holds both bakers to (64², a few minutes).
+if [ "${LUMEL_BOUNCE_REFERENCES:-1}" = 1 ]; then
+  cargo build --release
+  for sb in "hills 1" "canyon 2" "village-summer 1"; do
+    set -- $sb
+    ./target/release/lumel bake "scenes/$1.ini" --backend cpu --quality reference --bounces "$2" \
+      --size 64 -o "tests/references/$1-64-bounces$2.exr" --quiet
+  done
+fi
