@@ -7,7 +7,6 @@ use glam::Vec3;
 use lumel::bake::quality::Quality;
 use lumel::bake::{Backend, BakeOptions, BakeOutput};
 use lumel::geometry::mesh::{shapes, write};
-use lumel::progress::NoProgress;
 use lumel::scene::Scene;
 use std::path::{Path, PathBuf};
 
@@ -55,24 +54,11 @@ fn bake_directions(
     opts.quality = quality;
     opts.backend = backend;
     opts.bounces = bounces;
-    match backend {
-        Backend::Vulkan => {
-            opts.validate = true;
-            let out = lumel::bake::vulkan::bake(&scene, &opts, 0.0, &NoProgress).unwrap();
-            assert_eq!(out.stats.vulkan().unwrap().validation_messages, Some(0));
-            out
-        }
-        _ => lumel::bake::bake_cpu(&scene, &opts, 0.0, &NoProgress).unwrap(),
-    }
+    bake_with_options(&scene, opts)
 }
 
-/// The bakers this machine has: the cpu, and Vulkan where a device is.
 fn backends() -> Vec<Backend> {
-    let mut b = vec![Backend::Cpu];
-    if have_device() {
-        b.push(Backend::Vulkan);
-    }
-    b
+    test_backends()
 }
 
 /// E_1 at distance x from the foot of an infinitely long wall of height h whose face
@@ -406,19 +392,7 @@ fn bake_at_64(
     opts.quality = quality;
     opts.backend = backend;
     opts.bounces = bounces;
-    match backend {
-        Backend::Vulkan => {
-            opts.validate = true;
-            let out = lumel::bake::vulkan::bake(&scene, &opts, 0.0, &NoProgress).unwrap();
-            assert_eq!(out.stats.vulkan().unwrap().validation_messages, Some(0));
-            out.lightmap
-        }
-        _ => {
-            lumel::bake::bake_cpu(&scene, &opts, 0.0, &NoProgress)
-                .unwrap()
-                .lightmap
-        }
-    }
+    bake_with_options(&scene, opts).lightmap
 }
 
 #[test]

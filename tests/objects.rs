@@ -36,23 +36,11 @@ fn bake(scene: &Path, backend: Backend, quality: Quality) -> BakeOutput {
     let mut opts = BakeOptions::from_scene(&scene);
     opts.quality = quality;
     opts.backend = backend;
-    match backend {
-        Backend::Vulkan => {
-            opts.validate = true;
-            let out = lumel::bake::vulkan::bake(&scene, &opts, 0.0, &NoProgress).unwrap();
-            assert_eq!(out.stats.vulkan().unwrap().validation_messages, Some(0));
-            out
-        }
-        _ => lumel::bake::bake_cpu(&scene, &opts, 0.0, &NoProgress).unwrap(),
-    }
+    bake_with_options(&scene, opts)
 }
 
 fn backends() -> Vec<Backend> {
-    let mut b = vec![Backend::Cpu];
-    if have_device() {
-        b.push(Backend::Vulkan);
-    }
-    b
+    test_backends()
 }
 
 /// The mapped texels whose every piece lies on triangles of normal ≈ `n` and of the

@@ -180,6 +180,22 @@ fn profile_json(
     })
 }
 
+/// A sweep's CSV and chart paths (`--csv`, `--chart`, else lumel-sweep-NAME.csv and
+/// .svg), each checked as an output before anything is baked.
+fn sweep_outputs(args: &ProfileArgs, name: &str) -> Result<(PathBuf, PathBuf)> {
+    let csv_path = args
+        .csv
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("lumel-sweep-{name}.csv")));
+    let chart_path = args
+        .chart
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("lumel-sweep-{name}.svg")));
+    check_output(&csv_path).context("checking the --csv path")?;
+    check_output(&chart_path).context("checking the --chart path")?;
+    Ok((csv_path, chart_path))
+}
+
 /// `profile --sweep`: the profile at every value, a CSV and an SVG chart.
 fn run_sweep(
     args: &ProfileArgs,
@@ -195,16 +211,7 @@ fn run_sweep(
     }
     profile::sweep_applies(base, sweep.param).map_err(lumel::Error::Usage)?;
     let name = sweep.param.name();
-    let csv_path = args
-        .csv
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(format!("lumel-sweep-{name}.csv")));
-    let chart_path = args
-        .chart
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(format!("lumel-sweep-{name}.svg")));
-    check_output(&csv_path).context("checking the --csv path")?;
-    check_output(&chart_path).context("checking the --chart path")?;
+    let (csv_path, chart_path) = sweep_outputs(args, name)?;
     let mut csv = lumel::tools::csv::Csv::new(&profile::csv_header());
     let mut points = Vec::new();
     let mut series: Vec<lumel::tools::chart::Series> = args
@@ -278,16 +285,7 @@ fn run_bounce_sweep(
     scene: &Scene,
     opts: &BakeOptions,
 ) -> Result<bool> {
-    let csv_path = args
-        .csv
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("lumel-sweep-bounces.csv"));
-    let chart_path = args
-        .chart
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("lumel-sweep-bounces.svg"));
-    check_output(&csv_path).context("checking the --csv path")?;
-    check_output(&chart_path).context("checking the --chart path")?;
+    let (csv_path, chart_path) = sweep_outputs(args, "bounces")?;
     let mut csv = lumel::tools::csv::Csv::new(&[
         "bounces",
         "backend",
@@ -392,16 +390,7 @@ fn run_quality_sweep(
     scene: &Scene,
     opts: &BakeOptions,
 ) -> Result<bool> {
-    let csv_path = args
-        .csv
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("lumel-sweep-quality.csv"));
-    let chart_path = args
-        .chart
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("lumel-sweep-quality.svg"));
-    check_output(&csv_path).context("checking the --csv path")?;
-    check_output(&chart_path).context("checking the --chart path")?;
+    let (csv_path, chart_path) = sweep_outputs(args, "quality")?;
     let qualities: Vec<Quality> = sweep
         .values
         .iter()

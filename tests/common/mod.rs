@@ -184,3 +184,30 @@ pub fn v_valley(dir: &Path, half: u32, length: u32, beta_deg: f64, rest: &str) -
         rest,
     )
 }
+
+/// Bakes `scene` in-process with `opts` (its backend: cpu, or Vulkan with the validation
+/// layer, which must report nothing).
+pub fn bake_with_options(
+    scene: &lumel::scene::Scene,
+    mut opts: lumel::bake::BakeOptions,
+) -> lumel::bake::BakeOutput {
+    use lumel::progress::NoProgress;
+    match opts.backend {
+        lumel::bake::Backend::Vulkan => {
+            opts.validate = true;
+            let out = lumel::bake::vulkan::bake(scene, &opts, 0.0, &NoProgress).unwrap();
+            assert_eq!(out.stats.vulkan().unwrap().validation_messages, Some(0));
+            out
+        }
+        _ => lumel::bake::bake_cpu(scene, &opts, 0.0, &NoProgress).unwrap(),
+    }
+}
+
+/// The bakers this machine has: the cpu, and Vulkan where a device is.
+pub fn test_backends() -> Vec<lumel::bake::Backend> {
+    let mut b = vec![lumel::bake::Backend::Cpu];
+    if have_device() {
+        b.push(lumel::bake::Backend::Vulkan);
+    }
+    b
+}
