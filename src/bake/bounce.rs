@@ -150,8 +150,25 @@ pub fn cpu(
     })
 }
 
+/// The object atlas of a bake, and whether it is there only for the bounces (objects
+/// off, meshes reflecting: lit, never written). Bounces need the whole lightmap, so a
+/// part with bounces is refused here, for both bakers.
+pub fn atlas(scene: &Scene, opts: &BakeOptions) -> Result<(Option<(ObjectAtlas, f64)>, bool)> {
+    if opts.bounces > 0 && (opts.rows.is_some() || opts.region.is_some()) {
+        return Err(crate::Error::Usage(format!(
+            "{}: bounced light needs the whole lightmap (a bounce reads every lumel's light); drop --bounces, or bake without --region, --tiles or a part",
+            scene.path.display()
+        )));
+    }
+    Ok(match objects::atlas(scene, opts)? {
+        Some(a) => (Some(a), false),
+        None if opts.bounces > 0 => (hidden_atlas(scene, opts)?.map(|a| (a, 0.0)), true),
+        None => (None, false),
+    })
+}
+
 /// The atlas meshes reflect from under objects off: laid out as `--objects` would.
-pub fn hidden_atlas(scene: &Scene, opts: &BakeOptions) -> Result<Option<ObjectAtlas>> {
+fn hidden_atlas(scene: &Scene, opts: &BakeOptions) -> Result<Option<ObjectAtlas>> {
     if scene.meshes.iter().all(|m| !m.lightmap) {
         return Ok(None);
     }

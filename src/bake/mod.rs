@@ -215,17 +215,7 @@ pub fn bake_cpu(
     let mut rays = baked.rays;
     let trace_ms = ms_since(t);
     phases.set(Phase::Trace, trace_ms);
-    if opts.bounces > 0 && opts.rows.is_some() {
-        return Err(crate::Error::Usage(format!(
-            "{}: bounced light needs the whole lightmap (a bounce reads every lumel's light); drop --bounces, or bake without --region, --tiles or a part",
-            scene.path.display()
-        )));
-    }
-    let (atlas, hidden) = match objects::atlas(scene, opts)? {
-        Some((a, ms)) => (Some((a, ms)), false),
-        None if opts.bounces > 0 => (bounce::hidden_atlas(scene, opts)?.map(|a| (a, 0.0)), true),
-        None => (None, false),
-    };
+    let (atlas, hidden) = bounce::atlas(scene, opts)?;
     let mut mesh_light = bounce::MeshLight {
         atlas: None,
         hidden,

@@ -39,19 +39,8 @@ pub fn bake_on(
     ms: [f64; 2],
     start: Instant,
 ) -> Result<BakeOutput> {
-    if opts.bounces > 0 && opts.region.is_some() {
-        return Err(Error::Usage(format!(
-            "{}: bounced light needs the whole lightmap (a bounce reads every lumel's light); drop --bounces, or bake without --region, --tiles or a part",
-            scene.path.display()
-        )));
-    }
+    let (atlas, hidden) = bounce::atlas(scene, opts)?;
     let sampling = vulkan_sampling(opts, scene)?;
-    // With bounces, meshes reflect from texels of their own even with objects off.
-    let (atlas, hidden) = match objects::atlas(scene, opts)? {
-        Some(a) => (Some(a), false),
-        None if opts.bounces > 0 => (bounce::hidden_atlas(scene, opts)?.map(|a| (a, 0.0)), true),
-        None => (None, false),
-    };
     let device_limit = ctx.device_memory();
     let memory_check = |framebuffer: u64| {
         let need = memory::estimate(scene, opts, true, framebuffer);

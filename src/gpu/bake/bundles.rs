@@ -134,16 +134,12 @@ fn views(input: &BounceInput) -> Vec<BundleView> {
             let view = fit(travel, &corners, input.pitch);
             let h = crate::cpu::hash_angle(0x0ff5e7, k as u64, i as u64) as f64;
             let jitter = [h.sin() * 0.5, h.cos() * 0.5];
+            let clip = view.clip_matrix(0, 0, view.extent, jitter).to_cols_array();
             out.push(BundleView {
-                clip: [0.0; 16],
+                clip,
                 view,
                 travel: travel.normalize(),
             });
-            let last = out.last_mut().expect("pushed");
-            last.clip = last
-                .view
-                .clip_matrix(0, 0, last.view.extent, jitter)
-                .to_cols_array();
         }
     }
     out
@@ -208,7 +204,7 @@ struct BundlePass<'c> {
     atlas: [u32; 2],
     inv_size: [f32; 2],
     weight: f32,
-    _image: Image<'c>,
+    target: Image<'c>,
     render_pass: RenderPass<'c>,
     framebuffer: Framebuffer<'c>,
     set: DescriptorSet<'c>,
@@ -409,7 +405,7 @@ impl<'c> BundlePass<'c> {
             atlas: input.atlas.map_or([1, 1], |a| a.size),
             inv_size: [1.0 / input.terrain.sx, 1.0 / input.terrain.sz],
             weight: 2.0 / input.directions.max(1) as f32,
-            _image: image,
+            target: image,
             render_pass,
             framebuffer,
             set,
@@ -443,7 +439,7 @@ impl<'c> BundlePass<'c> {
                         self.size[0],
                         self.size[1],
                         self.size[0] * self.size[1],
-                        self.framebuffer_width(d),
+                        self.target.extent[0],
                     ],
                     view: [d.view.extent[0], d.view.extent[1], self.capacity as u32, 0],
                 };
@@ -497,11 +493,6 @@ impl<'c> BundlePass<'c> {
         }
     }
 
-    /// The width pixel rows are laid out with in the heads buffer.
-    fn framebuffer_width(&self, _d: &BundleView) -> u32 {
-        self._image.extent[0]
-    }
-
     /// # Safety
     /// As [`BundlePass::record_bounce`].
     unsafe fn bind(
@@ -518,7 +509,7 @@ impl<'c> BundlePass<'c> {
     /// # Safety
     /// As [`BundlePass::record_bounce`].
     unsafe fn record_raster(&self, dev: &ash::Device, c: vk::CommandBuffer, d: &BundleView) {
-        let fb = self._image.extent;
+        let fb = self.target.extent;
         let area = vk::Rect2D {
             offset: vk::Offset2D::default(),
             extent: vk::Extent2D {
