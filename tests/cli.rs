@@ -379,6 +379,10 @@ fn every_shipped_scene_bakes_with_stats() {
                 out.to_str().unwrap(),
                 "--backend",
                 "cpu",
+                // The default size with the cheapest quality: what is checked here is
+                // the size, the output and the stats; the bounds are tests/quality.rs's.
+                "--quality",
+                "draft",
                 "--stats",
                 stats.to_str().unwrap(),
                 "--quiet",
@@ -434,6 +438,8 @@ fn exr_and_png16_round_trip() {
             "64",
             "--backend",
             "cpu",
+            "--quality",
+            "draft",
             "-q",
         ]);
     }
@@ -535,7 +541,7 @@ fn flags_the_chosen_backend_does_not_use_are_warned_about() {
     let scene = write_scene(
         dir.path(),
         "w",
-        "size = 16\nheightmap = h.png",
+        "size = 16\nheightmap = h.png\nlightmapsize = 16",
         &(sky([80, 90, 100]) + &sun(40.0, 0.0, [250, 240, 200])),
     );
     let out = dir.path().join("o.exr");

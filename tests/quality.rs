@@ -514,7 +514,12 @@ fn quality_is_read_from_flags_and_the_scene_and_refused_where_it_cannot_apply() 
     let dir = tempfile::tempdir().unwrap();
     write_heightmap(&dir.path().join("h.png"), 9, 9, |i, _| i as f64 / 8.0);
     let body = sky([80, 90, 100]) + &sun(40.0, 0.0, [250, 240, 200]);
-    let scene = write_scene(dir.path(), "q", "size = 16\nheightmap = h.png", &body);
+    let scene = write_scene(
+        dir.path(),
+        "q",
+        "size = 16\nheightmap = h.png\nlightmapsize = 16",
+        &body,
+    );
     let out = dir.path().join("o.exr");
     let stats = dir.path().join("s.json");
     let (o, s) = (out.to_str().unwrap(), stats.to_str().unwrap());
@@ -558,7 +563,7 @@ fn quality_is_read_from_flags_and_the_scene_and_refused_where_it_cannot_apply() 
         write_scene(
             dir.path(),
             "qb",
-            "size = 16\nheightmap = h.png",
+            "size = 16\nheightmap = h.png\nlightmapsize = 16",
             &format!("{body}[bake]\n{extra}\n"),
         )
     };

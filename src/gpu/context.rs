@@ -487,6 +487,7 @@ impl Context {
     pub fn new(wanted: Option<&str>, validate: bool) -> Result<Context, GpuError> {
         let owner = InstanceOwner::new(validate)?;
         let (physical, info) = pick_adapter(&owner.instance, wanted)?;
+        super::host_memory::keep_freed_memory(info.device_type);
         let family = info
             .queue_family
             .expect("chosen devices have a queue family");

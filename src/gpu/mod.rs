@@ -13,6 +13,7 @@ pub mod bake;
 mod commands;
 pub mod context;
 mod descriptors;
+mod host_memory;
 mod mesh_geometry;
 mod pipeline_cache;
 mod pipelines;
