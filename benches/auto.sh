@@ -4,6 +4,7 @@
 # `--stats` "auto" record: the pick and both predictions), then by each baker forced;
 # predicted / measured per baker, and whether auto picked the faster one.
 #   bash benches/auto.sh [SCENE.ini ...]
+#   FLAGS="--bounces 1" bash benches/auto.sh scenes/canyon.ini   # bake flags for all three
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release -q
@@ -19,9 +20,12 @@ echo "| scene | picked | cpu predicted / measured ms | vulkan predicted / measur
 echo "|---|---|---|---|---|---|"
 for s in "${scenes[@]}"; do
   n=$(basename "$s" .ini)
-  $B bake "$s" --allow-outside -q -o "$T/a.exr" --stats "$T/auto.json" >/dev/null 2>&1
-  $B bake "$s" --allow-outside -q -o "$T/c.exr" --backend cpu --stats "$T/cpu.json" >/dev/null
-  $B bake "$s" --allow-outside -q -o "$T/v.exr" --backend vulkan --stats "$T/vulkan.json" >/dev/null 2>&1 \
+  # shellcheck disable=SC2086 # FLAGS is a list of flags
+  $B bake "$s" --allow-outside -q -o "$T/a.exr" --stats "$T/auto.json" ${FLAGS:-} >/dev/null 2>&1
+  # shellcheck disable=SC2086
+  $B bake "$s" --allow-outside -q -o "$T/c.exr" --backend cpu --stats "$T/cpu.json" ${FLAGS:-} >/dev/null
+  # shellcheck disable=SC2086
+  $B bake "$s" --allow-outside -q -o "$T/v.exr" --backend vulkan --stats "$T/vulkan.json" ${FLAGS:-} >/dev/null 2>&1 \
     || echo '{"total_ms": null}' > "$T/vulkan.json"
   python3 - "$n" "$T" <<'PY'
 import json, sys

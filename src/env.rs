@@ -38,6 +38,22 @@ pub fn switch(name: &str) -> Result<bool> {
     .unwrap_or(false))
 }
 
+/// The folder lumel keeps what it learns about this machine in (the Vulkan pipeline
+/// cache, `auto`'s calibration): `LUMEL_CACHE_DIR`, else `$XDG_CACHE_HOME/lumel`, else
+/// `$HOME/.cache/lumel`; None when `LUMEL_CACHE_DIR=off` or no home is known. Losing it
+/// only costs time: everything in it is measured again.
+pub fn cache_dir() -> Option<std::path::PathBuf> {
+    use std::path::PathBuf;
+    match std::env::var_os("LUMEL_CACHE_DIR") {
+        Some(d) if d == "off" => None,
+        Some(d) => Some(PathBuf::from(d)),
+        None => match std::env::var_os("XDG_CACHE_HOME") {
+            Some(x) if !x.is_empty() => Some(PathBuf::from(x).join("lumel")),
+            _ => Some(PathBuf::from(std::env::var_os("HOME")?).join(".cache/lumel")),
+        },
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -13,7 +13,10 @@ const SUBCOMMANDS: [&str; 7] = [
 ];
 
 /// Flags other programs take, named in the docs' shell lines (cargo, gdal, kubectl, …).
-const NOT_LUMELS: [&str; 15] = [
+const NOT_LUMELS: [&str; 18] = [
+    "--ignored",
+    "--lib",
+    "--report-time",
     "--bin",
     "--no-fail-fast",
     "--bench",

@@ -324,3 +324,81 @@ fn a_4096_lightmap_bakes_in_tiles_without_validation_messages() {
         "{m:?}"
     );
 }
+
+/// docs/command-line.md, `--backend auto`: on a software device auto measures what a
+/// unit of work costs the first time it chooses, stores it beside the pipeline cache,
+/// and reads it back after; a damaged file is measured again; with the cache off it
+/// measures every time and writes nothing.
+#[test]
+fn auto_calibrates_at_first_use_and_keeps_it_beside_the_pipeline_cache() {
+    if !have_device() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let cache = dir.path().join("cache");
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/hills.ini");
+    let (out, stats) = (dir.path().join("a.exr"), dir.path().join("s.json"));
+    let bake = |cache_dir: &Path| {
+        let r = lumel()
+            .args(["bake", scene.to_str().unwrap(), "-o"])
+            .arg(&out)
+            .args(["--size", "32", "--stats"])
+            .arg(&stats)
+            .env("LUMEL_CACHE_DIR", cache_dir)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&r.stderr).to_string();
+        assert!(r.status.success(), "{err}");
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+        (s["auto"].clone(), err)
+    };
+    let files = || -> Vec<PathBuf> {
+        std::fs::read_dir(&cache)
+            .map(|d| d.map(|e| e.unwrap().path()).collect())
+            .unwrap_or_default()
+    };
+    let (auto, err) = bake(&cache);
+    assert_eq!(auto["calibration"], "measured", "{err}");
+    assert!(err.contains("calibrated on this machine now"), "{err}");
+    let (cpu, vulkan) = (
+        auto["predicted_ms"]["cpu"].as_f64().unwrap(),
+        auto["predicted_ms"]["vulkan"].as_f64().unwrap(),
+    );
+    assert!(cpu > 0.0 && vulkan > 0.0, "{auto}");
+    let faster = if vulkan <= cpu { "vulkan" } else { "cpu" };
+    assert_eq!(auto["picked"], faster);
+    let stored: Vec<_> = files()
+        .into_iter()
+        .filter(|p| {
+            p.file_name()
+                .unwrap()
+                .to_string_lossy()
+                .starts_with("auto-")
+        })
+        .collect();
+    assert_eq!(stored.len(), 1, "{:?}", files());
+    let file: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&stored[0]).unwrap()).unwrap();
+    for (k, v) in file["coefficients"].as_object().unwrap() {
+        assert!(v.as_f64().unwrap() > 0.0, "{k}: {v}");
+    }
+    // Read back: the same predictions, nothing measured.
+    let (again, err) = bake(&cache);
+    assert_eq!(again["calibration"], "stored", "{err}");
+    assert_eq!(again["predicted_ms"], auto["predicted_ms"]);
+    // A damaged file is measured again and rewritten whole.
+    std::fs::write(&stored[0], "{ damaged").unwrap();
+    let (fixed, _) = bake(&cache);
+    assert_eq!(fixed["calibration"], "measured");
+    let text = std::fs::read_to_string(&stored[0]).unwrap();
+    assert!(
+        serde_json::from_str::<serde_json::Value>(&text).is_ok(),
+        "{text}"
+    );
+    // Cache off: measured each time, nothing written anywhere.
+    std::fs::remove_dir_all(&cache).unwrap();
+    let (off, _) = bake(Path::new("off"));
+    assert_eq!(off["calibration"], "measured");
+    assert!(!cache.exists() && !Path::new("off").exists());
+}

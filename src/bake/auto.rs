@@ -5,9 +5,12 @@
 //! whenever it is there. A software device (lavapipe) rasterises on the same cores the
 //! ray tracer would use, and which is faster depends on the scene: texel mapping pays
 //! per triangle and light direction, the ray tracer per lumel, direction and ray. Both
-//! costs are predicted from the scene with coefficients measured on the 2-core
-//! development machine (README, "Quality and speed"); only their ratio matters.
+//! costs are predicted from the scene: the work is counted here (terrain cells,
+//! lumels, mesh triangles, lamps, sun-path samples, sky directions, quality), and what
+//! a unit of it costs on this machine is [`super::calibration`]'s, measured at first
+//! use and stored (docs/benchmarks.md, "`auto`'s predictions").
 
+use super::calibration::{Calibration, Coefficients, Source};
 use crate::bake::quality::Quality;
 use crate::bake::BakeOptions;
 use crate::cpu::adaptive::Grid;
@@ -32,6 +35,8 @@ pub struct Decision {
     pub reason: String,
     /// The predicted ms of the cpu and the Vulkan baker, where they were compared.
     pub predicted: Option<(f64, f64)>,
+    /// Where the coefficients of that prediction came from.
+    pub calibration: Option<Source>,
 }
 
 impl Decision {
@@ -40,6 +45,7 @@ impl Decision {
             choice,
             reason: reason.into(),
             predicted: None,
+            calibration: None,
         }
     }
 
@@ -54,39 +60,36 @@ impl Decision {
                 cpu: self.predicted.map(|p| p.0),
                 vulkan: self.predicted.map(|p| p.1),
             },
+            calibration: self.calibration.map(Source::name),
         }
     }
 }
 
-/// Measured on lavapipe, 2 threads: ms per triangle drawn in one light view, and per
-/// framebuffer pixel (hills, terraces and forest at 256², `--quality normal`).
-const VULKAN_MS_PER_TRIANGLE: f64 = 2.2e-4;
-const VULKAN_MS_PER_PIXEL: f64 = 3.5e-5;
-/// Start-up of the device and pipelines.
-const VULKAN_FIXED_MS: f64 = 80.0;
-/// Measured with one thread: ms per adaptive lattice point and direction (a ray and its
-/// share of the refinement), terrain only; meshes make rays dearer by about
-/// log2(triangles) / 16 (forest: 108 800 triangles, about 2×; /8 predicted forest at
-/// 4.4 s and village at 2.4 s for 2.6 s and 0.9 s measured).
-const CPU_MS_PER_POINT: f64 = 2.9e-4;
 /// The ray tracer's cost per point grows with the heightmap (a ray crosses more cells,
 /// and the max-mip pyramid is deeper): × (cells / 255²)^0.27, times 0.76 at 255² cells.
-/// Fitted on `bash benches/auto.sh` (2026-12-18, this VM), where without it measured /
-/// predicted went 0.51 on terraces (127² cells), 0.72–0.91 on hills and canyon (255²),
-/// 0.77 on jacksboro (402×343) and 1.55 on the generated 1024² scene.
+/// Fitted with the weights below on two runs of `bash benches/auto.sh` (2026-12-21,
+/// this VM: every shipped scene at 256², `normal`, and a generated 1024² heightmap;
+/// each scene's time the geometric mean of the runs, which differed by up to 1.5×;
+/// predicted / measured 0.75–1.26 in that fit).
 const CPU_CELLS_EXPONENT: f64 = 0.27;
 const CPU_AT_255_CELLS: f64 = 0.76;
-/// A lamp's cost a lumel, in lattice points: measured, village-night (six lamps)
-/// against village at 256², `normal`: 0.9 s more, about 4 points a lamp and lumel (a
-/// lamp lights a small part of the terrain; elsewhere its corners are back-facing or
+/// A lamp's cost a lumel, in lattice points (the fit above: village-night, six lamps;
+/// a lamp lights a small part of the terrain, elsewhere its corners are back-facing or
 /// beyond its light).
 const CPU_LAMP_POINTS: f64 = 4.0;
 /// The Vulkan baker's host-side lamp term G (8×8 samples a lumel), ms per lamp and
 /// lumel on 2 threads (100 lamps at 256²: 8.0 s).
 const VULKAN_MS_PER_LAMP_LUMEL: f64 = 0.6e-3;
 
-/// Decides between the bakers for `opts` when a device `device` is up (None: no device).
-pub fn decide(scene: &Scene, opts: &BakeOptions, device: Option<&DeviceInfo>) -> Decision {
+/// Decides between the bakers for `opts` when a device `device` is up (None: no
+/// device); `calibrate` gives this machine's coefficients, asked for only where both
+/// bakers' times are predicted (a software device).
+pub fn decide(
+    scene: &Scene,
+    opts: &BakeOptions,
+    device: Option<&DeviceInfo>,
+    calibrate: impl FnOnce() -> Calibration,
+) -> Decision {
     if opts.quality == Quality::Reference {
         return Decision::without_prediction(
             Choice::Cpu,
@@ -111,76 +114,81 @@ pub fn decide(scene: &Scene, opts: &BakeOptions, device: Option<&DeviceInfo>) ->
             format!("{} is a hardware GPU", dev.name),
         );
     }
-    let threads = rayon::current_num_threads().max(1) as f64;
-    let cpu = predict_cpu_ms(scene, opts) / threads;
-    let vulkan = predict_vulkan_ms(scene, opts);
+    let calibration = calibrate();
+    let c = &calibration.coefficients;
+    let cpu = predict_cpu_ms(scene, opts, c);
+    let vulkan = predict_vulkan_ms(scene, opts, c);
     let choice = if vulkan <= cpu {
         Choice::Vulkan
     } else {
         Choice::Cpu
     };
+    let how = match calibration.source {
+        Source::Stored => "calibration stored".to_string(),
+        Source::Measured => format!(
+            "calibrated on this machine now, in {:.0} ms",
+            calibration.measured_in_ms
+        ),
+        Source::Development => "the development machine's calibration".to_string(),
+    };
     Decision {
         choice,
         reason: format!(
-            "{} is a software device; predicted at quality {}: vulkan {:.0} ms, cpu {:.0} ms",
+            "{} is a software device; predicted at quality {}: vulkan {:.0} ms, cpu {:.0} ms ({how})",
             dev.name, opts.quality, vulkan, cpu
         ),
         predicted: Some((cpu, vulkan)),
+        calibration: Some(calibration.source),
     }
 }
 
 /// One horizon walk in sky rays (measured on hills at 256²: 1.1 M walks/s against
-/// 3.3 M rays/s on one core; `cpu::horizon`).
+/// 3.3 M rays/s on one core; `cpu::horizon`; `RAYON_NUM_THREADS=1 lumel bake
+/// scenes/hills.ini --backend cpu --stats S.json` gives both counts and the trace time).
 const HORIZON_WALK_RAYS: f64 = 3.0;
 
-/// Light directions of the bake: suns above the horizon, and the sky's directions in
-/// rays' worth (the Vulkan baker's K; the cpu's K, or a horizon sky's sectors at
-/// [`HORIZON_WALK_RAYS`] each and its mesh directions where there are meshes).
-fn directions(scene: &Scene, opts: &BakeOptions, cpu: bool) -> (f64, f64) {
-    let suns = crate::scene::lighting::LightSet::new(&scene.lights)
-        .suns
-        .len() as f64;
-    let sky = if scene
+/// The Vulkan baker's sky directions (its K), 0 without an ambient light.
+fn vulkan_sky_directions(scene: &Scene, opts: &BakeOptions) -> f64 {
+    let ambient = scene
         .lights
         .iter()
-        .any(|l| l.kind == crate::scene::lighting::LightKind::Ambient)
-    {
-        match (cpu, opts.cpu_sky()) {
-            (false, _) => opts.sky_directions(scene) as f64,
-            (true, crate::cpu::sky::Sky::Fixed(k)) => k as f64,
-            (
-                true,
-                crate::cpu::sky::Sky::Horizon {
-                    sectors,
-                    mesh_directions,
-                    ..
-                },
-            ) => {
-                let meshes = if scene.meshes.is_empty() { 0.0 } else { 1.0 };
-                sectors as f64 * HORIZON_WALK_RAYS + meshes * mesh_directions as f64
-            }
-        }
+        .any(|l| l.kind == crate::scene::lighting::LightKind::Ambient);
+    if ambient {
+        opts.sky_directions(scene) as f64
     } else {
         0.0
-    };
-    (suns, sky)
+    }
 }
 
-/// Predicted single-thread ms of the cpu baker: lattice points a lumel owns per light
-/// direction, each on its own grid (a sun-path sample on the coarser grid
+/// The cpu baker's work, per lumel, in lattice points × directions, split by what
+/// traces it (see [`cpu_units`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct CpuWork {
+    /// Sun rays: each sun and sun-path sample on its own grid.
+    pub suns: f64,
+    /// Lamp rays.
+    pub lamps: f64,
+    /// The sky's terrain: horizon walks (in rays' worth) or fixed directions.
+    pub sky: f64,
+    /// The sky's mesh directions (rays tested against the meshes alone).
+    pub mesh_directions: f64,
+    /// Triangles of the placed meshes.
+    pub triangles: f64,
+}
+
+/// The cpu baker's work per lumel: lattice points a lumel owns per light direction,
+/// each on its own grid (a sun-path sample on the coarser grid
 /// [`crate::cpu::adaptive::Adaptive::grid_for_sun`] gives it: counting every sample on
 /// the sun grid predicted 29.8 s for village-summer, which bakes in 1.1 s), lamps on
 /// the sun grid with the unshadowed term at every stratum.
-pub fn predict_cpu_ms(scene: &Scene, opts: &BakeOptions) -> f64 {
+pub fn cpu_work(scene: &Scene, opts: &BakeOptions) -> CpuWork {
     let set = crate::scene::lighting::LightSet::new(&scene.lights);
-    let (_, sky) = directions(scene, opts, true);
-    let lumels = opts.size.0 as f64 * opts.size.1 as f64;
-    let tris = scene
+    let (terrain_sky, mesh_sky) = cpu_sky_directions(scene, opts);
+    let triangles = scene
         .meshes
         .iter()
         .map(|m| m.mesh.triangles.len() as f64)
         .sum::<f64>();
-    let mesh_factor = 1.0 + (1.0 + tris).log2() / 16.0;
     let points = |g: Grid, stretch: [u32; 2]| {
         let cx = (g.coarse * stretch[0]) as f64;
         let cz = (g.coarse * stretch[1]) as f64;
@@ -188,32 +196,154 @@ pub fn predict_cpu_ms(scene: &Scene, opts: &BakeOptions) -> f64 {
         // lattice's worth of fine rays per point.
         cx * (cz + 1.0) * (1.0 + 0.2 * g.fine as f64)
     };
-    let per_lumel = match crate::bake::cpu_sampling(opts, scene) {
+    match crate::bake::cpu_sampling(opts, scene) {
         crate::cpu::Sampling::Plain(n) => {
-            let dirs = set.suns.len() + set.lamps.len();
-            (n * n) as f64 * (dirs as f64 + sky) * 0.5
+            let strata = (n * n) as f64 * 0.5;
+            CpuWork {
+                suns: strata * set.suns.len() as f64,
+                lamps: strata * set.lamps.len() as f64,
+                sky: strata * terrain_sky,
+                mesh_directions: strata * mesh_sky,
+                triangles,
+            }
         }
-        crate::cpu::Sampling::Adaptive(a) => {
-            let suns: f64 = set
+        crate::cpu::Sampling::Adaptive(a) => CpuWork {
+            suns: set
                 .suns
                 .iter()
                 .map(|s| points(a.grid_for_sun(s.of), a.stretch))
-                .sum();
-            let lamps = set.lamps.len() as f64 * CPU_LAMP_POINTS;
-            suns + lamps + sky * points(a.sky, a.stretch)
-        }
-    };
+                .sum(),
+            lamps: set.lamps.len() as f64 * CPU_LAMP_POINTS,
+            sky: terrain_sky * points(a.sky, a.stretch),
+            mesh_directions: mesh_sky * points(a.sky, a.stretch),
+            triangles,
+        },
+    }
+}
+
+/// A sun ray's cost against a sky point-direction's: a sun ray stops at the first
+/// cell above it, often within a few cells, while the sky's rays and walks go to the
+/// terrain's edge. Fitted as [`CPU_CELLS_EXPONENT`]: jacksboro-insolation (58 sun-path
+/// samples, no sky) traces 24 M rays in 2.7 s and hills 1.4 M rays with 1.2 M horizon
+/// walks in 2.1 s; counting a sun ray as a sky one predicted 2.6× the time of
+/// jacksboro-insolation and 2.9× village-summer's.
+const CPU_SUN_RAY: f64 = 0.25;
+/// A sky mesh direction's cost against a terrain one: a ray tested against the meshes'
+/// tree alone, dearer with more triangles (fitted as [`CPU_CELLS_EXPONENT`]; village,
+/// 48 triangles: 15 M rays and 2.1 s against hills' 2.1 s without them; forest,
+/// 108 800: 30 M rays in 8.7 s).
+fn cpu_mesh_direction(triangles: f64) -> f64 {
+    0.06 * (1.0 + triangles).log2()
+}
+
+/// The cpu baker's work in units of one lattice point and direction on one thread
+/// (what [`Coefficients::cpu_ms_per_point`] prices): [`cpu_work`] weighted by what each
+/// part's rays cost, times the lumels and the heightmap's walk factor. Meshes make
+/// sun and lamp rays dearer by log2(triangles) / 16 (fitted as [`CPU_CELLS_EXPONENT`]).
+pub fn cpu_units(scene: &Scene, opts: &BakeOptions) -> f64 {
+    let w = cpu_work(scene, opts);
+    // Object texels are sampled as lumels are (docs/objects.md).
+    let lumels = opts.size.0 as f64 * opts.size.1 as f64 + object_texels(scene, opts);
+    let mesh_factor = 1.0 + (1.0 + w.triangles).log2() / 16.0;
+    let per_lumel = (w.suns * CPU_SUN_RAY + w.lamps) * mesh_factor
+        + w.sky
+        + w.mesh_directions * cpu_mesh_direction(w.triangles);
+    let g = super::bounce::gather(opts.quality);
+    let gather = (g.points * g.points * g.rays * g.rays) as f64;
+    let bounces = opts.bounces as f64 * gather * CPU_BOUNCE_RAY * mesh_factor;
     let hm = &scene.terrain.heightmap;
     let cells = (hm.width as f64 - 1.0).max(1.0) * (hm.height as f64 - 1.0).max(1.0);
     let walk = CPU_AT_255_CELLS * (cells / (255.0 * 255.0)).powf(CPU_CELLS_EXPONENT);
-    lumels * per_lumel * CPU_MS_PER_POINT * mesh_factor * walk
+    lumels * (per_lumel + bounces) * walk
 }
 
-/// Predicted ms of the Vulkan baker on a software device.
-pub fn predict_vulkan_ms(scene: &Scene, opts: &BakeOptions) -> f64 {
+/// A bounce's gather ray (a first hit and a bilinear look-up) against a unit. Measured
+/// as the increment one bounce adds (`FLAGS="--size 128 --bounces 1" bash
+/// benches/auto.sh scenes/canyon.ini scenes/village-summer.ini` against the same
+/// without `--bounces`, 2026-12-21, this VM): 0.8 s on both at `normal`, 256 gather
+/// rays a lumel; a rough figure, the VM's speed drifted by 2× during that run.
+const CPU_BOUNCE_RAY: f64 = 0.5;
+
+/// The texels the object atlas bakes where objects are on or bounces lay it out: the
+/// lit meshes' surface over the texel's area (the atlas's mapped texels, without
+/// building it: its unwrap is part of the bake).
+fn object_texels(scene: &Scene, opts: &BakeOptions) -> f64 {
+    if !opts.objects && opts.bounces == 0 {
+        return 0.0;
+    }
+    let lumel = scene.terrain.size[0] as f64 / opts.size.0.max(1) as f64;
+    let texel = opts.texel.map_or(lumel, f64::from);
+    let area: f64 = scene
+        .meshes
+        .iter()
+        .filter(|m| m.lightmap)
+        .map(|m| {
+            m.mesh
+                .triangles
+                .iter()
+                .map(|t| {
+                    let [a, b, c] =
+                        t.map(|i| m.transform.transform_point3(m.mesh.positions[i as usize]));
+                    f64::from((b - a).cross(c - a).length()) / 2.0
+                })
+                .sum::<f64>()
+        })
+        .sum();
+    area / (texel * texel)
+}
+
+/// The cpu sky's directions in rays' worth: (the terrain's — a horizon sky's sectors
+/// at [`HORIZON_WALK_RAYS`] each, or the fixed set's K —, the meshes' directions where
+/// there are meshes); (0, 0) without an ambient light.
+fn cpu_sky_directions(scene: &Scene, opts: &BakeOptions) -> (f64, f64) {
+    let ambient = scene
+        .lights
+        .iter()
+        .any(|l| l.kind == crate::scene::lighting::LightKind::Ambient);
+    if !ambient {
+        return (0.0, 0.0);
+    }
+    match opts.cpu_sky() {
+        crate::cpu::sky::Sky::Fixed(k) => (k as f64, 0.0),
+        crate::cpu::sky::Sky::Horizon {
+            sectors,
+            mesh_directions,
+            ..
+        } => {
+            let meshes = if scene.meshes.is_empty() { 0.0 } else { 1.0 };
+            (
+                sectors as f64 * HORIZON_WALK_RAYS,
+                meshes * mesh_directions as f64,
+            )
+        }
+    }
+}
+
+/// Predicted ms of the cpu baker on this run's threads.
+pub fn predict_cpu_ms(scene: &Scene, opts: &BakeOptions, c: &Coefficients) -> f64 {
+    let threads = rayon::current_num_threads().max(1) as f64;
+    cpu_units(scene, opts) * c.cpu_ms_per_point / threads
+}
+
+/// The Vulkan baker's work: what it draws and counts, and its host-side lamp term.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct VulkanUnits {
+    /// Triangles drawn, summed over every view and pass.
+    pub triangles: f64,
+    /// Framebuffer pixels counted.
+    pub pixels: f64,
+    /// Lamps × lumels (each lamp's unshadowed term G on the host).
+    pub lamp_lumels: f64,
+    /// Views × lumels: each view's facing term on the host, and what else grows with
+    /// the lightmap per view (the fit in [`Coefficients::DEVELOPMENT`]).
+    pub view_lumels: f64,
+}
+
+/// The Vulkan baker's units for `opts`; None where it cannot bake them (`reference`).
+pub fn vulkan_units(scene: &Scene, opts: &BakeOptions) -> Option<VulkanUnits> {
     use crate::gpu::bake::plan::{sky_pixels, sun_path_pixels};
     let set = crate::scene::lighting::LightSet::new(&scene.lights);
-    let (_, sky) = directions(scene, opts, false);
+    let sky = vulkan_sky_directions(scene, opts);
     let hm = &scene.terrain.heightmap;
     let terrain_tris = 2.0 * (hm.width as f64 - 1.0) * (hm.height as f64 - 1.0);
     let mesh_tris = scene
@@ -222,9 +352,7 @@ pub fn predict_vulkan_ms(scene: &Scene, opts: &BakeOptions) -> f64 {
         .map(|m| m.mesh.triangles.len() as f64)
         .sum::<f64>();
     let lumels = opts.size.0 as f64 * opts.size.1 as f64;
-    let Ok(s) = super::vulkan::vulkan_sampling(opts, scene) else {
-        return f64::INFINITY;
-    };
+    let s = super::vulkan::vulkan_sampling(opts, scene).ok()?;
     let passes = s.passes as f64;
     // Pixels count along the finest of a lumel's and a cell's sides (gpu::bake::plan);
     // a sun-path sample gets the sun's resolution / √T, sky directions √(32/K).
@@ -238,14 +366,38 @@ pub fn predict_vulkan_ms(scene: &Scene, opts: &BakeOptions) -> f64 {
         .map(|sun| sun_path_pixels(&s, sun.of).powi(2))
         .sum::<f64>()
         + sky * sky_pixels(&s, opts.sky_directions(scene)).powi(2);
-    let pixels = lumels * (su * sv / (side * side)) * passes * per_lumel;
+    let texels = object_texels(scene, opts);
+    let pixels = (lumels + texels) * (su * sv / (side * side)) * passes * per_lumel;
     // A lamp: six cube faces drawn, and its term G on the host at every lumel.
     let lamps = set.lamps.len() as f64;
     let views = set.suns.len() as f64 + sky + 6.0 * lamps;
-    VULKAN_FIXED_MS
-        + views * passes * (terrain_tris + mesh_tris) * VULKAN_MS_PER_TRIANGLE
-        + pixels * VULKAN_MS_PER_PIXEL
-        + lamps * lumels * VULKAN_MS_PER_LAMP_LUMEL
+    // A bounce: D ray-bundle rasters of everything, at half a lumel a pixel, every
+    // pixel's list sorted and paired (docs/bounces.md).
+    let bundles = opts.bounces as f64 * super::bounce::vulkan_directions(opts.quality) as f64;
+    Some(VulkanUnits {
+        triangles: (views * passes + bundles) * (terrain_tris + mesh_tris),
+        pixels: pixels + bundles * 4.0 * (lumels + texels) * VULKAN_BUNDLE_PIXEL,
+        lamp_lumels: lamps * lumels,
+        view_lumels: views * (lumels + texels),
+    })
+}
+
+/// A ray-bundle pixel against a light view's: each is a list node sorted, paired and
+/// moved both ways. Measured as [`CPU_BOUNCE_RAY`] (village-summer: 0.75 s more with
+/// one bounce; canyon's pair of runs differed by more than a bounce's cost).
+const VULKAN_BUNDLE_PIXEL: f64 = 1.0;
+
+/// Predicted ms of the Vulkan baker on a software device (without starting Vulkan,
+/// which `auto` has done before it asks).
+pub fn predict_vulkan_ms(scene: &Scene, opts: &BakeOptions, c: &Coefficients) -> f64 {
+    let Some(u) = vulkan_units(scene, opts) else {
+        return f64::INFINITY;
+    };
+    c.vulkan_fixed_ms
+        + u.triangles * c.vulkan_ms_per_triangle
+        + u.pixels * c.vulkan_ms_per_pixel
+        + u.view_lumels * c.vulkan_ms_per_view_lumel
+        + u.lamp_lumels * VULKAN_MS_PER_LAMP_LUMEL * c.host_scale()
 }
 
 #[cfg(test)]
@@ -271,6 +423,14 @@ mod tests {
         }
     }
 
+    fn development() -> Calibration {
+        Calibration {
+            coefficients: Coefficients::DEVELOPMENT,
+            source: Source::Development,
+            measured_in_ms: 0.0,
+        }
+    }
+
     fn hills() -> (Scene, BakeOptions) {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/hills.ini");
         let scene = Scene::load(&dir).expect("shipped scene");
@@ -282,10 +442,13 @@ mod tests {
     fn hardware_wins_reference_and_no_device_take_the_cpu() {
         let (scene, mut opts) = hills();
         let gpu = device("discrete");
-        assert_eq!(decide(&scene, &opts, Some(&gpu)).choice, Choice::Vulkan);
-        assert_eq!(decide(&scene, &opts, None).choice, Choice::Cpu);
+        assert_eq!(
+            decide(&scene, &opts, Some(&gpu), development).choice,
+            Choice::Vulkan
+        );
+        assert_eq!(decide(&scene, &opts, None, development).choice, Choice::Cpu);
         opts.quality = Quality::Reference;
-        let d = decide(&scene, &opts, Some(&gpu));
+        let d = decide(&scene, &opts, Some(&gpu), development);
         assert_eq!(d.choice, Choice::Cpu);
         assert!(d.reason.contains("reference"), "{}", d.reason);
     }
@@ -294,20 +457,28 @@ mod tests {
     fn on_a_software_device_the_cheaper_prediction_wins() {
         let (scene, mut opts) = hills();
         let sw = device("cpu");
-        let d = decide(&scene, &opts, Some(&sw));
+        let dev = Coefficients::DEVELOPMENT;
+        let d = decide(&scene, &opts, Some(&sw), development);
         assert!(d.reason.contains("predicted"), "{}", d.reason);
         let (c, v) = (
-            predict_cpu_ms(&scene, &opts),
-            predict_vulkan_ms(&scene, &opts),
+            predict_cpu_ms(&scene, &opts, &dev),
+            predict_vulkan_ms(&scene, &opts, &dev),
         );
         assert!(c > 0.0 && v > 0.0);
         // Work grows with lumels for the ray tracer much faster than for texel mapping,
         // whose per-triangle cost does not depend on the lightmap: a tiny lightmap is the
         // cpu's, a huge one the rasteriser's.
         opts.size = (16, 16);
-        assert_eq!(decide(&scene, &opts, Some(&sw)).choice, Choice::Cpu);
-        opts.size = (2048, 2048);
-        assert_eq!(decide(&scene, &opts, Some(&sw)).choice, Choice::Vulkan);
+        assert_eq!(
+            decide(&scene, &opts, Some(&sw), development).choice,
+            Choice::Cpu
+        );
+        // hills at 1024², `draft` (docs/bounces.md): Vulkan 7.0 s, the cpu's trace 8.6 s.
+        opts.size = (1024, 1024);
+        opts.quality = Quality::Draft;
+        let d = decide(&scene, &opts, Some(&sw), development);
+        assert_eq!(d.choice, Choice::Vulkan, "{}", d.reason);
+        opts.quality = Quality::Normal;
         // More sky directions cost both more.
         opts.size = (256, 256);
         let k = |k| BakeOptions {
@@ -315,7 +486,45 @@ mod tests {
             ..opts.clone()
         };
         let (few, more) = (k(32), k(128));
-        assert!(predict_cpu_ms(&scene, &more) > 2.0 * predict_cpu_ms(&scene, &few));
-        assert!(predict_vulkan_ms(&scene, &more) > 2.0 * predict_vulkan_ms(&scene, &few));
+        assert!(predict_cpu_ms(&scene, &more, &dev) > 2.0 * predict_cpu_ms(&scene, &few, &dev));
+        assert!(
+            predict_vulkan_ms(&scene, &more, &dev) > 2.0 * predict_vulkan_ms(&scene, &few, &dev)
+        );
+    }
+}
+
+#[cfg(test)]
+mod fit {
+    //! `cargo test --release --lib bake::auto::fit -- --ignored --nocapture`: the
+    //! model's parts per shipped scene, for fitting its weights against measured times.
+    use super::*;
+
+    #[test]
+    #[ignore]
+    fn print_parts() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+        let mut names: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|e| e == "ini"))
+            .collect();
+        names.sort();
+        // And any others named (benches/auto.sh's generated 1024² scene).
+        if let Ok(more) = std::env::var("LUMEL_FIT_SCENES") {
+            names.extend(more.split(':').map(std::path::PathBuf::from));
+        }
+        for p in names {
+            let scene = Scene::load(&p).unwrap();
+            let opts = BakeOptions::from_scene(&scene);
+            let w = cpu_work(&scene, &opts);
+            let v = vulkan_units(&scene, &opts);
+            println!(
+                "{:24} cpu {:?} units {:.3e} | vulkan {:?}",
+                p.file_stem().unwrap().to_string_lossy(),
+                w,
+                cpu_units(&scene, &opts),
+                v
+            );
+        }
     }
 }

@@ -4,6 +4,7 @@
 //! chosen baker on it, asking [`super::auto::decide`] under `auto`.
 
 use super::auto::{decide, Choice};
+use super::calibration::{self, Calibration, Coefficients, Source};
 use super::{bake_cpu, ms_since, Backend, BakeOptions, BakeOutput};
 use crate::error::Result;
 use crate::gpu::{Context, GpuError};
@@ -96,11 +97,14 @@ pub fn bake(
             let why = started.fallback.clone().unwrap_or_default();
             note(format!("using the cpu baker: {why}"));
             let mut out = bake_cpu(scene, opts, load_ms + started.init_ms, progress)?;
-            out.stats.auto = Some(decide(scene, opts, None).stats());
+            out.stats.auto = Some(decide(scene, opts, None, unreachable_calibration).stats());
             Ok(out)
         }
         (Backend::Auto, ctx) => {
-            let decision = decide(scene, opts, ctx.as_ref().map(|c| &c.info));
+            let decision = match ctx {
+                Some(c) => decide(scene, opts, Some(&c.info), || calibration::for_context(c)),
+                None => decide(scene, opts, None, unreachable_calibration),
+            };
             let mut out = match decision.choice {
                 Choice::Vulkan => {
                     note(format!("auto: vulkan baker ({})", decision.reason));
@@ -117,5 +121,15 @@ pub fn bake(
             out.stats.auto = Some(decision.stats());
             Ok(out)
         }
+    }
+}
+
+/// Without a device nothing is predicted, so no calibration is asked for; should that
+/// change, the development machine's coefficients answer.
+fn unreachable_calibration() -> Calibration {
+    Calibration {
+        coefficients: Coefficients::DEVELOPMENT,
+        source: Source::Development,
+        measured_in_ms: 0.0,
     }
 }

@@ -180,7 +180,8 @@ fn hidden_atlas(scene: &Scene, opts: &BakeOptions) -> Result<Option<ObjectAtlas>
 }
 
 /// The Vulkan baker's directions a bounce per quality (each a line both ways).
-/// Measured against the cpu `reference` on hills and canyon (docs/bounces.md).
+/// Measured against the cpu `reference` on hills and canyon (docs/bounces.md, `bash
+/// benches/bounces.sh`).
 pub fn vulkan_directions(q: Quality) -> u32 {
     match q {
         Quality::Draft => 32,
@@ -242,7 +243,8 @@ pub fn vulkan_input<'a>(
         }
     }
     // A pixel under 0.7 of a lumel (texel) keeps neighbouring surfaces from leaking
-    // into each other's gaps; half of one is what the quality tests were measured at.
+    // into each other's gaps; half of one is what the quality tests were measured at
+    // (tests/bounces.rs; `bash benches/bounces.sh` for the sweep).
     let lumel = (terrain.sx / w as f32).min(terrain.sz / h as f32);
     let side = atlas.map_or(lumel, |a| lumel.min(a.texel));
     Ok(crate::gpu::BounceInput {

@@ -3,6 +3,7 @@
 pub mod auto;
 pub mod backend;
 pub mod bounce;
+pub mod calibration;
 pub mod memory;
 pub mod objects;
 pub mod quality;

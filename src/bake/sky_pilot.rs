@@ -10,7 +10,7 @@
 //! the quality's bound (the rest is left to the raster's counting error; a point's
 //! error is larger than a lumel's, whose points' errors partly cancel). Measured on
 //! canyon at 256²: half the bound picked K = 1024 at `normal` (58 s on lavapipe, mean
-//! |Δ| 0.0017 against the bound's 0.004).
+//! |Δ| 0.0017 against the bound's 0.004; `bash benches/sky.sh scenes/canyon.ini`).
 
 use crate::bake::quality::Quality;
 use crate::cpu::sky::{HorizonSky, Measure};

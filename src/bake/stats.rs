@@ -205,6 +205,10 @@ pub struct AutoStats {
     pub picked: &'static str,
     /// The predicted milliseconds of each baker.
     pub predicted_ms: Predicted,
+    /// Where the cost model's coefficients came from: "measured" (calibrated by this
+    /// run, first use on this machine), "stored" (by an earlier run), "development"
+    /// (the development VM's: nothing could be measured); null without a prediction.
+    pub calibration: Option<&'static str>,
 }
 
 /// Predicted milliseconds of each baker.

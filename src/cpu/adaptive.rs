@@ -503,7 +503,8 @@ struct Corners<'a> {
 /// few cells high): the corners' mean alone left mean |Δ| 0.0017, p99 0.024 against
 /// the fixed set at K = 1024; on terraces at 128² the mean against the bilinear
 /// interpolation made `reference` differ from itself on a lattice twice as fine by
-/// p99 0.0047 (its bound is 0.004).
+/// p99 0.0047 (its bound is 0.004; tests/quality.rs's convergence check, and `bash
+/// benches/sky.sh` against the fixed set).
 fn cell_share(
     scene: &CpuScene,
     hs: &HorizonSky,
@@ -696,7 +697,7 @@ impl Cell<'_> {
 /// terraces at 128², `reference` then sun 8×16, sky 4×8, against itself at twice the
 /// samples: p99 |Δ| 0.0052 with centred strata, 0.0042 jittered; on hills at 256²,
 /// `normal` sun 4×4, sky 1×4 against `reference`: mean |Δ| 0.00224 → 0.00121, p99
-/// 0.0106 → 0.0062).
+/// 0.0106 → 0.0062; `bash benches/quality.sh scenes/hills.ini`).
 fn stratum_jitter(x: u64, z: u64) -> [f32; 2] {
     let mut h = x.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ z.wrapping_mul(0xC2B2_AE3D_27D4_EB4F);
     h = (h ^ (h >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);

@@ -79,7 +79,8 @@ impl MaxMip {
     /// coarsest level whose node it stays above; where it dips below a node's maximum
     /// it descends, and at level 0 it is intersected exactly with the cell's two
     /// triangles. After each node it passes it climbs one level again (climbing only
-    /// where the step crossed a parent's boundary measured no faster here).
+    /// where the step crossed a parent's boundary measured no faster here: `lumel
+    /// profile scenes/hills.ini --backends cpu --runs 5`).
     pub fn occluded(&self, terrain: &Terrain, origin: Vec3, dir: Vec3) -> bool {
         self.occluded_within(terrain, origin, dir, f32::INFINITY)
     }

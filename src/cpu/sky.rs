@@ -77,7 +77,8 @@ pub const ROTATIONS: usize = 16;
 /// midpoint rule's error in azimuth (what is left with exact elevations) then differs
 /// from point to point and averages out over the points of a lumel instead of adding
 /// up. Measured on canyon at 128², `normal` against the fixed set at K = 1024: one set
-/// for every point gave mean |Δ| 0.0043 at n = 16 and 0.00095 at n = 64.
+/// for every point gave mean |Δ| 0.0043 at n = 16 and 0.00095 at n = 64 (`bash
+/// benches/sky.sh`).
 #[derive(Debug, Clone)]
 pub struct HorizonSky {
     /// Each rotation's sectors' (cos φ, sin φ), rotation r at `r·n..(r + 1)·n`.

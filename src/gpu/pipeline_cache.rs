@@ -3,24 +3,15 @@
 //! compilation. Reading or writing it may fail (read-only home, full disk): the cache is
 //! an optimisation, so a failure only means an empty cache or one not saved.
 //!
-//! Where: `LUMEL_CACHE_DIR`, else `$XDG_CACHE_HOME/lumel`, else `$HOME/.cache/lumel`;
-//! `LUMEL_CACHE_DIR=off` turns it off.
+//! Where: [`crate::env::cache_dir`] (`LUMEL_CACHE_DIR=off` turns it off).
 
 use ash::vk;
 use std::path::PathBuf;
 
 /// The file for a device whose pipelineCacheUUID is `uuid`, if caching is on.
 pub(super) fn path_for(uuid: &[u8; 16]) -> Option<PathBuf> {
-    let dir = match std::env::var_os("LUMEL_CACHE_DIR") {
-        Some(d) if d == "off" => return None,
-        Some(d) => PathBuf::from(d),
-        None => match std::env::var_os("XDG_CACHE_HOME") {
-            Some(x) if !x.is_empty() => PathBuf::from(x).join("lumel"),
-            _ => PathBuf::from(std::env::var_os("HOME")?).join(".cache/lumel"),
-        },
-    };
     let hex: String = uuid.iter().map(|b| format!("{b:02x}")).collect();
-    Some(dir.join(format!("pipelines-{hex}.bin")))
+    Some(crate::env::cache_dir()?.join(format!("pipelines-{hex}.bin")))
 }
 
 /// The saved data at `path` if its header names this device's cache UUID

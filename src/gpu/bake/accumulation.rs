@@ -216,7 +216,8 @@ impl<'c> Accumulation<'c> {
         // Measured on village-night at 256², `high`, against the cpu `reference`: p99
         // |Δ| 0.0103 with 4×4 samples, 0.0082 with 8×8, 0.0055 with 16×16 (twice the
         // cube-map resolution instead: 0.0085): G's sampling, not the raster, set the
-        // error. 8×8 costs about 0.3 s of host time for six lamps.
+        // error. 8×8 costs about 0.3 s of host time for six lamps (`lumel profile
+        // scenes/village-night.ini --sweep quality=high`).
         const M: u32 = 8;
         self.write_texel_facing(ctx, |a, t| {
             a.texels.weighted(t, |p| {
@@ -227,9 +228,9 @@ impl<'c> Accumulation<'c> {
         let [w, h] = self.size;
         let (su, sv) = (t.sx / w as f32, t.sz / h as f32);
         let (first, bytes) = facing_in_range(ctx, &mut self.facing, &self.lumel_range)?;
-        // Measured (village-night, 100 lamps, 256², normal): 8.0 s of a 10.1 s bake in
-        // this loop on one thread; each lumel from its own index, so parallel gives
-        // the same bytes.
+        // Measured (village-night, 100 lamps, 256², normal; `bash benches/sweeps.sh
+        // lamps`): 8.0 s of a 10.1 s bake in this loop on one thread; each lumel from
+        // its own index, so parallel gives the same bytes.
         bytes
             .par_chunks_exact_mut(4)
             .enumerate()

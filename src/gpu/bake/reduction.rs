@@ -90,7 +90,8 @@ impl<'c> Reduction<'c> {
 
 /// The count shader and the device-local copy of a tile's index image it reads.
 pub(super) struct OnDevice<'c> {
-    // Measured on lavapipe (hills, 256², normal, 4–5 runs): the evaluate phase was
+    // Measured on lavapipe (hills, 256², normal, 4–5 runs of `lumel profile
+    // scenes/hills.ini --runs 5 --backends gpu,readback`): the evaluate phase was
     // 135–158 ms with the count shader reading the storage image (atomics or not: with
     // its atomics removed it was the same), 85–98 ms with plain loads from this buffer
     // after a device-side copy; the host's count is 53–58.
