@@ -353,10 +353,19 @@ fn auto_calibrates_at_first_use_and_keeps_it_beside_the_pipeline_cache() {
             serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
         (s["auto"].clone(), err)
     };
-    let files = || -> Vec<PathBuf> {
-        std::fs::read_dir(&cache)
+    // The calibration files in the cache folder (the pipeline cache lies beside them).
+    let calibrations = || -> Vec<PathBuf> {
+        let all: Vec<PathBuf> = std::fs::read_dir(&cache)
             .map(|d| d.map(|e| e.unwrap().path()).collect())
-            .unwrap_or_default()
+            .unwrap_or_default();
+        all.into_iter()
+            .filter(|p| {
+                p.file_name()
+                    .unwrap()
+                    .to_string_lossy()
+                    .starts_with("auto-")
+            })
+            .collect()
     };
     let (auto, err) = bake(&cache);
     assert_eq!(auto["calibration"], "measured", "{err}");
@@ -368,16 +377,8 @@ fn auto_calibrates_at_first_use_and_keeps_it_beside_the_pipeline_cache() {
     assert!(cpu > 0.0 && vulkan > 0.0, "{auto}");
     let faster = if vulkan <= cpu { "vulkan" } else { "cpu" };
     assert_eq!(auto["picked"], faster);
-    let stored: Vec<_> = files()
-        .into_iter()
-        .filter(|p| {
-            p.file_name()
-                .unwrap()
-                .to_string_lossy()
-                .starts_with("auto-")
-        })
-        .collect();
-    assert_eq!(stored.len(), 1, "{:?}", files());
+    let stored = calibrations();
+    assert_eq!(stored.len(), 1, "{stored:?}");
     let file: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&stored[0]).unwrap()).unwrap();
     for (k, v) in file["coefficients"].as_object().unwrap() {
@@ -401,4 +402,21 @@ fn auto_calibrates_at_first_use_and_keeps_it_beside_the_pipeline_cache() {
     let (off, _) = bake(Path::new("off"));
     assert_eq!(off["calibration"], "measured");
     assert!(!cache.exists() && !Path::new("off").exists());
+    // A calibration that cannot run (a fault injected into every Vulkan bake, the
+    // probes' too) falls back to the development VM's coefficients, says why, and
+    // stores nothing (the bake itself then runs or fails as its baker does).
+    let r = lumel()
+        .args(["bake", scene.to_str().unwrap(), "-o"])
+        .arg(&out)
+        .args(["--size", "32"])
+        .env("LUMEL_CACHE_DIR", &cache)
+        .env("LUMEL_FAULT", "prepare")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        err.contains("development machine's calibration: measuring failed"),
+        "{err}"
+    );
+    assert!(calibrations().is_empty(), "{:?}", calibrations());
 }

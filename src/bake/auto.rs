@@ -129,7 +129,10 @@ pub fn decide(
             "calibrated on this machine now, in {:.0} ms",
             calibration.measured_in_ms
         ),
-        Source::Development => "the development machine's calibration".to_string(),
+        Source::Development => match &calibration.failure {
+            Some(why) => format!("the development machine's calibration: measuring failed: {why}"),
+            None => "the development machine's calibration".to_string(),
+        },
     };
     Decision {
         choice,
@@ -424,11 +427,7 @@ mod tests {
     }
 
     fn development() -> Calibration {
-        Calibration {
-            coefficients: Coefficients::DEVELOPMENT,
-            source: Source::Development,
-            measured_in_ms: 0.0,
-        }
+        Calibration::development(None)
     }
 
     fn hills() -> (Scene, BakeOptions) {

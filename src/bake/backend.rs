@@ -4,7 +4,7 @@
 //! chosen baker on it, asking [`super::auto::decide`] under `auto`.
 
 use super::auto::{decide, Choice};
-use super::calibration::{self, Calibration, Coefficients, Source};
+use super::calibration::{self, Calibration};
 use super::{bake_cpu, ms_since, Backend, BakeOptions, BakeOutput};
 use crate::error::Result;
 use crate::gpu::{Context, GpuError};
@@ -127,9 +127,5 @@ pub fn bake(
 /// Without a device nothing is predicted, so no calibration is asked for; should that
 /// change, the development machine's coefficients answer.
 fn unreachable_calibration() -> Calibration {
-    Calibration {
-        coefficients: Coefficients::DEVELOPMENT,
-        source: Source::Development,
-        measured_in_ms: 0.0,
-    }
+    Calibration::development(None)
 }

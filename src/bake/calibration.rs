@@ -94,6 +94,21 @@ pub struct Calibration {
     pub source: Source,
     /// Milliseconds measuring them took (0 when stored).
     pub measured_in_ms: f64,
+    /// Why the development coefficients answer, where measuring failed.
+    pub failure: Option<String>,
+}
+
+impl Calibration {
+    /// The development VM's coefficients, with why they answer (None: nothing asked
+    /// for a measurement).
+    pub fn development(failure: Option<String>) -> Calibration {
+        Calibration {
+            coefficients: Coefficients::DEVELOPMENT,
+            source: Source::Development,
+            measured_in_ms: 0.0,
+            failure,
+        }
+    }
 }
 
 /// The file as stored.
@@ -120,6 +135,7 @@ pub fn for_context(ctx: &Context) -> Calibration {
             coefficients: stored,
             source: Source::Stored,
             measured_in_ms: 0.0,
+            failure: None,
         };
     }
     let t = Instant::now();
@@ -139,13 +155,10 @@ pub fn for_context(ctx: &Context) -> Calibration {
                 coefficients,
                 source: Source::Measured,
                 measured_in_ms: crate::progress::ms_since(t),
+                failure: None,
             }
         }
-        Err(_) => Calibration {
-            coefficients: Coefficients::DEVELOPMENT,
-            source: Source::Development,
-            measured_in_ms: crate::progress::ms_since(t),
-        },
+        Err(e) => Calibration::development(Some(e.to_string())),
     }
 }
 
