@@ -206,9 +206,14 @@ fn device_selection_and_failures_exit_with_the_spec_status() {
     let err = String::from_utf8_lossy(&r.stderr);
     assert!(r.status.success(), "{err}");
     assert!(err.contains("using the cpu baker"), "{err}");
-    // With a device, auto picks vulkan and says so.
+    // With a (software) device, auto predicts both bakers and says which runs.
     let r = run_ok(&["bake", s, "-o", o, "--size", "16"]);
-    assert!(String::from_utf8_lossy(&r.stderr).contains("vulkan"));
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        (err.contains("auto: vulkan baker") || err.contains("auto: cpu baker"))
+            && err.contains("is a software device; predicted"),
+        "{err}"
+    );
     // `lumel devices` lists what the library sees.
     let r = run_ok(&["devices"]);
     let text = String::from_utf8_lossy(&r.stdout);
