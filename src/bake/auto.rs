@@ -150,13 +150,17 @@ pub fn decide(
 /// scenes/hills.ini --backend cpu --stats S.json` gives both counts and the trace time).
 const HORIZON_WALK_RAYS: f64 = 3.0;
 
-/// The Vulkan baker's sky directions (its K), 0 without an ambient light.
-fn vulkan_sky_directions(scene: &Scene, opts: &BakeOptions) -> f64 {
-    let ambient = scene
+/// Whether the scene has a sky (an ambient light).
+fn has_ambient(scene: &Scene) -> bool {
+    scene
         .lights
         .iter()
-        .any(|l| l.kind == crate::scene::lighting::LightKind::Ambient);
-    if ambient {
+        .any(|l| l.kind == crate::scene::lighting::LightKind::Ambient)
+}
+
+/// The Vulkan baker's sky directions (its K), 0 without an ambient light.
+fn vulkan_sky_directions(scene: &Scene, opts: &BakeOptions) -> f64 {
+    if has_ambient(scene) {
         opts.sky_directions(scene) as f64
     } else {
         0.0
@@ -165,7 +169,7 @@ fn vulkan_sky_directions(scene: &Scene, opts: &BakeOptions) -> f64 {
 
 /// The cpu baker's work, per lumel, in lattice points × directions, split by what
 /// traces it (see [`cpu_units`]).
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CpuWork {
     /// Sun rays: each sun and sun-path sample on its own grid.
     pub suns: f64,
@@ -274,36 +278,15 @@ fn object_texels(scene: &Scene, opts: &BakeOptions) -> f64 {
     if !opts.objects && opts.bounces == 0 {
         return 0.0;
     }
-    let lumel = scene.terrain.size[0] as f64 / opts.size.0.max(1) as f64;
-    let texel = opts.texel.map_or(lumel, f64::from);
-    let area: f64 = scene
-        .meshes
-        .iter()
-        .filter(|m| m.lightmap)
-        .map(|m| {
-            m.mesh
-                .triangles
-                .iter()
-                .map(|t| {
-                    let [a, b, c] =
-                        t.map(|i| m.transform.transform_point3(m.mesh.positions[i as usize]));
-                    f64::from((b - a).cross(c - a).length()) / 2.0
-                })
-                .sum::<f64>()
-        })
-        .sum();
-    area / (texel * texel)
+    let texel = crate::geometry::objects::texel_side(scene, opts.texel, opts.size);
+    crate::geometry::objects::surface_texels(scene, texel).0
 }
 
 /// The cpu sky's directions in rays' worth: (the terrain's — a horizon sky's sectors
 /// at [`HORIZON_WALK_RAYS`] each, or the fixed set's K —, the meshes' directions where
 /// there are meshes); (0, 0) without an ambient light.
 fn cpu_sky_directions(scene: &Scene, opts: &BakeOptions) -> (f64, f64) {
-    let ambient = scene
-        .lights
-        .iter()
-        .any(|l| l.kind == crate::scene::lighting::LightKind::Ambient);
-    if !ambient {
+    if !has_ambient(scene) {
         return (0.0, 0.0);
     }
     match opts.cpu_sky() {
@@ -329,7 +312,7 @@ pub fn predict_cpu_ms(scene: &Scene, opts: &BakeOptions, c: &Coefficients) -> f6
 }
 
 /// The Vulkan baker's work: what it draws and counts, and its host-side lamp term.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct VulkanUnits {
     /// Triangles drawn, summed over every view and pass.
     pub triangles: f64,

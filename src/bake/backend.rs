@@ -97,14 +97,17 @@ pub fn bake(
             let why = started.fallback.clone().unwrap_or_default();
             note(format!("using the cpu baker: {why}"));
             let mut out = bake_cpu(scene, opts, load_ms + started.init_ms, progress)?;
-            out.stats.auto = Some(decide(scene, opts, None, unreachable_calibration).stats());
+            // Without a device nothing is predicted: no calibration is asked for.
+            let none = || Calibration::development(None);
+            out.stats.auto = Some(decide(scene, opts, None, none).stats());
             Ok(out)
         }
         (Backend::Auto, ctx) => {
-            let decision = match ctx {
-                Some(c) => decide(scene, opts, Some(&c.info), || calibration::for_context(c)),
-                None => decide(scene, opts, None, unreachable_calibration),
+            let calibrate = || {
+                ctx.as_ref()
+                    .map_or_else(|| Calibration::development(None), calibration::for_context)
             };
+            let decision = decide(scene, opts, ctx.as_ref().map(|c| &c.info), calibrate);
             let mut out = match decision.choice {
                 Choice::Vulkan => {
                     note(format!("auto: vulkan baker ({})", decision.reason));
@@ -122,10 +125,4 @@ pub fn bake(
             Ok(out)
         }
     }
-}
-
-/// Without a device nothing is predicted, so no calibration is asked for; should that
-/// change, the development machine's coefficients answer.
-fn unreachable_calibration() -> Calibration {
-    Calibration::development(None)
 }

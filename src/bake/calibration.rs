@@ -126,7 +126,8 @@ struct Stored {
 /// file of this model version is there, else measured now and stored.
 pub fn for_context(ctx: &Context) -> Calibration {
     let threads = rayon::current_num_threads();
-    let path = file_for(&ctx.info.pipeline_cache_uuid, threads);
+    let path = crate::env::cache_dir()
+        .map(|d| d.join(format!("auto-{}-{threads}t.json", ctx.info.cache_key())));
     if let Some(stored) = path
         .as_deref()
         .and_then(|p| read(p, &ctx.info.name, threads))
@@ -160,11 +161,6 @@ pub fn for_context(ctx: &Context) -> Calibration {
         }
         Err(e) => Calibration::development(Some(e.to_string())),
     }
-}
-
-fn file_for(uuid: &[u8; 16], threads: usize) -> Option<PathBuf> {
-    let hex: String = uuid.iter().map(|b| format!("{b:02x}")).collect();
-    Some(crate::env::cache_dir()?.join(format!("auto-{hex}-{threads}t.json")))
 }
 
 /// A stored file's coefficients if it is this model's, device's and thread count's and

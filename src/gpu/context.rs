@@ -44,6 +44,15 @@ pub struct DeviceInfo {
 }
 
 impl DeviceInfo {
+    /// The pipelineCacheUUID in hex: what names this device and driver build's files
+    /// in the cache folder (its pipeline cache, `auto`'s calibration).
+    pub fn cache_key(&self) -> String {
+        self.pipeline_cache_uuid
+            .iter()
+            .map(|b| format!("{b:02x}"))
+            .collect()
+    }
+
     fn rank(&self) -> u32 {
         match self.device_type {
             "discrete" => 0,
@@ -544,7 +553,7 @@ impl Context {
         self.command_pool = unsafe { self.device.create_command_pool(&pool_info, None) }
             .call("vkCreateCommandPool")?;
         let uuid = self.info.pipeline_cache_uuid;
-        let path = super::pipeline_cache::path_for(&uuid);
+        let path = super::pipeline_cache::path_for(&self.info.cache_key());
         let initial = path
             .as_deref()
             .map(|p| super::pipeline_cache::load(p, &uuid))

@@ -8,10 +8,10 @@
 use ash::vk;
 use std::path::PathBuf;
 
-/// The file for a device whose pipelineCacheUUID is `uuid`, if caching is on.
-pub(super) fn path_for(uuid: &[u8; 16]) -> Option<PathBuf> {
-    let hex: String = uuid.iter().map(|b| format!("{b:02x}")).collect();
-    Some(crate::env::cache_dir()?.join(format!("pipelines-{hex}.bin")))
+/// The file for a device whose [`super::DeviceInfo::cache_key`] is `key`, if caching
+/// is on.
+pub(super) fn path_for(key: &str) -> Option<PathBuf> {
+    Some(crate::env::cache_dir()?.join(format!("pipelines-{key}.bin")))
 }
 
 /// The saved data at `path` if its header names this device's cache UUID

@@ -95,8 +95,7 @@ impl ObjectAtlas {
     /// the terrain's lumel size for a `size` lightmap). Meshes with `lightmap = no` are
     /// left out. An atlas that would exceed [`MAX_ATLAS_SIDE`] is bad input.
     pub fn build(scene: &Scene, texel: Option<f32>, size: (u32, u32)) -> Result<ObjectAtlas> {
-        let [sx, sz] = scene.terrain.size;
-        let texel = texel.unwrap_or((sx / size.0 as f32).min(sz / size.1 as f32));
+        let texel = texel_side(scene, texel, size);
         let mut warnings = Vec::new();
         let placed: Vec<usize> = (0..scene.meshes.len())
             .filter(|&i| scene.meshes[i].lightmap)
@@ -109,8 +108,7 @@ impl ObjectAtlas {
         }
         // The surface alone needs area / texel² texels: refuse before unwrapping at a
         // density the atlas could never hold (xatlas would pack for minutes).
-        let surface: f64 = placed.iter().map(|&i| world_area(&scene.meshes[i])).sum();
-        let least = surface / (texel as f64 * texel as f64);
+        let (least, surface) = surface_texels(scene, texel);
         let most = MAX_ATLAS_SIDE as f64 * MAX_ATLAS_SIDE as f64;
         if least > most {
             return Err(too_large(
@@ -260,6 +258,25 @@ fn too_large(scene: &Scene, placed: &[usize], texel: f32, asked: String) -> Erro
             placed.len()
         ),
     )
+}
+
+/// The atlas's texel side: `texel`, else the terrain's lumel size for a `size`
+/// lightmap (the finer of its two sides).
+pub fn texel_side(scene: &Scene, texel: Option<f32>, size: (u32, u32)) -> f32 {
+    let [sx, sz] = scene.terrain.size;
+    texel.unwrap_or((sx / size.0 as f32).min(sz / size.1 as f32))
+}
+
+/// The texels the lit meshes' surface needs at `texel` (the atlas's least count, before
+/// padding and the charts' slack), and that surface in world units².
+pub fn surface_texels(scene: &Scene, texel: f32) -> (f64, f64) {
+    let surface: f64 = scene
+        .meshes
+        .iter()
+        .filter(|m| m.lightmap)
+        .map(world_area)
+        .sum();
+    (surface / (texel as f64 * texel as f64), surface)
 }
 
 /// A placed mesh's surface area in world units².
