@@ -1,5 +1,6 @@
 //! `lumel preview`: the default camera sees every shipped scene, a flat constant scene
-//! renders one colour, the Vulkan and cpu pictures agree, bad cameras exit 2.
+//! renders one colour, a mesh with object texels shows albedo × its texels, the Vulkan
+//! and cpu pictures agree, bad cameras exit 2.
 
 use crate::common::*;
 use lumel::preview::{decode_srgb, encode_srgb, SKY};
@@ -144,6 +145,83 @@ fn a_flat_terrain_with_constant_lightmap_and_material_is_one_colour() {
             "{backend}: {interior} interior pixels"
         );
     }
+}
+
+/// docs/objects.md: a box lit by its object texels shows albedo × texel. Under a sun
+/// straight overhead (no sky) its top's texels hold 1 and its walls' 0, so the top is
+/// the albedo (0.8, 0.4, 0.2) exactly and the walls black; the ground (grey 0.5 × 1) is
+/// neither.
+#[test]
+fn a_mesh_with_object_texels_shows_albedo_times_its_texels() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write_heightmap(&d.join("flat.png"), 17, 17, |_, _| 0.0);
+    let cube = lumel::geometry::mesh::shapes::cuboid(glam::Vec3::ONE);
+    std::fs::write(
+        d.join("box.obj"),
+        lumel::geometry::mesh::write::to_obj(&cube),
+    )
+    .unwrap();
+    let scene = write_scene(
+        d,
+        "box",
+        "size = 16\nheightmap = flat.png\nlightmapsize = 32\n",
+        &format!(
+            "{}[mesh]\nfile = box.obj\nx = 8\nz = 8\nscale = 6, 3, 6\nalbedo = 0.8, 0.4, 0.2\n[bake]\nobjects = yes\n",
+            sun(90.0, 0.0, [255, 255, 255])
+        ),
+    );
+    let lm = d.join("lm.exr");
+    let s = scene.to_str().unwrap();
+    run_ok(&[
+        "bake",
+        s,
+        "-o",
+        lm.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--quiet",
+    ]);
+    assert!(d.join("lm-objects.exr").exists());
+    let top = [0.8f32, 0.4, 0.2].map(encode_srgb);
+    let near =
+        |p: &image::Rgb<u8>, c: [u8; 3]| (0..3).all(|k| (p[k] as i32 - c[k] as i32).abs() <= 1);
+    let size = ["--width", "160", "--height", "100"];
+    let mut pictures = Vec::new();
+    for backend in backends() {
+        let img = preview(
+            &scene,
+            &lm,
+            &d.join(format!("{backend}.png")),
+            backend,
+            &size,
+        );
+        let lit = img.pixels().filter(|p| near(p, top)).count();
+        let black = img.pixels().filter(|p| near(p, [0, 0, 0])).count();
+        eprintln!("{backend}: {lit} top pixels, {black} wall pixels");
+        assert!(
+            lit > 800 && black > 300,
+            "{backend}: {lit} top, {black} walls"
+        );
+        pictures.push(img);
+    }
+    // Both renderers sample the atlas at the same points: all but the pixels on the
+    // box's edges (where the 4 samples straddle faces) agree.
+    if let [c, v] = &pictures[..] {
+        let off = c
+            .pixels()
+            .zip(v.pixels())
+            .filter(|(a, b)| !near(a, b.0))
+            .count();
+        eprintln!("vulkan vs cpu: {off} pixels differ");
+        assert!(off < 160, "{off} of 16000 pixels differ");
+    }
+    // Negative control: the same lightmap without its atlas draws the box as clay
+    // (albedo 0.5 × the sun on the top: the ground's grey), nowhere the albedo.
+    let alone = d.join("alone.exr");
+    std::fs::copy(&lm, &alone).unwrap();
+    let img = preview(&scene, &alone, &d.join("clay.png"), "cpu", &size);
+    assert_eq!(img.pixels().filter(|p| near(p, top)).count(), 0);
 }
 
 #[test]

@@ -12,7 +12,7 @@ use crate::geometry::objects::ObjectAtlas;
 use crate::lightmap::Lightmap;
 use crate::preview::Texture;
 use crate::progress::Progress;
-use crate::scene::{Scene, DEFAULT_MESH_ALBEDO, DEFAULT_TERRAIN_ALBEDO};
+use crate::scene::{Scene, DEFAULT_TERRAIN_ALBEDO};
 
 /// The cpu gather per quality: points per lumel side and directions per point side.
 /// Measured against `reference` on hills and canyon (tests/bounces.rs, docs/bounces.md).
@@ -64,17 +64,13 @@ pub fn terrain_albedo(scene: &Scene, size: (u32, u32)) -> Result<Vec<[f32; 3]>> 
     Ok(out)
 }
 
-/// Each atlas triangle's albedo: its `[mesh]`'s `albedo`, else its file's colour, else
-/// [`DEFAULT_MESH_ALBEDO`].
+/// Each atlas triangle's albedo: its `[mesh]`'s
+/// [`reflectance`](crate::scene::MeshSpec::reflectance).
 pub fn mesh_albedo(scene: &Scene, atlas: &ObjectAtlas) -> Vec<[f32; 3]> {
     let mut owner = Vec::new();
     let mut first = 0;
     for m in &scene.meshes {
-        let a = m
-            .albedo
-            .or(m.mesh.albedo)
-            .unwrap_or([DEFAULT_MESH_ALBEDO; 3]);
-        owner.push((first, a));
+        owner.push((first, m.reflectance()));
         first += m.mesh.triangles.len();
     }
     atlas

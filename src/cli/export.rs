@@ -3,7 +3,6 @@
 use super::{check_output, load_scene};
 use anyhow::{Context, Result};
 use clap::Args;
-use lumel::geometry::objects::ObjectAtlas;
 use lumel::lightmap::files;
 use lumel::lightmap::output::Outputs;
 use lumel::tools::export::{glb, ExportInput};
@@ -49,7 +48,7 @@ pub fn run(args: ExportArgs) -> Result<bool> {
         p.exists().then_some(p)
     });
     let objects = match &atlas_path {
-        Some(p) => Some(atlas_for(&scene, p, &lightmap)?),
+        Some(p) => Some(super::read_atlas(&scene, p, &lightmap)?),
         None => None,
     };
     let input = ExportInput {
@@ -78,27 +77,4 @@ pub fn run(args: ExportArgs) -> Result<bool> {
         }
     );
     Ok(true)
-}
-
-/// The scene's atlas laid out again (the same scene, texel and lightmap size give the
-/// same layout) and the atlas image, which must match it.
-fn atlas_for(
-    scene: &lumel::scene::Scene,
-    path: &std::path::Path,
-    lightmap: &lumel::lightmap::Lightmap,
-) -> Result<(ObjectAtlas, lumel::lightmap::Lightmap)> {
-    let image = files::read(path).with_context(|| format!("reading {}", path.display()))?;
-    let atlas = ObjectAtlas::build(scene, scene.bake.texel, (lightmap.width, lightmap.height))?;
-    if [image.width, image.height] != atlas.size {
-        return Err(lumel::Error::input(
-            path,
-            0,
-            format!(
-                "the object atlas is {}x{}; the scene with a {}x{} lightmap lays out {}x{} (bake the lightmap and its objects together, at the scene's `texel`)",
-                image.width, image.height, lightmap.width, lightmap.height, atlas.size[0], atlas.size[1]
-            ),
-        )
-        .into());
-    }
-    Ok((atlas, image))
 }

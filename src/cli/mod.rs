@@ -29,8 +29,10 @@ mod options;
 mod preview;
 mod profile;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
+use lumel::geometry::objects::ObjectAtlas;
+use lumel::lightmap::Lightmap;
 use std::path::Path;
 use std::process::ExitCode;
 
@@ -213,4 +215,30 @@ fn load_scene(path: &Path, quiet: bool) -> Result<lumel::scene::Scene> {
         }
     }
     Ok(scene)
+}
+
+/// The object atlas of `scene` laid out again (docs/objects.md: the same scene, texel and
+/// lightmap size give the same layout) and the atlas image at `path`, which must match
+/// it; `lightmap` is the terrain's, of the same bake.
+pub(crate) fn read_atlas(
+    scene: &lumel::scene::Scene,
+    path: &Path,
+    lightmap: &Lightmap,
+) -> Result<(ObjectAtlas, Lightmap)> {
+    let image = lumel::lightmap::files::read(path)
+        .with_context(|| format!("reading {}", path.display()))?;
+    let size = (lightmap.width, lightmap.height);
+    let atlas = ObjectAtlas::build(scene, scene.bake.texel, size)?;
+    if [image.width, image.height] != atlas.size {
+        return Err(lumel::Error::input(
+            path,
+            0,
+            format!(
+                "the object atlas is {}x{}; the scene with a {}x{} lightmap lays out {}x{} (bake the lightmap and its objects together, at the scene's `texel`)",
+                image.width, image.height, lightmap.width, lightmap.height, atlas.size[0], atlas.size[1]
+            ),
+        )
+        .into());
+    }
+    Ok((atlas, image))
 }

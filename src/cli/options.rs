@@ -52,7 +52,7 @@ pub struct Overrides {
     pub pixels_per_lumel: Option<f64>,
     pub validate: bool,
     pub output: Option<Quantity>,
-    pub objects: bool,
+    pub objects: Option<bool>,
     pub bounces: Option<u32>,
     pub bounce_directions: Option<u32>,
 }
@@ -76,7 +76,7 @@ impl Overrides {
         o.validate = validation(self.validate)?;
         o.output = self.output.unwrap_or(o.output);
         check_quantity(scene, o.output, self.output.is_some())?;
-        o.objects |= self.objects;
+        o.objects = self.objects.unwrap_or(o.objects);
         o.bounces = self.bounces.unwrap_or(o.bounces);
         o.bounce_directions = self.bounce_directions;
         if o.bounces > 0 && o.output == Quantity::Svf {
@@ -130,8 +130,11 @@ pub struct QualityArgs {
     /// Lightmaps for the meshes too: every [mesh] (but `lightmap = no`) gets texels in
     /// one object atlas, written as OUT-objects.<ext> with OUT-objects.json [default:
     /// [bake] objects, else off].
-    #[arg(long)]
+    #[arg(long, overrides_with = "no_objects")]
     pub objects: bool,
+    /// The terrain alone, whatever `[bake] objects` says (the meshes still cast shadows).
+    #[arg(long, overrides_with = "objects")]
+    pub no_objects: bool,
     /// Diffuse bounces of light off the terrain and meshes, 0-8 (docs/bounces.md; cpu
     /// baker) [default: [bake] bounces, else 0].
     #[arg(long, value_parser = clap::value_parser!(u32).range(0..=8))]
@@ -153,7 +156,11 @@ impl QualityArgs {
             passes: self.passes,
             device: self.device.clone(),
             output: self.output,
-            objects: self.objects,
+            objects: match (self.objects, self.no_objects) {
+                (true, _) => Some(true),
+                (_, true) => Some(false),
+                _ => None,
+            },
             bounces: self.bounces,
             bounce_directions: self.bounce_directions,
             ..Overrides::default()

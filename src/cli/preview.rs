@@ -9,6 +9,7 @@ use lumel::bake::backend;
 use lumel::bake::{ms_since, Backend};
 use lumel::lightmap::files;
 use lumel::preview::camera::Camera;
+use lumel::preview::objects::LitObjects;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -19,6 +20,11 @@ pub struct PreviewArgs {
     /// The lightmap to show [default: bake the scene first].
     #[arg(long, value_name = "LM.png|LM.exr")]
     lightmap: Option<PathBuf>,
+    /// The object atlas of the same bake, which lights the meshes [default: with
+    /// --lightmap LM, LM-objects.<ext> beside it when it is there; without --lightmap,
+    /// the bake's own when objects are on; meshes without texels are drawn as clay].
+    #[arg(long, value_name = "ATLAS", requires = "lightmap")]
+    objects: Option<PathBuf>,
     /// The picture to write (PNG, sRGB).
     #[arg(short, long, value_name = "VIEW.png")]
     output: PathBuf,
@@ -86,8 +92,8 @@ pub fn run(args: PreviewArgs) -> Result<bool> {
         true,
     )
     .context("starting vulkan")?;
-    let lightmap = match &args.lightmap {
-        Some(p) => files::read(p).context("reading the lightmap")?,
+    let (lightmap, objects) = match &args.lightmap {
+        Some(p) => given_lightmaps(&args, &scene, p)?,
         None => {
             let opts = Overrides {
                 backend: Some(args.backend),
@@ -99,14 +105,18 @@ pub fn run(args: PreviewArgs) -> Result<bool> {
             let out = backend::bake(&scene, &opts, &started, 0.0, &ProgressBar::hidden(), &note)
                 .context("baking")?;
             note(format!(
-                "baked the lightmap with the {} baker in {:.0} ms (--lightmap to show a baked one)",
+                "baked the lightmap{} with the {} baker in {:.0} ms (--lightmap to show a baked one)",
+                if out.objects.is_some() { " and the objects" } else { "" },
                 out.stats.backend_name(),
                 out.stats.total_ms
             ));
-            out.lightmap
+            let objects = out
+                .objects
+                .map(|o| LitObjects::new(&scene, &o.atlas, &o.lightmap));
+            (out.lightmap, objects)
         }
     };
-    let prepared = lumel::preview::PreviewScene::new(&scene, terrain, lightmap)
+    let prepared = lumel::preview::PreviewScene::new(&scene, terrain, lightmap, objects)
         .context("preparing the preview")?;
     let (rgb, by) = match &started.ctx {
         Some(ctx) => lumel::gpu::preview::render_on_device(ctx, &scene, &prepared, &cam)
@@ -133,6 +143,28 @@ pub fn run(args: PreviewArgs) -> Result<bool> {
         ms_since(start)
     );
     Ok(true)
+}
+
+/// The lightmap `path` and the object atlas of the same bake: `--objects`, else the
+/// one beside the lightmap when it is there.
+fn given_lightmaps(
+    args: &PreviewArgs,
+    scene: &lumel::scene::Scene,
+    path: &std::path::Path,
+) -> Result<(lumel::lightmap::Lightmap, Option<LitObjects>)> {
+    let lightmap = files::read(path).context("reading the lightmap")?;
+    let atlas = args.objects.clone().or_else(|| {
+        let (p, _) = lumel::bake::objects::paths(path);
+        p.exists().then_some(p)
+    });
+    let objects = match atlas {
+        Some(p) => {
+            let (atlas, image) = super::read_atlas(scene, &p, &lightmap)?;
+            Some(LitObjects::new(scene, &atlas, &image))
+        }
+        None => None,
+    };
+    Ok((lightmap, objects))
 }
 
 /// The default camera for the scene, with `--camera`, `--look-at`, `--fov` and the

@@ -82,6 +82,16 @@ pub const PREVIEW_MESH_FRAG: Source = Source {
     name: "preview_mesh.frag",
     spirv: include_bytes!(concat!(env!("OUT_DIR"), "/preview_mesh.frag.spv")),
 };
+/// Preview: meshes with object texels, world positions and atlas UVs.
+pub const PREVIEW_OBJECT_VERT: Source = Source {
+    name: "preview_object.vert",
+    spirv: include_bytes!(concat!(env!("OUT_DIR"), "/preview_object.vert.spv")),
+};
+/// Preview: the lit object atlas.
+pub const PREVIEW_OBJECT_FRAG: Source = Source {
+    name: "preview_object.frag",
+    spirv: include_bytes!(concat!(env!("OUT_DIR"), "/preview_object.frag.spv")),
+};
 
 /// Ray bundles: surfaces into per-pixel lists.
 pub const BUNDLE_VERT: Source = Source {
@@ -110,7 +120,7 @@ pub const BUNDLE_FINISH: Source = Source {
 };
 
 /// Every shader lumel uses.
-pub const ALL: [Source; 19] = [
+pub const ALL: [Source; 21] = [
     BUNDLE_VERT,
     BUNDLE_FRAG,
     BUNDLE_PAIRS,
@@ -120,6 +130,8 @@ pub const ALL: [Source; 19] = [
     PREVIEW_TERRAIN_FRAG,
     PREVIEW_MESH_VERT,
     PREVIEW_MESH_FRAG,
+    PREVIEW_OBJECT_VERT,
+    PREVIEW_OBJECT_FRAG,
     LIGHT_VERT,
     LIGHT_FRAG,
     LIGHT_LAMP_FRAG,

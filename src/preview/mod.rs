@@ -5,12 +5,15 @@
 //!
 //! Rules: colour = material (sRGB texture, bilinear, repeated `materialscale` times
 //! across the terrain) × lightmap (linear, bilinear, clamped at the edges); without a
-//! material a neutral grey of 0.5. Meshes get no lightmap: they are flat-shaded with
-//! albedo 0.5 under the ambient lights and the first sun, unshadowed. Four samples a
+//! material a neutral grey of 0.5. A mesh with object texels ([`objects`]) shows its
+//! lit colour, its albedo × its atlas texels (bilinear); a mesh without (objects off,
+//! or `lightmap = no`) is clay, flat-shaded with albedo 0.5 under the ambient lights
+//! and the first sun, unshadowed. Four samples a
 //! pixel (the standard 4× MSAA positions), averaged in linear light, then encoded as
 //! sRGB; the background is a flat sky colour.
 
 pub mod camera;
+pub mod objects;
 
 use crate::cpu::bvh::Bvh;
 use crate::geometry::terrain::Terrain;
@@ -158,12 +161,19 @@ pub struct PreviewScene {
     pub ambient: [f32; 3],
     /// The first sun: direction toward it and colour, if there is one above the horizon.
     pub sun: Option<(Vec3, [f32; 3])>,
+    /// The meshes' object lightmaps, when the bake made them (or `--objects` names them).
+    pub objects: Option<objects::LitObjects>,
 }
 
 impl PreviewScene {
     /// Gathers what the preview needs from `scene` (whose surface is `terrain`), with
-    /// `lightmap`.
-    pub fn new(scene: &Scene, terrain: Terrain, lightmap: Lightmap) -> crate::Result<PreviewScene> {
+    /// `lightmap` and the meshes' lit atlas `objects`.
+    pub fn new(
+        scene: &Scene,
+        terrain: Terrain,
+        lightmap: Lightmap,
+        objects: Option<objects::LitObjects>,
+    ) -> crate::Result<PreviewScene> {
         let material = match &scene.terrain.material {
             Some(p) => Texture::load(p)?,
             None => Texture::grey(NEUTRAL),
@@ -180,6 +190,7 @@ impl PreviewScene {
             material_scale: scene.terrain.material_scale,
             ambient,
             sun,
+            objects,
         })
     }
 
@@ -202,8 +213,9 @@ impl PreviewScene {
 }
 
 /// The cpu preview: for each of the 4 samples of each pixel, the nearest of the terrain
-/// (exact triangles, cell walk) and the meshes (BVH, closest hit), shaded by the rules
-/// above. Returns sRGB RGB8 rows.
+/// (exact triangles, cell walk) and the meshes (BVH over `mesh_triangles`, the scene's
+/// [`Scene::mesh_triangles`]; closest hit), shaded by the rules above. Returns sRGB RGB8
+/// rows.
 pub fn render_cpu(p: &PreviewScene, mesh_triangles: &[[Vec3; 3]], cam: &Camera) -> Vec<u8> {
     let bvh = Bvh::build(mesh_triangles);
     let (w, h) = (cam.width as usize, cam.height as usize);
@@ -216,12 +228,14 @@ pub fn render_cpu(p: &PreviewScene, mesh_triangles: &[[Vec3; 3]], cam: &Camera) 
                 let terrain = p.terrain.first_hit(cam.eye, d);
                 let mesh = bvh.closest(cam.eye, d);
                 let c = match (terrain, mesh) {
-                    (Some(tt), Some((tm, _))) if tm < tt => mesh_shade(p, mesh_triangles, mesh, d),
+                    (Some(tt), Some((tm, _))) if tm < tt => {
+                        mesh_shade(p, mesh_triangles, mesh, cam.eye, d)
+                    }
                     (Some(tt), _) => {
                         let q = cam.eye + d * tt;
                         p.terrain_color(q.x, q.z)
                     }
-                    (None, Some(_)) => mesh_shade(p, mesh_triangles, mesh, d),
+                    (None, Some(_)) => mesh_shade(p, mesh_triangles, mesh, cam.eye, d),
                     (None, None) => SKY,
                 };
                 (0..3).for_each(|k| acc[k] += c[k] / 4.0);
@@ -238,9 +252,13 @@ fn mesh_shade(
     p: &PreviewScene,
     tris: &[[Vec3; 3]],
     hit: Option<(f32, usize)>,
+    eye: Vec3,
     d: Vec3,
 ) -> [f32; 3] {
-    let Some((_, id)) = hit else { return SKY };
+    let Some((t, id)) = hit else { return SKY };
+    if let Some(lit) = p.objects.as_ref().and_then(|o| o.color_at(id, eye + d * t)) {
+        return lit;
+    }
     let [a, b, c] = tris[id];
     let mut n = (b - a).cross(c - a).normalize_or_zero();
     if n.dot(d) > 0.0 {

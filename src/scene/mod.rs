@@ -173,6 +173,13 @@ pub struct MeshSpec {
 }
 
 impl MeshSpec {
+    /// Its albedo: `albedo`, else the file's colour, else [`DEFAULT_MESH_ALBEDO`].
+    pub fn reflectance(&self) -> [f32; 3] {
+        self.albedo
+            .or(self.mesh.albedo)
+            .unwrap_or([DEFAULT_MESH_ALBEDO; 3])
+    }
+
     /// The eight world-space corners of the placed mesh's local bounding box.
     pub fn world_corners(&self) -> [Vec3; 8] {
         let (lo, hi) = self.mesh.bounds();

@@ -48,7 +48,7 @@ pub fn glb(input: &ExportInput) -> crate::Result<(Vec<u8>, ExportSummary)> {
     let mut nodes = vec![terrain_node(&mut b, input, &terrain)?];
     if let Some((atlas, lm)) = input.objects {
         if !atlas.triangles.is_empty() {
-            nodes.push(objects_node(&mut b, atlas, lm)?);
+            nodes.push(objects_node(&mut b, input.scene, atlas, lm)?);
         }
     }
     if let Some(n) = occluders_node(&mut b, input) {
@@ -132,8 +132,13 @@ fn lit_terrain(input: &ExportInput) -> crate::Result<image::RgbImage> {
 }
 
 /// Every mesh with object texels as one primitive in world space, TEXCOORD_1 its atlas
-/// UVs, the lit atlas (mesh albedo × texels) as its base colour.
-fn objects_node(b: &mut Builder, atlas: &ObjectAtlas, lm: &Lightmap) -> crate::Result<usize> {
+/// UVs, the lit atlas (each mesh's albedo × its texels) as its base colour.
+fn objects_node(
+    b: &mut Builder,
+    scene: &Scene,
+    atlas: &ObjectAtlas,
+    lm: &Lightmap,
+) -> crate::Result<usize> {
     let size = Vec2::new(atlas.size[0] as f32, atlas.size[1] as f32);
     let mut positions = Vec::with_capacity(atlas.triangles.len() * 3);
     let mut uvs = Vec::with_capacity(atlas.triangles.len() * 3);
@@ -146,10 +151,10 @@ fn objects_node(b: &mut Builder, atlas: &ObjectAtlas, lm: &Lightmap) -> crate::R
         }
     }
     let indices: Vec<u32> = (0..positions.len() as u32).collect();
-    let lit: Vec<u8> = lm
+    let lit: Vec<u8> = crate::preview::objects::lit_atlas(scene, atlas, lm)
         .data
         .iter()
-        .flat_map(|e| e.map(|c| encode_srgb(MESH_ALBEDO * c)))
+        .flat_map(|e| e.map(encode_srgb))
         .collect();
     let lit = image::RgbImage::from_raw(lm.width, lm.height, lit).expect("w × h × 3 bytes");
     let texture = b.texture(&lit)?;

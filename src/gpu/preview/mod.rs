@@ -1,5 +1,5 @@
-//! The Vulkan preview: the terrain (material × lightmap) and its meshes (flat-shaded)
-//! drawn with perspective into a 4× multisampled sRGB colour attachment and a depth
+//! The Vulkan preview: the terrain (material × lightmap) and its meshes (lit from
+//! their object atlas, else flat-shaded clay) drawn with perspective into a 4× multisampled sRGB colour attachment and a depth
 //! buffer, resolved, and read back once, in one submission. The rules are
 //! [`crate::preview`]'s; [`target`](self) holds the attachments, `inputs` the geometry
 //! and textures, `shading` the pipelines.
@@ -47,7 +47,12 @@ fn run(ctx: &Context, scene: &Scene, p: &PreviewScene, cam: &Camera) -> Result<V
     let inputs = Inputs::new(ctx, scene, p)?;
     let target = Target::new(ctx, [w, h])?;
     let shading = Shading::new(ctx, &target, &inputs)?;
-    let push = push_block(p, cam, &inputs.meshes.corners);
+    let corners: Vec<Vec3> = scene
+        .meshes
+        .iter()
+        .flat_map(|m| m.world_corners())
+        .collect();
+    let push = push_block(p, cam, &corners);
     let shots = OneShot::new(ctx)?;
     let dev = &ctx.device;
     shots.run(ctx, |c| {
@@ -57,7 +62,8 @@ fn run(ctx: &Context, scene: &Scene, p: &PreviewScene, cam: &Camera) -> Result<V
             inputs.record_upload(dev, c);
             target.begin(dev, c);
             shading.bind(dev, c, &push);
-            inputs.draw(dev, c, &shading.terrain, shading.mesh.as_ref());
+            let (mesh, object) = (shading.mesh.as_ref(), shading.object.as_ref());
+            inputs.draw(dev, c, &shading.terrain, mesh, object);
             target.end_and_read_back(dev, c);
         }
     })?;

@@ -1,5 +1,6 @@
-//! The preview's pipelines: material × lightmap on the terrain, flat shading on the
-//! meshes, sharing one descriptor set (two linear samplers) and one push block.
+//! The preview's pipelines: material × lightmap on the terrain, the lit atlas on the
+//! meshes with object texels, flat shading on the others, sharing one descriptor set
+//! (three linear samplers) and one push block.
 
 use super::inputs::Inputs;
 use super::target::Target;
@@ -14,12 +15,15 @@ use ash::vk;
 pub(super) struct Shading<'c> {
     _material_sampler: Sampler<'c>,
     _lightmap_sampler: Sampler<'c>,
+    _objects_sampler: Sampler<'c>,
     set: DescriptorSet<'c>,
     layout: PipelineLayout<'c>,
     /// Draws the terrain.
     pub(super) terrain: Pipeline<'c>,
-    /// Draws the meshes, when there are any.
+    /// Draws the clay meshes, when there are any.
     pub(super) mesh: Option<Pipeline<'c>>,
+    /// Draws the meshes with object texels, when there are any.
+    pub(super) object: Option<Pipeline<'c>>,
 }
 
 /// Both stages read the push block.
@@ -35,33 +39,35 @@ impl<'c> Shading<'c> {
         inputs: &Inputs,
     ) -> Result<Self, GpuError> {
         let material_sampler = Sampler::create(ctx, &linear(vk::SamplerAddressMode::REPEAT))?;
-        let lightmap_sampler =
-            Sampler::create(ctx, &linear(vk::SamplerAddressMode::CLAMP_TO_EDGE))?;
+        let clamped = linear(vk::SamplerAddressMode::CLAMP_TO_EDGE);
+        let lightmap_sampler = Sampler::create(ctx, &clamped)?;
+        let objects_sampler = Sampler::create(ctx, &clamped)?;
         let frag = vk::ShaderStageFlags::FRAGMENT;
         let set = DescriptorSet::new(
             ctx,
             &[
                 (vk::DescriptorType::COMBINED_IMAGE_SAMPLER, frag),
                 (vk::DescriptorType::COMBINED_IMAGE_SAMPLER, frag),
+                (vk::DescriptorType::COMBINED_IMAGE_SAMPLER, frag),
             ],
         )?;
         set.write_sampled_image(ctx, 0, material_sampler.raw, inputs.material.view);
         set.write_sampled_image(ctx, 1, lightmap_sampler.raw, inputs.lightmap.view);
+        set.write_sampled_image(ctx, 2, objects_sampler.raw, inputs.lit_objects.view);
         let layout = pipeline_layout::<PreviewPush>(ctx, &set.layout, STAGES)?;
         let pipe = |mesh| pipeline(ctx, &target.render_pass, &layout, target.samples, mesh);
-        let terrain = pipe(false)?;
-        let mesh = if inputs.has_meshes() {
-            Some(pipe(true)?)
-        } else {
-            None
-        };
+        let terrain = pipe(Drawn::Terrain)?;
+        let mesh = inputs.has_meshes().then(|| pipe(Drawn::Clay)).transpose()?;
+        let object = inputs.has_objects().then(|| pipe(Drawn::Lit)).transpose()?;
         Ok(Shading {
             _material_sampler: material_sampler,
             _lightmap_sampler: lightmap_sampler,
+            _objects_sampler: objects_sampler,
             set,
             layout,
             terrain,
             mesh,
+            object,
         })
     }
 
@@ -97,22 +103,32 @@ fn linear(mode: vk::SamplerAddressMode) -> vk::SamplerCreateInfo<'static> {
         .max_lod(0.0)
 }
 
-/// The terrain pipeline (world positions) or the mesh pipeline (positions plus a
-/// per-instance placement); both depth-tested, no culling, `samples` samples a pixel.
+/// What a preview pipeline draws.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Drawn {
+    /// The terrain: world positions.
+    Terrain,
+    /// Meshes without texels: positions plus a per-instance placement.
+    Clay,
+    /// Meshes with texels: world positions and atlas UVs.
+    Lit,
+}
+
+/// The pipeline for `drawn`, depth-tested, no culling, `samples` samples a pixel.
 fn pipeline<'c>(
     ctx: &'c Context,
     render_pass: &RenderPass,
     layout: &PipelineLayout,
     samples: vk::SampleCountFlags,
-    mesh: bool,
+    drawn: Drawn,
 ) -> Result<Pipeline<'c>, GpuError> {
-    let sources = if mesh {
-        [&shaders::PREVIEW_MESH_VERT, &shaders::PREVIEW_MESH_FRAG]
-    } else {
-        [
+    let sources = match drawn {
+        Drawn::Terrain => [
             &shaders::PREVIEW_TERRAIN_VERT,
             &shaders::PREVIEW_TERRAIN_FRAG,
-        ]
+        ],
+        Drawn::Clay => [&shaders::PREVIEW_MESH_VERT, &shaders::PREVIEW_MESH_FRAG],
+        Drawn::Lit => [&shaders::PREVIEW_OBJECT_VERT, &shaders::PREVIEW_OBJECT_FRAG],
     };
     graphics_pipeline(
         ctx,
@@ -120,8 +136,8 @@ fn pipeline<'c>(
         layout,
         sources,
         &GraphicsDesc {
-            instanced: mesh,
-            uv: false,
+            instanced: drawn == Drawn::Clay,
+            uv: drawn == Drawn::Lit,
             cull: vk::CullModeFlags::NONE,
             samples,
             color_mask: vk::ColorComponentFlags::RGBA,
