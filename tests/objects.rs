@@ -367,16 +367,34 @@ fn the_atlas_and_its_json_land_beside_the_lightmap() {
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
     assert!(s["object_texels"].as_u64().unwrap() > 20, "{s}");
-    // Objects with a part are refused (the atlas is baked whole).
-    let o = run(&[
-        "bake",
-        scene.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "--region",
-        "0,0,4,4",
-    ]);
-    assert_eq!(o.status.code(), Some(2));
+    // docs/cluster.md: of a bake's parts, the one holding lumel (0, 0) carries the
+    // whole atlas, the same bytes; the others carry none (merged: tests/regions.rs).
+    for (region, carries) in [("0,0,4,4", true), ("4,0,28,4", false)] {
+        let part = dir.path().join(format!("part-{carries}.exr"));
+        run_ok(&[
+            "bake",
+            scene.to_str().unwrap(),
+            "-o",
+            part.to_str().unwrap(),
+            "--backend",
+            "cpu",
+            "--region",
+            region,
+            "-q",
+        ]);
+        let (atlas_path, json_path) = lumel::bake::objects::paths(&part);
+        assert_eq!(
+            (atlas_path.exists(), json_path.exists()),
+            (carries, carries),
+            "{region}"
+        );
+        if carries {
+            assert_eq!(
+                lumel::lightmap::files::read(&atlas_path).unwrap().data,
+                atlas.data
+            );
+        }
+    }
 }
 
 /// Mean and 99th percentile |Δ| over the mapped texels' channels of `a` against `r`.

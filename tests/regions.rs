@@ -14,6 +14,7 @@ fn tiled(dir: &Path, scene: &Path, n: u32, how: &str, flags: &[&str]) -> Vec<u8>
     let mut parts = Vec::new();
     for i in 0..n {
         let part = dir.join(format!("part-{n}-{i}.exr"));
+        clear_atlas(&part);
         let mut cmd = lumel();
         cmd.args([
             "bake",
@@ -44,16 +45,38 @@ fn tiled(dir: &Path, scene: &Path, n: u32, how: &str, flags: &[&str]) -> Vec<u8>
         parts.push(part);
     }
     let out = dir.join(format!("merged-{n}.exr"));
+    clear_atlas(&out);
     let mut args = vec!["merge".to_string()];
     args.extend(parts.iter().map(|p| p.to_str().unwrap().to_string()));
     args.extend(["-o".into(), out.to_str().unwrap().into()]);
     let a: Vec<&str> = args.iter().map(String::as_str).collect();
     run_ok(&a);
-    std::fs::read(out).unwrap()
+    with_atlas(&out)
+}
+
+/// Removes an earlier case's atlas beside `lightmap` (a scene without objects writes
+/// none).
+fn clear_atlas(lightmap: &Path) {
+    let (atlas, json) = lumel::bake::objects::paths(lightmap);
+    let _ = (std::fs::remove_file(atlas), std::fs::remove_file(json));
+}
+
+/// The lightmap's bytes followed by its object atlas's and the atlas JSON's, where
+/// the bake wrote them (docs/cluster.md: merge writes the atlas part 0 carried).
+fn with_atlas(lightmap: &Path) -> Vec<u8> {
+    let (atlas, json) = lumel::bake::objects::paths(lightmap);
+    let mut bytes = std::fs::read(lightmap).unwrap();
+    for p in [atlas, json] {
+        if p.exists() {
+            bytes.extend(std::fs::read(p).unwrap());
+        }
+    }
+    bytes
 }
 
 fn whole(dir: &Path, scene: &Path, flags: &[&str]) -> Vec<u8> {
     let out = dir.join("whole.exr");
+    clear_atlas(&out);
     let mut args = vec![
         "bake",
         scene.to_str().unwrap(),
@@ -63,7 +86,7 @@ fn whole(dir: &Path, scene: &Path, flags: &[&str]) -> Vec<u8> {
     ];
     args.extend_from_slice(flags);
     run_ok(&args);
-    std::fs::read(out).unwrap()
+    with_atlas(&out)
 }
 
 #[test]
@@ -99,6 +122,11 @@ fn merged_parts_are_the_whole_bake_byte_for_byte() {
             "1.5",
         ];
         let w = whole(d, scene, &flags);
+        // The shipped villages but the summer one have objects on: their atlases are
+        // compared too.
+        let atlas = lumel::bake::objects::paths(&d.join("whole.exr")).0.exists();
+        let summer = scene.ends_with("village-summer.ini");
+        assert_eq!(atlas, !summer, "{}", scene.display());
         assert!(
             tiled(d, scene, *n, how, &flags) == w,
             "cpu {} {q}: {n} parts ({how})",
@@ -233,6 +261,16 @@ fn gaps_overlaps_and_mixed_parts_are_refused() {
         err.contains("overlaps") && err.contains("lumels 0,15,32,1"),
         "{err}"
     );
+    // The village has objects on: the top part (lumel (0, 0)) carries the atlas, the
+    // bottom does not; a second carrier is refused.
+    let (atlas, json) = lumel::bake::objects::paths(&top);
+    assert!(atlas.exists() && !lumel::bake::objects::paths(&bottom).1.exists());
+    let (_, other_json) = lumel::bake::objects::paths(&bottom);
+    std::fs::copy(&json, &other_json).unwrap();
+    let (code, err) = merge(&top, &bottom);
+    assert_eq!(code, Some(2));
+    assert!(err.contains("both carry an object atlas"), "{err}");
+    std::fs::remove_file(&other_json).unwrap();
     let (code, err) = merge(&top, &other_flags);
     assert_eq!(code, Some(2));
     assert!(err.contains("another scene or other flags"), "{err}");

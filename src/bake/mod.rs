@@ -79,6 +79,11 @@ pub struct BakeOptions {
     pub output: Quantity,
     /// Object lightmaps (docs/objects.md): the meshes get lumels of their own.
     pub objects: bool,
+    /// With objects on, whether this bake keeps the atlas it lights: false for a part
+    /// that does not hold it (docs/cluster.md). The cpu then skips the atlas (its
+    /// terrain does not depend on it); Vulkan still draws the meshes as the whole bake
+    /// does, so the terrain's pixels stay the whole's, and drops their texels.
+    pub keep_objects: bool,
     /// The object atlas's texel size in world units (None: the terrain's lumel size).
     pub texel: Option<f32>,
     /// Diffuse bounces (0–8, docs/bounces.md).
@@ -153,6 +158,7 @@ impl BakeOptions {
             region: None,
             output: scene.bake.output.map_or(Quantity::Light, |o| o.0),
             objects: scene.bake.objects,
+            keep_objects: true,
             texel: scene.bake.texel,
             bounces: scene.bake.bounces,
             bounce_directions: None,
@@ -216,7 +222,10 @@ pub fn bake_cpu(
     let mut rays = baked.rays;
     let trace_ms = ms_since(t);
     phases.set(Phase::Trace, trace_ms);
-    let (atlas, hidden) = bounce::atlas(scene, opts)?;
+    let (atlas, hidden) = match opts.keep_objects {
+        true => bounce::atlas(scene, opts)?,
+        false => (None, false),
+    };
     let mut mesh_light = bounce::MeshLight {
         atlas: None,
         hidden,

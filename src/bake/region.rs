@@ -80,7 +80,7 @@ pub fn part_hash(scene: &Scene, opts: &BakeOptions, baker: &str) -> String {
         eat(&std::fs::read(&m.file).unwrap_or_default());
     }
     let flags = format!(
-        "{baker} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?}",
+        "{baker} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} objects {:?} {:?}",
         opts.output,
         opts.tile_max,
         opts.size,
@@ -90,7 +90,9 @@ pub fn part_hash(scene: &Scene, opts: &BakeOptions, baker: &str) -> String {
         opts.seed,
         opts.passes,
         opts.pixels_per_lumel,
-        opts.reduce
+        opts.reduce,
+        opts.objects,
+        opts.texel
     );
     eat(flags.as_bytes());
     format!("{h:016x}")

@@ -79,7 +79,9 @@ pub fn bake_on(
         )?),
     };
     let objects = match atlas {
-        Some((a, atlas_ms)) if !hidden => Some(objects::finish(a, baked.texels, atlas_ms)),
+        Some((a, atlas_ms)) if !hidden && opts.keep_objects => {
+            Some(objects::finish(a, baked.texels, atlas_ms))
+        }
         _ => None,
     };
     let mut lightmap = Lightmap {

@@ -98,19 +98,21 @@ pub fn run(args: BakeArgs) -> Result<bool> {
     let load_ms = ms_since(start);
     let mut opts = args.overrides().options(&scene)?;
     let window = part_window(&args, &scene, &opts)?;
-    if window.is_some() && opts.objects {
-        return Err(lumel::Error::Usage(format!(
-            "{}: objects are baked in a whole bake only; a part (--region, --tiles) holds terrain lumels (bake the objects once without --region/--tiles)",
-            args.scene.display()
-        ))
-        .into());
-    }
     let blur = opts.blur;
     if let Some(r) = window {
         // A part is not blurred (merge blurs the whole) and bakes only its rows.
         opts.blur = 0.0;
         opts.rows = Some([r.v0, r.v0 + r.h]);
         opts.region = Some([r.u0, r.v0, r.w, r.h]);
+        // docs/cluster.md: with objects on, the part holding lumel (0, 0) bakes the
+        // whole atlas too — the cpu beside its rows, Vulkan by counting every pixel (a
+        // whole bake, cropped) — and the others bake terrain alone.
+        if opts.objects {
+            opts.keep_objects = r.u0 == 0 && r.v0 == 0;
+            if opts.keep_objects {
+                opts.region = None;
+            }
+        }
     }
     if !args.quiet {
         for w in inapplicable_flags(&opts, args.tile_max.is_some()) {
@@ -178,18 +180,26 @@ pub fn run(args: BakeArgs) -> Result<bool> {
         outputs
             .stage(&out, |tmp| lumel::lightmap::part::encode(&part, tmp))
             .context("writing the part")?;
+        if let Some(o) = &objects {
+            stage_objects(&mut outputs, o, &out, Format::Exr, args.quiet)?;
+        }
         stats.phases_ms.set(Phase::Write, ms_since(t));
         stats.total_ms = ms_since(start);
         stage_stats(&mut outputs, args.stats.as_deref(), &stats)?;
         outputs.commit().context("writing the part")?;
         outln!(
-            "{}: part {} of a {}x{} lightmap, {} backend, {:.0} ms",
+            "{}: part {} of a {}x{} lightmap, {} backend, {:.0} ms{}",
             out.display(),
             r.text(),
             opts.size.0,
             opts.size.1,
             stats.backend_name(),
-            stats.total_ms
+            stats.total_ms,
+            if objects.is_some() {
+                ", with the object atlas"
+            } else {
+                ""
+            }
         );
         return Ok(true);
     }

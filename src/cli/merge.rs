@@ -3,13 +3,18 @@
 use super::check_output;
 use anyhow::{Context, Result};
 use clap::Args;
+use lumel::bake::objects;
 use lumel::lightmap::files::{self, Format};
+use lumel::lightmap::meta::FileMeta;
+use lumel::lightmap::output::Outputs;
 use lumel::lightmap::part;
+use lumel::lightmap::Lightmap;
 use std::path::PathBuf;
 
 #[derive(Args, Debug)]
 pub struct MergeArgs {
-    /// The parts (EXR files written by `lumel bake --region` or `--tiles`).
+    /// The parts (EXR files written by `lumel bake --region` or `--tiles`); the object
+    /// atlas beside a part (PART-objects.exr) may be among them and is that part's.
     #[arg(required = true, value_name = "PART.exr")]
     parts: Vec<PathBuf>,
     /// The lightmap to write.
@@ -36,19 +41,91 @@ pub fn run(args: MergeArgs) -> Result<bool> {
                 args.output.display()
             ))
         })?;
-    let mut parts = Vec::with_capacity(args.parts.len());
-    for p in &args.parts {
+    // A glob of the parts (`part-*.exr`) also names the atlas beside part 0: that file
+    // is the part's, not a part.
+    let atlases: Vec<PathBuf> = args.parts.iter().map(|p| objects::paths(p).0).collect();
+    let given: Vec<PathBuf> = args
+        .parts
+        .iter()
+        .filter(|p| !atlases.contains(p))
+        .cloned()
+        .collect();
+    let mut parts = Vec::with_capacity(given.len());
+    for p in &given {
         parts.push((p.clone(), part::read(p).context("reading a part")?));
     }
     let (mut lm, blur, meta) = part::assemble(&parts).context("merging")?;
     lm.blur(blur);
-    files::write_with(&lm, &args.output, format, &meta).context("writing the lightmap")?;
+    let atlas = carried_atlas(&given)?;
+    let mut outputs = Outputs::new();
+    files::stage(&mut outputs, &lm, &args.output, format, &meta).context("writing the lightmap")?;
+    if let Some((image, json)) = &atlas {
+        stage_atlas(&mut outputs, image.as_ref(), json, &args.output, format)?;
+    }
+    outputs.commit().context("writing the lightmap")?;
     outln!(
-        "{}: {}x{} lumels from {} parts",
+        "{}: {}x{} lumels from {} parts{}",
         args.output.display(),
         lm.width,
         lm.height,
-        parts.len()
+        parts.len(),
+        if atlas.is_some() {
+            ", with the object atlas"
+        } else {
+            ""
+        }
     );
     Ok(true)
+}
+
+/// The object atlas one part carries beside it (docs/cluster.md: the part holding
+/// lumel (0, 0) bakes it whole): its image (None for an empty atlas) and its JSON.
+/// Two parts carrying one is bad input.
+fn carried_atlas(parts: &[PathBuf]) -> Result<Option<(Option<Lightmap>, String)>> {
+    let carriers: Vec<&PathBuf> = parts
+        .iter()
+        .filter(|p| objects::paths(p).1.exists())
+        .collect();
+    let part = match carriers[..] {
+        [] => return Ok(None),
+        [p] => p,
+        [a, b, ..] => {
+            return Err(lumel::Error::Usage(format!(
+                "{} and {} both carry an object atlas; expected one, beside the part that holds lumel (0, 0)",
+                a.display(),
+                b.display()
+            ))
+            .into())
+        }
+    };
+    let (image, json) = objects::paths(part);
+    let text = std::fs::read_to_string(&json)
+        .map_err(|e| lumel::Error::input(&json, 0, format!("cannot read it: {e}")))?;
+    let image = match image.exists() {
+        true => Some(files::read(&image).context("reading the part's object atlas")?),
+        false => None,
+    };
+    Ok(Some((image, text)))
+}
+
+/// Stages the atlas and its JSON beside the merged lightmap `out`, as a whole bake
+/// writes them.
+fn stage_atlas(
+    outputs: &mut Outputs,
+    image: Option<&Lightmap>,
+    json: &str,
+    out: &std::path::Path,
+    format: Format,
+) -> Result<()> {
+    let (atlas_path, json_path) = objects::paths(out);
+    lumel::lightmap::output::distinct(&[("-o", out), ("the object atlas", &atlas_path)])?;
+    if let Some(img) = image {
+        files::stage(outputs, img, &atlas_path, format, &FileMeta::default())
+            .context("writing the object atlas")?;
+    }
+    outputs
+        .stage(&json_path, |tmp| {
+            lumel::lightmap::output::write_file(tmp, json.as_bytes())
+        })
+        .context("writing the atlas JSON")
 }
