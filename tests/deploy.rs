@@ -11,7 +11,7 @@ fn deploy(p: &str) -> String {
     std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("deploy").join(p)).unwrap()
 }
 
-/// The village at 48² and `draft`, with copies of its files beside it (a scene may
+/// The village at 48² and `draft` (objects on, as shipped), with copies of its files beside it (a scene may
 /// only name files in its own folder).
 fn small_scene(dir: &Path) -> PathBuf {
     let scenes = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
@@ -31,7 +31,12 @@ fn small_scene(dir: &Path) -> PathBuf {
         })
         .collect();
     let p = dir.join("scene.ini");
-    std::fs::write(&p, t.join("\n") + "\n[bake]\nquality = draft\nblur = 1\n").unwrap();
+    // The village's own [bake] (objects on) takes the quality and blur.
+    let text = t
+        .join("\n")
+        .replace("[bake]", "[bake]\nquality = draft\nblur = 1");
+    assert!(text.contains("objects = yes"), "the village has objects on");
+    std::fs::write(&p, text + "\n").unwrap();
     p
 }
 
@@ -90,6 +95,11 @@ fn whole(dir: &Path, scene: &Path) -> Vec<u8> {
     std::fs::read(out).unwrap()
 }
 
+/// The object atlas beside `lightmap` (merge writes the one the parts' glob carried).
+fn atlas_of(lightmap: &Path) -> Vec<u8> {
+    std::fs::read(lumel::bake::objects::paths(lightmap).0).unwrap()
+}
+
 #[test]
 fn the_kubernetes_indexed_job_and_its_merge_run_as_written() {
     let dir = tempfile::tempdir().unwrap();
@@ -132,6 +142,7 @@ fn the_kubernetes_indexed_job_and_its_merge_run_as_written() {
         String::from_utf8_lossy(&o.stderr)
     );
     assert!(std::fs::read(d.join("merged.exr")).unwrap() == whole(d, &scene));
+    assert!(atlas_of(&d.join("merged.exr")) == atlas_of(&d.join("whole.exr")));
     // Schema check where kubernetes-validate is installed (pip install kubernetes-validate).
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("deploy/kubernetes");
     match Command::new("kubernetes-validate")
@@ -179,4 +190,5 @@ fn the_slurm_array_and_its_dependent_merge_run_as_written() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(std::fs::read(&out).unwrap() == whole(d, &scene));
+    assert!(atlas_of(&out) == atlas_of(&d.join("whole.exr")));
 }

@@ -501,3 +501,109 @@ fn gpu_and_readback_count_the_same_object_pixels() {
     assert_eq!(g.lightmap.data, b.lightmap.data);
     assert_eq!(gpu.lightmap.data, back.lightmap.data);
 }
+
+/// The shipped scenes with `objects = yes`. (forest ships without: on its trees the
+/// cpu's draft p99 was 0.123 and the Vulkan normal mean 0.0054 against a cpu
+/// `reference` of its first 40 placements at 64² — docs/objects.md, "Limits".)
+const SHIPPED_WITH_OBJECTS: [&str; 2] = ["village", "village-night"];
+
+/// A shipped scene at 64² lumels (texels of 64² lumels' size).
+fn shipped(name: &str) -> (Scene, BakeOptions) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenes")
+        .join(format!("{name}.ini"));
+    let scene = Scene::load(&path).unwrap();
+    assert!(scene.bake.objects, "{name} ships with objects = yes");
+    let mut opts = BakeOptions::from_scene(&scene);
+    opts.size = (64, 64);
+    opts.blur = 0.0;
+    (scene, opts)
+}
+
+/// The cpu baker's object texels alone, as `bake_cpu` bakes them (its terrain lumels
+/// do not depend on them, nor they on the terrain's lumels without bounces).
+fn cpu_objects(scene: &Scene, opts: &BakeOptions) -> BakedObjects {
+    let (atlas, ms) = lumel::bake::objects::atlas(scene, opts).unwrap().unwrap();
+    let terrain = lumel::geometry::terrain::Terrain::from_spec(&scene.terrain);
+    let cs = lumel::cpu::CpuScene::with_meshes(terrain, &scene.mesh_triangles());
+    let grid = lumel::bake::objects::texel_grid(opts.quality);
+    let (data, _) = lumel::cpu::objects::bake(
+        &cs,
+        &scene.lights,
+        &atlas,
+        opts.cpu_sky(),
+        grid,
+        opts.seed,
+        &NoProgress,
+    );
+    lumel::bake::objects::finish(atlas, data, ms)
+}
+
+/// docs/objects.md: both bakers keep each quality's bound on the mapped texels of every
+/// shipped scene with objects on, against the cpu `reference` (the Vulkan p99 at twice
+/// the bound, as on the yard above); and the sun 3° higher is outside `normal`.
+#[test]
+fn shipped_scenes_with_objects_keep_each_quality_on_their_texels() {
+    for name in SHIPPED_WITH_OBJECTS {
+        let (scene, opts) = shipped(name);
+        let at = |backend, quality| {
+            let o = BakeOptions {
+                backend,
+                quality,
+                ..opts.clone()
+            };
+            let t = std::time::Instant::now();
+            let out = match backend {
+                Backend::Cpu => cpu_objects(&scene, &o),
+                _ => bake_with_options(&scene, o).objects.unwrap(),
+            };
+            eprintln!(
+                "  {name} {backend:?} {quality:?}: {:.1} s",
+                t.elapsed().as_secs_f64()
+            );
+            out
+        };
+        let reference = at(Backend::Cpu, Quality::Reference);
+        assert!(reference.mapped.iter().filter(|m| **m).count() > 500);
+        for backend in backends() {
+            for q in [Quality::Draft, Quality::Normal, Quality::High] {
+                let (mean, p99) = mapped_errors(&at(backend, q), &reference);
+                let b = q.bound();
+                let p99_bound = match backend {
+                    Backend::Vulkan => 2.0 * b.p99,
+                    _ => b.p99,
+                };
+                eprintln!("{name} {backend:?} {q:?}: mean {mean:.5} p99 {p99:.5}");
+                assert!(
+                    mean <= b.mae && p99 <= p99_bound,
+                    "{name} {backend:?} {q:?}: mean {mean:.5} p99 {p99:.5}"
+                );
+            }
+        }
+        if name == "village" {
+            // Negative control: the sun 3° higher.
+            let mut moved = scene.clone();
+            moved.memo = Default::default();
+            for l in &mut moved.lights {
+                if let lumel::scene::lighting::LightKind::Directional { travel } = &mut l.kind {
+                    let toward = -*travel;
+                    let axis = toward.cross(Vec3::Y).normalize();
+                    *travel = -(glam::Quat::from_axis_angle(axis, 3f32.to_radians()) * toward);
+                }
+            }
+            let out = bake_with_options(
+                &moved,
+                BakeOptions {
+                    backend: Backend::Cpu,
+                    ..opts.clone()
+                },
+            );
+            let (mean, p99) = mapped_errors(&out.objects.unwrap(), &reference);
+            let b = Quality::Normal.bound();
+            assert!(
+                mean > b.mae || p99 > b.p99,
+                "moved sun: mean {mean:.5} p99 {p99:.5}"
+            );
+        }
+    }
+}

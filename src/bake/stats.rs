@@ -410,6 +410,7 @@ mod tests {
             region: None,
             output: crate::scene::quantity::Quantity::Light,
             objects: false,
+            keep_objects: true,
             texel: None,
             bounces: 0,
             bounce_directions: None,
