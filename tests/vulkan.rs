@@ -27,6 +27,7 @@ fn gpu_and_readback_reductions_give_identical_lightmaps() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
+    let mut atlases = 0;
     for scene in scenes() {
         let name = scene.file_stem().unwrap().to_string_lossy().to_string();
         let a = dir.path().join(format!("{name}-gpu.exr"));
@@ -44,8 +45,23 @@ fn gpu_and_readback_reductions_give_identical_lightmaps() {
         assert_eq!(sa["pixels"], sb["pixels"], "{name}");
         assert_eq!(sa["reduce"], "gpu");
         assert_eq!(sb["reduce"], "readback");
-        // Only the lightmap comes back with --reduce gpu; every frame with readback.
-        let lm_bytes = 64 * 64 * 12;
+        // The shipped scenes with objects on: their atlases are identical too.
+        let atlas = sa["objects"]["atlas"].as_array().map(|s| {
+            let (pa, pb) = (
+                lumel::bake::objects::paths(&a).0,
+                lumel::bake::objects::paths(&b).0,
+            );
+            assert_eq!(
+                std::fs::read(pa).unwrap(),
+                std::fs::read(pb).unwrap(),
+                "{name}: atlases differ"
+            );
+            s[0].as_u64().unwrap() * s[1].as_u64().unwrap()
+        });
+        // Only the lightmap (and the atlas) comes back with --reduce gpu; every frame
+        // with readback.
+        atlases += atlas.is_some() as u32;
+        let lm_bytes = (64 * 64 + atlas.unwrap_or(0)) * 12;
         assert_eq!(sa["bytes_read_back"], lm_bytes);
         let rb = sb["bytes_read_back"].as_u64().unwrap();
         assert!(
@@ -57,6 +73,7 @@ fn gpu_and_readback_reductions_give_identical_lightmaps() {
             assert!(sa["phases_ms"][ph].as_f64().unwrap() >= 0.0, "{name}: {ph}");
         }
     }
+    assert_eq!(atlases, 2, "village and village-night have objects on");
 }
 
 // docs/quality.md on every shipped scene, with its 3° negative control: tests/quality.rs.
