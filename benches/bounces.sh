@@ -2,8 +2,8 @@
 # Regenerates docs/bounces.md's figures: the bounce sweep on hills at 64² (time, and
 # error against the cpu `reference` with the same bounces, both bakers; about 30
 # minutes on 2 cores, the four references most of it) into docs/bounces-sweep.csv and
-# .svg, and canyon and village-summer lit with two bounces beside their previews
-# without (scenes/previews/NAME-bounces2.png).
+# .svg, and canyon and village-summer without bounces (scenes/previews/NAME-bounces0.png)
+# beside their previews as shipped, with two (benches/previews.sh).
 #   bash benches/bounces.sh [sweep|previews]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -18,8 +18,8 @@ if [ "$what" = all ] || [ "$what" = previews ]; then
   tmp=$(mktemp -d)
   trap 'rm -rf "$tmp"' EXIT
   for n in canyon village-summer; do
-    $B bake "scenes/$n.ini" --backend cpu --bounces 2 -o "$tmp/$n.exr" -q
+    $B bake "scenes/$n.ini" --backend cpu --bounces 0 -o "$tmp/$n.exr" -q
     $B preview "scenes/$n.ini" --lightmap "$tmp/$n.exr" \
-      -o "scenes/previews/$n-bounces2.png" --width 480 --height 300 -q
+      -o "scenes/previews/$n-bounces0.png" --width 480 --height 300 -q
   done
 fi

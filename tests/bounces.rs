@@ -359,7 +359,8 @@ fn bounces_are_the_same_bytes_on_any_thread_count() {
 }
 
 /// The shipped scenes the bounce bounds are held on, their bounces, at 64².
-const AGAINST_REFERENCE: [(&str, u32); 3] = [("hills", 1), ("canyon", 2), ("village-summer", 1)];
+/// (canyon and village-summer ship with two; hills with none, checked at one.)
+const AGAINST_REFERENCE: [(&str, u32); 3] = [("hills", 1), ("canyon", 2), ("village-summer", 2)];
 
 fn shipped(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))

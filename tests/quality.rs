@@ -82,6 +82,8 @@ fn stored_reference(name: &str) -> Lightmap {
         SIZE,
         "--blur",
         "0",
+        "--bounces",
+        "0",
         "--backend",
         "cpu",
         "--quality",
@@ -108,6 +110,9 @@ fn stored_reference(name: &str) -> Lightmap {
 }
 
 /// Bakes `scene` at 256², no blur, into `out` with `args`; returns the lightmap.
+/// Without bounces: the scenes that ship with them (canyon, village-summer) are held to
+/// the bounds with bounces at 64² by tests/bounces.rs (a 256² cpu `reference` with two
+/// bounces is an hour here); what this file checks is the direct light under them.
 fn bake(scene: &Path, out: &Path, args: &[&str]) -> Lightmap {
     let mut a = vec![
         "bake",
@@ -117,6 +122,8 @@ fn bake(scene: &Path, out: &Path, args: &[&str]) -> Lightmap {
         "--size",
         SIZE,
         "--blur",
+        "0",
+        "--bounces",
         "0",
         "--quiet",
     ];

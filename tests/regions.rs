@@ -111,6 +111,7 @@ fn merged_parts_are_the_whole_bake_byte_for_byte() {
         (summer, "reference", 3, "k8s"),
     ];
     for (scene, q, n, how) in &cases {
+        // Bounces are whole bakes only (the summer village ships with two).
         let flags = [
             "--backend",
             "cpu",
@@ -120,6 +121,8 @@ fn merged_parts_are_the_whole_bake_byte_for_byte() {
             q,
             "--blur",
             "1.5",
+            "--bounces",
+            "0",
         ];
         let w = whole(d, scene, &flags);
         // The shipped villages but the summer one have objects on: their atlases are

@@ -34,7 +34,11 @@ fn gpu_and_readback_reductions_give_identical_lightmaps() {
         let b = dir.path().join(format!("{name}-readback.exr"));
         // At draft: the reductions count the same frames whatever the quality (it sets
         // only their number and size; tests/quality.rs bakes every scene at 256²).
-        let flags = |reduce| ["--reduce", reduce, "--size", "64", "--quality", "draft"];
+        // Without bounces: `--reduce readback` does not cover them yet (docs/bounces.md).
+        let flags = |reduce| {
+            let f = ["--reduce", reduce, "--size", "64", "--quality", "draft"];
+            [&f[..], &["--bounces", "0"]].concat()
+        };
         let (_, sa) = bake_vulkan(&scene, &a, &flags("gpu"));
         let (_, sb) = bake_vulkan(&scene, &b, &flags("readback"));
         assert_eq!(

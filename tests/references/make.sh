@@ -13,7 +13,7 @@ LUMEL_WRITE_REFERENCES=1 cargo test --release --test suite -- --ignored --exact 
 # The bounce references tests/bounces.rs holds both bakers to (64², a few minutes).
 if [ "${LUMEL_BOUNCE_REFERENCES:-1}" = 1 ]; then
   cargo build --release
-  for sb in "hills 1" "canyon 2" "village-summer 1"; do
+  for sb in "hills 1" "canyon 2" "village-summer 2"; do
     set -- $sb
     ./target/release/lumel bake "scenes/$1.ini" --backend cpu --quality reference --bounces "$2" \
       --size 64 -o "tests/references/$1-64-bounces$2.exr" --quiet
