@@ -246,6 +246,10 @@ fn output_is_the_same_bytes_for_one_and_two_threads() {
                 threads,
                 "--size",
                 "96",
+                // canyon ships with two bounces; their thread counts are
+                // tests/bounces.rs's.
+                "--bounces",
+                "0",
                 "--quiet",
             ]);
             bytes.push(std::fs::read(&out).unwrap());

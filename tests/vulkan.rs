@@ -253,7 +253,9 @@ fn vulkan_output_is_deterministic() {
     let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/canyon.ini");
     let a = dir.path().join("a.exr");
     let b = dir.path().join("b.exr");
-    bake_vulkan(&scene, &a, &["--size", "96"]);
+    // Without canyon's two bounces: their thread counts are tests/bounces.rs's (at
+    // draft, both bakers); with them this test was 55 s.
+    bake_vulkan(&scene, &a, &["--size", "96", "--bounces", "0"]);
     // A different host thread count and lavapipe thread count: same bytes.
     let o = lumel()
         .args([
@@ -265,6 +267,8 @@ fn vulkan_output_is_deterministic() {
             "vulkan",
             "--size",
             "96",
+            "--bounces",
+            "0",
             "--quiet",
             "--threads",
             "1",
