@@ -520,22 +520,12 @@ fn shipped(name: &str) -> (Scene, BakeOptions) {
     (scene, opts)
 }
 
-/// The cpu baker's object texels alone, as `bake_cpu` bakes them (its terrain lumels
-/// do not depend on them, nor they on the terrain's lumels without bounces).
+/// The cpu baker's object texels alone, by the function `bake_cpu` calls.
 fn cpu_objects(scene: &Scene, opts: &BakeOptions) -> BakedObjects {
     let (atlas, ms) = lumel::bake::objects::atlas(scene, opts).unwrap().unwrap();
     let terrain = lumel::geometry::terrain::Terrain::from_spec(&scene.terrain);
     let cs = lumel::cpu::CpuScene::with_meshes(terrain, &scene.mesh_triangles());
-    let grid = lumel::bake::objects::texel_grid(opts.quality);
-    let (data, _) = lumel::cpu::objects::bake(
-        &cs,
-        &scene.lights,
-        &atlas,
-        opts.cpu_sky(),
-        grid,
-        opts.seed,
-        &NoProgress,
-    );
+    let (data, _) = lumel::bake::objects::cpu_texels(&cs, scene, &atlas, opts, &NoProgress);
     lumel::bake::objects::finish(atlas, data, ms)
 }
 

@@ -233,15 +233,7 @@ pub fn bake_cpu(
     let mut atlas_ms = 0.0;
     if let Some((atlas, ms)) = atlas {
         let t = Instant::now();
-        let (data, texel_rays) = cpu::objects::bake(
-            &cpu_scene,
-            &scene.lights,
-            &atlas,
-            params.sky,
-            objects::texel_grid(opts.quality),
-            opts.seed,
-            progress,
-        );
+        let (data, texel_rays) = objects::cpu_texels(&cpu_scene, scene, &atlas, opts, progress);
         rays += texel_rays;
         phases.set(Phase::Objects, ms_since(t));
         atlas_ms = ms;

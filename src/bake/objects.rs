@@ -35,6 +35,27 @@ pub fn atlas(scene: &Scene, opts: &BakeOptions) -> Result<Option<(ObjectAtlas, f
     Ok(Some((atlas, ms_since(t))))
 }
 
+/// The cpu baker's texels of `atlas` (E at each mapped texel, 0 elsewhere) and the
+/// rays they took, at `opts`' quality, sky and seed. They do not depend on the
+/// terrain's lumels (without bounces), so a part or a test may bake them alone.
+pub fn cpu_texels(
+    cpu_scene: &crate::cpu::CpuScene,
+    scene: &Scene,
+    atlas: &ObjectAtlas,
+    opts: &BakeOptions,
+    progress: &dyn crate::progress::Progress,
+) -> (Vec<[f32; 3]>, u64) {
+    crate::cpu::objects::bake(
+        cpu_scene,
+        &scene.lights,
+        atlas,
+        opts.cpu_sky(),
+        texel_grid(opts.quality),
+        opts.seed,
+        progress,
+    )
+}
+
 /// The texels baked (`data`, 0 where unmapped) with the unmapped ones filled from
 /// their neighbours over the padding's width.
 pub fn finish(atlas: ObjectAtlas, data: Vec<[f32; 3]>, atlas_ms: f64) -> BakedObjects {

@@ -241,19 +241,10 @@ fn stage_objects(
             eprintln!("warning: {w}");
         }
     }
-    let (atlas, json) = lumel::bake::objects::paths(out);
-    lumel::lightmap::output::distinct(&[("-o", out), ("the object atlas", &atlas)])?;
-    // An empty atlas (every mesh opted out) has no image, only its JSON.
-    if o.atlas.texel_count() > 0 {
-        files::stage(outputs, &o.lightmap, &atlas, format, &FileMeta::default())
-            .context("writing the object atlas")?;
-    }
     let text = serde_json::to_string_pretty(&o.json()).context("encoding the atlas JSON")?;
-    outputs
-        .stage(&json, |tmp| {
-            lumel::lightmap::output::write_file(tmp, text.as_bytes())
-        })
-        .context("writing the atlas JSON")
+    // An empty atlas (every mesh opted out) has no image, only its JSON.
+    let image = (o.atlas.texel_count() > 0).then_some(&o.lightmap);
+    super::stage_atlas(outputs, image, &text, out, format)
 }
 
 /// Stages the `--stats` JSON beside the lightmap, so both land together or neither.

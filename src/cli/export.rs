@@ -43,10 +43,7 @@ pub fn run(args: ExportArgs) -> Result<bool> {
         })?;
     let lightmap =
         files::read(&lm_path).with_context(|| format!("reading {}", lm_path.display()))?;
-    let atlas_path = args.objects.clone().or_else(|| {
-        let (p, _) = lumel::bake::objects::paths(&lm_path);
-        p.exists().then_some(p)
-    });
+    let atlas_path = super::atlas_beside(args.objects.as_deref(), &lm_path);
     let objects = match &atlas_path {
         Some(p) => Some(super::read_atlas(&scene, p, &lightmap)?),
         None => None,

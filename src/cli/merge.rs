@@ -5,7 +5,6 @@ use anyhow::{Context, Result};
 use clap::Args;
 use lumel::bake::objects;
 use lumel::lightmap::files::{self, Format};
-use lumel::lightmap::meta::FileMeta;
 use lumel::lightmap::output::Outputs;
 use lumel::lightmap::part;
 use lumel::lightmap::Lightmap;
@@ -60,7 +59,7 @@ pub fn run(args: MergeArgs) -> Result<bool> {
     let mut outputs = Outputs::new();
     files::stage(&mut outputs, &lm, &args.output, format, &meta).context("writing the lightmap")?;
     if let Some((image, json)) = &atlas {
-        stage_atlas(&mut outputs, image.as_ref(), json, &args.output, format)?;
+        super::stage_atlas(&mut outputs, image.as_ref(), json, &args.output, format)?;
     }
     outputs.commit().context("writing the lightmap")?;
     outln!(
@@ -106,26 +105,4 @@ fn carried_atlas(parts: &[PathBuf]) -> Result<Option<(Option<Lightmap>, String)>
         false => None,
     };
     Ok(Some((image, text)))
-}
-
-/// Stages the atlas and its JSON beside the merged lightmap `out`, as a whole bake
-/// writes them.
-fn stage_atlas(
-    outputs: &mut Outputs,
-    image: Option<&Lightmap>,
-    json: &str,
-    out: &std::path::Path,
-    format: Format,
-) -> Result<()> {
-    let (atlas_path, json_path) = objects::paths(out);
-    lumel::lightmap::output::distinct(&[("-o", out), ("the object atlas", &atlas_path)])?;
-    if let Some(img) = image {
-        files::stage(outputs, img, &atlas_path, format, &FileMeta::default())
-            .context("writing the object atlas")?;
-    }
-    outputs
-        .stage(&json_path, |tmp| {
-            lumel::lightmap::output::write_file(tmp, json.as_bytes())
-        })
-        .context("writing the atlas JSON")
 }

@@ -242,3 +242,35 @@ pub(crate) fn read_atlas(
     }
     Ok((atlas, image))
 }
+
+/// The object atlas that goes with the lightmap `lightmap`: `given`, else
+/// `LM-objects.<ext>` beside it when it is there.
+pub(crate) fn atlas_beside(given: Option<&Path>, lightmap: &Path) -> Option<std::path::PathBuf> {
+    given.map(Path::to_path_buf).or_else(|| {
+        let (p, _) = lumel::bake::objects::paths(lightmap);
+        p.exists().then_some(p)
+    })
+}
+
+/// Stages an object atlas (None: an empty one, which has its JSON only) and its JSON
+/// text beside the lightmap `out`, in `format`, as a bake writes them.
+pub(crate) fn stage_atlas(
+    outputs: &mut lumel::lightmap::output::Outputs,
+    image: Option<&Lightmap>,
+    json: &str,
+    out: &Path,
+    format: lumel::lightmap::files::Format,
+) -> Result<()> {
+    let (atlas_path, json_path) = lumel::bake::objects::paths(out);
+    lumel::lightmap::output::distinct(&[("-o", out), ("the object atlas", &atlas_path)])?;
+    if let Some(img) = image {
+        let meta = lumel::lightmap::meta::FileMeta::default();
+        lumel::lightmap::files::stage(outputs, img, &atlas_path, format, &meta)
+            .context("writing the object atlas")?;
+    }
+    outputs
+        .stage(&json_path, |tmp| {
+            lumel::lightmap::output::write_file(tmp, json.as_bytes())
+        })
+        .context("writing the atlas JSON")
+}

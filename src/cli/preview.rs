@@ -153,10 +153,7 @@ fn given_lightmaps(
     path: &std::path::Path,
 ) -> Result<(lumel::lightmap::Lightmap, Option<LitObjects>)> {
     let lightmap = files::read(path).context("reading the lightmap")?;
-    let atlas = args.objects.clone().or_else(|| {
-        let (p, _) = lumel::bake::objects::paths(path);
-        p.exists().then_some(p)
-    });
+    let atlas = super::atlas_beside(args.objects.as_deref(), path);
     let objects = match atlas {
         Some(p) => {
             let (atlas, image) = super::read_atlas(scene, &p, &lightmap)?;
