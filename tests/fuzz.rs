@@ -38,7 +38,7 @@ fn gltf_indices_of_a_float_type_are_errors_not_panics() {
 #[test]
 fn a_short_campaign_over_every_target_finds_no_crash_or_hang() {
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_lumel-fuzz"))
-        .arg("8")
+        .args(["--inputs", "800"])
         .output()
         .expect("lumel-fuzz runs");
     let text = String::from_utf8_lossy(&out.stdout);
@@ -56,5 +56,7 @@ fn a_short_campaign_over_every_target_finds_no_crash_or_hang() {
         .and_then(|l| l.split_whitespace().next())
         .and_then(|n| n.parse().ok())
         .unwrap_or(0);
-    assert!(total > 2000, "only {total} inputs: {text}");
+    // 800 inputs for each of the 9 targets (the heightmap target once per format): a
+    // count, not a time, so a loaded machine runs the same campaign.
+    assert_eq!(total, 7200, "{text}");
 }

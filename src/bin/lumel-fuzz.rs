@@ -8,9 +8,12 @@
 //! over 5 s a hang; both are saved and reported, and the exit status is 1 when any was
 //! found.
 //!
-//!     cargo run --release --bin lumel-fuzz -- [SECONDS] [TARGET...]
+//!     cargo run --release --bin lumel-fuzz -- [SECONDS | --inputs N] [TARGET...]
 //!
 //! TARGET: scene, keys, heightmap, obj, gltf, b3d (default: all, the time split evenly).
+//! `--inputs N` runs exactly N inputs per target instead of a time budget: the same
+//! inputs on every machine, however loaded (the test suite's campaign uses it; a
+//! time budget once ran 1 864 inputs instead of the usual 2 500 on a busy CI machine).
 //! `keys` mutates small scenes around the keys whose extremes once broke a bake (a sun
 //! path's `step`, a lamp's `range`, a mesh's `scale`, the `lightmap` output path) and
 //! bakes each that loads on the cpu at 4×4 lumels: a panic, a hang or a non-finite
@@ -19,6 +22,14 @@
 use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
+
+/// How long a campaign runs: a time split evenly over the targets, or a fixed number
+/// of inputs per target.
+#[derive(Clone, Copy)]
+enum Budget {
+    Seconds(f64),
+    Inputs(u64),
+}
 
 struct Rng(u64);
 
@@ -240,8 +251,22 @@ fn heightmap_seeds(dir: &Path) -> Vec<(Vec<u8>, &'static str)> {
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let seconds: f64 = args.first().and_then(|s| s.parse().ok()).unwrap_or(60.0);
-    let wanted: Vec<&str> = args.iter().skip(1).map(String::as_str).collect();
+    let (budget, rest) = match args.first().map(String::as_str) {
+        Some("--inputs") => {
+            let n = args.get(1).and_then(|s| s.parse().ok());
+            let Some(n) = n else {
+                eprintln!("lumel-fuzz: --inputs needs a whole number of inputs per target");
+                std::process::exit(2);
+            };
+            (Budget::Inputs(n), &args[2.min(args.len())..])
+        }
+        Some(s) => match s.parse() {
+            Ok(secs) => (Budget::Seconds(secs), &args[1..]),
+            Err(_) => (Budget::Seconds(60.0), &args[..]),
+        },
+        None => (Budget::Seconds(60.0), &args[..]),
+    };
+    let wanted: Vec<&str> = rest.iter().map(String::as_str).collect();
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
     let dir = std::env::temp_dir().join(format!("lumel-fuzz-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("a temporary folder");
@@ -324,14 +349,22 @@ fn main() {
     }
     targets.retain(|t| (wanted.is_empty() || wanted.contains(&t.name)) && !t.seeds.is_empty());
     std::panic::set_hook(Box::new(|_| {}));
-    let per = seconds / targets.len().max(1) as f64;
+    let share = targets.len().max(1) as f64;
     let mut rng = Rng(0x1u64);
     let (mut total, mut bad) = (0u64, 0u64);
     let start = Instant::now();
     for t in &targets {
         let (mut runs, mut crashes, mut hangs) = (0u64, 0u64, 0u64);
-        let until = Instant::now() + Duration::from_secs_f64(per);
-        while Instant::now() < until {
+        let until = match budget {
+            Budget::Seconds(s) => Some(Instant::now() + Duration::from_secs_f64(s / share)),
+            Budget::Inputs(_) => None,
+        };
+        let more = |runs: u64| match (budget, until) {
+            (Budget::Inputs(n), _) => runs < n,
+            (_, Some(t)) => Instant::now() < t,
+            _ => false,
+        };
+        while more(runs) {
             let seed = &t.seeds[rng.below(t.seeds.len())];
             let input = mutate(seed, t.text, &mut rng);
             let path = dir.join(format!("input-{}.{}", t.name, t.ext));
