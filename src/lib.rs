@@ -7,6 +7,7 @@
 #![warn(missing_docs)]
 
 pub mod bake;
+pub mod colour;
 pub mod cpu;
 pub mod env;
 pub mod error;

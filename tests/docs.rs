@@ -13,7 +13,7 @@ const SUBCOMMANDS: [&str; 7] = [
 ];
 
 /// Flags other programs take, named in the docs' shell lines (cargo, gdal, kubectl, …).
-const NOT_LUMELS: [&str; 18] = [
+const NOT_LUMELS: [&str; 19] = [
     "--ignored",
     "--lib",
     "--report-time",
@@ -32,6 +32,7 @@ const NOT_LUMELS: [&str; 18] = [
     "--timeout",
     "--gpus",
     "--all-targets",
+    "--inputs", // lumel-fuzz's
 ];
 
 fn root() -> PathBuf {

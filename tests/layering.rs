@@ -51,7 +51,7 @@ fn upward_uses(part: &str, above: &[&str]) -> Vec<String> {
 fn no_module_imports_one_above_it() {
     let blocks = [
         "scene", "geometry", "lightmap", "cpu", "gpu", "preview", "quality", "progress", "env",
-        "error",
+        "error", "colour",
     ];
     let mut found = Vec::new();
     for part in blocks {

@@ -338,3 +338,136 @@ fn malformed_mesh_files_exit_2_naming_the_file() {
     ]);
     let _ = MeshData::load(&d.join("good.b3d")).unwrap();
 }
+
+/// A glTF document of one triangle, its material's base colour `factor` and, when
+/// `image` is given, a base colour texture from that image object (its bytes may sit in
+/// buffer view 2, which this appends after the triangle when `view_png` is given).
+fn textured_triangle(
+    factor: [f32; 4],
+    image: Option<serde_json::Value>,
+    view_png: Option<&[u8]>,
+) -> (serde_json::Value, Vec<u8>) {
+    let mut bin = Vec::new();
+    for p in [[0.0f32, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]] {
+        for c in p {
+            bin.extend_from_slice(&c.to_le_bytes());
+        }
+    }
+    for i in [0u32, 2, 1] {
+        bin.extend_from_slice(&i.to_le_bytes());
+    }
+    let mut views = vec![
+        serde_json::json!({ "buffer": 0, "byteOffset": 0, "byteLength": 36 }),
+        serde_json::json!({ "buffer": 0, "byteOffset": 36, "byteLength": 12 }),
+    ];
+    if let Some(png) = view_png {
+        views.push(serde_json::json!({ "buffer": 0, "byteOffset": 48, "byteLength": png.len() }));
+        bin.extend_from_slice(png);
+    }
+    let mut doc = serde_json::json!({
+        "asset": { "version": "2.0" },
+        "scene": 0,
+        "scenes": [{ "nodes": [0] }],
+        "nodes": [{ "mesh": 0 }],
+        "meshes": [{ "primitives": [{ "attributes": { "POSITION": 0 }, "indices": 1, "material": 0 }] }],
+        "materials": [{ "pbrMetallicRoughness": { "baseColorFactor": factor } }],
+        "buffers": [{ "byteLength": bin.len() }],
+        "bufferViews": views,
+        "accessors": [
+            { "bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
+              "min": [0.0, 0.0, 0.0], "max": [1.0, 0.0, 1.0] },
+            { "bufferView": 1, "componentType": 5125, "count": 3, "type": "SCALAR" }
+        ]
+    });
+    if let Some(image) = image {
+        doc["images"] = serde_json::json!([image]);
+        doc["textures"] = serde_json::json!([{ "source": 0 }]);
+        doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] =
+            serde_json::json!({ "index": 0 });
+    }
+    (doc, bin)
+}
+
+/// sRGB code → linear, written out here rather than taken from lumel.
+fn srgb_linear(c: u8) -> f32 {
+    let e = c as f64 / 255.0;
+    (if e <= 0.04045 {
+        e / 12.92
+    } else {
+        ((e + 0.055) / 1.055).powf(2.4)
+    }) as f32
+}
+
+#[test]
+fn a_gltf_meshs_albedo_is_its_base_colour_factor_times_its_texture_mean() {
+    // docs/bounces.md "Albedo": without `[mesh] albedo`, glTF's base colour, factor ×
+    // texture mean (the texture sRGB-decoded, glTF 2.0 §3.9.2).
+    let dir = tempfile::tempdir().unwrap();
+    let pixels: [[u8; 3]; 4] = [[255, 0, 0], [0, 255, 0], [0, 0, 255], [188, 188, 188]];
+    let img = image::RgbImage::from_fn(2, 2, |x, y| image::Rgb(pixels[(y * 2 + x) as usize]));
+    let mut png = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut png, image::ImageFormat::Png).unwrap();
+    let png = png.into_inner();
+    let factor = [0.5f32, 1.0, 0.8, 1.0];
+    let grey = srgb_linear(188);
+    let want = [0, 1, 2].map(|k| factor[k] * (1.0 + grey) / 4.0);
+
+    let in_view = serde_json::json!({ "bufferView": 2, "mimeType": "image/png" });
+    let (doc, bin) = textured_triangle(factor, Some(in_view), Some(&png));
+    std::fs::write(dir.path().join("view.glb"), write::glb(&doc, bin)).unwrap();
+    let data_uri = format!("data:image/png;base64,{}", base64::encode(&png));
+    let (doc, bin) = textured_triangle(factor, Some(serde_json::json!({ "uri": data_uri })), None);
+    std::fs::write(dir.path().join("data-uri.glb"), write::glb(&doc, bin)).unwrap();
+    std::fs::write(dir.path().join("tex.png"), &png).unwrap();
+    let (doc, bin) = textured_triangle(factor, Some(serde_json::json!({ "uri": "tex.png" })), None);
+    std::fs::write(dir.path().join("file.glb"), write::glb(&doc, bin)).unwrap();
+    for name in ["view.glb", "data-uri.glb", "file.glb"] {
+        let mesh = MeshData::load(&dir.path().join(name)).unwrap();
+        let got = mesh.albedo.expect("a material gives an albedo");
+        for k in 0..3 {
+            assert!(
+                (got[k] - want[k]).abs() < 1e-5,
+                "{name}: {got:?}, expected {want:?}"
+            );
+        }
+    }
+    // Control: the same material without its texture is the factor alone.
+    let (doc, bin) = textured_triangle(factor, None, None);
+    std::fs::write(dir.path().join("plain.glb"), write::glb(&doc, bin)).unwrap();
+    let plain = MeshData::load(&dir.path().join("plain.glb"))
+        .unwrap()
+        .albedo;
+    assert_eq!(plain, Some([0.5, 1.0, 0.8]));
+    // A texture that is not there is an error naming the image, not a silent factor.
+    std::fs::remove_file(dir.path().join("tex.png")).unwrap();
+    let e = MeshData::load(&dir.path().join("file.glb")).unwrap_err();
+    assert!(
+        e.contains("material 0") && e.contains("image 0") && e.contains("tex.png"),
+        "{e}"
+    );
+}
+
+#[test]
+fn an_obj_meshs_albedo_is_its_kd_weighted_by_area() {
+    // Two triangles, areas 1/2 and 2, materials Kd 0.2, 0.4, 0.6 and 1, 0, 0.
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("m.mtl"),
+        "newmtl a\nKd 0.2 0.4 0.6\nnewmtl b\nKd 1 0 0\n",
+    )
+    .unwrap();
+    let obj = "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 0 1\nv 0 1 0\nv 2 1 0\nv 0 1 2\n\
+               usemtl a\nf 1 3 2\nusemtl b\nf 4 6 5\n";
+    std::fs::write(dir.path().join("m.obj"), obj).unwrap();
+    let got = MeshData::load(&dir.path().join("m.obj"))
+        .unwrap()
+        .albedo
+        .unwrap();
+    let want = [0, 1, 2].map(|k| ([0.2f32, 0.4, 0.6][k] * 0.5 + [1.0f32, 0.0, 0.0][k] * 2.0) / 2.5);
+    for k in 0..3 {
+        assert!(
+            (got[k] - want[k]).abs() < 1e-6,
+            "{got:?}, expected {want:?}"
+        );
+    }
+}

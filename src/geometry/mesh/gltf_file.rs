@@ -1,6 +1,7 @@
 //! glTF 2.0 (`.gltf` with its buffers, or `.glb`) through the `gltf` crate: every mesh
 //! primitive of the default scene (or the first scene), moved by its node transforms.
 
+use super::gltf_texture::TextureMeans;
 use super::MeshData;
 use crate::scene::paths::Confinement;
 use glam::{Affine3A, Mat4, Vec2, Vec3};
@@ -41,16 +42,20 @@ pub fn load(path: &Path, confinement: &Confinement) -> Result<MeshData, String> 
         .or_else(|| doc.scenes().next())
         .ok_or("the file has no scene; expected at least one")?;
     let mut out = MeshData::collecting("TEXCOORD_1");
-    let mut colours = Vec::new();
+    let mut found = Found {
+        colours: Vec::new(),
+        textures: TextureMeans::new(base, confinement, &data),
+    };
     for node in scene.nodes() {
-        visit(&node, Affine3A::IDENTITY, 0, &data, &mut out, &mut colours)?;
+        visit(&node, Affine3A::IDENTITY, 0, &data, &mut out, &mut found)?;
     }
+    let colours = found.colours;
     out.albedo = out.mean_colour(&colours);
     Ok(out)
 }
 
 /// A URI's `%XX` escapes decoded, as the `gltf` crate reads a buffer's file name.
-fn percent_decoded(uri: &str) -> String {
+pub(super) fn percent_decoded(uri: &str) -> String {
     let b = uri.as_bytes();
     let mut out = Vec::with_capacity(b.len());
     let mut i = 0;
@@ -115,7 +120,7 @@ fn visit(
     depth: usize,
     data: &[&[u8]],
     out: &mut MeshData,
-    colours: &mut Vec<(usize, usize, [f32; 3])>,
+    found: &mut Found,
 ) -> Result<(), String> {
     if depth >= MAX_DEPTH {
         return Err(format!(
@@ -130,19 +135,41 @@ fn visit(
             let first = out.triangles.len();
             primitive(&prim, world, data, out)
                 .map_err(|e| format!("mesh {} primitive {}: {e}", mesh.index(), prim.index()))?;
-            // The base colour factor is linear RGB already (glTF 2.0, 3.9.2); a base
-            // colour texture's mean is not read (docs/bounces.md says so).
             let material = prim.material();
             if material.index().is_some() {
-                let [r, g, b, _] = material.pbr_metallic_roughness().base_color_factor();
-                colours.push((first, out.triangles.len(), [r, g, b]));
+                let colour = base_colour(&material, &mut found.textures).map_err(|e| {
+                    format!(
+                        "material {}: base colour texture, {e}",
+                        material.index().unwrap_or(0)
+                    )
+                })?;
+                found.colours.push((first, out.triangles.len(), colour));
             }
         }
     }
     for child in node.children() {
-        visit(&child, world, depth + 1, data, out, colours)?;
+        visit(&child, world, depth + 1, data, out, found)?;
     }
     Ok(())
+}
+
+/// What the node walk gathers besides triangles: each primitive's base colour, and the
+/// texture means it needed.
+struct Found<'a> {
+    colours: Vec<(usize, usize, [f32; 3])>,
+    textures: TextureMeans<'a>,
+}
+
+/// A material's base colour: the factor (linear RGB already, glTF 2.0 §3.9.2) times the
+/// mean of its base colour texture when it has one.
+fn base_colour(material: &gltf::Material, textures: &mut TextureMeans) -> Result<[f32; 3], String> {
+    let pbr = material.pbr_metallic_roughness();
+    let [r, g, b, _] = pbr.base_color_factor();
+    let Some(info) = pbr.base_color_texture() else {
+        return Ok([r, g, b]);
+    };
+    let m = textures.mean(&info.texture().source())?;
+    Ok([r * m[0], g * m[1], b * m[2]])
 }
 
 /// Checks that an accessor's elements lie inside its buffer view and the view inside its

@@ -5,6 +5,7 @@
 
 mod b3d;
 mod gltf_file;
+mod gltf_texture;
 mod obj;
 pub mod shapes;
 pub mod write;
@@ -26,7 +27,8 @@ pub struct MeshData {
     /// The file's own lightmap UVs, one per vertex, when every part of it has them.
     pub lightmap_uvs: Option<FileUvs>,
     /// The file's own diffuse colour, linear RGB, area-weighted over its triangles
-    /// (glTF's base colour factor, OBJ's `Kd`); None when the file gives none.
+    /// (glTF's base colour factor × its texture's mean, OBJ's `Kd`); None when the file
+    /// gives none.
     pub albedo: Option<[f32; 3]>,
 }
 
