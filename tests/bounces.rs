@@ -290,27 +290,8 @@ fn bad_bounces_and_albedos_are_refused() {
             &["--bounces", "1", "--output", "svf"][..],
             "sky-view factor",
         ),
-        (
-            &[
-                "--bounces",
-                "1",
-                "--backend",
-                "vulkan",
-                "--region",
-                "0,0,4,4",
-            ][..],
-            "whole lightmap",
-        ),
-        (
-            &["--bounces", "1", "--region", "0,0,4,4"][..],
-            "whole lightmap",
-        ),
     ] {
-        let out = dir.path().join(if flags.contains(&"--region") {
-            "ok.exr"
-        } else {
-            "ok.png"
-        });
+        let out = dir.path().join("ok.png");
         let mut args = vec!["bake", ok.to_str().unwrap(), "-o", out.to_str().unwrap()];
         args.extend_from_slice(flags);
         let o = run(&args);

@@ -111,7 +111,8 @@ fn merged_parts_are_the_whole_bake_byte_for_byte() {
         (summer, "reference", 3, "k8s"),
     ];
     for (scene, q, n, how) in &cases {
-        // Bounces are whole bakes only (the summer village ships with two).
+        // Without bounces (the summer village ships with two): parts with bounces are
+        // the next test's.
         let flags = [
             "--backend",
             "cpu",
@@ -194,6 +195,92 @@ fn merged_parts_are_the_whole_bake_byte_for_byte() {
             "a quarter band drew {part} of {all} pixels"
         );
     }
+}
+
+/// The bounces' rays (`bounce.rays`) from a bake's `--stats`.
+fn rays_of(dir: &Path, scene: &Path, flags: &[&str]) -> u64 {
+    let stats = dir.join("rays.json");
+    let out = dir.join("rays.exr");
+    let mut a = vec![
+        "bake",
+        scene.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "-q",
+        "--stats",
+        stats.to_str().unwrap(),
+    ];
+    a.extend_from_slice(flags);
+    run_ok(&a);
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+    s["bounce"]["rays"].as_u64().unwrap()
+}
+
+#[test]
+fn parts_with_bounces_merge_to_the_whole_bake_byte_for_byte() {
+    // docs/cluster.md "Bounces in parts": every part lights the whole map up to the
+    // last bounce, which the cpu gathers for the part's rows alone.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let canyon = village().with_file_name("canyon.ini");
+    // canyon as shipped (two bounces, a material albedo); the village with one bounce,
+    // its houses lit (objects on) and reflecting, the atlas compared too.
+    let cases = [
+        (
+            canyon.clone(),
+            "cpu",
+            &["--size", "32", "--quality", "draft"][..],
+            3,
+            "k8s",
+        ),
+        (
+            village(),
+            "cpu",
+            &["--size", "32", "--quality", "draft", "--bounces", "1"][..],
+            3,
+            "flag",
+        ),
+        (
+            village(),
+            "vulkan",
+            &["--size", "32", "--quality", "draft", "--bounces", "1"][..],
+            3,
+            "slurm",
+        ),
+    ];
+    for (scene, backend, rest, n, how) in cases {
+        if backend == "vulkan" && !have_device() {
+            continue;
+        }
+        let mut flags = vec!["--backend", backend];
+        flags.extend_from_slice(rest);
+        let w = whole(d, &scene, &flags);
+        assert!(
+            lumel::bake::objects::paths(&d.join("whole.exr")).0.exists()
+                == scene.ends_with("village.ini"),
+            "{}",
+            scene.display()
+        );
+        assert!(
+            tiled(d, &scene, n, how, &flags) == w,
+            "{backend} {} with bounces: {n} parts ({how})",
+            scene.display()
+        );
+    }
+    // The cpu's last bounce is the part's rows alone: a middle band of three traces
+    // fewer bounce rays than the whole bake (the first bounce is whole in both): at
+    // most 3/4 of them (measured 51 084 of 76 032: half, and the band's 11 of 32 rows of
+    // the other half).
+    let flags = ["--backend", "cpu", "--size", "32", "--quality", "draft"];
+    let all = rays_of(d, &canyon, &flags);
+    let mut part_flags = flags.to_vec();
+    part_flags.extend(["--tiles", "3", "--tile-index", "1"]);
+    let part = rays_of(d, &canyon, &part_flags);
+    assert!(
+        4 * part < 3 * all,
+        "a band traced {part} bounce rays, the whole {all}"
+    );
 }
 
 #[test]

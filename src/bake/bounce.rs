@@ -123,8 +123,11 @@ pub fn cpu(
         lightmap,
         texels,
         &refl,
-        opts.bounces,
-        g,
+        bounce::Steps {
+            bounces: opts.bounces,
+            gather: g,
+            last: Some(last_scope(opts, mesh.hidden)),
+        },
         progress,
     );
     let hidden_texels = match (&mesh.atlas, mesh.hidden) {
@@ -144,6 +147,17 @@ pub fn cpu(
             long_lists: None,
         },
     })
+}
+
+/// What the cpu's last bounce gathers: the part's rows, or every row; the texels only
+/// where they are written (a hidden atlas's last bounce reaches no lumel).
+fn last_scope(opts: &BakeOptions, hidden: bool) -> bounce::Scope {
+    let mut s = opts.last_bounce.unwrap_or(bounce::Scope {
+        rows: [0, opts.size.1],
+        texels: true,
+    });
+    s.texels &= !hidden;
+    s
 }
 
 /// The object atlas of a bake, and whether it is there only for the bounces (objects

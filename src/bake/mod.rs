@@ -90,6 +90,10 @@ pub struct BakeOptions {
     pub bounces: u32,
     /// Vulkan: ray-bundle directions a bounce, given explicitly (None: the quality's).
     pub bounce_directions: Option<u32>,
+    /// cpu, a part with bounces (docs/cluster.md "Bounces in parts"): what the last
+    /// bounce gathers. E_0 and every earlier bounce cover the whole map, which the next
+    /// bounce reads; None: the last bounce covers it too.
+    pub last_bounce: Option<cpu::bounce::Scope>,
 }
 
 impl BakeOptions {
@@ -162,6 +166,7 @@ impl BakeOptions {
             texel: scene.bake.texel,
             bounces: scene.bake.bounces,
             bounce_directions: None,
+            last_bounce: None,
         }
     }
 

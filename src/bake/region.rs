@@ -80,7 +80,7 @@ pub fn part_hash(scene: &Scene, opts: &BakeOptions, baker: &str) -> String {
         eat(&std::fs::read(&m.file).unwrap_or_default());
     }
     let flags = format!(
-        "{baker} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} objects {:?} {:?}",
+        "{baker} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} objects {:?} {:?} bounces {} {:?}",
         opts.output,
         opts.tile_max,
         opts.size,
@@ -92,7 +92,9 @@ pub fn part_hash(scene: &Scene, opts: &BakeOptions, baker: &str) -> String {
         opts.pixels_per_lumel,
         opts.reduce,
         opts.objects,
-        opts.texel
+        opts.texel,
+        opts.bounces,
+        opts.bounce_directions
     );
     eat(flags.as_bytes());
     format!("{h:016x}")

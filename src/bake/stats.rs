@@ -414,6 +414,7 @@ mod tests {
             texel: None,
             bounces: 0,
             bounce_directions: None,
+            last_bounce: None,
         }
     }
 

@@ -85,6 +85,22 @@ impl BakeArgs {
     }
 }
 
+/// docs/cluster.md "Bounces in parts": a bounce reads every lumel's light, so a part
+/// with bounces bakes E_0 and every bounce but the last over the whole map (and the
+/// atlas, which the meshes reflect from, in every part). The cpu's last bounce gathers
+/// the part's rows alone (and the texels only in the part that carries them); Vulkan
+/// bakes whole and crops.
+fn whole_for_bounces(opts: &mut BakeOptions, r: Region) {
+    let carrier = opts.keep_objects;
+    opts.rows = None;
+    opts.region = None;
+    opts.keep_objects = true;
+    opts.last_bounce = Some(lumel::cpu::bounce::Scope {
+        rows: [r.v0, r.v0 + r.h],
+        texels: opts.objects && carrier,
+    });
+}
+
 /// Bakes, writes the lightmap (and stats) and prints a one-line summary.
 pub fn run(args: BakeArgs) -> Result<bool> {
     let start = Instant::now();
@@ -112,6 +128,9 @@ pub fn run(args: BakeArgs) -> Result<bool> {
             if opts.keep_objects {
                 opts.region = None;
             }
+        }
+        if opts.bounces > 0 {
+            whole_for_bounces(&mut opts, r);
         }
     }
     if !args.quiet {
@@ -180,6 +199,8 @@ pub fn run(args: BakeArgs) -> Result<bool> {
         outputs
             .stage(&out, |tmp| lumel::lightmap::part::encode(&part, tmp))
             .context("writing the part")?;
+        // With bounces every part lights the atlas; the one holding lumel (0, 0) keeps it.
+        let objects = objects.filter(|_| r.u0 == 0 && r.v0 == 0);
         if let Some(o) = &objects {
             stage_objects(&mut outputs, o, &out, Format::Exr, args.quiet)?;
         }

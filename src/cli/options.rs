@@ -135,8 +135,8 @@ pub struct QualityArgs {
     /// The terrain alone, whatever `[bake] objects` says (the meshes still cast shadows).
     #[arg(long, overrides_with = "objects")]
     pub no_objects: bool,
-    /// Diffuse bounces of light off the terrain and meshes, 0-8 (docs/bounces.md; cpu
-    /// baker) [default: [bake] bounces, else 0].
+    /// Diffuse bounces of light off the terrain and meshes, 0-8 (docs/bounces.md; both
+    /// bakers) [default: [bake] bounces, else 0].
     #[arg(long, value_parser = clap::value_parser!(u32).range(0..=8))]
     pub bounces: Option<u32>,
     /// vulkan: ray-bundle directions a bounce, each a line both ways (docs/bounces.md)

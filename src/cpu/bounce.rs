@@ -91,10 +91,14 @@ pub fn bounce(
     lightmap: &Lightmap,
     texels: Option<&[[f32; 3]]>,
     refl: &Reflectors,
-    bounces: u32,
-    gather: Gather,
+    steps: Steps,
     progress: &dyn Progress,
 ) -> Bounced {
+    let Steps {
+        bounces,
+        gather,
+        last,
+    } = steps;
     let texel_count = refl.atlas.map_or(0, |a| a.texel_count());
     let mut prev = Light {
         terrain: lightmap.clone(),
@@ -104,8 +108,14 @@ pub fn bounce(
         terrain: lightmap.clone(),
         texels: prev.texels.clone(),
     };
-    let rows = lightmap.height as u64 + refl.atlas.map_or(0, |a| a.size[1] as u64);
-    progress.set_total(rows * bounces as u64);
+    let whole = Scope {
+        rows: [0, lightmap.height],
+        texels: true,
+    };
+    let atlas_rows = refl.atlas.map_or(0, |a| a.size[1] as u64);
+    let rows = |s: Scope| (s.rows[1] - s.rows[0]) as u64 + if s.texels { atlas_rows } else { 0 };
+    let last_scope = last.unwrap_or(whole);
+    progress.set_total(rows(whole) * (bounces as u64 - 1) + rows(last_scope));
     let (mut bounce_ms, mut rays) = (Vec::new(), 0u64);
     for k in 1..=bounces {
         let t = Instant::now();
@@ -115,6 +125,7 @@ pub fn bounce(
             prev: &prev,
             bounce: k,
             eps: lift(&scene.terrain),
+            scope: if k == bounces { last_scope } else { whole },
         };
         let (next, r) = tracer.bounce(gather, progress);
         rays += r;
@@ -141,6 +152,27 @@ fn add(a: &mut [f32; 3], b: [f32; 3]) {
     }
 }
 
+/// How many bounces, each gathered how, and what the last one covers.
+#[derive(Debug, Clone, Copy)]
+pub struct Steps {
+    /// The bounce count N.
+    pub bounces: u32,
+    /// Points and rays a lumel.
+    pub gather: Gather,
+    /// What the last bounce gathers (None: everything, as every other bounce).
+    pub last: Option<Scope>,
+}
+
+/// What a bounce gathers: the terrain's rows `[start, end)` and, when `texels`, the
+/// atlas's texels. Lumels outside it get 0 from that bounce (a part crops them away).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Scope {
+    /// The terrain rows gathered.
+    pub rows: [u32; 2],
+    /// Whether the atlas's texels are gathered.
+    pub texels: bool,
+}
+
 /// One bounce's gather from the previous bounce's light.
 struct Tracer<'s> {
     scene: &'s CpuScene,
@@ -148,6 +180,7 @@ struct Tracer<'s> {
     prev: &'s Light,
     bounce: u32,
     eps: f32,
+    scope: Scope,
 }
 
 impl Tracer<'_> {
@@ -160,6 +193,9 @@ impl Tracer<'_> {
             .enumerate()
             .map(|(v, row)| {
                 let mut rays = 0;
+                if !(self.scope.rows[0] as usize..self.scope.rows[1] as usize).contains(&v) {
+                    return rays;
+                }
                 for (u, out) in row.iter_mut().enumerate() {
                     *out = self.lumel(u, v, g, &mut rays);
                 }
@@ -168,7 +204,7 @@ impl Tracer<'_> {
             })
             .sum();
         let mut texels = vec![[0.0f32; 3]; self.prev.texels.len()];
-        if let Some(atlas) = self.refl.atlas {
+        if let Some(atlas) = self.refl.atlas.filter(|_| self.scope.texels) {
             let aw = atlas.size[0] as usize;
             rays += texels
                 .par_chunks_mut(aw.max(1))
