@@ -369,9 +369,13 @@ pub fn vulkan_units(scene: &Scene, opts: &BakeOptions) -> Option<VulkanUnits> {
 }
 
 /// A ray-bundle pixel against a light view's: each is a list node sorted, paired and
-/// moved both ways. Measured as [`CPU_BOUNCE_RAY`] (village-summer: 0.75 s more with
-/// one bounce; canyon's pair of runs differed by more than a bounce's cost).
-const VULKAN_BUNDLE_PIXEL: f64 = 1.0;
+/// moved both ways. Measured from the bounce phases of `--stats` (`lumel bake
+/// scenes/{canyon,village-summer}.ini --backend vulkan --stats s.json`, 256², `normal`,
+/// two bounces of 96 bundles, 2026-12-21, this VM): 80.8 and 70.4 ms a bundle over
+/// 130 k and about 77 k triangles, i.e. 0.196 µs a triangle (the light views' 0.176)
+/// and 55 ms for the 262 144 list pixels: 3.6 light-view pixels each (1.0, fitted on
+/// one bounce at 128² where the triangles dominate, predicted these bounces at 0.45×).
+const VULKAN_BUNDLE_PIXEL: f64 = 3.6;
 
 /// Predicted ms of the Vulkan baker on a software device (without starting Vulkan,
 /// which `auto` has done before it asks).
