@@ -48,7 +48,13 @@ vec3 light_at(uvec4 n) {
     vec3 b = prev[uint(c.y) * w + uint(d.x)].rgb;
     vec3 e = prev[uint(d.y) * w + uint(c.x)].rgb;
     vec3 g = prev[uint(d.y) * w + uint(d.x)].rgb;
-    return mix(mix(a, b, f.x), mix(e, g, f.x), f.y);
+    // Written out and `precise` (no fused multiply-adds, no reassociation) so that the
+    // host's pairing under --reduce readback (src/gpu/bake/bundle_host.rs) computes
+    // the same bits.
+    precise vec3 top = a * (1.0 - f.x) + b * f.x;
+    precise vec3 bottom = e * (1.0 - f.x) + g * f.x;
+    precise vec3 r = top * (1.0 - f.y) + bottom * f.y;
+    return r;
 }
 
 // Counts one fragment of `to` for `sign` (0: +v, 1: −v) and adds what it sees.
@@ -57,9 +63,10 @@ void receive(uint to, uint sign, bool sees, uvec4 from) {
     if (!sees) {
         return;
     }
-    vec3 v = albedo[from.y & ~FRONT].rgb * light_at(from);
+    precise vec3 v = albedo[from.y & ~FRONT].rgb * light_at(from);
     for (uint c = 0u; c < 3u; c++) {
-        uint x = uint(clamp(v[c], 0.0, 4095.0) * UNIT + 0.5);
+        precise float scaled = clamp(v[c], 0.0, 4095.0) * UNIT + 0.5;
+        uint x = uint(scaled);
         if (x == 0u) {
             continue;
         }

@@ -454,3 +454,67 @@ fn both_bakers_keep_the_bound_with_bounces() {
         m.all.p99
     );
 }
+
+#[test]
+fn gpu_and_readback_reductions_give_identical_bounces() {
+    // docs/bounces.md: `--reduce readback` reads each direction's pixel lists back and
+    // pairs them on the host; the lightmaps (and atlases) are the device's bit for bit.
+    if !have_device() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    // canyon as shipped (two bounces, a material albedo); the village with one bounce
+    // and its houses lit (objects on: texels reflect and receive).
+    for (name, bounces) in [("canyon", "2"), ("village", "1")] {
+        let scene = shipped(name);
+        let path = |what: &str| dir.path().join(format!("{name}-{what}.exr"));
+        let flags = |reduce, b| {
+            [
+                "--reduce",
+                reduce,
+                "--size",
+                "48",
+                "--quality",
+                "draft",
+                "--bounces",
+                b,
+            ]
+        };
+        let (gpu, sg) = bake_vulkan(&scene, &path("gpu"), &flags("gpu", bounces));
+        let (host, sh) = bake_vulkan(&scene, &path("readback"), &flags("readback", bounces));
+        let (direct, sd) = bake_vulkan(&scene, &path("direct"), &flags("readback", "0"));
+        assert_eq!(
+            std::fs::read(path("gpu")).unwrap(),
+            std::fs::read(path("readback")).unwrap(),
+            "{name}: lightmaps differ"
+        );
+        let atlas = |what| std::fs::read(lumel::bake::objects::paths(&path(what)).0).ok();
+        assert_eq!(atlas("gpu"), atlas("readback"), "{name}: atlases differ");
+        assert_eq!(atlas("gpu").is_some(), name == "village");
+        // Not vacuous: the bounces add light, and the readback bake did read the lists
+        // back (per bounce the previous bounce's light, per direction at least the
+        // counter and the heads of the whole raster).
+        assert_eq!(gpu.data, host.data);
+        let added = gpu
+            .data
+            .iter()
+            .zip(&direct.data)
+            .filter(|(a, b)| a[1] > b[1] + 1e-4);
+        assert!(
+            added.count() > 48 * 48 / 2,
+            "{name}: the bounces added little"
+        );
+        let b = &sh["bounce"];
+        let fb = b["framebuffer"][0].as_u64().unwrap() * b["framebuffer"][1].as_u64().unwrap();
+        let ids = 48 * 48 + sh["object_texels"].as_u64().unwrap_or(0);
+        let n: u64 = bounces.parse().unwrap();
+        let lists = n * (ids * 16 + b["directions"].as_u64().unwrap() * (16 + fb * 4));
+        let extra =
+            sh["bytes_read_back"].as_u64().unwrap() - sd["bytes_read_back"].as_u64().unwrap();
+        assert!(
+            extra >= lists,
+            "{name}: readback moved {extra} bytes for the bounces, under {lists}"
+        );
+        assert!(sg["bytes_read_back"].as_u64().unwrap() < sd["bytes_read_back"].as_u64().unwrap());
+    }
+}

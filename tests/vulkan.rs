@@ -34,7 +34,8 @@ fn gpu_and_readback_reductions_give_identical_lightmaps() {
         let b = dir.path().join(format!("{name}-readback.exr"));
         // At draft: the reductions count the same frames whatever the quality (it sets
         // only their number and size; tests/quality.rs bakes every scene at 256²).
-        // Without bounces: `--reduce readback` does not cover them yet (docs/bounces.md).
+        // Without bounces, so that the bytes read back are the frames' alone (the
+        // bounces' readback is tests/bounces.rs's `gpu_and_readback_…_bounces`).
         let flags = |reduce| {
             let f = ["--reduce", reduce, "--size", "64", "--quality", "draft"];
             [&f[..], &["--bounces", "0"]].concat()

@@ -271,5 +271,6 @@ pub fn vulkan_input<'a>(
             .bounce_directions
             .unwrap_or_else(|| vulkan_directions(opts.quality)),
         pitch: 0.5 * side as f64,
+        on_host: opts.reduce == crate::gpu::Reduce::Readback,
     })
 }

@@ -134,6 +134,8 @@ fn bounce_on(
     let terrain = crate::geometry::terrain::Terrain::from_spec(&scene.terrain);
     let input = bounce::vulkan_input(scene, opts, &terrain, atlas, &baked.lumels, &baked.texels)?;
     let out = crate::gpu::bounce(ctx, &input)?;
+    // `--reduce readback`: the lists each direction read back count with the rest.
+    baked.stats.bytes_read_back += out.bytes_read_back;
     let mut light = out.light;
     let texels = light.split_off(baked.lumels.len());
     baked.lumels = light;

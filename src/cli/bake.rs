@@ -46,7 +46,8 @@ pub struct BakeArgs {
     /// Worker threads for the cpu baker [default: all cores, or RAYON_NUM_THREADS].
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1024))]
     threads: Option<u32>,
-    /// vulkan: count on the device (gpu) or read every frame back (readback).
+    /// vulkan: count on the device (gpu) or read every frame back (readback; with bounces,
+    /// every direction's pixel lists too, paired on the host).
     #[arg(long, value_enum, default_value_t = Reduce::Gpu)]
     reduce: Reduce,
     /// vulkan: enable the validation layer (also LUMEL_VALIDATION=1).

@@ -4,7 +4,8 @@
 //! sorts each pixel's list and lets the two surfaces of every gap between neighbours
 //! exchange ρE of the previous bounce; after the D directions a second shader turns
 //! the sums into E_k, adds it to the total and keeps it for bounce k + 1. Every bounce
-//! stays on the device; the total is read back once.
+//! stays on the device; the total is read back once. Under `--reduce readback` the host
+//! pairs each direction's lists instead ([`super::bundle_host`]): the same sums.
 
 use crate::error::Result;
 use crate::geometry::light_view::{LightBasis, LightView};
@@ -47,6 +48,9 @@ pub struct BounceInput<'a> {
     pub directions: u32,
     /// Pixel side in world units.
     pub pitch: f64,
+    /// `--reduce readback`: each direction's lists read back and paired on the host
+    /// ([`super::bundle_host`]); else paired on the device.
+    pub on_host: bool,
 }
 
 /// E_0 + … + E_N per id, and what it took.
@@ -61,6 +65,8 @@ pub struct Bounced {
     pub long_lists: u64,
     /// Node capacity of a direction.
     pub capacity: u64,
+    /// Bytes read back for pairing on the host (0 when the device pairs).
+    pub bytes_read_back: u64,
 }
 
 const MAX_STORAGE: u64 = 128 << 20;
@@ -84,16 +90,23 @@ pub fn bounce(ctx: &Context, input: &BounceInput) -> Result<Bounced> {
     let shots = OneShot::new(ctx)?;
     let pass = BundlePass::new(ctx, &shots, input, fb)?;
     let mut bounce_ms = Vec::new();
+    let mut host = input.on_host.then(|| HostPairs::new(input));
     for k in 0..input.bounces as usize {
         let t = Instant::now();
         let dirs = &views[k * input.directions as usize..(k + 1) * input.directions as usize];
-        shots.run(ctx, |c| {
-            // SAFETY: recording, outside a render pass; every handle lives in `pass`.
-            unsafe { pass.record_bounce(ctx, c, dirs) }
-        })?;
+        match &mut host {
+            None => shots.run(ctx, |c| {
+                // SAFETY: recording, outside a render pass; every handle lives in `pass`.
+                unsafe { pass.record_bounce(ctx, c, dirs) }
+            })?,
+            Some(h) => h.bounce(ctx, &shots, &pass, dirs)?,
+        }
         bounce_ms.push(ms_since(t));
     }
-    let (light, counter) = pass.read_back(ctx, &shots)?;
+    let (light, mut counter) = pass.read_back(ctx, &shots)?;
+    if let Some(h) = &host {
+        counter[2] += h.long_lists;
+    }
     if counter[1] > 0 {
         return Err(crate::Error::Internal(format!(
             "{} ray-bundle fragments found their lists full ({} nodes a direction); nothing written",
@@ -106,7 +119,100 @@ pub fn bounce(ctx: &Context, input: &BounceInput) -> Result<Bounced> {
         framebuffer: fb,
         long_lists: counter[2] as u64,
         capacity: pass.capacity,
+        bytes_read_back: host.map_or(0, |h| h.bytes),
     })
+}
+
+/// `--reduce readback`: the lists of each direction read back and paired on the host,
+/// the sums uploaded for the device's direction step.
+struct HostPairs {
+    albedo: Vec<[f32; 4]>,
+    grid: [u32; 2],
+    long_lists: u32,
+    bytes: u64,
+}
+
+impl HostPairs {
+    fn new(input: &BounceInput) -> Self {
+        HostPairs {
+            albedo: input
+                .albedo
+                .iter()
+                .map(|a| [a[0], a[1], a[2], 0.0])
+                .collect(),
+            grid: input.size,
+            long_lists: 0,
+            bytes: 0,
+        }
+    }
+
+    /// One bounce: E_{k−1} read back once, then per direction the raster, its lists
+    /// read back and paired here, the sums sent back for the direction step.
+    fn bounce(
+        &mut self,
+        ctx: &Context,
+        shots: &OneShot,
+        pass: &BundlePass,
+        dirs: &[BundleView],
+    ) -> Result<()> {
+        let prev: Vec<[f32; 4]> = pass
+            .copy_out(ctx, shots, &[(&pass.buffers[PREV], pass.ids as u64 * 16)])?
+            .pop()
+            .map(|b| bytemuck::pod_collect_to_vec(&b))
+            .unwrap_or_default();
+        self.bytes += pass.ids as u64 * 16;
+        let surfaces = super::bundle_host::Surfaces {
+            prev: &prev,
+            albedo: &self.albedo,
+            grid: self.grid,
+        };
+        for d in dirs {
+            shots.run(ctx, |c| {
+                // SAFETY: recording, outside a render pass; every handle lives in `pass`.
+                unsafe { pass.record_raster_step(ctx, c, d) }
+            })?;
+            let count = pass.copy_out(ctx, shots, &[(&pass.counter, 16)])?;
+            let used =
+                (bytemuck::pod_read_unaligned::<u32>(&count[0][..4]) as u64).min(pass.capacity);
+            let heads = pass.target.extent[0] as u64 * pass.target.extent[1] as u64 * 4;
+            let out = pass.copy_out(
+                ctx,
+                shots,
+                &[
+                    (&pass.heads, heads),
+                    (&pass.buffers[NODES], used * 16),
+                    (&pass.buffers[NEXT], used * 4),
+                ],
+            )?;
+            self.bytes += 16 + heads + used * 20;
+            let heads: Vec<u32> = bytemuck::pod_collect_to_vec(&out[0]);
+            let nodes: Vec<[u32; 4]> = bytemuck::pod_collect_to_vec(&out[1]);
+            let next: Vec<u32> = bytemuck::pod_collect_to_vec(&out[2]);
+            let lists = super::bundle_host::Lists {
+                heads: &heads,
+                nodes: &nodes,
+                next: &next,
+                fb_width: pass.target.extent[0],
+                view: d.view.extent,
+            };
+            let mut sums = vec![0u32; pass.ids as usize * super::bundle_host::WORDS];
+            self.long_lists += super::bundle_host::pair(&lists, &surfaces, &mut sums);
+            let staging = Staging::new(ctx, &[bytemuck::cast_slice(&sums)])?;
+            shots.run(ctx, |c| {
+                // SAFETY: recording, outside a render pass; the sums fit their buffer.
+                unsafe {
+                    staging.copy_to_buffer(&ctx.device, c, 0, &pass.buffers[SUMS]);
+                    global_barrier(&ctx.device, c);
+                    pass.record_direction_step(ctx, c, d);
+                }
+            })?;
+        }
+        shots.run(ctx, |c| {
+            // SAFETY: recording, outside a render pass.
+            unsafe { pass.record_finish(ctx, c) }
+        })?;
+        Ok(())
+    }
 }
 
 /// One direction's raster.
@@ -277,7 +383,14 @@ impl<'c> BundlePass<'c> {
                 (mesh_v.len() / 5) as u32,
             )),
         };
-        let heads = gpu("bundle heads", fb[0] as u64 * fb[1] as u64 * 4, storage)?;
+        // Heads, nodes, next and the previous bounce are read back under
+        // `--reduce readback` (the host pairs them).
+        let src = vk::BufferUsageFlags::TRANSFER_SRC;
+        let heads = gpu(
+            "bundle heads",
+            fb[0] as u64 * fb[1] as u64 * 4,
+            storage | src,
+        )?;
         let counter = Buffer::new(
             ctx,
             "bundle counter",
@@ -285,11 +398,10 @@ impl<'c> BundlePass<'c> {
             storage | vk::BufferUsageFlags::TRANSFER_SRC,
             MemoryLocation::GpuOnly,
         )?;
-        let src = vk::BufferUsageFlags::TRANSFER_SRC;
         let buffers = vec![
-            gpu("bundle nodes", capacity * 16, storage)?,
-            gpu("bundle next", capacity * 4, storage)?,
-            gpu("bundle previous bounce", ids * 16, storage)?,
+            gpu("bundle nodes", capacity * 16, storage | src)?,
+            gpu("bundle next", capacity * 4, storage | src)?,
+            gpu("bundle previous bounce", ids * 16, storage | src)?,
             gpu("bundle albedo", ids * 16, storage)?,
             gpu("bundle sums", ids * SUM_WORDS * 4, storage)?,
             gpu("bundle total", ids * 16, storage | src)?,
@@ -425,58 +537,105 @@ impl<'c> BundlePass<'c> {
     /// # Safety
     /// `c` is recording outside a render pass; nothing else uses the pass's buffers.
     unsafe fn record_bounce(&self, ctx: &Context, c: vk::CommandBuffer, dirs: &[BundleView]) {
-        let dev = &ctx.device;
         // SAFETY: per the function's contract.
         unsafe {
             for d in dirs {
-                dev.cmd_fill_buffer(c, self.heads.buffer, 0, vk::WHOLE_SIZE, u32::MAX);
-                dev.cmd_fill_buffer(c, self.counter.buffer, 0, 4, 0);
-                global_barrier(dev, c);
-                self.record_raster(dev, c, d);
-                global_barrier(dev, c);
-                let push = BundlePairsPush {
-                    grid: [
-                        self.size[0],
-                        self.size[1],
-                        self.size[0] * self.size[1],
-                        self.target.extent[0],
-                    ],
-                    view: [d.view.extent[0], d.view.extent[1], self.capacity as u32, 0],
-                };
-                dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::COMPUTE, self.pairs.raw);
-                self.bind(dev, c, vk::PipelineBindPoint::COMPUTE, &self.pairs_layout);
-                dev.cmd_push_constants(
-                    c,
-                    self.pairs_layout.raw,
-                    vk::ShaderStageFlags::COMPUTE,
-                    0,
-                    bytemuck::bytes_of(&push),
-                );
-                dispatch(dev, c, d.view.extent[0] * d.view.extent[1]);
-                global_barrier(dev, c);
-                let push = BundleDirectionPush {
-                    dir: [d.travel.x, d.travel.y, d.travel.z, self.weight],
-                    grid: [self.ids, self.size[0], self.size[1], 0],
-                    atlas: [self.atlas[0], self.atlas[1], 0, 0],
-                };
-                dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::COMPUTE, self.direction.raw);
-                self.bind(
-                    dev,
-                    c,
-                    vk::PipelineBindPoint::COMPUTE,
-                    &self.direction_layout,
-                );
-                dev.cmd_push_constants(
-                    c,
-                    self.direction_layout.raw,
-                    vk::ShaderStageFlags::COMPUTE,
-                    0,
-                    bytemuck::bytes_of(&push),
-                );
-                dispatch(dev, c, self.ids);
-                global_barrier(dev, c);
-                dev.cmd_fill_buffer(c, self.buffers[SUMS].buffer, 0, vk::WHOLE_SIZE, 0);
+                self.record_raster_step(ctx, c, d);
+                self.record_pairs_step(ctx, c, d);
+                self.record_direction_step(ctx, c, d);
             }
+            self.record_finish(ctx, c);
+        }
+    }
+
+    /// Records one direction's lists: heads and counter reset, the raster.
+    ///
+    /// # Safety
+    /// As [`BundlePass::record_bounce`].
+    unsafe fn record_raster_step(&self, ctx: &Context, c: vk::CommandBuffer, d: &BundleView) {
+        let dev = &ctx.device;
+        // SAFETY: per the function's contract.
+        unsafe {
+            dev.cmd_fill_buffer(c, self.heads.buffer, 0, vk::WHOLE_SIZE, u32::MAX);
+            dev.cmd_fill_buffer(c, self.counter.buffer, 0, 4, 0);
+            global_barrier(dev, c);
+            self.record_raster(dev, c, d);
+            global_barrier(dev, c);
+        }
+    }
+
+    /// Records the device's pairing of one direction's lists into the sums.
+    ///
+    /// # Safety
+    /// As [`BundlePass::record_bounce`].
+    unsafe fn record_pairs_step(&self, ctx: &Context, c: vk::CommandBuffer, d: &BundleView) {
+        let dev = &ctx.device;
+        // SAFETY: per the function's contract.
+        unsafe {
+            let push = BundlePairsPush {
+                grid: [
+                    self.size[0],
+                    self.size[1],
+                    self.size[0] * self.size[1],
+                    self.target.extent[0],
+                ],
+                view: [d.view.extent[0], d.view.extent[1], self.capacity as u32, 0],
+            };
+            dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::COMPUTE, self.pairs.raw);
+            self.bind(dev, c, vk::PipelineBindPoint::COMPUTE, &self.pairs_layout);
+            dev.cmd_push_constants(
+                c,
+                self.pairs_layout.raw,
+                vk::ShaderStageFlags::COMPUTE,
+                0,
+                bytemuck::bytes_of(&push),
+            );
+            dispatch(dev, c, d.view.extent[0] * d.view.extent[1]);
+            global_barrier(dev, c);
+        }
+    }
+
+    /// Records one direction's step from the sums to light, and the sums' reset.
+    ///
+    /// # Safety
+    /// As [`BundlePass::record_bounce`].
+    unsafe fn record_direction_step(&self, ctx: &Context, c: vk::CommandBuffer, d: &BundleView) {
+        let dev = &ctx.device;
+        // SAFETY: per the function's contract.
+        unsafe {
+            let push = BundleDirectionPush {
+                dir: [d.travel.x, d.travel.y, d.travel.z, self.weight],
+                grid: [self.ids, self.size[0], self.size[1], 0],
+                atlas: [self.atlas[0], self.atlas[1], 0, 0],
+            };
+            dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::COMPUTE, self.direction.raw);
+            self.bind(
+                dev,
+                c,
+                vk::PipelineBindPoint::COMPUTE,
+                &self.direction_layout,
+            );
+            dev.cmd_push_constants(
+                c,
+                self.direction_layout.raw,
+                vk::ShaderStageFlags::COMPUTE,
+                0,
+                bytemuck::bytes_of(&push),
+            );
+            dispatch(dev, c, self.ids);
+            global_barrier(dev, c);
+            dev.cmd_fill_buffer(c, self.buffers[SUMS].buffer, 0, vk::WHOLE_SIZE, 0);
+        }
+    }
+
+    /// Records the bounce's finish: E_k added to the total and kept as the next source.
+    ///
+    /// # Safety
+    /// As [`BundlePass::record_bounce`].
+    unsafe fn record_finish(&self, ctx: &Context, c: vk::CommandBuffer) {
+        let dev = &ctx.device;
+        // SAFETY: per the function's contract.
+        unsafe {
             global_barrier(dev, c);
             let push = BundleFinishPush { ids: self.ids };
             dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::COMPUTE, self.finish.raw);
@@ -574,6 +733,53 @@ impl<'c> BundlePass<'c> {
             }
             dev.cmd_end_render_pass(c);
         }
+    }
+
+    /// The first `bytes` of each buffer, copied to the host in one submission.
+    fn copy_out(
+        &self,
+        ctx: &Context,
+        shots: &OneShot,
+        parts: &[(&Buffer, u64)],
+    ) -> Result<Vec<Vec<u8>>> {
+        let total: u64 = parts.iter().map(|p| p.1.div_ceil(16) * 16).sum();
+        let result = Buffer::new(
+            ctx,
+            "bundle lists readback",
+            total.max(16),
+            vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuToCpu,
+        )?;
+        shots.run(ctx, |c| {
+            // SAFETY: recording; each source holds its `bytes`, the result all of them.
+            unsafe {
+                global_barrier(&ctx.device, c);
+                let mut at = 0;
+                for (src, bytes) in parts.iter().filter(|p| p.1 > 0) {
+                    let copy = vk::BufferCopy {
+                        src_offset: 0,
+                        dst_offset: at,
+                        size: *bytes,
+                    };
+                    ctx.device
+                        .cmd_copy_buffer(c, src.buffer, result.buffer, &[copy]);
+                    at += bytes.div_ceil(16) * 16;
+                }
+                host_barrier(&ctx.device, c);
+            }
+        })?;
+        let raw = result
+            .mapped()
+            .ok_or_else(|| unsupported(ctx, "readback memory is not host-visible"))?;
+        let mut at = 0usize;
+        Ok(parts
+            .iter()
+            .map(|(_, bytes)| {
+                let part = raw[at..at + *bytes as usize].to_vec();
+                at += (*bytes as usize).div_ceil(16) * 16;
+                part
+            })
+            .collect())
     }
 
     /// The total per id and the counter (nodes, overflowing fragments, long lists).

@@ -6,6 +6,7 @@
 //! turns counts into light; one read-back of the lightmap at the end.
 
 mod accumulation;
+pub mod bundle_host;
 pub mod bundles;
 mod light_pass;
 pub mod params;
