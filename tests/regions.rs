@@ -169,23 +169,9 @@ fn merged_parts_are_the_whole_bake_byte_for_byte() {
             "vulkan, 4 parts of small tiles"
         );
         let pixels = |extra: &[&str]| {
-            let stats = d.join("px.json");
-            let out = d.join("px.exr");
-            let scene = village();
-            let mut a = vec![
-                "bake",
-                scene.to_str().unwrap(),
-                "-o",
-                out.to_str().unwrap(),
-                "-q",
-            ];
-            a.extend_from_slice(&flags);
-            a.extend_from_slice(extra);
-            a.extend(["--stats", stats.to_str().unwrap()]);
-            run_ok(&a);
-            let s: serde_json::Value =
-                serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
-            s["pixels"].as_u64().unwrap()
+            bake_stats(d, &village(), &[&flags[..], extra].concat())["pixels"]
+                .as_u64()
+                .unwrap()
         };
         let (all, part) = (pixels(&[]), pixels(&["--tiles", "4", "--tile-index", "1"]));
         // Measured: 2 185 118 of 3 268 770 (67 %): low sky views see a band over much of
@@ -197,10 +183,10 @@ fn merged_parts_are_the_whole_bake_byte_for_byte() {
     }
 }
 
-/// The bounces' rays (`bounce.rays`) from a bake's `--stats`.
-fn rays_of(dir: &Path, scene: &Path, flags: &[&str]) -> u64 {
-    let stats = dir.join("rays.json");
-    let out = dir.join("rays.exr");
+/// The `--stats` of a bake of `scene` with `flags`.
+fn bake_stats(dir: &Path, scene: &Path, flags: &[&str]) -> serde_json::Value {
+    let stats = dir.join("stats.json");
+    let out = dir.join("stats.exr");
     let mut a = vec![
         "bake",
         scene.to_str().unwrap(),
@@ -212,9 +198,14 @@ fn rays_of(dir: &Path, scene: &Path, flags: &[&str]) -> u64 {
     ];
     a.extend_from_slice(flags);
     run_ok(&a);
-    let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
-    s["bounce"]["rays"].as_u64().unwrap()
+    serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap()
+}
+
+/// The bounces' rays (`bounce.rays`) from a bake's `--stats`.
+fn rays_of(dir: &Path, scene: &Path, flags: &[&str]) -> u64 {
+    bake_stats(dir, scene, flags)["bounce"]["rays"]
+        .as_u64()
+        .unwrap()
 }
 
 #[test]
