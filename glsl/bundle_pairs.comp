@@ -16,7 +16,8 @@ layout(local_size_x = 64) in;
 layout(set = 0, binding = 0) buffer Heads { uint heads[]; };
 layout(set = 0, binding = 1) readonly buffer Nodes { uvec4 nodes[]; };
 layout(set = 0, binding = 2) readonly buffer Next { uint next[]; };
-layout(set = 0, binding = 3) buffer Counter { uint node_count; uint overflow; uint long_lists; };
+// pairs: fragments that received from a facing neighbour, 64 bits (low, high).
+layout(set = 0, binding = 3) buffer Counter { uint node_count; uint overflow; uint long_lists; uint pairs_lo; uint pairs_hi; };
 layout(set = 0, binding = 4) readonly buffer Prev { vec4 prev[]; };
 layout(set = 0, binding = 5) readonly buffer Albedo { vec4 albedo[]; };
 // Per id: for +v then −v, three channels' (low, high) words, then the two counts.
@@ -109,6 +110,7 @@ void main() {
     if (long_list) {
         atomicAdd(long_lists, 1u);
     }
+    uint received = 0u;
     for (uint i = 0u; i < len; i++) {
         uvec4 a = list[i];
         if (!surface(a)) {
@@ -117,10 +119,18 @@ void main() {
         uint id = a.y & ~FRONT;
         if (front(a)) {
             bool sees = i > 0u && surface(list[i - 1u]) && !front(list[i - 1u]);
+            received += sees ? 1u : 0u;
             receive(id, 1u, sees, sees ? list[i - 1u] : a);
         } else {
             bool sees = i + 1u < len && surface(list[i + 1u]) && front(list[i + 1u]);
+            received += sees ? 1u : 0u;
             receive(id, 0u, sees, sees ? list[i + 1u] : a);
+        }
+    }
+    if (received > 0u) {
+        uint old = atomicAdd(pairs_lo, received);
+        if (old > 0xFFFFFFFFu - received) {
+            atomicAdd(pairs_hi, 1u);
         }
     }
 }

@@ -516,5 +516,14 @@ fn gpu_and_readback_reductions_give_identical_bounces() {
             "{name}: readback moved {extra} bytes for the bounces, under {lists}"
         );
         assert!(sg["bytes_read_back"].as_u64().unwrap() < sd["bytes_read_back"].as_u64().unwrap());
+        // The device's shader and the host count the same pairs (fragments that
+        // received from a facing neighbour), and there are some.
+        let pairs = sg["bounce"]["pairs"].as_u64().unwrap();
+        assert_eq!(
+            sh["bounce"]["pairs"].as_u64(),
+            Some(pairs),
+            "{name}: pairs differ"
+        );
+        assert!(pairs > 1000, "{name}: {pairs} pairs");
     }
 }

@@ -145,6 +145,7 @@ pub fn cpu(
             hidden_texels,
             framebuffer: None,
             long_lists: None,
+            pairs: None,
         },
     })
 }

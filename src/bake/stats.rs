@@ -173,6 +173,9 @@ pub struct BounceStats {
     /// Vulkan: pixel lists longer than the pairs shader keeps (their farthest
     /// surfaces dropped).
     pub long_lists: Option<u64>,
+    /// Vulkan: pixel-list fragments that received from a facing neighbour, over every
+    /// direction and bounce (the cpu's gathers are `rays`).
+    pub pairs: Option<u64>,
 }
 
 /// The object atlas of a bake with objects on (docs/objects.md).

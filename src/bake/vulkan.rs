@@ -153,6 +153,7 @@ fn bounce_on(
         },
         framebuffer: Some(out.framebuffer),
         long_lists: Some(out.long_lists),
+        pairs: Some(out.pairs),
     })
 }
 

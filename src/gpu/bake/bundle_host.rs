@@ -38,10 +38,19 @@ pub struct Surfaces<'a> {
     pub grid: [u32; 2],
 }
 
-/// Pairs every pixel of `lists` into `sums` (`WORDS` per id); returns the lists
-/// longer than the shader keeps.
-pub fn pair(lists: &Lists, s: &Surfaces, sums: &mut [u32]) -> u32 {
+/// What one direction's pairing counted.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct Paired {
+    /// Pixel lists longer than the shader keeps.
+    pub long_lists: u32,
+    /// Fragments that received from a facing neighbour.
+    pub pairs: u64,
+}
+
+/// Pairs every pixel of `lists` into `sums` (`WORDS` per id).
+pub fn pair(lists: &Lists, s: &Surfaces, sums: &mut [u32]) -> Paired {
     let mut long = 0;
+    let mut pairs = 0;
     let mut list: Vec<[u32; 4]> = Vec::with_capacity(MAX_LIST);
     for n in 0..lists.view[0] * lists.view[1] {
         let px = ((n / lists.view[0]) * lists.fb_width + n % lists.view[0]) as usize;
@@ -57,13 +66,18 @@ pub fn pair(lists: &Lists, s: &Surfaces, sums: &mut [u32]) -> u32 {
             list.insert(at, v);
             i = lists.next[i as usize];
         }
-        receive_along(&list, s, sums);
+        pairs += receive_along(&list, s, sums);
     }
-    long
+    Paired {
+        long_lists: long,
+        pairs,
+    }
 }
 
-/// Every surface on one pixel's sorted line receives from its neighbour.
-fn receive_along(list: &[[u32; 4]], s: &Surfaces, sums: &mut [u32]) {
+/// Every surface on one pixel's sorted line receives from its neighbour; returns how
+/// many saw one.
+fn receive_along(list: &[[u32; 4]], s: &Surfaces, sums: &mut [u32]) -> u64 {
+    let mut pairs = 0;
     let surface = |n: &[u32; 4]| (n[1] & !FRONT) != BLOCKER;
     let front = |n: &[u32; 4]| (n[1] & FRONT) != 0;
     for (i, a) in list.iter().enumerate() {
@@ -77,8 +91,10 @@ fn receive_along(list: &[[u32; 4]], s: &Surfaces, sums: &mut [u32]) {
             (0, list.get(i + 1))
         };
         let from = from.filter(|b| surface(b) && front(b) != front(a));
+        pairs += from.is_some() as u64;
         receive(id, sign, from, s, sums);
     }
+    pairs
 }
 
 /// Counts one fragment of `to` for `sign` (0: +v, 1: −v) and adds what it sees.

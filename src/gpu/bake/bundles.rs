@@ -67,6 +67,9 @@ pub struct Bounced {
     pub capacity: u64,
     /// Bytes read back for pairing on the host (0 when the device pairs).
     pub bytes_read_back: u64,
+    /// Fragments that received from a facing neighbour, over every direction and
+    /// bounce.
+    pub pairs: u64,
 }
 
 const MAX_STORAGE: u64 = 128 << 20;
@@ -104,8 +107,10 @@ pub fn bounce(ctx: &Context, input: &BounceInput) -> Result<Bounced> {
         bounce_ms.push(ms_since(t));
     }
     let (light, mut counter) = pass.read_back(ctx, &shots)?;
+    let mut pairs = counter[3] as u64 | (counter[4] as u64) << 32;
     if let Some(h) = &host {
         counter[2] += h.long_lists;
+        pairs += h.pairs;
     }
     if counter[1] > 0 {
         return Err(crate::Error::Internal(format!(
@@ -120,6 +125,7 @@ pub fn bounce(ctx: &Context, input: &BounceInput) -> Result<Bounced> {
         long_lists: counter[2] as u64,
         capacity: pass.capacity,
         bytes_read_back: host.map_or(0, |h| h.bytes),
+        pairs,
     })
 }
 
@@ -129,6 +135,7 @@ struct HostPairs {
     albedo: Vec<[f32; 4]>,
     grid: [u32; 2],
     long_lists: u32,
+    pairs: u64,
     bytes: u64,
 }
 
@@ -142,6 +149,7 @@ impl HostPairs {
                 .collect(),
             grid: input.size,
             long_lists: 0,
+            pairs: 0,
             bytes: 0,
         }
     }
@@ -196,7 +204,9 @@ impl HostPairs {
                 view: d.view.extent,
             };
             let mut sums = vec![0u32; pass.ids as usize * super::bundle_host::WORDS];
-            self.long_lists += super::bundle_host::pair(&lists, &surfaces, &mut sums);
+            let paired = super::bundle_host::pair(&lists, &surfaces, &mut sums);
+            self.long_lists += paired.long_lists;
+            self.pairs += paired.pairs;
             let staging = Staging::new(ctx, &[bytemuck::cast_slice(&sums)])?;
             shots.run(ctx, |c| {
                 // SAFETY: recording, outside a render pass; the sums fit their buffer.
@@ -337,6 +347,9 @@ const FACETS: usize = 6;
 const OFFSETS: usize = 7;
 const ACC: usize = 8;
 
+/// The counter: nodes, overflowing fragments, long lists, pairs (low, high), padding.
+const COUNTER_BYTES: u64 = 32;
+
 /// u32 words of `bundle_pairs.comp`'s sums per id.
 const SUM_WORDS: u64 = 14;
 
@@ -394,7 +407,7 @@ impl<'c> BundlePass<'c> {
         let counter = Buffer::new(
             ctx,
             "bundle counter",
-            16,
+            COUNTER_BYTES,
             storage | vk::BufferUsageFlags::TRANSFER_SRC,
             MemoryLocation::GpuOnly,
         )?;
@@ -782,13 +795,14 @@ impl<'c> BundlePass<'c> {
             .collect())
     }
 
-    /// The total per id and the counter (nodes, overflowing fragments, long lists).
-    fn read_back(&self, ctx: &Context, shots: &OneShot) -> Result<(Vec<[f32; 3]>, [u32; 4])> {
+    /// The total per id and the counter (nodes, overflowing fragments, long lists,
+    /// pairs).
+    fn read_back(&self, ctx: &Context, shots: &OneShot) -> Result<(Vec<[f32; 3]>, [u32; 8])> {
         let bytes = self.ids as u64 * 16;
         let result = Buffer::new(
             ctx,
             "bundle readback",
-            bytes + 16,
+            bytes + COUNTER_BYTES,
             vk::BufferUsageFlags::TRANSFER_DST,
             MemoryLocation::GpuToCpu,
         )?;
@@ -811,7 +825,7 @@ impl<'c> BundlePass<'c> {
                     c,
                     self.counter.buffer,
                     result.buffer,
-                    &[copy(bytes, 16)],
+                    &[copy(bytes, COUNTER_BYTES)],
                 );
                 host_barrier(&ctx.device, c);
             }
@@ -821,8 +835,9 @@ impl<'c> BundlePass<'c> {
             .ok_or_else(|| unsupported(ctx, "readback memory is not host-visible"))?;
         let f: &[f32] = bytemuck::cast_slice(&raw[..bytes as usize]);
         let light = f.chunks_exact(4).map(|c| [c[0], c[1], c[2]]).collect();
-        let u: &[u32] = bytemuck::cast_slice(&raw[bytes as usize..bytes as usize + 16]);
-        Ok((light, [u[0], u[1], u[2], u[3]]))
+        let end = (bytes + COUNTER_BYTES) as usize;
+        let u: [u32; 8] = bytemuck::pod_read_unaligned(&raw[bytes as usize..end]);
+        Ok((light, u))
     }
 }
 
