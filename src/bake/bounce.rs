@@ -126,7 +126,7 @@ pub fn cpu(
         bounce::Steps {
             bounces: opts.bounces,
             gather: g,
-            last: Some(last_scope(opts, mesh.hidden)),
+            last: last_scope(opts, mesh.hidden),
         },
         progress,
     );
@@ -162,12 +162,13 @@ fn last_scope(opts: &BakeOptions, hidden: bool) -> bounce::Scope {
 }
 
 /// The object atlas of a bake, and whether it is there only for the bounces (objects
-/// off, meshes reflecting: lit, never written). Bounces need the whole lightmap, so a
-/// part with bounces is refused here, for both bakers.
+/// off, meshes reflecting: lit, never written). Bounces read every lumel's light, so
+/// a bake of some rows or one region cannot bounce: `lumel bake` makes a part with
+/// bounces a whole bake with a [`BakeOptions::last_bounce`] (docs/cluster.md).
 pub fn atlas(scene: &Scene, opts: &BakeOptions) -> Result<(Option<(ObjectAtlas, f64)>, bool)> {
     if opts.bounces > 0 && (opts.rows.is_some() || opts.region.is_some()) {
         return Err(crate::Error::Usage(format!(
-            "{}: bounced light needs the whole lightmap (a bounce reads every lumel's light); drop --bounces, or bake without --region, --tiles or a part",
+            "{}: bounced light needs the whole lightmap (a bounce reads every lumel's light); bake every row and set `last_bounce` to the part's rows instead of `rows`/`region`",
             scene.path.display()
         )));
     }

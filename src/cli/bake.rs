@@ -86,19 +86,24 @@ impl BakeArgs {
     }
 }
 
+/// docs/cluster.md "Objects in parts": the part whose window holds lumel (0, 0)
+/// writes the object atlas.
+fn carries_atlas(r: Region) -> bool {
+    r.u0 == 0 && r.v0 == 0
+}
+
 /// docs/cluster.md "Bounces in parts": a bounce reads every lumel's light, so a part
 /// with bounces bakes E_0 and every bounce but the last over the whole map (and the
 /// atlas, which the meshes reflect from, in every part). The cpu's last bounce gathers
 /// the part's rows alone (and the texels only in the part that carries them); Vulkan
 /// bakes whole and crops.
 fn whole_for_bounces(opts: &mut BakeOptions, r: Region) {
-    let carrier = opts.keep_objects;
     opts.rows = None;
     opts.region = None;
     opts.keep_objects = true;
     opts.last_bounce = Some(lumel::cpu::bounce::Scope {
         rows: [r.v0, r.v0 + r.h],
-        texels: opts.objects && carrier,
+        texels: opts.objects && carries_atlas(r),
     });
 }
 
@@ -125,7 +130,7 @@ pub fn run(args: BakeArgs) -> Result<bool> {
         // whole atlas too — the cpu beside its rows, Vulkan by counting every pixel (a
         // whole bake, cropped) — and the others bake terrain alone.
         if opts.objects {
-            opts.keep_objects = r.u0 == 0 && r.v0 == 0;
+            opts.keep_objects = carries_atlas(r);
             if opts.keep_objects {
                 opts.region = None;
             }
@@ -201,7 +206,7 @@ pub fn run(args: BakeArgs) -> Result<bool> {
             .stage(&out, |tmp| lumel::lightmap::part::encode(&part, tmp))
             .context("writing the part")?;
         // With bounces every part lights the atlas; the one holding lumel (0, 0) keeps it.
-        let objects = objects.filter(|_| r.u0 == 0 && r.v0 == 0);
+        let objects = objects.filter(|_| carries_atlas(r));
         if let Some(o) = &objects {
             stage_objects(&mut outputs, o, &out, Format::Exr, args.quiet)?;
         }

@@ -114,8 +114,7 @@ pub fn bounce(
     };
     let atlas_rows = refl.atlas.map_or(0, |a| a.size[1] as u64);
     let rows = |s: Scope| (s.rows[1] - s.rows[0]) as u64 + if s.texels { atlas_rows } else { 0 };
-    let last_scope = last.unwrap_or(whole);
-    progress.set_total(rows(whole) * (bounces as u64 - 1) + rows(last_scope));
+    progress.set_total(rows(whole) * (bounces as u64).saturating_sub(1) + rows(last));
     let (mut bounce_ms, mut rays) = (Vec::new(), 0u64);
     for k in 1..=bounces {
         let t = Instant::now();
@@ -125,7 +124,7 @@ pub fn bounce(
             prev: &prev,
             bounce: k,
             eps: lift(&scene.terrain),
-            scope: if k == bounces { last_scope } else { whole },
+            scope: if k == bounces { last } else { whole },
         };
         let (next, r) = tracer.bounce(gather, progress);
         rays += r;
@@ -159,8 +158,8 @@ pub struct Steps {
     pub bounces: u32,
     /// Points and rays a lumel.
     pub gather: Gather,
-    /// What the last bounce gathers (None: everything, as every other bounce).
-    pub last: Option<Scope>,
+    /// What the last bounce gathers (every other bounce gathers everything).
+    pub last: Scope,
 }
 
 /// What a bounce gathers: the terrain's rows `[start, end)` and, when `texels`, the

@@ -22,12 +22,7 @@ pub fn load(path: &Path, confinement: &Confinement) -> Result<MeshData, String> 
     for b in doc.buffers() {
         if let gltf::buffer::Source::Uri(uri) = b.source() {
             if !uri.starts_with("data:") {
-                // `file:///etc/passwd` is read as the path after the scheme.
-                let path_part = uri
-                    .strip_prefix("file://")
-                    .or_else(|| uri.strip_prefix("file:"))
-                    .unwrap_or(uri);
-                let named = percent_decoded(path_part);
+                let named = uri_file_name(uri);
                 confinement
                     .check(&named, &base.join(&named))
                     .map_err(|m| format!("buffer {}: {m}", b.index()))?;
@@ -54,8 +49,18 @@ pub fn load(path: &Path, confinement: &Confinement) -> Result<MeshData, String> 
     Ok(out)
 }
 
+/// The file a buffer's or image's URI names, as the `gltf` crate reads it: a `file:`
+/// scheme stripped (`file:///etc/passwd` is the path after it), `%XX` escapes decoded.
+pub(super) fn uri_file_name(uri: &str) -> String {
+    percent_decoded(
+        uri.strip_prefix("file://")
+            .or_else(|| uri.strip_prefix("file:"))
+            .unwrap_or(uri),
+    )
+}
+
 /// A URI's `%XX` escapes decoded, as the `gltf` crate reads a buffer's file name.
-pub(super) fn percent_decoded(uri: &str) -> String {
+fn percent_decoded(uri: &str) -> String {
     let b = uri.as_bytes();
     let mut out = Vec::with_capacity(b.len());
     let mut i = 0;

@@ -74,11 +74,7 @@ impl<'a> TextureMeans<'a> {
                 .ok_or("a data: URI without `;base64,`; expected base64 data")?;
             return base64::decode(payload).map_err(|e| format!("its data: URI: {e}"));
         }
-        let named = super::gltf_file::percent_decoded(
-            uri.strip_prefix("file://")
-                .or_else(|| uri.strip_prefix("file:"))
-                .unwrap_or(uri),
-        );
+        let named = super::gltf_file::uri_file_name(uri);
         let path = self.base.join(&named);
         self.confinement.check(&named, &path)?;
         std::fs::read(&path).map_err(|e| format!("cannot read {}: {e}", path.display()))

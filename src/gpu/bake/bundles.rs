@@ -142,11 +142,7 @@ struct HostPairs {
 impl HostPairs {
     fn new(input: &BounceInput) -> Self {
         HostPairs {
-            albedo: input
-                .albedo
-                .iter()
-                .map(|a| [a[0], a[1], a[2], 0.0])
-                .collect(),
+            albedo: vec4s(&input.albedo),
             grid: input.size,
             long_lists: 0,
             pairs: 0,
@@ -426,9 +422,6 @@ impl<'c> BundlePass<'c> {
             gpu("bundle offsets", input.offsets.len() as u64 * 4, storage)?,
             gpu("bundle bounce light", ids * 16, storage)?,
         ];
-        let vec4s = |v: &[[f32; 3]]| -> Vec<f32> {
-            v.iter().flat_map(|c| [c[0], c[1], c[2], 0.0]).collect()
-        };
         let light = vec4s(&input.light);
         let albedo = vec4s(&input.albedo);
         let parts: Vec<(&[u8], &Buffer)> = vec![
@@ -798,47 +791,23 @@ impl<'c> BundlePass<'c> {
     /// The total per id and the counter (nodes, overflowing fragments, long lists,
     /// pairs).
     fn read_back(&self, ctx: &Context, shots: &OneShot) -> Result<(Vec<[f32; 3]>, [u32; 8])> {
-        let bytes = self.ids as u64 * 16;
-        let result = Buffer::new(
+        let out = self.copy_out(
             ctx,
-            "bundle readback",
-            bytes + COUNTER_BYTES,
-            vk::BufferUsageFlags::TRANSFER_DST,
-            MemoryLocation::GpuToCpu,
+            shots,
+            &[
+                (&self.buffers[TOTAL], self.ids as u64 * 16),
+                (&self.counter, COUNTER_BYTES),
+            ],
         )?;
-        shots.run(ctx, |c| {
-            let copy = |dst_offset, size| vk::BufferCopy {
-                src_offset: 0,
-                dst_offset,
-                size,
-            };
-            // SAFETY: recording; both buffers live and large enough.
-            unsafe {
-                global_barrier(&ctx.device, c);
-                ctx.device.cmd_copy_buffer(
-                    c,
-                    self.buffers[TOTAL].buffer,
-                    result.buffer,
-                    &[copy(0, bytes)],
-                );
-                ctx.device.cmd_copy_buffer(
-                    c,
-                    self.counter.buffer,
-                    result.buffer,
-                    &[copy(bytes, COUNTER_BYTES)],
-                );
-                host_barrier(&ctx.device, c);
-            }
-        })?;
-        let raw = result
-            .mapped()
-            .ok_or_else(|| unsupported(ctx, "readback memory is not host-visible"))?;
-        let f: &[f32] = bytemuck::cast_slice(&raw[..bytes as usize]);
-        let light = f.chunks_exact(4).map(|c| [c[0], c[1], c[2]]).collect();
-        let end = (bytes + COUNTER_BYTES) as usize;
-        let u: [u32; 8] = bytemuck::pod_read_unaligned(&raw[bytes as usize..end]);
-        Ok((light, u))
+        let total: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&out[0]);
+        let light = total.iter().map(|c| [c[0], c[1], c[2]]).collect();
+        Ok((light, bytemuck::pod_read_unaligned(&out[1])))
     }
+}
+
+/// RGB values as the shaders' vec4s (w unused).
+fn vec4s(v: &[[f32; 3]]) -> Vec<[f32; 4]> {
+    v.iter().map(|c| [c[0], c[1], c[2], 0.0]).collect()
 }
 
 /// Nodes one direction may need: every surface's area in pixels (a surface seen
