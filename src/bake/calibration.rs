@@ -414,4 +414,60 @@ mod tests {
         assert_eq!(names, ["auto.json"]);
         std::fs::remove_dir_all(&dir).unwrap();
     }
+
+    /// CI at 5532722 failed here: a stored calibration predicted 8837.097113941993 ms
+    /// where the measuring bake had predicted …994, because serde_json parses floats
+    /// to within an ulp unless its `float_roundtrip` feature is on. Every coefficient
+    /// written must read back bit for bit, or "stored" and "measured" disagree.
+    #[test]
+    fn stored_coefficients_read_back_bit_for_bit() {
+        let dir = std::env::temp_dir().join(format!("lumel-cal-bits-{}", std::process::id()));
+        let path = dir.join("auto.json");
+        // Deterministic values spread over the magnitudes coefficients take (1e-9 … 1e3).
+        let mut x = 0x9E37_79B9_7F4A_7C15u64;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let mantissa = (x >> 11) as f64 / (1u64 << 53) as f64;
+            (1.0 + mantissa) * 10f64.powi((x % 13) as i32 - 9)
+        };
+        for _ in 0..200 {
+            let c = Coefficients {
+                cpu_ms_per_point: next(),
+                vulkan_ms_per_triangle: next(),
+                vulkan_ms_per_pixel: next(),
+                vulkan_ms_per_view_lumel: next(),
+                vulkan_fixed_ms: next(),
+            };
+            let stored = Stored {
+                model: MODEL_VERSION,
+                device: "dev".into(),
+                threads: 2,
+                coefficients: c,
+                measured_ms: DEVELOPMENT_MS,
+            };
+            write(&path, &stored);
+            let back = read(&path, "dev", 2).expect("a file just written reads back");
+            assert_eq!(
+                [
+                    back.cpu_ms_per_point,
+                    back.vulkan_ms_per_triangle,
+                    back.vulkan_ms_per_pixel,
+                    back.vulkan_ms_per_view_lumel,
+                    back.vulkan_fixed_ms
+                ]
+                .map(f64::to_bits),
+                [
+                    c.cpu_ms_per_point,
+                    c.vulkan_ms_per_triangle,
+                    c.vulkan_ms_per_pixel,
+                    c.vulkan_ms_per_view_lumel,
+                    c.vulkan_fixed_ms
+                ]
+                .map(f64::to_bits),
+            );
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
