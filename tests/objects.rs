@@ -502,9 +502,68 @@ fn gpu_and_readback_count_the_same_object_pixels() {
     assert_eq!(gpu.lightmap.data, back.lightmap.data);
 }
 
+/// docs/quality.md: `reference` is converged on object texels too — within its bound
+/// (0.0005 / 0.004) of itself with twice the samples per texel side in every grid and
+/// twice the sky's sectors and mesh directions, on the mapped texels of every shipped
+/// scene with objects (at 64², as above); `draft` is not (the check can fail).
+#[test]
+fn the_texel_reference_is_within_its_bound_of_itself_doubled() {
+    let b = Quality::Reference.bound();
+    for name in SHIPPED_WITH_OBJECTS {
+        let (scene, mut opts) = shipped(name);
+        opts.quality = Quality::Reference;
+        let (atlas, _) = lumel::bake::objects::atlas(&scene, &opts).unwrap().unwrap();
+        let terrain = lumel::geometry::terrain::Terrain::from_spec(&scene.terrain);
+        let cs = lumel::cpu::CpuScene::with_meshes(terrain, &scene.mesh_triangles());
+        let texels = |sky: lumel::cpu::sky::Sky, grid: lumel::cpu::objects::TexelGrid| {
+            let (data, _) = lumel::cpu::objects::bake(
+                &cs,
+                &scene.lights,
+                &atlas,
+                sky,
+                grid,
+                opts.seed,
+                &NoProgress,
+            );
+            lumel::bake::objects::finish(atlas.clone(), data, 0.0)
+        };
+        let (sky, grid) = (
+            opts.cpu_sky(),
+            lumel::bake::objects::texel_grid(opts.quality),
+        );
+        let reference = texels(sky, grid);
+        let doubled = texels(sky.doubled(), grid.doubled());
+        let (mean, p99) = mapped_errors(&reference, &doubled);
+        eprintln!("{name}: reference vs doubled mean {mean:.6} p99 {p99:.6}");
+        // Not vacuous: the doubled bake samples other points and directions.
+        assert!(mean > 0.0, "{name}: the doubled bake is the reference");
+        assert!(
+            mean <= b.mae && p99 <= b.p99,
+            "{name}: reference vs doubled mean {mean:.6} p99 {p99:.6} over {b:?}"
+        );
+        // Negative control: draft is far outside the reference's own bound.
+        let draft = Quality::Draft;
+        let opts_draft = BakeOptions {
+            quality: draft,
+            ..opts.clone()
+        };
+        let coarse = texels(
+            opts_draft.cpu_sky(),
+            lumel::bake::objects::texel_grid(draft),
+        );
+        let (mean, p99) = mapped_errors(&coarse, &doubled);
+        eprintln!("{name}: draft vs doubled mean {mean:.6} p99 {p99:.6}");
+        assert!(
+            mean > b.mae && p99 > b.p99,
+            "{name}: draft passes the reference's bound"
+        );
+    }
+}
+
 /// The shipped scenes with `objects = yes`. (forest ships without: on its trees the
-/// cpu's draft p99 was 0.123 and the Vulkan normal mean 0.0054 against a cpu
-/// `reference` of its first 40 placements at 64² — docs/objects.md, "Limits".)
+/// Vulkan baker's normal mean is 0.0049 against the doubled `reference` of its first
+/// 40 placements at 64², the cpu's within every bound since its sky is refined —
+/// docs/objects.md, "Shipped scenes"; the tests below.)
 const SHIPPED_WITH_OBJECTS: [&str; 2] = ["village", "village-night"];
 
 /// A shipped scene at 64² lumels (texels of 64² lumels' size).
@@ -594,6 +653,119 @@ fn shipped_scenes_with_objects_keep_each_quality_on_their_texels() {
                 mean > b.mae || p99 > b.p99,
                 "moved sun: mean {mean:.5} p99 {p99:.5}"
             );
+        }
+    }
+}
+
+/// docs/objects.md: the cpu keeps each quality on trees, whose texels hold many
+/// triangles far smaller than a texel and shadows and sky of their own branches (a
+/// texel whose samples disagree is sampled again, its sky too): the forest's first 40
+/// placements at 64² against the cpu `reference`. (The Vulkan baker does not keep them
+/// there yet; its numbers are in the ignored test below.)
+#[test]
+fn the_cpu_keeps_each_quality_on_the_forests_trees() {
+    let (scene, opts) = forest_placements(40);
+    let at = |quality| {
+        cpu_objects(
+            &scene,
+            &BakeOptions {
+                quality,
+                ..opts.clone()
+            },
+        )
+    };
+    let reference = at(Quality::Reference);
+    let mapped = reference.mapped.iter().filter(|m| **m).count();
+    assert!(mapped > 500, "{mapped} mapped texels");
+    for q in [Quality::Draft, Quality::Normal, Quality::High] {
+        let (mean, p99) = mapped_errors(&at(q), &reference);
+        let b = q.bound();
+        eprintln!("forest's trees cpu {q:?}: mean {mean:.5} p99 {p99:.5}");
+        assert!(
+            mean <= b.mae && p99 <= b.p99,
+            "forest's trees cpu {q:?}: mean {mean:.5} p99 {p99:.5}"
+        );
+    }
+}
+
+/// The forest with only its first `n` placements, objects on, at 64² lumels.
+fn forest_placements(n: usize) -> (Scene, BakeOptions) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/forest.ini");
+    let mut scene = Scene::load(&path).unwrap();
+    scene.meshes.truncate(n);
+    scene.bake.objects = true;
+    let mut opts = BakeOptions::from_scene(&scene);
+    opts.objects = true;
+    opts.size = (64, 64);
+    opts.blur = 0.0;
+    (scene, opts)
+}
+
+/// docs/objects.md, "Shipped scenes": the forest's trees (its first 40 placements at
+/// 64², cpu and Vulkan at each quality) against the cpu `reference` with every grid and
+/// sky count doubled — what the villages' texels are held to above, on the hardest
+/// texels lumel has. About four minutes here, so not in the suite:
+/// `cargo test --release --test suite objects::forest -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn forest_trees_keep_each_quality_against_the_doubled_reference() {
+    let (scene, opts) = forest_placements(40);
+    let at = |backend, quality| {
+        let o = BakeOptions {
+            backend,
+            quality,
+            ..opts.clone()
+        };
+        let t = std::time::Instant::now();
+        let out = match backend {
+            Backend::Cpu => cpu_objects(&scene, &o),
+            _ => bake_with_options(&scene, o).objects.unwrap(),
+        };
+        eprintln!(
+            "  forest {backend:?} {quality:?}: {:.1} s",
+            t.elapsed().as_secs_f64()
+        );
+        out
+    };
+    let reference = at(Backend::Cpu, Quality::Reference);
+    let doubled = {
+        let o = BakeOptions {
+            quality: Quality::Reference,
+            ..opts.clone()
+        };
+        let (atlas, _) = lumel::bake::objects::atlas(&scene, &o).unwrap().unwrap();
+        let terrain = lumel::geometry::terrain::Terrain::from_spec(&scene.terrain);
+        let cs = lumel::cpu::CpuScene::with_meshes(terrain, &scene.mesh_triangles());
+        let grid = lumel::bake::objects::texel_grid(Quality::Reference).doubled();
+        let t = std::time::Instant::now();
+        let (data, _) = lumel::cpu::objects::bake(
+            &cs,
+            &scene.lights,
+            &atlas,
+            o.cpu_sky().doubled(),
+            grid,
+            o.seed,
+            &NoProgress,
+        );
+        eprintln!(
+            "  forest doubled reference: {:.1} s",
+            t.elapsed().as_secs_f64()
+        );
+        lumel::bake::objects::finish(atlas, data, 0.0)
+    };
+    let (mean, p99) = mapped_errors(&reference, &doubled);
+    eprintln!("forest reference vs doubled: mean {mean:.5} p99 {p99:.5}");
+    for backend in backends() {
+        for q in [Quality::Draft, Quality::Normal, Quality::High] {
+            let (mean, p99) = mapped_errors(&at(backend, q), &doubled);
+            let b = q.bound();
+            eprintln!("forest {backend:?} {q:?}: mean {mean:.5} p99 {p99:.5}");
+            if backend == Backend::Cpu {
+                assert!(
+                    mean <= b.mae && p99 <= b.p99,
+                    "forest cpu {q:?}: mean {mean:.5} p99 {p99:.5}"
+                );
+            }
         }
     }
 }

@@ -76,16 +76,25 @@ pub fn finish(atlas: ObjectAtlas, data: Vec<[f32; 3]>, atlas_ms: f64) -> BakedOb
     }
 }
 
-/// The cpu baker's samples per texel side for a quality (suns and lamps; sky).
-/// Measured against `reference` on the box and village scenes (tests/objects.rs).
+/// The cpu baker's samples per texel side for a quality: direct, its refinement, sky,
+/// its refinement (src/cpu/objects.rs). Chosen on the forest's first 40 placements at
+/// 64² (its trees: many triangles far smaller than a texel, their own branches
+/// shadowing and hiding the sky inside one texel) against a cpu bake at twice the
+/// reference's grids and sky directions; kept on the yard and the villages
+/// (tests/objects.rs, docs/objects.md "Measured").
 pub fn texel_grid(q: Quality) -> TexelGrid {
-    let (direct, fine, sky) = match q {
-        Quality::Draft => (3, 8, 1),
-        Quality::Normal => (6, 18, 4),
-        Quality::High => (8, 32, 6),
-        Quality::Reference => (8, 40, 6),
+    let (direct, fine, sky, sky_fine) = match q {
+        Quality::Draft => (4, 12, 2, 8),
+        Quality::Normal => (6, 18, 4, 12),
+        Quality::High => (8, 32, 6, 16),
+        Quality::Reference => (8, 40, 6, 24),
     };
-    TexelGrid { direct, fine, sky }
+    TexelGrid {
+        direct,
+        fine,
+        sky,
+        sky_fine,
+    }
 }
 
 impl BakedObjects {

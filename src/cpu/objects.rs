@@ -24,6 +24,21 @@ pub struct TexelGrid {
     pub fine: u32,
     /// m: sky samples per side.
     pub sky: u32,
+    /// The sky grid a texel whose m×m sky samples differ is sampled again with.
+    pub sky_fine: u32,
+}
+
+impl TexelGrid {
+    /// Twice the samples per texel side in every grid (the convergence check of
+    /// `reference`, docs/quality.md).
+    pub fn doubled(self) -> TexelGrid {
+        TexelGrid {
+            direct: self.direct * 2,
+            fine: self.fine * 2,
+            sky: self.sky * 2,
+            sky_fine: self.sky_fine * 2,
+        }
+    }
 }
 
 /// The object atlas's texels baked: E per texel (0 where unmapped), and rays traced.
@@ -36,7 +51,7 @@ pub fn bake(
     seed: Option<u64>,
     progress: &dyn Progress,
 ) -> (Vec<[f32; 3]>, u64) {
-    let light = TexelLight::new(scene, lights, sky, seed);
+    let light = TexelLight::new(scene, lights, sky, grid, seed);
     let w = atlas.size[0] as usize;
     let mut data = vec![[0.0f32; 3]; atlas.texel_count()];
     let rays = data
@@ -56,10 +71,26 @@ pub fn bake(
                     continue;
                 }
                 let mut e = [0.0f32; 3];
-                let sky_part =
+                // The sky likewise: a texel whose sky samples disagree (a tree's crown,
+                // where every point sees another patch of sky between the branches) is
+                // sampled again at the fine sky grid.
+                let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+                let mut sky_part =
                     light.texel_average(&atlas.triangles, pieces, corner, grid.sky, |p, n, k| {
-                        light.sky(p, n, t, k, &mut rays)
+                        let e = light.sky(p, n, t, k, false, &mut rays);
+                        let sum = e[0] + e[1] + e[2];
+                        (lo, hi) = (lo.min(sum), hi.max(sum));
+                        e
                     });
+                if hi - lo > REFINE * hi.max(1e-6) && grid.sky_fine > grid.sky {
+                    sky_part = light.texel_average(
+                        &atlas.triangles,
+                        pieces,
+                        corner,
+                        grid.sky_fine,
+                        |p, n, k| light.sky(p, n, t, k, true, &mut rays),
+                    );
+                }
                 // Coarse first; a texel whose samples disagree (a shadow edge, a lamp's
                 // terminator) is traced again at the fine grid.
                 let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
@@ -96,6 +127,10 @@ pub fn bake(
     (data, rays)
 }
 
+/// The fewest sectors and mesh directions a fine sky sample walks and traces.
+const FINE_SECTORS: u32 = 4;
+const FINE_MESH_DIRECTIONS: u32 = 8;
+
 /// A texel's direct samples differing by more than this share of the largest are
 /// refined: where the sun's N·s alone varies across a curved texel (a rock) they
 /// differ by a few percent, where a shadow edge crosses it by all of it.
@@ -109,27 +144,48 @@ struct TexelLight<'s> {
     fixed: Vec<Vec3>,
     fixed_weight: f32,
     horizon: Option<HorizonSky>,
+    /// The horizon estimator of the fine sky grid: the sectors and mesh directions
+    /// shared out over its (fine/coarse)² times more points.
+    horizon_fine: Option<HorizonSky>,
     seed: Option<u64>,
     eps: f32,
 }
 
 impl<'s> TexelLight<'s> {
-    fn new(scene: &'s CpuScene, lights: &[Light], sky: Sky, seed: Option<u64>) -> Self {
-        let (fixed, horizon) = match sky {
-            Sky::Fixed(k) => (sky_directions(k), None),
+    fn new(
+        scene: &'s CpuScene,
+        lights: &[Light],
+        sky: Sky,
+        grid: TexelGrid,
+        seed: Option<u64>,
+    ) -> Self {
+        let (fixed, horizon, horizon_fine) = match sky {
+            Sky::Fixed(k) => (sky_directions(k), None, None),
             Sky::Horizon {
                 sectors,
                 mesh_directions,
                 refine,
-            } => (
-                Vec::new(),
-                Some(HorizonSky::new(
-                    sectors,
-                    mesh_directions,
-                    refine,
-                    Measure::Cosine,
-                )),
-            ),
+            } => {
+                let share = |n: u32, least: u32| {
+                    let points = (grid.sky_fine.max(1) as f64 / grid.sky.max(1) as f64).powi(2);
+                    ((n as f64 / points).ceil() as u32).max(least).min(n)
+                };
+                (
+                    Vec::new(),
+                    Some(HorizonSky::new(
+                        sectors,
+                        mesh_directions,
+                        refine,
+                        Measure::Cosine,
+                    )),
+                    Some(HorizonSky::new(
+                        share(sectors, FINE_SECTORS),
+                        share(mesh_directions, FINE_MESH_DIRECTIONS),
+                        refine,
+                        Measure::Cosine,
+                    )),
+                )
+            }
         };
         TexelLight {
             scene,
@@ -138,6 +194,7 @@ impl<'s> TexelLight<'s> {
             fixed,
             sky,
             horizon,
+            horizon_fine,
             seed,
             eps: lift(&scene.terrain),
         }
@@ -158,22 +215,31 @@ impl<'s> TexelLight<'s> {
         exposed(&self.scene.terrain, tris, pieces, corner)
     }
 
-    /// The ambient term at `p` (normal `n`), sample `k` of texel `t`.
-    fn sky(&self, p: Vec3, n: Vec3, t: usize, k: u64, rays: &mut u64) -> [f32; 3] {
+    /// The ambient term at `p` (normal `n`), sample `k` of texel `t`; `fine`: a sample
+    /// of the fine sky grid.
+    fn sky(&self, p: Vec3, n: Vec3, t: usize, k: u64, fine: bool, rays: &mut u64) -> [f32; 3] {
         let Some(ambient) = self.set.ambient else {
             return [0.0; 3];
         };
         let origin = p + n * self.eps;
-        let a = match (&self.horizon, self.sky) {
-            (Some(hs), _) => hs.at(
+        let a = match (&self.horizon, &self.horizon_fine, self.sky) {
+            (_, Some(hs), _) if fine => hs.at_turned(
+                self.scene,
+                origin,
+                n,
+                HorizonSky::rotation(t as u64, k),
+                hash_angle(0x5c1e_5f1e, t as u64, k),
+                rays,
+            ),
+            (Some(hs), _, _) => hs.at(
                 self.scene,
                 origin,
                 n,
                 HorizonSky::rotation(t as u64, k),
                 rays,
             ),
-            (None, Sky::Fixed(0)) => 1.0,
-            (None, _) => {
+            (None, _, Sky::Fixed(0)) => 1.0,
+            (None, _, _) => {
                 let turn = self.seed.map(|s| hash_angle(s, t as u64, u64::MAX));
                 let mut sum = 0.0f32;
                 for d in &self.fixed {

@@ -156,8 +156,36 @@ impl HorizonSky {
         }
     }
 
+    /// As [`Self::at`], with the meshes' directions turned by `turn` radians about the
+    /// vertical: a texel's fine sky samples each see other directions, so that many
+    /// points with few directions each integrate the sky jointly (src/cpu/objects.rs).
+    pub fn at_turned(
+        &self,
+        scene: &CpuScene,
+        origin: Vec3,
+        normal: Vec3,
+        r: usize,
+        turn: f32,
+        rays: &mut u64,
+    ) -> f32 {
+        let mut gammas = vec![0.0f32; self.n];
+        self.horizons(scene, origin, r, &mut gammas);
+        let mut a = self.terrain_share(normal, &gammas, r);
+        if scene.meshes.triangle_count() > 0 {
+            let (s, c) = turn.sin_cos();
+            for d in &self.mesh_directions {
+                let d = Vec3::new(d.x * c - d.z * s, d.y, d.x * s + d.z * c);
+                let cos = normal.dot(d);
+                if cos > 0.0 && Self::mesh_hides(scene, origin, d, rays) {
+                    a -= (self.measure.facing(cos) * self.mesh_weight) as f64;
+                }
+            }
+        }
+        a as f32
+    }
+
     /// A(p) at one point of rotation `r`: horizons walked from `origin`, the meshes'
-    /// share by rays.
+    /// share by rays. (Turning by 0 leaves every direction's bits as they are.)
     pub fn at(
         &self,
         scene: &CpuScene,
@@ -166,17 +194,6 @@ impl HorizonSky {
         r: usize,
         rays: &mut u64,
     ) -> f32 {
-        let mut gammas = vec![0.0f32; self.n];
-        self.horizons(scene, origin, r, &mut gammas);
-        let mut a = self.terrain_share(normal, &gammas, r);
-        if scene.meshes.triangle_count() > 0 {
-            for d in &self.mesh_directions {
-                let c = normal.dot(*d);
-                if c > 0.0 && Self::mesh_hides(scene, origin, *d, rays) {
-                    a -= (self.measure.facing(c) * self.mesh_weight) as f64;
-                }
-            }
-        }
-        a as f32
+        self.at_turned(scene, origin, normal, r, 0.0, rays)
     }
 }
