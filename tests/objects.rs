@@ -512,27 +512,8 @@ fn the_texel_reference_is_within_its_bound_of_itself_doubled() {
     for name in SHIPPED_WITH_OBJECTS {
         let (scene, mut opts) = shipped(name);
         opts.quality = Quality::Reference;
-        let (atlas, _) = lumel::bake::objects::atlas(&scene, &opts).unwrap().unwrap();
-        let terrain = lumel::geometry::terrain::Terrain::from_spec(&scene.terrain);
-        let cs = lumel::cpu::CpuScene::with_meshes(terrain, &scene.mesh_triangles());
-        let texels = |sky: lumel::cpu::sky::Sky, grid: lumel::cpu::objects::TexelGrid| {
-            let (data, _) = lumel::cpu::objects::bake(
-                &cs,
-                &scene.lights,
-                &atlas,
-                sky,
-                grid,
-                opts.seed,
-                &NoProgress,
-            );
-            lumel::bake::objects::finish(atlas.clone(), data, 0.0)
-        };
-        let (sky, grid) = (
-            opts.cpu_sky(),
-            lumel::bake::objects::texel_grid(opts.quality),
-        );
-        let reference = texels(sky, grid);
-        let doubled = texels(sky.doubled(), grid.doubled());
+        let reference = cpu_objects(&scene, &opts);
+        let doubled = doubled_reference(&scene, &opts);
         let (mean, p99) = mapped_errors(&reference, &doubled);
         eprintln!("{name}: reference vs doubled mean {mean:.6} p99 {p99:.6}");
         // Not vacuous: the doubled bake samples other points and directions.
@@ -542,14 +523,12 @@ fn the_texel_reference_is_within_its_bound_of_itself_doubled() {
             "{name}: reference vs doubled mean {mean:.6} p99 {p99:.6} over {b:?}"
         );
         // Negative control: draft is far outside the reference's own bound.
-        let draft = Quality::Draft;
-        let opts_draft = BakeOptions {
-            quality: draft,
-            ..opts.clone()
-        };
-        let coarse = texels(
-            opts_draft.cpu_sky(),
-            lumel::bake::objects::texel_grid(draft),
+        let coarse = cpu_objects(
+            &scene,
+            &BakeOptions {
+                quality: Quality::Draft,
+                ..opts.clone()
+            },
         );
         let (mean, p99) = mapped_errors(&coarse, &doubled);
         eprintln!("{name}: draft vs doubled mean {mean:.6} p99 {p99:.6}");
@@ -579,6 +558,53 @@ fn shipped(name: &str) -> (Scene, BakeOptions) {
     (scene, opts)
 }
 
+/// The cpu's texels at `reference` with every grid doubled and twice the sky's sectors
+/// and mesh directions (the convergence check of docs/quality.md).
+fn doubled_reference(scene: &Scene, opts: &BakeOptions) -> BakedObjects {
+    let o = BakeOptions {
+        quality: Quality::Reference,
+        ..opts.clone()
+    };
+    let (atlas, ms) = lumel::bake::objects::atlas(scene, &o).unwrap().unwrap();
+    let terrain = lumel::geometry::terrain::Terrain::from_spec(&scene.terrain);
+    let cs = lumel::cpu::CpuScene::with_meshes(terrain, &scene.mesh_triangles());
+    let (data, _) = lumel::cpu::objects::bake(
+        &cs,
+        &scene.lights,
+        &atlas,
+        o.cpu_sky().doubled(),
+        lumel::bake::objects::texel_grid(Quality::Reference).doubled(),
+        o.seed,
+        &NoProgress,
+    );
+    lumel::bake::objects::finish(atlas, data, ms)
+}
+
+/// One baker's texels of `scene` at `quality`, its time on stderr.
+fn texels_at(
+    name: &str,
+    scene: &Scene,
+    opts: &BakeOptions,
+    backend: Backend,
+    quality: Quality,
+) -> BakedObjects {
+    let o = BakeOptions {
+        backend,
+        quality,
+        ..opts.clone()
+    };
+    let t = std::time::Instant::now();
+    let out = match backend {
+        Backend::Cpu => cpu_objects(scene, &o),
+        _ => bake_with_options(scene, o).objects.unwrap(),
+    };
+    eprintln!(
+        "  {name} {backend:?} {quality:?}: {:.1} s",
+        t.elapsed().as_secs_f64()
+    );
+    out
+}
+
 /// The cpu baker's object texels alone, by the function `bake_cpu` calls.
 fn cpu_objects(scene: &Scene, opts: &BakeOptions) -> BakedObjects {
     let (atlas, ms) = lumel::bake::objects::atlas(scene, opts).unwrap().unwrap();
@@ -595,23 +621,7 @@ fn cpu_objects(scene: &Scene, opts: &BakeOptions) -> BakedObjects {
 fn shipped_scenes_with_objects_keep_each_quality_on_their_texels() {
     for name in SHIPPED_WITH_OBJECTS {
         let (scene, opts) = shipped(name);
-        let at = |backend, quality| {
-            let o = BakeOptions {
-                backend,
-                quality,
-                ..opts.clone()
-            };
-            let t = std::time::Instant::now();
-            let out = match backend {
-                Backend::Cpu => cpu_objects(&scene, &o),
-                _ => bake_with_options(&scene, o).objects.unwrap(),
-            };
-            eprintln!(
-                "  {name} {backend:?} {quality:?}: {:.1} s",
-                t.elapsed().as_secs_f64()
-            );
-            out
-        };
+        let at = |backend, quality| texels_at(name, &scene, &opts, backend, quality);
         let reference = at(Backend::Cpu, Quality::Reference);
         assert!(reference.mapped.iter().filter(|m| **m).count() > 500);
         for backend in backends() {
@@ -710,49 +720,14 @@ fn forest_placements(n: usize) -> (Scene, BakeOptions) {
 #[ignore]
 fn forest_trees_keep_each_quality_against_the_doubled_reference() {
     let (scene, opts) = forest_placements(40);
-    let at = |backend, quality| {
-        let o = BakeOptions {
-            backend,
-            quality,
-            ..opts.clone()
-        };
-        let t = std::time::Instant::now();
-        let out = match backend {
-            Backend::Cpu => cpu_objects(&scene, &o),
-            _ => bake_with_options(&scene, o).objects.unwrap(),
-        };
-        eprintln!(
-            "  forest {backend:?} {quality:?}: {:.1} s",
-            t.elapsed().as_secs_f64()
-        );
-        out
-    };
+    let at = |backend, quality| texels_at("forest", &scene, &opts, backend, quality);
     let reference = at(Backend::Cpu, Quality::Reference);
-    let doubled = {
-        let o = BakeOptions {
-            quality: Quality::Reference,
-            ..opts.clone()
-        };
-        let (atlas, _) = lumel::bake::objects::atlas(&scene, &o).unwrap().unwrap();
-        let terrain = lumel::geometry::terrain::Terrain::from_spec(&scene.terrain);
-        let cs = lumel::cpu::CpuScene::with_meshes(terrain, &scene.mesh_triangles());
-        let grid = lumel::bake::objects::texel_grid(Quality::Reference).doubled();
-        let t = std::time::Instant::now();
-        let (data, _) = lumel::cpu::objects::bake(
-            &cs,
-            &scene.lights,
-            &atlas,
-            o.cpu_sky().doubled(),
-            grid,
-            o.seed,
-            &NoProgress,
-        );
-        eprintln!(
-            "  forest doubled reference: {:.1} s",
-            t.elapsed().as_secs_f64()
-        );
-        lumel::bake::objects::finish(atlas, data, 0.0)
-    };
+    let t = std::time::Instant::now();
+    let doubled = doubled_reference(&scene, &opts);
+    eprintln!(
+        "  forest doubled reference: {:.1} s",
+        t.elapsed().as_secs_f64()
+    );
     let (mean, p99) = mapped_errors(&reference, &doubled);
     eprintln!("forest reference vs doubled: mean {mean:.5} p99 {p99:.5}");
     for backend in backends() {

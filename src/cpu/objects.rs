@@ -71,50 +71,23 @@ pub fn bake(
                     continue;
                 }
                 let mut e = [0.0f32; 3];
-                // The sky likewise: a texel whose sky samples disagree (a tree's crown,
-                // where every point sees another patch of sky between the branches) is
-                // sampled again at the fine sky grid.
-                let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
-                let mut sky_part =
-                    light.texel_average(&atlas.triangles, pieces, corner, grid.sky, |p, n, k| {
-                        let e = light.sky(p, n, t, k, false, &mut rays);
-                        let sum = e[0] + e[1] + e[2];
-                        (lo, hi) = (lo.min(sum), hi.max(sum));
-                        e
-                    });
-                if hi - lo > REFINE * hi.max(1e-6) && grid.sky_fine > grid.sky {
-                    sky_part = light.texel_average(
-                        &atlas.triangles,
-                        pieces,
-                        corner,
-                        grid.sky_fine,
-                        |p, n, k| light.sky(p, n, t, k, true, &mut rays),
-                    );
-                }
-                // Coarse first; a texel whose samples disagree (a shadow edge, a lamp's
-                // terminator) is traced again at the fine grid.
-                let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
-                let mut direct = light.texel_average(
+                // A texel whose samples disagree (a shadow edge, a lamp's terminator; for
+                // the sky a tree's crown, where every point sees another patch of sky
+                // between the branches) is sampled again at the fine grid.
+                let sky_part = light.refined(
                     &atlas.triangles,
                     pieces,
                     corner,
-                    grid.direct,
-                    |p, n, _| {
-                        let e = light.direct(p, n, &mut rays);
-                        let sum = e[0] + e[1] + e[2];
-                        (lo, hi) = (lo.min(sum), hi.max(sum));
-                        e
-                    },
+                    [grid.sky, grid.sky_fine],
+                    |p, n, k, fine| light.sky(p, n, t, k, fine, &mut rays),
                 );
-                if hi - lo > REFINE * hi.max(1e-6) && grid.fine > grid.direct {
-                    direct = light.texel_average(
-                        &atlas.triangles,
-                        pieces,
-                        corner,
-                        grid.fine,
-                        |p, n, _| light.direct(p, n, &mut rays),
-                    );
-                }
+                let direct = light.refined(
+                    &atlas.triangles,
+                    pieces,
+                    corner,
+                    [grid.direct, grid.fine],
+                    |p, n, _, _| light.direct(p, n, &mut rays),
+                );
                 for c in 0..3 {
                     e[c] = (sky_part[c] + direct[c]) * exposed;
                 }
@@ -209,6 +182,31 @@ impl<'s> TexelLight<'s> {
         f: impl FnMut(Vec3, Vec3, u64) -> [f32; 3],
     ) -> [f32; 3] {
         texel_average(&self.scene.terrain, tris, pieces, corner, n, f)
+    }
+
+    /// The texel's mean of `f(point, normal, sample, fine)` from the `grids[0]` grid,
+    /// again from the finer `grids[1]` where those samples differ by more than
+    /// [`REFINE`] of the largest.
+    fn refined(
+        &self,
+        tris: &[AtlasTriangle],
+        pieces: &[Piece],
+        corner: Vec2,
+        grids: [u32; 2],
+        mut f: impl FnMut(Vec3, Vec3, u64, bool) -> [f32; 3],
+    ) -> [f32; 3] {
+        let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+        let coarse = self.texel_average(tris, pieces, corner, grids[0], |p, n, k| {
+            let e = f(p, n, k, false);
+            let sum = e[0] + e[1] + e[2];
+            (lo, hi) = (lo.min(sum), hi.max(sum));
+            e
+        });
+        if hi - lo > REFINE * hi.max(1e-6) && grids[1] > grids[0] {
+            self.texel_average(tris, pieces, corner, grids[1], |p, n, k| f(p, n, k, true))
+        } else {
+            coarse
+        }
     }
 
     fn exposed(&self, tris: &[AtlasTriangle], pieces: &[Piece], corner: Vec2) -> f32 {
