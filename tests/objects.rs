@@ -326,6 +326,45 @@ fn bad_object_settings_are_refused_with_file_and_line() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("every [mesh] has `lightmap = no`"));
 }
 
+/// docs/objects.md: objects on in a scene that places no mesh is a warning, and each
+/// baker bakes the terrain as with objects off, byte for byte (the Vulkan baker once
+/// divided by the empty atlas's zero texels and stopped with an internal error).
+#[test]
+fn objects_on_without_meshes_warn_and_bake_the_terrain_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = flat_scene(dir.path(), "bare", &sun(60.0, 30.0, [200, 180, 160]), "");
+    for backend in test_backends() {
+        let name = format!("{backend:?}").to_lowercase();
+        let bake = |out: &str, extra: &[&str]| {
+            let out = dir.path().join(out);
+            let mut args = vec![
+                "bake",
+                scene.to_str().unwrap(),
+                "-o",
+                out.to_str().unwrap(),
+                "--backend",
+                &name,
+            ];
+            if backend == Backend::Vulkan {
+                args.push("--validate");
+            }
+            args.extend_from_slice(extra);
+            let o = run_ok(&args);
+            (
+                std::fs::read(&out).unwrap(),
+                String::from_utf8_lossy(&o.stderr).to_string(),
+            )
+        };
+        let (on, err) = bake(&format!("{name}-on.exr"), &[]);
+        assert!(err.contains("the scene places no [mesh]"), "{name}: {err}");
+        let (off, _) = bake(&format!("{name}-off.exr"), &["--no-objects"]);
+        assert!(
+            on == off,
+            "{name}: objects on without meshes changed the terrain"
+        );
+    }
+}
+
 #[test]
 fn the_atlas_and_its_json_land_beside_the_lightmap() {
     let dir = tempfile::tempdir().unwrap();

@@ -100,7 +100,12 @@ impl ObjectAtlas {
         let placed: Vec<usize> = (0..scene.meshes.len())
             .filter(|&i| scene.meshes[i].lightmap)
             .collect();
-        if placed.is_empty() && !scene.meshes.is_empty() {
+        if scene.meshes.is_empty() {
+            warnings.push(format!(
+                "{}: objects are on, but the scene places no [mesh]: the object atlas is empty",
+                scene.path.display()
+            ));
+        } else if placed.is_empty() {
             warnings.push(format!(
                 "{}: objects are on, but every [mesh] has `lightmap = no`: the object atlas is empty",
                 scene.path.display()

@@ -311,7 +311,11 @@ impl<'c> Accumulation<'c> {
                 &[self.set.raw],
                 &[],
             );
-            for push in std::iter::once(terrain).chain(texels) {
+            // An atlas without texels (objects on, no mesh to light) dispatches nothing.
+            for push in std::iter::once(terrain)
+                .chain(texels)
+                .filter(|p| p.count > 0)
+            {
                 dev.cmd_push_constants(
                     c,
                     self.layout.raw,
