@@ -1,8 +1,10 @@
 //! Object lightmaps by ray tracing (docs/objects.md): each atlas texel's E averaged
 //! over the mesh surface its UVs map into it, from stratified points of an n×n grid
 //! over the texel (each standing for the world area its triangle gives a texel's
-//! n⁻² part), the sky at a coarser m×m grid (it varies slowly across a texel), every
-//! light as at a terrain sample: the same sky estimator, suns, lamps.
+//! n⁻² part), the sky at a coarser m×m grid (it varies slowly across most texels),
+//! every light as at a terrain sample: the same sky estimator, suns, lamps. A texel
+//! whose samples disagree (a shadow edge; the sky inside a tree's crown) is sampled
+//! again at a finer grid.
 
 use super::lamps::lamp_light;
 use super::sky::{HorizonSky, Measure, Sky};
