@@ -55,17 +55,7 @@ fn bake_bytes(
 ) -> Vec<u8> {
     let scene = write_scene(dir, &format!("{name}-{backend}"), terrain, rest);
     let out = dir.join(format!("{name}-{backend}.exr"));
-    let mut args = vec![
-        "bake",
-        scene.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "--backend",
-        backend,
-        "--quiet",
-    ];
-    args.extend_from_slice(extra);
-    run_ok(&args);
+    bake_ok(&scene, &out, backend, &[&["--quiet"], extra].concat());
     std::fs::read(out).unwrap()
 }
 

@@ -335,21 +335,13 @@ fn objects_on_without_meshes_warn_and_bake_the_terrain_alone() {
     let scene = flat_scene(dir.path(), "bare", &sun(60.0, 30.0, [200, 180, 160]), "");
     for backend in test_backends() {
         let name = format!("{backend:?}").to_lowercase();
+        let validate: &[&str] = match backend {
+            Backend::Vulkan => &["--validate"],
+            _ => &[],
+        };
         let bake = |out: &str, extra: &[&str]| {
             let out = dir.path().join(out);
-            let mut args = vec![
-                "bake",
-                scene.to_str().unwrap(),
-                "-o",
-                out.to_str().unwrap(),
-                "--backend",
-                &name,
-            ];
-            if backend == Backend::Vulkan {
-                args.push("--validate");
-            }
-            args.extend_from_slice(extra);
-            let o = run_ok(&args);
+            let o = bake_ok(&scene, &out, &name, &[validate, extra].concat());
             (
                 std::fs::read(&out).unwrap(),
                 String::from_utf8_lossy(&o.stderr).to_string(),

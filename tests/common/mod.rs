@@ -26,6 +26,20 @@ pub fn run_ok(args: &[&str]) -> Output {
     out
 }
 
+/// `lumel bake SCENE -o OUT --backend BACKEND EXTRA…`, which must succeed; its output.
+pub fn bake_ok(scene: &Path, out: &Path, backend: &str, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "bake",
+        scene.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--backend",
+        backend,
+    ];
+    args.extend_from_slice(extra);
+    run_ok(&args)
+}
+
 /// Writes an n×m 16-bit grey PNG from `f(i, j)` in [0, 1].
 pub fn write_heightmap(path: &Path, n: u32, m: u32, f: impl Fn(u32, u32) -> f64) {
     let raw: Vec<u16> = (0..n * m)
@@ -128,20 +142,8 @@ pub fn bake_vulkan(
     extra: &[&str],
 ) -> (lumel::lightmap::Lightmap, serde_json::Value) {
     let stats = out.with_extension("json");
-    let mut args = vec![
-        "bake",
-        scene.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "--backend",
-        "vulkan",
-        "--validate",
-        "--stats",
-        stats.to_str().unwrap(),
-        "--quiet",
-    ];
-    args.extend_from_slice(extra);
-    let o = run_ok(&args);
+    let flags = ["--validate", "--stats", stats.to_str().unwrap(), "--quiet"];
+    let o = bake_ok(scene, out, "vulkan", &[&flags[..], extra].concat());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
         !err.contains("vulkan validation"),
