@@ -52,28 +52,44 @@ fn every_shipped_scene_has_its_quality_test_and_stored_reference() {
         "add a test (and a stored reference) for each scene"
     );
     for name in SCENES {
-        assert!(reference_path(name).exists(), "{name}: {REGENERATE}");
+        for q in [Quality::Reference, Quality::High] {
+            assert!(stored_path(name, q).exists(), "{name} {q}: {REGENERATE}");
+        }
     }
 }
 
 const REGENERATE: &str = "regenerate the stored references with `bash tests/references/make.sh` \
-     (the cpu `reference` of every shipped scene at 256² and the convergence pairs, about 45 minutes on two cores)";
+     (the cpu `reference` and `high` of every shipped scene at 256² and the convergence pairs, about 50 minutes \
+     on two cores; `LUMEL_QUALITIES=high LUMEL_BOUNCE_REFERENCES=0` for the `high` bakes alone, about 5)";
 
-fn reference_path(name: &str) -> PathBuf {
+/// Where the cpu bake of a shipped scene at 256² and `q` is stored: `reference` (what
+/// every bake is compared with) and `high` (the cpu's most costly bake of these tests:
+/// forest 52 s, jacksboro-svf 38 s alone; draft and normal are baked afresh).
+fn stored_path(name: &str, q: Quality) -> PathBuf {
+    let file = match q {
+        Quality::Reference => format!("{name}.exr"),
+        _ => format!("{name}-{q}.exr"),
+    };
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("tests/references")
-        .join(format!("{name}.exr"))
+        .join(file)
 }
 
 /// The cpu `reference` of a shipped scene at 256², stored (`tests/references/`): it is
 /// most of the cost of these tests (forest alone 6 minutes here), so it is baked once
-/// by `tests/references/make.sh` and each test checks that the stored file is what
-/// today's code bakes, on 8 rows across the middle of the map (`--region`: a part's
+/// by `tests/references/make.sh`.
+fn stored_reference(name: &str) -> Lightmap {
+    stored_bake(name, Quality::Reference)
+}
+
+/// A stored cpu bake of a shipped scene at 256² and `q`, after checking that it is what
+/// today's code bakes on 8 rows across the middle of the map (`--region`: a part's
 /// lumels are the whole bake's to the bit on the cpu). A change to the cpu baker that
 /// moves any of those lumels fails here, naming the command that regenerates them.
-fn stored_reference(name: &str) -> Lightmap {
-    let stored = lumel::lightmap::files::read(&reference_path(name))
-        .unwrap_or_else(|e| panic!("{name}: {e}; {REGENERATE}"));
+fn stored_bake(name: &str, q: Quality) -> Lightmap {
+    let path = stored_path(name, q);
+    let stored =
+        lumel::lightmap::files::read(&path).unwrap_or_else(|e| panic!("{name}: {e}; {REGENERATE}"));
     let (w, h) = (stored.width, stored.height);
     let band = [0, h / 2 - 4, w, 8];
     let scene = scene_path(name);
@@ -87,7 +103,7 @@ fn stored_reference(name: &str) -> Lightmap {
         "--backend",
         "cpu",
         "--quality",
-        "reference",
+        q.name(),
     ];
     let fresh = bake_window(&scene, &flags, band);
     assert_eq!((fresh.width, fresh.height), (w, h), "{name}: {REGENERATE}");
@@ -101,12 +117,22 @@ fn stored_reference(name: &str) -> Lightmap {
             let (a, b) = (stored.get(u, v), fresh.get(u, v));
             assert!(
                 a[..bands] == b[..bands],
-                "{name}: the stored reference is stale at lumel ({u}, {v}): {a:?} stored, \
+                "{name}: the stored {q} bake is stale at lumel ({u}, {v}): {a:?} stored, \
                  {b:?} baked now; {REGENERATE}"
             );
         }
     }
     stored
+}
+
+/// Rows `rows` of `lm`, as a lightmap of their own.
+fn rows_of(lm: &Lightmap, rows: std::ops::Range<u32>) -> Lightmap {
+    let w = lm.width as usize;
+    Lightmap {
+        width: lm.width,
+        height: rows.len() as u32,
+        data: lm.data[rows.start as usize * w..rows.end as usize * w].to_vec(),
+    }
 }
 
 /// Bakes `scene` at 256², no blur, into `out` with `args`; returns the lightmap.
@@ -231,14 +257,15 @@ fn every_quality_keeps_its_bound_and_the_check_can_fail(name: &str) {
         let reference = scaled(&reference, unit);
         for q in [Quality::Draft, Quality::Normal, Quality::High] {
             let b = q.bound();
-            let mut bakes = vec![(
-                "cpu",
-                bake(
+            let cpu = match q {
+                Quality::High => stored_bake(name, q),
+                _ => bake(
                     &scene,
                     &p(q.name()),
                     &["--backend", "cpu", "--quality", q.name()],
                 ),
-            )];
+            };
+            let mut bakes = vec![("cpu", cpu)];
             // The Vulkan sky-view factor refuses `high` (its fixed set does not keep
             // that bound yet: src/gpu/bake/plan.rs, checked in tests/gis.rs).
             let svf_high = output(&scene) == Quantity::Svf && q == Quality::High;
@@ -268,16 +295,25 @@ fn every_quality_keeps_its_bound_and_the_check_can_fail(name: &str) {
         // sun path by 30 days) are outside the `normal` bound. It shows the bound and
         // the comparison can tell them apart, which does not depend on the baker: the
         // cpu's bake of the moved scene (the Vulkan one was 95 s more of the suite, and
-        // the Vulkan bakes above are held to the same bound by the same comparison).
+        // the Vulkan bakes above are held to the same bound by the same comparison), on
+        // the middle quarter of the rows, against the same rows of the reference (the
+        // whole map was 40 s more: a control needs to tell them apart, not the map).
         let moved = moved_lights(&scene, dir.path());
         let b = Quality::Normal.bound();
+        let h = reference.height;
+        let rows = h * 3 / 8..h * 5 / 8;
         // The moved copy names the shipped files by absolute paths.
-        let lm = bake(
-            &moved,
-            &p("moved"),
-            &["--backend", "cpu", "--allow-outside"],
-        );
-        let m = compare(&reference, &scaled(&lm, unit), "reference", "moved").unwrap();
+        let flags = ["--size", SIZE, "--blur", "0", "--bounces", "0"];
+        let cpu = ["--backend", "cpu", "--allow-outside"];
+        let window = [0, rows.start, reference.width, rows.len() as u32];
+        let lm = bake_window(&moved, &[&flags[..], &cpu].concat(), window);
+        let m = compare(
+            &rows_of(&reference, rows.clone()),
+            &scaled(&rows_of(&lm, rows), unit),
+            "reference",
+            "moved",
+        )
+        .unwrap();
         eprintln!(
             "{name} cpu lights moved: mae {:.5} p99 {:.5}",
             m.all.mae, m.all.p99
@@ -418,8 +454,8 @@ fn reference_is_within_its_bound_of_itself_at_twice_the_samples() {
 }
 
 /// Writes every stored reference (`bash tests/references/make.sh` runs it): the cpu
-/// `reference` of each shipped scene at 256² by the command line, as the quality tests
-/// bake it, and the 128² pair of the convergence test; EXR with ZIP compression
+/// `reference` and `high` of each shipped scene at 256² by the command line, as the
+/// quality tests bake them, and the 128² pair of the convergence test; EXR with ZIP compression
 /// (lossless). Ignored unless asked for, and only with LUMEL_WRITE_REFERENCES=1: tests
 /// never write into the tree otherwise.
 #[test]
@@ -433,25 +469,29 @@ fn write_references() {
     // LUMEL_REFERENCES=a,b: only those scenes; LUMEL_PAIRS=c: also c's convergence pair.
     let only = std::env::var("LUMEL_REFERENCES").unwrap_or_default();
     let wanted = |n: &str| only.is_empty() || only.split(',').any(|o| o == n);
+    // LUMEL_QUALITIES=high: only the `high` bakes (both by default).
+    let qualities = std::env::var("LUMEL_QUALITIES").unwrap_or_default();
     let tmp = tempfile::tempdir().unwrap();
     for name in SCENES.into_iter().filter(|n| wanted(n)) {
-        let t = std::time::Instant::now();
-        let lm = bake(
-            &scene_path(name),
-            &tmp.path().join(format!("{name}.exr")),
-            &["--backend", "cpu", "--quality", "reference"],
-        );
-        write_exr(&lm, &reference_path(name));
-        eprintln!(
-            "{name}: 256² reference in {:.0} s",
-            t.elapsed().as_secs_f64()
-        );
+        for q in [Quality::Reference, Quality::High]
+            .into_iter()
+            .filter(|q| qualities.is_empty() || qualities.split(',').any(|o| o == q.name()))
+        {
+            let t = std::time::Instant::now();
+            let lm = bake(
+                &scene_path(name),
+                &tmp.path().join(format!("{name}-{q}.exr")),
+                &["--backend", "cpu", "--quality", q.name()],
+            );
+            write_exr(&lm, &stored_path(name, q));
+            eprintln!("{name}: 256² {q} in {:.0} s", t.elapsed().as_secs_f64());
+        }
     }
     let pairs = std::env::var("LUMEL_PAIRS").unwrap_or_default();
-    for (name, size) in CONVERGED
-        .into_iter()
-        .filter(|(n, _)| wanted(n) || pairs.split(',').any(|p| p == *n))
-    {
+    for (name, size) in CONVERGED.into_iter().filter(|(n, _)| {
+        (wanted(n) && (qualities.is_empty() || qualities.contains("reference")))
+            || pairs.split(',').any(|p| p == *n)
+    }) {
         let t = std::time::Instant::now();
         let scene = Scene::load(&scene_path(name)).unwrap();
         let pair = reference_and_doubled(&scene, size, 0..size);

@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
-# Writes the stored cpu `reference` bakes tests/quality.rs compares against (it checks
-# on 8 rows of each that they are what today's code bakes, and names this script when
-# they are not): every shipped scene at 256² and the pairs (reference, doubled) of the
+# Writes the stored cpu bakes tests/quality.rs compares against (it checks on 8 rows of
+# each that they are what today's code bakes, and names this script when they are not):
+# every shipped scene's `reference` and `high` at 256² and the pairs (reference, doubled) of the
 # convergence test; and the 64² bounce references of tests/bounces.rs (LUMEL_BOUNCE_REFERENCES=0
-# skips them). About 45 minutes on a 2-core machine.
+# skips them). About 50 minutes on a 2-core machine.
 #   bash tests/references/make.sh                 every reference
 #   LUMEL_REFERENCES=hills,forest bash tests/references/make.sh     those scenes only
+#   LUMEL_QUALITIES=high LUMEL_BOUNCE_REFERENCES=0 bash tests/references/make.sh   the `high` bakes only
 #   LUMEL_REFERENCES=none LUMEL_PAIRS=jacksboro-svf bash tests/references/make.sh   a pair only
 set -euo pipefail
 cd "$(dirname "$0")/../.."
