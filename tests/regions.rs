@@ -95,8 +95,9 @@ fn merged_parts_are_the_whole_bake_byte_for_byte() {
     let d = dir.path();
     // Every quality: the village (meshes) at draft, normal and high, the night village
     // (lamps on the adaptive lattice) at high, the summer village (a sun path) at
-    // reference (the cheapest scene at reference: 4 s for the whole at 48², where the
-    // grids grow with the 2.7 heightmap cells a lumel spans).
+    // reference (among the cheapest scenes at reference: 9.8 s for the whole at 48² on
+    // the 2-core VM, jacksboro-insolation 9.5 s, terraces 27 s; 7.1 s at 32², 9.0 s at
+    // 24²: the grids grow with the heightmap cells a lumel spans).
     let night = village().with_file_name("village-night.ini");
     let summer = village().with_file_name("village-summer.ini");
     // Each case splits one way; together they use every index source (flag, Kubernetes,
