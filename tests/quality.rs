@@ -297,7 +297,8 @@ fn every_quality_keeps_its_bound_and_the_check_can_fail(name: &str) {
         // cpu's bake of the moved scene (the Vulkan one was 95 s more of the suite, and
         // the Vulkan bakes above are held to the same bound by the same comparison), on
         // the middle quarter of the rows, against the same rows of the reference (the
-        // whole map was 40 s more: a control needs to tell them apart, not the map).
+        // whole map was 18 s of forest's test: a control needs to tell them apart, not
+        // the map).
         let moved = moved_lights(&scene, dir.path());
         let b = Quality::Normal.bound();
         let h = reference.height;
