@@ -165,9 +165,12 @@ fn ambient_only_bake_of_the_utm_dem_matches_sagas_sky_view_factor() {
         ),
         &sky([255, 255, 255]),
     );
-    let lm = bake_exr(&scene, &["--backend", "cpu", "--quality", "high"]);
+    // At the default quality: SAGA's 64 sectors, not lumel's quality, set the difference
+    // (high measured mean |Δ| 0.00317, r 0.9852 in 28 s of test; normal 0.00309, 0.9857
+    // in 15 s).
+    let lm = bake_exr(&scene, &["--backend", "cpu", "--quality", "normal"]);
     let (mae, r, n) = against_saga(&lm, &svf, cols, rows);
-    eprintln!("lumel high against SAGA 64 sectors: mean |Δ| {mae:.5}, r {r:.4} over {n} lumels");
+    eprintln!("lumel normal against SAGA 64 sectors: mean |Δ| {mae:.5}, r {r:.4} over {n} lumels");
     assert!(n > 100_000, "{n}");
     assert!(mae <= 0.004 && r >= 0.98, "mae {mae} r {r}");
     // Negative control: one cell of misregistration (SAGA's cells one to the east) is
