@@ -166,17 +166,12 @@ fn every_scene_key_is_documented_and_the_documented_example_uses_known_keys() {
 fn stats_keys(scene: &Path, backend: &str, dir: &Path) -> Vec<String> {
     let stats = dir.join(format!("{backend}.json"));
     let out = dir.join(format!("{backend}.exr"));
-    run_ok(&[
-        "bake",
-        scene.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "--backend",
+    bake_ok(
+        scene,
+        &out,
         backend,
-        "--stats",
-        stats.to_str().unwrap(),
-        "-q",
-    ]);
+        &["--stats", stats.to_str().unwrap(), "-q"],
+    );
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
     v.as_object().unwrap().keys().cloned().collect()

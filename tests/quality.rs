@@ -17,6 +17,9 @@ use std::path::{Path, PathBuf};
 
 const SIZE: &str = "256";
 
+/// What every bake of this file is baked with: 256², no blur, no bounces (see `bake`).
+const MATRIX: [&str; 6] = ["--size", SIZE, "--blur", "0", "--bounces", "0"];
+
 /// The shipped scenes, each checked by its own test below (cargo runs two at a time).
 const SCENES: [&str; 10] = [
     "canyon",
@@ -93,18 +96,7 @@ fn stored_bake(name: &str, q: Quality) -> Lightmap {
     let (w, h) = (stored.width, stored.height);
     let band = [0, h / 2 - 4, w, 8];
     let scene = scene_path(name);
-    let flags = [
-        "--size",
-        SIZE,
-        "--blur",
-        "0",
-        "--bounces",
-        "0",
-        "--backend",
-        "cpu",
-        "--quality",
-        q.name(),
-    ];
+    let flags = [&MATRIX[..], &["--backend", "cpu", "--quality", q.name()]].concat();
     let fresh = bake_window(&scene, &flags, band);
     assert_eq!((fresh.width, fresh.height), (w, h), "{name}: {REGENERATE}");
     let bands = if output(&scene) == Quantity::Light {
@@ -140,19 +132,9 @@ fn rows_of(lm: &Lightmap, rows: std::ops::Range<u32>) -> Lightmap {
 /// the bounds with bounces at 64² by tests/bounces.rs (a 256² cpu `reference` with two
 /// bounces is an hour here); what this file checks is the direct light under them.
 fn bake(scene: &Path, out: &Path, args: &[&str]) -> Lightmap {
-    let mut a = vec![
-        "bake",
-        scene.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "--size",
-        SIZE,
-        "--blur",
-        "0",
-        "--bounces",
-        "0",
-        "--quiet",
-    ];
+    let mut a = vec!["bake", scene.to_str().unwrap(), "-o", out.to_str().unwrap()];
+    a.extend_from_slice(&MATRIX);
+    a.push("--quiet");
     a.extend_from_slice(args);
     let t = std::time::Instant::now();
     run_ok(&a);
@@ -304,10 +286,9 @@ fn every_quality_keeps_its_bound_and_the_check_can_fail(name: &str) {
         let h = reference.height;
         let rows = h * 3 / 8..h * 5 / 8;
         // The moved copy names the shipped files by absolute paths.
-        let flags = ["--size", SIZE, "--blur", "0", "--bounces", "0"];
         let cpu = ["--backend", "cpu", "--allow-outside"];
         let window = [0, rows.start, reference.width, rows.len() as u32];
-        let lm = bake_window(&moved, &[&flags[..], &cpu].concat(), window);
+        let lm = bake_window(&moved, &[&MATRIX[..], &cpu].concat(), window);
         let m = compare(
             &rows_of(&reference, rows.clone()),
             &scaled(&rows_of(&lm, rows), unit),
@@ -472,11 +453,13 @@ fn write_references() {
     let wanted = |n: &str| only.is_empty() || only.split(',').any(|o| o == n);
     // LUMEL_QUALITIES=high: only the `high` bakes (both by default).
     let qualities = std::env::var("LUMEL_QUALITIES").unwrap_or_default();
+    let wanted_quality =
+        |q: Quality| qualities.is_empty() || qualities.split(',').any(|o| o == q.name());
     let tmp = tempfile::tempdir().unwrap();
     for name in SCENES.into_iter().filter(|n| wanted(n)) {
         for q in [Quality::Reference, Quality::High]
             .into_iter()
-            .filter(|q| qualities.is_empty() || qualities.split(',').any(|o| o == q.name()))
+            .filter(|&q| wanted_quality(q))
         {
             let t = std::time::Instant::now();
             let lm = bake(
@@ -490,8 +473,7 @@ fn write_references() {
     }
     let pairs = std::env::var("LUMEL_PAIRS").unwrap_or_default();
     for (name, size) in CONVERGED.into_iter().filter(|(n, _)| {
-        (wanted(n) && (qualities.is_empty() || qualities.contains("reference")))
-            || pairs.split(',').any(|p| p == *n)
+        (wanted(n) && wanted_quality(Quality::Reference)) || pairs.split(',').any(|p| p == *n)
     }) {
         let t = std::time::Instant::now();
         let scene = Scene::load(&scene_path(name)).unwrap();
