@@ -4,8 +4,9 @@
 // area over its patch area, exact from the triangles; visible / all, the depth-tested
 // over every fragment's count, is its lit fraction. A lumel that no pixel centre fell
 // on (small, or seen edge-on) takes the lit fraction of its 3×3 neighbourhood instead
-// of losing its light (then 5×5, then 9×9). The counts are cleared by the caller afterwards (neighbours
-// read them here).
+// of losing its light (the sky-view factor's lumels then 5×5 and 9×9; an atlas texel its
+// chart's, then its instance's: glsl/texel_groups.comp). The counts are cleared by the
+// caller afterwards (neighbours read them here).
 // `precise` keeps the arithmetic unfused, so every run gives the same bits.
 
 layout(local_size_x = 256) in;
@@ -17,6 +18,10 @@ layout(set = 0, binding = 2) readonly buffer Facing { float facing[]; };
 layout(set = 0, binding = 3) buffer LightR { float light_r[]; };
 layout(set = 0, binding = 4) buffer LightG { float light_g[]; };
 layout(set = 0, binding = 5) buffer LightB { float light_b[]; };
+// Atlas texels: each one's [chart, charts + instance], and each group's summed
+// [visible, all] counts of this direction.
+layout(set = 0, binding = 6) readonly buffer Groups { uvec2 groups[]; };
+layout(set = 0, binding = 7) readonly buffer GroupCounts { uint group_counts[]; };
 
 #include "accumulate_push.glsl"
 
@@ -50,6 +55,21 @@ void main() {
                 c += counts[pc.base + y * pc.width + x];
                 a += all_counts[pc.base + y * pc.width + x];
             }
+        }
+    }
+    // A texel whose 3×3 neighbourhood got no pixel (a face seen almost edge-on: a box's
+    // top under a low sky direction has none in its whole chart) takes its chart's lit
+    // fraction, else its instance's other faces'. (tests/objects.rs: with the 3×3 alone
+    // the top of an open box held 0.991 of its sky at K = 32, the lowest three
+    // directions lost; a 17×17 search instead cost 13.5 s of the forest's 46 s bake with
+    // objects at `normal`, `lumel bake scenes/forest.ini --objects --stats`.)
+    if (a == 0u && pc.groups != 0u) {
+        uvec2 g = groups[i - pc.base];
+        c = group_counts[2u * g.x];
+        a = group_counts[2u * g.x + 1u];
+        if (a == 0u) {
+            c = group_counts[2u * g.y];
+            a = group_counts[2u * g.y + 1u];
         }
     }
     if (c == 0u || a == 0u) {

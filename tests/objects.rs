@@ -138,14 +138,24 @@ fn a_box_under_a_noon_sun_lights_its_top_alone() {
     }
 }
 
+/// Also for a box of 0.2 (its faces smaller than a texel, a pixel or two in the
+/// sky's raster): the Vulkan baker's texels that get no pixel in a direction take
+/// their chart's, else their instance's lit fraction (glsl/accumulate.comp); without
+/// that fallback this box's top held 0.973 and its walls 0.40–0.44.
 #[test]
 fn an_isolated_box_under_the_sky_sees_half_of_it_on_its_walls() {
+    for scale in ["1", "0.2"] {
+        isolated_box_under_the_sky(scale);
+    }
+}
+
+fn isolated_box_under_the_sky(scale: &str) {
     let dir = tempfile::tempdir().unwrap();
     let scene = flat_scene(
         dir.path(),
         "sky",
         &sky([255; 3]),
-        &placed("box", 8.0, 8.0, "1"),
+        &placed("box", 8.0, 8.0, scale),
     );
     for backend in backends() {
         let out = bake(&scene, backend, Quality::Normal);
@@ -157,7 +167,7 @@ fn an_isolated_box_under_the_sky_sees_half_of_it_on_its_walls() {
         let top = texels_facing(o, 0, Vec3::Y);
         assert!(
             (mean(&top) - 1.0).abs() < 0.004,
-            "{backend:?}: top {}",
+            "{backend:?} at {scale}: top {}",
             mean(&top)
         );
         for n in [Vec3::X, -Vec3::X, Vec3::Z, -Vec3::Z] {
@@ -166,7 +176,7 @@ fn an_isolated_box_under_the_sky_sees_half_of_it_on_its_walls() {
             // counts as blocked).
             assert!(
                 (mean(&wall) - 0.5).abs() < 0.01,
-                "{backend:?}: wall {n} {}",
+                "{backend:?} at {scale}: wall {n} {}",
                 mean(&wall)
             );
         }

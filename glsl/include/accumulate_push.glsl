@@ -1,4 +1,4 @@
-// Accumulate-shader push constants; the host's `gpu::push::AccumulatePush`, 40 bytes.
+// Accumulate-shader push constants; the host's `gpu::push::AccumulatePush`, 44 bytes.
 layout(push_constant) uniform Push {
     vec4 weight; // rgb: colour (· 2/K for a sky direction)
     uint lumels; // in the grid: the lightmap's, or the object atlas's
@@ -7,4 +7,5 @@ layout(push_constant) uniform Push {
     uint count;  // lumels accumulated from first on
     uint reach;  // the widest neighbourhood radius a lumel without pixels borrows from
     uint base;   // the grid's first index (0, or the lightmap's lumels for the atlas)
+    uint groups; // 1: a texel without pixels falls back to its chart's, then instance's
 } pc;

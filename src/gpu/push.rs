@@ -50,6 +50,9 @@ pub struct AccumulatePush {
     /// The grid's first index: 0 for the lightmap, its lumel count for the atlas
     /// that follows it (neighbours are looked up within the grid).
     pub base: u32,
+    /// 1 for the atlas: a texel without pixels in its 3×3 neighbourhood takes its
+    /// chart's lit fraction, else its instance's (`glsl/texel_groups.comp`).
+    pub groups: u32,
 }
 
 /// `preview_push.glsl`: the preview camera and its lights.
@@ -71,7 +74,7 @@ pub struct PreviewPush {
 // The GLSL blocks' std430-like push layout: these sizes are what the shaders declare.
 const _: () = assert!(std::mem::size_of::<LightPush>() == 96);
 const _: () = assert!(std::mem::size_of::<CountPush>() == 12);
-const _: () = assert!(std::mem::size_of::<AccumulatePush>() == 40);
+const _: () = assert!(std::mem::size_of::<AccumulatePush>() == 44);
 const _: () = assert!(std::mem::size_of::<PreviewPush>() == 128);
 
 /// `bundle_push.glsl`: one ray-bundle direction's raster (docs/bounces.md).

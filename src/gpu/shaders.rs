@@ -62,6 +62,12 @@ pub const ACCUMULATE: Source = Source {
     spirv: include_bytes!(concat!(env!("OUT_DIR"), "/accumulate.comp.spv")),
 };
 
+/// Sums a direction's counts over each atlas chart and instance.
+pub const TEXEL_GROUPS: Source = Source {
+    name: "texel_groups.comp",
+    spirv: include_bytes!(concat!(env!("OUT_DIR"), "/texel_groups.comp.spv")),
+};
+
 /// Preview: terrain vertex shader.
 pub const PREVIEW_TERRAIN_VERT: Source = Source {
     name: "preview_terrain.vert",
@@ -120,7 +126,8 @@ pub const BUNDLE_FINISH: Source = Source {
 };
 
 /// Every shader lumel uses.
-pub const ALL: [Source; 21] = [
+pub const ALL: [Source; 22] = [
+    TEXEL_GROUPS,
     BUNDLE_VERT,
     BUNDLE_FRAG,
     BUNDLE_PAIRS,

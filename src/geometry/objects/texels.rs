@@ -239,6 +239,69 @@ pub fn dilate(data: &mut [[f32; 3]], size: [u32; 2], mapped: &[bool], rings: u32
     }
 }
 
+/// Each atlas texel's chart and instance, for the Vulkan baker's fallback when a texel
+/// and its 3×3 neighbours get no pixel in a direction: it takes its chart's lit
+/// fraction, else its instance's (docs/objects.md). A chart is a set of mapped texels
+/// connected through their 8 neighbours (charts are at least [`super::unwrap::PADDING`]
+/// texels apart, so two never join); groups are numbered charts first, then instances
+/// (`charts + k`), each texel holding [chart, charts + instance] (unmapped: u32::MAX).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct TexelGroups {
+    /// Per texel: [its chart, charts + its instance].
+    pub of: Vec<[u32; 2]>,
+    /// Charts found.
+    pub charts: u32,
+    /// Charts plus instances: the groups' count.
+    pub groups: u32,
+}
+
+impl TexelGroups {
+    /// The groups of a `size` atlas whose texels `mapped` says are mapped, with its
+    /// instances' rectangles `[u0, v0, w, h]`.
+    pub fn new(size: [u32; 2], mapped: impl Fn(usize) -> bool, rects: &[[u32; 4]]) -> Self {
+        let (w, h) = (size[0] as usize, size[1] as usize);
+        let mut chart = vec![u32::MAX; w * h];
+        let mut charts = 0u32;
+        let mut stack = Vec::new();
+        for start in 0..w * h {
+            if chart[start] != u32::MAX || !mapped(start) {
+                continue;
+            }
+            chart[start] = charts;
+            stack.push(start);
+            while let Some(t) = stack.pop() {
+                let (x, y) = (t % w, t / w);
+                for ny in y.saturating_sub(1)..(y + 2).min(h) {
+                    for nx in x.saturating_sub(1)..(x + 2).min(w) {
+                        let n = ny * w + nx;
+                        if chart[n] == u32::MAX && mapped(n) {
+                            chart[n] = charts;
+                            stack.push(n);
+                        }
+                    }
+                }
+            }
+            charts += 1;
+        }
+        let mut of: Vec<[u32; 2]> = chart.iter().map(|&c| [c, u32::MAX]).collect();
+        for (k, &[u0, v0, rw, rh]) in rects.iter().enumerate() {
+            for y in v0..(v0 + rh).min(size[1]) {
+                for x in u0..(u0 + rw).min(size[0]) {
+                    let t = y as usize * w + x as usize;
+                    if of[t][0] != u32::MAX {
+                        of[t][1] = charts + k as u32;
+                    }
+                }
+            }
+        }
+        TexelGroups {
+            of,
+            charts,
+            groups: charts + rects.len() as u32,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -323,5 +386,23 @@ mod tests {
         dilate(&mut far, [5, 1], &m, 2);
         assert_eq!(far[2], [1.0; 3]);
         assert_eq!(far[3], [0.0; 3]);
+    }
+
+    #[test]
+    fn groups_are_charts_then_instances() {
+        // Two charts in one instance's rectangle (a gap of one texel between them),
+        // one chart in a second; a diagonal step joins a chart.
+        let (w, h) = (8usize, 3usize);
+        let mapped_at = [(0, 0), (1, 0), (2, 1), (4, 0), (4, 1), (7, 2)];
+        let mapped = |t: usize| mapped_at.contains(&(t % w, t / w));
+        let g = TexelGroups::new([w as u32, h as u32], mapped, &[[0, 0, 6, 3], [6, 0, 2, 3]]);
+        assert_eq!((g.charts, g.groups), (3, 5));
+        let at = |x: usize, y: usize| g.of[y * w + x];
+        assert_eq!(at(0, 0), [0, 3]);
+        assert_eq!(at(2, 1), [0, 3]);
+        assert_eq!(at(4, 0), [1, 3]);
+        assert_eq!(at(4, 1), [1, 3]);
+        assert_eq!(at(7, 2), [2, 4]);
+        assert_eq!(at(3, 0), [u32::MAX; 2]);
     }
 }

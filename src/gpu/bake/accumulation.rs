@@ -7,7 +7,7 @@ use super::timer::{DevicePhase, Timer};
 use crate::cpu::lamps::lamp_unshadowed;
 use crate::cpu::sky::Measure;
 use crate::error::Result;
-use crate::geometry::objects::texels::NormalShares;
+use crate::geometry::objects::texels::{NormalShares, TexelGroups};
 use crate::geometry::objects::ObjectAtlas;
 use crate::geometry::terrain::{PatchFacets, Terrain};
 use crate::gpu::commands::{global_barrier, host_barrier, OneShot};
@@ -15,6 +15,7 @@ use crate::gpu::descriptors::DescriptorSet;
 use crate::gpu::pipelines::{compute_pipeline, pipeline_layout};
 use crate::gpu::push::AccumulatePush;
 use crate::gpu::resources::{Buffer, Pipeline, PipelineLayout};
+use crate::gpu::staging::Staging;
 use crate::gpu::{shaders, unsupported, Context};
 use crate::scene::lighting::Lamp;
 use ash::vk;
@@ -33,6 +34,11 @@ pub(super) struct Accumulation<'c> {
     set: DescriptorSet<'c>,
     layout: PipelineLayout<'c>,
     pipeline: Pipeline<'c>,
+    /// Each atlas texel's [chart, charts + instance] (16 bytes without an atlas).
+    _groups: Buffer<'c>,
+    /// Each group's [visible, all] counts of the direction, cleared with the counts.
+    group_counts: Buffer<'c>,
+    group_pipeline: Pipeline<'c>,
     facets: PatchFacets,
     size: [u32; 2],
     /// The lumel indices the facing is written and light accumulated for: the
@@ -72,8 +78,10 @@ impl<'c> Accumulation<'c> {
             ));
         }
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST;
-        let device =
-            |name: &str, usage| Buffer::new(ctx, name, plane_bytes, usage, MemoryLocation::GpuOnly);
+        let device_sized = |name: &str, bytes: u64, usage| {
+            Buffer::new(ctx, name, bytes, usage, MemoryLocation::GpuOnly)
+        };
+        let device = |name: &str, usage| device_sized(name, plane_bytes, usage);
         let counts = device("counts", storage)?;
         let all_counts = device("all-fragment counts", storage)?;
         // Each direction's facing fractions, written by the host before its submission.
@@ -90,9 +98,31 @@ impl<'c> Accumulation<'c> {
             device("light green", light_usage)?,
             device("light blue", light_usage)?,
         ];
+        let groups = objects.as_ref().map(|a| {
+            let rects: Vec<[u32; 4]> = a.instances.iter().map(|i| i.rect).collect();
+            TexelGroups::new(a.size, |t| a.texels.is_mapped(t), &rects)
+        });
+        let group_bytes = groups.as_ref().map_or(16, |g| (g.of.len() * 8).max(16));
+        let group_counts_bytes = groups
+            .as_ref()
+            .map_or(16, |g| (g.groups as u64 * 8).max(16));
+        let groups_buffer = device_sized("texel groups", group_bytes as u64, storage)?;
+        let group_counts = device_sized("texel group counts", group_counts_bytes, storage)?;
+        if let Some(g) = &groups {
+            let part: &[u8] = bytemuck::cast_slice(&g.of);
+            let staging = Staging::new(ctx, &[part])?;
+            shots.run(ctx, |c| {
+                // SAFETY: recording, outside a render pass; the part fits the buffer.
+                unsafe {
+                    staging.copy_to_buffer(&ctx.device, c, 0, &groups_buffer);
+                    global_barrier(&ctx.device, c);
+                }
+            })?;
+        }
         let stage = vk::ShaderStageFlags::COMPUTE;
-        // counts, all-fragment counts, facing fractions, light red, green, blue.
-        let set = DescriptorSet::new(ctx, &[(vk::DescriptorType::STORAGE_BUFFER, stage); 6])?;
+        // counts, all-fragment counts, facing fractions, light red, green, blue, the
+        // texels' groups and the groups' counts.
+        let set = DescriptorSet::new(ctx, &[(vk::DescriptorType::STORAGE_BUFFER, stage); 8])?;
         set.write_storage_buffers(
             ctx,
             0,
@@ -103,10 +133,13 @@ impl<'c> Accumulation<'c> {
                 &light[0],
                 &light[1],
                 &light[2],
+                &groups_buffer,
+                &group_counts,
             ],
         );
         let layout = pipeline_layout::<AccumulatePush>(ctx, &set.layout, stage)?;
         let pipeline = compute_pipeline(ctx, &shaders::ACCUMULATE, &layout)?;
+        let group_pipeline = compute_pipeline(ctx, &shaders::TEXEL_GROUPS, &layout)?;
         let lumel_range = rows.start * size[0]..rows.end * size[0];
         let mut this = Accumulation {
             counts,
@@ -116,6 +149,9 @@ impl<'c> Accumulation<'c> {
             set,
             layout,
             pipeline,
+            _groups: groups_buffer,
+            group_counts,
+            group_pipeline,
             facets: PatchFacets::new(terrain, size[0], size[1]),
             size,
             lumel_range,
@@ -285,14 +321,13 @@ impl<'c> Accumulation<'c> {
             count: r.end - r.start,
             reach,
             base: 0,
+            groups: 0,
         };
-        // The atlas as a grid of its own, after the terrain's lumels. A small face
-        // seen almost edge-on (a box's top under a low sky direction) has no pixel in
-        // its whole chart: it borrows the lit fraction of texels up to 8 away (up to
-        // 17×17), its instance's other faces (tests/objects.rs: without, the top of an
-        // open box held 0.991 of its sky at K = 32, the lowest three directions lost).
+        // The atlas as a grid of its own, after the terrain's lumels; a texel without
+        // pixels in its 3×3 neighbourhood falls back to its chart, then its instance
+        // (accumulate.comp).
         let texels = self.objects.as_ref().map(|a| AccumulatePush {
-            reach: reach.max(8),
+            groups: 1,
             lumels: a.texel_count() as u32,
             width: a.size[0],
             first: self.lumels(),
@@ -302,7 +337,6 @@ impl<'c> Accumulation<'c> {
         });
         // SAFETY: per the function's contract; handles live.
         unsafe {
-            dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::COMPUTE, self.pipeline.raw);
             dev.cmd_bind_descriptor_sets(
                 c,
                 vk::PipelineBindPoint::COMPUTE,
@@ -311,6 +345,20 @@ impl<'c> Accumulation<'c> {
                 &[self.set.raw],
                 &[],
             );
+            if let Some(push) = texels.filter(|p| p.count > 0) {
+                dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::COMPUTE, self.group_pipeline.raw);
+                dev.cmd_push_constants(
+                    c,
+                    self.layout.raw,
+                    vk::ShaderStageFlags::COMPUTE,
+                    0,
+                    bytemuck::bytes_of(&push),
+                );
+                let (gx, gy) = accumulate_groups(push.count);
+                dev.cmd_dispatch(c, gx, gy, 1);
+                global_barrier(dev, c);
+            }
+            dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::COMPUTE, self.pipeline.raw);
             // An atlas without texels (objects on, no mesh to light) dispatches nothing.
             for push in std::iter::once(terrain)
                 .chain(texels)
@@ -335,7 +383,7 @@ impl<'c> Accumulation<'c> {
     /// # Safety
     /// `c` is recording outside a render pass.
     unsafe fn clear(&self, ctx: &Context, c: vk::CommandBuffer) {
-        for b in [&self.counts, &self.all_counts] {
+        for b in [&self.counts, &self.all_counts, &self.group_counts] {
             // SAFETY: per the function's contract.
             unsafe {
                 ctx.device
