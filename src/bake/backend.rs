@@ -122,6 +122,17 @@ pub fn bake(
                 }
             }?;
             out.stats.auto = Some(decision.stats());
+            let stored = decision.calibration == Some(calibration::Source::Stored);
+            if let (true, Some(ctx), Some((cpu, vulkan))) = (stored, ctx, decision.predicted) {
+                let predicted = match decision.choice {
+                    Choice::Vulkan => vulkan,
+                    Choice::Cpu => cpu,
+                };
+                if let Some(line) = calibration::forget_if_stale(ctx, predicted, out.stats.total_ms)
+                {
+                    note(line);
+                }
+            }
             Ok(out)
         }
     }

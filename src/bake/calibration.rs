@@ -126,8 +126,7 @@ struct Stored {
 /// file of this model version is there, else measured now and stored.
 pub fn for_context(ctx: &Context) -> Calibration {
     let threads = rayon::current_num_threads();
-    let path = crate::env::cache_dir()
-        .map(|d| d.join(format!("auto-{}-{threads}t.json", ctx.info.cache_key())));
+    let path = stored_path(ctx);
     if let Some(stored) = path
         .as_deref()
         .and_then(|p| read(p, &ctx.info.name, threads))
@@ -161,6 +160,40 @@ pub fn for_context(ctx: &Context) -> Calibration {
         }
         Err(e) => Calibration::development(Some(e.to_string())),
     }
+}
+
+/// Where `ctx`'s device keeps its calibration at this run's thread count.
+fn stored_path(ctx: &Context) -> Option<PathBuf> {
+    let threads = rayon::current_num_threads();
+    crate::env::cache_dir()
+        .map(|d| d.join(format!("auto-{}-{threads}t.json", ctx.info.cache_key())))
+}
+
+/// How far a stored calibration's prediction may be from the bake it chose before the
+/// calibration is measured again: the promise `auto` keeps (docs/benchmarks.md).
+pub const STALE_RATIO: f64 = 1.5;
+
+/// After a bake that `auto` chose with a stored calibration: when it took `measured`
+/// ms against `predicted`, more than [`STALE_RATIO`] either way, the stored file is
+/// removed so that the next `auto` measures this machine again, and the line saying so
+/// comes back. This machine's speed drifts (the development VM's by 2× within hours:
+/// village's Vulkan bake was predicted at 2.29× its time by a calibration stored that
+/// morning, at 0.94× by one measured then, `bash benches/auto.sh`), and a new release's
+/// bakers may cost otherwise than the one that measured it.
+pub fn forget_if_stale(ctx: &Context, predicted: f64, measured: f64) -> Option<String> {
+    forget_stale(stored_path(ctx)?.as_path(), predicted, measured)
+}
+
+fn forget_stale(path: &Path, predicted: f64, measured: f64) -> Option<String> {
+    let ratio = predicted / measured;
+    let stale = ratio.is_finite() && !(1.0 / STALE_RATIO..=STALE_RATIO).contains(&ratio);
+    if !stale || std::fs::remove_file(path).is_err() {
+        return None;
+    }
+    Some(format!(
+        "auto: this bake took {measured:.0} ms against {predicted:.0} predicted ({ratio:.2}×); the stored calibration ({}) is measured again at the next auto bake",
+        path.display()
+    ))
 }
 
 /// A stored file's coefficients if it is this model's, device's and thread count's and
@@ -412,6 +445,34 @@ mod tests {
             .map(|e| e.unwrap().file_name())
             .collect();
         assert_eq!(names, ["auto.json"]);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_stored_file_whose_prediction_missed_by_more_than_half_is_forgotten() {
+        let dir = std::env::temp_dir().join(format!("lumel-stale-test-{}", std::process::id()));
+        let path = dir.join("auto.json");
+        let stored = Stored {
+            model: MODEL_VERSION,
+            device: "dev".into(),
+            threads: 2,
+            coefficients: Coefficients::DEVELOPMENT,
+            measured_ms: DEVELOPMENT_MS,
+        };
+        write(&path, &stored);
+        // Within 1.5× either way: kept.
+        for (predicted, measured) in [(1400.0, 1000.0), (700.0, 1000.0), (1000.0, 1000.0)] {
+            assert_eq!(forget_stale(&path, predicted, measured), None);
+            assert!(read(&path, "dev", 2).is_some());
+        }
+        // Village's Vulkan bake under the morning's calibration: 3172 predicted, 1387 ms.
+        let line = forget_stale(&path, 3172.0, 1387.0).expect("forgotten");
+        assert!(line.contains("2.29×"), "{line}");
+        assert!(!path.exists());
+        // Nothing to forget twice; and too fast as much as too slow.
+        assert_eq!(forget_stale(&path, 3172.0, 1387.0), None);
+        write(&path, &stored);
+        assert!(forget_stale(&path, 600.0, 1000.0).is_some());
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
