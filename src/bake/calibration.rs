@@ -173,8 +173,13 @@ fn stored_path(ctx: &Context) -> Option<PathBuf> {
 /// calibration is measured again: the promise `auto` keeps (docs/benchmarks.md).
 pub const STALE_RATIO: f64 = 1.5;
 
+/// Bakes shorter than this say little about the coefficients (fixed costs and noise:
+/// the test suite's 32² bakes) and never make a calibration stale.
+pub const STALE_MIN_MS: f64 = 1000.0;
+
 /// After a bake that `auto` chose with a stored calibration: when it took `measured`
-/// ms against `predicted`, more than [`STALE_RATIO`] either way, the stored file is
+/// ms (at least [`STALE_MIN_MS`]) against `predicted`, more than [`STALE_RATIO`] either
+/// way, the stored file is
 /// removed so that the next `auto` measures this machine again, and the line saying so
 /// comes back. This machine's speed drifts (the development VM's by 2× within hours:
 /// village's Vulkan bake was predicted at 2.29× its time by a calibration stored that
@@ -186,7 +191,9 @@ pub fn forget_if_stale(ctx: &Context, predicted: f64, measured: f64) -> Option<S
 
 fn forget_stale(path: &Path, predicted: f64, measured: f64) -> Option<String> {
     let ratio = predicted / measured;
-    let stale = ratio.is_finite() && !(1.0 / STALE_RATIO..=STALE_RATIO).contains(&ratio);
+    let stale = measured >= STALE_MIN_MS
+        && ratio.is_finite()
+        && !(1.0 / STALE_RATIO..=STALE_RATIO).contains(&ratio);
     if !stale || std::fs::remove_file(path).is_err() {
         return None;
     }
@@ -465,6 +472,9 @@ mod tests {
             assert_eq!(forget_stale(&path, predicted, measured), None);
             assert!(read(&path, "dev", 2).is_some());
         }
+        // A bake under a second never counts.
+        assert_eq!(forget_stale(&path, 3000.0, 900.0), None);
+        assert!(path.exists());
         // Village's Vulkan bake under the morning's calibration: 3172 predicted, 1387 ms.
         let line = forget_stale(&path, 3172.0, 1387.0).expect("forgotten");
         assert!(line.contains("2.29×"), "{line}");
