@@ -49,6 +49,15 @@ impl Decision {
         }
     }
 
+    /// The predicted ms of the baker it picked, where the bakers were compared.
+    pub fn picked_prediction(&self) -> Option<f64> {
+        let (cpu, vulkan) = self.predicted?;
+        Some(match self.choice {
+            Choice::Cpu => cpu,
+            Choice::Vulkan => vulkan,
+        })
+    }
+
     /// The `--stats` record of this decision.
     pub fn stats(&self) -> crate::bake::stats::AutoStats {
         crate::bake::stats::AutoStats {

@@ -122,12 +122,10 @@ pub fn bake(
                 }
             }?;
             out.stats.auto = Some(decision.stats());
+            // Only a stored calibration can be stale (one measured now is this run's).
             let stored = decision.calibration == Some(calibration::Source::Stored);
-            if let (true, Some(ctx), Some((cpu, vulkan))) = (stored, ctx, decision.predicted) {
-                let predicted = match decision.choice {
-                    Choice::Vulkan => vulkan,
-                    Choice::Cpu => cpu,
-                };
+            if let (true, Some(ctx), Some(predicted)) = (stored, ctx, decision.picked_prediction())
+            {
                 if let Some(line) = calibration::forget_if_stale(ctx, predicted, out.stats.total_ms)
                 {
                     note(line);

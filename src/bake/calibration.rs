@@ -126,7 +126,7 @@ struct Stored {
 /// file of this model version is there, else measured now and stored.
 pub fn for_context(ctx: &Context) -> Calibration {
     let threads = rayon::current_num_threads();
-    let path = stored_path(ctx);
+    let path = stored_path(ctx, threads);
     if let Some(stored) = path
         .as_deref()
         .and_then(|p| read(p, &ctx.info.name, threads))
@@ -162,9 +162,8 @@ pub fn for_context(ctx: &Context) -> Calibration {
     }
 }
 
-/// Where `ctx`'s device keeps its calibration at this run's thread count.
-fn stored_path(ctx: &Context) -> Option<PathBuf> {
-    let threads = rayon::current_num_threads();
+/// Where `ctx`'s device keeps its calibration for `threads` threads.
+fn stored_path(ctx: &Context, threads: usize) -> Option<PathBuf> {
     crate::env::cache_dir()
         .map(|d| d.join(format!("auto-{}-{threads}t.json", ctx.info.cache_key())))
 }
@@ -179,14 +178,14 @@ pub const STALE_MIN_MS: f64 = 1000.0;
 
 /// After a bake that `auto` chose with a stored calibration: when it took `measured`
 /// ms (at least [`STALE_MIN_MS`]) against `predicted`, more than [`STALE_RATIO`] either
-/// way, the stored file is
-/// removed so that the next `auto` measures this machine again, and the line saying so
-/// comes back. This machine's speed drifts (the development VM's by 2× within hours:
+/// way, the stored file is removed so that the next `auto` measures this machine
+/// again, and the line saying so comes back. This machine's speed drifts (the development VM's by 2× within hours:
 /// village's Vulkan bake was predicted at 2.29× its time by a calibration stored that
 /// morning, at 0.94× by one measured then, `bash benches/auto.sh`), and a new release's
 /// bakers may cost otherwise than the one that measured it.
 pub fn forget_if_stale(ctx: &Context, predicted: f64, measured: f64) -> Option<String> {
-    forget_stale(stored_path(ctx)?.as_path(), predicted, measured)
+    let path = stored_path(ctx, rayon::current_num_threads())?;
+    forget_stale(&path, predicted, measured)
 }
 
 fn forget_stale(path: &Path, predicted: f64, measured: f64) -> Option<String> {

@@ -102,11 +102,14 @@ impl<'c> Accumulation<'c> {
             let rects: Vec<[u32; 4]> = a.instances.iter().map(|i| i.rect).collect();
             TexelGroups::new(a.size, |t| a.texels.is_mapped(t), &rects)
         });
-        let group_bytes = groups.as_ref().map_or(16, |g| (g.of.len() * 8).max(16));
+        // Vulkan has no empty buffers: 16 bytes without an atlas.
+        let group_bytes = groups
+            .as_ref()
+            .map_or(16, |g| (g.of.len() as u64 * 8).max(16));
         let group_counts_bytes = groups
             .as_ref()
             .map_or(16, |g| (g.groups as u64 * 8).max(16));
-        let groups_buffer = device_sized("texel groups", group_bytes as u64, storage)?;
+        let groups_buffer = device_sized("texel groups", group_bytes, storage)?;
         let group_counts = device_sized("texel group counts", group_counts_bytes, storage)?;
         if let Some(g) = &groups {
             let part: &[u8] = bytemuck::cast_slice(&g.of);
@@ -345,38 +348,43 @@ impl<'c> Accumulation<'c> {
                 &[self.set.raw],
                 &[],
             );
-            if let Some(push) = texels.filter(|p| p.count > 0) {
+            // An atlas without texels (objects on, no mesh to light) dispatches nothing.
+            let texels = texels.filter(|p| p.count > 0);
+            if let Some(push) = texels {
                 dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::COMPUTE, self.group_pipeline.raw);
-                dev.cmd_push_constants(
-                    c,
-                    self.layout.raw,
-                    vk::ShaderStageFlags::COMPUTE,
-                    0,
-                    bytemuck::bytes_of(&push),
-                );
-                let (gx, gy) = accumulate_groups(push.count);
-                dev.cmd_dispatch(c, gx, gy, 1);
+                self.dispatch(ctx, c, &push);
                 global_barrier(dev, c);
             }
             dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::COMPUTE, self.pipeline.raw);
-            // An atlas without texels (objects on, no mesh to light) dispatches nothing.
             for push in std::iter::once(terrain)
-                .chain(texels)
                 .filter(|p| p.count > 0)
+                .chain(texels)
             {
-                dev.cmd_push_constants(
-                    c,
-                    self.layout.raw,
-                    vk::ShaderStageFlags::COMPUTE,
-                    0,
-                    bytemuck::bytes_of(&push),
-                );
-                let (gx, gy) = accumulate_groups(push.count);
-                dev.cmd_dispatch(c, gx, gy, 1);
+                self.dispatch(ctx, c, &push);
             }
             // The shader reads neighbours' counts, so they are cleared after it.
             global_barrier(dev, c);
             self.clear(ctx, c);
+        }
+    }
+
+    /// Pushes `push` and dispatches the bound pipeline over its `count` lumels.
+    ///
+    /// # Safety
+    /// `c` is recording outside a render pass, with one of this stage's pipelines and
+    /// its set bound.
+    unsafe fn dispatch(&self, ctx: &Context, c: vk::CommandBuffer, push: &AccumulatePush) {
+        let (gx, gy) = accumulate_groups(push.count);
+        // SAFETY: per the function's contract.
+        unsafe {
+            ctx.device.cmd_push_constants(
+                c,
+                self.layout.raw,
+                vk::ShaderStageFlags::COMPUTE,
+                0,
+                bytemuck::bytes_of(push),
+            );
+            ctx.device.cmd_dispatch(c, gx, gy, 1);
         }
     }
 
