@@ -6,6 +6,7 @@ use crate::common::*;
 use glam::Vec3;
 use lumel::bake::quality::Quality;
 use lumel::bake::{Backend, BakeOptions, BakeOutput};
+use lumel::cpu::bounce::{Gather, Scope};
 use lumel::geometry::mesh::{shapes, write};
 use lumel::scene::Scene;
 use std::path::{Path, PathBuf};
@@ -525,5 +526,98 @@ fn gpu_and_readback_reductions_give_identical_bounces() {
             "{name}: pairs differ"
         );
         assert!(pairs > 1000, "{name}: {pairs} pairs");
+    }
+}
+
+/// The gather pair of the convergence test: hills at 64² (a lumel 4 heightmap cells a
+/// side), one bounce, over the same E_0 (draft's: the direct light's convergence is
+/// tests/quality.rs's pairs), `gather` its gather, `rows` the rows its bounce
+/// gathers (None: all).
+fn gather_bake(gather: Gather, rows: Option<[u32; 2]>) -> lumel::lightmap::Lightmap {
+    let scene = Scene::load(&shipped("hills")).unwrap();
+    let mut opts = BakeOptions::from_scene(&scene);
+    opts.size = (64, 64);
+    opts.backend = Backend::Cpu;
+    opts.quality = Quality::Draft;
+    opts.blur = 0.0;
+    opts.bounces = 1;
+    opts.bounce_gather = Some(gather);
+    opts.last_bounce = rows.map(|rows| Scope {
+        rows,
+        texels: false,
+    });
+    bake_with_options(&scene, opts).lightmap
+}
+
+/// `reference`'s gather on hills at 64².
+fn reference_gather() -> Gather {
+    let scene = Scene::load(&shipped("hills")).unwrap();
+    let mut opts = BakeOptions::from_scene(&scene);
+    opts.size = (64, 64);
+    opts.quality = Quality::Reference;
+    lumel::bake::bounce::gather(&scene, &opts)
+}
+
+fn gather_pair_paths() -> [PathBuf; 2] {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/references");
+    [
+        dir.join("hills-64-gather.exr"),
+        dir.join("hills-64-gather-doubled.exr"),
+    ]
+}
+
+#[test]
+fn reference_gather_is_within_its_bound_of_itself_doubled() {
+    let g = reference_gather();
+    let regenerate = "regenerate with `bash tests/references/make.sh` (LUMEL_REFERENCES=none)";
+    let stored = gather_pair_paths()
+        .map(|p| lumel::lightmap::files::read(&p).unwrap_or_else(|e| panic!("{e}; {regenerate}")));
+    // Two rows of each stored bake gathered again must equal it to the bit.
+    let rows = [31, 33];
+    for (s, gather) in stored.iter().zip([g, g.doubled()]) {
+        let fresh = gather_bake(gather, Some(rows));
+        for v in rows[0]..rows[1] {
+            for u in 0..64 {
+                assert!(
+                    s.get(u, v) == fresh.get(u, v),
+                    "stored gather {gather:?} stale at ({u}, {v}); {regenerate}"
+                );
+            }
+        }
+    }
+    let b = Quality::Reference.bound();
+    let m = lumel::tools::compare::compare(&stored[1], &stored[0], "doubled", "reference").unwrap();
+    eprintln!(
+        "hills 64², gather {g:?} against {:?}: mean {:.6} / p99 {:.6}",
+        g.doubled(),
+        m.all.mae,
+        m.all.p99
+    );
+    assert!(m.all.mae <= b.mae && m.all.p99 <= b.p99, "{m:?}");
+    // The control: 4×4 points, what `reference` gathered with before its points
+    // followed the cells, miss the same bound (0.00069 measured).
+    let four = gather_bake(Gather { points: 4, ..g }, None);
+    let m = lumel::tools::compare::compare(&stored[1], &four, "doubled", "4×4 points").unwrap();
+    eprintln!(
+        "hills 64², 4×4 points: mean {:.6} / p99 {:.6}",
+        m.all.mae, m.all.p99
+    );
+    assert!(m.all.mae > b.mae || m.all.p99 > b.p99, "{m:?}");
+}
+
+/// Writes the gather pair (`bash tests/references/make.sh`).
+#[test]
+#[ignore]
+fn write_gather_pair() {
+    assert_eq!(
+        std::env::var("LUMEL_WRITE_REFERENCES").as_deref(),
+        Ok("1"),
+        "run through tests/references/make.sh"
+    );
+    let g = reference_gather();
+    for (gather, path) in [g, g.doubled()].into_iter().zip(gather_pair_paths()) {
+        let t = std::time::Instant::now();
+        crate::quality::write_exr(&gather_bake(gather, None), &path);
+        eprintln!("{}: {:.0} s", path.display(), t.elapsed().as_secs_f64());
     }
 }

@@ -461,3 +461,73 @@ fn an_obj_meshs_albedo_is_its_kd_weighted_by_area() {
         );
     }
 }
+
+/// A B3D chunk: tag, little-endian length, body.
+fn b3d_chunk(tag: &[u8; 4], body: &[u8]) -> Vec<u8> {
+    [tag.as_slice(), &(body.len() as i32).to_le_bytes(), body].concat()
+}
+
+/// A B3D file of the two triangles of `an_obj_meshs_albedo_is_its_kd_weighted_by_area`
+/// (areas 1/2 and 2): brushes 0.2, 0.4, 0.6 and 1, 0, 0; the first TRIS takes brush
+/// `first` (−1: the MESH's), the second brush −1, the MESH brush `mesh`.
+fn b3d_with_brushes(first: i32, mesh: i32) -> Vec<u8> {
+    let le = |fs: &[f32]| fs.iter().flat_map(|f| f.to_le_bytes()).collect::<Vec<u8>>();
+    let ints = |is: &[i32]| is.iter().flat_map(|i| i.to_le_bytes()).collect::<Vec<u8>>();
+    let mut brus = ints(&[0]);
+    for (name, rgb) in [("a", [0.2f32, 0.4, 0.6]), ("b", [1.0, 0.0, 0.0])] {
+        brus.extend(format!("{name}\0").bytes());
+        brus.extend(le(&[rgb[0], rgb[1], rgb[2], 1.0, 0.0]));
+        brus.extend(ints(&[1, 0]));
+    }
+    let mut vrts = ints(&[0, 0, 0]);
+    vrts.extend(le(&[
+        0., 0., 0., 1., 0., 0., 0., 0., 1., 0., 1., 0., 2., 1., 0., 0., 1., 2.,
+    ]));
+    let tris = |brush: i32, t: [i32; 3]| b3d_chunk(b"TRIS", &ints(&[brush, t[0], t[1], t[2]]));
+    let mut body = ints(&[mesh]);
+    body.extend(b3d_chunk(b"VRTS", &vrts));
+    body.extend(tris(first, [0, 2, 1]));
+    body.extend(tris(-1, [3, 5, 4]));
+    let mut node = b"mesh\0".to_vec();
+    node.extend(le(&[0., 0., 0., 1., 1., 1., 1., 0., 0., 0.]));
+    node.extend(b3d_chunk(b"MESH", &body));
+    let mut bb3d = ints(&[1]);
+    bb3d.extend(b3d_chunk(b"BRUS", &brus));
+    bb3d.extend(b3d_chunk(b"NODE", &node));
+    b3d_chunk(b"BB3D", &bb3d)
+}
+
+#[test]
+fn a_b3d_meshs_albedo_is_its_brush_colours_weighted_by_area() {
+    let dir = tempfile::tempdir().unwrap();
+    let load = |bytes: Vec<u8>| {
+        let p = dir.path().join("m.b3d");
+        std::fs::write(&p, bytes).unwrap();
+        MeshData::load(&p)
+    };
+    // The first TRIS its own brush 0, the second the MESH's brush 1: as the OBJ's Kd.
+    let got = load(b3d_with_brushes(0, 1)).unwrap().albedo.unwrap();
+    let want = [0, 1, 2].map(|k| ([0.2f32, 0.4, 0.6][k] * 0.5 + [1.0f32, 0.0, 0.0][k] * 2.0) / 2.5);
+    for k in 0..3 {
+        assert!(
+            (got[k] - want[k]).abs() < 1e-6,
+            "{got:?}, expected {want:?}"
+        );
+    }
+    // Both TRIS on the MESH's brush 0: its colour alone.
+    assert_eq!(
+        load(b3d_with_brushes(-1, 0)).unwrap().albedo,
+        Some([0.2, 0.4, 0.6])
+    );
+    // No brush anywhere: no albedo of the file's (the default then holds).
+    assert_eq!(load(b3d_with_brushes(-1, -1)).unwrap().albedo, None);
+    // The writer's files (no BRUS) have none either.
+    let plain = load(write::to_b3d(&shapes::cuboid(Vec3::ONE))).unwrap();
+    assert_eq!(plain.albedo, None);
+    // A brush the file does not hold is an error naming it and the chunk's byte.
+    let e = load(b3d_with_brushes(5, 1)).unwrap_err();
+    assert!(
+        e.contains("brush 5") && e.contains("TRIS at byte") && e.contains("hold 2"),
+        "{e}"
+    );
+}

@@ -485,7 +485,7 @@ fn write_references() {
     }
 }
 
-fn write_exr(lm: &Lightmap, path: &Path) {
+pub(crate) fn write_exr(lm: &Lightmap, path: &Path) {
     use exr::prelude::*;
     let w = lm.width as usize;
     let pixels = SpecificChannels::rgb(|p: Vec2<usize>| {

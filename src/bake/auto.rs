@@ -264,7 +264,7 @@ pub fn cpu_units(scene: &Scene, opts: &BakeOptions) -> f64 {
     let per_lumel = (w.suns * CPU_SUN_RAY + w.lamps) * mesh_factor
         + w.sky
         + w.mesh_directions * cpu_mesh_direction(w.triangles);
-    let g = super::bounce::gather(opts.quality);
+    let g = super::bounce::gather(scene, opts);
     let gather = (g.points * g.points * g.rays * g.rays) as f64;
     let bounces = opts.bounces as f64 * gather * CPU_BOUNCE_RAY * mesh_factor;
     let hm = &scene.terrain.heightmap;

@@ -14,16 +14,37 @@ use crate::preview::Texture;
 use crate::progress::Progress;
 use crate::scene::{Scene, DEFAULT_TERRAIN_ALBEDO};
 
-/// The cpu gather per quality: points per lumel side and directions per point side.
-/// Measured against `reference` on hills and canyon (tests/bounces.rs, docs/bounces.md).
-pub fn gather(q: Quality) -> Gather {
-    let (points, rays) = match q {
+/// The cpu gather per quality on `scene` at `size`: points per lumel and texel side,
+/// directions per point side; `opts.bounce_gather` when given.
+///
+/// `reference` puts at least two points along each heightmap cell a lumel spans: a
+/// lumel's E_k is the mean over its patch, and the patch's facets face apart, so at
+/// 64² over a 256² heightmap (4 cells a lumel side) its 4×4 points missed the mean by
+/// 0.00069 (mean |Δ| against twice the points and directions, hills, one bounce) while
+/// the directions were already converged (24² against 48² at the same points: 0.00009).
+/// The other qualities keep theirs: at the same rays 2×2 points of 8² directions are
+/// nearer the converged bounce than 4×4 of 4² (0.00157 against 0.00185, the same
+/// measurement); `bash benches/bounces.sh` and docs/bounces.md.
+pub fn gather(scene: &Scene, opts: &BakeOptions) -> Gather {
+    if let Some(g) = opts.bounce_gather {
+        return g;
+    }
+    let (points, rays) = match opts.quality {
         Quality::Draft => (1, 6),
         Quality::Normal => (2, 8),
         Quality::High => (3, 12),
         Quality::Reference => (4, 24),
     };
-    Gather { points, rays }
+    let cells = super::quality::cells_per_lumel(scene, opts.size);
+    let lumel_points = match opts.quality {
+        Quality::Reference => points.max(2 * cells.ceil() as u32),
+        _ => points,
+    };
+    Gather {
+        points: lumel_points,
+        texel_points: points,
+        rays,
+    }
 }
 
 /// The terrain's albedo per lumel of a `size` lightmap: the `albedo` key, else the
@@ -116,7 +137,7 @@ pub fn cpu(
     let albedo = atlas.map(|a| mesh_albedo(scene, a)).unwrap_or_default();
     let triangles = cpu_scene.meshes.triangle_count();
     let refl = Reflectors::new(&terrain, atlas, albedo, triangles);
-    let g = gather(opts.quality);
+    let g = gather(scene, opts);
     let texels = mesh.atlas.as_ref().map(|(_, t)| t.as_slice());
     let b = bounce::bounce(
         cpu_scene,

@@ -90,6 +90,9 @@ pub struct BakeOptions {
     pub bounces: u32,
     /// Vulkan: ray-bundle directions a bounce, given explicitly (None: the quality's).
     pub bounce_directions: Option<u32>,
+    /// cpu: the bounces' gather, given explicitly (None: the quality's,
+    /// [`bounce::gather`]); the convergence test's doubled gather.
+    pub bounce_gather: Option<cpu::bounce::Gather>,
     /// cpu, a part with bounces (docs/cluster.md "Bounces in parts"): what the last
     /// bounce gathers. E_0 and every earlier bounce cover the whole map, which the next
     /// bounce reads; None: the last bounce covers it too.
@@ -166,6 +169,7 @@ impl BakeOptions {
             texel: scene.bake.texel,
             bounces: scene.bake.bounces,
             bounce_directions: None,
+            bounce_gather: None,
             last_bounce: None,
         }
     }

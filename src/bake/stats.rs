@@ -417,6 +417,7 @@ mod tests {
             texel: None,
             bounces: 0,
             bounce_directions: None,
+            bounce_gather: None,
             last_bounce: None,
         }
     }

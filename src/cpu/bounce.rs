@@ -23,10 +23,25 @@ use std::time::Instant;
 /// How densely a bounce gathers.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Gather {
-    /// Points per lumel (texel) side.
+    /// Points per lumel side.
     pub points: u32,
+    /// Points per object texel side (a texel's surface is flat pieces, a lumel's
+    /// patch may span many heightmap cells).
+    pub texel_points: u32,
     /// Directions per point: a `rays`×`rays` stratified grid over the hemisphere.
     pub rays: u32,
+}
+
+impl Gather {
+    /// Twice the points per axis and twice the directions (√2 times the grid's side,
+    /// rounded): what `reference`'s convergence is measured against.
+    pub fn doubled(self) -> Gather {
+        Gather {
+            points: self.points * 2,
+            texel_points: self.texel_points * 2,
+            rays: (self.rays as f64 * std::f64::consts::SQRT_2).round() as u32,
+        }
+    }
 }
 
 /// What the surfaces reflect, and where a mesh hit finds its light.
@@ -280,7 +295,7 @@ impl Tracer<'_> {
             &atlas.triangles,
             pieces,
             corner,
-            g.points,
+            g.texel_points,
             |p, n, k| self.at(p, n, base + k, g.rays, rays),
         );
         e.map(|c| c * share)

@@ -6,8 +6,10 @@
 //! nest. The parts read here: `BB3D` (version, then children), `NODE` (name, position,
 //! scale, rotation quaternion w x y z, then children), `MESH` (brush, then one `VRTS` and
 //! any `TRIS`), `VRTS` (flags, UV set count and size, then vertices), `TRIS` (brush, then
-//! index triples). Other chunks (`TEXS`, `BRUS`, `BONE`, `KEYS`, `ANIM`, unknown ones)
-//! are skipped by their length.
+//! index triples), `BRUS` (texture count, then brushes: name, colour r g b a, shininess,
+//! blend, fx, texture ids), whose colours give the mesh's albedo: each `TRIS` takes its
+//! own brush, else its `MESH`'s (−1: none). Other chunks (`TEXS`, `BONE`, `KEYS`,
+//! `ANIM`, unknown ones) are skipped by their length.
 
 use super::MeshData;
 use glam::{Affine3A, Mat3, Quat, Vec2, Vec3};
@@ -41,14 +43,73 @@ pub fn parse(bytes: &[u8]) -> Result<MeshData, String> {
         ));
     }
     let mut out = MeshData::collecting("b3d-set-1");
+    let mut brushes = Brushes::default();
     while r.pos < top.end {
         let c = r.chunk(top.end)?;
-        if &c.tag == b"NODE" {
-            node(&mut r, &c, Affine3A::IDENTITY, 0, &mut out)?;
+        match &c.tag {
+            b"BRUS" => brus(&mut r, &c, &mut brushes)?,
+            b"NODE" => node(&mut r, &c, Affine3A::IDENTITY, 0, &mut out, &mut brushes)?,
+            _ => {}
         }
         r.pos = c.end;
     }
+    out.albedo = out.mean_colour(&brushes.parts);
     Ok(out)
+}
+
+/// The file's brush colours, and which triangles took which.
+#[derive(Default)]
+struct Brushes {
+    colours: Vec<[f32; 3]>,
+    /// (first triangle, end, colour), as [`MeshData::mean_colour`] takes them.
+    parts: Vec<(usize, usize, [f32; 3])>,
+}
+
+impl Brushes {
+    /// The colour of brush `id` (−1: none) for the chunk at byte `at`.
+    fn colour(&self, id: i32, at: usize, what: &str) -> Result<Option<[f32; 3]>, String> {
+        match id {
+            -1 => Ok(None),
+            _ => self.colours.get(id as usize).copied().map(Some).ok_or_else(|| {
+                format!(
+                    "{what} at byte {at} uses brush {id}, but the file's BRUS chunks hold {}; expected −1 or a brush index",
+                    self.colours.len()
+                )
+            }),
+        }
+    }
+}
+
+/// A `BRUS`: the texture count, then brushes; each brush's colour is kept (clamped to
+/// 0–1: an albedo above 1 would reflect more light than reaches it).
+fn brus(r: &mut Reader, c: &Chunk, brushes: &mut Brushes) -> Result<(), String> {
+    let textures = r.i32(c.end, "the BRUS texture count")?;
+    if !(0..=8).contains(&textures) {
+        return Err(format!(
+            "BRUS at byte {} has {textures} textures a brush; expected 0–8",
+            c.start - 8
+        ));
+    }
+    while r.pos < c.end {
+        r.string(c.end, "a brush name")?;
+        let rgb = r.vec3(c.end, "a brush colour")?;
+        if !rgb.is_finite() {
+            return Err(format!(
+                "brush {} in BRUS at byte {} has a non-finite colour",
+                brushes.colours.len(),
+                c.start - 8
+            ));
+        }
+        r.bytes(
+            16 + 4 * textures as usize,
+            c.end,
+            "a brush's alpha, shininess, blend, fx and textures",
+        )?;
+        brushes
+            .colours
+            .push(rgb.clamp(Vec3::ZERO, Vec3::ONE).to_array());
+    }
+    Ok(())
 }
 
 /// A chunk's tag and where its contents start and end.
@@ -162,6 +223,7 @@ fn node(
     parent: Affine3A,
     depth: usize,
     out: &mut MeshData,
+    brushes: &mut Brushes,
 ) -> Result<(), String> {
     if depth >= MAX_DEPTH {
         return Err(format!(
@@ -194,8 +256,8 @@ fn node(
     while r.pos < c.end {
         let child = r.chunk(c.end)?;
         match &child.tag {
-            b"MESH" => mesh(r, &child, world, out)?,
-            b"NODE" => node(r, &child, world, depth + 1, out)?,
+            b"MESH" => mesh(r, &child, world, out, brushes)?,
+            b"NODE" => node(r, &child, world, depth + 1, out, brushes)?,
             _ => {}
         }
         r.pos = child.end;
@@ -204,8 +266,15 @@ fn node(
 }
 
 /// A `MESH`: brush id, one `VRTS`, then `TRIS` chunks indexing it.
-fn mesh(r: &mut Reader, c: &Chunk, world: Affine3A, out: &mut MeshData) -> Result<(), String> {
-    r.i32(c.end, "the mesh brush id")?;
+fn mesh(
+    r: &mut Reader,
+    c: &Chunk,
+    world: Affine3A,
+    out: &mut MeshData,
+    brushes: &mut Brushes,
+) -> Result<(), String> {
+    let id = r.i32(c.end, "the mesh brush id")?;
+    let brush = brushes.colour(id, c.start - 8, "MESH")?;
     let base = out.positions.len();
     let mut vertices: Option<usize> = None;
     while r.pos < c.end {
@@ -227,7 +296,13 @@ fn mesh(r: &mut Reader, c: &Chunk, world: Affine3A, out: &mut MeshData) -> Resul
                         child.start - 8
                     ));
                 };
+                let first = out.triangles.len();
+                let id = r.i32(child.end, "the TRIS brush id")?;
+                let own = brushes.colour(id, child.start - 8, "TRIS")?;
                 tris(r, &child, base, n, out)?;
+                if let Some(colour) = own.or(brush) {
+                    brushes.parts.push((first, out.triangles.len(), colour));
+                }
             }
             _ => {}
         }
@@ -290,7 +365,7 @@ fn vrts(r: &mut Reader, c: &Chunk, world: Affine3A, out: &mut MeshData) -> Resul
     Ok(n)
 }
 
-/// A `TRIS`: brush id, then triangles indexing this mesh's `n` vertices.
+/// A `TRIS`'s triangles (after its brush id) indexing this mesh's `n` vertices.
 fn tris(
     r: &mut Reader,
     c: &Chunk,
@@ -298,7 +373,6 @@ fn tris(
     n: usize,
     out: &mut MeshData,
 ) -> Result<(), String> {
-    r.i32(c.end, "the TRIS brush id")?;
     let bytes = c.end - r.pos;
     if !bytes.is_multiple_of(12) {
         return Err(format!(
