@@ -531,9 +531,9 @@ fn gpu_and_readback_reductions_give_identical_bounces() {
 
 /// The gather pair of the convergence test: hills at 64² (a lumel 4 heightmap cells a
 /// side), one bounce, over the same E_0 (draft's: the direct light's convergence is
-/// tests/quality.rs's pairs), `gather` its gather, `rows` the rows its bounce
-/// gathers (None: all).
-fn gather_bake(gather: Gather, rows: Option<[u32; 2]>) -> lumel::lightmap::Lightmap {
+/// tests/quality.rs's pairs), `gather` its gather over the map of cells (or the
+/// lightmap's own when not `cells`), `rows` the rows its bounce gathers (None: all).
+fn gather_bake(gather: Gather, cells: bool, rows: Option<[u32; 2]>) -> lumel::lightmap::Lightmap {
     let scene = Scene::load(&shipped("hills")).unwrap();
     let mut opts = BakeOptions::from_scene(&scene);
     opts.size = (64, 64);
@@ -542,6 +542,7 @@ fn gather_bake(gather: Gather, rows: Option<[u32; 2]>) -> lumel::lightmap::Light
     opts.blur = 0.0;
     opts.bounces = 1;
     opts.bounce_gather = Some(gather);
+    opts.cell_map = Some(cells);
     opts.last_bounce = rows.map(|rows| Scope {
         rows,
         texels: false,
@@ -558,11 +559,16 @@ fn reference_gather() -> Gather {
     lumel::bake::bounce::gather(&scene, &opts)
 }
 
-fn gather_pair_paths() -> [PathBuf; 2] {
+/// The stored bakes of the convergence test: `reference`'s gather over the map of
+/// cells, twice its points and directions, and (the control) `reference`'s gather over
+/// the lightmap's own map.
+fn gather_pair() -> [(Gather, bool, PathBuf); 3] {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/references");
+    let g = reference_gather();
     [
-        dir.join("hills-64-gather.exr"),
-        dir.join("hills-64-gather-doubled.exr"),
+        (g, true, dir.join("hills-64-gather.exr")),
+        (g.doubled(), true, dir.join("hills-64-gather-doubled.exr")),
+        (g, false, dir.join("hills-64-gather-lumel-map.exr")),
     ]
 }
 
@@ -570,12 +576,14 @@ fn gather_pair_paths() -> [PathBuf; 2] {
 fn reference_gather_is_within_its_bound_of_itself_doubled() {
     let g = reference_gather();
     let regenerate = "regenerate with `bash tests/references/make.sh` (LUMEL_REFERENCES=none)";
-    let stored = gather_pair_paths()
-        .map(|p| lumel::lightmap::files::read(&p).unwrap_or_else(|e| panic!("{e}; {regenerate}")));
+    let pair = gather_pair();
+    let stored = pair.clone().map(|(_, _, p)| {
+        lumel::lightmap::files::read(&p).unwrap_or_else(|e| panic!("{e}; {regenerate}"))
+    });
     // Two rows of each stored bake gathered again must equal it to the bit.
     let rows = [31, 33];
-    for (s, gather) in stored.iter().zip([g, g.doubled()]) {
-        let fresh = gather_bake(gather, Some(rows));
+    for (s, (gather, cells, _)) in stored.iter().zip(pair) {
+        let fresh = gather_bake(gather, cells, Some(rows));
         for v in rows[0]..rows[1] {
             for u in 0..64 {
                 assert!(
@@ -594,12 +602,11 @@ fn reference_gather_is_within_its_bound_of_itself_doubled() {
         m.all.p99
     );
     assert!(m.all.mae <= b.mae && m.all.p99 <= b.p99, "{m:?}");
-    // The control: 4×4 points, what `reference` gathered with before its points
-    // followed the cells, miss the same bound (0.00069 measured).
-    let four = gather_bake(Gather { points: 4, ..g }, None);
-    let m = lumel::tools::compare::compare(&stored[1], &four, "doubled", "4×4 points").unwrap();
+    // The control: the same gather over the lightmap's own 64² map misses the same
+    // bound (0.00092 measured).
+    let m = lumel::tools::compare::compare(&stored[1], &stored[2], "doubled", "64² map").unwrap();
     eprintln!(
-        "hills 64², 4×4 points: mean {:.6} / p99 {:.6}",
+        "hills 64², the 64² map: mean {:.6} / p99 {:.6}",
         m.all.mae, m.all.p99
     );
     assert!(m.all.mae > b.mae || m.all.p99 > b.p99, "{m:?}");
@@ -614,10 +621,9 @@ fn write_gather_pair() {
         Ok("1"),
         "run through tests/references/make.sh"
     );
-    let g = reference_gather();
-    for (gather, path) in [g, g.doubled()].into_iter().zip(gather_pair_paths()) {
+    for (gather, cells, path) in gather_pair() {
         let t = std::time::Instant::now();
-        crate::quality::write_exr(&gather_bake(gather, None), &path);
+        crate::quality::write_exr(&gather_bake(gather, cells, None), &path);
         eprintln!("{}: {:.0} s", path.display(), t.elapsed().as_secs_f64());
     }
 }

@@ -47,6 +47,49 @@ pub fn gather(scene: &Scene, opts: &BakeOptions) -> Gather {
     }
 }
 
+/// The lumels of a heightmap cell per lumel, along x and z, when the cpu bounces over a
+/// map of cells: a terrain hit reads E_{k−1} bilinearly between lumel centres, and a
+/// lumel spanning several cells holds facets lit apart, so at `reference` (or
+/// `opts.cell_map`) a lightmap coarser than its heightmap is baked at a lumel a cell
+/// and each patch's cells averaged by their surface areas (§2's mean over the patch,
+/// [`at_cells`]). Measured on hills at 64² (4 cells a lumel), one bounce, converged
+/// gathers over the same E_0: the bounce over the 64² map was 0.00086 / 0.0037 (mean /
+/// p99) from one over the 256² map, which was 0.00013 / 0.0005 from one over 512²
+/// (docs/bounces.md). None: no bounces, or a lumel no larger than a cell.
+pub fn cell_map(scene: &Scene, opts: &BakeOptions) -> Option<[u32; 2]> {
+    let on = opts.cell_map.unwrap_or(opts.quality == Quality::Reference);
+    if !on || opts.bounces == 0 {
+        return None;
+    }
+    let [x, z] = super::quality::cells_per_lumel_axes(scene, opts.size);
+    let f = [x.ceil() as u32, z.ceil() as u32];
+    (f != [1, 1]).then_some(f)
+}
+
+/// The options of the bake at a lumel a cell that `opts` averages down from (`f`
+/// lumels a lumel, [`cell_map`]): the same atlas texels, the same gather points over
+/// each lumel's patch (spread over its cells), no blur until averaged, the last
+/// bounce's rows scaled.
+pub fn at_cells(scene: &Scene, opts: &BakeOptions, f: [u32; 2]) -> BakeOptions {
+    let g = gather(scene, opts);
+    let texel = crate::geometry::objects::texel_side(scene, opts.texel, opts.size);
+    BakeOptions {
+        size: (opts.size.0 * f[0], opts.size.1 * f[1]),
+        texel: Some(texel),
+        blur: 0.0,
+        bounce_gather: Some(Gather {
+            points: g.points.div_ceil(f[0].max(f[1])),
+            ..g
+        }),
+        last_bounce: opts.last_bounce.map(|s| bounce::Scope {
+            rows: s.rows.map(|r| r * f[1]),
+            ..s
+        }),
+        cell_map: Some(false),
+        ..opts.clone()
+    }
+}
+
 /// The terrain's albedo per lumel of a `size` lightmap: the `albedo` key, else the
 /// material's mean over the lumel's patch (as the preview maps it: repeated
 /// `materialscale` times, sRGB-decoded, bilinear, at up to 8×8 points a lumel), else

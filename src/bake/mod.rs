@@ -93,6 +93,9 @@ pub struct BakeOptions {
     /// cpu: the bounces' gather, given explicitly (None: the quality's,
     /// [`bounce::gather`]); the convergence test's doubled gather.
     pub bounce_gather: Option<cpu::bounce::Gather>,
+    /// cpu with bounces over a lightmap coarser than its heightmap: bake at a lumel a
+    /// cell and average each patch's cells ([`bounce::cell_map`]; None: at `reference`).
+    pub cell_map: Option<bool>,
     /// cpu, a part with bounces (docs/cluster.md "Bounces in parts"): what the last
     /// bounce gathers. E_0 and every earlier bounce cover the whole map, which the next
     /// bounce reads; None: the last bounce covers it too.
@@ -170,6 +173,7 @@ impl BakeOptions {
             bounces: scene.bake.bounces,
             bounce_directions: None,
             bounce_gather: None,
+            cell_map: None,
             last_bounce: None,
         }
     }
@@ -205,7 +209,11 @@ pub fn bake_cpu(
     progress: &dyn Progress,
 ) -> Result<BakeOutput> {
     let start = Instant::now();
-    let need = memory::estimate(scene, opts, false, 0);
+    let cells = bounce::cell_map(scene, opts);
+    let at_cells = cells.map(|f| bounce::at_cells(scene, opts, f));
+    // What is baked: `opts`, or the lightmap at a lumel a cell it averages down from.
+    let run = at_cells.as_ref().unwrap_or(opts);
+    let need = memory::estimate(scene, run, false, 0);
     memory::check(need.host, memory::host_limit()?, "host")?;
     let mut phases = Phases::default();
     phases.set(Phase::Load, load_ms);
@@ -213,17 +221,17 @@ pub fn bake_cpu(
     let cpu_scene =
         CpuScene::with_meshes(Terrain::from_spec(&scene.terrain), &scene.mesh_triangles());
     phases.set(Phase::Prepare, ms_since(t));
-    let sampling = cpu_sampling(opts, scene);
+    let sampling = cpu_sampling(run, scene);
     let params = CpuParams {
-        width: opts.size.0,
-        height: opts.size.1,
-        sky: opts.cpu_sky(),
-        measure: opts.sky_measure(),
+        width: run.size.0,
+        height: run.size.1,
+        sky: run.cpu_sky(),
+        measure: run.sky_measure(),
         sampling,
-        seed: opts.seed,
-        rows: match opts.rows {
+        seed: run.seed,
+        rows: match run.rows {
             Some([a, b]) => a..b,
-            None => 0..opts.size.1,
+            None => 0..run.size.1,
         },
     };
     let t = Instant::now();
@@ -231,8 +239,8 @@ pub fn bake_cpu(
     let mut rays = baked.rays;
     let trace_ms = ms_since(t);
     phases.set(Phase::Trace, trace_ms);
-    let (atlas, hidden) = match opts.keep_objects {
-        true => bounce::atlas(scene, opts)?,
+    let (atlas, hidden) = match run.keep_objects {
+        true => bounce::atlas(scene, run)?,
         false => (None, false),
     };
     let mut mesh_light = bounce::MeshLight {
@@ -242,7 +250,7 @@ pub fn bake_cpu(
     let mut atlas_ms = 0.0;
     if let Some((atlas, ms)) = atlas {
         let t = Instant::now();
-        let (data, texel_rays) = objects::cpu_texels(&cpu_scene, scene, &atlas, opts, progress);
+        let (data, texel_rays) = objects::cpu_texels(&cpu_scene, scene, &atlas, run, progress);
         rays += texel_rays;
         phases.set(Phase::Objects, ms_since(t));
         atlas_ms = ms;
@@ -250,8 +258,8 @@ pub fn bake_cpu(
     }
     let mut lightmap = baked.lightmap;
     let mut bounce_stats = None;
-    if opts.bounces > 0 {
-        let b = bounce::cpu(scene, &cpu_scene, opts, &lightmap, &mesh_light, progress)?;
+    if run.bounces > 0 {
+        let b = bounce::cpu(scene, &cpu_scene, run, &lightmap, &mesh_light, progress)?;
         for (k, ms) in b.stats.bounce_ms.iter().enumerate() {
             phases.set(Phase::Bounce(k as u8 + 1), *ms);
         }
@@ -260,6 +268,11 @@ pub fn bake_cpu(
             *data = texels;
         }
         bounce_stats = Some(b.stats);
+    }
+    if let (Some(f), Some(run)) = (cells, &at_cells) {
+        let areas =
+            crate::geometry::terrain::patch_areas(&cpu_scene.terrain, run.size.0, run.size.1);
+        lightmap = lightmap.area_mean(&areas, f);
     }
     let objects = match mesh_light.atlas {
         Some((atlas, data)) if !hidden => Some(objects::finish(atlas, data, atlas_ms)),

@@ -418,6 +418,7 @@ mod tests {
             bounces: 0,
             bounce_directions: None,
             bounce_gather: None,
+            cell_map: None,
             last_bounce: None,
         }
     }

@@ -52,11 +52,53 @@ impl Lightmap {
     pub fn get(&self, u: u32, v: u32) -> [f32; 3] {
         self.data[v as usize * self.width as usize + u as usize]
     }
+
+    /// Each `f[0]`×`f[1]` block of lumels as one, weighted by `areas` (one per lumel,
+    /// row-major): a lumel's mean over its patch from the means over its parts.
+    pub fn area_mean(&self, areas: &[f64], f: [u32; 2]) -> Lightmap {
+        let (w, h) = (self.width / f[0], self.height / f[1]);
+        let mut data = Vec::with_capacity(w as usize * h as usize);
+        for v in 0..h {
+            for u in 0..w {
+                let (mut sum, mut area) = ([0.0f64; 3], 0.0f64);
+                for j in v * f[1]..(v + 1) * f[1] {
+                    for i in u * f[0]..(u + 1) * f[0] {
+                        let k = j as usize * self.width as usize + i as usize;
+                        area += areas[k];
+                        for c in 0..3 {
+                            sum[c] += self.data[k][c] as f64 * areas[k];
+                        }
+                    }
+                }
+                data.push(sum.map(|s| (s / area.max(f64::MIN_POSITIVE)) as f32));
+            }
+        }
+        Lightmap {
+            width: w,
+            height: h,
+            data,
+        }
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn area_mean_weights_each_part_by_its_area() {
+        let lm = Lightmap {
+            width: 4,
+            height: 2,
+            data: (0..8).map(|k| [k as f32, 1.0, 0.0]).collect(),
+        };
+        let areas = [1.0, 3.0, 1.0, 1.0, 0.0, 4.0, 2.0, 2.0];
+        let m = lm.area_mean(&areas, [2, 2]);
+        assert_eq!((m.width, m.height), (2, 1));
+        // (0·1 + 1·3 + 4·0 + 5·4) / 8 and (2·1 + 3·1 + 6·2 + 7·2) / 6.
+        assert_eq!(m.data[0], [23.0 / 8.0, 1.0, 0.0]);
+        assert!((m.data[1][0] - 31.0 / 6.0).abs() < 1e-6 && m.data[1][1] == 1.0);
+    }
 
     #[test]
     fn blur_keeps_constants_and_mass() {
