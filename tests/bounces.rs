@@ -574,6 +574,18 @@ fn gather_pair() -> [(Gather, bool, PathBuf); 3] {
 
 #[test]
 fn reference_gather_is_within_its_bound_of_itself_doubled() {
+    // `reference` with bounces bounces over the map of cells where a lumel spans
+    // several (4 a side here), and nothing else does.
+    let scene = Scene::load(&shipped("hills")).unwrap();
+    let map = |q: Quality, size: u32, bounces: u32| {
+        let mut opts = BakeOptions::from_scene(&scene);
+        (opts.quality, opts.size, opts.bounces) = (q, (size, size), bounces);
+        lumel::bake::bounce::cell_map(&scene, &opts)
+    };
+    assert_eq!(map(Quality::Reference, 64, 1), Some([4, 4]));
+    assert_eq!(map(Quality::Reference, 256, 1), None);
+    assert_eq!(map(Quality::Reference, 64, 0), None);
+    assert_eq!(map(Quality::Normal, 64, 1), None);
     let g = reference_gather();
     let regenerate = "regenerate with `bash tests/references/make.sh` (LUMEL_REFERENCES=none)";
     let pair = gather_pair();

@@ -65,8 +65,8 @@ impl Lightmap {
                     for i in u * f[0]..(u + 1) * f[0] {
                         let k = j as usize * self.width as usize + i as usize;
                         area += areas[k];
-                        for c in 0..3 {
-                            sum[c] += self.data[k][c] as f64 * areas[k];
+                        for (s, e) in sum.iter_mut().zip(self.data[k]) {
+                            *s += e as f64 * areas[k];
                         }
                     }
                 }
