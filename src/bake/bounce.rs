@@ -51,7 +51,7 @@ pub fn gather(scene: &Scene, opts: &BakeOptions) -> Gather {
 /// map of cells: a terrain hit reads E_{k−1} bilinearly between lumel centres, and a
 /// lumel spanning several cells holds facets lit apart, so at `reference` (or
 /// `opts.cell_map`) a lightmap coarser than its heightmap is baked at a lumel a cell
-/// and each patch's cells averaged by their surface areas (§2's mean over the patch,
+/// and each patch's cells averaged by their surface areas (the lumel's mean over its patch, docs/lumels.md;
 /// [`at_cells`]). Measured on hills at 64² (4 cells a lumel), one bounce, converged
 /// gathers over the same E_0: the bounce over the 64² map was 0.00086 / 0.0037 (mean /
 /// p99) from one over the 256² map, which was 0.00013 / 0.0005 from one over 512²

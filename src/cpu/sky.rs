@@ -36,7 +36,7 @@ pub enum Sky {
 }
 
 impl Sky {
-    /// Twice the directions: K, or n and K_m (for the convergence check of §6).
+    /// Twice the directions: K, or n and K_m (for `reference`'s convergence check, docs/quality.md).
     pub fn doubled(self) -> Sky {
         match self {
             Sky::Fixed(k) => Sky::Fixed(k * 2),
