@@ -533,9 +533,13 @@ fn gpu_and_readback_reductions_give_identical_bounces() {
 /// side), one bounce, over the same E_0 (draft's: the direct light's convergence is
 /// tests/quality.rs's pairs), `gather` its gather over the map of cells (or the
 /// lightmap's own when not `cells`), `rows` the rows its bounce gathers (None: all).
-fn gather_bake(gather: Gather, cells: bool, rows: Option<[u32; 2]>) -> lumel::lightmap::Lightmap {
-    let scene = Scene::load(&shipped("hills")).unwrap();
-    let mut opts = BakeOptions::from_scene(&scene);
+fn gather_bake(
+    scene: &Scene,
+    gather: Gather,
+    cells: bool,
+    rows: Option<[u32; 2]>,
+) -> lumel::lightmap::Lightmap {
+    let mut opts = BakeOptions::from_scene(scene);
     opts.size = (64, 64);
     opts.backend = Backend::Cpu;
     opts.quality = Quality::Draft;
@@ -547,24 +551,23 @@ fn gather_bake(gather: Gather, cells: bool, rows: Option<[u32; 2]>) -> lumel::li
         rows,
         texels: false,
     });
-    bake_with_options(&scene, opts).lightmap
+    bake_with_options(scene, opts).lightmap
 }
 
-/// `reference`'s gather on hills at 64².
-fn reference_gather() -> Gather {
-    let scene = Scene::load(&shipped("hills")).unwrap();
-    let mut opts = BakeOptions::from_scene(&scene);
+/// `reference`'s gather on hills (`scene`) at 64².
+fn reference_gather(scene: &Scene) -> Gather {
+    let mut opts = BakeOptions::from_scene(scene);
     opts.size = (64, 64);
     opts.quality = Quality::Reference;
-    lumel::bake::bounce::gather(&scene, &opts)
+    lumel::bake::bounce::gather(scene, &opts)
 }
 
 /// The stored bakes of the convergence test: `reference`'s gather over the map of
 /// cells, twice its points and directions, and (the control) `reference`'s gather over
 /// the lightmap's own map.
-fn gather_pair() -> [(Gather, bool, PathBuf); 3] {
+fn gather_pair(scene: &Scene) -> [(Gather, bool, PathBuf); 3] {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/references");
-    let g = reference_gather();
+    let g = reference_gather(scene);
     [
         (g, true, dir.join("hills-64-gather.exr")),
         (g.doubled(), true, dir.join("hills-64-gather-doubled.exr")),
@@ -586,16 +589,16 @@ fn reference_gather_is_within_its_bound_of_itself_doubled() {
     assert_eq!(map(Quality::Reference, 256, 1), None);
     assert_eq!(map(Quality::Reference, 64, 0), None);
     assert_eq!(map(Quality::Normal, 64, 1), None);
-    let g = reference_gather();
+    let g = reference_gather(&scene);
     let regenerate = "regenerate with `bash tests/references/make.sh` (LUMEL_REFERENCES=none)";
-    let pair = gather_pair();
+    let pair = gather_pair(&scene);
     let stored = pair.clone().map(|(_, _, p)| {
         lumel::lightmap::files::read(&p).unwrap_or_else(|e| panic!("{e}; {regenerate}"))
     });
     // Two rows of each stored bake gathered again must equal it to the bit.
     let rows = [31, 33];
     for (s, (gather, cells, _)) in stored.iter().zip(pair) {
-        let fresh = gather_bake(gather, cells, Some(rows));
+        let fresh = gather_bake(&scene, gather, cells, Some(rows));
         for v in rows[0]..rows[1] {
             for u in 0..64 {
                 assert!(
@@ -633,9 +636,10 @@ fn write_gather_pair() {
         Ok("1"),
         "run through tests/references/make.sh"
     );
-    for (gather, cells, path) in gather_pair() {
+    let scene = Scene::load(&shipped("hills")).unwrap();
+    for (gather, cells, path) in gather_pair(&scene) {
         let t = std::time::Instant::now();
-        crate::quality::write_exr(&gather_bake(gather, cells, None), &path);
+        crate::quality::write_exr(&gather_bake(&scene, gather, cells, None), &path);
         eprintln!("{}: {:.0} s", path.display(), t.elapsed().as_secs_f64());
     }
 }

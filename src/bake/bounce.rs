@@ -14,8 +14,8 @@ use crate::preview::Texture;
 use crate::progress::Progress;
 use crate::scene::{Scene, DEFAULT_TERRAIN_ALBEDO};
 
-/// The cpu gather per quality on `scene` at `size`: points per lumel and texel side,
-/// directions per point side; `opts.bounce_gather` when given.
+/// The cpu gather for `opts` on `scene`: points per lumel and texel side, directions
+/// per point side; `opts.bounce_gather` when given.
 ///
 /// `reference` puts at least two points along each heightmap cell a lumel spans: a
 /// lumel's E_k is the mean over its patch, and the patch's facets face apart, so at
@@ -35,9 +35,11 @@ pub fn gather(scene: &Scene, opts: &BakeOptions) -> Gather {
         Quality::High => (3, 12),
         Quality::Reference => (4, 24),
     };
-    let cells = super::quality::cells_per_lumel(scene, opts.size);
     let lumel_points = match opts.quality {
-        Quality::Reference => points.max(2 * cells.ceil() as u32),
+        Quality::Reference => {
+            let cells = super::quality::cells_per_lumel(scene, opts.size);
+            points.max(2 * cells.ceil() as u32)
+        }
         _ => points,
     };
     Gather {

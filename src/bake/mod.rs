@@ -209,10 +209,10 @@ pub fn bake_cpu(
     progress: &dyn Progress,
 ) -> Result<BakeOutput> {
     let start = Instant::now();
-    let cells = bounce::cell_map(scene, opts);
-    let at_cells = cells.map(|f| bounce::at_cells(scene, opts, f));
-    // What is baked: `opts`, or the lightmap at a lumel a cell it averages down from.
-    let run = at_cells.as_ref().unwrap_or(opts);
+    // What is baked: `opts`, or the lightmap at a lumel a cell it averages down from
+    // (`f` lumels a lumel).
+    let at_cells = bounce::cell_map(scene, opts).map(|f| (f, bounce::at_cells(scene, opts, f)));
+    let run = at_cells.as_ref().map_or(opts, |(_, o)| o);
     let need = memory::estimate(scene, run, false, 0);
     memory::check(need.host, memory::host_limit()?, "host")?;
     let mut phases = Phases::default();
@@ -269,10 +269,10 @@ pub fn bake_cpu(
         }
         bounce_stats = Some(b.stats);
     }
-    if let (Some(f), Some(run)) = (cells, &at_cells) {
+    if let Some((f, run)) = &at_cells {
         let areas =
             crate::geometry::terrain::patch_areas(&cpu_scene.terrain, run.size.0, run.size.1);
-        lightmap = lightmap.area_mean(&areas, f);
+        lightmap = lightmap.area_mean(&areas, *f);
     }
     let objects = match mesh_light.atlas {
         Some((atlas, data)) if !hidden => Some(objects::finish(atlas, data, atlas_ms)),
