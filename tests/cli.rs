@@ -838,6 +838,81 @@ fn a_bake_that_cannot_fit_is_refused_before_it_starts() {
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
 }
 
+/// docs/faults.md, "Memory": the estimate a bake is checked against counts the object
+/// atlas (here most of the bake: the village's houses at a texel of 0.15, about 280 000
+/// atlas texels, over a 32² lightmap). Its share must be within 0.5–3× of what the
+/// atlas adds to the process's peak, and a limit between the bake's estimates with and
+/// without objects refuses the one and lets the other run.
+#[test]
+fn the_memory_estimate_counts_the_object_atlas() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("village.ini");
+    let text = std::fs::read_to_string(scenes_dir().join("village.ini")).unwrap();
+    std::fs::write(
+        &scene,
+        text.replace("objects = yes", "objects = yes\ntexel = 0.15"),
+    )
+    .unwrap();
+    for f in ["village.png", "village-material.png", "house.obj"] {
+        std::fs::copy(scenes_dir().join(f), dir.path().join(f)).unwrap();
+    }
+    let out = dir.path().join("v.exr");
+    let base = [
+        "--backend",
+        "cpu",
+        "--size",
+        "32",
+        "--quality",
+        "draft",
+        "-q",
+    ];
+    let stats = |objects: &str| {
+        let s = dir.path().join(format!("{objects}.json"));
+        let mut a = vec!["bake", scene.to_str().unwrap(), "-o", out.to_str().unwrap()];
+        a.extend_from_slice(&base);
+        a.extend_from_slice(&[objects, "--stats", s.to_str().unwrap()]);
+        run_ok(&a);
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&s).unwrap()).unwrap();
+        let m = &v["memory"];
+        let n = |k: &str| m[k].as_u64().unwrap_or_else(|| panic!("{k}: {m}")) as f64;
+        (n("estimated_host_bytes"), n("peak_host_bytes"), v)
+    };
+    let (est_on, peak_on, on) = stats("--objects");
+    let (est_off, peak_off, _) = stats("--no-objects");
+    let atlas = &on["objects"]["atlas"];
+    let texels = atlas[0].as_f64().unwrap() * atlas[1].as_f64().unwrap();
+    let (est, peak) = (est_on - est_off, peak_on - peak_off);
+    eprintln!("atlas {texels} texels: estimated {est:.0} bytes more, peak {peak:.0} more");
+    assert!(texels > 2.5e5, "the atlas is not most of the bake: {atlas}");
+    assert!(
+        est >= 0.5 * peak && est <= 3.0 * peak,
+        "the atlas's estimate {est:.0} against its {peak:.0} bytes of peak"
+    );
+    // Refused between the two estimates (exit 2, nothing written); the terrain alone
+    // runs under the same limit.
+    let limit = format!("{}", ((est_on + est_off) / 2.0) as u64);
+    let _ = std::fs::remove_file(&out);
+    let mut a = vec!["bake", scene.to_str().unwrap(), "-o", out.to_str().unwrap()];
+    a.extend_from_slice(&base);
+    let r = lumel()
+        .args(&a)
+        .env("LUMEL_MEMORY_LIMIT", &limit)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(err.contains("of host memory"), "{err}");
+    assert!(!out.exists());
+    let r = lumel()
+        .args(&a)
+        .arg("--no-objects")
+        .env("LUMEL_MEMORY_LIMIT", &limit)
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+}
+
 #[test]
 fn a_vulkan_fault_mid_bake_exits_1_naming_the_stage_and_writes_nothing() {
     if !have_device() {

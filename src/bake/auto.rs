@@ -259,7 +259,8 @@ fn cpu_mesh_direction(triangles: f64) -> f64 {
 pub fn cpu_units(scene: &Scene, opts: &BakeOptions) -> f64 {
     let w = cpu_work(scene, opts);
     // Object texels are sampled as lumels are (docs/objects.md).
-    let lumels = opts.size.0 as f64 * opts.size.1 as f64 + object_texels(scene, opts);
+    let lumels =
+        opts.size.0 as f64 * opts.size.1 as f64 + super::objects::estimated_texels(scene, opts);
     let mesh_factor = 1.0 + (1.0 + w.triangles).log2() / 16.0;
     let per_lumel = (w.suns * CPU_SUN_RAY + w.lamps) * mesh_factor
         + w.sky
@@ -279,17 +280,6 @@ pub fn cpu_units(scene: &Scene, opts: &BakeOptions) -> f64 {
 /// without `--bounces`, 2026-12-21, this VM): 0.8 s on both at `normal`, 256 gather
 /// rays a lumel; a rough figure, the VM's speed drifted by 2× during that run.
 const CPU_BOUNCE_RAY: f64 = 0.5;
-
-/// The texels the object atlas bakes where objects are on or bounces lay it out: the
-/// lit meshes' surface over the texel's area (the atlas's mapped texels, without
-/// building it: its unwrap is part of the bake).
-fn object_texels(scene: &Scene, opts: &BakeOptions) -> f64 {
-    if !opts.objects && opts.bounces == 0 {
-        return 0.0;
-    }
-    let texel = crate::geometry::objects::texel_side(scene, opts.texel, opts.size);
-    crate::geometry::objects::surface_texels(scene, texel).0
-}
 
 /// The cpu sky's directions in rays' worth: (the terrain's — a horizon sky's sectors
 /// at [`HORIZON_WALK_RAYS`] each, or the fixed set's K —, the meshes' directions where
@@ -361,7 +351,7 @@ pub fn vulkan_units(scene: &Scene, opts: &BakeOptions) -> Option<VulkanUnits> {
         .map(|sun| sun_path_pixels(&s, sun.of).powi(2))
         .sum::<f64>()
         + sky * sky_pixels(&s, opts.sky_directions(scene)).powi(2);
-    let texels = object_texels(scene, opts);
+    let texels = super::objects::estimated_texels(scene, opts);
     let pixels = (lumels + texels) * (su * sv / (side * side)) * passes * per_lumel;
     // A lamp: six cube faces drawn, and its term G on the host at every lumel.
     let lamps = set.lamps.len() as f64;

@@ -8,17 +8,18 @@
 //! a frame readback. Device: the lumel index texture, seven lumel-sized buffers
 //! (counts, all counts, facing, three light planes, the result readback), the index and
 //! depth images and the device copy of a frame (12 bytes a framebuffer pixel), vertices
-//! and indices. The limits: the host's MemAvailable (`/proc/meminfo`), the device's
+//! and indices. Object texels and bounces add their own (below). The limits: the host's MemAvailable (`/proc/meminfo`), the device's
 //! largest device-local heap (lavapipe has no VK_EXT_memory_budget); either can be set
 //! lower with `LUMEL_MEMORY_LIMIT` / `LUMEL_DEVICE_MEMORY_LIMIT` (bytes, or with a K, M
 //! or G suffix), for shared machines.
 
 use super::BakeOptions;
 use crate::error::{Error, Result};
+use crate::geometry::objects::ObjectAtlas;
 use crate::scene::Scene;
 
 /// Bytes a bake is expected to need.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Estimate {
     /// Host memory.
     pub host: u64,
@@ -27,8 +28,15 @@ pub struct Estimate {
 }
 
 /// The estimate for `opts` on `scene`; `framebuffer` is the Vulkan tile's pixels (0 for
-/// the cpu).
-pub fn estimate(scene: &Scene, opts: &BakeOptions, vulkan: bool, framebuffer: u64) -> Estimate {
+/// the cpu); `atlas` the object atlas where the bake has one (laid out before the check:
+/// it takes milliseconds, and its texels can be most of a bake's memory).
+pub fn estimate(
+    scene: &Scene,
+    opts: &BakeOptions,
+    vulkan: bool,
+    framebuffer: u64,
+    atlas: Option<&ObjectAtlas>,
+) -> Estimate {
     let lumels = opts.size.0 as u64 * opts.size.1 as u64;
     let hm = &scene.terrain.heightmap;
     let vertices = hm.width as u64 * hm.height as u64;
@@ -42,27 +50,119 @@ pub fn estimate(scene: &Scene, opts: &BakeOptions, vulkan: bool, framebuffer: u6
     // Each light direction is held a few times (its light, the baker's plan or class:
     // about 256 bytes).
     let common = 3 * 12 * lumels + vertices * 4 * 3 + triangles * 100 + directions * 256;
+    let texels = atlas.map_or(Texels::default(), Texels::of);
+    let baker = match vulkan {
+        false => cpu(scene, opts, directions),
+        true => Estimate {
+            host: 64 * lumels + 4 * lumels + 4 * framebuffer + 12 * lumels,
+            device: 4 * lumels
+                + 7 * 4 * lumels
+                + 12 * framebuffer
+                + vertices * (12 + 24)
+                + triangles * 60,
+        },
+    };
+    let bounces = match opts.bounces {
+        0 => Estimate::default(),
+        _ => bounces(lumels, texels, vulkan),
+    };
+    Estimate {
+        host: common + baker.host + texels.host(vulkan) + bounces.host,
+        device: baker.device + texels.device(vulkan) + bounces.device,
+    }
+}
+
+/// The cpu's lattice: per worker thread, one byte per lattice point of a row of lumels
+/// and light direction of a class ((C+1)·(W·C+1) points).
+fn cpu(scene: &Scene, opts: &BakeOptions, directions: u64) -> Estimate {
+    let [x, z] = crate::bake::quality::cells_per_lumel_axes(scene, opts.size);
+    let c = opts.quality.cpu_sampling().sun.coarse as u64;
+    let (cx, cz) = (c * x.ceil() as u64, c * z.ceil() as u64);
+    let threads = rayon::current_num_threads() as u64;
+    Estimate {
+        host: (cz + 1) * (opts.size.0 as u64 * cx + 1) * directions * threads,
+        device: 0,
+    }
+}
+
+/// The object atlas's size in what costs memory (docs/objects.md).
+#[derive(Debug, Clone, Copy, Default)]
+struct Texels {
+    /// Every texel, padding included.
+    all: u64,
+    /// Texels some triangle maps to.
+    mapped: u64,
+    /// Triangle pieces over all texels.
+    pieces: u64,
+    /// Mapped triangles.
+    triangles: u64,
+}
+
+impl Texels {
+    fn of(atlas: &ObjectAtlas) -> Texels {
+        Texels {
+            all: atlas.texel_count() as u64,
+            mapped: atlas.mapped_count() as u64,
+            pieces: atlas.texels.piece_count() as u64,
+            triangles: atlas.triangles.len() as u64,
+        }
+    }
+
+    /// Host bytes. Both bakers: the layout (a 20-byte piece, a 4-byte offset a texel,
+    /// about 100 bytes a triangle), every texel's value three times over (the bake, the
+    /// dilated atlas, the encoder) and which texels are mapped. The Vulkan baker holds a
+    /// second copy of the layout (its accumulation's), each mapped texel's normals for
+    /// the facing terms, and its chart and instance (the groups).
+    fn host(self, vulkan: bool) -> u64 {
+        let layout = self.pieces * 20 + self.all * 4 + self.triangles * 100;
+        let both = layout + self.all * (3 * 12 + 1);
+        match vulkan {
+            false => both,
+            true => both + layout + self.mapped * 24 + self.all * 8,
+        }
+    }
+
+    /// Device bytes (Vulkan): the seven lumel-sized buffers and the groups, a texel
+    /// being one more lumel there, and the meshes' vertices with atlas coordinates.
+    fn device(self, vulkan: bool) -> u64 {
+        match vulkan {
+            false => 0,
+            true => self.all * (7 * 4 + 8) + self.triangles * 3 * 20,
+        }
+    }
+}
+
+/// Bounced light (docs/bounces.md). The cpu: E_{k−1}, E_k, the total and the albedo of
+/// every lumel and texel. Vulkan: the ray bundles' buffers, about 136 bytes a lumel or
+/// texel (previous bounce, albedo, sums, total, facets), the per-pixel lists (20 bytes a
+/// node, about 4.8 nodes a lumel or mapped texel at half a lumel a pixel) and their
+/// heads (4 bytes a pixel of a raster about 8 pixels a lumel).
+fn bounces(lumels: u64, texels: Texels, vulkan: bool) -> Estimate {
+    let ids = lumels + texels.all;
     if !vulkan {
-        // The cpu's lattice: per worker thread, one byte per lattice point of a row of
-        // lumels and light direction of a class ((C+1)·(W·C+1) points).
-        let [x, z] = crate::bake::quality::cells_per_lumel_axes(scene, opts.size);
-        let c = opts.quality.cpu_sampling().sun.coarse as u64;
-        let (cx, cz) = (c * x.ceil() as u64, c * z.ceil() as u64);
-        let threads = rayon::current_num_threads() as u64;
-        let lattice = (cz + 1) * (opts.size.0 as u64 * cx + 1) * directions * threads;
         return Estimate {
-            host: common + lattice,
+            host: ids * 4 * 12,
             device: 0,
         };
     }
+    let nodes = (4.8 * (lumels + texels.mapped) as f64) as u64 + 65_536;
     Estimate {
-        host: common + 64 * lumels + 4 * lumels + 4 * framebuffer + 12 * lumels,
-        device: 4 * lumels
-            + 7 * 4 * lumels
-            + 12 * framebuffer
-            + vertices * (12 + 24)
-            + triangles * 60,
+        host: ids * 12 * 2,
+        device: ids * 136 + nodes * 20 + lumels * 8 * 4,
     }
+}
+
+/// The process's peak resident memory in bytes (`VmHWM` in /proc/self/status), where
+/// the system reports it.
+pub fn peak_host_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let kb = status.lines().find_map(|l| l.strip_prefix("VmHWM:"))?;
+    kb.trim()
+        .trim_end_matches("kB")
+        .trim()
+        .parse::<u64>()
+        .ok()
+        .map(|k| k * 1024)
 }
 
 /// Parses `1234`, `64K`, `512M`, `2G`.

@@ -213,7 +213,12 @@ pub fn bake_cpu(
     // (`f` lumels a lumel).
     let at_cells = bounce::cell_map(scene, opts).map(|f| (f, bounce::at_cells(scene, opts, f)));
     let run = at_cells.as_ref().map_or(opts, |(_, o)| o);
-    let need = memory::estimate(scene, run, false, 0);
+    // The atlas first (milliseconds), so that the estimate counts its texels.
+    let (atlas, hidden) = match run.keep_objects {
+        true => bounce::atlas(scene, run)?,
+        false => (None, false),
+    };
+    let need = memory::estimate(scene, run, false, 0, atlas.as_ref().map(|(a, _)| a));
     memory::check(need.host, memory::host_limit()?, "host")?;
     let mut phases = Phases::default();
     phases.set(Phase::Load, load_ms);
@@ -239,10 +244,6 @@ pub fn bake_cpu(
     let mut rays = baked.rays;
     let trace_ms = ms_since(t);
     phases.set(Phase::Trace, trace_ms);
-    let (atlas, hidden) = match run.keep_objects {
-        true => bounce::atlas(scene, run)?,
-        false => (None, false),
-    };
     let mut mesh_light = bounce::MeshLight {
         atlas: None,
         hidden,
@@ -295,6 +296,7 @@ pub fn bake_cpu(
         phases,
         objects: objects.as_ref(),
         total_ms: load_ms + ms_since(start),
+        memory: need,
     }
     .stats(opts, scene, backend);
     stats.bounce = bounce_stats;

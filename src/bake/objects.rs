@@ -35,6 +35,17 @@ pub fn atlas(scene: &Scene, opts: &BakeOptions) -> Result<Option<(ObjectAtlas, f
     Ok(Some((atlas, ms_since(t))))
 }
 
+/// The mapped texels the object atlas will have where objects are on or bounces lay it
+/// out: the lit meshes' surface over a texel's area, without building it (its unwrap is
+/// part of the bake; `auto` and the memory estimate need the count before).
+pub fn estimated_texels(scene: &Scene, opts: &BakeOptions) -> f64 {
+    if !opts.objects && opts.bounces == 0 {
+        return 0.0;
+    }
+    let texel = crate::geometry::objects::texel_side(scene, opts.texel, opts.size);
+    crate::geometry::objects::surface_texels(scene, texel).0
+}
+
 /// The cpu baker's texels of `atlas` (E at each mapped texel, 0 elsewhere) and the
 /// rays they took, at `opts`' quality, sky and seed. They do not depend on the
 /// terrain's lumels (without bounces), so a part or a test may bake them alone.

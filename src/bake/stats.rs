@@ -153,6 +153,23 @@ pub struct BakeStats {
     pub bounces: u32,
     /// With bounces: how they were gathered.
     pub bounce: Option<BounceStats>,
+    /// The memory the bake was estimated to need before it started, and the most the
+    /// process held.
+    pub memory: MemoryStats,
+}
+
+/// The memory estimate a bake was checked against before it started (src/bake/memory.rs)
+/// and the process's peak resident memory (`VmHWM`, Linux) when the stats were taken:
+/// the two side by side show how far the estimate is from what a bake holds
+/// (docs/faults.md). On lavapipe the device's memory is host memory and in the peak.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct MemoryStats {
+    /// Estimated host bytes.
+    pub estimated_host_bytes: u64,
+    /// Estimated device bytes (Vulkan; null for the cpu).
+    pub estimated_device_bytes: Option<u64>,
+    /// The process's peak resident bytes (null where /proc/self/status has no VmHWM).
+    pub peak_host_bytes: Option<u64>,
 }
 
 /// How a bake's bounces were computed (docs/bounces.md).
@@ -232,6 +249,8 @@ pub struct Tail<'a> {
     pub objects: Option<&'a super::objects::BakedObjects>,
     /// Wall time of the whole bake (loading the scene included).
     pub total_ms: f64,
+    /// The memory estimate the bake was checked against.
+    pub memory: super::memory::Estimate,
 }
 
 impl Tail<'_> {
@@ -253,6 +272,14 @@ impl Tail<'_> {
         stats.sun_samples = crate::scene::lighting::sun_path_samples(&scene.lights);
         stats.objects = self.objects.map(|o| o.stats());
         stats.total_ms = self.total_ms;
+        stats.memory = MemoryStats {
+            estimated_host_bytes: self.memory.host,
+            estimated_device_bytes: match stats.backend {
+                BackendStats::Cpu(_) => None,
+                BackendStats::Vulkan(_) => Some(self.memory.device),
+            },
+            peak_host_bytes: super::memory::peak_host_bytes(),
+        };
         stats
     }
 }
@@ -282,6 +309,7 @@ impl BakeStats {
             objects: None,
             bounces: opts.bounces,
             bounce: None,
+            memory: MemoryStats::default(),
         }
     }
 
@@ -346,6 +374,7 @@ struct Flat<'a> {
     objects: Option<&'a ObjectStats>,
     bounces: u32,
     bounce: Option<&'a BounceStats>,
+    memory: &'a MemoryStats,
 }
 
 impl Serialize for BakeStats {
@@ -385,6 +414,7 @@ impl Serialize for BakeStats {
             objects: self.objects.as_ref(),
             bounces: self.bounces,
             bounce: self.bounce.as_ref(),
+            memory: &self.memory,
         }
         .serialize(s)
     }

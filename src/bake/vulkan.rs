@@ -42,8 +42,17 @@ pub fn bake_on(
     let (atlas, hidden) = bounce::atlas(scene, opts)?;
     let sampling = vulkan_sampling(opts, scene)?;
     let device_limit = ctx.device_memory();
+    // The estimate checked, kept for `--stats`.
+    let estimated = std::cell::Cell::new(memory::Estimate::default());
     let memory_check = |framebuffer: u64| {
-        let need = memory::estimate(scene, opts, true, framebuffer);
+        let need = memory::estimate(
+            scene,
+            opts,
+            true,
+            framebuffer,
+            atlas.as_ref().map(|(a, _)| a),
+        );
+        estimated.set(need);
         memory::check(need.host, memory::host_limit()?, "host")?;
         memory::check(need.device, memory::device_limit(device_limit)?, "device")
     };
@@ -112,6 +121,7 @@ pub fn bake_on(
         phases,
         objects: objects.as_ref(),
         total_ms: ms[0] + ms_since(start),
+        memory: estimated.get(),
     }
     .stats(opts, scene, BackendStats::Vulkan(baked.stats));
     stats.bounce = bounced;

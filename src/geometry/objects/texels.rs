@@ -53,6 +53,11 @@ impl TexelPieces {
         &self.pieces[self.offsets[t] as usize..self.offsets[t + 1] as usize]
     }
 
+    /// Pieces over all texels.
+    pub fn piece_count(&self) -> usize {
+        self.pieces.len()
+    }
+
     /// Whether some triangle maps to texel `t`.
     pub fn is_mapped(&self, t: usize) -> bool {
         self.offsets[t + 1] > self.offsets[t]
