@@ -22,6 +22,9 @@ layout(set = 0, binding = 5) buffer LightB { float light_b[]; };
 // [visible, all] counts of this direction.
 layout(set = 0, binding = 6) readonly buffer Groups { uvec2 groups[]; };
 layout(set = 0, binding = 7) readonly buffer GroupCounts { uint group_counts[]; };
+// The atlas texels facing the direction (indices in the atlas), written by the host:
+// the texel dispatch runs over these alone (pc.count of them).
+layout(set = 0, binding = 8) readonly buffer FacingTexels { uint facing_texels[]; };
 
 #include "accumulate_push.glsl"
 
@@ -32,7 +35,8 @@ void main() {
     if (n >= pc.count) {
         return;
     }
-    uint i = pc.first + n;
+    // The terrain's lumels in order; the atlas's texels from the list of facing ones.
+    uint i = pc.groups != 0u ? pc.base + facing_texels[n] : pc.first + n;
     // A lumel (or atlas texel) that faces away, or that no triangle maps to, takes no
     // light: skip its neighbourhood search (the atlas's padding texels would walk the
     // widest rings every direction: 23 s of a 26 s village bake with objects).

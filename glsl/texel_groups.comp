@@ -12,6 +12,8 @@ layout(set = 0, binding = 2) readonly buffer Facing { float facing[]; };
 // (Bindings 3–5 are the accumulation's light planes, unused here: one set for both.)
 layout(set = 0, binding = 6) readonly buffer Groups { uvec2 groups[]; };
 layout(set = 0, binding = 7) buffer GroupCounts { uint group_counts[]; };
+// The atlas texels facing the direction (see accumulate.comp): pc.count of them.
+layout(set = 0, binding = 8) readonly buffer FacingTexels { uint facing_texels[]; };
 
 #include "accumulate_push.glsl"
 
@@ -21,7 +23,8 @@ void main() {
     if (n >= pc.count) {
         return;
     }
-    uint i = pc.first + n;
+    // The terrain's lumels in order; the atlas's texels from the list of facing ones.
+    uint i = pc.groups != 0u ? pc.base + facing_texels[n] : pc.first + n;
     uint a = all_counts[i];
     if (a == 0u || facing[i] == 0.0) {
         return;

@@ -42,7 +42,8 @@ pub struct AccumulatePush {
     pub width: u32,
     /// The first lumel index accumulated (a region's first row · width).
     pub first: u32,
-    /// Lumels accumulated from `first` on.
+    /// Lumels accumulated from `first` on; for the atlas, its texels facing the
+    /// direction (the host's list the shaders read at binding 8).
     pub count: u32,
     /// The widest neighbourhood radius a lumel without pixels borrows from: 1 (3×3)
     /// for light, 4 (up to 9×9) for the sky-view factor's solid-angle sky.

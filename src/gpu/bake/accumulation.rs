@@ -50,6 +50,15 @@ pub(super) struct Accumulation<'c> {
     objects: Option<ObjectAtlas>,
     /// Its mapped texels' normals, for a direction's facing terms.
     normals: NormalShares,
+    /// The atlas texels that face the direction (atlas indices, ascending), written by
+    /// the host with the facing terms: the texel dispatches run over these alone.
+    /// Measured on the forest with objects at `draft` (923 × 820 texels, 256 000
+    /// mapped): a dispatch over every texel cost lavapipe about 25 ms a direction even
+    /// where all but the facing ones return at once, most of the object texels'
+    /// evaluate phase (`lumel bake scenes/forest.ini --objects --stats`).
+    facing_texels: Buffer<'c>,
+    /// How many of them the current direction has.
+    facing_count: u32,
 }
 
 impl<'c> Accumulation<'c> {
@@ -110,6 +119,14 @@ impl<'c> Accumulation<'c> {
             .as_ref()
             .map_or(16, |g| (g.groups as u64 * 8).max(16));
         let groups_buffer = device_sized("texel groups", group_bytes, storage)?;
+        let mapped = objects.as_ref().map_or(0, |a| a.mapped_count() as u64);
+        let facing_texels = Buffer::new(
+            ctx,
+            "facing texels",
+            (mapped * 4).max(16),
+            vk::BufferUsageFlags::STORAGE_BUFFER,
+            MemoryLocation::CpuToGpu,
+        )?;
         let group_counts = device_sized("texel group counts", group_counts_bytes, storage)?;
         if let Some(g) = &groups {
             let part: &[u8] = bytemuck::cast_slice(&g.of);
@@ -124,8 +141,8 @@ impl<'c> Accumulation<'c> {
         }
         let stage = vk::ShaderStageFlags::COMPUTE;
         // counts, all-fragment counts, facing fractions, light red, green, blue, the
-        // texels' groups and the groups' counts.
-        let set = DescriptorSet::new(ctx, &[(vk::DescriptorType::STORAGE_BUFFER, stage); 8])?;
+        // texels' groups, the groups' counts and the texels facing the direction.
+        let set = DescriptorSet::new(ctx, &[(vk::DescriptorType::STORAGE_BUFFER, stage); 9])?;
         set.write_storage_buffers(
             ctx,
             0,
@@ -138,6 +155,7 @@ impl<'c> Accumulation<'c> {
                 &light[2],
                 &groups_buffer,
                 &group_counts,
+                &facing_texels,
             ],
         );
         let layout = pipeline_layout::<AccumulatePush>(ctx, &set.layout, stage)?;
@@ -163,6 +181,8 @@ impl<'c> Accumulation<'c> {
                 .map(|a| NormalShares::new(&a.texels, &a.triangles))
                 .unwrap_or_default(),
             objects,
+            facing_texels,
+            facing_count: 0,
         };
         // The atlas's unmapped texels face nothing, in every direction.
         this.write_texel_facing(ctx, |_, _| 0.0)?;
@@ -202,9 +222,36 @@ impl<'c> Accumulation<'c> {
             .map(|k| normals.facing(k, s))
             .collect();
         let (_, bytes) = facing_in_range(ctx, &mut self.facing, &range)?;
-        for (&t, v) in normals.texels.iter().zip(values) {
+        for (&t, v) in normals.texels.iter().zip(&values) {
             bytes[t as usize * 4..][..4].copy_from_slice(&v.to_ne_bytes());
         }
+        let facing: Vec<u32> = normals
+            .texels
+            .iter()
+            .zip(&values)
+            .filter(|(_, v)| **v > 0.0)
+            .map(|(&t, _)| t)
+            .collect();
+        self.write_facing_texels(ctx, facing.into_iter())
+    }
+
+    /// Writes the atlas texels `facing` the current direction (ascending) for the
+    /// texel dispatches.
+    fn write_facing_texels(
+        &mut self,
+        ctx: &Context,
+        facing: impl Iterator<Item = u32>,
+    ) -> Result<()> {
+        let bytes = self
+            .facing_texels
+            .mapped_mut()
+            .ok_or_else(|| unsupported(ctx, "upload memory is not host-visible"))?;
+        let mut n = 0usize;
+        for (t, out) in facing.zip(bytes.chunks_exact_mut(4)) {
+            out.copy_from_slice(&t.to_ne_bytes());
+            n += 1;
+        }
+        self.facing_count = n as u32;
         Ok(())
     }
 
@@ -218,12 +265,16 @@ impl<'c> Accumulation<'c> {
         let (Some(range), Some(atlas)) = (self.texel_range(), self.objects.as_ref()) else {
             return Ok(());
         };
+        let values: Vec<f32> = (0..range.len())
+            .into_par_iter()
+            .map(|t| g(atlas, t))
+            .collect();
         let (_, bytes) = facing_in_range(ctx, &mut self.facing, &range)?;
-        bytes
-            .par_chunks_exact_mut(4)
-            .enumerate()
-            .for_each(|(t, out)| out.copy_from_slice(&g(atlas, t).to_ne_bytes()));
-        Ok(())
+        for (out, v) in bytes.chunks_exact_mut(4).zip(&values) {
+            out.copy_from_slice(&v.to_ne_bytes());
+        }
+        let facing = (0..values.len() as u32).filter(|&t| values[t as usize] > 0.0);
+        self.write_facing_texels(ctx, facing)
     }
 
     /// Writes each accumulated lumel's [`PatchFacets::facing`] toward `s` for the next
@@ -334,7 +385,7 @@ impl<'c> Accumulation<'c> {
             lumels: a.texel_count() as u32,
             width: a.size[0],
             first: self.lumels(),
-            count: a.texel_count() as u32,
+            count: self.facing_count,
             base: self.lumels(),
             ..terrain
         });
@@ -348,7 +399,8 @@ impl<'c> Accumulation<'c> {
                 &[self.set.raw],
                 &[],
             );
-            // An atlas without texels (objects on, no mesh to light) dispatches nothing.
+            // An atlas without texels (objects on, no mesh to light), or none facing the
+            // direction, dispatches nothing.
             let texels = texels.filter(|p| p.count > 0);
             if let Some(push) = texels {
                 dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::COMPUTE, self.group_pipeline.raw);
