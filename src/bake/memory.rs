@@ -8,10 +8,11 @@
 //! a frame readback. Device: the lumel index texture, seven lumel-sized buffers
 //! (counts, all counts, facing, three light planes, the result readback), the index and
 //! depth images and the device copy of a frame (12 bytes a framebuffer pixel), vertices
-//! and indices. Object texels and bounces add their own (below). The limits: the host's MemAvailable (`/proc/meminfo`), the device's
-//! largest device-local heap (lavapipe has no VK_EXT_memory_budget); either can be set
-//! lower with `LUMEL_MEMORY_LIMIT` / `LUMEL_DEVICE_MEMORY_LIMIT` (bytes, or with a K, M
-//! or G suffix), for shared machines.
+//! and indices. Object texels and bounces add their own (below). The limits: the
+//! host's MemAvailable (`/proc/meminfo`), the device's largest device-local heap
+//! (lavapipe has no VK_EXT_memory_budget); either can be set lower with
+//! `LUMEL_MEMORY_LIMIT` / `LUMEL_DEVICE_MEMORY_LIMIT` (bytes, or with a K, M or G
+//! suffix), for shared machines.
 
 use super::BakeOptions;
 use crate::error::{Error, Result};
@@ -155,14 +156,20 @@ fn bounces(lumels: u64, texels: Texels, vulkan: bool) -> Estimate {
 /// The process's peak resident memory in bytes (`VmHWM` in /proc/self/status), where
 /// the system reports it.
 pub fn peak_host_bytes() -> Option<u64> {
-    let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let kb = status.lines().find_map(|l| l.strip_prefix("VmHWM:"))?;
-    kb.trim()
+    kib_field("/proc/self/status", "VmHWM:")
+}
+
+/// The `key` line of a /proc file such as /proc/meminfo (`Key:   1234 kB`), in bytes.
+fn kib_field(path: &str, key: &str) -> Option<u64> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let kb = text.lines().find_map(|l| l.strip_prefix(key))?;
+    let kb = kb
+        .trim()
         .trim_end_matches("kB")
         .trim()
         .parse::<u64>()
-        .ok()
-        .map(|k| k * 1024)
+        .ok()?;
+    Some(kb * 1024)
 }
 
 /// Parses `1234`, `64K`, `512M`, `2G`.
@@ -200,14 +207,9 @@ fn smaller(reported: Option<Limit>, var: &'static str) -> Result<Option<Limit>> 
 
 /// MemAvailable, or `LUMEL_MEMORY_LIMIT` when set (and smaller).
 pub fn host_limit() -> Result<Option<Limit>> {
-    let avail = std::fs::read_to_string("/proc/meminfo").ok().and_then(|m| {
-        m.lines()
-            .find_map(|l| l.strip_prefix("MemAvailable:"))
-            .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
-            .map(|kb| Limit {
-                bytes: kb * 1024,
-                source: "MemAvailable in /proc/meminfo",
-            })
+    let avail = kib_field("/proc/meminfo", "MemAvailable:").map(|bytes| Limit {
+        bytes,
+        source: "MemAvailable in /proc/meminfo",
     });
     smaller(avail, "LUMEL_MEMORY_LIMIT")
 }

@@ -36,8 +36,10 @@ pub fn atlas(scene: &Scene, opts: &BakeOptions) -> Result<Option<(ObjectAtlas, f
 }
 
 /// The mapped texels the object atlas will have where objects are on or bounces lay it
-/// out: the lit meshes' surface over a texel's area, without building it (its unwrap is
-/// part of the bake; `auto` and the memory estimate need the count before).
+/// out: the lit meshes' surface over a texel's area, without building it (`auto`
+/// decides before the bake lays it out). It counts low where charts are thin or small
+/// meshes share a larger one's layout (the forest: about 67 000 against the atlas's
+/// 256 000); the memory estimate counts the laid-out atlas instead.
 pub fn estimated_texels(scene: &Scene, opts: &BakeOptions) -> f64 {
     if !opts.objects && opts.bounces == 0 {
         return 0.0;

@@ -222,36 +222,25 @@ impl<'c> Accumulation<'c> {
             .map(|k| normals.facing(k, s))
             .collect();
         let (_, bytes) = facing_in_range(ctx, &mut self.facing, &range)?;
-        for (&t, v) in normals.texels.iter().zip(&values) {
+        let mut facing = Vec::new();
+        for (&t, v) in normals.texels.iter().zip(values) {
             bytes[t as usize * 4..][..4].copy_from_slice(&v.to_ne_bytes());
+            if v > 0.0 {
+                facing.push(t);
+            }
         }
-        let facing: Vec<u32> = normals
-            .texels
-            .iter()
-            .zip(&values)
-            .filter(|(_, v)| **v > 0.0)
-            .map(|(&t, _)| t)
-            .collect();
-        self.write_facing_texels(ctx, facing.into_iter())
+        self.write_facing_texels(ctx, &facing)
     }
 
-    /// Writes the atlas texels `facing` the current direction (ascending) for the
-    /// texel dispatches.
-    fn write_facing_texels(
-        &mut self,
-        ctx: &Context,
-        facing: impl Iterator<Item = u32>,
-    ) -> Result<()> {
+    /// Writes the atlas texels `facing` the current direction (ascending, mapped ones
+    /// only: the buffer holds every mapped texel) for the texel dispatches.
+    fn write_facing_texels(&mut self, ctx: &Context, facing: &[u32]) -> Result<()> {
         let bytes = self
             .facing_texels
             .mapped_mut()
             .ok_or_else(|| unsupported(ctx, "upload memory is not host-visible"))?;
-        let mut n = 0usize;
-        for (t, out) in facing.zip(bytes.chunks_exact_mut(4)) {
-            out.copy_from_slice(&t.to_ne_bytes());
-            n += 1;
-        }
-        self.facing_count = n as u32;
+        bytes[..facing.len() * 4].copy_from_slice(bytemuck::cast_slice(facing));
+        self.facing_count = facing.len() as u32;
         Ok(())
     }
 
@@ -273,8 +262,11 @@ impl<'c> Accumulation<'c> {
         for (out, v) in bytes.chunks_exact_mut(4).zip(&values) {
             out.copy_from_slice(&v.to_ne_bytes());
         }
-        let facing = (0..values.len() as u32).filter(|&t| values[t as usize] > 0.0);
-        self.write_facing_texels(ctx, facing)
+        // An unmapped texel's weighted term is 0, so only mapped ones can face.
+        let facing: Vec<u32> = (0..values.len() as u32)
+            .filter(|&t| values[t as usize] > 0.0)
+            .collect();
+        self.write_facing_texels(ctx, &facing)
     }
 
     /// Writes each accumulated lumel's [`PatchFacets::facing`] toward `s` for the next
