@@ -23,7 +23,7 @@ print(f"{sys.argv[3]:<24} {s['total_ms']:>10.0f} ms  peak {mem/1024:>7.0f} MiB  
 PY
 }
 echo "scene $SCENE, $(nproc) cores, $(date -u +%F)"
-run vulkan-terrain --backend vulkan
+run vulkan-terrain --backend vulkan --no-objects
 run vulkan-objects --backend vulkan --objects
 run cpu-objects --backend cpu --objects
 if [ "$REF" = 1 ]; then

@@ -580,10 +580,10 @@ fn the_texel_reference_is_within_its_bound_of_itself_doubled() {
     }
 }
 
-/// The shipped scenes with `objects = yes`. (forest ships without: on its trees the
-/// Vulkan baker's normal mean is 0.0049 against the doubled `reference` of its first
-/// 40 placements at 64², the cpu's within every bound since its sky is refined —
-/// docs/objects.md, "Shipped scenes"; the tests below.)
+/// The shipped scenes with `objects = yes` whose whole scene is checked at 64² here.
+/// (forest ships with objects on too; its 550 placements at 64² are minutes of Vulkan
+/// bakes, so its trees are checked on its first 40 placements:
+/// `both_bakers_keep_each_quality_on_the_forests_trees`.)
 const SHIPPED_WITH_OBJECTS: [&str; 2] = ["village", "village-night"];
 
 /// A shipped scene at 64² lumels (texels of 64² lumels' size).
@@ -708,34 +708,52 @@ fn shipped_scenes_with_objects_keep_each_quality_on_their_texels() {
     }
 }
 
-/// docs/objects.md: the cpu keeps each quality on trees, whose texels hold many
-/// triangles far smaller than a texel and shadows and sky of their own branches (a
-/// texel whose samples disagree is sampled again, its sky too): the forest's first 40
-/// placements at 64² against the cpu `reference`. (The Vulkan baker does not keep them
-/// there yet; its numbers are in the ignored test below.)
+/// docs/objects.md: both bakers keep each quality on trees, whose texels hold many
+/// triangles far smaller than a texel and shadows and sky of their own branches (the
+/// cpu: a texel whose samples disagree is sampled again, its sky too; Vulkan: the sky
+/// drawn at twice the pixels along a side and the sun at four times, `MeshDetail::
+/// SmallTexels`): the forest's first 40 placements at 64² against the cpu `reference`
+/// (the Vulkan p99 at twice the bound, as on the villages; its `high`, which misses the
+/// mean there, is warned about and not baked here).
 #[test]
-fn the_cpu_keeps_each_quality_on_the_forests_trees() {
+fn both_bakers_keep_each_quality_on_the_forests_trees() {
     let (scene, opts) = forest_placements(40);
-    let at = |quality| {
-        cpu_objects(
-            &scene,
-            &BakeOptions {
-                quality,
-                ..opts.clone()
-            },
-        )
-    };
-    let reference = at(Quality::Reference);
+    let at = |backend, quality| texels_at("forest", &scene, &opts, backend, quality);
+    let reference = at(Backend::Cpu, Quality::Reference);
     let mapped = reference.mapped.iter().filter(|m| **m).count();
     assert!(mapped > 500, "{mapped} mapped texels");
-    for q in [Quality::Draft, Quality::Normal, Quality::High] {
-        let (mean, p99) = mapped_errors(&at(q), &reference);
-        let b = q.bound();
-        eprintln!("forest's trees cpu {q:?}: mean {mean:.5} p99 {p99:.5}");
-        assert!(
-            mean <= b.mae && p99 <= b.p99,
-            "forest's trees cpu {q:?}: mean {mean:.5} p99 {p99:.5}"
-        );
+    for backend in backends() {
+        for q in [Quality::Draft, Quality::Normal, Quality::High] {
+            if backend == Backend::Vulkan && q == Quality::High {
+                // Not kept there (0.0020 against 0.0015, 129 s: docs/objects.md), and
+                // said so: a warning, and auto takes the cpu. The ignored
+                // `forest_trees_at_256` measures it.
+                let o = BakeOptions {
+                    backend,
+                    quality: q,
+                    ..opts.clone()
+                };
+                let w = lumel::bake::vulkan::unkept_bound(&o, &scene).unwrap();
+                assert!(w.contains("small meshes"), "{w}");
+                let o = BakeOptions {
+                    quality: Quality::Normal,
+                    ..o
+                };
+                assert_eq!(lumel::bake::vulkan::unkept_bound(&o, &scene), None);
+                continue;
+            }
+            let (mean, p99) = mapped_errors(&at(backend, q), &reference);
+            let b = q.bound();
+            let p99_bound = match backend {
+                Backend::Vulkan => 2.0 * b.p99,
+                _ => b.p99,
+            };
+            eprintln!("forest's trees {backend:?} {q:?}: mean {mean:.5} p99 {p99:.5}");
+            assert!(
+                mean <= b.mae && p99 <= p99_bound,
+                "forest's trees {backend:?} {q:?}: mean {mean:.5} p99 {p99:.5}"
+            );
+        }
     }
 }
 
@@ -782,6 +800,38 @@ fn forest_trees_keep_each_quality_against_the_doubled_reference() {
                     "forest cpu {q:?}: mean {mean:.5} p99 {p99:.5}"
                 );
             }
+        }
+    }
+}
+
+/// docs/objects.md, "Shipped scenes": the forest's first 40 placements at 256² (texels
+/// of 1 unit, as shipped), both bakers at each quality against the cpu `reference` (the
+/// Vulkan `high`, which misses it, printed only), and `reference` against itself doubled. About 12
+/// minutes here (the doubled reference 7 of them), so not in the suite:
+/// `cargo test --release --test suite objects::forest_trees_at_256 -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn forest_trees_at_256() {
+    let (scene, mut opts) = forest_placements(40);
+    opts.size = (256, 256);
+    let at = |backend, quality| texels_at("forest", &scene, &opts, backend, quality);
+    let reference = at(Backend::Cpu, Quality::Reference);
+    let mapped = reference.mapped.iter().filter(|m| **m).count();
+    eprintln!("atlas {:?}, {mapped} mapped texels", reference.atlas.size);
+    let (mean, p99) = mapped_errors(&reference, &doubled_reference(&scene, &opts));
+    eprintln!("forest reference vs doubled: mean {mean:.5} p99 {p99:.5}");
+    for backend in backends() {
+        for q in [Quality::Draft, Quality::Normal, Quality::High] {
+            let (mean, p99) = mapped_errors(&at(backend, q), &reference);
+            let b = q.bound();
+            eprintln!("forest {backend:?} {q:?}: mean {mean:.5} p99 {p99:.5}");
+            if backend == Backend::Vulkan && q == Quality::High {
+                continue; // not kept (warned about): printed only
+            }
+            assert!(
+                mean <= b.mae && p99 <= 2.0 * b.p99,
+                "forest {backend:?} {q:?}: mean {mean:.5} p99 {p99:.5}"
+            );
         }
     }
 }

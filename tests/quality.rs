@@ -17,8 +17,19 @@ use std::path::{Path, PathBuf};
 
 const SIZE: &str = "256";
 
-/// What every bake of this file is baked with: 256², no blur, no bounces (see `bake`).
-const MATRIX: [&str; 6] = ["--size", SIZE, "--blur", "0", "--bounces", "0"];
+/// What every bake of this file is baked with: 256², no blur, no bounces (see `bake`),
+/// the terrain's lumels alone (forest, village and village-night ship with objects on:
+/// their texels are tests/objects.rs's; the Vulkan baker draws forest's sky and sun finer
+/// with them, so its terrain here is the coarser of its two rasters).
+const MATRIX: [&str; 7] = [
+    "--size",
+    SIZE,
+    "--blur",
+    "0",
+    "--bounces",
+    "0",
+    "--no-objects",
+];
 
 /// The shipped scenes, each checked by its own test below (cargo runs two at a time).
 const SCENES: [&str; 10] = [

@@ -78,7 +78,10 @@ fn gpu_and_readback_reductions_give_identical_lightmaps() {
             assert!(sa["phases_ms"][ph].as_f64().unwrap() >= 0.0, "{name}: {ph}");
         }
     }
-    assert_eq!(atlases, 2, "village and village-night have objects on");
+    assert_eq!(
+        atlases, 3,
+        "forest, village and village-night have objects on"
+    );
 }
 
 // docs/quality.md on every shipped scene, with its 3° negative control: tests/quality.rs.

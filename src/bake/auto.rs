@@ -11,7 +11,7 @@
 //! use and stored (docs/benchmarks.md, "`auto`'s predictions").
 
 use super::calibration::{Calibration, Coefficients, Source};
-use crate::bake::quality::Quality;
+use crate::bake::quality::{MeshDetail, Quality};
 use crate::bake::BakeOptions;
 use crate::cpu::adaptive::Grid;
 use crate::gpu::DeviceInfo;
@@ -117,6 +117,12 @@ pub fn decide(
     let Some(dev) = device else {
         return Decision::without_prediction(Choice::Cpu, "no Vulkan device");
     };
+    if super::vulkan::unkept_bound(opts, scene).is_some() {
+        return Decision::without_prediction(
+            Choice::Cpu,
+            "`high` on small meshes' texels: the cpu keeps the bound there",
+        );
+    }
     if dev.device_type != "cpu" {
         return Decision::without_prediction(
             Choice::Vulkan,
@@ -258,9 +264,13 @@ fn cpu_mesh_direction(triangles: f64) -> f64 {
 /// sun and lamp rays dearer by log2(triangles) / 16 (fitted as [`CPU_CELLS_EXPONENT`]).
 pub fn cpu_units(scene: &Scene, opts: &BakeOptions) -> f64 {
     let w = cpu_work(scene, opts);
-    // Object texels are sampled as lumels are (docs/objects.md).
-    let lumels =
-        opts.size.0 as f64 * opts.size.1 as f64 + super::objects::estimated_texels(scene, opts);
+    // Object texels are sampled as lumels are (docs/objects.md), but a small mesh's
+    // texel (a tree's) refines nearly everywhere: [`CPU_SMALL_MESH_TEXEL`].
+    let texel_cost = match MeshDetail::of(scene, opts.size, opts.objects) {
+        MeshDetail::SmallTexels => CPU_SMALL_MESH_TEXEL,
+        _ => 1.0,
+    };
+    let lumels = opts.size.0 as f64 * opts.size.1 as f64 + texel_cost * cpu_texels(scene, opts);
     let mesh_factor = 1.0 + (1.0 + w.triangles).log2() / 16.0;
     let per_lumel = (w.suns * CPU_SUN_RAY + w.lamps) * mesh_factor
         + w.sky
@@ -272,6 +282,24 @@ pub fn cpu_units(scene: &Scene, opts: &BakeOptions) -> f64 {
     let cells = (hm.width as f64 - 1.0).max(1.0) * (hm.height as f64 - 1.0).max(1.0);
     let walk = CPU_AT_255_CELLS * (cells / (255.0 * 255.0)).powf(CPU_CELLS_EXPONENT);
     lumels * (per_lumel + bounces) * walk
+}
+
+/// A small mesh's mapped texel against a lumel for the cpu baker: forest at 256²,
+/// `normal`, cpu, objects on against off (`lumel bake scenes/forest.ini --backend cpu
+/// --objects|--no-objects --stats s.json`, 2026-12-22, this VM): 101.8 s against 7.5 s,
+/// 298.7 M rays against 30.0 M, so its 255 932 mapped texels took 94.4 s, 3.8 times
+/// what the model priced a lumel at. (The villages' houses, large meshes, cost a lumel's
+/// worth: benches/auto.sh.)
+const CPU_SMALL_MESH_TEXEL: f64 = 3.8;
+
+/// The texels the cpu bakes: the laid-out atlas's mapped ones where objects are on
+/// (laying it out takes milliseconds: the forest's 550 instances 13 ms of xatlas), else
+/// the estimate bounces use (the atlas meshes reflect from).
+fn cpu_texels(scene: &Scene, opts: &BakeOptions) -> f64 {
+    match super::objects::atlas(scene, opts) {
+        Ok(Some((atlas, _))) => atlas.mapped_count() as f64,
+        _ => super::objects::estimated_texels(scene, opts),
+    }
 }
 
 /// A bounce's gather ray (a first hit and a bilinear look-up) against a unit. Measured

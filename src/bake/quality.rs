@@ -70,12 +70,21 @@ impl Quality {
     /// cpu baker gives. Small meshes (a tree's crown a few lumels wide) cast the finest
     /// shadow features, so a scene whose meshes are small (see [`small_meshes`]) gets
     /// twice the pixels along a side (forest at 256², normal: mean |Δ| 0.0057 at 1 px,
-    /// 0.0021 at 2; the village's houses, 12–48 lumels across, need no more).
-    pub fn vulkan_sampling(self, small_meshes: bool) -> Option<VulkanSampling> {
-        let k = if small_meshes { 2.0 } else { 1.0 };
+    /// 0.0021 at 2; the village's houses, 12–48 lumels across, need no more); with their
+    /// texels baked ([`MeshDetail::SmallTexels`]) the sky gets twice that again and a sun
+    /// four times, since a tree's texel is then a pixel or two wide (the forest's first 40
+    /// placements at 256², normal, mean / p99 on their texels: 0.0058 / 0.064 at the
+    /// small meshes' pixels, 0.0031 / 0.026 at these, in 1.8× the time; the ignored
+    /// `objects::forest_trees_at_256` in tests/objects.rs, docs/objects.md).
+    pub fn vulkan_sampling(self, meshes: MeshDetail) -> Option<VulkanSampling> {
+        let (sky_k, sun_k) = match meshes {
+            MeshDetail::Large => (1.0, 1.0),
+            MeshDetail::Small => (2.0, 2.0),
+            MeshDetail::SmallTexels => (4.0, 8.0),
+        };
         let v = |sky: f64, sun: f64, passes| VulkanSampling {
-            sky_pixels_per_lumel: sky * k,
-            sun_pixels_per_lumel: sun * k,
+            sky_pixels_per_lumel: sky * sky_k,
+            sun_pixels_per_lumel: sun * sun_k,
             passes,
         };
         match self {
@@ -83,6 +92,30 @@ impl Quality {
             Quality::Normal => Some(v(2.6, 4.0, 1)),
             Quality::High => Some(v(8.5, 8.0, 1)),
             Quality::Reference => None,
+        }
+    }
+}
+
+/// How fine a scene's placed meshes are for the Vulkan baker's raster
+/// ([`Quality::vulkan_sampling`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MeshDetail {
+    /// No meshes, or meshes 8 lumels across or more at the median.
+    Large,
+    /// Meshes under 8 lumels across at the median ([`small_meshes`]).
+    Small,
+    /// Small meshes whose own texels are baked (`objects = yes`).
+    SmallTexels,
+}
+
+impl MeshDetail {
+    /// The detail of `scene`'s meshes on a `size` lightmap, `objects` saying whether
+    /// their texels are baked.
+    pub fn of(scene: &crate::scene::Scene, size: (u32, u32), objects: bool) -> Self {
+        match (small_meshes(scene, size), objects) {
+            (false, _) => MeshDetail::Large,
+            (true, false) => MeshDetail::Small,
+            (true, true) => MeshDetail::SmallTexels,
         }
     }
 }

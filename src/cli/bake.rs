@@ -56,7 +56,7 @@ pub struct BakeArgs {
     /// vulkan: largest light-view tile side in pixels [default: 4096, capped by the device].
     #[arg(long, value_parser = clap::value_parser!(u32).range(16..=65536))]
     tile_max: Option<u32>,
-    /// vulkan: light-camera pixels along the side of a lumel for the sky at K = 32 (scaled by √(32/K)); suns get four times as many [default: the quality's: 0.75 draft, 2.6 normal, 8.5 high (sun 3, 4, 8), doubled for scenes of small meshes; along the finer of a lumel's and a heightmap cell's side].
+    /// vulkan: light-camera pixels along the side of a lumel for the sky at K = 32 (scaled by √(32/K)); suns get four times as many [default: the quality's: 0.75 draft, 2.6 normal, 8.5 high (sun 3, 4, 8), doubled for scenes of small meshes, with their texels baked the sky's four times and the sun's eight; along the finer of a lumel's and a heightmap cell's side].
     #[arg(long, value_parser = ppl_arg)]
     pixels_per_lumel: Option<f64>,
     /// Bake only this window of the lightmap, U0,V0,W,H, into a part EXR for `merge`.
@@ -142,6 +142,11 @@ pub fn run(args: BakeArgs) -> Result<bool> {
     if !args.quiet {
         for w in inapplicable_flags(&opts, args.tile_max.is_some()) {
             eprintln!("warning: {w}");
+        }
+        if opts.backend == Backend::Vulkan {
+            if let Some(w) = lumel::bake::vulkan::unkept_bound(&opts, &scene) {
+                eprintln!("warning: {w}");
+            }
         }
     }
     let out = output_path(&args, &scene)?;
