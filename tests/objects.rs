@@ -655,6 +655,21 @@ fn cpu_objects(scene: &Scene, opts: &BakeOptions) -> BakedObjects {
     lumel::bake::objects::finish(atlas, data, ms)
 }
 
+/// A baker's errors on mapped texels within `q`'s bound (the Vulkan p99 at twice it,
+/// docs/objects.md "Limits"), printed either way.
+fn assert_within_texel_bounds(what: &str, backend: Backend, q: Quality, mean: f64, p99: f64) {
+    let b = q.bound();
+    let p99_bound = match backend {
+        Backend::Vulkan => 2.0 * b.p99,
+        _ => b.p99,
+    };
+    eprintln!("{what} {backend:?} {q:?}: mean {mean:.5} p99 {p99:.5}");
+    assert!(
+        mean <= b.mae && p99 <= p99_bound,
+        "{what} {backend:?} {q:?}: mean {mean:.5} p99 {p99:.5}"
+    );
+}
+
 /// docs/objects.md: both bakers keep each quality's bound on the mapped texels of every
 /// shipped scene with objects on, against the cpu `reference` (the Vulkan p99 at twice
 /// the bound, as on the yard above); and the sun 3° higher is outside `normal`.
@@ -668,16 +683,7 @@ fn shipped_scenes_with_objects_keep_each_quality_on_their_texels() {
         for backend in backends() {
             for q in [Quality::Draft, Quality::Normal, Quality::High] {
                 let (mean, p99) = mapped_errors(&at(backend, q), &reference);
-                let b = q.bound();
-                let p99_bound = match backend {
-                    Backend::Vulkan => 2.0 * b.p99,
-                    _ => b.p99,
-                };
-                eprintln!("{name} {backend:?} {q:?}: mean {mean:.5} p99 {p99:.5}");
-                assert!(
-                    mean <= b.mae && p99 <= p99_bound,
-                    "{name} {backend:?} {q:?}: mean {mean:.5} p99 {p99:.5}"
-                );
+                assert_within_texel_bounds(name, backend, q, mean, p99);
             }
         }
         if name == "village" {
@@ -743,16 +749,7 @@ fn both_bakers_keep_each_quality_on_the_forests_trees() {
                 continue;
             }
             let (mean, p99) = mapped_errors(&at(backend, q), &reference);
-            let b = q.bound();
-            let p99_bound = match backend {
-                Backend::Vulkan => 2.0 * b.p99,
-                _ => b.p99,
-            };
-            eprintln!("forest's trees {backend:?} {q:?}: mean {mean:.5} p99 {p99:.5}");
-            assert!(
-                mean <= b.mae && p99 <= p99_bound,
-                "forest's trees {backend:?} {q:?}: mean {mean:.5} p99 {p99:.5}"
-            );
+            assert_within_texel_bounds("forest's trees", backend, q, mean, p99);
         }
     }
 }

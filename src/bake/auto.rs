@@ -295,10 +295,13 @@ const CPU_SMALL_MESH_TEXEL: f64 = 3.8;
 /// The texels the cpu bakes: the laid-out atlas's mapped ones where objects are on
 /// (laying it out takes milliseconds: the forest's 550 instances 13 ms of xatlas), else
 /// the estimate bounces use (the atlas meshes reflect from).
+/// (The bake lays it out again: 0.19 s of the forest's 45 s Vulkan bake, `--stats`
+/// `objects.atlas_ms`. An atlas that cannot be built is the bake's error to report, so
+/// here it falls back to the estimate.)
 fn cpu_texels(scene: &Scene, opts: &BakeOptions) -> f64 {
     match super::objects::atlas(scene, opts) {
         Ok(Some((atlas, _))) => atlas.mapped_count() as f64,
-        _ => super::objects::estimated_texels(scene, opts),
+        Ok(None) | Err(_) => super::objects::estimated_texels(scene, opts),
     }
 }
 
