@@ -498,20 +498,7 @@ fn both_bakers_keep_each_quality_on_object_texels() {
         for q in [Quality::Draft, Quality::Normal, Quality::High] {
             let out = bake(&scene, backend, q);
             let (mean, p99) = mapped_errors(out.objects.as_ref().unwrap(), r);
-            let b = q.bound();
-            eprintln!("{backend:?} {q:?}: mean {mean:.5} p99 {p99:.5}");
-            // The Vulkan baker's object texels keep the mean but not yet the p99
-            // (measured 0.060, 0.031 and 0.0185 at draft, normal and high on this
-            // yard: shadow edges on texels a pixel or two wide; docs/objects.md,
-            // "Limits"): held to twice the bound until its raster is finer for objects.
-            let p99_bound = match backend {
-                Backend::Vulkan => 2.0 * b.p99,
-                _ => b.p99,
-            };
-            assert!(
-                mean <= b.mae && p99 <= p99_bound,
-                "{backend:?} {q:?}: mean {mean:.5} p99 {p99:.5}"
-            );
+            assert_within_texel_bounds("yard", backend, q, mean, p99);
         }
     }
     // Negative control: the sun 3° higher is outside `normal`.
@@ -655,24 +642,21 @@ fn cpu_objects(scene: &Scene, opts: &BakeOptions) -> BakedObjects {
     lumel::bake::objects::finish(atlas, data, ms)
 }
 
-/// A baker's errors on mapped texels within `q`'s bound (the Vulkan p99 at twice it,
-/// docs/objects.md "Limits"), printed either way.
+/// A baker's errors on mapped texels within `q`'s bound, printed either way. (Until
+/// 2026-12-23 the Vulkan p99 was held to twice the bound: the lamps' term G taken at
+/// the texels' piece centroids put village-night's `high` at 0.0114.)
 fn assert_within_texel_bounds(what: &str, backend: Backend, q: Quality, mean: f64, p99: f64) {
     let b = q.bound();
-    let p99_bound = match backend {
-        Backend::Vulkan => 2.0 * b.p99,
-        _ => b.p99,
-    };
     eprintln!("{what} {backend:?} {q:?}: mean {mean:.5} p99 {p99:.5}");
     assert!(
-        mean <= b.mae && p99 <= p99_bound,
+        mean <= b.mae && p99 <= b.p99,
         "{what} {backend:?} {q:?}: mean {mean:.5} p99 {p99:.5}"
     );
 }
 
 /// docs/objects.md: both bakers keep each quality's bound on the mapped texels of every
-/// shipped scene with objects on, against the cpu `reference` (the Vulkan p99 at twice
-/// the bound, as on the yard above); and the sun 3° higher is outside `normal`.
+/// shipped scene with objects on, against the cpu `reference`; and the sun 3° higher is
+/// outside `normal`.
 #[test]
 fn shipped_scenes_with_objects_keep_each_quality_on_their_texels() {
     for name in SHIPPED_WITH_OBJECTS {
@@ -719,8 +703,7 @@ fn shipped_scenes_with_objects_keep_each_quality_on_their_texels() {
 /// cpu: a texel whose samples disagree is sampled again, its sky too; Vulkan: the sky
 /// drawn at twice the pixels along a side and the sun at four times, `MeshDetail::
 /// SmallTexels`): the forest's first 40 placements at 64² against the cpu `reference`
-/// (the Vulkan p99 at twice the bound, as on the villages; its `high`, which misses the
-/// mean there, is warned about and not baked here).
+/// (the Vulkan `high`, which misses the mean there, is warned about and not baked here).
 #[test]
 fn both_bakers_keep_each_quality_on_the_forests_trees() {
     let (scene, opts) = forest_placements(40);
@@ -770,7 +753,7 @@ fn forest_placements(n: usize) -> (Scene, BakeOptions) {
 /// docs/objects.md, "Shipped scenes": the forest's trees (its first 40 placements at
 /// 64², cpu and Vulkan at each quality) against the cpu `reference` with every grid and
 /// sky count doubled — what the villages' texels are held to above, on the hardest
-/// texels lumel has. About four minutes here, so not in the suite:
+/// texels lumel has. About five minutes here, so not in the suite:
 /// `cargo test --release --test suite objects::forest -- --ignored --nocapture`.
 #[test]
 #[ignore]
@@ -786,17 +769,16 @@ fn forest_trees_keep_each_quality_against_the_doubled_reference() {
     );
     let (mean, p99) = mapped_errors(&reference, &doubled);
     eprintln!("forest reference vs doubled: mean {mean:.5} p99 {p99:.5}");
+    let b = Quality::Reference.bound();
+    assert!(
+        mean <= b.mae && p99 <= b.p99,
+        "forest reference vs doubled: mean {mean:.5} p99 {p99:.5}"
+    );
     for backend in backends() {
         for q in [Quality::Draft, Quality::Normal, Quality::High] {
+            // Vulkan's `high` too, whose warning is for 256², where it misses.
             let (mean, p99) = mapped_errors(&at(backend, q), &doubled);
-            let b = q.bound();
-            eprintln!("forest {backend:?} {q:?}: mean {mean:.5} p99 {p99:.5}");
-            if backend == Backend::Cpu {
-                assert!(
-                    mean <= b.mae && p99 <= b.p99,
-                    "forest cpu {q:?}: mean {mean:.5} p99 {p99:.5}"
-                );
-            }
+            assert_within_texel_bounds("forest's trees (doubled)", backend, q, mean, p99);
         }
     }
 }

@@ -100,7 +100,12 @@ pub fn texel_grid(q: Quality) -> TexelGrid {
         Quality::Draft => (4, 12, 2, 8),
         Quality::Normal => (6, 18, 4, 12),
         Quality::High => (8, 32, 6, 16),
-        Quality::Reference => (8, 40, 6, 24),
+        // The sun's grids and a sky refinement of 3× the coarse grid, not 4×: the
+        // fine points then keep 1/9 of the sky's directions each, not 1/16 (the
+        // forest's 40 placements at 64², sky alone against the doubled bake: mean
+        // 0.00052 at (6, 24), 0.00027 at (8, 24) for the same time; the sun alone
+        // 0.00031 at (8, 40), 0.00013 at (12, 60) in 0.6 s instead of 0.3 s).
+        Quality::Reference => (12, 60, 8, 24),
     };
     TexelGrid {
         direct,

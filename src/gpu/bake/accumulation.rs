@@ -5,6 +5,7 @@
 
 use super::timer::{DevicePhase, Timer};
 use crate::cpu::lamps::lamp_unshadowed;
+use crate::cpu::objects::texel_average;
 use crate::cpu::sky::Measure;
 use crate::error::Result;
 use crate::geometry::objects::texels::{NormalShares, TexelGroups};
@@ -301,11 +302,17 @@ impl<'c> Accumulation<'c> {
         // error. 8×8 costs about 0.3 s of host time for six lamps (`lumel profile
         // scenes/village-night.ini --sweep quality=high`).
         const M: u32 = 8;
-        self.write_texel_facing(ctx, |a, t| {
-            a.texels.weighted(t, |p| {
-                let tri = &a.triangles[p.triangle as usize];
-                lamp_unshadowed(lamp, tri.world_at(p.centroid), tri.normal) as f32
-            })
+        // A texel's G from the same M×M grid over its pieces (above the ground), as the
+        // cpu baker samples it: taken at the pieces' centroids it missed the falloff's
+        // curvature across a wall's texel beside a lamp (village-night at 64², `high`,
+        // the lamps alone: the texels' errors did not shrink with finer cube maps).
+        self.write_texel_facing(ctx, |a, k| {
+            let w = a.size[0] as usize;
+            let corner = glam::Vec2::new((k % w) as f32, (k / w) as f32);
+            let g = texel_average(t, &a.triangles, a.texels.of(k), corner, M, |p, n, _| {
+                [lamp_unshadowed(lamp, p, n) as f32; 3]
+            });
+            g[0]
         })?;
         let [w, h] = self.size;
         let (su, sv) = (t.sx / w as f32, t.sz / h as f32);
