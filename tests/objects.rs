@@ -642,9 +642,9 @@ fn cpu_objects(scene: &Scene, opts: &BakeOptions) -> BakedObjects {
     lumel::bake::objects::finish(atlas, data, ms)
 }
 
-/// A baker's errors on mapped texels within `q`'s bound, printed either way. (Until
-/// 2026-12-23 the Vulkan p99 was held to twice the bound: the lamps' term G taken at
-/// the texels' piece centroids put village-night's `high` at 0.0114.)
+/// A baker's errors on mapped texels within `q`'s bound, printed either way. (Before
+/// 2026-12-22's tenth session the Vulkan p99 was held to twice the bound: the lamps'
+/// term G taken at the texels' piece centroids put village-night's `high` at 0.0114.)
 fn assert_within_texel_bounds(what: &str, backend: Backend, q: Quality, mean: f64, p99: f64) {
     let b = q.bound();
     eprintln!("{what} {backend:?} {q:?}: mean {mean:.5} p99 {p99:.5}");
@@ -714,7 +714,7 @@ fn both_bakers_keep_each_quality_on_the_forests_trees() {
     for backend in backends() {
         for q in [Quality::Draft, Quality::Normal, Quality::High] {
             if backend == Backend::Vulkan && q == Quality::High {
-                // Not kept there (0.0020 against 0.0015, 129 s: docs/objects.md), and
+                // Not kept there (0.0016 against 0.0015, 121 s: docs/objects.md), and
                 // said so: a warning, and auto takes the cpu. The ignored
                 // `forest_trees_at_256` measures it.
                 let o = BakeOptions {
@@ -811,6 +811,70 @@ fn forest_trees_at_256() {
                 mean <= b.mae && p99 <= 2.0 * b.p99,
                 "forest {backend:?} {q:?}: mean {mean:.5} p99 {p99:.5}"
             );
+        }
+    }
+}
+
+/// docs/objects.md, "Bakers": how `reference`'s texel grids were chosen. The forest's
+/// first 40 placements at 64², lit by the sun alone and by the sky alone, each baked
+/// with the doubled `reference` and with the grids of `LUMEL_TEXEL_GRIDS` (`n,f,m,m_f`
+/// separated by `;`, the sky's 64 sectors and 512 mesh directions; by default the
+/// ones the doc lists), the mean and p99 against the doubled bake printed with the time.
+/// About six minutes: `cargo test --release --test suite objects::texel_reference_grids
+/// -- --ignored --nocapture`. `LUMEL_TEXEL_LIGHTS=all` (or `sun`, `sky`, a list) picks
+/// the lights, `LUMEL_PLACEMENTS` and `LUMEL_SIZE` the placements and lightmap side.
+#[test]
+#[ignore]
+fn texel_reference_grids_against_the_doubled_bake() {
+    use lumel::cpu::objects::TexelGrid;
+    use lumel::cpu::sky::Sky;
+    use lumel::scene::lighting::LightKind;
+    let var = |name: &str, default: &str| std::env::var(name).unwrap_or(default.into());
+    let (scene, mut opts) = forest_placements(var("LUMEL_PLACEMENTS", "40").parse().unwrap());
+    let side = var("LUMEL_SIZE", "64").parse().unwrap();
+    opts.size = (side, side);
+    let o = BakeOptions {
+        quality: Quality::Reference,
+        ..opts
+    };
+    let (atlas, ms) = lumel::bake::objects::atlas(&scene, &o).unwrap().unwrap();
+    let terrain = lumel::geometry::terrain::Terrain::from_spec(&scene.terrain);
+    let cs = lumel::cpu::CpuScene::with_meshes(terrain, &scene.mesh_triangles());
+    let grids = var(
+        "LUMEL_TEXEL_GRIDS",
+        "8,40,6,24;12,60,6,24;12,60,8,32;12,60,9,36;12,60,8,24;12,60,10,30",
+    );
+    for part in var("LUMEL_TEXEL_LIGHTS", "sun,sky").split(',') {
+        let lights: Vec<_> = scene
+            .lights
+            .iter()
+            .filter(|l| match part {
+                "sky" => l.kind == LightKind::Ambient,
+                "sun" => l.kind != LightKind::Ambient,
+                _ => true,
+            })
+            .cloned()
+            .collect();
+        let run = |sky: Sky, grid: TexelGrid| {
+            let t = std::time::Instant::now();
+            let (data, _) =
+                lumel::cpu::objects::bake(&cs, &lights, &atlas, sky, grid, o.seed, &NoProgress);
+            let baked = lumel::bake::objects::finish(atlas.clone(), data, ms);
+            (baked, t.elapsed().as_secs_f64())
+        };
+        let reference = lumel::bake::objects::texel_grid(Quality::Reference);
+        let (doubled, _) = run(o.cpu_sky().doubled(), reference.doubled());
+        for g in grids.split(';') {
+            let n: Vec<u32> = g.split(',').map(|v| v.trim().parse().unwrap()).collect();
+            let grid = TexelGrid {
+                direct: n[0],
+                fine: n[1],
+                sky: n[2],
+                sky_fine: n[3],
+            };
+            let (baked, secs) = run(o.cpu_sky(), grid);
+            let (mean, p99) = mapped_errors(&baked, &doubled);
+            eprintln!("{part} at {g}: mean {mean:.5} p99 {p99:.5} in {secs:.1} s");
         }
     }
 }

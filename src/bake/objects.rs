@@ -100,11 +100,12 @@ pub fn texel_grid(q: Quality) -> TexelGrid {
         Quality::Draft => (4, 12, 2, 8),
         Quality::Normal => (6, 18, 4, 12),
         Quality::High => (8, 32, 6, 16),
-        // The sun's grids and a sky refinement of 3× the coarse grid, not 4×: the
-        // fine points then keep 1/9 of the sky's directions each, not 1/16 (the
-        // forest's 40 placements at 64², sky alone against the doubled bake: mean
-        // 0.00052 at (6, 24), 0.00027 at (8, 24) for the same time; the sun alone
-        // 0.00031 at (8, 40), 0.00013 at (12, 60) in 0.6 s instead of 0.3 s).
+        // Finer sun grids, and a sky refinement of 3× the coarse grid, not 4×: its
+        // fine points then keep 1/9 of the sky's directions each, not 1/16. The
+        // forest's 40 placements at 64² against the doubled bake, mean: the sky alone
+        // 0.00052 at (6, 24), 0.00028 at (8, 24), 6.0 and 10.7 s; the sun alone
+        // 0.00031 at (8, 40), 0.00014 at (12, 60), 0.2 and 0.3 s (the ignored
+        // `objects::texel_reference_grids_against_the_doubled_bake`, tests/objects.rs).
         Quality::Reference => (12, 60, 8, 24),
     };
     TexelGrid {
