@@ -277,7 +277,16 @@ pub fn cpu_units(scene: &Scene, opts: &BakeOptions) -> f64 {
         + w.mesh_directions * cpu_mesh_direction(w.triangles);
     let g = super::bounce::gather(scene, opts);
     let gather = (g.points * g.points * g.rays * g.rays) as f64;
-    let bounces = opts.bounces as f64 * gather * CPU_BOUNCE_RAY * mesh_factor;
+    // A gather ray's first hit walks the relief: canyon's cost 2.2× the summer
+    // village's (216 and 97 ns, `--stats` bounce rays and phases), whose surfaces are
+    // 1.86× and 1.02× their maps; the houses' 48 triangles add nothing seen.
+    let bounces = if opts.bounces > 0 {
+        let map = opts.size.0 as f64 * opts.size.1 as f64;
+        let relief = terrain_surface_lumels(scene, opts.size) / map;
+        opts.bounces as f64 * gather * CPU_BOUNCE_RAY * relief
+    } else {
+        0.0
+    };
     let hm = &scene.terrain.heightmap;
     let cells = (hm.width as f64 - 1.0).max(1.0) * (hm.height as f64 - 1.0).max(1.0);
     let walk = CPU_AT_255_CELLS * (cells / (255.0 * 255.0)).powf(CPU_CELLS_EXPONENT);
@@ -305,12 +314,12 @@ fn cpu_texels(scene: &Scene, opts: &BakeOptions) -> f64 {
     }
 }
 
-/// A bounce's gather ray (a first hit and a bilinear look-up) against a unit. Measured
-/// as the increment one bounce adds (`FLAGS="--size 128 --bounces 1" bash
-/// benches/auto.sh scenes/canyon.ini scenes/village-summer.ini` against the same
-/// without `--bounces`, 2026-12-21, this VM): 0.8 s on both at `normal`, 256 gather
-/// rays a lumel; a rough figure, the VM's speed drifted by 2× during that run.
-const CPU_BOUNCE_RAY: f64 = 0.5;
+/// A bounce's gather ray (a first hit and a bilinear look-up) against a unit, on a
+/// surface as large as its map (the ray's cost grows with the relief, above). Fitted
+/// on the same two bakes on the cpu (`--backend cpu`): 33.6 M and 36.7 M gather rays
+/// in 7.3 and 3.6 s; the whole bakes are then predicted at 0.87× and 0.84× (were 0.52×
+/// and 0.90× with 0.5 a ray and no relief).
+const CPU_BOUNCE_RAY: f64 = 0.58;
 
 /// The cpu sky's directions in rays' worth: (the terrain's — a horizon sky's sectors
 /// at [`HORIZON_WALK_RAYS`] each, or the fixed set's K —, the meshes' directions where
@@ -388,24 +397,45 @@ pub fn vulkan_units(scene: &Scene, opts: &BakeOptions) -> Option<VulkanUnits> {
     let lamps = set.lamps.len() as f64;
     let views = set.suns.len() as f64 + sky + 6.0 * lamps;
     // A bounce: D ray-bundle rasters of everything, at half a lumel a pixel, every
-    // pixel's list sorted and paired (docs/bounces.md).
+    // pixel's list of surface crossings sorted and paired (docs/bounces.md): the lists
+    // hold the surface's area, not the map's (canyon's walls: 1.5× its lumels).
     let bundles = opts.bounces as f64 * super::bounce::vulkan_directions(opts.quality) as f64;
+    let surface = if bundles > 0.0 {
+        terrain_surface_lumels(scene, opts.size)
+    } else {
+        lumels
+    };
     Some(VulkanUnits {
         triangles: (views * passes + bundles) * (terrain_tris + mesh_tris),
-        pixels: pixels + bundles * 4.0 * (lumels + texels) * VULKAN_BUNDLE_PIXEL,
+        pixels: pixels + bundles * 4.0 * (surface + texels) * VULKAN_BUNDLE_PIXEL,
         lamp_lumels: lamps * lumels,
         view_lumels: views * (lumels + texels),
     })
 }
 
+/// The terrain's surface area in lumels of a `size` map (its horizontal area is
+/// `size`'s lumels).
+fn terrain_surface_lumels(scene: &Scene, size: (u32, u32)) -> f64 {
+    let t = crate::geometry::terrain::Terrain::from_spec(&scene.terrain);
+    let lumel = (t.sx as f64 / size.0 as f64) * (t.sz as f64 / size.1 as f64);
+    crate::geometry::terrain::patch_areas(&t, size.0, size.1)
+        .iter()
+        .sum::<f64>()
+        / lumel
+}
+
 /// A ray-bundle pixel against a light view's: each is a list node sorted, paired and
-/// moved both ways. Measured from the bounce phases of `--stats` (`lumel bake
-/// scenes/{canyon,village-summer}.ini --backend vulkan --stats s.json`, 256², `normal`,
-/// two bounces of 96 bundles, 2026-12-21, this VM): 80.8 and 70.4 ms a bundle over
-/// 130 k and about 77 k triangles, i.e. 0.196 µs a triangle (the light views' 0.176)
-/// and 55 ms for the 262 144 list pixels: 3.6 light-view pixels each (1.0, fitted on
-/// one bounce at 128² where the triangles dominate, predicted these bounces at 0.45×).
-const VULKAN_BUNDLE_PIXEL: f64 = 3.6;
+/// moved both ways, and a bundle holds one a surface crossing, so they are counted
+/// from the terrain's surface area, not its map's. Fitted on the bounce phases of
+/// `--stats` (`lumel bake scenes/{canyon,village-summer}.ini --backend vulkan --stats
+/// s.json`, 256², `normal`, two bounces of 96 bundles, 2026-12-22, this VM, with the
+/// calibration measured just before): 106 and 70 ms a bundle; less the triangles'
+/// 13.8 and 0.9 ms, 6.0 and 6.5 light-view pixels a list pixel over surfaces of 1.86
+/// and 1.02 times their maps (with the map's area they disagreed, 11.1 and 6.6). The
+/// 3.6 used before was fitted against a calibration measured while this VM ran
+/// slower, and the whole bench's bounce scenes ran at 0.61–0.66× their predictions
+/// twice with fresh ones (docs/benchmarks.md).
+const VULKAN_BUNDLE_PIXEL: f64 = 6.2;
 
 /// Predicted ms of the Vulkan baker on a software device (without starting Vulkan,
 /// which `auto` has done before it asks).
@@ -534,12 +564,14 @@ mod fit {
             let opts = BakeOptions::from_scene(&scene);
             let w = cpu_work(&scene, &opts);
             let v = vulkan_units(&scene, &opts);
+            let lumels = opts.size.0 as f64 * opts.size.1 as f64;
             println!(
-                "{:24} cpu {:?} units {:.3e} | vulkan {:?}",
+                "{:24} cpu {:?} units {:.3e} | vulkan {:?} | surface / map {:.3}",
                 p.file_stem().unwrap().to_string_lossy(),
                 w,
                 cpu_units(&scene, &opts),
-                v
+                v,
+                terrain_surface_lumels(&scene, opts.size) / lumels
             );
         }
     }
