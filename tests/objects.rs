@@ -753,7 +753,8 @@ fn forest_placements(n: usize) -> (Scene, BakeOptions) {
 /// docs/objects.md, "Shipped scenes": the forest's trees (its first 40 placements at
 /// 64², cpu and Vulkan at each quality) against the cpu `reference` with every grid and
 /// sky count doubled — what the villages' texels are held to above, on the hardest
-/// texels lumel has. About five minutes here, so not in the suite:
+/// texels lumel has; each bake is printed against `reference` too. About five minutes
+/// here, so not in the suite:
 /// `cargo test --release --test suite objects::forest -- --ignored --nocapture`.
 #[test]
 #[ignore]
@@ -776,8 +777,14 @@ fn forest_trees_keep_each_quality_against_the_doubled_reference() {
     );
     for backend in backends() {
         for q in [Quality::Draft, Quality::Normal, Quality::High] {
-            // Vulkan's `high` too, whose warning is for 256², where it misses.
-            let (mean, p99) = mapped_errors(&at(backend, q), &doubled);
+            // Vulkan's `high` too, which misses by a little against `reference` (printed)
+            // and so is warned about.
+            let baked = at(backend, q);
+            let (mean, p99) = mapped_errors(&baked, &reference);
+            eprintln!(
+                "forest's trees {backend:?} {q:?} against reference: mean {mean:.5} p99 {p99:.5}"
+            );
+            let (mean, p99) = mapped_errors(&baked, &doubled);
             assert_within_texel_bounds("forest's trees (doubled)", backend, q, mean, p99);
         }
     }

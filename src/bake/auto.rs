@@ -398,7 +398,7 @@ pub fn vulkan_units(scene: &Scene, opts: &BakeOptions) -> Option<VulkanUnits> {
     let views = set.suns.len() as f64 + sky + 6.0 * lamps;
     // A bounce: D ray-bundle rasters of everything, at half a lumel a pixel, every
     // pixel's list of surface crossings sorted and paired (docs/bounces.md): the lists
-    // hold the surface's area, not the map's (canyon's walls: 1.5× its lumels).
+    // hold the surface's area, not the map's (canyon's: 1.86× its lumels).
     let bundles = opts.bounces as f64 * super::bounce::vulkan_directions(opts.quality) as f64;
     let surface = if bundles > 0.0 {
         terrain_surface_lumels(scene, opts.size)

@@ -202,11 +202,12 @@ pub fn vulkan_sampling(opts: &BakeOptions, scene: &Scene) -> Result<VulkanSampli
 /// Where the Vulkan baker does not keep the quality's bound at its own sampling, why
 /// (a warning for the command line; `auto` then takes the cpu): `high` with objects on
 /// in a scene of small meshes. Measured on the forest's first 40 placements at 64² and
-/// 256² (tests/objects.rs, the ignored `forest_trees_keep_each_quality_against_the_doubled_reference`
-/// and `forest_trees_at_256`): the sky at twice the small meshes' pixels along a side
-/// left the trees' texels at mean |Δ| 0.0016 at 64² (0.0014 against the doubled
-/// reference) and 0.0023 at 256² (against the earlier reference) against high's 0.0015,
-/// in 121 s of the 40 trees alone at 64². (Boxes of a few lumels, tests/objects.rs's yard, keep
+/// 256² (tests/objects.rs, the ignored
+/// `forest_trees_keep_each_quality_against_the_doubled_reference` and
+/// `forest_trees_at_256`): the sky at twice the small meshes' pixels along a side left
+/// the trees' texels at mean |Δ| 0.0016 at 64² (0.0014 against the doubled reference)
+/// and 0.0023 at 256² (against the earlier reference) against high's 0.0015, in 121 s
+/// of the 40 trees alone at 64². (Boxes of a few lumels, tests/objects.rs's yard, keep
 /// it: the warning is for the scene class, not a measurement of this scene.) None
 /// where the pixels or the sky's directions are given: that sampling is the user's.
 pub fn unkept_bound(opts: &BakeOptions, scene: &Scene) -> Option<String> {
