@@ -792,8 +792,9 @@ fn forest_trees_keep_each_quality_against_the_doubled_reference() {
 
 /// docs/objects.md, "Shipped scenes": the forest's first 40 placements at 256² (texels
 /// of 1 unit, as shipped), both bakers at each quality against the cpu `reference` (the
-/// Vulkan `high`, which misses it, printed only), and `reference` against itself doubled. About 12
-/// minutes here (the doubled reference 7 of them), so not in the suite:
+/// Vulkan `high`, which misses it, printed only), and `reference` against itself doubled
+/// (printed: its mean is over its own bound here, 0.00060). About 18 minutes here (the
+/// doubled reference 13 of them), so not in the suite:
 /// `cargo test --release --test suite objects::forest_trees_at_256 -- --ignored --nocapture`.
 #[test]
 #[ignore]
@@ -809,15 +810,12 @@ fn forest_trees_at_256() {
     for backend in backends() {
         for q in [Quality::Draft, Quality::Normal, Quality::High] {
             let (mean, p99) = mapped_errors(&at(backend, q), &reference);
-            let b = q.bound();
-            eprintln!("forest {backend:?} {q:?}: mean {mean:.5} p99 {p99:.5}");
             if backend == Backend::Vulkan && q == Quality::High {
-                continue; // not kept (warned about): printed only
+                // Not kept (warned about): printed only.
+                eprintln!("forest {backend:?} {q:?}: mean {mean:.5} p99 {p99:.5}");
+                continue;
             }
-            assert!(
-                mean <= b.mae && p99 <= 2.0 * b.p99,
-                "forest {backend:?} {q:?}: mean {mean:.5} p99 {p99:.5}"
-            );
+            assert_within_texel_bounds("forest's trees at 256²", backend, q, mean, p99);
         }
     }
 }
