@@ -769,11 +769,12 @@ fn forest_trees_keep_each_quality_against_the_doubled_reference() {
         t.elapsed().as_secs_f64()
     );
     let (mean, p99) = mapped_errors(&reference, &doubled);
-    eprintln!("forest reference vs doubled: mean {mean:.5} p99 {p99:.5}");
-    let b = Quality::Reference.bound();
-    assert!(
-        mean <= b.mae && p99 <= b.p99,
-        "forest reference vs doubled: mean {mean:.5} p99 {p99:.5}"
+    assert_within_texel_bounds(
+        "forest's trees (reference vs doubled)",
+        Backend::Cpu,
+        Quality::Reference,
+        mean,
+        p99,
     );
     for backend in backends() {
         for q in [Quality::Draft, Quality::Normal, Quality::High] {
