@@ -270,11 +270,21 @@ pub fn cpu_units(scene: &Scene, opts: &BakeOptions) -> f64 {
         MeshDetail::SmallTexels => CPU_SMALL_MESH_TEXEL,
         _ => 1.0,
     };
-    let lumels = opts.size.0 as f64 * opts.size.1 as f64 + texel_cost * cpu_texels(scene, opts);
     let mesh_factor = 1.0 + (1.0 + w.triangles).log2() / 16.0;
-    let per_lumel = (w.suns * CPU_SUN_RAY + w.lamps) * mesh_factor
-        + w.sky
-        + w.mesh_directions * cpu_mesh_direction(w.triangles);
+    let per_point = |w: &CpuWork| {
+        (w.suns * CPU_SUN_RAY + w.lamps) * mesh_factor
+            + w.sky
+            + w.mesh_directions * cpu_mesh_direction(w.triangles)
+    };
+    let per_lumel = per_point(&w);
+    // A texel's grid is its quality's alone (`bake::objects::texel_grid`), while a
+    // lumel's lattice grows with the heightmap cells it spans: a texel costs what a
+    // lumel of one cell does (the forest at 64², cpu: 22.5 s measured, 296 s
+    // predicted when texels were priced as its 4 × 4-cell lumels; benches/auto.sh with
+    // FLAGS="--size 64").
+    let per_texel = per_point(&cpu_work(scene, &one_cell_per_lumel(scene, opts)));
+    let lumels = opts.size.0 as f64 * opts.size.1 as f64;
+    let texels = texel_cost * cpu_texels(scene, opts);
     let g = super::bounce::gather(scene, opts);
     let gather = (g.points * g.points * g.rays * g.rays) as f64;
     // A gather ray's first hit walks the relief: canyon's cost 2.2× the summer
@@ -290,7 +300,21 @@ pub fn cpu_units(scene: &Scene, opts: &BakeOptions) -> f64 {
     let hm = &scene.terrain.heightmap;
     let cells = (hm.width as f64 - 1.0).max(1.0) * (hm.height as f64 - 1.0).max(1.0);
     let walk = CPU_AT_255_CELLS * (cells / (255.0 * 255.0)).powf(CPU_CELLS_EXPONENT);
-    lumels * (per_lumel + bounces) * walk
+    (lumels * (per_lumel + bounces) + texels * (per_texel + bounces)) * walk
+}
+
+/// `opts` on a lightmap at least as fine as the heightmap's cells (a lumel spans one
+/// cell or less), the rest unchanged.
+fn one_cell_per_lumel(scene: &Scene, opts: &BakeOptions) -> BakeOptions {
+    let hm = &scene.terrain.heightmap;
+    let cells = |n: usize| n.saturating_sub(1).max(1) as u32;
+    BakeOptions {
+        size: (
+            opts.size.0.max(cells(hm.width)),
+            opts.size.1.max(cells(hm.height)),
+        ),
+        ..opts.clone()
+    }
 }
 
 /// A small mesh's mapped texel against a lumel for the cpu baker: forest at 256²,
@@ -537,6 +561,27 @@ mod tests {
             predict_vulkan_ms(&scene, &more, &dev) > 2.0 * predict_vulkan_ms(&scene, &few, &dev)
         );
     }
+    #[test]
+    fn a_texel_costs_the_cpu_the_same_on_any_lightmap() {
+        // A texel's samples are its quality's grid whatever the lumels around it; a
+        // lumel's lattice grows with the cells it spans (4 × 4 at 64² on the forest).
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/forest.ini");
+        let scene = Scene::load(&dir).expect("shipped scene");
+        let per_texel = |n: u32| {
+            let mut opts = BakeOptions::from_scene(&scene);
+            opts.size = (n, n);
+            opts.objects = true;
+            let with = cpu_units(&scene, &opts);
+            let texels = cpu_texels(&scene, &opts);
+            opts.objects = false;
+            (with - cpu_units(&scene, &opts)) / texels
+        };
+        let (coarse, shipped) = (per_texel(64), per_texel(256));
+        assert!(
+            (coarse / shipped - 1.0).abs() < 0.02,
+            "a texel's units at 64²: {coarse:.1}, at 256²: {shipped:.1}"
+        );
+    }
 }
 
 #[cfg(test)]
@@ -561,7 +606,14 @@ mod fit {
         }
         for p in names {
             let scene = Scene::load(&p).unwrap();
-            let opts = BakeOptions::from_scene(&scene);
+            let mut opts = BakeOptions::from_scene(&scene);
+            // LUMEL_FIT_SIZE=N: the scenes at N² (a lightmap coarser than the heightmap).
+            if let Some(n) = std::env::var("LUMEL_FIT_SIZE")
+                .ok()
+                .and_then(|v| v.parse().ok())
+            {
+                opts.size = (n, n);
+            }
             let w = cpu_work(&scene, &opts);
             let v = vulkan_units(&scene, &opts);
             let lumels = opts.size.0 as f64 * opts.size.1 as f64;
