@@ -118,6 +118,7 @@ fn the_kubernetes_indexed_job_and_its_merge_run_as_written() {
         let o = Command::new("sh")
             .args(["-c", &line])
             .env("PATH", path_with_lumel())
+            .env("LUMEL_CACHE_DIR", cache_dir())
             .env("JOB_COMPLETION_INDEX", i.to_string())
             .output()
             .unwrap();
@@ -134,6 +135,7 @@ fn the_kubernetes_indexed_job_and_its_merge_run_as_written() {
     let o = Command::new("sh")
         .args(["-c", &line])
         .env("PATH", path_with_lumel())
+        .env("LUMEL_CACHE_DIR", cache_dir())
         .output()
         .unwrap();
     assert!(
@@ -168,6 +170,7 @@ fn the_slurm_array_and_its_dependent_merge_run_as_written() {
         let o = Command::new("bash")
             .arg(root.join("bake.sbatch"))
             .env("PATH", path_with_lumel())
+            .env("LUMEL_CACHE_DIR", cache_dir())
             .env("SCENE", &scene)
             .env("PARTS", d.join("parts"))
             .env("TILES", tiles.to_string())
@@ -184,6 +187,7 @@ fn the_slurm_array_and_its_dependent_merge_run_as_written() {
     let o = Command::new("bash")
         .arg(root.join("merge.sbatch"))
         .env("PATH", path_with_lumel())
+        .env("LUMEL_CACHE_DIR", cache_dir())
         .env("PARTS", d.join("parts"))
         .env("OUT", &out)
         .output()

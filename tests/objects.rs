@@ -884,3 +884,135 @@ fn texel_reference_grids_against_the_doubled_bake() {
         }
     }
 }
+
+/// docs/objects.md, "Limits": where a raster finer only where texels are would have to
+/// be fine on the forest. For the sun and each of the sky's 32 draft directions, the
+/// share of the view's pixels (centres a quarter unit apart: the sky's texel raster at
+/// `normal`) that show the terrain or a mesh and fall in a mesh triangle, and the share
+/// of 8-unit tiles (32 such pixels a side) that hold one — what a pass drawing the
+/// texels finer in those tiles alone would draw finer. A measurement, printed:
+/// `cargo test --release --test suite objects::forest_meshes_cover -- --ignored
+/// --nocapture` (about a minute).
+#[test]
+#[ignore]
+fn forest_meshes_cover_their_light_views() {
+    use lumel::geometry::light_view::LightBasis;
+    use lumel::scene::lighting::{sky_directions, LightKind};
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/forest.ini");
+    let scene = Scene::load(&path).unwrap();
+    let t = lumel::geometry::terrain::Terrain::from_spec(&scene.terrain);
+    let mut terrain = Vec::new();
+    for j in 0..t.nz - 1 {
+        for i in 0..t.nx - 1 {
+            let [a, b, c, d] =
+                [(i, j), (i + 1, j), (i, j + 1), (i + 1, j + 1)].map(|(i, j)| t.vertex(i, j));
+            terrain.push([a, b, c]);
+            terrain.push([b, d, c]);
+        }
+    }
+    let meshes = scene.mesh_triangles();
+    let mut travels: Vec<Vec3> = scene
+        .lights
+        .iter()
+        .filter_map(|l| match l.kind {
+            LightKind::Directional { travel } => Some(travel),
+            _ => None,
+        })
+        .collect();
+    travels.extend(sky_directions(32).into_iter().map(|w| -w));
+    let (pitch, tile) = (0.25f64, 32usize);
+    let mut shares = Vec::new();
+    for travel in travels {
+        let basis = LightBasis::new(travel);
+        let at = |p: Vec3| {
+            let p = p.as_dvec3();
+            [p.dot(basis.right), p.dot(basis.up)]
+        };
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for p in terrain.iter().chain(&meshes).flatten() {
+            let q = at(*p);
+            for k in 0..2 {
+                lo[k] = lo[k].min(q[k]);
+                hi[k] = hi[k].max(q[k]);
+            }
+        }
+        let w = ((hi[0] - lo[0]) / pitch).ceil() as usize + 1;
+        let h = ((hi[1] - lo[1]) / pitch).ceil() as usize + 1;
+        // 1: the terrain's, 2: a mesh's (either way a pixel something is drawn at).
+        let mut pixels = vec![0u8; w * h];
+        let mut mark = |tri: &[Vec3; 3], value: u8| {
+            let v = tri.map(|p| {
+                let q = at(p);
+                [(q[0] - lo[0]) / pitch, (q[1] - lo[1]) / pitch]
+            });
+            let edge = |a: [f64; 2], b: [f64; 2], p: [f64; 2]| {
+                (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0])
+            };
+            let area = edge(v[0], v[1], v[2]);
+            if area == 0.0 {
+                return;
+            }
+            let x0 = v
+                .iter()
+                .map(|p| p[0])
+                .fold(f64::INFINITY, f64::min)
+                .floor()
+                .max(0.0) as usize;
+            let x1 = (v.iter().map(|p| p[0]).fold(0.0, f64::max).ceil() as usize).min(w - 1);
+            let y0 = v
+                .iter()
+                .map(|p| p[1])
+                .fold(f64::INFINITY, f64::min)
+                .floor()
+                .max(0.0) as usize;
+            let y1 = (v.iter().map(|p| p[1]).fold(0.0, f64::max).ceil() as usize).min(h - 1);
+            for y in y0..=y1 {
+                for x in x0..=x1 {
+                    let p = [x as f64 + 0.5, y as f64 + 0.5];
+                    let e = [
+                        edge(v[1], v[2], p),
+                        edge(v[2], v[0], p),
+                        edge(v[0], v[1], p),
+                    ];
+                    if e.iter().all(|e| e * area >= 0.0) {
+                        let px = &mut pixels[y * w + x];
+                        *px = (*px).max(value);
+                    }
+                }
+            }
+        };
+        terrain.iter().for_each(|tri| mark(tri, 1));
+        meshes.iter().for_each(|tri| mark(tri, 2));
+        let drawn = pixels.iter().filter(|p| **p > 0).count();
+        let on_meshes = pixels.iter().filter(|p| **p == 2).count();
+        let (tw, th) = (w.div_ceil(tile), h.div_ceil(tile));
+        let (mut tiles_drawn, mut tiles_meshes) = (0, 0);
+        for ty in 0..th {
+            for tx in 0..tw {
+                let mut best = 0u8;
+                for y in ty * tile..((ty + 1) * tile).min(h) {
+                    for x in tx * tile..((tx + 1) * tile).min(w) {
+                        best = best.max(pixels[y * w + x]);
+                    }
+                }
+                tiles_drawn += (best > 0) as usize;
+                tiles_meshes += (best == 2) as usize;
+            }
+        }
+        let share = on_meshes as f64 / drawn.max(1) as f64;
+        let tiles = tiles_meshes as f64 / tiles_drawn.max(1) as f64;
+        let elevation = (-travel.normalize().y).asin().to_degrees();
+        eprintln!("elevation {elevation:5.1}°: meshes on {share:.3} of the pixels drawn, in {tiles:.3} of the tiles drawn");
+        assert!(share > 0.0 && share <= 1.0 && tiles >= share);
+        shares.push((share, tiles));
+    }
+    shares.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let n = shares.len();
+    eprintln!(
+        "{n} directions: pixels on meshes min {:.3} median {:.3} max {:.3}; tiles holding a mesh: mean {:.3}",
+        shares[0].0,
+        shares[n / 2].0,
+        shares[n - 1].0,
+        shares.iter().map(|s| s.1).sum::<f64>() / n as f64
+    );
+}

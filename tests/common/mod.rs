@@ -5,9 +5,21 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-/// The built `lumel` binary.
+/// The built `lumel` binary, its cache (pipelines, `auto`'s calibration) in the target
+/// folder rather than the user's: a calibration measured while the suite keeps both
+/// cores busy is several times slow, and stored in `~/.cache/lumel` it skewed the next
+/// bakes' `auto` picks outside the suite until they missed by 1.5× (2026-12-23: canyon
+/// and hills at 128² predicted at 2.6–2.8× their Vulkan times). A test that sets its own
+/// `LUMEL_CACHE_DIR` overrides this.
 pub fn lumel() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_lumel"))
+    let mut c = Command::new(env!("CARGO_BIN_EXE_lumel"));
+    c.env("LUMEL_CACHE_DIR", cache_dir());
+    c
+}
+
+/// The cache folder the suite's `lumel` runs share (see [`lumel`]).
+pub fn cache_dir() -> PathBuf {
+    Path::new(env!("CARGO_TARGET_TMPDIR")).join("lumel-cache")
 }
 
 /// Runs `lumel` with `args`, returning its output.
