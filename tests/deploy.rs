@@ -40,6 +40,12 @@ fn small_scene(dir: &Path) -> PathBuf {
     p
 }
 
+/// `c` finding the built `lumel` first on its PATH, with the suite's cache folder.
+fn with_lumel(c: &mut Command) -> &mut Command {
+    c.env("PATH", path_with_lumel())
+        .env("LUMEL_CACHE_DIR", cache_dir())
+}
+
 /// PATH with the built `lumel` first, as the container's /usr/local/bin.
 fn path_with_lumel() -> String {
     let bin = Path::new(env!("CARGO_BIN_EXE_lumel"))
@@ -115,10 +121,7 @@ fn the_kubernetes_indexed_job_and_its_merge_run_as_written() {
         let mut e = env.clone();
         e.insert("JOB_COMPLETION_INDEX".into(), i.to_string());
         let line = expand(&bake, &e);
-        let o = Command::new("sh")
-            .args(["-c", &line])
-            .env("PATH", path_with_lumel())
-            .env("LUMEL_CACHE_DIR", cache_dir())
+        let o = with_lumel(Command::new("sh").args(["-c", &line]))
             .env("JOB_COMPLETION_INDEX", i.to_string())
             .output()
             .unwrap();
@@ -132,10 +135,7 @@ fn the_kubernetes_indexed_job_and_its_merge_run_as_written() {
     menv.insert("PARTS".into(), env["PARTS"].clone());
     menv.insert("OUT".into(), d.join("merged.exr").display().to_string());
     let line = expand(&merge, &menv);
-    let o = Command::new("sh")
-        .args(["-c", &line])
-        .env("PATH", path_with_lumel())
-        .env("LUMEL_CACHE_DIR", cache_dir())
+    let o = with_lumel(Command::new("sh").args(["-c", &line]))
         .output()
         .unwrap();
     assert!(
@@ -167,10 +167,7 @@ fn the_slurm_array_and_its_dependent_merge_run_as_written() {
     assert!(submit.contains("--array=0-$((TILES - 1))") && submit.contains("--dependency=afterok"));
     let tiles = 3;
     for i in 0..tiles {
-        let o = Command::new("bash")
-            .arg(root.join("bake.sbatch"))
-            .env("PATH", path_with_lumel())
-            .env("LUMEL_CACHE_DIR", cache_dir())
+        let o = with_lumel(Command::new("bash").arg(root.join("bake.sbatch")))
             .env("SCENE", &scene)
             .env("PARTS", d.join("parts"))
             .env("TILES", tiles.to_string())
@@ -184,10 +181,7 @@ fn the_slurm_array_and_its_dependent_merge_run_as_written() {
         );
     }
     let out = d.join("merged.exr");
-    let o = Command::new("bash")
-        .arg(root.join("merge.sbatch"))
-        .env("PATH", path_with_lumel())
-        .env("LUMEL_CACHE_DIR", cache_dir())
+    let o = with_lumel(Command::new("bash").arg(root.join("merge.sbatch")))
         .env("PARTS", d.join("parts"))
         .env("OUT", &out)
         .output()

@@ -892,24 +892,20 @@ fn texel_reference_grids_against_the_doubled_bake() {
 /// of 8-unit tiles (32 such pixels a side) that hold one — what a pass drawing the
 /// texels finer in those tiles alone would draw finer. A measurement, printed:
 /// `cargo test --release --test suite objects::forest_meshes_cover -- --ignored
-/// --nocapture` (about a minute).
+/// --nocapture` (about 2 s).
 #[test]
 #[ignore]
 fn forest_meshes_cover_their_light_views() {
-    use lumel::geometry::light_view::LightBasis;
+    use lumel::geometry::terrain_mesh::{terrain_indices, terrain_points};
     use lumel::scene::lighting::{sky_directions, LightKind};
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/forest.ini");
     let scene = Scene::load(&path).unwrap();
     let t = lumel::geometry::terrain::Terrain::from_spec(&scene.terrain);
-    let mut terrain = Vec::new();
-    for j in 0..t.nz - 1 {
-        for i in 0..t.nx - 1 {
-            let [a, b, c, d] =
-                [(i, j), (i + 1, j), (i, j + 1), (i + 1, j + 1)].map(|(i, j)| t.vertex(i, j));
-            terrain.push([a, b, c]);
-            terrain.push([b, d, c]);
-        }
-    }
+    let points = terrain_points(&t);
+    let terrain: Vec<[Vec3; 3]> = terrain_indices(&t)
+        .chunks_exact(3)
+        .map(|k| [0, 1, 2].map(|c| points[k[c] as usize]))
+        .collect();
     let meshes = scene.mesh_triangles();
     let mut travels: Vec<Vec3> = scene
         .lights
@@ -920,89 +916,14 @@ fn forest_meshes_cover_their_light_views() {
         })
         .collect();
     travels.extend(sky_directions(32).into_iter().map(|w| -w));
-    let (pitch, tile) = (0.25f64, 32usize);
     let mut shares = Vec::new();
     for travel in travels {
-        let basis = LightBasis::new(travel);
-        let at = |p: Vec3| {
-            let p = p.as_dvec3();
-            [p.dot(basis.right), p.dot(basis.up)]
-        };
-        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-        for p in terrain.iter().chain(&meshes).flatten() {
-            let q = at(*p);
-            for k in 0..2 {
-                lo[k] = lo[k].min(q[k]);
-                hi[k] = hi[k].max(q[k]);
-            }
-        }
-        let w = ((hi[0] - lo[0]) / pitch).ceil() as usize + 1;
-        let h = ((hi[1] - lo[1]) / pitch).ceil() as usize + 1;
-        // 1: the terrain's, 2: a mesh's (either way a pixel something is drawn at).
-        let mut pixels = vec![0u8; w * h];
-        let mut mark = |tri: &[Vec3; 3], value: u8| {
-            let v = tri.map(|p| {
-                let q = at(p);
-                [(q[0] - lo[0]) / pitch, (q[1] - lo[1]) / pitch]
-            });
-            let edge = |a: [f64; 2], b: [f64; 2], p: [f64; 2]| {
-                (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0])
-            };
-            let area = edge(v[0], v[1], v[2]);
-            if area == 0.0 {
-                return;
-            }
-            let x0 = v
-                .iter()
-                .map(|p| p[0])
-                .fold(f64::INFINITY, f64::min)
-                .floor()
-                .max(0.0) as usize;
-            let x1 = (v.iter().map(|p| p[0]).fold(0.0, f64::max).ceil() as usize).min(w - 1);
-            let y0 = v
-                .iter()
-                .map(|p| p[1])
-                .fold(f64::INFINITY, f64::min)
-                .floor()
-                .max(0.0) as usize;
-            let y1 = (v.iter().map(|p| p[1]).fold(0.0, f64::max).ceil() as usize).min(h - 1);
-            for y in y0..=y1 {
-                for x in x0..=x1 {
-                    let p = [x as f64 + 0.5, y as f64 + 0.5];
-                    let e = [
-                        edge(v[1], v[2], p),
-                        edge(v[2], v[0], p),
-                        edge(v[0], v[1], p),
-                    ];
-                    if e.iter().all(|e| e * area >= 0.0) {
-                        let px = &mut pixels[y * w + x];
-                        *px = (*px).max(value);
-                    }
-                }
-            }
-        };
-        terrain.iter().for_each(|tri| mark(tri, 1));
-        meshes.iter().for_each(|tri| mark(tri, 2));
-        let drawn = pixels.iter().filter(|p| **p > 0).count();
-        let on_meshes = pixels.iter().filter(|p| **p == 2).count();
-        let (tw, th) = (w.div_ceil(tile), h.div_ceil(tile));
-        let (mut tiles_drawn, mut tiles_meshes) = (0, 0);
-        for ty in 0..th {
-            for tx in 0..tw {
-                let mut best = 0u8;
-                for y in ty * tile..((ty + 1) * tile).min(h) {
-                    for x in tx * tile..((tx + 1) * tile).min(w) {
-                        best = best.max(pixels[y * w + x]);
-                    }
-                }
-                tiles_drawn += (best > 0) as usize;
-                tiles_meshes += (best == 2) as usize;
-            }
-        }
-        let share = on_meshes as f64 / drawn.max(1) as f64;
-        let tiles = tiles_meshes as f64 / tiles_drawn.max(1) as f64;
+        let view = MeshCover::draw(travel, &terrain, &meshes);
+        let (share, tiles) = (view.pixel_share(), view.tile_share(32));
         let elevation = (-travel.normalize().y).asin().to_degrees();
-        eprintln!("elevation {elevation:5.1}°: meshes on {share:.3} of the pixels drawn, in {tiles:.3} of the tiles drawn");
+        eprintln!(
+            "elevation {elevation:5.1}°: meshes on {share:.3} of the pixels drawn, in {tiles:.3} of the tiles drawn"
+        );
         assert!(share > 0.0 && share <= 1.0 && tiles >= share);
         shares.push((share, tiles));
     }
@@ -1015,4 +936,64 @@ fn forest_meshes_cover_their_light_views() {
         shares[n - 1].0,
         shares.iter().map(|s| s.1).sum::<f64>() / n as f64
     );
+}
+
+/// One light view's pixels, a quarter unit apart: 0 nothing drawn, 1 the terrain, 2 a
+/// mesh (whatever lies in front).
+struct MeshCover {
+    pixels: Vec<u8>,
+    size: [usize; 2],
+}
+
+impl MeshCover {
+    const PITCH: f32 = 0.25;
+
+    fn draw(travel: Vec3, terrain: &[[Vec3; 3]], meshes: &[[Vec3; 3]]) -> MeshCover {
+        let basis = lumel::geometry::light_view::LightBasis::new(travel);
+        let at = |p: Vec3| {
+            let p = p.as_dvec3();
+            Vec2::new(p.dot(basis.right) as f32, p.dot(basis.up) as f32)
+        };
+        let all = || terrain.iter().chain(meshes).flatten().map(|p| at(*p));
+        let lo = all().fold(Vec2::INFINITY, Vec2::min);
+        let hi = all().fold(Vec2::NEG_INFINITY, Vec2::max);
+        let extent = ((hi - lo) / Self::PITCH).ceil() + 1.0;
+        let size = [extent.x as usize, extent.y as usize];
+        let mut pixels = vec![0u8; size[0] * size[1]];
+        for (tris, value) in [(terrain, 1u8), (meshes, 2)] {
+            for tri in tris {
+                let corners = tri.map(|p| (at(p) - lo) / Self::PITCH);
+                let bounds = [size[0] as u32, size[1] as u32];
+                lumel::geometry::objects::unwrap::for_each_centre(corners, bounds, |x, y| {
+                    pixels[y * size[0] + x] = value;
+                });
+            }
+        }
+        MeshCover { pixels, size }
+    }
+
+    /// Of the pixels something is drawn at, the share a mesh is drawn at.
+    fn pixel_share(&self) -> f64 {
+        let drawn = self.pixels.iter().filter(|p| **p > 0).count();
+        let meshes = self.pixels.iter().filter(|p| **p == 2).count();
+        meshes as f64 / drawn.max(1) as f64
+    }
+
+    /// Of the `tile`-pixel tiles something is drawn in, the share holding a mesh.
+    fn tile_share(&self, tile: usize) -> f64 {
+        let [w, h] = self.size;
+        let (mut drawn, mut meshes) = (0, 0);
+        for ty in (0..h).step_by(tile) {
+            for tx in (0..w).step_by(tile) {
+                let most = (ty..(ty + tile).min(h))
+                    .flat_map(|y| (tx..(tx + tile).min(w)).map(move |x| y * w + x))
+                    .map(|k| self.pixels[k])
+                    .max()
+                    .unwrap_or(0);
+                drawn += (most > 0) as usize;
+                meshes += (most == 2) as usize;
+            }
+        }
+        meshes as f64 / drawn.max(1) as f64
+    }
 }
