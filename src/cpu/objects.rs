@@ -83,11 +83,15 @@ pub fn bake(
                     [grid.sky, grid.sky_fine],
                     |p, n, k, fine| light.sky(p, n, t, k, fine, &mut rays),
                 );
+                // The direct grids put about n² points on a partly covered texel's
+                // surface (one ray a light each; the sky's grids, many rays a point,
+                // stay as they are).
+                let cover = covered(&atlas.triangles, pieces);
                 let direct = light.refined(
                     &atlas.triangles,
                     pieces,
                     corner,
-                    [grid.direct, grid.fine],
+                    [grid.direct, grid.fine].map(|n| partial_grid(n, cover)),
                     |p, n, _, _| light.direct(p, n, &mut rays),
                 );
                 for c in 0..3 {
@@ -288,9 +292,14 @@ impl<'s> TexelLight<'s> {
 }
 
 /// The area-weighted mean of `f(point, normal, sample index)` over the exposed part
-/// of the texel at `corner` (see [`exposed`]), from an `n`×`n` grid; a
-/// piece no grid point falls in is sampled at its centroid with its own area, so
-/// that no sliver of surface is lost.
+/// of the texel at `corner` (see [`exposed`]), from an `n`×`n` grid. Each piece (a
+/// triangle's part of the texel) weighs its exact area, times the share of its grid
+/// points above the ground, and holds the mean of its points; a piece no grid point
+/// falls in is sampled at its centroid, so that no sliver of surface is lost. (Weighing
+/// each point by its triangle's area per grid cell instead weighed a texel's facets by
+/// how many points each caught: the forest's trees at 256², the sun alone at n = 12,
+/// were 0.00033 / 0.00091 from the doubled bake (mean / p99), 0.00031 / 0.00046 per
+/// piece; see [`partial_grid`] for the mean.)
 pub(crate) fn texel_average(
     terrain: &Terrain,
     tris: &[AtlasTriangle],
@@ -300,15 +309,8 @@ pub(crate) fn texel_average(
     mut f: impl FnMut(Vec3, Vec3, u64) -> [f32; 3],
 ) -> [f32; 3] {
     let n = n.max(1);
-    let cell = 1.0 / (n * n) as f64;
-    let mut hit = vec![false; pieces.len()];
-    let (mut acc, mut weight) = ([0.0f64; 3], 0.0f64);
-    let mut add = |e: [f32; 3], w: f64| {
-        weight += w;
-        for (a, e) in acc.iter_mut().zip(e) {
-            *a += e as f64 * w;
-        }
-    };
+    // Per piece: the sum of its points above the ground, how many, and how many in all.
+    let mut per = vec![([0.0f64; 3], 0u32, 0u32); pieces.len()];
     for b in 0..n {
         for a in 0..n {
             let p = corner + Vec2::new((a as f32 + 0.5) / n as f32, (b as f32 + 0.5) / n as f32);
@@ -318,30 +320,66 @@ pub(crate) fn texel_average(
             else {
                 continue;
             };
-            hit[k] = true;
             let tri = &tris[pieces[k].triangle as usize];
             let p = tri.world_at(p);
+            let (sum, up, all) = &mut per[k];
+            *all += 1;
             if !buried(terrain, p) {
-                add(
-                    f(p, tri.normal, (b * n + a) as u64),
-                    tri.density as f64 * cell,
-                );
+                *up += 1;
+                add_to(sum, f(p, tri.normal, (b * n + a) as u64));
             }
         }
     }
-    for (k, pc) in pieces.iter().enumerate() {
-        if !hit[k] {
+    let (mut acc, mut weight) = ([0.0f64; 3], 0.0f64);
+    for (k, (pc, (sum, up, all))) in pieces.iter().zip(per).enumerate() {
+        let (mean, w) = if all > 0 {
+            (sum.map(|s| s / up.max(1) as f64), up as f64 / all as f64)
+        } else {
             let tri = &tris[pc.triangle as usize];
             let at = tri.world_at(pc.centroid);
-            if !buried(terrain, at) {
-                add(f(at, tri.normal, (n * n) as u64 + k as u64), pc.area as f64);
+            if buried(terrain, at) {
+                continue;
             }
+            let e = f(at, tri.normal, (n * n) as u64 + k as u64);
+            (e.map(|c| c as f64), 1.0)
+        };
+        let w = w * pc.area as f64;
+        weight += w;
+        for (a, m) in acc.iter_mut().zip(mean) {
+            *a += m * w;
         }
     }
     if weight > 0.0 {
         acc.map(|a| (a / weight) as f32)
     } else {
         [0.0; 3]
+    }
+}
+
+/// The share of a texel's square its triangles cover (1 inside a chart, less at its
+/// edges).
+fn covered(tris: &[AtlasTriangle], pieces: &[Piece]) -> f32 {
+    pieces
+        .iter()
+        .map(|pc| pc.area / tris[pc.triangle as usize].density.max(f32::MIN_POSITIVE))
+        .sum()
+}
+
+/// The grid side that puts about `n`² points on the part `cover` of a texel that its
+/// triangles cover, up to 4n (a sliver of 1/16 or less). With n points a side over
+/// the square alone, a chart edge's texel got the few points that fell on its sliver,
+/// or only its centroid: on the forest's trees at 256² the sun alone was 0.00033 from
+/// the doubled bake's mean, most of it a dozen slivers lit at their centroid and shadowed
+/// at the doubled grid's one point; 0.00002 with this grid (the ignored
+/// `objects::texel_reference_grids_against_the_doubled_bake`, tests/objects.rs).
+fn partial_grid(n: u32, cover: f32) -> u32 {
+    let scale = (1.0 / cover.clamp(1.0 / 16.0, 1.0)).sqrt();
+    (n as f32 * scale).ceil() as u32
+}
+
+fn add_to(sum: &mut [f64; 3], e: [f32; 3]) {
+    for (s, e) in sum.iter_mut().zip(e) {
+        *s += e as f64;
     }
 }
 
