@@ -429,3 +429,74 @@ pub(crate) fn exposed(
     }
     (up / all) as f32
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::objects::texels::TexelPieces;
+
+    /// A triangle over atlas texel (0, 0) standing for `density` world units² a texel²,
+    /// facing `normal`, its world corners far above the test terrain.
+    fn tri(uv: [Vec2; 3], density: f32, normal: Vec3) -> AtlasTriangle {
+        AtlasTriangle {
+            world: uv.map(|p| Vec3::new(p.x, 5.0, p.y)),
+            uv,
+            normal,
+            density,
+            source: 0,
+        }
+    }
+
+    /// The mean of `f(normal)` over texel (0, 0) at an n×n grid, and how many points
+    /// it took.
+    fn average(tris: &[AtlasTriangle], n: u32, f: impl Fn(Vec3) -> f32) -> (f32, u32) {
+        let ground = Terrain::from_heights(2, 2, 1.0, vec![0.0; 4]);
+        let pieces = TexelPieces::new(tris, [1, 1]);
+        let mut points = 0;
+        let e = texel_average(&ground, tris, pieces.of(0), Vec2::ZERO, n, |_, nrm, _| {
+            points += 1;
+            [f(nrm); 3]
+        });
+        (e[0], points)
+    }
+
+    #[test]
+    fn each_piece_weighs_its_own_area_whatever_points_it_caught() {
+        // The texel cut along its diagonal: at n = 3 the three diagonal points belong to
+        // the first triangle, which so catches 6 of the 9; its world area is a quarter.
+        let (a, b) = (Vec2::ZERO, Vec2::ONE);
+        let tris = [
+            tri([a, Vec2::X, b], 1.0, Vec3::Y),
+            tri([a, b, Vec2::Y], 3.0, Vec3::X),
+        ];
+        for n in [3, 4, 7] {
+            let (mean, _) = average(&tris, n, |nrm| nrm.y);
+            assert!((mean - 0.25).abs() < 1e-6, "n = {n}: {mean}, not 0.25");
+        }
+    }
+
+    #[test]
+    fn a_partly_covered_texel_gets_about_n_squared_direct_points() {
+        let n = 8;
+        for (corner, cover) in [(1.0, 0.5), (0.5, 0.125), (0.3, 0.045)] {
+            let t = [tri(
+                [Vec2::ZERO, Vec2::new(corner, 0.0), Vec2::new(0.0, corner)],
+                1.0,
+                Vec3::Y,
+            )];
+            let pieces = TexelPieces::new(&t, [1, 1]);
+            let c = covered(&t, pieces.of(0));
+            assert!((c - cover).abs() < 1e-4, "cover {c}, not {cover}");
+            // n² points on it, or 16 × cover × n² below a cover of 1/16; the plain grid
+            // about cover × n² (the control).
+            let want = (n * n) as f32 * (16.0 * c).min(1.0);
+            let (_, plain) = average(&t, n, |_| 1.0);
+            let (_, partial) = average(&t, partial_grid(n, c), |_| 1.0);
+            assert!((plain as f32) < 0.7 * want, "cover {c}: plain {plain}");
+            assert!(
+                (0.75 * want..=1.35 * want).contains(&(partial as f32)),
+                "cover {c}: {partial} points, about {want} wanted (plain {plain})"
+            );
+        }
+    }
+}
