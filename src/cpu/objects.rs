@@ -9,7 +9,7 @@
 use super::lamps::lamp_light;
 use super::sky::{HorizonSky, Measure, Sky};
 use super::{add_scaled, hash_angle, lift, CpuScene};
-use crate::geometry::objects::{texels::Piece, AtlasTriangle, ObjectAtlas};
+use crate::geometry::objects::{texels, texels::Piece, AtlasTriangle, ObjectAtlas};
 use crate::geometry::terrain::Terrain;
 use crate::progress::Progress;
 use crate::scene::lighting::{sky_directions, Light, LightSet};
@@ -86,7 +86,7 @@ pub fn bake(
                 // The direct grids put about n² points on a partly covered texel's
                 // surface (one ray a light each; the sky's grids, many rays a point,
                 // stay as they are).
-                let cover = covered(&atlas.triangles, pieces);
+                let cover = texels::cover(&atlas.triangles, pieces);
                 let direct = light.refined(
                     &atlas.triangles,
                     pieces,
@@ -356,15 +356,6 @@ pub(crate) fn texel_average(
     }
 }
 
-/// The share of a texel's square its triangles cover (1 inside a chart, less at its
-/// edges).
-fn covered(tris: &[AtlasTriangle], pieces: &[Piece]) -> f32 {
-    pieces
-        .iter()
-        .map(|pc| pc.area / tris[pc.triangle as usize].density.max(f32::MIN_POSITIVE))
-        .sum()
-}
-
 /// The grid side that puts about `n`² points on the part `cover` of a texel that its
 /// triangles cover, up to 4n (a sliver of 1/16 or less). With n points a side over
 /// the square alone, a chart edge's texel got the few points that fell on its sliver,
@@ -485,7 +476,7 @@ mod tests {
                 Vec3::Y,
             )];
             let pieces = TexelPieces::new(&t, [1, 1]);
-            let c = covered(&t, pieces.of(0));
+            let c = texels::cover(&t, pieces.of(0));
             assert!((c - cover).abs() < 1e-4, "cover {c}, not {cover}");
             // n² points on it, or 16 × cover × n² below a cover of 1/16; the plain grid
             // about cover × n² (the control).

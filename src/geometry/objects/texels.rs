@@ -17,6 +17,20 @@ pub struct Piece {
     pub centroid: Vec2,
 }
 
+/// The share of a texel's square that its `pieces` cover: 1 inside a chart, less at
+/// its edges (a piece's area is its atlas area times its triangle's density).
+pub fn cover(triangles: &[AtlasTriangle], pieces: &[Piece]) -> f32 {
+    pieces
+        .iter()
+        .map(|pc| {
+            pc.area
+                / triangles[pc.triangle as usize]
+                    .density
+                    .max(f32::MIN_POSITIVE)
+        })
+        .sum()
+}
+
 /// Every texel's pieces, texel after texel.
 #[derive(Debug, Clone, Default)]
 pub struct TexelPieces {
