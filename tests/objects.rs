@@ -277,6 +277,96 @@ fn a_gltf_keeps_its_own_lightmap_uvs() {
     }
 }
 
+/// A sliver texel wholly under the ground holds no light in either baker. The wall
+/// (2 × 2, facing −x, TEXCOORD_1 rows 0 to ⅞) stands on the ground; a strip 0.001
+/// high, 0.3 under it, is mapped to the set's last thousandth, alone in the rect's top
+/// row. No pixel falls on the strip, so the Vulkan count's fallback took its lit wall
+/// neighbours' fraction (on the forest's trees six such texels held 0.06–0.89 against
+/// the cpu's 0). Control: the wall's own texels beside them are lit.
+#[test]
+fn a_buried_sliver_texel_stays_dark() {
+    let dir = tempfile::tempdir().unwrap();
+    let (y0, y1) = (-0.301, -0.3);
+    let mut wall = MeshData::new(
+        vec![
+            Vec3::new(0.0, 0.0, -1.0),
+            Vec3::new(0.0, 0.0, 1.0),
+            Vec3::new(0.0, 2.0, 1.0),
+            Vec3::new(0.0, 2.0, -1.0),
+            Vec3::new(0.0, y0, -1.0),
+            Vec3::new(0.0, y0, 1.0),
+            Vec3::new(0.0, y1, 1.0),
+            Vec3::new(0.0, y1, -1.0),
+        ],
+        vec![[0, 2, 1], [0, 3, 2], [4, 6, 5], [4, 7, 6]],
+    );
+    let v = |u: f32, v: f32| Vec2::new(u, v);
+    wall.lightmap_uvs = Some(FileUvs {
+        uvs: vec![
+            v(0.0, 0.0),
+            v(1.0, 0.0),
+            v(1.0, 0.875),
+            v(0.0, 0.875),
+            v(0.0, 0.999),
+            v(1.0, 0.999),
+            v(1.0, 1.0),
+            v(0.0, 1.0),
+        ],
+        set: "TEXCOORD_1",
+    });
+    std::fs::write(dir.path().join("wall.glb"), write::to_glb(&wall)).unwrap();
+    let scene = flat_scene(
+        dir.path(),
+        "wall",
+        &sky([255; 3]),
+        "[mesh]\nfile = wall.glb\nx = 8\nz = 8\n",
+    );
+    std::fs::write(
+        &scene,
+        std::fs::read_to_string(&scene).unwrap() + "texel = 0.25\n",
+    )
+    .unwrap();
+    for backend in backends() {
+        let o = bake(&scene, backend, Quality::Draft).objects.unwrap();
+        assert_eq!(o.atlas.instances[0].uv, "TEXCOORD_1");
+        let (mut buried, mut lit) = (Vec::new(), Vec::new());
+        for t in (0..o.mapped.len()).filter(|&t| o.mapped[t]) {
+            let heights: Vec<f32> = o
+                .atlas
+                .texels
+                .of(t)
+                .iter()
+                .map(|pc| {
+                    o.atlas.triangles[pc.triangle as usize]
+                        .world_at(pc.centroid)
+                        .y
+                })
+                .collect();
+            let value = o.lightmap.data[t][0];
+            if heights.iter().all(|&y| y < 0.0) {
+                buried.push(value);
+            } else if heights.iter().all(|&y| y > 1.0) {
+                lit.push(value);
+            }
+        }
+        assert!(
+            buried.len() >= 8,
+            "{backend:?}: {} strip texels",
+            buried.len()
+        );
+        assert!(
+            buried.iter().all(|&e| e == 0.0),
+            "{backend:?}: buried texels hold {buried:?}"
+        );
+        // An open wall sees half the sky (§4); its upper texels a little less than that
+        // but far from 0.
+        assert!(
+            lit.len() >= 16 && lit.iter().all(|&e| e > 0.3),
+            "{backend:?}: the wall's upper texels hold {lit:?}"
+        );
+    }
+}
+
 #[test]
 fn bad_object_settings_are_refused_with_file_and_line() {
     let dir = tempfile::tempdir().unwrap();

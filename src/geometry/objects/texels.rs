@@ -111,15 +111,20 @@ pub struct NormalShares {
 }
 
 impl NormalShares {
-    /// The shares of every mapped texel of `pieces` (over `triangles`).
-    pub fn new(pieces: &TexelPieces, triangles: &[AtlasTriangle]) -> Self {
+    /// The shares of every mapped texel of `pieces` (over `triangles`) that is
+    /// `above_ground` (a texel wholly under the terrain gets none, so it faces nothing).
+    pub fn new(
+        pieces: &TexelPieces,
+        triangles: &[AtlasTriangle],
+        above_ground: impl Fn(usize) -> bool,
+    ) -> Self {
         let mut out = NormalShares {
             offsets: vec![0],
             ..Default::default()
         };
         for t in 0..pieces.offsets.len() - 1 {
             let of = pieces.of(t);
-            if of.is_empty() {
+            if of.is_empty() || !above_ground(t) {
                 continue;
             }
             let total: f64 = of.iter().map(|p| p.area as f64).sum();
@@ -379,7 +384,7 @@ mod tests {
         b.normal = Vec3::new(0.6, 0.8, 0.0);
         let tris = [a, b];
         let p = TexelPieces::new(&tris, [4, 4]);
-        let shares = NormalShares::new(&p, &tris);
+        let shares = NormalShares::new(&p, &tris, |_| true);
         let s = Vec3::new(0.3, 0.5, -0.81).normalize();
         for (k, &t) in shares.texels.iter().enumerate() {
             let want = p.facing(t as usize, &tris, s);
