@@ -793,7 +793,7 @@ fn shipped_scenes_with_objects_keep_each_quality_on_their_texels() {
 /// cpu: a texel whose samples disagree is sampled again, its sky too; Vulkan: the sky
 /// drawn at twice the pixels along a side and the sun at four times, `MeshDetail::
 /// SmallTexels`): the forest's first 40 placements at 64² against the cpu `reference`
-/// (the Vulkan `high`, which misses the mean there, is warned about and not baked here).
+/// (the Vulkan `high` is held to its bound by the ignored tests below, not baked here).
 #[test]
 fn both_bakers_keep_each_quality_on_the_forests_trees() {
     let (scene, opts) = forest_placements(40);
@@ -804,21 +804,9 @@ fn both_bakers_keep_each_quality_on_the_forests_trees() {
     for backend in backends() {
         for q in [Quality::Draft, Quality::Normal, Quality::High] {
             if backend == Backend::Vulkan && q == Quality::High {
-                // Not kept there (0.0016 against 0.0015, 121 s: docs/objects.md), and
-                // said so: a warning, and auto takes the cpu. The ignored
-                // `forest_trees_at_256` measures it.
-                let o = BakeOptions {
-                    backend,
-                    quality: q,
-                    ..opts.clone()
-                };
-                let w = lumel::bake::vulkan::unkept_bound(&o, &scene).unwrap();
-                assert!(w.contains("small meshes"), "{w}");
-                let o = BakeOptions {
-                    quality: Quality::Normal,
-                    ..o
-                };
-                assert_eq!(lumel::bake::vulkan::unkept_bound(&o, &scene), None);
+                // 127 s of lavapipe here, so held to the bound by the ignored
+                // `forest_trees_keep_each_quality_against_the_doubled_reference` and
+                // `forest_trees_at_256` (docs/objects.md), not by the suite.
                 continue;
             }
             let (mean, p99) = mapped_errors(&at(backend, q), &reference);
@@ -868,13 +856,13 @@ fn forest_trees_keep_each_quality_against_the_doubled_reference() {
     );
     for backend in backends() {
         for q in [Quality::Draft, Quality::Normal, Quality::High] {
-            // Vulkan's `high` too, which misses by a little against `reference` (printed)
-            // and so is warned about.
+            // Vulkan's `high` too, which the suite does not bake.
             let baked = at(backend, q);
             let (mean, p99) = mapped_errors(&baked, &reference);
             eprintln!(
                 "forest's trees {backend:?} {q:?} against reference: mean {mean:.5} p99 {p99:.5}"
             );
+            assert_within_texel_bounds("forest's trees", backend, q, mean, p99);
             let (mean, p99) = mapped_errors(&baked, &doubled);
             assert_within_texel_bounds("forest's trees (doubled)", backend, q, mean, p99);
         }
@@ -882,10 +870,10 @@ fn forest_trees_keep_each_quality_against_the_doubled_reference() {
 }
 
 /// docs/objects.md, "Shipped scenes": the forest's first 40 placements at 256² (texels
-/// of 1 unit, as shipped), both bakers at each quality against the cpu `reference` (the
-/// Vulkan `high`, which misses it, printed only), and `reference` against itself doubled
-/// (printed: its mean is over its own bound here, 0.00060). About 18 minutes here (the
-/// doubled reference 13 of them), so not in the suite:
+/// of 1 unit, as shipped), both bakers at each quality against the cpu `reference`, and
+/// `reference` against itself doubled (printed: 0.00029 / 0.0017, within its own bound,
+/// on 2026-12-23). About 18 minutes here (the doubled reference 13 of them), so not in
+/// the suite:
 /// `cargo test --release --test suite objects::forest_trees_at_256 -- --ignored --nocapture`.
 #[test]
 #[ignore]
@@ -901,11 +889,7 @@ fn forest_trees_at_256() {
     for backend in backends() {
         for q in [Quality::Draft, Quality::Normal, Quality::High] {
             let (mean, p99) = mapped_errors(&at(backend, q), &reference);
-            if backend == Backend::Vulkan && q == Quality::High {
-                // Not kept (warned about): printed only.
-                eprintln!("forest {backend:?} {q:?}: mean {mean:.5} p99 {p99:.5}");
-                continue;
-            }
+            eprintln!("forest {backend:?} {q:?}: mean {mean:.5} p99 {p99:.5}");
             assert_within_texel_bounds("forest's trees at 256²", backend, q, mean, p99);
         }
     }

@@ -117,12 +117,6 @@ pub fn decide(
     let Some(dev) = device else {
         return Decision::without_prediction(Choice::Cpu, "no Vulkan device");
     };
-    if super::vulkan::unkept_bound(opts, scene).is_some() {
-        return Decision::without_prediction(
-            Choice::Cpu,
-            "`high` on small meshes' texels: the cpu keeps the bound there",
-        );
-    }
     if dev.device_type != "cpu" {
         return Decision::without_prediction(
             Choice::Vulkan,

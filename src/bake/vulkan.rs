@@ -198,22 +198,3 @@ pub fn vulkan_sampling(opts: &BakeOptions, scene: &Scene) -> Result<VulkanSampli
     }
     Ok(s)
 }
-
-/// Where the Vulkan baker does not keep the quality's bound at its own sampling, why
-/// (a warning for the command line; `auto` then takes the cpu): `high` with objects on
-/// in a scene of small meshes. Measured on the forest's first 40 placements at 64² and
-/// 256² (tests/objects.rs, the ignored
-/// `forest_trees_keep_each_quality_against_the_doubled_reference` and
-/// `forest_trees_at_256`): the sky at twice the small meshes' pixels along a side left
-/// the trees' texels at mean |Δ| 0.00154 at 64² (0.0014 against the doubled reference;
-/// 2026-12-23, 154 s of the 40 trees alone) and 0.0019 at 256² (against the earlier
-/// `reference`, 134 s) against high's 0.0015. (Boxes of a few lumels, tests/objects.rs's yard, keep
-/// it: the warning is for the scene class, not a measurement of this scene.) None
-/// where the pixels or the sky's directions are given: that sampling is the user's.
-pub fn unkept_bound(opts: &BakeOptions, scene: &Scene) -> Option<String> {
-    let explicit = opts.pixels_per_lumel.is_some() || opts.sky_samples.is_some();
-    let small_texels = MeshDetail::of(scene, opts.size, opts.objects) == MeshDetail::SmallTexels;
-    (opts.quality == Quality::High && small_texels && !explicit).then(|| {
-        "--quality high with objects on a scene of small meshes: the Vulkan baker may miss high's bound on their texels (mean 0.00154 to 0.0019 against 0.0015 on the forest's trees); --backend cpu (or auto) keeps it".to_string()
-    })
-}

@@ -143,11 +143,6 @@ pub fn run(args: BakeArgs) -> Result<bool> {
         for w in inapplicable_flags(&opts, args.tile_max.is_some()) {
             eprintln!("warning: {w}");
         }
-        if opts.backend == Backend::Vulkan {
-            if let Some(w) = lumel::bake::vulkan::unkept_bound(&opts, &scene) {
-                eprintln!("warning: {w}");
-            }
-        }
     }
     let out = output_path(&args, &scene)?;
     let format = output_format(&args, &out)?;
