@@ -5,7 +5,7 @@
 
 use super::timer::{DevicePhase, Timer};
 use crate::cpu::lamps::lamp_unshadowed;
-use crate::cpu::objects::{exposed, texel_average};
+use crate::cpu::objects::{texel_average, wholly_buried};
 use crate::cpu::sky::Measure;
 use crate::error::Result;
 use crate::geometry::objects::texels::{NormalShares, TexelGroups};
@@ -532,7 +532,7 @@ fn accumulate_groups(lumels: u32) -> (u32, u32) {
 }
 
 /// The atlas's normal shares, without the texels wholly under the ground (the cpu's
-/// [`exposed`] share 0, which it leaves dark). Such a texel is a sliver that no pixel
+/// `exposed` share 0, which it leaves dark: [`wholly_buried`]). Such a texel is a sliver that no pixel
 /// falls on, so the count's fallback would light it by its neighbours' lit fraction:
 /// on the forest's first 40 placements at 64², `high`, the sun alone, six of them held
 /// 0.06–0.89 against the cpu's 0, most of the texels' mean |Δ| of 0.00073.
@@ -543,7 +543,7 @@ fn above_ground_shares(terrain: &Terrain, a: &ObjectAtlas) -> NormalShares {
         .map(|t| {
             let pieces = a.texels.of(t);
             let corner = glam::Vec2::new((t % w) as f32, (t / w) as f32);
-            pieces.is_empty() || exposed(terrain, &a.triangles, pieces, corner) > 0.0
+            pieces.is_empty() || !wholly_buried(terrain, &a.triangles, pieces, corner)
         })
         .collect();
     NormalShares::new(&a.texels, &a.triangles, |t| up[t])
