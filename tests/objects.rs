@@ -221,21 +221,38 @@ fn a_box_in_a_taller_ones_shadow_loses_the_shadows_area() {
     }
 }
 
+/// The corners of a quad 2 wide at x = 0 from height `y0` to `y1`, facing −x with
+/// triangles [0, 2, 1] and [0, 3, 2].
+fn standing_quad(y0: f32, y1: f32) -> [Vec3; 4] {
+    [
+        Vec3::new(0.0, y0, -1.0),
+        Vec3::new(0.0, y0, 1.0),
+        Vec3::new(0.0, y1, 1.0),
+        Vec3::new(0.0, y1, -1.0),
+    ]
+}
+
+/// [`flat_scene`] under a white sky with `NAME.glb` (written by the caller) placed at
+/// (8, 8), texels of 0.25.
+fn one_glb_under_the_sky(dir: &Path, name: &str) -> PathBuf {
+    let scene = flat_scene(
+        dir,
+        name,
+        &sky([255; 3]),
+        &format!("[mesh]\nfile = {name}.glb\nx = 8\nz = 8\n"),
+    );
+    let text = std::fs::read_to_string(&scene).unwrap();
+    std::fs::write(&scene, text + "texel = 0.25\n").unwrap();
+    scene
+}
+
 #[test]
 fn a_gltf_keeps_its_own_lightmap_uvs() {
     // A 2 × 2 quad standing at x = 8 facing −x, its TEXCOORD_1 the unit square: at
     // texel 0.25 its rectangle is 8 texels plus padding, and texel centres land where
     // the set puts them: atlas (x, y) ↔ UV ((x − 2 + ½)/8, …).
     let dir = tempfile::tempdir().unwrap();
-    let mut quad = MeshData::new(
-        vec![
-            Vec3::new(0.0, 0.0, -1.0),
-            Vec3::new(0.0, 0.0, 1.0),
-            Vec3::new(0.0, 2.0, 1.0),
-            Vec3::new(0.0, 2.0, -1.0),
-        ],
-        vec![[0, 2, 1], [0, 3, 2]],
-    );
+    let mut quad = MeshData::new(standing_quad(0.0, 2.0).to_vec(), vec![[0, 2, 1], [0, 3, 2]]);
     quad.lightmap_uvs = Some(FileUvs {
         uvs: vec![Vec2::ZERO, Vec2::X, Vec2::ONE, Vec2::Y],
         set: "TEXCOORD_1",
@@ -247,17 +264,7 @@ fn a_gltf_keeps_its_own_lightmap_uvs() {
             .lightmap_uvs,
         quad.lightmap_uvs
     );
-    let scene = flat_scene(
-        dir.path(),
-        "quad",
-        &sky([255; 3]),
-        "[mesh]\nfile = quad.glb\nx = 8\nz = 8\n",
-    );
-    std::fs::write(
-        &scene,
-        std::fs::read_to_string(&scene).unwrap() + "texel = 0.25\n",
-    )
-    .unwrap();
+    let scene = one_glb_under_the_sky(dir.path(), "quad");
     let out = bake(&scene, Backend::Cpu, Quality::Draft);
     let o = out.objects.unwrap();
     assert_eq!(o.atlas.instances[0].uv, "TEXCOORD_1");
@@ -288,16 +295,7 @@ fn a_buried_sliver_texel_stays_dark() {
     let dir = tempfile::tempdir().unwrap();
     let (y0, y1) = (-0.301, -0.3);
     let mut wall = MeshData::new(
-        vec![
-            Vec3::new(0.0, 0.0, -1.0),
-            Vec3::new(0.0, 0.0, 1.0),
-            Vec3::new(0.0, 2.0, 1.0),
-            Vec3::new(0.0, 2.0, -1.0),
-            Vec3::new(0.0, y0, -1.0),
-            Vec3::new(0.0, y0, 1.0),
-            Vec3::new(0.0, y1, 1.0),
-            Vec3::new(0.0, y1, -1.0),
-        ],
+        [standing_quad(0.0, 2.0), standing_quad(y0, y1)].concat(),
         vec![[0, 2, 1], [0, 3, 2], [4, 6, 5], [4, 7, 6]],
     );
     let v = |u: f32, v: f32| Vec2::new(u, v);
@@ -315,17 +313,7 @@ fn a_buried_sliver_texel_stays_dark() {
         set: "TEXCOORD_1",
     });
     std::fs::write(dir.path().join("wall.glb"), write::to_glb(&wall)).unwrap();
-    let scene = flat_scene(
-        dir.path(),
-        "wall",
-        &sky([255; 3]),
-        "[mesh]\nfile = wall.glb\nx = 8\nz = 8\n",
-    );
-    std::fs::write(
-        &scene,
-        std::fs::read_to_string(&scene).unwrap() + "texel = 0.25\n",
-    )
-    .unwrap();
+    let scene = one_glb_under_the_sky(dir.path(), "wall");
     for backend in backends() {
         let o = bake(&scene, backend, Quality::Draft).objects.unwrap();
         assert_eq!(o.atlas.instances[0].uv, "TEXCOORD_1");
@@ -872,7 +860,7 @@ fn forest_trees_keep_each_quality_against_the_doubled_reference() {
 /// docs/objects.md, "Shipped scenes": the forest's first 40 placements at 256² (texels
 /// of 1 unit, as shipped), both bakers at each quality against the cpu `reference`, and
 /// `reference` against itself doubled (printed: 0.00029 / 0.0017, within its own bound,
-/// on 2026-12-23). About 18 minutes here (the doubled reference 13 of them), so not in
+/// on 2026-12-23). 18–25 minutes here (the doubled reference 13 of them), so not in
 /// the suite:
 /// `cargo test --release --test suite objects::forest_trees_at_256 -- --ignored --nocapture`.
 #[test]
