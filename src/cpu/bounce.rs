@@ -11,7 +11,8 @@
 //! lumel centres; a mesh hit reads its object texel (front faces; a ray that meets a
 //! mesh's back gets nothing: it is inside or behind a closed surface).
 
-use super::objects::{exposed, texel_average};
+use super::objects::texel_average;
+use crate::geometry::objects::ground::exposed;
 use super::{hash_angle, lift, CpuScene};
 use crate::geometry::objects::ObjectAtlas;
 use crate::lightmap::Lightmap;

@@ -9,6 +9,7 @@
 use super::lamps::lamp_light;
 use super::sky::{HorizonSky, Measure, Sky};
 use super::{add_scaled, hash_angle, lift, CpuScene};
+use crate::geometry::objects::ground::{buried, exposed};
 use crate::geometry::objects::{texels, texels::Piece, AtlasTriangle, ObjectAtlas};
 use crate::geometry::terrain::Terrain;
 use crate::progress::Progress;
@@ -372,87 +373,6 @@ fn add_to(sum: &mut [f64; 3], e: [f32; 3]) {
     for (s, e) in sum.iter_mut().zip(e) {
         *s += e as f64;
     }
-}
-
-/// Whether `p` lies under the terrain: a mesh's buried part gets no light (the
-/// Vulkan raster hides it behind the ground; a horizon walked from below the
-/// surface would still find sky downhill).
-pub(crate) fn buried(t: &Terrain, p: Vec3) -> bool {
-    let inside = (0.0..=t.sx).contains(&p.x) && (0.0..=t.sz).contains(&p.z);
-    inside && p.y < t.height_at(p.x, p.z)
-}
-
-/// The area-weighted share of the texel at `corner` above the ground, from a
-/// 16×16 grid (height look-ups, no rays): a wall's texel at the ground line holds
-/// its light times this share, so the ground line's place within the texel is not
-/// left to the light samples' few points.
-pub(crate) fn exposed(
-    terrain: &Terrain,
-    tris: &[AtlasTriangle],
-    pieces: &[Piece],
-    corner: Vec2,
-) -> f32 {
-    let (mut up, mut all) = (0.0f64, 0.0f64);
-    for (density, p) in share_grid(tris, pieces, corner) {
-        all += density as f64;
-        if !buried(terrain, p) {
-            up += density as f64;
-        }
-    }
-    if all == 0.0 {
-        // A sliver between the grid's points: its centroid decides.
-        return if centroid_buried(terrain, tris, pieces) {
-            0.0
-        } else {
-            1.0
-        };
-    }
-    (up / all) as f32
-}
-
-/// Whether [`exposed`] is 0 (the texel wholly under the ground), stopping at the first
-/// point above it: the Vulkan baker asks this of every texel, and on the forest's atlas
-/// the whole share took about 1–2 s of a bake's preparation.
-pub(crate) fn wholly_buried(
-    terrain: &Terrain,
-    tris: &[AtlasTriangle],
-    pieces: &[Piece],
-    corner: Vec2,
-) -> bool {
-    let mut any = false;
-    for (_, p) in share_grid(tris, pieces, corner) {
-        if !buried(terrain, p) {
-            return false;
-        }
-        any = true;
-    }
-    any || centroid_buried(terrain, tris, pieces)
-}
-
-/// The 16×16 grid of [`exposed`] over the texel at `corner`: each point some piece
-/// covers, in world space, with its triangle's density (world area per atlas area).
-fn share_grid<'a>(
-    tris: &'a [AtlasTriangle],
-    pieces: &'a [Piece],
-    corner: Vec2,
-) -> impl Iterator<Item = (f32, Vec3)> + 'a {
-    const M: u32 = 16;
-    (0..M * M).filter_map(move |k| {
-        let (a, b) = (k % M, k / M);
-        let p = corner + Vec2::new((a as f32 + 0.5) / M as f32, (b as f32 + 0.5) / M as f32);
-        let pc = pieces
-            .iter()
-            .find(|pc| tris[pc.triangle as usize].contains(p))?;
-        let tri = &tris[pc.triangle as usize];
-        Some((tri.density, tri.world_at(p)))
-    })
-}
-
-/// Whether the first piece's centroid lies under the ground (a sliver no grid point
-/// falls on).
-fn centroid_buried(terrain: &Terrain, tris: &[AtlasTriangle], pieces: &[Piece]) -> bool {
-    let tri = &tris[pieces[0].triangle as usize];
-    buried(terrain, tri.world_at(pieces[0].centroid))
 }
 
 #[cfg(test)]

@@ -5,6 +5,7 @@
 //! them, the Vulkan baker draws the triangles with the texels' indices and takes each
 //! texel's facing term from its pieces.
 
+pub mod ground;
 pub mod pack;
 pub mod texels;
 pub mod unwrap;

@@ -5,9 +5,10 @@
 
 use super::timer::{DevicePhase, Timer};
 use crate::cpu::lamps::lamp_unshadowed;
-use crate::cpu::objects::{texel_average, wholly_buried};
+use crate::cpu::objects::texel_average;
 use crate::cpu::sky::Measure;
 use crate::error::Result;
+use crate::geometry::objects::ground::wholly_buried;
 use crate::geometry::objects::texels::{NormalShares, TexelGroups};
 use crate::geometry::objects::ObjectAtlas;
 use crate::geometry::terrain::{PatchFacets, Terrain};
