@@ -12,8 +12,8 @@
 //! mesh's back gets nothing: it is inside or behind a closed surface).
 
 use super::objects::texel_average;
-use crate::geometry::objects::ground::exposed;
 use super::{hash_angle, lift, CpuScene};
+use crate::geometry::objects::ground::exposed;
 use crate::geometry::objects::ObjectAtlas;
 use crate::lightmap::Lightmap;
 use crate::progress::Progress;

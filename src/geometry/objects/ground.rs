@@ -19,12 +19,7 @@ pub fn buried(t: &Terrain, p: Vec3) -> bool {
 /// 16×16 grid (height look-ups, no rays): a wall's texel at the ground line holds
 /// its light times this share, so the ground line's place within the texel is not
 /// left to the light samples' few points.
-pub fn exposed(
-    terrain: &Terrain,
-    tris: &[AtlasTriangle],
-    pieces: &[Piece],
-    corner: Vec2,
-) -> f32 {
+pub fn exposed(terrain: &Terrain, tris: &[AtlasTriangle], pieces: &[Piece], corner: Vec2) -> f32 {
     let (mut up, mut all) = (0.0f64, 0.0f64);
     for (density, p) in share_grid(tris, pieces, corner) {
         all += density as f64;
