@@ -222,6 +222,9 @@ pub fn bake_cpu(
     memory::check(need.host, memory::host_limit()?, "host")?;
     let mut phases = Phases::default();
     phases.set(Phase::Load, load_ms);
+    if let Some((_, ms)) = &atlas {
+        phases.set(Phase::Atlas, *ms);
+    }
     let t = Instant::now();
     let cpu_scene =
         CpuScene::with_meshes(Terrain::from_spec(&scene.terrain), &scene.mesh_triangles());

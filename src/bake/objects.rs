@@ -30,9 +30,39 @@ pub fn atlas(scene: &Scene, opts: &BakeOptions) -> Result<Option<(ObjectAtlas, f
     if !opts.objects {
         return Ok(None);
     }
+    fits_memory(scene, opts)?;
     let t = Instant::now();
     let atlas = ObjectAtlas::build(scene, opts.texel, opts.size)?;
     Ok(Some((atlas, ms_since(t))))
+}
+
+/// Host bytes an atlas texel costs at least, whichever baker (src/bake/memory.rs counts
+/// about 41 a texel for the cpu and 73 for Vulkan over its texels and pieces, and the
+/// charts' padding and slack add half again to the surface's texels).
+const ATLAS_BYTES_PER_SURFACE_TEXEL: f64 = 60.0;
+
+/// Refuses, before laying it out, an atlas whose surface alone would not fit the host's
+/// memory, naming `texel` and a value that fits (the layout of a 1.4 GB atlas took 52 s
+/// before the check after it refused it).
+fn fits_memory(scene: &Scene, opts: &BakeOptions) -> Result<()> {
+    let Some(limit) = super::memory::host_limit()? else {
+        return Ok(());
+    };
+    let texel = crate::geometry::objects::texel_side(scene, opts.texel, opts.size);
+    let (least, _) = crate::geometry::objects::surface_texels(scene, texel);
+    let need = least * ATLAS_BYTES_PER_SURFACE_TEXEL;
+    if need <= limit.bytes as f64 {
+        return Ok(());
+    }
+    let most = limit.bytes as f64 / ATLAS_BYTES_PER_SURFACE_TEXEL;
+    let fit = crate::geometry::objects::fitting_texel(texel, least, most);
+    Err(crate::Error::Usage(format!(
+        "{}: the object atlas alone needs about {:.0} MiB of host memory at texel = {texel} ({least:.3e} texels of mesh surface) and {:.0} MiB is available ({}); raise `[bake] texel` to {fit:.4} or more, or set `lightmap = no` on some meshes",
+        scene.path.display(),
+        need / (1u64 << 20) as f64,
+        limit.bytes as f64 / (1u64 << 20) as f64,
+        limit.source
+    )))
 }
 
 /// The mapped texels the object atlas will have where objects are on or bounces lay it

@@ -26,6 +26,9 @@ pub enum Phase {
     Transfer,
     /// Counting and accumulating (vulkan).
     Evaluate,
+    /// Laying out the object atlas: xatlas's unwrap, the packing, each texel's pieces
+    /// (objects on, or bounces that reflect from the meshes).
+    Atlas,
     /// Baking the object atlas's texels (objects on).
     Objects,
     /// Bounce k of `bounces` (1–8, docs/bounces.md).
@@ -47,6 +50,7 @@ impl Phase {
             Phase::Render => "render",
             Phase::Transfer => "transfer",
             Phase::Evaluate => "evaluate",
+            Phase::Atlas => "atlas",
             Phase::Objects => "objects",
             Phase::Bounce(k) => BOUNCE_NAMES[(k.clamp(1, 8) - 1) as usize],
             Phase::Blur => "blur",

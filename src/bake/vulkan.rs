@@ -87,6 +87,7 @@ pub fn bake_on(
             &mut baked,
         )?),
     };
+    let atlas_ms = atlas.as_ref().map_or(0.0, |(_, ms)| *ms);
     let objects = match atlas {
         Some((a, atlas_ms)) if !hidden && opts.keep_objects => {
             Some(objects::finish(a, baked.texels, atlas_ms))
@@ -104,6 +105,7 @@ pub fn bake_on(
     for (phase, ms) in [
         (Phase::Load, ms[0]),
         (Phase::Init, ms[1]),
+        (Phase::Atlas, atlas_ms),
         (Phase::Prepare, baked.phases.prepare),
         (Phase::Render, baked.phases.render),
         (Phase::Transfer, baked.phases.transfer),

@@ -165,6 +165,7 @@ pub fn run(args: BakeArgs) -> Result<bool> {
         check_output(p).context("checking the stats path")?;
         lumel::lightmap::output::distinct(&[("-o", &out), ("--stats", p)])?;
     }
+    refuse_overwriting_inputs(&scene, &out, args.stats.as_deref(), opts.objects)?;
 
     let bar = progress_bar(args.quiet, opts.size.1 as u64);
     let note = |msg: String| {
@@ -172,6 +173,14 @@ pub fn run(args: BakeArgs) -> Result<bool> {
             bar.suspend(|| eprintln!("note: {msg}"));
         }
     };
+    if opts.objects || opts.bounces > 0 {
+        let (triangles, seconds) = lumel::geometry::objects::predicted_unwrap(&scene);
+        if seconds >= 1.0 {
+            note(format!(
+                "laying out the object atlas: unwrapping {triangles} triangles (xatlas, about {seconds:.0} s on a 2-core machine)"
+            ));
+        }
+    }
     let started = backend::start(
         opts.backend,
         opts.device.as_deref(),
@@ -252,6 +261,27 @@ pub fn run(args: BakeArgs) -> Result<bool> {
         summary(&stats)
     );
     Ok(true)
+}
+
+/// Refuses, before the work, any output of the bake — the lightmap, `--stats`, the
+/// object atlas and its JSON — that is one of the files the scene reads.
+fn refuse_overwriting_inputs(
+    scene: &lumel::scene::Scene,
+    out: &Path,
+    stats: Option<&Path>,
+    objects: bool,
+) -> Result<()> {
+    let (atlas, json) = lumel::bake::objects::paths(out);
+    let mut outputs: Vec<(&str, &Path)> = vec![("-o", out)];
+    if let Some(p) = stats {
+        outputs.push(("--stats", p));
+    }
+    if objects {
+        outputs.push(("the object atlas", &atlas));
+        outputs.push(("the object atlas's JSON", &json));
+    }
+    lumel::lightmap::output::not_inputs(&outputs, &scene.inputs)?;
+    Ok(())
 }
 
 /// Stages the object atlas and its JSON beside the lightmap `out` (docs/objects.md),

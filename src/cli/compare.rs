@@ -61,6 +61,9 @@ fn bake_both(
     scene_path: &Path,
 ) -> Result<(lumel::lightmap::Lightmap, lumel::lightmap::Lightmap)> {
     let scene = load_scene(scene_path, false)?;
+    if let Some(path) = &args.diff {
+        lumel::lightmap::output::not_inputs(&[("--diff", path)], &scene.inputs)?;
+    }
     let quality = args.quality.unwrap_or(Quality::Normal);
     let mut opts = Overrides {
         size: Some(args.size.unwrap_or((256, 256))),
@@ -102,6 +105,13 @@ fn bake_both(
 pub fn run(mut args: CompareArgs) -> Result<bool> {
     if let Some(path) = &args.diff {
         check_output(path)?;
+        let read = lumel::scene::inputs::Inputs::new();
+        for (role, p) in [("input A", &args.a), ("input B", &args.b)] {
+            if let Some(p) = p {
+                read.add(role, p);
+            }
+        }
+        lumel::lightmap::output::not_inputs(&[("--diff", path)], &read)?;
     }
     let (a, b, a_name, b_name) = match (args.scene.clone(), args.a.clone(), args.b.clone()) {
         (Some(scene), _, _) => {

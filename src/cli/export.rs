@@ -3,7 +3,6 @@
 use super::{check_output, load_scene};
 use anyhow::{Context, Result};
 use clap::Args;
-use lumel::lightmap::files;
 use lumel::lightmap::output::Outputs;
 use lumel::tools::export::{glb, ExportInput};
 use std::path::PathBuf;
@@ -41,9 +40,20 @@ pub fn run(args: ExportArgs) -> Result<bool> {
                 args.scene.display()
             ))
         })?;
-    let lightmap =
-        files::read(&lm_path).with_context(|| format!("reading {}", lm_path.display()))?;
     let atlas_path = super::atlas_beside(args.objects.as_deref(), &lm_path);
+    super::refuse_overwriting(&args.output, &scene, &lm_path, atlas_path.as_deref())?;
+    let glb_path = args
+        .output
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("glb"));
+    if !glb_path {
+        return Err(lumel::Error::Usage(format!(
+            "{}: export writes binary glTF; expected a .glb path",
+            args.output.display()
+        ))
+        .into());
+    }
+    let lightmap = super::read_lightmap(&lm_path)?;
     let objects = match &atlas_path {
         Some(p) => Some(super::read_atlas(&scene, p, &lightmap)?),
         None => None,

@@ -112,6 +112,7 @@ fn png_path(p: &Path) -> Result<()> {
 fn paint_scene(out: &Path, scene: &Path, seed: u32) -> Result<bool> {
     check_output(out)?;
     png_path(out)?;
+    lumel::scene::inputs::regular(scene).map_err(|m| lumel::Error::input(scene, 0, m))?;
     let text = std::fs::read_to_string(scene)
         .map_err(|e| lumel::Error::input(scene, 0, format!("cannot read scene file: {e}")))?;
     // The material it paints may be the one the scene names and not there yet: its
@@ -127,6 +128,10 @@ fn paint_scene(out: &Path, scene: &Path, seed: u32) -> Result<bool> {
         .collect();
     let allow = super::ALLOW_OUTSIDE.load(std::sync::atomic::Ordering::Relaxed);
     let s = lumel::scene::Scene::parse_with(scene, &text.join("\n"), allow)?;
+    lumel::lightmap::output::not_inputs(
+        &[("--material", out)],
+        &s.inputs.with(&[("the scene", scene)]),
+    )?;
     write_material(out, &Terrain::from_spec(&s.terrain), seed)?;
     if !names_one {
         outln!(

@@ -49,6 +49,7 @@ pub fn run(args: MergeArgs) -> Result<bool> {
         .filter(|p| !atlases.contains(p))
         .cloned()
         .collect();
+    refuse_overwriting_parts(&args.output, &given)?;
     let mut parts = Vec::with_capacity(given.len());
     for p in &given {
         parts.push((p.clone(), part::read(p).context("reading a part")?));
@@ -77,6 +78,28 @@ pub fn run(args: MergeArgs) -> Result<bool> {
     Ok(true)
 }
 
+/// Refuses an output of the merge (the lightmap, the object atlas and its JSON beside
+/// it) that is one of the parts or what a part carries beside it.
+fn refuse_overwriting_parts(out: &std::path::Path, parts: &[PathBuf]) -> Result<()> {
+    let read = lumel::scene::inputs::Inputs::new();
+    for p in parts {
+        let (atlas, json) = objects::paths(p);
+        read.add("a part", p);
+        read.add("a part's object atlas", &atlas);
+        read.add("a part's object atlas JSON", &json);
+    }
+    let (atlas, json) = objects::paths(out);
+    lumel::lightmap::output::not_inputs(
+        &[
+            ("-o", out),
+            ("the object atlas", &atlas),
+            ("the object atlas's JSON", &json),
+        ],
+        &read,
+    )?;
+    Ok(())
+}
+
 /// The object atlas one part carries beside it (docs/cluster.md: the part holding
 /// lumel (0, 0) bakes it whole): its image (None for an empty atlas) and its JSON.
 /// Two parts carrying one is bad input.
@@ -98,6 +121,7 @@ fn carried_atlas(parts: &[PathBuf]) -> Result<Option<(Option<Lightmap>, String)>
         }
     };
     let (image, json) = objects::paths(part);
+    lumel::scene::inputs::regular(&json).map_err(|m| lumel::Error::input(&json, 0, m))?;
     let text = std::fs::read_to_string(&json)
         .map_err(|e| lumel::Error::input(&json, 0, format!("cannot read it: {e}")))?;
     let image = match image.exists() {

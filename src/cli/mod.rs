@@ -217,6 +217,53 @@ fn load_scene(path: &Path, quiet: bool) -> Result<lumel::scene::Scene> {
     Ok(scene)
 }
 
+/// Refuses `-o OUT` when it is one of what `export` or `preview` reads: the scene's
+/// files, the lightmap `lightmap`, the object atlas `atlas`.
+fn refuse_overwriting(
+    out: &Path,
+    scene: &lumel::scene::Scene,
+    lightmap: &Path,
+    atlas: Option<&Path>,
+) -> Result<()> {
+    let mut more: Vec<(&str, &Path)> = vec![("the lightmap", lightmap)];
+    if let Some(a) = atlas {
+        more.push(("the object atlas", a));
+    }
+    lumel::lightmap::output::not_inputs(&[("-o", out)], &scene.inputs.with(&more))?;
+    Ok(())
+}
+
+/// A lightmap to show or export, read and held to what a lightmap holds: a NaN or an
+/// infinity is bad input naming the file and the first such lumel (it would be drawn
+/// as black or white).
+fn read_lightmap(path: &Path) -> Result<Lightmap> {
+    let lm = lumel::lightmap::files::read(path)
+        .with_context(|| format!("reading the lightmap {}", path.display()))?;
+    finite_lumels(&lm, path, "lightmap")?;
+    Ok(lm)
+}
+
+/// Bad input when `lm` (read from `path`, a `what`) holds a non-finite value.
+fn finite_lumels(lm: &Lightmap, path: &Path, what: &str) -> Result<()> {
+    if let Some(i) = lm
+        .data
+        .iter()
+        .position(|p| p.iter().any(|c| !c.is_finite()))
+    {
+        let (u, v) = (i as u32 % lm.width.max(1), i as u32 / lm.width.max(1));
+        return Err(lumel::Error::input(
+            path,
+            0,
+            format!(
+                "the {what}'s lumel ({u}, {v}) is {:?}; expected finite values",
+                lm.data[i]
+            ),
+        )
+        .into());
+    }
+    Ok(())
+}
+
 /// The object atlas of `scene` laid out again (docs/objects.md: the same scene, texel and
 /// lightmap size give the same layout) and the atlas image at `path`, which must match
 /// it; `lightmap` is the terrain's, of the same bake.
@@ -225,8 +272,9 @@ pub(crate) fn read_atlas(
     path: &Path,
     lightmap: &Lightmap,
 ) -> Result<(ObjectAtlas, Lightmap)> {
-    let image = lumel::lightmap::files::read(path)
-        .with_context(|| format!("reading {}", path.display()))?;
+    let image = lumel::lightmap::files::read_as(path, "an object atlas")
+        .with_context(|| format!("reading the object atlas {}", path.display()))?;
+    finite_lumels(&image, path, "object atlas")?;
     let size = (lightmap.width, lightmap.height);
     let atlas = ObjectAtlas::build(scene, scene.bake.texel, size)?;
     if [image.width, image.height] != atlas.size {

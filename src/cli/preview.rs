@@ -77,6 +77,13 @@ pub fn run(args: PreviewArgs) -> Result<bool> {
         .into());
     }
     check_output(&args.output)?;
+    match &args.lightmap {
+        Some(lm) => {
+            let atlas = super::atlas_beside(args.objects.as_deref(), lm);
+            super::refuse_overwriting(&args.output, &scene, lm, atlas.as_deref())?;
+        }
+        None => lumel::lightmap::output::not_inputs(&[("-o", &args.output)], &scene.inputs)?,
+    }
     let terrain = lumel::geometry::terrain::Terrain::from_spec(&scene.terrain);
     let cam = camera(&args, &scene, &terrain)?;
     let note = |msg: String| {
@@ -152,7 +159,7 @@ fn given_lightmaps(
     scene: &lumel::scene::Scene,
     path: &std::path::Path,
 ) -> Result<(lumel::lightmap::Lightmap, Option<LitObjects>)> {
-    let lightmap = files::read(path).context("reading the lightmap")?;
+    let lightmap = super::read_lightmap(path)?;
     let atlas = super::atlas_beside(args.objects.as_deref(), path);
     let objects = match atlas {
         Some(p) => {

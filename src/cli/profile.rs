@@ -63,6 +63,10 @@ pub struct ProfileArgs {
 /// Profiles, sweeps or replots.
 pub fn run(args: ProfileArgs) -> Result<bool> {
     if let (Some(csv), Some(chart)) = (&args.replot, &args.chart) {
+        let read = lumel::scene::inputs::Inputs::new();
+        read.add("--replot", csv);
+        lumel::lightmap::output::not_inputs(&[("--chart", chart)], &read)?;
+        lumel::scene::inputs::regular(csv).map_err(|m| lumel::Error::input(csv, 0, m))?;
         let text = std::fs::read_to_string(csv)
             .map_err(|e| lumel::Error::input(csv, 0, format!("cannot read: {e}")))?;
         if text.starts_with("scene,backend,quality,") {
@@ -182,7 +186,7 @@ fn profile_json(
 
 /// A sweep's CSV and chart paths (`--csv`, `--chart`, else lumel-sweep-NAME.csv and
 /// .svg), each checked as an output before anything is baked.
-fn sweep_outputs(args: &ProfileArgs, name: &str) -> Result<(PathBuf, PathBuf)> {
+fn sweep_outputs(args: &ProfileArgs, name: &str, scene: &Scene) -> Result<(PathBuf, PathBuf)> {
     let csv_path = args
         .csv
         .clone()
@@ -193,6 +197,12 @@ fn sweep_outputs(args: &ProfileArgs, name: &str) -> Result<(PathBuf, PathBuf)> {
         .unwrap_or_else(|| PathBuf::from(format!("lumel-sweep-{name}.svg")));
     check_output(&csv_path).context("checking the --csv path")?;
     check_output(&chart_path).context("checking the --chart path")?;
+    lumel::lightmap::output::distinct(&[("--csv", &csv_path), ("--chart", &chart_path)])?;
+    let read = match &args.reference {
+        Some(r) => scene.inputs.with(&[("--reference", r)]),
+        None => scene.inputs.clone(),
+    };
+    lumel::lightmap::output::not_inputs(&[("--csv", &csv_path), ("--chart", &chart_path)], &read)?;
     Ok((csv_path, chart_path))
 }
 
@@ -211,7 +221,7 @@ fn run_sweep(
     }
     profile::sweep_applies(base, sweep.param).map_err(lumel::Error::Usage)?;
     let name = sweep.param.name();
-    let (csv_path, chart_path) = sweep_outputs(args, name)?;
+    let (csv_path, chart_path) = sweep_outputs(args, name, base)?;
     let mut csv = lumel::tools::csv::Csv::new(&profile::csv_header());
     let mut points = Vec::new();
     let mut series: Vec<lumel::tools::chart::Series> = args
@@ -285,7 +295,7 @@ fn run_bounce_sweep(
     scene: &Scene,
     opts: &BakeOptions,
 ) -> Result<bool> {
-    let (csv_path, chart_path) = sweep_outputs(args, "bounces")?;
+    let (csv_path, chart_path) = sweep_outputs(args, "bounces", scene)?;
     let mut csv = lumel::tools::csv::Csv::new(&[
         "bounces",
         "backend",
@@ -390,7 +400,7 @@ fn run_quality_sweep(
     scene: &Scene,
     opts: &BakeOptions,
 ) -> Result<bool> {
-    let (csv_path, chart_path) = sweep_outputs(args, "quality")?;
+    let (csv_path, chart_path) = sweep_outputs(args, "quality", scene)?;
     let qualities: Vec<Quality> = sweep
         .values
         .iter()

@@ -49,6 +49,10 @@ pub struct LightView {
     pub tiles: [u32; 2],
     /// Pixels of one tile along x and y (the last tile may use fewer).
     pub tile_size: [u32; 2],
+    /// Where the view is sparse (a mesh far from the terrain): the pixel boxes
+    /// [x0, y0, x1, y1) that hold geometry; only tiles meeting one are drawn. Empty:
+    /// every tile is.
+    pub occupied: Vec<[u32; 4]>,
 }
 
 impl LightView {
@@ -111,7 +115,87 @@ impl LightView {
             extent,
             tiles,
             tile_size,
+            occupied: Vec::new(),
         }
+    }
+
+    /// The view cut to the geometry it holds when that is sparse: `groups` (the
+    /// terrain's points, each lit mesh's corners) give pixel boxes, merged where they
+    /// meet; when more than one stays and together they cover under a quarter of the
+    /// view, the tiles shrink to the largest box (at least 16 pixels) and only those
+    /// meeting a box are drawn ([`Self::used_tiles`]). A house 5 000 units beside a
+    /// 64-unit terrain then costs its own pixels, not a framebuffer across the gap. The
+    /// pixel grid (origin and pitch) is the same either way, so each pixel's value is.
+    pub fn sparse(mut self, groups: &[&[Vec3]]) -> Self {
+        let mut boxes: Vec<[u32; 4]> = groups
+            .iter()
+            .filter(|g| !g.is_empty())
+            .map(|g| self.pixel_box(g))
+            .collect();
+        merge_boxes(&mut boxes);
+        let area = |b: &[u32; 4]| (b[2] - b[0]) as f64 * (b[3] - b[1]) as f64;
+        let covered: f64 = boxes.iter().map(area).sum();
+        let whole = self.extent[0] as f64 * self.extent[1] as f64;
+        if boxes.len() < 2 || 4.0 * covered >= whole {
+            return self;
+        }
+        let side = |k: usize| {
+            let largest = boxes.iter().map(|b| b[k + 2] - b[k]).max().unwrap_or(1);
+            largest
+                .clamp(16, self.tile_size[k].max(16))
+                .min(self.tile_size[k].max(1))
+        };
+        self.tile_size = [side(0), side(1)];
+        self.tiles = [0, 1].map(|k| self.extent[k].div_ceil(self.tile_size[k]));
+        self.occupied = boxes;
+        self
+    }
+
+    /// The pixel box [x0, y0, x1, y1) of `points` in this view, two pixels of margin
+    /// (the jitter's and the rasteriser's) on each side, inside the view.
+    fn pixel_box(&self, points: &[Vec3]) -> [u32; 4] {
+        let b = &self.basis;
+        let mut lo = [f64::INFINITY; 2];
+        let mut hi = [f64::NEG_INFINITY; 2];
+        for p in points {
+            let p = p.as_dvec3();
+            for (k, axis) in [b.right, b.up].into_iter().enumerate() {
+                let px = (p.dot(axis) - self.origin[k]) / self.pitch[k];
+                lo[k] = lo[k].min(px);
+                hi[k] = hi[k].max(px);
+            }
+        }
+        let clamp = |v: f64, k: usize| v.clamp(0.0, self.extent[k] as f64) as u32;
+        [
+            clamp(lo[0].floor() - 2.0, 0),
+            clamp(lo[1].floor() - 2.0, 1),
+            clamp(hi[0].ceil() + 2.0, 0),
+            clamp(hi[1].ceil() + 2.0, 1),
+        ]
+    }
+
+    /// The tiles to draw, row by row: every tile, or only those meeting an
+    /// [`Self::occupied`] box.
+    pub fn used_tiles(&self) -> Vec<(u32, u32)> {
+        if self.occupied.is_empty() {
+            return (0..self.tiles[1])
+                .flat_map(|ty| (0..self.tiles[0]).map(move |tx| (tx, ty)))
+                .collect();
+        }
+        let mut set = std::collections::BTreeSet::new();
+        for b in &self.occupied {
+            let t0 = [b[0] / self.tile_size[0], b[1] / self.tile_size[1]];
+            let t1 = [
+                (b[2].max(1) - 1) / self.tile_size[0],
+                (b[3].max(1) - 1) / self.tile_size[1],
+            ];
+            for ty in t0[1]..=t1[1].min(self.tiles[1] - 1) {
+                for tx in t0[0]..=t1[0].min(self.tiles[0] - 1) {
+                    set.insert((ty, tx));
+                }
+            }
+        }
+        set.into_iter().map(|(ty, tx)| (tx, ty)).collect()
     }
 
     /// Pixels of tile (tx, ty) actually inside the view.
@@ -212,6 +296,32 @@ pub fn jitter(p: u32, passes: u32) -> [f64; 2] {
     }
     const A: [f64; 2] = [0.754_877_666_246_692_8, 0.569_840_290_998_053_3];
     [0, 1].map(|k| (0.5 + A[k] * p as f64).fract() - 0.5)
+}
+
+/// Merges boxes that meet until none do.
+fn merge_boxes(boxes: &mut Vec<[u32; 4]>) {
+    let meet =
+        |a: &[u32; 4], b: &[u32; 4]| a[0] <= b[2] && b[0] <= a[2] && a[1] <= b[3] && b[1] <= a[3];
+    let mut merged = true;
+    while merged {
+        merged = false;
+        'outer: for i in 0..boxes.len() {
+            for j in i + 1..boxes.len() {
+                if meet(&boxes[i], &boxes[j]) {
+                    let b = boxes.swap_remove(j);
+                    let a = &mut boxes[i];
+                    *a = [
+                        a[0].min(b[0]),
+                        a[1].min(b[1]),
+                        a[2].max(b[2]),
+                        a[3].max(b[3]),
+                    ];
+                    merged = true;
+                    break 'outer;
+                }
+            }
+        }
+    }
 }
 
 #[cfg(test)]

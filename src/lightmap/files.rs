@@ -156,6 +156,14 @@ fn encode_png(lm: &Lightmap, path: &Path, format: Format, one_band: bool) -> Res
 /// Reads a lightmap file (PNG 8/16-bit, EXR or float TIFF) as linear floats (PNG:
 /// value / max).
 pub fn read(path: &Path) -> Result<Lightmap> {
+    read_as(path, "a lightmap")
+}
+
+/// [`read`], the errors calling the file `what` ("an object atlas"); it must be a
+/// regular file (a FIFO would block the read forever).
+pub fn read_as(path: &Path, what: &str) -> Result<Lightmap> {
+    crate::scene::inputs::regular(path)
+        .map_err(|m| Error::input(path, 0, format!("{m}; expected {what}")))?;
     let mut head = [0u8; 4];
     let is_tiff = std::fs::File::open(path)
         .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut head))
@@ -166,7 +174,7 @@ pub fn read(path: &Path) -> Result<Lightmap> {
             Error::input(
                 path,
                 0,
-                format!("cannot read lightmap: {e}; expected a float RGB TIFF"),
+                format!("cannot read it as {what}: {e}; expected a float RGB TIFF"),
             )
         });
     }
@@ -177,7 +185,7 @@ pub fn read(path: &Path) -> Result<Lightmap> {
         Error::input(
             path,
             0,
-            format!("cannot read lightmap: {e}; expected a PNG, EXR or TIFF file"),
+            format!("cannot read it as {what}: {e}; expected a PNG, EXR or TIFF file"),
         )
     })?;
     let (w, h) = (img.width(), img.height());

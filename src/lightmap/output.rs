@@ -83,6 +83,24 @@ pub fn distinct(paths: &[(&str, &Path)]) -> Result<()> {
     Ok(())
 }
 
+/// Refuses any of `outputs` that is one of the command's `inputs` (`bake -o` the scene's
+/// own heightmap, `export -o` the scene file, `compare A B --diff A`), by path, through
+/// links and hard links ([`distinct`]'s comparison): writing it would destroy what the
+/// command reads. Checked before any work.
+pub fn not_inputs(outputs: &[(&str, &Path)], inputs: &crate::scene::inputs::Inputs) -> Result<()> {
+    let inputs = inputs.list();
+    for (what, out) in outputs {
+        if let Some((role, p)) = inputs.iter().find(|(_, p)| same_file(out, p)) {
+            return Err(Error::Usage(format!(
+                "{what} {} is {role} this command reads ({}); expected an output that is not one of its inputs",
+                out.display(),
+                p.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
 fn same_file(a: &Path, b: &Path) -> bool {
     use std::os::unix::fs::MetadataExt;
     if let (Ok(ma), Ok(mb)) = (std::fs::metadata(a), std::fs::metadata(b)) {

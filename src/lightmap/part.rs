@@ -115,15 +115,66 @@ pub fn encode(part: &Part, path: &Path) -> Result<()> {
     other.insert(Text::from("lumel.blur"), text(&format!("{:?}", hd.blur)));
     let meta = serde_json::to_string(&hd.meta).map_err(|e| Error::Internal(e.to_string()))?;
     other.insert(Text::from("lumel.meta"), text(&meta));
+    other.insert(
+        Text::from("lumel.check"),
+        text(&checksum(&fields(hd, &meta), lm, holes)),
+    );
     image.write().to_file(path).map_err(|e| Error::Io {
         context: format!("writing part {}", path.display()),
         cause: std::io::Error::other(e.to_string()),
     })
 }
 
+/// The header fields merge uses, as the text [`checksum`] covers: the window, the
+/// whole size, the hash, the blur and the meta JSON, as they are stored.
+fn fields(hd: &PartHeader, meta_json: &str) -> String {
+    format!(
+        "{}|{},{}|{}|{:?}|{meta_json}",
+        hd.window.text(),
+        hd.full.0,
+        hd.full.1,
+        hd.hash,
+        hd.blur
+    )
+}
+
+/// FNV-1a over `fields` and every lumel's bits and nodata flag: what `lumel.check`
+/// holds, so that a part changed after the bake (its lumels, its `lumel.full`, …) is
+/// told from one the bake wrote. An integrity check, not a signature.
+fn checksum(fields: &str, lm: &Lightmap, holes: &[bool]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |bytes: &[u8]| {
+        for b in bytes {
+            h ^= *b as u64;
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    };
+    eat(fields.as_bytes());
+    for (i, p) in lm.data.iter().enumerate() {
+        for c in p {
+            eat(&c.to_bits().to_le_bytes());
+        }
+        eat(&[holes.get(i).copied().unwrap_or(false) as u8]);
+    }
+    format!("{h:016x}")
+}
+
+/// `lumel.full`'s text as W,H: two whole numbers from 1 to the largest lightmap side.
+fn full_size(s: &str) -> Option<(u32, u32)> {
+    let (w, h) = s.split_once(',')?;
+    let side = |t: &str| {
+        t.trim()
+            .parse::<u32>()
+            .ok()
+            .filter(|v| (1..=crate::scene::MAX_LIGHTMAP_SIDE).contains(v))
+    };
+    Some((side(w)?, side(h)?))
+}
+
 /// Reads a part written by [`encode`]; a file without the header is bad input.
 pub fn read(path: &Path) -> Result<Part> {
     let bad = |what: String| Error::input(path, 0, what);
+    crate::scene::inputs::regular(path).map_err(|m| bad(format!("{m}; expected a part")))?;
     let image = read_first_rgba_layer_from_file(
         path,
         |res, _| {
@@ -164,9 +215,20 @@ pub fn read(path: &Path) -> Result<Part> {
     let window = attr("lumel.window")
         .and_then(|s| Region::parse(&s))
         .ok_or_else(|| missing("lumel.window"))?;
-    let full = attr("lumel.full")
-        .and_then(|s| crate::scene::parse_size(&s.replace(',', "x")))
-        .ok_or_else(|| missing("lumel.full"))?;
+    let full_text = attr("lumel.full").ok_or_else(|| missing("lumel.full"))?;
+    let full = full_size(&full_text).ok_or_else(|| {
+        bad(format!(
+            "lumel.full is {full_text:?}; expected W,H, two whole numbers from 1 to {}",
+            crate::scene::MAX_LIGHTMAP_SIDE
+        ))
+    })?;
+    let window_text = attr("lumel.window").unwrap_or_default();
+    if !window.fits(full) {
+        return Err(bad(format!(
+            "lumel.window {window_text} lies outside the {}x{} lightmap of lumel.full",
+            full.0, full.1
+        )));
+    }
     let hash = attr("lumel.hash").ok_or_else(|| missing("lumel.hash"))?;
     let blur_text = attr("lumel.blur").ok_or_else(|| missing("lumel.blur"))?;
     let blur = blur_text
@@ -178,12 +240,13 @@ pub fn read(path: &Path) -> Result<Part> {
                 "lumel.blur is {blur_text:?}; expected a blur σ from 0 to {MAX_BLUR} lumels"
             ))
         })?;
-    let mut meta: PartMeta = match attr("lumel.meta") {
-        Some(j) => serde_json::from_str(&j)
-            .map_err(|e| bad(format!("lumel.meta is not what `lumel bake` writes: {e}")))?,
-        None => return Err(missing("lumel.meta")),
-    };
+    let meta_json = attr("lumel.meta").ok_or_else(|| missing("lumel.meta"))?;
+    let mut meta: PartMeta = serde_json::from_str(&meta_json)
+        .map_err(|e| bad(format!("lumel.meta is not what `lumel bake` writes: {e}")))?;
+    let check = attr("lumel.check").ok_or_else(|| missing("lumel.check"))?;
     let (w, px, holes) = image.layer_data.channel_data.pixels;
+    // The checksum covers the alpha as written: all 1 without nodata.
+    let holes_as_read = holes.clone();
     if meta.nodata.is_some() {
         meta.holes = holes;
     }
@@ -196,7 +259,13 @@ pub fn read(path: &Path) -> Result<Part> {
             window.h
         )));
     }
-    Ok(Part {
+    if let Some(i) = px.iter().position(|p| p.iter().any(|c| !c.is_finite())) {
+        return Err(bad(format!(
+            "lumel {} of the part is {:?}; expected finite values (a bake writes no other)",
+            i, px[i]
+        )));
+    }
+    let part = Part {
         header: PartHeader {
             window,
             full,
@@ -209,7 +278,23 @@ pub fn read(path: &Path) -> Result<Part> {
             height: window.h,
             data: px,
         },
-    })
+    };
+    let stored_holes = if part.header.meta.nodata.is_some() {
+        part.header.meta.holes.clone()
+    } else {
+        holes_as_read
+    };
+    let expected = checksum(
+        &fields(&part.header, &meta_json),
+        &part.lumels,
+        &stored_holes,
+    );
+    if expected != check {
+        return Err(bad(format!(
+            "its lumels or header were changed after the bake (lumel.check {check}, the file's contents give {expected}); expected a part as `lumel bake` wrote it: bake it again"
+        )));
+    }
+    Ok(part)
 }
 
 /// The largest blur σ in lumels, for `--blur`, `[bake] blur` and a part's header.

@@ -111,6 +111,12 @@ impl Heightmap {
             })?,
             None => read_image(path, scene, line, warnings)?,
         };
+        if let Some(g) = hm.geo.take() {
+            hm.geo = Some(
+                hm.orient(g)
+                    .map_err(|e| err(format!("heightmap {}: {e}", path.display())))?,
+            );
+        }
         if hm.width < 2 || hm.height < 2 {
             return Err(err(format!(
                 "heightmap {} is {}x{}; expected at least 2x2 pixels",
@@ -121,6 +127,77 @@ impl Heightmap {
         }
         hm.fill_holes(path, scene, line, nodata, warnings)?;
         Ok(hm)
+    }
+
+    /// Puts a georeferenced raster in world orientation (docs/gis.md): rows from north
+    /// to south, columns from west to east. A south-up raster (its raster → model
+    /// transform's Y growing with the row) has its rows flipped, an east-left one its
+    /// columns, and `g` is rewritten for the flipped raster, so that what is baked and
+    /// written lies on the DEM. A rotated or sheared transform is refused.
+    fn orient(&mut self, mut g: GeoReference) -> std::result::Result<GeoReference, String> {
+        // Raster coordinates of the far edge: pixel corners (PixelIsArea) or centres.
+        let edge = |n: usize| {
+            if g.pixel_is_point() {
+                n as f64 - 1.0
+            } else {
+                n as f64
+            }
+        };
+        let (cols, rows) = (edge(self.width), edge(self.height));
+        let (mut flip_x, mut flip_y) = (false, false);
+        if let Some(m) = g.transformation.as_mut().filter(|m| m.len() == 16) {
+            if m[1] != 0.0 || m[4] != 0.0 {
+                return Err(format!(
+                    "its ModelTransformationTag rotates or shears the raster (X += {} per row, Y += {} per column); expected a north-up or south-up raster (warp it first, e.g. gdalwarp)",
+                    m[1], m[4]
+                ));
+            }
+            if m[0] < 0.0 {
+                flip_x = true;
+                for r in 0..4 {
+                    m[4 * r + 3] += m[4 * r] * cols;
+                    m[4 * r] = -m[4 * r];
+                }
+            }
+            if m[5] > 0.0 {
+                flip_y = true;
+                for r in 0..4 {
+                    m[4 * r + 3] += m[4 * r + 1] * rows;
+                    m[4 * r + 1] = -m[4 * r + 1];
+                }
+            }
+        } else if let (Some(sc), Some(tp)) = (g.pixel_scale.as_mut(), g.tiepoints.as_mut()) {
+            if sc.len() >= 2 && tp.len() == 6 {
+                // X = X0 + (I − I0)·Sx, Y = Y0 − (J − J0)·Sy: the flipped raster's tie
+                // point is the old far edge.
+                if sc[0] < 0.0 {
+                    flip_x = true;
+                    tp[3] += (cols - tp[0]) * sc[0];
+                    tp[0] = 0.0;
+                    sc[0] = -sc[0];
+                }
+                if sc[1] < 0.0 {
+                    flip_y = true;
+                    tp[4] -= (rows - tp[1]) * sc[1];
+                    tp[1] = 0.0;
+                    sc[1] = -sc[1];
+                }
+            }
+        }
+        let (w, h) = (self.width, self.height);
+        if flip_y {
+            for j in 0..h / 2 {
+                for i in 0..w {
+                    self.values.swap(j * w + i, (h - 1 - j) * w + i);
+                }
+            }
+        }
+        if flip_x {
+            for row in self.values.chunks_mut(w.max(1)) {
+                row.reverse();
+            }
+        }
+        Ok(g)
     }
 
     /// Holes are non-finite values (NaN and GDAL_NODATA are stored as NaN by the

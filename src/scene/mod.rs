@@ -3,6 +3,7 @@
 pub mod ground;
 pub mod heightmap;
 pub mod ini;
+pub mod inputs;
 pub mod lighting;
 pub mod paths;
 pub mod quantity;
@@ -266,6 +267,9 @@ pub struct Scene {
     pub warnings: Vec<String>,
     /// Values worked out from the scene once and kept (see [`Memo`]).
     pub memo: Memo,
+    /// Every file the scene made lumel read, with its role (the heightmap, a mesh's
+    /// buffers and textures), and the scene file itself: what no output may be.
+    pub inputs: inputs::Inputs,
 }
 
 /// What a bake works out from a scene once and keeps for the next bake of it: the
@@ -332,6 +336,8 @@ impl Scene {
 
     /// [`Scene::load`]; with `allow_outside`, paths may lead anywhere.
     pub fn load_with(path: &Path, allow_outside: bool) -> Result<Scene> {
+        inputs::regular(path)
+            .map_err(|m| Error::input(path, 0, format!("{m}; expected a scene file")))?;
         let bytes = std::fs::read(path)
             .map_err(|e| Error::input(path, 0, format!("cannot read scene file: {e}")))?;
         Self::parse_with(path, ini::decode(path, &bytes)?, allow_outside)
@@ -443,6 +449,7 @@ impl Scene {
             bake: bake.unwrap_or_default(),
             warnings: cx.warnings,
             memo: Memo::default(),
+            inputs: cx.confinement.read.with(&[("the scene", path)]),
         })
     }
 }
@@ -637,20 +644,11 @@ impl Cx<'_> {
             ));
         }
         let p = self.dir.join(&e.value);
+        // Checked before it is opened: a FIFO would block the open forever.
         self.confinement
-            .check(&e.value, &p)
-            .map_err(|m| self.err(e.line, m))?;
-        match std::fs::File::open(&p) {
-            Ok(_) if p.is_file() => Ok(p),
-            Ok(_) => Err(self.err(
-                e.line,
-                format!("{} is not a file; expected {what}", p.display()),
-            )),
-            Err(err) => Err(self.err(
-                e.line,
-                format!("cannot open {}: {err}; expected {what}", p.display()),
-            )),
-        }
+            .input(&format!("`{}` ({what})", e.key), &e.value, &p)
+            .map_err(|m| self.err(e.line, format!("{m}; expected {what}")))?;
+        Ok(p)
     }
 
     fn terrain(&mut self, s: &Section) -> Result<TerrainSpec> {

@@ -10,6 +10,8 @@ use std::path::{Component, Path, PathBuf};
 pub struct Confinement {
     root: PathBuf,
     allow_outside: bool,
+    /// Every input checked through [`Confinement::input`], with its role.
+    pub read: super::inputs::Inputs,
 }
 
 impl Confinement {
@@ -24,6 +26,7 @@ impl Confinement {
         Confinement {
             root: resolved(root),
             allow_outside,
+            read: super::inputs::Inputs::new(),
         }
     }
 
@@ -32,6 +35,7 @@ impl Confinement {
         Confinement {
             root: PathBuf::new(),
             allow_outside: true,
+            read: super::inputs::Inputs::new(),
         }
     }
 
@@ -54,6 +58,17 @@ impl Confinement {
                 resolved(path).display()
             ));
         }
+        Ok(())
+    }
+}
+
+impl Confinement {
+    /// [`Confinement::check`] for a file about to be read in `role`: it must also be a
+    /// regular file ([`super::inputs::regular`]), and it is recorded in [`Self::read`].
+    pub fn input(&self, role: &str, named: &str, path: &Path) -> Result<(), String> {
+        self.check(named, path)?;
+        super::inputs::regular(path)?;
+        self.read.add(role, path);
         Ok(())
     }
 }

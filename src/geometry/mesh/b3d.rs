@@ -93,21 +93,21 @@ fn brus(r: &mut Reader, c: &Chunk, brushes: &mut Brushes) -> Result<(), String> 
     while r.pos < c.end {
         r.string(c.end, "a brush name")?;
         let rgb = r.vec3(c.end, "a brush colour")?;
-        if !rgb.is_finite() {
-            return Err(format!(
-                "brush {} in BRUS at byte {} has a non-finite colour",
+        super::check_albedo(
+            &format!(
+                "brush {} in BRUS at byte {}",
                 brushes.colours.len(),
                 c.start - 8
-            ));
-        }
+            ),
+            "colour",
+            &rgb.to_array(),
+        )?;
         r.bytes(
             16 + 4 * textures as usize,
             c.end,
             "a brush's alpha, shininess, blend, fx and textures",
         )?;
-        brushes
-            .colours
-            .push(rgb.clamp(Vec3::ZERO, Vec3::ONE).to_array());
+        brushes.colours.push(rgb.to_array());
     }
     Ok(())
 }

@@ -24,7 +24,11 @@ pub fn load(path: &Path, confinement: &Confinement) -> Result<MeshData, String> 
             if !uri.starts_with("data:") {
                 let named = uri_file_name(uri);
                 confinement
-                    .check(&named, &base.join(&named))
+                    .input(
+                        &format!("buffer {} of {}", b.index(), path.display()),
+                        &named,
+                        &base.join(&named),
+                    )
                     .map_err(|m| format!("buffer {}: {m}", b.index()))?;
             }
         }
@@ -141,7 +145,12 @@ fn visit(
             primitive(&prim, world, data, out)
                 .map_err(|e| format!("mesh {} primitive {}: {e}", mesh.index(), prim.index()))?;
             let material = prim.material();
-            if material.index().is_some() {
+            if let Some(k) = material.index() {
+                super::check_albedo(
+                    &format!("material {k}"),
+                    "baseColorFactor",
+                    &material.pbr_metallic_roughness().base_color_factor(),
+                )?;
                 let colour = base_colour(&material, &mut found.textures).map_err(|e| {
                     format!(
                         "material {}: base colour texture, {e}",

@@ -76,7 +76,8 @@ impl<'a> TextureMeans<'a> {
         }
         let named = super::gltf_file::uri_file_name(uri);
         let path = self.base.join(&named);
-        self.confinement.check(&named, &path)?;
+        self.confinement
+            .input("a texture of a glTF mesh", &named, &path)?;
         std::fs::read(&path).map_err(|e| format!("cannot read {}: {e}", path.display()))
     }
 }

@@ -32,6 +32,20 @@ pub struct MeshData {
     pub albedo: Option<[f32; 3]>,
 }
 
+/// Checks a colour a mesh file gives a material (glTF's `baseColorFactor`, OBJ's `Kd`):
+/// an albedo, so each channel finite and from 0 to 1 as both formats define it, like the
+/// scene's `albedo` key. The error names `what` (the material) and the values.
+pub(crate) fn check_albedo(what: &str, key: &str, c: &[f32]) -> Result<(), String> {
+    if c.iter().all(|v| v.is_finite() && (0.0..=1.0).contains(v)) {
+        return Ok(());
+    }
+    let shown: Vec<String> = c.iter().map(|v| format!("{v}")).collect();
+    Err(format!(
+        "{what}: `{key}` is [{}]; expected each channel from 0 to 1 (an albedo)",
+        shown.join(", ")
+    ))
+}
+
 /// A mesh file's own lightmap UV set.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FileUvs {
@@ -146,6 +160,16 @@ impl MeshData {
             return Err(format!(
                 "vertex {i} is {:?}; expected finite coordinates",
                 self.positions[i]
+            ));
+        }
+        let has_area = self.triangles.iter().any(|t| {
+            let [a, b, c] = t.map(|i| self.positions[i as usize]);
+            (b - a).cross(c - a).length_squared() > 0.0
+        });
+        if !has_area {
+            return Err(format!(
+                "all {} triangles have zero area; expected at least one with a surface",
+                self.triangles.len()
             ));
         }
         Ok(())

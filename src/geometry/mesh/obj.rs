@@ -18,15 +18,25 @@ pub fn load(path: &Path, confinement: &Confinement) -> Result<MeshData, String> 
     let file = std::fs::File::open(path).map_err(|e| format!("cannot read: {e}"))?;
     let mut reader = std::io::BufReader::new(file);
     let base = path.parent().unwrap_or(Path::new("."));
+    // A material library that is there but no regular file (a FIFO would block the
+    // open forever) is bad input; one that is missing or outside is passed over.
+    let not_regular = std::cell::RefCell::new(None);
     let (models, materials) = tobj::load_obj_buf(&mut reader, &opts, |mtl| {
         let named = mtl.to_string_lossy();
         let full = base.join(mtl);
-        if confinement.check(&named, &full).is_err() {
+        if confinement.check(&named, &full).is_err() || !full.exists() {
+            return Err(tobj::LoadError::OpenFileFailed);
+        }
+        if let Err(m) = confinement.input("its material library", &named, &full) {
+            *not_regular.borrow_mut() = Some(m);
             return Err(tobj::LoadError::OpenFileFailed);
         }
         tobj::load_mtl(&full)
     })
     .map_err(|e| format!("not a readable OBJ file: {e}"))?;
+    if let Some(m) = not_regular.into_inner() {
+        return Err(format!("its material library: {m}"));
+    }
     let materials = materials.unwrap_or_default();
     let mut parts = Vec::new();
     let mut out = MeshData::new(Vec::new(), Vec::new());
@@ -55,12 +65,10 @@ pub fn load(path: &Path, confinement: &Confinement) -> Result<MeshData, String> 
                     first_vertex + t[2],
                 ]
             }));
-        let kd = m
-            .mesh
-            .material_id
-            .and_then(|k| materials.get(k))
-            .and_then(|mat| mat.diffuse);
-        if let Some(kd) = kd {
+        let material = m.mesh.material_id.and_then(|k| materials.get(k));
+        let kd = material.and_then(|mat| mat.diffuse);
+        if let (Some(kd), Some(mat)) = (kd, material) {
+            super::check_albedo(&format!("material `{}`", mat.name), "Kd", &kd)?;
             parts.push((first, out.triangles.len(), kd));
         }
     }

@@ -115,8 +115,7 @@ impl ObjectAtlas {
         // The surface alone needs area / texel² texels: refuse before unwrapping at a
         // density the atlas could never hold (xatlas would pack for minutes).
         let (least, surface) = surface_texels(scene, texel);
-        let most = MAX_ATLAS_SIDE as f64 * MAX_ATLAS_SIDE as f64;
-        if least > most {
+        if least > MAX_ATLAS_TEXELS as f64 {
             return Err(too_large(
                 scene,
                 &placed,
@@ -126,6 +125,7 @@ impl ObjectAtlas {
                 ),
             ));
         }
+        check_unwraps(scene, &placed)?;
         let (layouts, unwrap_ms) = file_layouts(scene, &placed, texel, &mut warnings)?;
         let rects: Vec<[u32; 2]> = placed
             .iter()
@@ -254,16 +254,66 @@ fn file_layouts(
     Ok((layouts, unwrap_ms))
 }
 
-/// The atlas would exceed [`MAX_ATLAS_SIDE`]: bad input at the first mesh's line.
+/// Every mesh file that would be unwrapped must be small enough
+/// ([`unwrap::check_unwrap`]): bad input at its `[mesh]` line, before any layout.
+fn check_unwraps(scene: &Scene, placed: &[usize]) -> Result<()> {
+    for &i in placed {
+        let m = &scene.meshes[i];
+        if unwrap::needs_unwrap(&m.mesh) {
+            unwrap::check_unwrap(&m.mesh).map_err(|e| {
+                Error::input(
+                    &scene.path,
+                    m.line,
+                    format!("mesh file {}: {e}", m.file.display()),
+                )
+            })?;
+        }
+    }
+    Ok(())
+}
+
+/// The triangles xatlas would unwrap for `scene`'s lit meshes (each file once) and
+/// about how many seconds that takes ([`unwrap::predicted_unwrap_seconds`]): what a
+/// bake says before a long layout.
+pub fn predicted_unwrap(scene: &Scene) -> (usize, f64) {
+    let mut seen = std::collections::HashSet::new();
+    scene
+        .meshes
+        .iter()
+        .filter(|m| m.lightmap && unwrap::needs_unwrap(&m.mesh) && seen.insert(&m.file))
+        .map(|m| m.mesh.triangles.len())
+        .fold((0, 0.0), |(n, s), t| {
+            (n + t, s + unwrap::predicted_unwrap_seconds(t))
+        })
+}
+
+/// The most texels the meshes' surface may ask of an atlas, before padding: 2²² (a
+/// 2048² atlas). Laying out a denser one takes minutes here (xatlas packs at that
+/// density: the house at `texel = 0.01`, 6.7 M texels, 108 s on the 2-core VM), far
+/// more than baking it.
+pub const MAX_ATLAS_TEXELS: u64 = 1 << 22;
+
+/// The atlas would exceed [`MAX_ATLAS_TEXELS`] or [`MAX_ATLAS_SIDE`]: bad input at the
+/// first mesh's line, naming `texel` and a value that fits.
 fn too_large(scene: &Scene, placed: &[usize], texel: f32, asked: String) -> Error {
+    let (least, _) = surface_texels(scene, texel);
+    let fit = fitting_texel(texel, least, MAX_ATLAS_TEXELS as f64);
     Error::input(
         &scene.path,
         scene.meshes[placed[0]].line,
         format!(
-            "the object atlas would need {asked} asked by {} meshes at texel = {texel}; expected at most {MAX_ATLAS_SIDE} texels along each side: raise `[bake] texel` or set `lightmap = no` on some meshes",
+            "the object atlas would need {asked} asked by {} meshes at texel = {texel}; expected at most {MAX_ATLAS_TEXELS} texels ({MAX_ATLAS_SIDE} along a side at most): raise `[bake] texel` to {fit:.4} or more, or set `lightmap = no` on some meshes",
             placed.len()
         ),
     )
+}
+
+/// The texel side at which `least` texels (at `texel`) become `most`, rounded up to
+/// four significant digits: the surface's texels fall with the square of the side.
+pub fn fitting_texel(texel: f32, least: f64, most: f64) -> f64 {
+    let t = texel as f64 * (least / most).sqrt().max(1.0);
+    let digits = 10f64.powf(t.log10().floor() - 3.0);
+    (t / digits).ceil() * digits
 }
 
 /// The atlas's texel side: `texel`, else the terrain's lumel size for a `size`

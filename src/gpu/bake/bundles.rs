@@ -298,6 +298,7 @@ fn fit(travel: Vec3, corners: &[Vec3], pitch: f64) -> LightView {
         extent,
         tiles: [1, 1],
         tile_size: extent,
+        occupied: Vec::new(),
     }
 }
 

@@ -166,7 +166,16 @@ fn run(
                 .flat_map(|i| scene.meshes[i.mesh].world_corners()),
         );
     }
-    let plan = Plan::new(scene, params, &terrain, &fitted, &corners, max_dim)?;
+    let lit: Vec<Vec<glam::Vec3>> = atlas.map_or(Vec::new(), |a| {
+        a.instances
+            .iter()
+            .map(|i| scene.meshes[i.mesh].world_corners().to_vec())
+            .collect()
+    });
+    let groups: Vec<&[glam::Vec3]> = std::iter::once(&geometry.points[..])
+        .chain(lit.iter().map(|c| &c[..]))
+        .collect();
+    let plan = Plan::new(scene, params, &terrain, &fitted, &corners, &groups, max_dim)?;
     let texels = atlas.map_or(0, |a| a.texel_count());
     (params.memory_check)(plan.framebuffer[0] as u64 * plan.framebuffer[1] as u64)?;
 

@@ -56,8 +56,8 @@ pub struct Frame {
 pub fn view_frames(view: &LightView, passes: u32, keep: Option<[u32; 4]>) -> Vec<Frame> {
     let mut out = Vec::new();
     for p in 0..passes {
-        for ty in 0..view.tiles[1] {
-            for tx in 0..view.tiles[0] {
+        for &(tx, ty) in &view.used_tiles() {
+            {
                 let ext = view.tile_extent(tx, ty);
                 let corner = [tx * view.tile_size[0], ty * view.tile_size[1]];
                 let Some((offset, extent)) = window_in_tile(corner, ext, keep) else {
@@ -267,14 +267,17 @@ pub struct Plan {
 }
 
 impl Plan {
-    /// The plan for `scene` with `params`: views fit around `points` (the terrain's) and
-    /// `occluders` (the meshes' corners); no tile side exceeds `max_dim`.
+    /// The plan for `scene` with `params`: views fit around `points` (the terrain's and
+    /// the lit meshes') and `occluders` (the meshes' corners), drawn only where `groups`
+    /// (the terrain's points, each lit mesh's corners) are when they lie far apart
+    /// ([`LightView::sparse`]); no tile side exceeds `max_dim`.
     pub fn new(
         scene: &Scene,
         params: &VulkanParams,
         terrain: &Terrain,
         points: &[Vec3],
         occluders: &[Vec3],
+        groups: &[&[Vec3]],
         max_dim: u32,
     ) -> Result<Plan> {
         let [w, h] = params.size;
@@ -312,6 +315,7 @@ impl Plan {
                     d.budget,
                     tile_max,
                 )
+                .sparse(groups)
             })
             .collect();
         let corners: Vec<Vec3> = points.iter().chain(occluders).copied().collect();
@@ -335,7 +339,7 @@ impl Plan {
             .fold([1u32, 1u32], |a, s| [a[0].max(s[0]), a[1].max(s[1])]);
         let max_tiles = views
             .iter()
-            .map(|v| v.tiles[0] * v.tiles[1])
+            .map(|v| v.used_tiles().len() as u32)
             .chain(lamps.iter().map(|_| 6))
             .max()
             .unwrap_or(1);
