@@ -16,6 +16,7 @@ mod fuzz;
 mod generate;
 mod gis;
 mod hardening;
+mod hardening_three;
 mod lamps;
 mod layering;
 mod meshes;

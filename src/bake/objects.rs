@@ -57,7 +57,7 @@ fn fits_memory(scene: &Scene, opts: &BakeOptions) -> Result<()> {
     let most = limit.bytes as f64 / ATLAS_BYTES_PER_SURFACE_TEXEL;
     let fit = crate::geometry::objects::fitting_texel(texel, least, most);
     Err(crate::Error::Usage(format!(
-        "{}: the object atlas alone needs about {:.0} MiB of host memory at texel = {texel} ({least:.3e} texels of mesh surface) and {:.0} MiB is available ({}); raise `[bake] texel` to {fit:.4} or more, or set `lightmap = no` on some meshes",
+        "{}: the object atlas alone needs about {:.0} MiB of host memory at texel = {texel} ({least:.3e} texels of mesh surface) and {:.0} MiB is available ({}); raise `[bake] texel` to {fit} or more, or set `lightmap = no` on some meshes",
         scene.path.display(),
         need / (1u64 << 20) as f64,
         limit.bytes as f64 / (1u64 << 20) as f64,

@@ -302,18 +302,21 @@ fn too_large(scene: &Scene, placed: &[usize], texel: f32, asked: String) -> Erro
         &scene.path,
         scene.meshes[placed[0]].line,
         format!(
-            "the object atlas would need {asked} asked by {} meshes at texel = {texel}; expected at most {MAX_ATLAS_TEXELS} texels ({MAX_ATLAS_SIDE} along a side at most): raise `[bake] texel` to {fit:.4} or more, or set `lightmap = no` on some meshes",
+            "the object atlas would need {asked} asked by {} meshes at texel = {texel}; expected at most {MAX_ATLAS_TEXELS} texels ({MAX_ATLAS_SIDE} along a side at most): raise `[bake] texel` to {fit} or more, or set `lightmap = no` on some meshes",
             placed.len()
         ),
     )
 }
 
-/// The texel side at which `least` texels (at `texel`) become `most`, rounded up to
-/// four significant digits: the surface's texels fall with the square of the side.
-pub fn fitting_texel(texel: f32, least: f64, most: f64) -> f64 {
+/// The texel side at which `least` texels (at `texel`) become at most `most`, rounded
+/// up to three significant digits and written out: the surface's texels fall with the
+/// square of the side.
+pub fn fitting_texel(texel: f32, least: f64, most: f64) -> String {
     let t = texel as f64 * (least / most).sqrt().max(1.0);
-    let digits = 10f64.powf(t.log10().floor() - 3.0);
-    (t / digits).ceil() * digits
+    let e = t.log10().floor() as i32 - 2;
+    let step = 10f64.powi(e);
+    let decimals = (-e).max(0) as usize;
+    format!("{:.*}", decimals, (t / step).ceil() * step)
 }
 
 /// The atlas's texel side: `texel`, else the terrain's lumel size for a `size`
