@@ -47,7 +47,16 @@ fn a_short_campaign_over_every_target_finds_no_crash_or_hang() {
         "{text}\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    for target in ["scene", "keys", "obj", "gltf", "b3d", "heightmap"] {
+    for target in [
+        "scene",
+        "keys",
+        "obj",
+        "gltf",
+        "b3d",
+        "colours",
+        "geotiff",
+        "heightmap",
+    ] {
         assert!(text.contains(target), "{target} not fuzzed: {text}");
     }
     let total: u64 = text
@@ -56,7 +65,28 @@ fn a_short_campaign_over_every_target_finds_no_crash_or_hang() {
         .and_then(|l| l.split_whitespace().next())
         .and_then(|n| n.parse().ok())
         .unwrap_or(0);
-    // 800 inputs for each of the 9 targets (the heightmap target once per format): a
-    // count, not a time, so a loaded machine runs the same campaign.
-    assert_eq!(total, 7200, "{text}");
+    // 800 inputs for each of the 12 targets (the heightmap target once per format, the
+    // colours once for glTF and once for OBJ material libraries): a count, not a time,
+    // so a loaded machine runs the same campaign.
+    assert_eq!(total, 9600, "{text}");
+}
+
+#[test]
+fn a_material_library_colour_of_two_values_is_an_error_not_a_panic() {
+    // Found by lumel-fuzz's `colours` target: tobj 4.0 unwraps `Kd 0 0.2` into three.
+    let dir = tempfile::tempdir().unwrap();
+    let mtl = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/fuzz/mtl-two-values.mtl");
+    std::fs::copy(&mtl, dir.path().join("k.mtl")).unwrap();
+    let obj = dir.path().join("k.obj");
+    std::fs::write(
+        &obj,
+        "mtllib k.mtl\nusemtl paint\nv 0 0 0\nv 1 0 0\nv 0 0 1\nf 1 2 3\n",
+    )
+    .unwrap();
+    let r = std::panic::catch_unwind(|| lumel::geometry::mesh::MeshData::load(&obj));
+    match r {
+        Ok(Err(e)) => assert!(e.contains("`Kd` has fewer than three values"), "{e}"),
+        Ok(Ok(_)) => panic!("a broken material library loaded"),
+        Err(_) => panic!("panicked"),
+    }
 }

@@ -362,16 +362,18 @@ fn merge_checks_the_parts_blur() {
         b[k..k + to.len()].copy_from_slice(to.as_bytes());
         std::fs::write(part(i), b).unwrap();
     };
+    // Since round three a part's checksum covers its blur: the changed part is named
+    // whichever order the parts come in.
     patch("1", "1.0", "1.5");
     expect(
         &["merge", s(&part("0")), s(&part("1")), "-o", s(&out)],
         2,
-        &["p1.exr", "σ = 1.5"],
+        &["p1.exr", "changed after the bake"],
     );
     expect(
         &["merge", s(&part("1")), s(&part("0")), "-o", s(&out)],
         2,
-        &["p0.exr", "σ = 1"],
+        &["p1.exr", "changed after the bake"],
     );
     patch("0", "1.0", "NaN");
     patch("1", "1.5", "inf");

@@ -51,18 +51,28 @@ fn fits_memory(scene: &Scene, opts: &BakeOptions) -> Result<()> {
     let texel = crate::geometry::objects::texel_side(scene, opts.texel, opts.size);
     let (least, _) = crate::geometry::objects::surface_texels(scene, texel);
     let need = least * ATLAS_BYTES_PER_SURFACE_TEXEL;
-    if need <= limit.bytes as f64 {
+    // Past the layout's own bound, ObjectAtlas::build refuses it (naming its limit).
+    let beyond = least > crate::geometry::objects::MAX_ATLAS_TEXELS as f64;
+    if need <= limit.bytes as f64 || beyond {
         return Ok(());
     }
+    let line = scene
+        .meshes
+        .iter()
+        .find(|m| m.lightmap)
+        .map_or(0, |m| m.line);
     let most = limit.bytes as f64 / ATLAS_BYTES_PER_SURFACE_TEXEL;
     let fit = crate::geometry::objects::fitting_texel(texel, least, most);
-    Err(crate::Error::Usage(format!(
-        "{}: the object atlas alone needs about {:.0} MiB of host memory at texel = {texel} ({least:.3e} texels of mesh surface) and {:.0} MiB is available ({}); raise `[bake] texel` to {fit} or more, or set `lightmap = no` on some meshes",
-        scene.path.display(),
+    Err(crate::Error::input(
+        &scene.path,
+        line,
+        format!(
+        "the object atlas alone needs about {:.0} MiB of host memory at texel = {texel} ({least:.3e} texels of mesh surface) and {:.0} MiB is available ({}); raise `[bake] texel` to {fit} or more, or set `lightmap = no` on some meshes",
         need / (1u64 << 20) as f64,
         limit.bytes as f64 / (1u64 << 20) as f64,
         limit.source
-    )))
+    ),
+    ))
 }
 
 /// The mapped texels the object atlas will have where objects are on or bounces lay it

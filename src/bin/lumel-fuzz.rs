@@ -205,6 +205,145 @@ fn mesh_run(p: &Path) {
     let _ = lumel::geometry::mesh::MeshData::load(p);
 }
 
+/// A mesh file's colours: a glTF (a data: buffer, materials) or a material library that
+/// an OBJ beside it names. Whatever loads must have an albedo in [0, 1] (file colours
+/// are range-checked like the scene's keys); anything else must be refused, not panic.
+fn colours_run(p: &Path) {
+    let mesh = if p.extension().is_some_and(|e| e == "mtl") {
+        let obj = p.with_extension("obj");
+        let name = p
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let cube = lumel::geometry::mesh::write::to_obj(&lumel::geometry::mesh::shapes::cuboid(
+            glam::Vec3::ONE,
+        ));
+        if std::fs::write(&obj, format!("mtllib {name}\nusemtl paint\n{cube}")).is_err() {
+            return;
+        }
+        lumel::geometry::mesh::MeshData::load(&obj)
+    } else {
+        lumel::geometry::mesh::MeshData::load(p)
+    };
+    if let Ok(m) = mesh {
+        if let Some(a) = m.albedo {
+            assert!(
+                a.iter().all(|c| c.is_finite() && (0.0..=1.0).contains(c)),
+                "an albedo out of range: {a:?}"
+            );
+        }
+    }
+}
+
+/// Seeds for `colours`: glTF texts with one material each, and material libraries.
+fn colour_seeds() -> Vec<(Vec<u8>, &'static str)> {
+    let tri = lumel::geometry::mesh::MeshData::new(
+        vec![glam::Vec3::ZERO, glam::Vec3::X, glam::Vec3::Z],
+        vec![[0, 2, 1]],
+    );
+    let (json, bin) = lumel::geometry::mesh::write::to_gltf(&tri, "x.bin");
+    let uri = format!(
+        "data:application/octet-stream;base64,{}",
+        base64::encode(&bin)
+    );
+    let mut out = Vec::new();
+    for factor in ["[0.8, 0.5, 0.2, 1]", "[1, 1, 1, 1]", "[0, 0, 0, 0.5]"] {
+        if let Ok(mut doc) = serde_json::from_str::<serde_json::Value>(&json) {
+            doc["buffers"][0]["uri"] = serde_json::json!(uri);
+            doc["materials"] = serde_json::from_str(&format!(
+                "[{{\"pbrMetallicRoughness\": {{\"baseColorFactor\": {factor}}}}}]"
+            ))
+            .unwrap_or_default();
+            doc["meshes"][0]["primitives"][0]["material"] = serde_json::json!(0);
+            out.push((serde_json::to_vec_pretty(&doc).unwrap_or_default(), "gltf"));
+        }
+    }
+    for kd in ["0.8 0.5 0.2", "1 1 1", "0 0.25 1"] {
+        out.push((
+            format!("newmtl paint\nKd {kd}\nKa 0 0 0\n").into_bytes(),
+            "mtl",
+        ));
+    }
+    out
+}
+
+/// A GeoTIFF DEM: whatever loads lies in world orientation (docs/gis.md), so its
+/// georeferencing is north-up and unrotated; a rotated one is refused, not baked.
+fn geotiff_run(p: &Path) {
+    let mut w = Vec::new();
+    let Ok(hm) = lumel::scene::heightmap::Heightmap::load(p, p, 1, Default::default(), &mut w)
+    else {
+        return;
+    };
+    if let Some(g) = &hm.geo {
+        if let Some(m) = g.transformation.as_ref().filter(|m| m.len() == 16) {
+            assert!(
+                m[1] == 0.0 && m[4] == 0.0,
+                "a rotated transform was read: {m:?}"
+            );
+            assert!(m[0] >= 0.0 && m[5] <= 0.0 || m.iter().any(|v| v.is_nan()), "not north-up: {m:?}");
+        } else if let (Some(sc), Some(tp)) = (&g.pixel_scale, &g.tiepoints) {
+            if sc.len() >= 2 && tp.len() == 6 {
+                assert!(sc[0] >= 0.0 && sc[1] >= 0.0 || sc.iter().any(|v| v.is_nan()), "not north-up: {sc:?}");
+            }
+        }
+    }
+}
+
+/// GeoTIFF DEMs north-up, south-up (scale or matrix), east-left and rotated.
+fn geotiff_seeds(dir: &Path) -> Vec<Vec<u8>> {
+    use tiff::encoder::{colortype, TiffEncoder};
+    use tiff::tags::Tag;
+    let mut out = Vec::new();
+    let forms: [(&str, [f64; 3], [f64; 16]); 5] = [
+        ("scale", [30.0, 30.0, 0.0], [0.0; 16]),
+        ("scale", [30.0, -30.0, 0.0], [0.0; 16]),
+        ("scale", [-30.0, 30.0, 0.0], [0.0; 16]),
+        (
+            "matrix",
+            [0.0; 3],
+            [
+                30.0, 0.0, 0.0, 5e5, 0.0, 30.0, 0.0, 4e6, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0,
+            ],
+        ),
+        (
+            "matrix",
+            [0.0; 3],
+            [
+                30.0, 4.0, 0.0, 5e5, -3.0, -30.0, 0.0, 4e6, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0,
+            ],
+        ),
+    ];
+    for (k, (form, scale, matrix)) in forms.iter().enumerate() {
+        let p = dir.join(format!("seed-geo-{k}.tif"));
+        let Ok(f) = std::fs::File::create(&p) else {
+            continue;
+        };
+        let Ok(mut enc) = TiffEncoder::new(f) else {
+            continue;
+        };
+        let data: Vec<f32> = (0..30).map(|i| i as f32 * 2.5).collect();
+        if let Ok(mut img) = enc.new_image::<colortype::Gray32Float>(6, 5) {
+            let e = img.encoder();
+            if *form == "scale" {
+                let _ = e.write_tag(Tag::ModelPixelScaleTag, &scale[..]);
+                let _ = e.write_tag(
+                    Tag::ModelTiepointTag,
+                    &[0.0f64, 0.0, 0.0, 5e5, 4e6, 0.0][..],
+                );
+            } else {
+                let _ = e.write_tag(Tag::ModelTransformationTag, &matrix[..]);
+            }
+            let _ = e.write_tag(Tag::GeoKeyDirectoryTag, &[1u16, 1, 0, 1, 1025, 0, 1, 1][..]);
+            let _ = img.write_data(&data);
+        }
+        if let Ok(b) = std::fs::read(&p) {
+            out.push(b);
+        }
+    }
+    out
+}
+
 fn seeds_from(root: &Path, ext: &str) -> Vec<Vec<u8>> {
     let mut v: Vec<(PathBuf, Vec<u8>)> = std::fs::read_dir(root)
         .map(|d| {
@@ -325,6 +464,27 @@ fn main() {
             run: mesh_run,
         },
     ];
+    let colours = colour_seeds();
+    for ext in ["gltf", "mtl"] {
+        targets.push(Target {
+            name: "colours",
+            seeds: colours
+                .iter()
+                .filter(|(_, e)| *e == ext)
+                .map(|(b, _)| b.clone())
+                .collect(),
+            text: true,
+            ext,
+            run: colours_run,
+        });
+    }
+    targets.push(Target {
+        name: "geotiff",
+        seeds: geotiff_seeds(&dir),
+        text: false,
+        ext: "tif",
+        run: geotiff_run,
+    });
     for ext in ["png", "bmp", "pgm", "tif"] {
         let seeds: Vec<Vec<u8>> = hm
             .iter()

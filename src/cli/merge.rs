@@ -121,7 +121,8 @@ fn carried_atlas(parts: &[PathBuf]) -> Result<Option<(Option<Lightmap>, String)>
         }
     };
     let (image, json) = objects::paths(part);
-    lumel::scene::inputs::regular(&json).map_err(|m| lumel::Error::input(&json, 0, m))?;
+    lumel::scene::inputs::regular(&json)
+        .map_err(|m| lumel::Error::input(&json, 0, format!("{m}; expected the atlas JSON")))?;
     let text = std::fs::read_to_string(&json)
         .map_err(|e| lumel::Error::input(&json, 0, format!("cannot read it: {e}")))?;
     let image = match image.exists() {

@@ -66,7 +66,8 @@ pub fn run(args: ProfileArgs) -> Result<bool> {
         let read = lumel::scene::inputs::Inputs::new();
         read.add("--replot", csv);
         lumel::lightmap::output::not_inputs(&[("--chart", chart)], &read)?;
-        lumel::scene::inputs::regular(csv).map_err(|m| lumel::Error::input(csv, 0, m))?;
+        lumel::scene::inputs::regular(csv)
+            .map_err(|m| lumel::Error::input(csv, 0, format!("{m}; expected a sweep CSV")))?;
         let text = std::fs::read_to_string(csv)
             .map_err(|e| lumel::Error::input(csv, 0, format!("cannot read: {e}")))?;
         if text.starts_with("scene,backend,quality,") {

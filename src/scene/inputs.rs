@@ -44,7 +44,8 @@ impl Inputs {
 }
 
 /// Ok when `path` is a regular file (links followed); else a message naming it and
-/// what it is instead. Called before an input is opened.
+/// what it is instead (the caller adds what was expected). Called before an input is
+/// opened.
 pub fn regular(path: &Path) -> Result<(), String> {
     use std::os::unix::fs::FileTypeExt;
     let m = std::fs::metadata(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
@@ -62,10 +63,7 @@ pub fn regular(path: &Path) -> Result<(), String> {
     } else {
         "not a regular file"
     };
-    Err(format!(
-        "{} is {what}; expected a regular file",
-        path.display()
-    ))
+    Err(format!("{} is not a file but {what}", path.display()))
 }
 
 #[cfg(test)]

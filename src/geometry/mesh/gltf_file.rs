@@ -29,7 +29,7 @@ pub fn load(path: &Path, confinement: &Confinement) -> Result<MeshData, String> 
                         &named,
                         &base.join(&named),
                     )
-                    .map_err(|m| format!("buffer {}: {m}", b.index()))?;
+                    .map_err(|m| format!("buffer {}: {m}; expected its binary data", b.index()))?;
             }
         }
     }

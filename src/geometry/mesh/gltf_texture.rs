@@ -77,7 +77,8 @@ impl<'a> TextureMeans<'a> {
         let named = super::gltf_file::uri_file_name(uri);
         let path = self.base.join(&named);
         self.confinement
-            .input("a texture of a glTF mesh", &named, &path)?;
+            .input("a texture of a glTF mesh", &named, &path)
+            .map_err(|m| format!("{m}; expected an image"))?;
         std::fs::read(&path).map_err(|e| format!("cannot read {}: {e}", path.display()))
     }
 }

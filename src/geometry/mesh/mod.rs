@@ -131,8 +131,10 @@ impl MeshData {
         let (mut sum, mut area) = ([0.0f64; 3], 0.0f64);
         for &(a, b, c) in parts {
             for t in self.triangles.get(a..b).unwrap_or(&[]) {
-                let [p, q, r] = t.map(|i| self.positions[i as usize]);
-                let w = (q - p).cross(r - p).length() as f64;
+                // In f64: huge coordinates (1e25) overflow an f32 cross product to
+                // infinity, and the mean to NaN (found by lumel-fuzz's `colours`).
+                let [p, q, r] = t.map(|i| self.positions[i as usize].as_dvec3());
+                let w = (q - p).cross(r - p).length();
                 area += w;
                 for k in 0..3 {
                     sum[k] += c[k] as f64 * w;

@@ -28,6 +28,10 @@ pub fn load(path: &Path, confinement: &Confinement) -> Result<MeshData, String> 
             return Err(tobj::LoadError::OpenFileFailed);
         }
         if let Err(m) = confinement.input("its material library", &named, &full) {
+            *not_regular.borrow_mut() = Some(format!("{m}; expected a .mtl file"));
+            return Err(tobj::LoadError::OpenFileFailed);
+        }
+        if let Err(m) = colour_lines(&full) {
             *not_regular.borrow_mut() = Some(m);
             return Err(tobj::LoadError::OpenFileFailed);
         }
@@ -74,4 +78,24 @@ pub fn load(path: &Path, confinement: &Confinement) -> Result<MeshData, String> 
     }
     out.albedo = out.mean_colour(&parts);
     Ok(out)
+}
+
+/// Checks that every colour line of the material library `path` (`Ka`, `Kd`, `Ks`,
+/// `Ke`) has three values: tobj 4.0 panics on fewer (found by lumel-fuzz's `colours`
+/// target: `Kd 0 0.2`).
+fn colour_lines(path: &Path) -> Result<(), String> {
+    let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    for (k, line) in String::from_utf8_lossy(&bytes).lines().enumerate() {
+        let mut words = line.split_whitespace();
+        if let Some(key @ ("Ka" | "Kd" | "Ks" | "Ke")) = words.next() {
+            if words.count() < 3 {
+                return Err(format!(
+                    "{} line {}: `{key}` has fewer than three values; expected r g b",
+                    path.display(),
+                    k + 1
+                ));
+            }
+        }
+    }
+    Ok(())
 }
