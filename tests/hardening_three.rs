@@ -918,3 +918,94 @@ fn south_up_geotiffs_bake_in_world_orientation_and_rotated_ones_are_refused() {
         &["rotated.ini:2", "rotated.tif", "rotates or shears"],
     );
 }
+
+/// The smallest value of `lm` and its mean |Δ| against `truth` (over mapped lumels:
+/// those `truth` holds above 0 when `mapped_only`).
+fn low_and_error(lm: &lumel::lightmap::Lightmap, truth: &lumel::lightmap::Lightmap) -> (f32, f64) {
+    let low = lm
+        .data
+        .iter()
+        .flatten()
+        .fold(f32::INFINITY, |m, v| m.min(*v));
+    let err = lm
+        .data
+        .iter()
+        .zip(&truth.data)
+        .map(|(a, b)| (0..3).map(|k| (a[k] - b[k]).abs() as f64).sum::<f64>() / 3.0)
+        .sum::<f64>()
+        / lm.data.len() as f64;
+    (low, err)
+}
+
+/// The probe: the cpu gave 7 lumels below 0 (min −0.0032) at draft and the
+/// sky-view factor beside the house −0.022. Mutation: `take_mesh_share` and
+/// `HorizonSky::at_turned` subtracting H everywhere (the old estimator) fail the range
+/// at draft; the error against the fixed set at K = 1 024 must stay within draft's bound.
+#[test]
+fn the_cpus_mesh_share_of_the_sky_never_takes_light_or_svf_below_zero() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let sc = probe(d, "s", 30.0, "");
+    // The house sunk a little, so terrain lumels lie under it (where it went negative).
+    let text = std::fs::read_to_string(&sc)
+        .unwrap()
+        .replace("y = 2\n", "y = -1\n");
+    std::fs::write(&sc, &text).unwrap();
+    for output in ["light", "svf"] {
+        let truth = bake_exr(
+            &sc,
+            &[
+                "--backend",
+                "cpu",
+                "--output",
+                output,
+                "--no-objects",
+                "--sky-samples",
+                "1024",
+                "--supersample",
+                "4",
+            ],
+        );
+        for q in ["draft", "normal", "high"] {
+            let dir2 = tempfile::tempdir().unwrap();
+            let out = dir2.path().join("o.exr");
+            // Objects are lit for light only; the sky-view factor is the terrain's.
+            let objects = if output == "light" {
+                "--objects"
+            } else {
+                "--no-objects"
+            };
+            bake_ok(
+                &sc,
+                &out,
+                "cpu",
+                &["--output", output, "--quality", q, objects, "--quiet"],
+            );
+            let lm = lumel::lightmap::files::read(&out).unwrap();
+            let (low, err) = low_and_error(&lm, &truth);
+            let texel_low = match output {
+                "light" => lumel::lightmap::files::read(&dir2.path().join("o-objects.exr"))
+                    .unwrap()
+                    .data
+                    .iter()
+                    .flatten()
+                    .fold(f32::INFINITY, |m, v| m.min(*v)),
+                _ => 0.0,
+            };
+            let high = lm.data.iter().flatten().fold(0.0f32, |m, v| m.max(*v));
+            eprintln!("{output} {q}: min {low}, texels' min {texel_low}, max {high}, mean |Δ| against K = 1024: {err:.5}");
+            assert!(
+                low >= 0.0 && texel_low >= 0.0,
+                "{output} {q}: min {low}, texels {texel_low}"
+            );
+            if output == "svf" {
+                assert!(high <= 1.0, "svf {q}: max {high}");
+            }
+            let bound = lumel::bake::quality::Quality::Draft.bound().mae;
+            assert!(
+                err <= bound,
+                "{output} {q}: mean |Δ| {err} against the fixed set over {bound}"
+            );
+        }
+    }
+}

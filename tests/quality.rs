@@ -211,6 +211,29 @@ fn scaled(lm: &Lightmap, by: f32) -> Lightmap {
     }
 }
 
+/// Every lumel of `lm` (a bake of `quantity`) is ≥ 0, and ≤ 1 for the sky-view factor;
+/// the message names `what` and the first lumel outside.
+fn in_range(lm: &Lightmap, quantity: Quantity, what: &str) {
+    let top = if quantity == Quantity::Svf {
+        1.0 + 1e-6
+    } else {
+        f32::INFINITY
+    };
+    if let Some(i) = lm
+        .data
+        .iter()
+        .position(|p| p.iter().any(|&c| !(0.0..=top).contains(&c)))
+    {
+        panic!(
+            "{what}: lumel ({}, {}) is {:?}; expected 0 ≤ E{}",
+            i as u32 % lm.width,
+            i as u32 / lm.width,
+            lm.data[i],
+            if top.is_finite() { " ≤ 1" } else { "" }
+        );
+    }
+}
+
 macro_rules! quality_tests {
     ($($test:ident: $name:literal,)*) => {$(
         #[test]
@@ -270,7 +293,11 @@ fn every_quality_keeps_its_bound_and_the_check_can_fail(name: &str) {
                 // (tests/vulkan.rs; they count the same frames whatever the size).
                 bakes.push(("vulkan", lm));
             }
+            bakes.push(("the stored reference", reference.clone()));
             for (backend, lm) in bakes {
+                // Light is never negative and the sky-view factor lies in [0, 1]
+                // (issue 44: the cpu's mesh share took both below 0 under houses).
+                in_range(&lm, output(&scene), &format!("{name} {backend} {q}"));
                 let m = compare(&reference, &scaled(&lm, unit), "reference", backend).unwrap();
                 eprintln!(
                     "{name} {backend} {q}: mae {:.5} p99 {:.5} (bound {} / {})",

@@ -281,10 +281,16 @@ fn geotiff_run(p: &Path) {
                 m[1] == 0.0 && m[4] == 0.0,
                 "a rotated transform was read: {m:?}"
             );
-            assert!(m[0] >= 0.0 && m[5] <= 0.0 || m.iter().any(|v| v.is_nan()), "not north-up: {m:?}");
+            assert!(
+                m[0] >= 0.0 && m[5] <= 0.0 || m.iter().any(|v| v.is_nan()),
+                "not north-up: {m:?}"
+            );
         } else if let (Some(sc), Some(tp)) = (&g.pixel_scale, &g.tiepoints) {
             if sc.len() >= 2 && tp.len() == 6 {
-                assert!(sc[0] >= 0.0 && sc[1] >= 0.0 || sc.iter().any(|v| v.is_nan()), "not north-up: {sc:?}");
+                assert!(
+                    sc[0] >= 0.0 && sc[1] >= 0.0 || sc.iter().any(|v| v.is_nan()),
+                    "not north-up: {sc:?}"
+                );
             }
         }
     }

@@ -97,8 +97,10 @@ enum Target {
     Toward(Vec3, Measure),
     Lamp(Lamp),
     /// A sky direction of a horizon sky's mesh share: "lit" where a mesh hides it and
-    /// the terrain does not (its colour is negative: it takes that sky away).
+    /// the terrain does not (H of the ratio H/O, see `src/cpu/sky.rs`).
     MeshSky(Vec3, Measure),
+    /// The same direction, "lit" where the terrain leaves it open (O of the ratio).
+    OpenSky(Vec3, Measure),
 }
 
 impl Target {
@@ -113,6 +115,15 @@ impl Target {
                     Seen::Lit
                 } else {
                     Seen::Shadow
+                };
+            }
+            Target::OpenSky(d, _) => {
+                return if normal.dot(*d) <= 0.0 {
+                    Seen::Back
+                } else if scene.mip.occluded(&scene.terrain, origin, *d) {
+                    Seen::Shadow
+                } else {
+                    Seen::Lit
                 };
             }
             Target::Toward(s, _) => (*s, f32::INFINITY),
@@ -147,11 +158,13 @@ struct Class {
 }
 
 /// What [`classes`] returns: the lattices' classes, the flat ambient term (K = 0), and
-/// with a horizon sky its ambient colour and directions.
+/// with a horizon sky its ambient colour and directions, and with meshes the two
+/// classes of the meshes' share (the hidden and the open directions, weight 1 each).
 struct Classes {
     classes: Vec<Class>,
     flat: [f32; 3],
     horizon: Option<([f32; 3], HorizonSky)>,
+    mesh_share: Option<(Class, Class)>,
 }
 
 /// The classes of `lights`: suns by [`Adaptive::grid_for_sun`] with the lamps on the
@@ -193,6 +206,7 @@ fn classes(
     }
     let mut flat = [0.0f32; 3];
     let mut horizon = None;
+    let mut mesh_share = None;
     match (ambient, sky) {
         (None, _) => {}
         (Some(amb), Sky::Fixed(0)) => flat = amb,
@@ -215,10 +229,16 @@ fn classes(
         ) => {
             let hs = HorizonSky::new(sectors, mesh_directions, refine, measure);
             if meshes {
-                for d in &hs.mesh_directions {
-                    let col = amb.map(|c| -c * hs.mesh_weight);
-                    join(adaptive.sky, (Target::MeshSky(*d, measure), col));
-                }
+                let class = |t: fn(Vec3, Measure) -> Target| Class {
+                    targets: hs
+                        .mesh_directions
+                        .iter()
+                        .map(|d| (t(*d, measure), [hs.mesh_weight, 0.0, 0.0]))
+                        .collect(),
+                    grid: adaptive.sky,
+                    stretch: adaptive.stretch,
+                };
+                mesh_share = Some((class(Target::MeshSky), class(Target::OpenSky)));
             }
             horizon = Some((amb, hs));
         }
@@ -227,6 +247,7 @@ fn classes(
         classes,
         flat,
         horizon,
+        mesh_share,
     }
 }
 
@@ -262,6 +283,7 @@ pub(super) fn bake(
         classes,
         flat,
         horizon,
+        mesh_share,
     } = classes(lights, params.sky, params.measure, adaptive, meshes);
     let (w, h) = (params.width as usize, params.height as usize);
     let field = horizon
@@ -281,10 +303,19 @@ pub(super) fn bake(
             let mut rays = 0;
             let mut walks = 0;
             for class in &classes {
-                rays += bake_row(scene, params, class, v, &mut acc);
+                rays += bake_row(scene, params, class, v, &mut acc, None);
             }
             if let (Some((amb, hs)), Some(field)) = (&horizon, &field) {
-                walks += field.add_row(scene, hs, *amb, v, &mut acc);
+                let mut share = vec![[0.0f64; 3]; w];
+                walks += field.add_row(scene, hs, [1.0; 3], v, &mut share);
+                if let Some(ms) = &mesh_share {
+                    rays += take_mesh_share(scene, params, ms, v, &mut share);
+                }
+                for (a, sh) in acc.iter_mut().zip(&share) {
+                    for c in 0..3 {
+                        a[c] += amb[c] as f64 * sh[0];
+                    }
+                }
             }
             for (out, a) in row.iter_mut().zip(&acc) {
                 *out = [0, 1, 2].map(|c| (a[c] + flat[c] as f64) as f32);
@@ -555,13 +586,55 @@ fn cell_share(
         .sum()
 }
 
-/// Adds one class's light to every lumel of row `v`; returns the rays traced.
+/// Takes the meshes' share from each lumel's terrain share T of the sky in row `v`
+/// (channel 0 of `share`): H, the lumel's facing-weighted directions a mesh hides
+/// where the terrain does not. Where H ≤ T/2, T − H (≥ T/2); above, T · (1 − H/O),
+/// O its directions the terrain leaves open over the same lattice and strata, so that
+/// H ≤ O and a lumel whose every open direction a mesh hides gets 0 (docs/lumels.md);
+/// O is traced for those lumels only. Returns the rays traced.
+fn take_mesh_share(
+    scene: &CpuScene,
+    params: &CpuParams,
+    (hidden_class, open_class): &(Class, Class),
+    v: usize,
+    share: &mut [[f64; 3]],
+) -> u64 {
+    let w = share.len();
+    let mut hidden = vec![[0.0f64; 3]; w];
+    let mut rays = bake_row(scene, params, hidden_class, v, &mut hidden, None);
+    // Where the meshes hide at most half the terrain's share, T − H ≥ T/2 is the same
+    // estimate (O → T as the directions grow) and costs no open rays; above, the
+    // ratio keeps it in [0, T].
+    let need: Vec<bool> = hidden
+        .iter()
+        .zip(share.iter())
+        .map(|(h, t)| h[0] > 0.5 * t[0])
+        .collect();
+    let mut open = vec![[0.0f64; 3]; w];
+    if need.contains(&true) {
+        rays += bake_row(scene, params, open_class, v, &mut open, Some(&need));
+    }
+    for u in 0..w {
+        share[u][0] = match need[u] {
+            true => {
+                let (h, o) = (hidden[u][0], open[u][0].max(hidden[u][0]));
+                share[u][0] * (1.0 - (h / o).min(1.0))
+            }
+            false => share[u][0] - hidden[u][0],
+        };
+    }
+    rays
+}
+
+/// Adds one class's light to every lumel of row `v` (only to those `mask` marks, when
+/// given; the others' lattice points are not traced); returns the rays traced.
 fn bake_row(
     scene: &CpuScene,
     params: &CpuParams,
     class: &Class,
     v: usize,
     acc: &mut [[f64; 3]],
+    mask: Option<&[bool]>,
 ) -> u64 {
     let t = &scene.terrain;
     let w = params.width as usize;
@@ -577,9 +650,15 @@ fn bake_row(
     for b in 0..=cz {
         let z = (v as f32 + b as f32 / cz as f32) * sv;
         for a in 0..lw {
+            let at = (b * lw + a) * nd;
+            // A lattice point serves the lumels on its left and right.
+            let wanted = |u: usize| mask.is_none_or(|m| m.get(u).copied().unwrap_or(false));
+            if !(wanted(a / cx) || (a > 0 && wanted((a - 1) / cx))) {
+                seen[at..at + nd].fill(Seen::Shadow);
+                continue;
+            }
             let x = a as f32 / cx as f32 * su;
             let (origin, normal) = lattice_point(t, x, z, eps);
-            let at = (b * lw + a) * nd;
             for (i, (target, _)) in class.targets.iter().enumerate() {
                 seen[at + i] = target.seen(scene, origin, normal);
                 rays += (seen[at + i] != Seen::Back) as u64;
@@ -592,6 +671,9 @@ fn bake_row(
     // triangles, so a lit cell costs a few dot products, not F² of them).
     let mut normals: Vec<(Vec3, f64)> = Vec::with_capacity(8);
     for (u, out) in acc.iter_mut().enumerate() {
+        if mask.is_some_and(|m| !m[u]) {
+            continue;
+        }
         let mut sum = [0.0f64; 3];
         let mut weight = 0.0f64;
         for cb in 0..cz {
@@ -642,11 +724,12 @@ impl Cell<'_> {
         let shadow = corners.contains(&Seen::Shadow);
         match (lit, shadow, target) {
             (false, true, _) => 0.0,
-            (true, false, Target::Toward(s, m) | Target::MeshSky(s, m)) => self
-                .normals
-                .iter()
-                .map(|(n, wgt)| m.facing(n.dot(*s)) as f64 * wgt)
-                .sum::<f64>(),
+            (true, false, Target::Toward(s, m) | Target::MeshSky(s, m) | Target::OpenSky(s, m)) => {
+                self.normals
+                    .iter()
+                    .map(|(n, wgt)| m.facing(n.dot(*s)) as f64 * wgt)
+                    .sum::<f64>()
+            }
             (true, false, Target::Lamp(lamp)) => self
                 .pieces
                 .iter()
@@ -671,6 +754,19 @@ impl Cell<'_> {
                     let cos = p.normal.dot(*d);
                     if cos > 0.0 && HorizonSky::mesh_hides(scene, p.origin, *d, rays) {
                         e += m.facing(cos) as f64 * p.weight as f64;
+                    }
+                }
+                e
+            }
+            (_, _, Target::OpenSky(d, m)) => {
+                let mut e = 0.0f64;
+                for p in self.pieces {
+                    let cos = p.normal.dot(*d);
+                    if cos > 0.0 {
+                        *rays += 1;
+                        if !scene.mip.occluded(&scene.terrain, p.origin, *d) {
+                            e += m.facing(cos) as f64 * p.weight as f64;
+                        }
                     }
                 }
                 e

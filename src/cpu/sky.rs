@@ -9,7 +9,14 @@
 //!     A = A_terrain − (1/π) ∫ max(0, N·ω) · V_terrain(ω) · (1 − V_mesh(ω)) dω
 //!
 //! and only the second term is sampled by rays, along the fixed set of K_m directions:
-//! a term that is zero away from meshes, so its sampling error is too.
+//! a term that is zero away from meshes, so its sampling error is too. H, the sampled
+//! second term, is subtracted where it is at most half of A_terrain (so A ≥ A_terrain/2
+//! there); where it is more (under and beside houses, where subtracting it took light
+//! down to −0.0034 and the sky-view factor to −0.022), the meshes take the fraction
+//! H/O of A_terrain instead, O the facing-weighted directions the terrain leaves open
+//! over the same directions (a ratio estimator, issue 44): A = A_terrain · (1 − H/O)
+//! lies in [0, A_terrain], and is 0 where a mesh hides every open direction. Both
+//! forms converge to the integral as K_m grows (O → A_terrain).
 
 use super::horizon::{horizon, sky_view, sky_visibility};
 use super::CpuScene;
@@ -70,6 +77,12 @@ impl Sky {
 /// How many turnings of the sector set a horizon sky uses (see [`HorizonSky`]).
 pub const ROTATIONS: usize = 16;
 
+/// Rotation `r`'s sector offset ξ in [0, 1): golden-ratio offsets, so that any few
+/// rotations cover [0, 1) evenly.
+fn rotation_offset(r: usize) -> f64 {
+    (0.5 + (r % ROTATIONS) as f64 * 0.618_033_988_749_894_9).fract()
+}
+
 /// The directions a horizon sky samples, prepared once a bake.
 ///
 /// Each point walks its n sectors at azimuths (j + ξ)·2π/n with an offset ξ of its
@@ -105,8 +118,7 @@ impl HorizonSky {
             n,
             sectors: (0..ROTATIONS)
                 .flat_map(|r| {
-                    // Golden-ratio offsets: any few rotations cover [0, 1) evenly.
-                    let xi = (0.5 + r as f64 * 0.618_033_988_749_894_9).fract();
+                    let xi = rotation_offset(r);
                     (0..n).map(move |j| {
                         let a = (j as f64 + xi) * std::f64::consts::TAU / n as f64;
                         (a.cos() as f32, a.sin() as f32)
@@ -173,13 +185,30 @@ impl HorizonSky {
         let mut a = self.terrain_share(normal, &gammas, r);
         if scene.meshes.triangle_count() > 0 {
             let (s, c) = turn.sin_cos();
-            for d in &self.mesh_directions {
-                let d = Vec3::new(d.x * c - d.z * s, d.y, d.x * s + d.z * c);
+            let turned = |d: &Vec3| Vec3::new(d.x * c - d.z * s, d.y, d.x * s + d.z * c);
+            let mut hidden = 0.0f64;
+            for d in self.mesh_directions.iter().map(turned) {
                 let cos = normal.dot(d);
                 if cos > 0.0 && Self::mesh_hides(scene, origin, d, rays) {
-                    a -= (self.measure.facing(cos) * self.mesh_weight) as f64;
+                    hidden += (self.measure.facing(cos) * self.mesh_weight) as f64;
                 }
             }
+            a = if hidden <= 0.5 * a {
+                a - hidden
+            } else {
+                // The ratio: the fraction of the open directions the meshes hide.
+                let mut open = 0.0f64;
+                for d in self.mesh_directions.iter().map(turned) {
+                    let cos = normal.dot(d);
+                    if cos > 0.0 {
+                        *rays += 1;
+                        if !scene.mip.occluded(&scene.terrain, origin, d) {
+                            open += (self.measure.facing(cos) * self.mesh_weight) as f64;
+                        }
+                    }
+                }
+                a * (1.0 - (hidden / open.max(hidden)).min(1.0))
+            };
         }
         a as f32
     }
