@@ -24,12 +24,12 @@ fn scene(dir: &Path, name: &str, terrain_extra: &str, rest: &str) -> PathBuf {
     )
 }
 
-fn stderr(o: &Output) -> String {
+pub(crate) fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
 /// Runs `args`, expects exit `code` and stderr containing every one of `says`.
-fn expect(args: &[&str], code: i32, says: &[&str]) -> Output {
+pub(crate) fn expect(args: &[&str], code: i32, says: &[&str]) -> Output {
     let o = run(args);
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(code), "lumel {args:?}: {err}");

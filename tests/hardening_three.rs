@@ -4,6 +4,7 @@
 //! runs the command line as a user would, and each names the mutation that breaks it.
 
 use crate::common::*;
+use crate::hardening::{expect, stderr};
 use exr::prelude::WritableImage;
 use lumel::geometry::mesh::{shapes, write, MeshData};
 use std::path::{Path, PathBuf};
@@ -11,21 +12,6 @@ use std::process::Output;
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-/// Runs `args`; expects exit `code` and every one of `says` in stderr.
-fn expect(args: &[&str], code: i32, says: &[&str]) -> Output {
-    let o = run(args);
-    let err = stderr(&o);
-    assert_eq!(o.status.code(), Some(code), "lumel {args:?}: {err}");
-    for w in says {
-        assert!(err.contains(w), "lumel {args:?}: expected {w:?} in: {err}");
-    }
-    o
 }
 
 /// The probe scene, small: a 64-unit terrain, 32² lumels, a sky, a sun at pitch
@@ -77,124 +63,43 @@ fn no_output_may_be_one_of_the_commands_inputs() {
     std::fs::hard_link(&hm, d.join("hard.png")).unwrap();
     let inputs = [&sc, &hm, &lm, &d.join("house.obj")];
     let before: Vec<Vec<u8>> = inputs.iter().map(|p| std::fs::read(p).unwrap()).collect();
-    let cases: Vec<(Vec<String>, &str)> = vec![
+    let p = |name: &str| d.join(name).to_str().unwrap().to_string();
+    let (sc_, hm_, lm_) = (p("s.ini"), p("t.png"), p("lm.png"));
+    // (the command line, the role the refusal names)
+    let cases: Vec<(String, &str)> = vec![
+        (format!("bake {sc_} -o {hm_}"), "`heightmap`"),
+        (format!("bake {sc_} -o {}", p("link.png")), "`heightmap`"),
+        (format!("bake {sc_} -o {}", p("hard.png")), "`heightmap`"),
         (
-            vec!["bake", s(&sc), "-o", s(&hm)]
-                .into_iter()
-                .map(String::from)
-                .collect(),
-            "`heightmap`",
-        ),
-        (
-            vec![
-                "bake".into(),
-                s(&sc).into(),
-                "-o".into(),
-                s(&d.join("link.png")).into(),
-            ],
-            "`heightmap`",
-        ),
-        (
-            vec![
-                "bake".into(),
-                s(&sc).into(),
-                "-o".into(),
-                s(&d.join("hard.png")).into(),
-            ],
-            "`heightmap`",
-        ),
-        (
-            vec![
-                "bake".into(),
-                s(&sc).into(),
-                "-o".into(),
-                s(&d.join("x.png")).into(),
-                "--stats".into(),
-                s(&sc).into(),
-            ],
+            format!("bake {sc_} -o {} --stats {sc_}", p("x.png")),
             "the scene",
         ),
         (
-            vec![
-                "bake".into(),
-                s(&sc).into(),
-                "-o".into(),
-                s(&d.join("house.obj")).into(),
-                "--format".into(),
-                "png8".into(),
-            ],
+            format!("bake {sc_} -o {} --format png8", p("house.obj")),
             "`file`",
         ),
         (
-            vec![
-                "export".into(),
-                s(&sc).into(),
-                "-o".into(),
-                s(&sc).into(),
-                "--lightmap".into(),
-                s(&lm).into(),
-            ],
+            format!("export {sc_} -o {sc_} --lightmap {lm_}"),
             "the scene",
         ),
         (
-            vec![
-                "export".into(),
-                s(&sc).into(),
-                "-o".into(),
-                s(&d.join("x.glb")).into(),
-                "--lightmap".into(),
-                s(&d.join("x.glb")).into(),
-            ],
+            format!("export {sc_} -o {0} --lightmap {0}", p("x.glb")),
             "the lightmap",
         ),
         (
-            vec![
-                "preview".into(),
-                s(&sc).into(),
-                "--lightmap".into(),
-                s(&lm).into(),
-                "-o".into(),
-                s(&lm).into(),
-            ],
+            format!("preview {sc_} --lightmap {lm_} -o {lm_}"),
             "the lightmap",
         ),
+        (format!("preview {sc_} -o {hm_}"), "`heightmap`"),
+        (format!("compare {lm_} {hm_} --diff {lm_}"), "input A"),
+        (format!("compare {lm_} {hm_} --diff {hm_}"), "input B"),
         (
-            vec!["preview".into(), s(&sc).into(), "-o".into(), s(&hm).into()],
-            "`heightmap`",
-        ),
-        (
-            vec![
-                "compare".into(),
-                s(&lm).into(),
-                s(&hm).into(),
-                "--diff".into(),
-                s(&lm).into(),
-            ],
-            "input A",
-        ),
-        (
-            vec![
-                "compare".into(),
-                s(&lm).into(),
-                s(&hm).into(),
-                "--diff".into(),
-                s(&hm).into(),
-            ],
-            "input B",
-        ),
-        (
-            vec![
-                "generate".into(),
-                "--material".into(),
-                s(&hm).into(),
-                "--scene".into(),
-                s(&sc).into(),
-            ],
+            format!("generate --material {hm_} --scene {sc_}"),
             "`heightmap`",
         ),
     ];
-    for (args, role) in &cases {
-        let a: Vec<&str> = args.iter().map(String::as_str).collect();
+    for (line, role) in &cases {
+        let a: Vec<&str> = line.split(' ').collect();
         expect(
             &a,
             2,

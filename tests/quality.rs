@@ -265,12 +265,12 @@ fn every_quality_keeps_its_bound_and_the_check_can_fail(name: &str) {
     {
         let scene = scene_path(name);
         let p = |s: &str| dir.path().join(format!("{name}-{s}.exr"));
-        let reference = stored_reference(name);
+        let stored = stored_reference(name);
         let unit = match output(&scene) {
-            Quantity::Insolation => reference.data.iter().fold(0.0f32, |m, p| m.max(p[0])),
+            Quantity::Insolation => stored.data.iter().fold(0.0f32, |m, p| m.max(p[0])),
             _ => 1.0,
         };
-        let reference = scaled(&reference, unit);
+        let reference = scaled(&stored, unit);
         for q in [Quality::Draft, Quality::Normal, Quality::High] {
             let b = q.bound();
             let cpu = match q {
@@ -293,7 +293,7 @@ fn every_quality_keeps_its_bound_and_the_check_can_fail(name: &str) {
                 // (tests/vulkan.rs; they count the same frames whatever the size).
                 bakes.push(("vulkan", lm));
             }
-            bakes.push(("the stored reference", reference.clone()));
+            bakes.push(("the stored reference", stored.clone()));
             for (backend, lm) in bakes {
                 // Light is never negative and the sky-view factor lies in [0, 1]
                 // (issue 44: the cpu's mesh share took both below 0 under houses).
