@@ -92,10 +92,45 @@ fn the_default_camera_sees_the_terrain_of_every_shipped_scene() {
 fn a_flat_terrain_with_constant_lightmap_and_material_is_one_colour() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    write_heightmap(&d.join("flat.png"), 9, 9, |_, _| 0.3);
     image::RgbImage::from_pixel(8, 8, image::Rgb([200, 150, 90]))
         .save(d.join("mat.png"))
         .unwrap();
+    let want: Vec<u8> = [(200u8, 0.5f32), (150, 0.8), (90, 0.25)]
+        .iter()
+        .map(|&(m, l)| encode_srgb(decode_srgb(m) * l))
+        .collect();
+    one_colour(d, "material = mat.png\nmaterialscale = 3", &want);
+}
+
+/// The terrain shows the albedo its bounces use (issue 43's trap: grey 0.5 in the
+/// preview and the export against 0.3 in the bounce): the `albedo` key when given
+/// (over the material), else 0.3 without a material. Mutation: `Texture::terrain`
+/// without the key, or with the old 0.5 grey, fails it.
+#[test]
+fn the_terrain_shows_the_albedo_its_bounces_use() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let lit = |a: [f32; 3]| -> Vec<u8> {
+        a.iter()
+            .zip([0.5f32, 0.8, 0.25])
+            .map(|(a, l)| encode_srgb(a * l))
+            .collect()
+    };
+    one_colour(d, "", &lit([0.3; 3]));
+    image::RgbImage::from_pixel(8, 8, image::Rgb([200, 150, 90]))
+        .save(d.join("mat.png"))
+        .unwrap();
+    one_colour(
+        d,
+        "albedo = 0.2, 0.4, 0.6\nmaterial = mat.png",
+        &lit([0.2, 0.4, 0.6]),
+    );
+}
+
+/// A flat terrain with `keys` under a constant lightmap (0.5, 0.8, 0.25): every pixel
+/// whose neighbourhood is terrain is `want`, in both renderers.
+fn one_colour(d: &Path, keys: &str, want: &[u8]) {
+    write_heightmap(&d.join("flat.png"), 9, 9, |_, _| 0.3);
     let lm = d.join("lm.exr");
     lumel::lightmap::files::write(
         &lumel::lightmap::Lightmap::filled(16, 16, [0.5, 0.8, 0.25]),
@@ -106,13 +141,9 @@ fn a_flat_terrain_with_constant_lightmap_and_material_is_one_colour() {
     let scene = write_scene(
         d,
         "flat",
-        "size = 40\nheight = 10\nheightmap = flat.png\nmaterial = mat.png\nmaterialscale = 3",
+        &format!("size = 40\nheight = 10\nheightmap = flat.png\n{keys}"),
         &sun(60.0, 10.0, [255, 255, 255]),
     );
-    let want: Vec<u8> = [(200u8, 0.5f32), (150, 0.8), (90, 0.25)]
-        .iter()
-        .map(|&(m, l)| encode_srgb(decode_srgb(m) * l))
-        .collect();
     for backend in backends() {
         let img = preview(
             &scene,
@@ -135,7 +166,7 @@ fn a_flat_terrain_with_constant_lightmap_and_material_is_one_colour() {
                 for c in 0..3 {
                     assert!(
                         (p[c] as i32 - want[c] as i32).abs() <= 1,
-                        "{backend}: pixel ({x}, {y}) is {p:?}, expected {want:?}"
+                        "{backend} ({keys}): pixel ({x}, {y}) is {p:?}, expected {want:?}"
                     );
                 }
             }

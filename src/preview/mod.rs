@@ -27,8 +27,6 @@ use rayon::prelude::*;
 
 /// The background, linear RGB.
 pub const SKY: [f32; 3] = [0.45, 0.55, 0.70];
-/// The grey used without a material texture, linear.
-pub const NEUTRAL: f32 = 0.5;
 /// The meshes' albedo.
 pub const MESH_ALBEDO: f32 = 0.5;
 /// Vulkan's standard sample positions for 4× MSAA, in a pixel.
@@ -61,6 +59,30 @@ impl Texture {
             height: img.height(),
             rgba: img.into_raw(),
         })
+    }
+
+    /// The terrain's colour as its light reflects it (docs/bounces.md): `[terrain]
+    /// albedo` when given, else the material texture, else the grey of
+    /// [`crate::scene::DEFAULT_TERRAIN_ALBEDO`] — so that what a preview or an export
+    /// shows is the albedo the bounces use (it was 0.5 grey without a material against
+    /// 0.3 in the bounce, issue 43).
+    pub fn terrain(scene: &Scene) -> crate::Result<Texture> {
+        let spec = &scene.terrain;
+        Ok(match (spec.albedo, &spec.material) {
+            (Some(a), _) => Texture::colour(a),
+            (None, Some(p)) => Texture::load(p)?,
+            (None, None) => Texture::grey(crate::scene::DEFAULT_TERRAIN_ALBEDO),
+        })
+    }
+
+    /// A 1×1 texture of one linear colour.
+    pub fn colour(c: [f32; 3]) -> Texture {
+        let [r, g, b] = c.map(encode_srgb);
+        Texture {
+            width: 1,
+            height: 1,
+            rgba: vec![r, g, b, 255],
+        }
     }
 
     /// A 1×1 texture of one linear grey value.
@@ -154,10 +176,7 @@ impl PreviewScene {
         lightmap: Lightmap,
         objects: Option<objects::LitObjects>,
     ) -> crate::Result<PreviewScene> {
-        let material = match &scene.terrain.material {
-            Some(p) => Texture::load(p)?,
-            None => Texture::grey(NEUTRAL),
-        };
+        let material = Texture::terrain(scene)?;
         let lights = LightSet::new(&scene.lights);
         let (ambient, sun) = (
             lights.ambient.unwrap_or([0.0; 3]),

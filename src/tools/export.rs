@@ -11,7 +11,7 @@ use crate::geometry::objects::ObjectAtlas;
 use crate::geometry::terrain::Terrain;
 use crate::geometry::terrain_mesh::terrain_indices;
 use crate::lightmap::Lightmap;
-use crate::preview::{encode_srgb, sample_lightmap, Texture, MESH_ALBEDO, NEUTRAL};
+use crate::preview::{encode_srgb, sample_lightmap, Texture, MESH_ALBEDO};
 use crate::scene::Scene;
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
@@ -104,10 +104,7 @@ fn terrain_node(b: &mut Builder, input: &ExportInput, t: &Terrain) -> crate::Res
 /// The material × lightmap over the terrain, sRGB, at up to 4 texels a lumel.
 fn lit_terrain(input: &ExportInput) -> crate::Result<image::RgbImage> {
     let spec = &input.scene.terrain;
-    let material = match &spec.material {
-        Some(p) => Texture::load(p)?,
-        None => Texture::grey(NEUTRAL),
-    };
+    let material = Texture::terrain(input.scene)?;
     let lm = input.lightmap;
     let scale = (LIT_MAX as f32 / lm.width.max(lm.height) as f32).clamp(1.0, 4.0);
     let (w, h) = (
