@@ -914,3 +914,81 @@ fn the_cpus_mesh_share_of_the_sky_never_takes_light_or_svf_below_zero() {
         }
     }
 }
+
+/// The same check through GDAL, as a GIS user makes a south-up raster: `gdal_translate
+/// -a_ullr` with the lower edge above the upper. A south-facing 53° slope at 36° N on
+/// 21 December: the south-up file bakes the north-up file's insolation and is written
+/// with its georeferencing; the slope mirrored (north-facing) gets far less (control).
+#[test]
+fn a_south_up_dem_made_by_gdal_bakes_like_the_north_up_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // ENVI rasters of 9 × 9 floats, rising 40 m a 30 m pixel to the north.
+    let rows = |south_first: bool| -> Vec<u8> {
+        (0..81)
+            .flat_map(|k| {
+                let j = k / 9;
+                let north = if south_first { 8 - j } else { j };
+                ((8 - north) as f32 * 40.0).to_le_bytes()
+            })
+            .collect()
+    };
+    let hdr = "ENVI\nsamples = 9\nlines = 9\nbands = 1\nheader offset = 0\nfile type = ENVI Standard\ndata type = 4\ninterleave = bsq\nbyte order = 0\n";
+    let mut made = Vec::new();
+    for (name, south_first, ullr) in [
+        ("north", false, ["500000", "4000270", "500270", "4000000"]),
+        ("south", true, ["500000", "4000000", "500270", "4000270"]),
+        ("mirror", true, ["500000", "4000270", "500270", "4000000"]),
+    ] {
+        std::fs::write(d.join(format!("{name}.raw")), rows(south_first)).unwrap();
+        std::fs::write(d.join(format!("{name}.hdr")), hdr).unwrap();
+        let mut args = vec!["-q", "-of", "GTiff", "-a_srs", "EPSG:32617", "-a_ullr"];
+        args.extend(ullr);
+        let (raw, tif) = (d.join(format!("{name}.raw")), d.join(format!("{name}.tif")));
+        args.extend([s(&raw), s(&tif)]);
+        let ok = std::process::Command::new("gdal_translate")
+            .args(&args)
+            .status()
+            .is_ok_and(|st| st.success());
+        if !ok {
+            assert!(
+                std::env::var("CI").is_err(),
+                "gdal_translate (gdal-bin) is missing in CI"
+            );
+            eprintln!("gdal_translate not found: skipped (.ci/setup-tests installs gdal-bin)");
+            return;
+        }
+        let sc = write_scene(
+            d,
+            name,
+            &format!("heightmap = {name}.tif\nlightmapsize = 8"),
+            "[light]\ntype = 4\nlatitude = 36\nday = 355\nstep = 15\n[bake]\noutput = insolation\n",
+        );
+        let out = d.join(format!("{name}-lm.tif"));
+        bake_ok(&sc, &out, "cpu", &["--quiet"]);
+        let (lm, geo) = lumel::lightmap::geotiff::decode(&out).unwrap();
+        let mean = lm.data.iter().map(|p| p[0] as f64).sum::<f64>() / lm.data.len() as f64;
+        made.push((name, mean, geotransform(&geo.unwrap())));
+    }
+    let (north, south, mirror) = (&made[0], &made[1], &made[2]);
+    assert!(
+        (south.1 - north.1).abs() <= 1e-3 * north.1,
+        "south-up {} Wh/m² vs north-up {}",
+        south.1,
+        north.1
+    );
+    for k in 0..4 {
+        assert!(
+            (south.2[k] - north.2[k]).abs() < 1e-6,
+            "{:?} vs {:?}",
+            south.2,
+            north.2
+        );
+    }
+    assert!(
+        mirror.1 < 0.5 * north.1,
+        "the north-facing slope {} vs {}",
+        mirror.1,
+        north.1
+    );
+}
