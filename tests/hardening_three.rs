@@ -38,6 +38,28 @@ fn probe(dir: &Path, name: &str, x: f64, extra_mesh: &str) -> PathBuf {
     )
 }
 
+/// A temporary folder holding the probe scene `s.ini` (x = 30) and its cpu bake
+/// `lightmap`.
+fn baked_probe(lightmap: &str) -> (tempfile::TempDir, PathBuf, PathBuf) {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = probe(dir.path(), "s", 30.0, "");
+    let lm = dir.path().join(lightmap);
+    bake_ok(&sc, &lm, "cpu", &["--quiet"]);
+    (dir, sc, lm)
+}
+
+/// `name.ini` beside `from`: the scene `from` with each (old, new) of `edits` replaced.
+fn variant(from: &Path, name: &str, edits: &[(&str, &str)]) -> PathBuf {
+    let text = edits
+        .iter()
+        .fold(std::fs::read_to_string(from).unwrap(), |t, (a, b)| {
+            t.replace(a, b)
+        });
+    let p = from.with_file_name(format!("{name}.ini"));
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
 /// Asserts that `path` still holds `before`.
 fn untouched(path: &Path, before: &[u8]) {
     assert_eq!(
@@ -53,11 +75,8 @@ fn untouched(path: &Path, before: &[u8]) {
 /// fails the buffer case.
 #[test]
 fn no_output_may_be_one_of_the_commands_inputs() {
-    let dir = tempfile::tempdir().unwrap();
+    let (dir, sc, lm) = baked_probe("lm.png");
     let d = dir.path();
-    let sc = probe(d, "s", 30.0, "");
-    let lm = d.join("lm.png");
-    bake_ok(&sc, &lm, "cpu", &["--quiet"]);
     let hm = d.join("t.png");
     std::os::unix::fs::symlink(&hm, d.join("link.png")).unwrap();
     std::fs::hard_link(&hm, d.join("hard.png")).unwrap();
@@ -142,11 +161,8 @@ fn no_output_may_be_one_of_the_commands_inputs() {
 /// Mutation: dropping export's extension check writes GLB bytes under ex.gltf (exit 0).
 #[test]
 fn export_writes_glb_paths_only() {
-    let dir = tempfile::tempdir().unwrap();
+    let (dir, sc, lm) = baked_probe("lm.png");
     let d = dir.path();
-    let sc = probe(d, "s", 30.0, "");
-    let lm = d.join("lm.png");
-    bake_ok(&sc, &lm, "cpu", &["--quiet"]);
     for name in ["ex.gltf", "ex.png", "ex"] {
         let out = d.join(name);
         expect(
@@ -173,8 +189,6 @@ fn a_fifo_named_as_any_input_is_refused_at_once() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let sc = probe(d, "s", 30.0, "");
-    let lm = d.join("lm.png");
-    bake_ok(&sc, &lm, "cpu", &["--quiet"]);
     let fifo = |name: &str| {
         let p = d.join(name);
         let ok = std::process::Command::new("mkfifo")
@@ -189,21 +203,13 @@ fn a_fifo_named_as_any_input_is_refused_at_once() {
     let _ = fifo("pipe.bin");
     let (json, _) = write::to_gltf(&shapes::cuboid(glam::Vec3::ONE), "pipe.bin");
     std::fs::write(d.join("piped.gltf"), json).unwrap();
-    let text = std::fs::read_to_string(&sc).unwrap();
     let scenes = [
-        ("mesh", text.replace("file = house.obj", "file = pipe.obj")),
-        (
-            "heightmap",
-            text.replace("heightmap = t.png", "heightmap = pipe.png"),
-        ),
-        (
-            "buffer",
-            text.replace("file = house.obj", "file = piped.gltf"),
-        ),
+        ("mesh", ("file = house.obj", "file = pipe.obj")),
+        ("heightmap", ("heightmap = t.png", "heightmap = pipe.png")),
+        ("buffer", ("file = house.obj", "file = piped.gltf")),
     ];
-    for (what, body) in scenes {
-        let p = d.join(format!("{what}.ini"));
-        std::fs::write(&p, body).unwrap();
+    for (what, edit) in scenes {
+        let p = variant(&sc, what, &[edit]);
         let child = lumel()
             .args(["bake", s(&p), "-o", s(&d.join("o.png"))])
             .stderr(std::process::Stdio::piped())
@@ -264,11 +270,8 @@ fn unwraps_beyond_the_limit_are_refused_before_the_bake_and_the_atlas_is_a_phase
     let d = dir.path();
     let sc = probe(d, "s", 30.0, "");
     sphere_obj(d, "ball.obj", 80, 81);
-    let big = std::fs::read_to_string(&sc)
-        .unwrap()
-        .replace("file = house.obj", "file = ball.obj");
-    let p = d.join("big.ini");
-    std::fs::write(&p, &big).unwrap();
+    let p = variant(&sc, "big", &[("file = house.obj", "file = ball.obj")]);
+    let big = std::fs::read_to_string(&p).unwrap();
     let line = big.lines().position(|l| l == "[mesh]").unwrap() + 1;
     let out = d.join("o.png");
     expect(
@@ -284,12 +287,11 @@ fn unwraps_beyond_the_limit_are_refused_before_the_bake_and_the_atlas_is_a_phase
     );
     assert!(!out.exists());
     // The remedy works: the sphere only casts shadows.
-    let p2 = d.join("big-off.ini");
-    std::fs::write(
-        &p2,
-        big.replace("scale = 10, 6, 8\n", "scale = 10, 6, 8\nlightmap = no\n"),
-    )
-    .unwrap();
+    let p2 = variant(
+        &p,
+        "big-off",
+        &[("scale = 10, 6, 8\n", "scale = 10, 6, 8\nlightmap = no\n")],
+    );
     bake_ok(&p2, &out, "cpu", &["--quiet"]);
     // A bake with objects names the atlas's layout among its phases.
     let stats = d.join("s.json");
@@ -312,15 +314,12 @@ fn atlases_are_bounded_before_their_layout_naming_texel_and_a_value_that_fits() 
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let sc = probe(d, "s", 30.0, "");
-    let text = std::fs::read_to_string(&sc).unwrap();
     let dense = |t: &str| {
-        let p = d.join(format!("t{t}.ini"));
-        std::fs::write(
-            &p,
-            text.replace("objects = yes", &format!("objects = yes\ntexel = {t}")),
+        variant(
+            &sc,
+            &format!("t{t}"),
+            &[("objects = yes", &format!("objects = yes\ntexel = {t}"))],
         )
-        .unwrap();
-        p
     };
     let out = d.join("o.png");
     let o = expect(
@@ -466,14 +465,14 @@ fn mesh_file_colours_are_range_checked_naming_file_and_material() {
     let mesh_line = text.lines().position(|l| l == "[mesh]").unwrap() + 1;
     let file_line = mesh_line + 1;
     let with = |name: &str, file: &str| {
-        let p = d.join(format!("{name}.ini"));
-        std::fs::write(
-            &p,
-            text.replace("file = house.obj", &format!("file = {file}"))
-                .replace("quality = draft", "quality = draft\nbounces = 1"),
+        variant(
+            &sc,
+            name,
+            &[
+                ("file = house.obj", &format!("file = {file}")),
+                ("quality = draft", "quality = draft\nbounces = 1"),
+            ],
         )
-        .unwrap();
-        p
     };
     coloured_gltf(d, "hot", "[5, -1, 1e30, 1]");
     coloured_gltf(d, "huge", "[3e38, 0.5, 0.5, 1]");
@@ -524,14 +523,7 @@ fn merge_trusts_a_part_only_when_its_checksum_covers_what_it_holds() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let sc = probe(d, "s", 30.0, "");
-    let off = d.join("off.ini");
-    std::fs::write(
-        &off,
-        std::fs::read_to_string(&sc)
-            .unwrap()
-            .replace("objects = yes", "objects = no"),
-    )
-    .unwrap();
+    let off = variant(&sc, "off", &[("objects = yes", "objects = no")]);
     let parts: Vec<PathBuf> = (0..2).map(|k| d.join(format!("p{k}.exr"))).collect();
     for (k, p) in parts.iter().enumerate() {
         run_ok(&[
@@ -606,11 +598,8 @@ fn merge_trusts_a_part_only_when_its_checksum_covers_what_it_holds() {
 /// without the finite check exports NaN as 0 (exit 0).
 #[test]
 fn messages_name_what_failed() {
-    let dir = tempfile::tempdir().unwrap();
+    let (dir, sc, lm) = baked_probe("lm.exr");
     let d = dir.path();
-    let sc = probe(d, "s", 30.0, "");
-    let lm = d.join("lm.exr");
-    bake_ok(&sc, &lm, "cpu", &["--quiet"]);
     expect(
         &[
             "export",
@@ -634,14 +623,7 @@ fn messages_name_what_failed() {
         vec![[0, 1, 2], [0, 2, 1]],
     );
     std::fs::write(d.join("flat.obj"), write::to_obj(&flat)).unwrap();
-    let p = d.join("flat.ini");
-    std::fs::write(
-        &p,
-        std::fs::read_to_string(&sc)
-            .unwrap()
-            .replace("file = house.obj", "file = flat.obj"),
-    )
-    .unwrap();
+    let p = variant(&sc, "flat", &[("file = house.obj", "file = flat.obj")]);
     expect(
         &["bake", s(&p), "-o", s(&d.join("o.png"))],
         2,
@@ -852,10 +834,7 @@ fn the_cpus_mesh_share_of_the_sky_never_takes_light_or_svf_below_zero() {
     let d = dir.path();
     let sc = probe(d, "s", 30.0, "");
     // The house sunk a little, so terrain lumels lie under it (where it went negative).
-    let text = std::fs::read_to_string(&sc)
-        .unwrap()
-        .replace("y = 2\n", "y = -1\n");
-    std::fs::write(&sc, &text).unwrap();
+    let sc = variant(&sc, "sunk", &[("y = 2\n", "y = -1\n")]);
     for output in ["light", "svf"] {
         let truth = bake_exr(
             &sc,

@@ -105,12 +105,11 @@ fn bake_both(
 pub fn run(mut args: CompareArgs) -> Result<bool> {
     if let Some(path) = &args.diff {
         check_output(path)?;
-        let read = lumel::scene::inputs::Inputs::new();
-        for (role, p) in [("input A", &args.a), ("input B", &args.b)] {
-            if let Some(p) = p {
-                read.add(role, p);
-            }
-        }
+        let given: Vec<(&str, &Path)> = [("input A", &args.a), ("input B", &args.b)]
+            .into_iter()
+            .filter_map(|(role, p)| Some((role, p.as_deref()?)))
+            .collect();
+        let read = lumel::scene::inputs::Inputs::new().with(&given);
         lumel::lightmap::output::not_inputs(&[("--diff", path)], &read)?;
     }
     let (a, b, a_name, b_name) = match (args.scene.clone(), args.a.clone(), args.b.clone()) {

@@ -112,10 +112,7 @@ fn png_path(p: &Path) -> Result<()> {
 fn paint_scene(out: &Path, scene: &Path, seed: u32) -> Result<bool> {
     check_output(out)?;
     png_path(out)?;
-    lumel::scene::inputs::regular(scene)
-        .map_err(|m| lumel::Error::input(scene, 0, format!("{m}; expected a scene file")))?;
-    let text = std::fs::read_to_string(scene)
-        .map_err(|e| lumel::Error::input(scene, 0, format!("cannot read scene file: {e}")))?;
+    let text = lumel::scene::inputs::read_text(scene, "a scene file")?;
     // The material it paints may be the one the scene names and not there yet: its
     // `material` lines are blanked (line numbers kept) before the scene is checked.
     let is_material = |l: &str| {

@@ -84,9 +84,13 @@ fn refuse_overwriting_parts(out: &std::path::Path, parts: &[PathBuf]) -> Result<
     let read = lumel::scene::inputs::Inputs::new();
     for p in parts {
         let (atlas, json) = objects::paths(p);
-        read.add("a part", p);
-        read.add("a part's object atlas", &atlas);
-        read.add("a part's object atlas JSON", &json);
+        for (role, path) in [
+            ("a part", p.as_path()),
+            ("a part's object atlas", &atlas),
+            ("a part's object atlas JSON", &json),
+        ] {
+            read.add(role, path);
+        }
     }
     let (atlas, json) = objects::paths(out);
     lumel::lightmap::output::not_inputs(
@@ -121,10 +125,7 @@ fn carried_atlas(parts: &[PathBuf]) -> Result<Option<(Option<Lightmap>, String)>
         }
     };
     let (image, json) = objects::paths(part);
-    lumel::scene::inputs::regular(&json)
-        .map_err(|m| lumel::Error::input(&json, 0, format!("{m}; expected the atlas JSON")))?;
-    let text = std::fs::read_to_string(&json)
-        .map_err(|e| lumel::Error::input(&json, 0, format!("cannot read it: {e}")))?;
+    let text = lumel::scene::inputs::read_text(&json, "the object atlas's JSON")?;
     let image = match image.exists() {
         true => Some(files::read(&image).context("reading the part's object atlas")?),
         false => None,

@@ -245,23 +245,15 @@ fn read_lightmap(path: &Path) -> Result<Lightmap> {
 
 /// Bad input when `lm` (read from `path`, a `what`) holds a non-finite value.
 fn finite_lumels(lm: &Lightmap, path: &Path, what: &str) -> Result<()> {
-    if let Some(i) = lm
-        .data
-        .iter()
-        .position(|p| p.iter().any(|c| !c.is_finite()))
-    {
-        let (u, v) = (i as u32 % lm.width.max(1), i as u32 / lm.width.max(1));
-        return Err(lumel::Error::input(
+    match lm.first_non_finite() {
+        Some((u, v, value)) => Err(lumel::Error::input(
             path,
             0,
-            format!(
-                "the {what}'s lumel ({u}, {v}) is {:?}; expected finite values",
-                lm.data[i]
-            ),
+            format!("the {what}'s lumel ({u}, {v}) is {value:?}; expected finite values"),
         )
-        .into());
+        .into()),
+        None => Ok(()),
     }
-    Ok(())
 }
 
 /// The object atlas of `scene` laid out again (docs/objects.md: the same scene, texel and

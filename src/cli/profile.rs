@@ -63,13 +63,9 @@ pub struct ProfileArgs {
 /// Profiles, sweeps or replots.
 pub fn run(args: ProfileArgs) -> Result<bool> {
     if let (Some(csv), Some(chart)) = (&args.replot, &args.chart) {
-        let read = lumel::scene::inputs::Inputs::new();
-        read.add("--replot", csv);
+        let read = lumel::scene::inputs::Inputs::new().with(&[("--replot", csv)]);
         lumel::lightmap::output::not_inputs(&[("--chart", chart)], &read)?;
-        lumel::scene::inputs::regular(csv)
-            .map_err(|m| lumel::Error::input(csv, 0, format!("{m}; expected a sweep CSV")))?;
-        let text = std::fs::read_to_string(csv)
-            .map_err(|e| lumel::Error::input(csv, 0, format!("cannot read: {e}")))?;
+        let text = lumel::scene::inputs::read_text(csv, "a sweep CSV")?;
         if text.starts_with("scene,backend,quality,") {
             let points = lumel::tools::quality_sweep::points_from_csv(&text)
                 .map_err(|e| lumel::Error::input(csv, 0, e))?;

@@ -159,7 +159,8 @@ struct Class {
 
 /// What [`classes`] returns: the lattices' classes, the flat ambient term (K = 0), and
 /// with a horizon sky its ambient colour and directions, and with meshes the two
-/// classes of the meshes' share (the hidden and the open directions, weight 1 each).
+/// classes of the meshes' share (the hidden and the open directions, each weighing 2/K_m
+/// in channel 0).
 struct Classes {
     classes: Vec<Class>,
     flat: [f32; 3],

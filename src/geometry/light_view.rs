@@ -139,11 +139,10 @@ impl LightView {
         if boxes.len() < 2 || 4.0 * covered >= whole {
             return self;
         }
+        // The largest box's side, at least 16 pixels, at most the tile's.
         let side = |k: usize| {
             let largest = boxes.iter().map(|b| b[k + 2] - b[k]).max().unwrap_or(1);
-            largest
-                .clamp(16, self.tile_size[k].max(16))
-                .min(self.tile_size[k].max(1))
+            largest.max(16).min(self.tile_size[k])
         };
         self.tile_size = [side(0), side(1)];
         self.tiles = [0, 1].map(|k| self.extent[k].div_ceil(self.tile_size[k]));

@@ -38,14 +38,22 @@ impl Lightmap {
             .iter()
             .filter(|p| !p.iter().all(|c| c.is_finite()))
             .count();
-        match self.data.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
+        match self.first_non_finite() {
             None => Ok(()),
-            Some(i) => Err(crate::Error::Internal(format!(
-                "the lightmap holds {bad} non-finite lumels (the first at u = {}, v = {}); nothing written",
-                i % self.width as usize,
-                i / self.width as usize
+            Some((u, v, _)) => Err(crate::Error::Internal(format!(
+                "the lightmap holds {bad} non-finite lumels (the first at u = {u}, v = {v}); nothing written"
             ))),
         }
+    }
+
+    /// The first lumel holding a NaN or an infinity, as (u, v, its value).
+    pub fn first_non_finite(&self) -> Option<(u32, u32, [f32; 3])> {
+        let i = self
+            .data
+            .iter()
+            .position(|p| !p.iter().all(|c| c.is_finite()))?;
+        let w = self.width.max(1) as usize;
+        Some(((i % w) as u32, (i / w) as u32, self.data[i]))
     }
 
     /// The lumel at column u, row v.

@@ -241,15 +241,10 @@ pub fn read(path: &Path) -> Result<Part> {
             ))
         })?;
     let meta_json = attr("lumel.meta").ok_or_else(|| missing("lumel.meta"))?;
-    let mut meta: PartMeta = serde_json::from_str(&meta_json)
+    let meta: PartMeta = serde_json::from_str(&meta_json)
         .map_err(|e| bad(format!("lumel.meta is not what `lumel bake` writes: {e}")))?;
     let check = attr("lumel.check").ok_or_else(|| missing("lumel.check"))?;
     let (w, px, holes) = image.layer_data.channel_data.pixels;
-    // The checksum covers the alpha as written: all 1 without nodata.
-    let holes_as_read = holes.clone();
-    if meta.nodata.is_some() {
-        meta.holes = holes;
-    }
     if w != window.w as usize || px.len() != (window.w * window.h) as usize {
         return Err(bad(format!(
             "{}x{} lumels for a {}x{} window",
@@ -259,42 +254,39 @@ pub fn read(path: &Path) -> Result<Part> {
             window.h
         )));
     }
-    if let Some(i) = px.iter().position(|p| p.iter().any(|c| !c.is_finite())) {
+    let lumels = Lightmap {
+        width: window.w,
+        height: window.h,
+        data: px,
+    };
+    if let Some((u, v, value)) = lumels.first_non_finite() {
         return Err(bad(format!(
-            "lumel {} of the part is {:?}; expected finite values (a bake writes no other)",
-            i, px[i]
+            "lumel ({u}, {v}) of the part is {value:?}; expected finite values (a bake writes no other)"
         )));
     }
-    let part = Part {
-        header: PartHeader {
-            window,
-            full,
-            hash,
-            blur,
-            meta,
-        },
-        lumels: Lightmap {
-            width: window.w,
-            height: window.h,
-            data: px,
+    let header = PartHeader {
+        window,
+        full,
+        hash,
+        blur,
+        meta: PartMeta {
+            // The alpha as written: the window's nodata lumels (all 1 without nodata).
+            holes: if meta.nodata.is_some() {
+                holes.clone()
+            } else {
+                Vec::new()
+            },
+            ..meta
         },
     };
-    let stored_holes = if part.header.meta.nodata.is_some() {
-        part.header.meta.holes.clone()
-    } else {
-        holes_as_read
-    };
-    let expected = checksum(
-        &fields(&part.header, &meta_json),
-        &part.lumels,
-        &stored_holes,
-    );
+    // The checksum covers the alpha as read, as `encode` covered it as written.
+    let expected = checksum(&fields(&header, &meta_json), &lumels, &holes);
     if expected != check {
         return Err(bad(format!(
             "its lumels or header were changed after the bake (lumel.check {check}, the file's contents give {expected}); expected a part as `lumel bake` wrote it: bake it again"
         )));
     }
-    Ok(part)
+    Ok(Part { header, lumels })
 }
 
 /// The largest blur σ in lumels, for `--blur`, `[bake] blur` and a part's header.

@@ -66,6 +66,20 @@ pub fn regular(path: &Path) -> Result<(), String> {
     Err(format!("{} is not a file but {what}", path.display()))
 }
 
+/// The bytes of the input `path`, a `what` ("a scene file"): a regular file
+/// ([`regular`]), else bad input naming it; a read that fails is bad input too.
+pub fn read_file(path: &Path, what: &str) -> crate::Result<Vec<u8>> {
+    let bad = |m: String| crate::Error::input(path, 0, m);
+    regular(path).map_err(|m| bad(format!("{m}; expected {what}")))?;
+    std::fs::read(path).map_err(|e| bad(format!("cannot read {what}: {e}")))
+}
+
+/// [`read_file`] as UTF-8 text.
+pub fn read_text(path: &Path, what: &str) -> crate::Result<String> {
+    String::from_utf8(read_file(path, what)?)
+        .map_err(|e| crate::Error::input(path, 0, format!("{e}; expected {what} in UTF-8")))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

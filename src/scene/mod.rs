@@ -336,10 +336,7 @@ impl Scene {
 
     /// [`Scene::load`]; with `allow_outside`, paths may lead anywhere.
     pub fn load_with(path: &Path, allow_outside: bool) -> Result<Scene> {
-        inputs::regular(path)
-            .map_err(|m| Error::input(path, 0, format!("{m}; expected a scene file")))?;
-        let bytes = std::fs::read(path)
-            .map_err(|e| Error::input(path, 0, format!("cannot read scene file: {e}")))?;
+        let bytes = inputs::read_file(path, "a scene file")?;
         Self::parse_with(path, ini::decode(path, &bytes)?, allow_outside)
     }
 

@@ -32,9 +32,9 @@ pub struct MeshData {
     pub albedo: Option<[f32; 3]>,
 }
 
-/// Checks a colour a mesh file gives a material (glTF's `baseColorFactor`, OBJ's `Kd`):
-/// an albedo, so each channel finite and from 0 to 1 as both formats define it, like the
-/// scene's `albedo` key. The error names `what` (the material) and the values.
+/// Checks a colour a mesh file gives a material (glTF's `baseColorFactor`, OBJ's `Kd`,
+/// a B3D brush's colour): an albedo, so each channel finite and from 0 to 1 as the
+/// formats define it, like the scene's `albedo` key. The error names `what` (the material) and the values.
 pub(crate) fn check_albedo(what: &str, key: &str, c: &[f32]) -> Result<(), String> {
     if c.iter().all(|v| v.is_finite() && (0.0..=1.0).contains(v)) {
         return Ok(());

@@ -18,27 +18,26 @@ pub fn load(path: &Path, confinement: &Confinement) -> Result<MeshData, String> 
     let file = std::fs::File::open(path).map_err(|e| format!("cannot read: {e}"))?;
     let mut reader = std::io::BufReader::new(file);
     let base = path.parent().unwrap_or(Path::new("."));
-    // A material library that is there but no regular file (a FIFO would block the
-    // open forever) is bad input; one that is missing or outside is passed over.
-    let not_regular = std::cell::RefCell::new(None);
+    // A material library that is there but bad (no regular file: a FIFO would block
+    // the open forever; a colour line tobj would panic on) is bad input; one that is
+    // missing or outside is passed over.
+    let refused = std::cell::RefCell::new(None);
     let (models, materials) = tobj::load_obj_buf(&mut reader, &opts, |mtl| {
         let named = mtl.to_string_lossy();
         let full = base.join(mtl);
         if confinement.check(&named, &full).is_err() || !full.exists() {
             return Err(tobj::LoadError::OpenFileFailed);
         }
-        if let Err(m) = confinement.input("its material library", &named, &full) {
-            *not_regular.borrow_mut() = Some(format!("{m}; expected a .mtl file"));
-            return Err(tobj::LoadError::OpenFileFailed);
+        match library(confinement, &named, &full) {
+            Ok(bytes) => tobj::load_mtl_buf(&mut &bytes[..]),
+            Err(m) => {
+                *refused.borrow_mut() = Some(m);
+                Err(tobj::LoadError::OpenFileFailed)
+            }
         }
-        if let Err(m) = colour_lines(&full) {
-            *not_regular.borrow_mut() = Some(m);
-            return Err(tobj::LoadError::OpenFileFailed);
-        }
-        tobj::load_mtl(&full)
     })
     .map_err(|e| format!("not a readable OBJ file: {e}"))?;
-    if let Some(m) = not_regular.into_inner() {
+    if let Some(m) = refused.into_inner() {
         return Err(format!("its material library: {m}"));
     }
     let materials = materials.unwrap_or_default();
@@ -80,22 +79,25 @@ pub fn load(path: &Path, confinement: &Confinement) -> Result<MeshData, String> 
     Ok(out)
 }
 
-/// Checks that every colour line of the material library `path` (`Ka`, `Kd`, `Ks`,
-/// `Ke`) has three values: tobj 4.0 panics on fewer (found by lumel-fuzz's `colours`
-/// target: `Kd 0 0.2`).
-fn colour_lines(path: &Path) -> Result<(), String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+/// The material library `full` (as `named` in the OBJ), read once: a regular file
+/// inside `confinement`, every colour line (`Ka`, `Kd`, `Ks`, `Ke`) with three values
+/// (tobj 4.0 panics on fewer: found by lumel-fuzz's `colours` target, `Kd 0 0.2`).
+fn library(confinement: &Confinement, named: &str, full: &Path) -> Result<Vec<u8>, String> {
+    confinement
+        .input("its material library", named, full)
+        .map_err(|m| format!("{m}; expected a .mtl file"))?;
+    let bytes = std::fs::read(full).map_err(|e| format!("cannot read {}: {e}", full.display()))?;
     for (k, line) in String::from_utf8_lossy(&bytes).lines().enumerate() {
         let mut words = line.split_whitespace();
         if let Some(key @ ("Ka" | "Kd" | "Ks" | "Ke")) = words.next() {
             if words.count() < 3 {
                 return Err(format!(
                     "{} line {}: `{key}` has fewer than three values; expected r g b",
-                    path.display(),
+                    full.display(),
                     k + 1
                 ));
             }
         }
     }
-    Ok(())
+    Ok(bytes)
 }

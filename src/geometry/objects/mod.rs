@@ -120,6 +120,7 @@ impl ObjectAtlas {
                 scene,
                 &placed,
                 texel,
+                least,
                 format!(
                     "at least {least:.3e} texels (the meshes' {surface:.3e} units² of surface)"
                 ),
@@ -139,7 +140,7 @@ impl ObjectAtlas {
                 atlas_size[1],
                 atlas_size[0] as u64 * atlas_size[1] as u64
             );
-            return Err(too_large(scene, &placed, texel, asked));
+            return Err(too_large(scene, &placed, texel, least, asked));
         }
         let mut instances = Vec::with_capacity(placed.len());
         let mut triangles = Vec::new();
@@ -294,9 +295,9 @@ pub fn predicted_unwrap(scene: &Scene) -> (usize, f64) {
 pub const MAX_ATLAS_TEXELS: u64 = 1 << 22;
 
 /// The atlas would exceed [`MAX_ATLAS_TEXELS`] or [`MAX_ATLAS_SIDE`]: bad input at the
-/// first mesh's line, naming `texel` and a value that fits.
-fn too_large(scene: &Scene, placed: &[usize], texel: f32, asked: String) -> Error {
-    let (least, _) = surface_texels(scene, texel);
+/// first mesh's line, naming `texel` and a value that fits for the surface's `least`
+/// texels.
+fn too_large(scene: &Scene, placed: &[usize], texel: f32, least: f64, asked: String) -> Error {
     let fit = fitting_texel(texel, least, MAX_ATLAS_TEXELS as f64);
     Error::input(
         &scene.path,

@@ -158,20 +158,16 @@ fn run(
     // A lit mesh must be in the views, not only between the light and the ground: its
     // corners join the points the views fit (a tower 45 high over a terrain 6 high lost
     // its top to low sky directions, its roof half its sky, without).
-    let mut fitted = geometry.points.clone();
-    if let Some(a) = atlas {
-        fitted.extend(
-            a.instances
-                .iter()
-                .flat_map(|i| scene.meshes[i.mesh].world_corners()),
-        );
-    }
-    let lit: Vec<Vec<glam::Vec3>> = atlas.map_or(Vec::new(), |a| {
+    // Each lit mesh's corners are also a group of their own, so a view of a mesh far
+    // from the terrain draws only the two places (LightView::sparse).
+    let lit: Vec<[glam::Vec3; 8]> = atlas.map_or(Vec::new(), |a| {
         a.instances
             .iter()
-            .map(|i| scene.meshes[i.mesh].world_corners().to_vec())
+            .map(|i| scene.meshes[i.mesh].world_corners())
             .collect()
     });
+    let mut fitted = geometry.points.clone();
+    fitted.extend(lit.iter().flatten());
     let groups: Vec<&[glam::Vec3]> = std::iter::once(&geometry.points[..])
         .chain(lit.iter().map(|c| &c[..]))
         .collect();

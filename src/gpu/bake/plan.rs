@@ -55,22 +55,21 @@ pub struct Frame {
 /// bake's to the bit.
 pub fn view_frames(view: &LightView, passes: u32, keep: Option<[u32; 4]>) -> Vec<Frame> {
     let mut out = Vec::new();
+    let tiles = view.used_tiles();
     for p in 0..passes {
-        for &(tx, ty) in &view.used_tiles() {
-            {
-                let ext = view.tile_extent(tx, ty);
-                let corner = [tx * view.tile_size[0], ty * view.tile_size[1]];
-                let Some((offset, extent)) = window_in_tile(corner, ext, keep) else {
-                    continue;
-                };
-                out.push(Frame {
-                    clip: view.clip_matrix(tx, ty, view.tile_size, jitter(p, passes)),
-                    viewport: view.tile_size,
-                    offset,
-                    extent,
-                    two_sided: false,
-                });
-            }
+        for &(tx, ty) in &tiles {
+            let ext = view.tile_extent(tx, ty);
+            let corner = [tx * view.tile_size[0], ty * view.tile_size[1]];
+            let Some((offset, extent)) = window_in_tile(corner, ext, keep) else {
+                continue;
+            };
+            out.push(Frame {
+                clip: view.clip_matrix(tx, ty, view.tile_size, jitter(p, passes)),
+                viewport: view.tile_size,
+                offset,
+                extent,
+                two_sided: false,
+            });
         }
     }
     out
