@@ -364,8 +364,10 @@ fn atlases_are_bounded_before_their_layout_naming_texel_and_a_value_that_fits() 
 }
 
 /// The house 5 000 units from a 64-unit terrain: Vulkan with objects hung (a view over
-/// the gap); now its tiles cover the two places only. Mutation: `LightView::sparse`
-/// returning `self` unchanged draws 4096² tiles across the gap (killed at 120 s).
+/// the gap); now its tiles cover the two places only, a few times the pixels of the house
+/// standing on the terrain. Mutation: `LightView::sparse` returning `self` unchanged
+/// draws 4096-pixel tiles across the gap (2.2 G pixels against the house on the
+/// terrain's 1.7 M, checked 2026-12-24): the pixel bound fails.
 #[test]
 fn a_far_mesh_costs_its_own_pixels_on_vulkan_and_keeps_the_cpus_texels() {
     if !have_device() {
@@ -402,6 +404,24 @@ fn a_far_mesh_costs_its_own_pixels_on_vulkan_and_keeps_the_cpus_texels() {
         side > 0 && side <= 4096,
         "framebuffer {fb} {}",
         j["framebuffer"]
+    );
+    let near = probe(d, "near", 30.0, "");
+    let near_stats = d.join("near.json");
+    bake_ok(
+        &near,
+        &d.join("near.exr"),
+        "vulkan",
+        &["--stats", s(&near_stats), "--quiet"],
+    );
+    let pixels = |p: &Path| {
+        let j: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
+        j["pixels"].as_f64().unwrap()
+    };
+    let (far_px, near_px) = (pixels(&stats), pixels(&near_stats));
+    assert!(
+        far_px <= 5.0 * near_px,
+        "the far house counted {far_px} pixels, the house on the terrain {near_px}"
     );
     let read = |p: &str| lumel::lightmap::files::read(&d.join(p)).unwrap();
     let (v, c) = (read("v-objects.exr"), read("c-objects.exr"));

@@ -125,7 +125,10 @@ impl LightView {
     /// view, the tiles shrink to the largest box (at least 16 pixels) and only those
     /// meeting a box are drawn ([`Self::used_tiles`]). A house 5 000 units beside a
     /// 64-unit terrain then costs its own pixels, not a framebuffer across the gap. The
-    /// pixel grid (origin and pitch) is the same either way, so each pixel's value is.
+    /// pixel grid (origin and pitch) is the same either way; only each tile's clip
+    /// matrix, and so the rasteriser's rounding, changes (the probe at x = 5000: texels
+    /// mean |Δ| 5e-6, max 0.0008 against the whole view). A view that is not sparse is
+    /// unchanged to the bit.
     pub fn sparse(mut self, groups: &[&[Vec3]]) -> Self {
         let mut boxes: Vec<[u32; 4]> = groups
             .iter()
