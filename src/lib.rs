@@ -17,6 +17,7 @@ pub mod lightmap;
 pub mod preview;
 pub mod progress;
 pub mod quality;
+pub mod radiation;
 pub mod scene;
 pub mod tools;
 

@@ -177,6 +177,9 @@ fn sun_path_samples_are_bounded_and_always_inside_the_window() {
         from: 10.0,
         to: 14.0,
         step: 1000.0,
+        days: (172, 172),
+        day_step: 1,
+        linke: [3.0; 12],
     };
     let t: Vec<f64> = p.positions().iter().map(|q| q.time).collect();
     assert_eq!(t, [12.0]);

@@ -146,10 +146,11 @@ pub fn run(args: BakeArgs) -> Result<bool> {
     }
     let out = output_path(&args, &scene)?;
     let format = output_format(&args, &out)?;
-    if opts.output == Quantity::Insolation && matches!(format, Format::Png8 | Format::Png16) {
+    if opts.output.energy() && matches!(format, Format::Png8 | Format::Png16) {
         return Err(lumel::Error::Usage(format!(
-            "{}: insolation is in Wh/m², beyond what a PNG holds; expected an .exr or .tif output",
-            out.display()
+            "{}: {} is in Wh/m², beyond what a PNG holds; expected an .exr or .tif output",
+            out.display(),
+            opts.output.name()
         ))
         .into());
     }
@@ -166,6 +167,19 @@ pub fn run(args: BakeArgs) -> Result<bool> {
         lumel::lightmap::output::distinct(&[("-o", &out), ("--stats", p)])?;
     }
     refuse_overwriting_inputs(&scene, &out, args.stats.as_deref(), opts.objects)?;
+    if opts.output == Quantity::Radiation {
+        let job = super::radiation::Job {
+            scene: &scene,
+            opts: &opts,
+            out: &out,
+            exr: format == Format::Exr,
+            stats: args.stats.as_deref(),
+            part: window.is_some(),
+            quiet: args.quiet,
+            verbose: args.verbose,
+        };
+        return job.run(start, load_ms);
+    }
 
     let bar = progress_bar(args.quiet, opts.size.1 as u64);
     let note = |msg: String| {
@@ -305,7 +319,11 @@ fn stage_objects(
 }
 
 /// Stages the `--stats` JSON beside the lightmap, so both land together or neither.
-fn stage_stats(outputs: &mut Outputs, path: Option<&Path>, stats: &BakeStats) -> Result<()> {
+pub(super) fn stage_stats(
+    outputs: &mut Outputs,
+    path: Option<&Path>,
+    stats: &BakeStats,
+) -> Result<()> {
     let Some(path) = path else { return Ok(()) };
     let json = serde_json::to_string_pretty(stats).context("encoding stats")?;
     outputs
@@ -399,7 +417,7 @@ fn output_format(args: &BakeArgs, out: &Path) -> Result<Format> {
 }
 
 /// A bar over `rows` on a terminal; hidden with `quiet` or when stderr is not one.
-fn progress_bar(quiet: bool, rows: u64) -> ProgressBar {
+pub(super) fn progress_bar(quiet: bool, rows: u64) -> ProgressBar {
     if quiet || !std::io::stderr().is_terminal() {
         return ProgressBar::hidden();
     }
@@ -414,7 +432,7 @@ fn progress_bar(quiet: bool, rows: u64) -> ProgressBar {
 }
 
 /// `-v`: the Vulkan bake's shape, then every phase.
-fn print_phases(stats: &BakeStats) {
+pub(super) fn print_phases(stats: &BakeStats) {
     if let Some(v) = stats.vulkan() {
         eprintln!("{:>10} {}", "device", v.device);
         let reduce = match v.reduce {

@@ -28,6 +28,7 @@ mod merge;
 mod options;
 mod preview;
 mod profile;
+mod radiation;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};

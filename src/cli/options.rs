@@ -16,10 +16,14 @@ fn check_quantity(scene: &Scene, q: Quantity, from_flag: bool) -> lumel::Result<
         .lights
         .iter()
         .any(|l| matches!(l.kind, LightKind::SunPath(_)));
-    if q != Quantity::Insolation || paths {
+    if !q.energy() || paths {
         return Ok(());
     }
-    let what = "output insolation sums the sun paths' beam energy, and the scene has no [light] with `type = 4`; expected at least one sun path";
+    let what = format!(
+        "output {} sums the sun paths' {}, and the scene has no [light] with `type = 4`; expected at least one sun path",
+        q.name(),
+        if q == Quantity::Radiation { "radiation" } else { "beam energy" }
+    );
     match scene.bake.output {
         Some((_, line)) if !from_flag => Err(lumel::Error::input(&scene.path, line, what)),
         _ => Err(lumel::Error::Usage(format!(
@@ -82,6 +86,12 @@ impl Overrides {
         if o.bounces > 0 && o.output == Quantity::Svf {
             return Err(lumel::Error::Usage(format!(
                 "{}: bounces light only light and insolation; the sky-view factor is geometry (drop --bounces or `[bake] bounces`)",
+                scene.path.display()
+            )));
+        }
+        if o.bounces > 0 && o.output == Quantity::Radiation {
+            return Err(lumel::Error::Usage(format!(
+                "{}: radiation's reflected band is r.sun's ground-reflected model; lumel's bounces do not apply to it (drop --bounces or `[bake] bounces`)",
                 scene.path.display()
             )));
         }

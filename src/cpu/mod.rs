@@ -8,6 +8,7 @@ pub(crate) mod lamps;
 pub mod maxmip;
 pub mod objects;
 mod plain;
+pub mod radiation;
 pub mod sky;
 
 use crate::cpu::bvh::Bvh;

@@ -155,7 +155,7 @@ pub fn encode(lm: &Lightmap, path: &Path, meta: &FileMeta) -> Result<()> {
     }
 }
 
-fn write_geo_tags<W: std::io::Write + std::io::Seek, K: tiff::encoder::TiffKind>(
+pub(crate) fn write_geo_tags<W: std::io::Write + std::io::Seek, K: tiff::encoder::TiffKind>(
     d: &mut tiff::encoder::DirectoryEncoder<'_, W, K>,
     g: &GeoReference,
 ) -> tiff::TiffResult<()> {

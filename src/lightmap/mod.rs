@@ -1,6 +1,7 @@
 //! The float RGB lightmap both bakers return; `blur` is the Gaussian applied after a
 //! bake, [`files`] reads and writes it.
 
+pub mod bands;
 mod blur;
 pub mod files;
 pub mod geotiff;

@@ -63,6 +63,13 @@ pub struct SunPath {
     pub to: f64,
     /// Minutes between samples.
     pub step: f64,
+    /// `output = radiation` (SPEC §11): the days D1–D2 (inclusive; D2 < D1 wraps through
+    /// 31 December), from `days`, else (`day`, `day`) rounded.
+    pub days: (u32, u32),
+    /// `day_step` S: every S-th day stands for S days (radiation only).
+    pub day_step: u32,
+    /// The Linke turbidity of each month (`linke`: one value or twelve; radiation only).
+    pub linke: [f64; 12],
 }
 
 /// The most time samples one sun path may have: a sample every second over a whole day
@@ -424,6 +431,9 @@ mod tests {
             from: 0.0,
             to: 24.0,
             step: 60.0,
+            days: (172, 172),
+            day_step: 1,
+            linke: [3.0; 12],
         };
         assert_eq!(path.sample_count(), 24);
         let pos = path.positions();

@@ -59,6 +59,9 @@ pub struct TerrainSpec {
     /// `albedo` (linear RGB, docs/bounces.md); None: the material's mean over each
     /// lumel's patch, else [`DEFAULT_TERRAIN_ALBEDO`].
     pub albedo: Option<[f32; 3]>,
+    /// `elevation`: the metres above sea level of height 0 (`output = radiation`'s air
+    /// mass, SPEC §11; default 0).
+    pub elevation: f64,
 }
 
 /// The terrain's albedo without an `albedo` key or a material.
@@ -103,6 +106,7 @@ pub const TERRAIN_KEYS: &[&str] = &[
     "name",
     "nodata",
     "albedo",
+    "elevation",
 ];
 
 /// Every key a `[light]` section may hold.
@@ -127,6 +131,9 @@ pub const LIGHT_KEYS: &[&str] = &[
     "step",
     "intensity",
     "transmittance",
+    "days",
+    "day_step",
+    "linke",
 ];
 
 /// Every key a `[mesh]` section may hold.
@@ -303,7 +310,8 @@ impl Scene {
     pub fn for_quantity(&self, q: quantity::Quantity) -> Scene {
         use quantity::Quantity;
         let lights = match q {
-            Quantity::Light => return self.clone(),
+            // Radiation is r.sun's model over the sun paths, not a light (src/radiation).
+            Quantity::Light | Quantity::Radiation => return self.clone(),
             Quantity::Svf => vec![Light {
                 name: "sky-view factor".into(),
                 kind: LightKind::Ambient,
@@ -799,6 +807,10 @@ impl Cx<'_> {
             lightmap_size,
             ground,
             albedo: keys.get("albedo").map(|e| self.albedo(e)).transpose()?,
+            elevation: match keys.get("elevation") {
+                Some(e) => self.number(e, "the elevation of height 0 in metres")?,
+                None => 0.0,
+            },
         })
     }
 
@@ -887,12 +899,20 @@ impl Cx<'_> {
             &|v| v > 0.0 && v <= 1.0,
             "an atmospheric transmittance τ above 0 and at most 1",
         )?;
+        let days = self.days(keys)?;
         let day = get(
             "day",
-            None,
+            days.map(|d| d.0 as f64),
             &|v| (1.0..=366.0).contains(&v),
             "a day of the year from 1 to 366",
         )?;
+        let day_step = get(
+            "day_step",
+            Some(1.0),
+            &|v| v >= 1.0 && v <= 365.0 && v.fract() == 0.0,
+            "a whole number of days from 1 to 365",
+        )? as u32;
+        let linke = self.linke(keys)?;
         let hours = |v: f64| (0.0..=24.0).contains(&v);
         let from = get(
             "from",
@@ -930,6 +950,12 @@ impl Cx<'_> {
             from,
             to,
             step,
+            days: days.unwrap_or_else(|| {
+                let d = (day.round() as u32).clamp(1, 365);
+                (d, d)
+            }),
+            day_step,
+            linke,
         };
         let max = crate::scene::lighting::MAX_SUN_SAMPLES;
         if path.sample_count() > max {
@@ -944,6 +970,51 @@ impl Cx<'_> {
             ));
         }
         Ok(path)
+    }
+
+    /// `days = D1-D2` (radiation, SPEC §11): whole days from 1 to 365, D2 < D1 wrapping.
+    fn days(&self, keys: &Keys) -> Result<Option<(u32, u32)>> {
+        let Some(e) = keys.get("days") else {
+            return Ok(None);
+        };
+        let day = |t: &str| {
+            t.trim()
+                .parse::<u32>()
+                .ok()
+                .filter(|d| (1..=365).contains(d))
+        };
+        match e.value.split_once('-').map(|(a, b)| (day(a), day(b))) {
+            Some((Some(a), Some(b))) => Ok(Some((a, b))),
+            _ => Err(self.err(
+                e.line,
+                format!("`days = {}`: expected D1-D2, two whole days of the year from 1 to 365 (D2 < D1 wraps through 31 December)", e.value),
+            )),
+        }
+    }
+
+    /// `linke = T` or twelve comma-separated monthly values, each in (0, 10] (default 3.0).
+    fn linke(&self, keys: &Keys) -> Result<[f64; 12]> {
+        let Some(e) = keys.get("linke") else {
+            return Ok([3.0; 12]);
+        };
+        let values: Option<Vec<f64>> = e
+            .value
+            .split(',')
+            .map(|t| {
+                t.trim()
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|v| *v > 0.0 && *v <= 10.0)
+            })
+            .collect();
+        match values.as_deref() {
+            Some([t]) => Ok([*t; 12]),
+            Some(v) if v.len() == 12 => Ok(std::array::from_fn(|m| v[m])),
+            _ => Err(self.err(
+                e.line,
+                format!("`linke = {}`: expected a Linke turbidity above 0 and at most 10, or twelve of them (one a month) separated by commas", e.value),
+            )),
+        }
     }
 
     fn light(&mut self, s: &Section) -> Result<Light> {

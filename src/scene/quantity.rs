@@ -16,6 +16,9 @@ pub enum Quantity {
     /// Direct beam energy in Wh/m² over every sun path (`type = 4`), attenuated by each
     /// path's `transmittance`; one band. Other lights play no part.
     Insolation,
+    /// Solar radiation under r.sun's clear sky (SPEC §11): five bands — global, beam,
+    /// diffuse, reflected (Wh/m²) and sun hours — over every sun path's period.
+    Radiation,
 }
 
 impl Quantity {
@@ -25,6 +28,7 @@ impl Quantity {
             "light" => Some(Quantity::Light),
             "svf" => Some(Quantity::Svf),
             "insolation" => Some(Quantity::Insolation),
+            "radiation" => Some(Quantity::Radiation),
             _ => None,
         }
     }
@@ -35,11 +39,17 @@ impl Quantity {
             Quantity::Light => "light",
             Quantity::Svf => "svf",
             Quantity::Insolation => "insolation",
+            Quantity::Radiation => "radiation",
         }
     }
 
     /// Whether the output has one band (written as a grey or one-channel image).
     pub fn one_band(self) -> bool {
-        self != Quantity::Light
+        matches!(self, Quantity::Svf | Quantity::Insolation)
+    }
+
+    /// Whether its lumels are Wh/m² or hours, beyond what a PNG holds.
+    pub fn energy(self) -> bool {
+        matches!(self, Quantity::Insolation | Quantity::Radiation)
     }
 }
