@@ -24,6 +24,7 @@ mod objects;
 mod preview;
 mod profile;
 mod quality;
+mod radiation;
 mod rasters;
 mod regions;
 mod saga;

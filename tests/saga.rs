@@ -19,7 +19,7 @@ use std::process::Command;
 /// DEM cells kept from the raster's edge on every side.
 const MARGIN: usize = 20;
 
-fn have(tool: &str) -> bool {
+pub(crate) fn have(tool: &str) -> bool {
     Command::new("sh")
         .args(["-c", &format!("command -v {tool}")])
         .output()
@@ -41,7 +41,7 @@ fn tools_present() -> bool {
     false
 }
 
-fn sh(cmd: &mut Command) {
+pub(crate) fn sh(cmd: &mut Command) {
     let o = cmd.output().unwrap();
     assert!(
         o.status.success(),
@@ -51,7 +51,7 @@ fn sh(cmd: &mut Command) {
 }
 
 /// An ESRI ASCII grid: (columns, rows, values row-major from the north, nodata → NaN).
-fn read_ascii_grid(path: &Path) -> (usize, usize, Vec<f64>) {
+pub(crate) fn read_ascii_grid(path: &Path) -> (usize, usize, Vec<f64>) {
     let text = std::fs::read_to_string(path).unwrap();
     let mut header = std::collections::HashMap::new();
     let mut values = Vec::new();

@@ -19,6 +19,7 @@
 use super::horizon::{horizon, sector};
 use super::sky::HorizonSky;
 use super::{lift, CpuScene};
+use crate::geometry::terrain::PatchFacets;
 use crate::lightmap::bands::Bands;
 use crate::progress::Progress;
 use crate::radiation::model::{self, Slope};
@@ -226,8 +227,91 @@ struct Prepared<'a> {
     dh_total: f64,
 }
 
-/// The point's [beam, diffuse, reflected, hours], Wh/m² and hours.
-fn at_point(
+/// What a point sees of the sky and the sun.
+enum Sight<'a> {
+    /// Everything above its tangent plane (the open value the control variate uses).
+    Open,
+    /// The sectors' horizons (radians) and A(p).
+    Horizons(&'a [f64], f64),
+    /// A shadow ray a sample from `origin`, and A(p).
+    Rays(&'a CpuScene, Vec3, f64),
+}
+
+/// The [beam, diffuse, reflected, hours] (Wh/m², hours) of a point of normal `n` at
+/// `z` metres that sees `sight`.
+fn evaluate(prep: &Prepared, p: &Params, n: Vec3, z: f64, sight: Sight, rays: &mut u64) -> [f64; 4] {
+    let slope = Slope::of(n);
+    let a_open = (1.0 + n.y as f64) / 2.0;
+    let (a, table) = match (&sight, &prep.table) {
+        (Sight::Horizons(_, a) | Sight::Rays(_, _, a), _) => (*a, &prep.table),
+        (Sight::Open, _) => (a_open, &prep.table),
+    };
+    let sky_share = (a / a_open).min(1.0);
+    let exact = matches!(p.method, Method::Exact(_));
+    if let (false, Some(table)) = (exact, table) {
+        let bins = table.bins.len();
+        let k = prep.sectors.len();
+        let mut acc: Share = [0.0; 10];
+        for b in 0..bins {
+            let phi = (b as f64 + 0.5) * TAU / bins as f64;
+            let gamma = match &sight {
+                Sight::Horizons(g, _) => {
+                    let x = phi / TAU * k as f64 - 0.5;
+                    let j = x.floor();
+                    let t = x - j;
+                    let j0 = (j as i64).rem_euclid(k as i64) as usize;
+                    (1.0 - t) * g[j0] + t * g[(j0 + 1) % k]
+                }
+                _ => 0.0,
+            };
+            let along = n.x as f64 * phi.cos() + n.z as f64 * phi.sin();
+            let tangent = if along < 0.0 { (-along).atan2(n.y as f64) } else { 0.0 };
+            table.above(b, gamma.max(tangent).max(0.0), z, &mut acc);
+        }
+        let nd = n.as_dvec3();
+        let beam = (nd.x * acc[0] + nd.y * acc[1] + nd.z * acc[2]).max(0.0);
+        let (diffuse, reflected) = if slope.plane {
+            (prep.dh_total, 0.0)
+        } else {
+            let d = prep.dh_total * (slope.r_sky + slope.fg * N_SHADOWED)
+                + slope.fg * acc[4]
+                + slope.r_sky * acc[5]
+                + nd.x * acc[6]
+                + nd.y * acc[7]
+                + nd.z * acc[8];
+            let r = p.albedo * (prep.dh_total + acc[9]) * (1.0 - slope.cos) / 2.0;
+            (d.max(0.0), r)
+        };
+        return [beam, diffuse * sky_share, reflected, acc[3]];
+    }
+    let mut acc = [0.0; 4];
+    for s in prep.samples {
+        let cos = n.dot(s.toward) as f64;
+        let lit = cos > 0.0
+            && match &sight {
+                Sight::Rays(scene, origin, _) => {
+                    *rays += 1;
+                    !scene.occluded(*origin, s.toward)
+                }
+                _ => true,
+            };
+        let h = glam::DVec2::new(s.toward.x as f64, s.toward.z as f64);
+        let along = (n.x as f64 * h.x + n.z as f64 * h.y) / h.length().max(1e-12);
+        let r = model::irradiance(&s.sky, &slope, lit, cos, s.kb(z), along, p.albedo);
+        acc[0] += s.hours * r.beam;
+        acc[1] += s.hours * r.diffuse;
+        acc[2] += s.hours * r.reflected;
+        acc[3] += if lit { s.hours } else { 0.0 };
+    }
+    acc[1] *= sky_share;
+    acc
+}
+
+/// The point's value as seen (horizons or rays) minus its open value: what the
+/// obstructions take, which the points of a lumel sample; the open value itself is
+/// integrated exactly over the patch's facets.
+#[allow(clippy::too_many_arguments)]
+fn obstructed(
     scene: &CpuScene,
     prep: &Prepared,
     p: &Params,
@@ -237,30 +321,12 @@ fn at_point(
     rotation: usize,
     counts: &mut Counts,
 ) -> [f64; 4] {
-    let slope = Slope::of(n);
-    let a_open = (1.0 + n.y as f64) / 2.0;
-    match (&p.method, &prep.table) {
-        (Method::Exact(sky), _) => {
+    let seen = match &p.method {
+        Method::Exact(sky) => {
             let a = sky.at(scene, origin, n, rotation, &mut counts.rays) as f64;
-            let mut acc = [0.0; 4];
-            for s in prep.samples {
-                let cos = n.dot(s.toward) as f64;
-                let lit = cos > 0.0 && {
-                    counts.rays += 1;
-                    !scene.occluded(origin, s.toward)
-                };
-                let h = glam::DVec2::new(s.toward.x as f64, s.toward.z as f64);
-                let along = (n.x as f64 * h.x + n.z as f64 * h.y) / h.length().max(1e-12);
-                let r = model::irradiance(&s.sky, &slope, lit, cos, s.kb(z), along, p.albedo);
-                acc[0] += s.hours * r.beam;
-                acc[1] += s.hours * r.diffuse;
-                acc[2] += s.hours * r.reflected;
-                acc[3] += if lit { s.hours } else { 0.0 };
-            }
-            acc[1] *= (a / a_open).min(1.0);
-            acc
+            evaluate(prep, p, n, z, Sight::Rays(scene, origin, a), &mut counts.rays)
         }
-        (Method::Horizons(_), Some(table)) => {
+        Method::Horizons(_) => {
             let k = prep.sectors.len();
             let mut gammas = vec![0.0f64; k];
             let mut a = 0.0;
@@ -273,41 +339,11 @@ fn at_point(
                 *g = h;
                 a += sector(n, c, s, h as f32, k);
             }
-            let bins = table.bins.len();
-            let mut acc: Share = [0.0; 10];
-            for b in 0..bins {
-                let phi = (b as f64 + 0.5) * TAU / bins as f64;
-                let x = phi / TAU * k as f64 - 0.5;
-                let j = x.floor();
-                let t = x - j;
-                let j0 = (j as i64).rem_euclid(k as i64) as usize;
-                let gamma = (1.0 - t) * gammas[j0] + t * gammas[(j0 + 1) % k];
-                let along = n.x as f64 * phi.cos() + n.z as f64 * phi.sin();
-                let tangent = if along < 0.0 {
-                    (-along).atan2(n.y as f64)
-                } else {
-                    0.0
-                };
-                table.above(b, gamma.max(tangent).max(0.0), z, &mut acc);
-            }
-            let nd = n.as_dvec3();
-            let beam = (nd.x * acc[0] + nd.y * acc[1] + nd.z * acc[2]).max(0.0);
-            let (diffuse, reflected) = if slope.plane {
-                (prep.dh_total, 0.0)
-            } else {
-                let d = prep.dh_total * (slope.r_sky + slope.fg * N_SHADOWED)
-                    + slope.fg * acc[4]
-                    + slope.r_sky * acc[5]
-                    + nd.x * acc[6]
-                    + nd.y * acc[7]
-                    + nd.z * acc[8];
-                let r = p.albedo * (prep.dh_total + acc[9]) * (1.0 - slope.cos) / 2.0;
-                (d.max(0.0), r)
-            };
-            [beam, diffuse * (a / a_open).min(1.0), reflected, acc[3]]
+            evaluate(prep, p, n, z, Sight::Horizons(&gammas, a), &mut counts.rays)
         }
-        (Method::Horizons(_), None) => [0.0; 4],
-    }
+    };
+    let open = evaluate(prep, p, n, z, Sight::Open, &mut counts.rays);
+    std::array::from_fn(|c| seen[c] - open[c])
 }
 
 /// Bakes the five bands over the lumels of `p.rows`.
@@ -347,6 +383,7 @@ pub fn bake(
     let eps = lift(t);
     let (su, sv) = (t.sx / w as f32, t.sz / h as f32);
     progress.set_total(h as u64);
+    let facets = PatchFacets::new(t, p.width, p.height);
     let mut out = Bands::zeros(p.width, p.height, BANDS);
     let counts: Vec<Counts> = out
         .data
@@ -357,7 +394,7 @@ pub fn bake(
             if p.rows.contains(&(v as u32)) {
                 for (u, lumel) in row.chunks_mut(BANDS.len()).enumerate() {
                     let mut acc = [0.0f64; 4];
-                    let mut weight = 0.0;
+                    let (mut weight, mut height) = (0.0, 0.0);
                     for b in 0..n {
                         for a in 0..n {
                             let x = (u as f32 + (a as f32 + 0.5) / n as f32) * su;
@@ -369,24 +406,28 @@ pub fn bake(
                             t.for_each_piece(x, z, |sp, share| {
                                 let origin = sp.position + sp.normal * eps;
                                 let metres = p.elevation + sp.position.y as f64;
-                                let e = at_point(
-                                    scene,
-                                    &prep,
-                                    p,
-                                    origin,
-                                    sp.normal,
-                                    metres,
-                                    r,
-                                    &mut counts,
-                                );
+                                let e = obstructed(scene, &prep, p, origin, sp.normal, metres, r, &mut counts);
+                                // The sample stands for a surface area ∝ share / N.y.
+                                let wgt = share as f64 / sp.normal.y as f64;
                                 for c in 0..4 {
-                                    acc[c] += share as f64 * e[c];
+                                    acc[c] += wgt * e[c];
                                 }
-                                weight += share as f64;
+                                weight += wgt;
+                                height += wgt * metres;
                             });
                         }
                     }
-                    let m = acc.map(|x| x / weight.max(1e-30));
+                    let weight = weight.max(1e-30);
+                    let (z_mean, k) = (height / weight, v * w + u);
+                    let range = facets.offsets[k] as usize..facets.offsets[k + 1] as usize;
+                    let mut m = acc.map(|x| x / weight);
+                    for (nrm, share) in facets.normals[range.clone()].iter().zip(&facets.shares[range]) {
+                        let open = evaluate(&prep, p, *nrm, z_mean, Sight::Open, &mut counts.rays);
+                        for c in 0..4 {
+                            m[c] += *share as f64 * open[c];
+                        }
+                    }
+                    let m = m.map(|x| x.max(0.0));
                     lumel.copy_from_slice(&[
                         (m[0] + m[1] + m[2]) as f32,
                         m[0] as f32,

@@ -174,3 +174,31 @@ fn encode_tiff(bands: &Bands, path: &Path, meta: &FileMeta) -> Result<()> {
     }
     img.write_data(&data).map_err(err)
 }
+
+/// Reads an EXR of named float channels as the bands `names` (each must be there).
+pub fn read_exr(path: &Path, names: &'static [&'static str]) -> Result<Bands> {
+    use exr::prelude::read_all_flat_layers_from_file;
+    let bad = |why: String| Error::Io {
+        context: format!("reading {}", path.display()),
+        cause: std::io::Error::other(why),
+    };
+    let image = read_all_flat_layers_from_file(path).map_err(|e| bad(e.to_string()))?;
+    let layer = image
+        .layer_data
+        .first()
+        .ok_or_else(|| bad("no layer".into()))?;
+    let (w, h) = (layer.size.width(), layer.size.height());
+    let mut out = Bands::zeros(w as u32, h as u32, names);
+    for (b, name) in names.iter().enumerate() {
+        let ch = layer
+            .channel_data
+            .list
+            .iter()
+            .find(|c| c.name.to_string() == *name)
+            .ok_or_else(|| bad(format!("no channel `{name}`")))?;
+        for k in 0..w * h {
+            out.data[k * names.len() + b] = ch.sample_data.value_by_flat_index(k).to_f32();
+        }
+    }
+    Ok(out)
+}

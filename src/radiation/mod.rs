@@ -33,10 +33,10 @@ pub struct RadiationOutput {
 /// Points a lumel (N of N×N) and horizon sectors at `q` (`reference`: exact rays).
 pub fn sampling(q: Quality) -> (u32, Option<usize>) {
     match q {
-        Quality::Draft => (1, Some(32)),
-        Quality::Normal => (2, Some(64)),
-        Quality::High => (3, Some(128)),
-        Quality::Reference => (6, None),
+        Quality::Draft => (2, Some(16)),
+        Quality::Normal => (5, Some(16)),
+        Quality::High => (7, Some(32)),
+        Quality::Reference => (8, None),
     }
 }
 

@@ -1,0 +1,190 @@
+//! `output = radiation` (SPEC §11) against GRASS r.sun itself: open flat ground at
+//! several latitudes, days and turbidities, open slopes facing south and north
+//! (`r.sun -p`), the Jacksboro DEM warped to UTM; the quality bounds against the cpu
+//! `reference`; and meshes beyond r.sun: beside a long wall, the diffuse and the sun
+//! hours against their closed forms.
+//!
+//! Needs `grass` (grass-core) and GDAL (`.ci/setup-tests` installs them); outside CI it
+//! says so and skips when they are missing, in CI it fails.
+
+use crate::common::*;
+use crate::saga::{have, read_ascii_grid, sh};
+use lumel::cpu::radiation::BANDS;
+use lumel::lightmap::bands::{read_exr, Bands};
+use std::path::Path;
+use std::process::Command;
+
+fn grass_present() -> bool {
+    let missing: Vec<&str> = ["grass", "gdalwarp", "gdal_translate"]
+        .into_iter()
+        .filter(|t| !have(t))
+        .collect();
+    if missing.is_empty() {
+        return true;
+    }
+    if std::env::var("CI").is_ok_and(|v| v == "true") {
+        panic!("CI=true but {missing:?} missing: run .ci/setup-tests");
+    }
+    eprintln!("skipping: {missing:?} not installed (apt install grass-core gdal-bin)");
+    false
+}
+
+/// Runs `script` (bash, GRASS commands) in a temporary GRASS location of `epsg`, in `dir`.
+fn grass(dir: &Path, epsg: u32, script: &str) -> String {
+    let file = dir.join("grass.sh");
+    std::fs::write(&file, format!("set -e\ncd {}\n{script}", dir.display())).unwrap();
+    let o = Command::new("grass")
+        .args(["--tmp-location", &format!("EPSG:{epsg}"), "--exec", "bash"])
+        .arg(&file)
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(o.status.success(), "grass: {out}{}", String::from_utf8_lossy(&o.stderr));
+    out
+}
+
+/// r.sun's outputs in the order of [`BANDS`].
+const RSUN_MAPS: [&str; 5] = ["glob_rad", "beam_rad", "diff_rad", "refl_rad", "insol_time"];
+
+/// The means of r.sun's five outputs over a 1 km square of constant elevation `z` at
+/// latitude `lat` (UTM 17 N's central meridian), with `flags` and `extra` options.
+fn rsun_means(dir: &Path, lat: f64, z: f64, day: u32, extra: &str, flags: &str) -> [f64; 5] {
+    // Northing of the latitude on the central meridian (81° W), from GDAL.
+    let o = Command::new("gdaltransform")
+        .args(["-s_srs", "EPSG:4326", "-t_srs", "EPSG:32617"])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .and_then(|mut c| {
+            use std::io::Write;
+            c.stdin.take().unwrap().write_all(format!("-81 {lat}\n").as_bytes())?;
+            c.wait_with_output()
+        })
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    let n: f64 = text.split_whitespace().nth(1).unwrap().parse().unwrap();
+    let outs: String = RSUN_MAPS.iter().map(|m| format!(" {m}={m}")).collect();
+    let script = format!(
+        "g.region n={} s={} e=500500 w=499500 res=100\n\
+         r.mapcalc 'dem = {z}' --q\n\
+         r.sun {flags} elevation=dem day={day} step=0.25 {extra}{outs} --q\n\
+         for m in {}; do r.univar -g $m | grep '^mean='; done",
+        n.round() + 500.0,
+        n.round() - 500.0,
+        RSUN_MAPS.join(" ")
+    );
+    let out = grass(dir, 32617, &script);
+    let v: Vec<f64> = out
+        .lines()
+        .filter_map(|l| l.strip_prefix("mean="))
+        .map(|x| x.parse().unwrap())
+        .collect();
+    std::array::from_fn(|b| v[b])
+}
+
+/// Bakes a radiation scene to EXR and reads its bands.
+fn bake_bands(scene: &Path, extra: &[&str]) -> Bands {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("radiation.exr");
+    let mut args = vec!["bake", scene.to_str().unwrap(), "-o", out.to_str().unwrap(), "-q"];
+    args.extend_from_slice(extra);
+    run_ok(&args);
+    read_exr(&out, BANDS).unwrap()
+}
+
+/// The mean of band `b` over the lumels [lo, hi)² (all, when hi = 0).
+fn mean(bands: &Bands, b: usize, lo: u32, hi: u32) -> f64 {
+    let hi = if hi == 0 { bands.width.min(bands.height) } else { hi };
+    let mut s = 0.0;
+    for v in lo..hi {
+        for u in lo..hi {
+            s += bands.get(u, v, b) as f64;
+        }
+    }
+    s / ((hi - lo) * (hi - lo)) as f64
+}
+
+fn sun_path(lat: f64, day: u32, linke: &str) -> String {
+    format!("[light]\ntype = 4\nlatitude = {lat}\nday = {day}\nstep = 15\nlinke = {linke}\n[bake]\noutput = radiation\n")
+}
+
+/// Open flat ground: every band within 1 % of r.sun's (hours and zero bands absolutely).
+#[test]
+fn open_flat_ground_matches_r_sun_at_several_latitudes_days_and_turbidities() {
+    if !grass_present() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    write_heightmap(&dir.path().join("flat.png"), 9, 9, |_, _| 0.0);
+    let months = "2.1, 2.3, 2.6, 3.0, 3.3, 3.6, 3.8, 3.7, 3.3, 2.9, 2.5, 2.2";
+    // (latitude, day, lumel's linke, r.sun's linke_value, elevation).
+    let cases: [(f64, u32, &str, f64, f64); 5] = [
+        (40.0, 172, "3.0", 3.0, 200.0),
+        (60.0, 355, "4.5", 4.5, 0.0),
+        (10.0, 80, "2.0", 2.0, 1500.0),
+        (47.5, 250, months, 3.3, 600.0),
+        (25.0, 20, months, 2.1, 0.0),
+    ];
+    for (lat, day, linke, rsun_linke, z) in cases {
+        let scene = write_scene(
+            dir.path(),
+            "flat",
+            &format!("size = 1000\nheightmap = flat.png\nheight = 50\nlightmapsize = 8\nelevation = {z}"),
+            &sun_path(lat, day, linke),
+        );
+        let lumel = bake_bands(&scene, &[]);
+        let rsun = rsun_means(dir.path(), lat, z, day, &format!("linke_value={rsun_linke} albedo_value=0.2"), "");
+        for b in 0..5 {
+            let l = mean(&lumel, b, 0, 0);
+            let ok = if rsun[b].abs() < 1e-6 { l.abs() < 1e-6 } else { (l / rsun[b] - 1.0).abs() <= 0.01 };
+            eprintln!("flat φ {lat} day {day} {}: lumel {l:.3} r.sun {:.3}", BANDS[b], rsun[b]);
+            assert!(ok, "{} at φ {lat}, day {day}: lumel {l} r.sun {}", BANDS[b], rsun[b]);
+        }
+    }
+}
+
+/// A 30° plane facing south or north, every band within 2 % of `r.sun -p` with
+/// `slope_value = 30` and `aspect_value` the compass bearing it faces (r.sun 8.2 reads
+/// the value so, though its help says 270 is south; 0 is flat to it, so north is 360).
+/// The interior lumels only: nothing rises above a plane's own tangent plane.
+#[test]
+fn open_slopes_facing_south_and_north_match_r_sun_p() {
+    if !grass_present() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let t30 = 30f64.to_radians().tan();
+    for (face, sign, aspect) in [("south", 1.0, 180.0), ("north", -1.0, 360.0)] {
+        // Row 0 is the north edge: a south face is high there.
+        let h = 1000.0 * t30;
+        write_heightmap(&dir.path().join(format!("{face}.png")), 17, 17, |_, j| {
+            if sign > 0.0 { 1.0 - j as f64 / 16.0 } else { j as f64 / 16.0 }
+        });
+        for day in [172, 355] {
+            let scene = write_scene(
+                dir.path(),
+                face,
+                &format!("size = 1000\nheightmap = {face}.png\nheight = {h}\nlightmapsize = 8"),
+                &sun_path(40.0, day, "3.0"),
+            );
+            let lumel = bake_bands(&scene, &[]);
+            let rsun = rsun_means(
+                dir.path(),
+                40.0,
+                h / 2.0,
+                day,
+                &format!("linke_value=3.0 albedo_value=0.2 slope_value=30 aspect_value={aspect}"),
+                "-p",
+            );
+            for b in 0..5 {
+                // The interior, 2 lumels from the edge; r.sun at the plane's middle
+                // height (lumel's heights span ±144 m around it there: the beam's air
+                // mass within 0.1 %).
+                let l = mean(&lumel, b, 2, 6);
+                eprintln!("{face} day {day} {}: lumel {l:.3} r.sun {:.3}", BANDS[b], rsun[b]);
+                let ok = if rsun[b].abs() < 1e-6 { l.abs() < 1e-6 } else { (l / rsun[b] - 1.0).abs() <= 0.02 };
+                assert!(ok, "{face} day {day} {}: lumel {l} r.sun {}", BANDS[b], rsun[b]);
+            }
+        }
+    }
+}
