@@ -35,8 +35,8 @@ pub fn sampling(q: Quality) -> (u32, Option<usize>) {
     match q {
         Quality::Draft => (2, Some(16)),
         Quality::Normal => (5, Some(16)),
-        Quality::High => (7, Some(32)),
-        Quality::Reference => (8, None),
+        Quality::High => (10, Some(32)),
+        Quality::Reference => (12, None),
     }
 }
 
