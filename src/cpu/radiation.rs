@@ -123,6 +123,8 @@ struct SunTable {
 }
 
 struct Bin {
+    /// The mean azimuth φ (radians from +x toward +z) of its samples, else its centre.
+    azimuth: f64,
     /// The samples' altitudes, ascending.
     alts: Vec<f64>,
     /// Level ℓ's suffix sums at ℓ·(len + 1): entry i sums samples i.. .
@@ -139,9 +141,11 @@ impl SunTable {
             let phi = (s.toward.z as f64).atan2(s.toward.x as f64).rem_euclid(TAU);
             members[((phi / TAU * bins as f64) as usize).min(bins - 1)].push(s);
         }
+        let count = bins;
         let bins = members
             .into_iter()
-            .map(|mut m| {
+            .enumerate()
+            .map(|(b, mut m)| {
                 m.sort_by(|a, b| a.sky.h0.total_cmp(&b.sky.h0));
                 let mut suffix = vec![[0.0; 10]; levels * (m.len() + 1)];
                 for l in 0..levels {
@@ -152,7 +156,17 @@ impl SunTable {
                         row[i] = std::array::from_fn(|c| row[i + 1][c] + s[c]);
                     }
                 }
+                let phi = |s: &Sample| (s.toward.z as f64).atan2(s.toward.x as f64).rem_euclid(TAU);
+                // The mean about the bin's centre, so a bin across 0 stays whole.
+                let centre = (b as f64 + 0.5) * TAU / count as f64;
+                let off = |s: &Sample| (phi(s) - centre + TAU / 2.0).rem_euclid(TAU) - TAU / 2.0;
+                let w: f64 = m.iter().map(|s| s.hours).sum();
+                let azimuth = match w > 0.0 {
+                    true => centre + m.iter().map(|s| s.hours * off(s)).sum::<f64>() / w,
+                    false => centre,
+                };
                 Bin {
+                    azimuth,
                     alts: m.iter().map(|s| s.sky.h0).collect(),
                     suffix,
                 }
@@ -164,6 +178,14 @@ impl SunTable {
             dz,
             levels,
         }
+    }
+
+    /// Each bin's azimuth and its (cos, sin).
+    fn azimuths(&self) -> Vec<(f64, f32, f32)> {
+        self.bins
+            .iter()
+            .map(|b| (b.azimuth, b.azimuth.cos() as f32, b.azimuth.sin() as f32))
+            .collect()
     }
 
     /// Σ of the shares of bin `b`'s samples above altitude `floor`, at height `z`.
@@ -222,6 +244,8 @@ fn mesh_horizon(
 struct Prepared<'a> {
     samples: &'a [Sample],
     sectors: Vec<(f32, f32)>,
+    /// Each azimuth bin's centre φ and (cos φ, sin φ).
+    bins: Vec<(f64, f32, f32)>,
     table: Option<SunTable>,
     /// Σ w·D_hc over every sample: the diffuse every point gets in shadow.
     dh_total: f64,
@@ -231,7 +255,7 @@ struct Prepared<'a> {
 enum Sight<'a> {
     /// Everything above its tangent plane (the open value the control variate uses).
     Open,
-    /// The sectors' horizons (radians) and A(p).
+    /// Each azimuth bin's horizon (radians) and A(p).
     Horizons(&'a [f64], f64),
     /// A shadow ray a sample from `origin`, and A(p).
     Rays(&'a CpuScene, Vec3, f64),
@@ -239,7 +263,14 @@ enum Sight<'a> {
 
 /// The [beam, diffuse, reflected, hours] (Wh/m², hours) of a point of normal `n` at
 /// `z` metres that sees `sight`.
-fn evaluate(prep: &Prepared, p: &Params, n: Vec3, z: f64, sight: Sight, rays: &mut u64) -> [f64; 4] {
+fn evaluate(
+    prep: &Prepared,
+    p: &Params,
+    n: Vec3,
+    z: f64,
+    sight: Sight,
+    rays: &mut u64,
+) -> [f64; 4] {
     let slope = Slope::of(n);
     let a_open = (1.0 + n.y as f64) / 2.0;
     let (a, table) = match (&sight, &prep.table) {
@@ -250,22 +281,19 @@ fn evaluate(prep: &Prepared, p: &Params, n: Vec3, z: f64, sight: Sight, rays: &m
     let exact = matches!(p.method, Method::Exact(_));
     if let (false, Some(table)) = (exact, table) {
         let bins = table.bins.len();
-        let k = prep.sectors.len();
         let mut acc: Share = [0.0; 10];
         for b in 0..bins {
-            let phi = (b as f64 + 0.5) * TAU / bins as f64;
+            let phi = prep.bins[b].0;
             let gamma = match &sight {
-                Sight::Horizons(g, _) => {
-                    let x = phi / TAU * k as f64 - 0.5;
-                    let j = x.floor();
-                    let t = x - j;
-                    let j0 = (j as i64).rem_euclid(k as i64) as usize;
-                    (1.0 - t) * g[j0] + t * g[(j0 + 1) % k]
-                }
+                Sight::Horizons(g, _) => g[b],
                 _ => 0.0,
             };
             let along = n.x as f64 * phi.cos() + n.z as f64 * phi.sin();
-            let tangent = if along < 0.0 { (-along).atan2(n.y as f64) } else { 0.0 };
+            let tangent = if along < 0.0 {
+                (-along).atan2(n.y as f64)
+            } else {
+                0.0
+            };
             table.above(b, gamma.max(tangent).max(0.0), z, &mut acc);
         }
         let nd = n.as_dvec3();
@@ -324,20 +352,43 @@ fn obstructed(
     let seen = match &p.method {
         Method::Exact(sky) => {
             let a = sky.at(scene, origin, n, rotation, &mut counts.rays) as f64;
-            evaluate(prep, p, n, z, Sight::Rays(scene, origin, a), &mut counts.rays)
+            evaluate(
+                prep,
+                p,
+                n,
+                z,
+                Sight::Rays(scene, origin, a),
+                &mut counts.rays,
+            )
         }
         Method::Horizons(_) => {
             let k = prep.sectors.len();
-            let mut gammas = vec![0.0f64; k];
+            let meshes = scene.meshes.triangle_count() > 0;
+            let mut terrain = vec![0.0f64; k];
             let mut a = 0.0;
-            for (g, &(c, s)) in gammas.iter_mut().zip(&prep.sectors) {
+            for (g, &(c, s)) in terrain.iter_mut().zip(&prep.sectors) {
                 counts.walks += 1;
-                let mut h = horizon(&scene.terrain, &scene.mip, origin, c, s) as f64;
-                if scene.meshes.triangle_count() > 0 {
-                    h = h.max(mesh_horizon(scene, origin, (c, s), h, &mut counts.rays));
+                *g = horizon(&scene.terrain, &scene.mip, origin, c, s) as f64;
+                let mut all = *g;
+                if meshes {
+                    all = all.max(mesh_horizon(scene, origin, (c, s), all, &mut counts.rays));
                 }
-                *g = h;
-                a += sector(n, c, s, h as f32, k);
+                a += sector(n, c, s, all as f32, k);
+            }
+            // Each bin's horizon where its samples lie (their mean azimuth: a day's
+            // samples each have a bin of their own): the terrain's interpolated
+            // between the sectors, raised to the meshes' found there (they change
+            // faster with the azimuth than a terrain does).
+            let mut gammas = vec![0.0f64; prep.bins.len()];
+            for (g, &(phi, c, s)) in gammas.iter_mut().zip(&prep.bins) {
+                let x = phi / TAU * k as f64 - 0.5;
+                let j = x.floor();
+                let t = x - j;
+                let j0 = (j as i64).rem_euclid(k as i64) as usize;
+                *g = (1.0 - t) * terrain[j0] + t * terrain[(j0 + 1) % k];
+                if meshes {
+                    *g = g.max(mesh_horizon(scene, origin, (c, s), *g, &mut counts.rays));
+                }
             }
             evaluate(prep, p, n, z, Sight::Horizons(&gammas, a), &mut counts.rays)
         }
@@ -372,9 +423,11 @@ pub fn bake(
             )
         }
     };
+    let bins = table.as_ref().map_or_else(Vec::new, |t| t.azimuths());
     let prep = Prepared {
         samples,
         sectors,
+        bins,
         table,
         dh_total: samples.iter().map(|s| s.hours * s.sky.dh).sum(),
     };
@@ -406,7 +459,16 @@ pub fn bake(
                             t.for_each_piece(x, z, |sp, share| {
                                 let origin = sp.position + sp.normal * eps;
                                 let metres = p.elevation + sp.position.y as f64;
-                                let e = obstructed(scene, &prep, p, origin, sp.normal, metres, r, &mut counts);
+                                let e = obstructed(
+                                    scene,
+                                    &prep,
+                                    p,
+                                    origin,
+                                    sp.normal,
+                                    metres,
+                                    r,
+                                    &mut counts,
+                                );
                                 // The sample stands for a surface area ∝ share / N.y.
                                 let wgt = share as f64 / sp.normal.y as f64;
                                 for c in 0..4 {
@@ -421,7 +483,10 @@ pub fn bake(
                     let (z_mean, k) = (height / weight, v * w + u);
                     let range = facets.offsets[k] as usize..facets.offsets[k + 1] as usize;
                     let mut m = acc.map(|x| x / weight);
-                    for (nrm, share) in facets.normals[range.clone()].iter().zip(&facets.shares[range]) {
+                    for (nrm, share) in facets.normals[range.clone()]
+                        .iter()
+                        .zip(&facets.shares[range])
+                    {
                         let open = evaluate(&prep, p, *nrm, z_mean, Sight::Open, &mut counts.rays);
                         for c in 0..4 {
                             m[c] += *share as f64 * open[c];

@@ -909,7 +909,7 @@ impl Cx<'_> {
         let day_step = get(
             "day_step",
             Some(1.0),
-            &|v| v >= 1.0 && v <= 365.0 && v.fract() == 0.0,
+            &|v| (1.0..=365.0).contains(&v) && v.fract() == 0.0,
             "a whole number of days from 1 to 365",
         )? as u32;
         let linke = self.linke(keys)?;
