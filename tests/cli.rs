@@ -364,6 +364,13 @@ fn every_shipped_scene_bakes_with_stats() {
     let mut n = 0;
     for entry in std::fs::read_dir(scenes_dir()).unwrap() {
         let p = entry.unwrap().path();
+        let radiation = p
+            .file_stem()
+            .is_some_and(|n| n.to_string_lossy().starts_with("jacksboro-radiation"));
+        if radiation {
+            // Five bands, not a lightmap: radiation_scenes_bake_their_five_bands.
+            continue;
+        }
         if p.extension().is_some_and(|e| e == "ini") {
             let name = p.file_stem().unwrap().to_string_lossy().to_string();
             // GIS outputs (svf, insolation in Wh/m²) as float TIFFs, the rest as PNG.

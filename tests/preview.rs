@@ -47,6 +47,8 @@ fn the_default_camera_sees_the_terrain_of_every_shipped_scene() {
             .unwrap()
             .map(|e| e.unwrap().path())
             .filter(|p| p.extension().is_some_and(|e| e == "ini"))
+            // Radiation's bands are no lightmap to preview.
+            .filter(|p| !p.to_string_lossy().contains("jacksboro-radiation"))
             .collect();
     assert!(scenes.len() >= 5);
     for scene in scenes {

@@ -510,3 +510,38 @@ fn a_long_wall_shades_the_beam_and_hides_the_sky_as_its_closed_form_says() {
         "control: {cd} {cm} {ct}"
     );
 }
+
+/// The shipped radiation scenes bake at `draft` with their stats: five bands, the
+/// lightmap's size, every band varying over the relief, the hours within a year's.
+#[test]
+fn radiation_scenes_bake_their_five_bands() {
+    let dir = tempfile::tempdir().unwrap();
+    for name in ["jacksboro-radiation-june", "jacksboro-radiation-year"] {
+        let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scenes/{name}.ini"));
+        let stats = dir.path().join(format!("{name}.json"));
+        let b = bake_bands(
+            &scene,
+            &[
+                "--quality",
+                "draft",
+                "--size",
+                "64",
+                "--stats",
+                stats.to_str().unwrap(),
+            ],
+        );
+        assert_eq!((b.width.max(b.height), b.names), (64, BANDS));
+        for band in 0..5 {
+            let v = b.band(band);
+            let (lo, hi) = v
+                .iter()
+                .fold((f32::MAX, 0f32), |(a, c), x| (a.min(*x), c.max(*x)));
+            assert!(lo >= 0.0 && hi > lo, "{name} {}: {lo}..{hi}", BANDS[band]);
+        }
+        assert!(b.band(4).iter().all(|h| *h <= 365.0 * 24.0), "{name}");
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+        assert_eq!(s["output"], "radiation");
+        assert!(s["sun_samples"].as_u64().unwrap() > 800, "{name}");
+    }
+}
