@@ -531,12 +531,12 @@ fn radiation_scenes_bake_their_five_bands() {
             ],
         );
         assert_eq!((b.width.max(b.height), b.names), (64, BANDS));
-        for band in 0..5 {
+        for (band, label) in BANDS.iter().enumerate() {
             let v = b.band(band);
             let (lo, hi) = v
                 .iter()
                 .fold((f32::MAX, 0f32), |(a, c), x| (a.min(*x), c.max(*x)));
-            assert!(lo >= 0.0 && hi > lo, "{name} {}: {lo}..{hi}", BANDS[band]);
+            assert!(lo >= 0.0 && hi > lo, "{name} {label}: {lo}..{hi}");
         }
         assert!(b.band(4).iter().all(|h| *h <= 365.0 * 24.0), "{name}");
         let s: serde_json::Value =
