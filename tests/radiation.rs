@@ -8,25 +8,17 @@
 //! says so and skips when they are missing, in CI it fails.
 
 use crate::common::*;
-use crate::saga::{have, read_ascii_grid, sh};
+use crate::saga::{read_ascii_grid, sh};
 use lumel::cpu::radiation::BANDS;
 use lumel::lightmap::bands::{read_exr, Bands};
 use std::path::Path;
 use std::process::Command;
 
 fn grass_present() -> bool {
-    let missing: Vec<&str> = ["grass", "gdalwarp", "gdal_translate"]
-        .into_iter()
-        .filter(|t| !have(t))
-        .collect();
-    if missing.is_empty() {
-        return true;
-    }
-    if std::env::var("CI").is_ok_and(|v| v == "true") {
-        panic!("CI=true but {missing:?} missing: run .ci/setup-tests");
-    }
-    eprintln!("skipping: {missing:?} not installed (apt install grass-core gdal-bin)");
-    false
+    tools_present(
+        &["grass", "gdalwarp", "gdal_translate", "gdaltransform"],
+        "apt install grass-core gdal-bin",
+    )
 }
 
 /// Runs `script` (bash, GRASS commands) in a temporary GRASS location of `epsg`, in `dir`.
@@ -93,15 +85,7 @@ fn rsun_means(dir: &Path, lat: f64, z: f64, day: u32, extra: &str, flags: &str) 
 fn bake_bands(scene: &Path, extra: &[&str]) -> Bands {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("radiation.exr");
-    let mut args = vec![
-        "bake",
-        scene.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "-q",
-    ];
-    args.extend_from_slice(extra);
-    run_ok(&args);
+    bake_into(scene, &out, extra);
     read_exr(&out, BANDS).unwrap()
 }
 

@@ -19,26 +19,11 @@ use std::process::Command;
 /// DEM cells kept from the raster's edge on every side.
 const MARGIN: usize = 20;
 
-pub(crate) fn have(tool: &str) -> bool {
-    Command::new("sh")
-        .args(["-c", &format!("command -v {tool}")])
-        .output()
-        .is_ok_and(|o| o.status.success())
-}
-
 fn tools_present() -> bool {
-    let missing: Vec<&str> = ["saga_cmd", "gdalwarp", "gdal_translate"]
-        .into_iter()
-        .filter(|t| !have(t))
-        .collect();
-    if missing.is_empty() {
-        return true;
-    }
-    if std::env::var("CI").is_ok_and(|v| v == "true") {
-        panic!("CI=true but {missing:?} missing: run .ci/setup-tests");
-    }
-    eprintln!("skipping: {missing:?} not installed (apt install saga gdal-bin)");
-    false
+    crate::common::tools_present(
+        &["saga_cmd", "gdalwarp", "gdal_translate"],
+        "apt install saga gdal-bin",
+    )
 }
 
 pub(crate) fn sh(cmd: &mut Command) {

@@ -173,6 +173,7 @@ pub fn run(args: BakeArgs) -> Result<bool> {
             opts: &opts,
             out: &out,
             exr: format == Format::Exr,
+            meta: &meta,
             stats: args.stats.as_deref(),
             part: window.is_some(),
             quiet: args.quiet,
@@ -526,6 +527,16 @@ fn inapplicable_flags(opts: &BakeOptions, tile_max: bool) -> Vec<String> {
             }
         }
         Backend::Auto => {}
+    }
+    if opts.output == Quantity::Radiation {
+        let unused = [
+            (opts.blur > 0.0, "blur (flag or [bake])"),
+            (opts.sky_samples.is_some(), "sky samples (flag or [bake])"),
+            (opts.seed.is_some(), "[bake] seed"),
+        ];
+        for (_, what) in unused.iter().filter(|(given, _)| *given) {
+            out.push(format!("{what} does not apply to radiation (its bands are r.sun's model at the quality's points); ignored"));
+        }
     }
     out
 }

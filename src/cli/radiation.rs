@@ -17,6 +17,8 @@ pub struct Job<'a> {
     pub out: &'a Path,
     /// EXR (else float TIFF).
     pub exr: bool,
+    /// The bands' georeferencing and nodata.
+    pub meta: &'a FileMeta,
     pub stats: Option<&'a Path>,
     /// `--region` or `--tiles` asked for a part.
     pub part: bool,
@@ -51,9 +53,8 @@ impl Job<'_> {
         .context("baking")?;
         bar.finish_and_clear();
         let t = Instant::now();
-        let meta = FileMeta::for_bake(self.scene, o.output, o.size);
         let mut outputs = Outputs::new();
-        lumel::lightmap::bands::stage(&mut outputs, &out.bands, self.out, self.exr, &meta)
+        lumel::lightmap::bands::stage(&mut outputs, &out.bands, self.out, self.exr, self.meta)
             .context("writing the radiation")?;
         out.stats.phases_ms.set(Phase::Write, ms_since(t));
         out.stats.total_ms = ms_since(start);

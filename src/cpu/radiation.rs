@@ -40,6 +40,22 @@ const BINS_PER_SECTOR: usize = 4;
 /// The widest spacing of the heights the beam is tabulated at, metres.
 const LEVEL_SPACING: f64 = 250.0;
 
+/// The most heights the beam is tabulated at: past (33 − 1) × 250 m of relief the
+/// spacing widens (and the table stays bounded whatever a heightmap's scale).
+const MAX_LEVELS: usize = 33;
+
+/// The heights tabulated for relief spanning `span` metres.
+fn levels(span: f64) -> usize {
+    ((span / LEVEL_SPACING).ceil() as usize + 1).clamp(2, MAX_LEVELS)
+}
+
+/// The bytes the horizons' table holds for `samples` samples in `sectors` sectors over
+/// relief spanning `span` metres (the memory check counts them before the bake).
+pub fn table_bytes(samples: usize, sectors: usize, span: f64) -> u64 {
+    let entries = (samples + sectors * BINS_PER_SECTOR) * levels(span);
+    (entries * std::mem::size_of::<Share>() + samples * 8) as u64
+}
+
 /// Bisection steps of a mesh's horizon in one sector (90°/2⁹ ≈ 0.18°).
 const MESH_STEPS: usize = 9;
 
@@ -94,8 +110,7 @@ fn share(s: &Sample, z: f64) -> Share {
     let x = if s.sky.h0 >= 0.1 {
         s.toward.as_dvec3() / s.sky.sin_h0
     } else {
-        let h = glam::DVec3::new(s.toward.x as f64, 0.0, s.toward.z as f64);
-        h / h.length().max(1e-12) / (0.1 - 0.008 * s.sky.h0)
+        s.horizontal / (0.1 - 0.008 * s.sky.h0)
     };
     let t = s.toward.as_dvec3();
     [
@@ -134,12 +149,11 @@ struct Bin {
 impl SunTable {
     fn new(samples: &[Sample], bins: usize, z_range: (f64, f64)) -> Self {
         let span = (z_range.1 - z_range.0).max(0.0);
-        let levels = ((span / LEVEL_SPACING).ceil() as usize + 1).max(2);
+        let levels = levels(span);
         let dz = (span / (levels - 1) as f64).max(1e-9);
         let mut members: Vec<Vec<&Sample>> = vec![Vec::new(); bins];
         for s in samples {
-            let phi = (s.toward.z as f64).atan2(s.toward.x as f64).rem_euclid(TAU);
-            members[((phi / TAU * bins as f64) as usize).min(bins - 1)].push(s);
+            members[((s.phi() / TAU * bins as f64) as usize).min(bins - 1)].push(s);
         }
         let count = bins;
         let bins = members
@@ -156,10 +170,9 @@ impl SunTable {
                         row[i] = std::array::from_fn(|c| row[i + 1][c] + s[c]);
                     }
                 }
-                let phi = |s: &Sample| (s.toward.z as f64).atan2(s.toward.x as f64).rem_euclid(TAU);
                 // The mean about the bin's centre, so a bin across 0 stays whole.
                 let centre = (b as f64 + 0.5) * TAU / count as f64;
-                let off = |s: &Sample| (phi(s) - centre + TAU / 2.0).rem_euclid(TAU) - TAU / 2.0;
+                let off = |s: &Sample| (s.phi() - centre + TAU / 2.0).rem_euclid(TAU) - TAU / 2.0;
                 let w: f64 = m.iter().map(|s| s.hours).sum();
                 let azimuth = match w > 0.0 {
                     true => centre + m.iter().map(|s| s.hours * off(s)).sum::<f64>() / w,
@@ -244,7 +257,7 @@ fn mesh_horizon(
 struct Prepared<'a> {
     samples: &'a [Sample],
     sectors: Vec<(f32, f32)>,
-    /// Each azimuth bin's centre φ and (cos φ, sin φ).
+    /// Each azimuth bin's φ (its samples' mean azimuth) and (cos φ, sin φ).
     bins: Vec<(f64, f32, f32)>,
     table: Option<SunTable>,
     /// Σ w·D_hc over every sample: the diffuse every point gets in shadow.
@@ -262,7 +275,7 @@ enum Sight<'a> {
 }
 
 /// The [beam, diffuse, reflected, hours] (Wh/m², hours) of a point of normal `n` at
-/// `z` metres that sees `sight`.
+/// `z` metres that sees `sight`: by the table (horizons) or sample by sample (rays).
 fn evaluate(
     prep: &Prepared,
     p: &Params,
@@ -271,67 +284,90 @@ fn evaluate(
     sight: Sight,
     rays: &mut u64,
 ) -> [f64; 4] {
-    let slope = Slope::of(n);
     let a_open = (1.0 + n.y as f64) / 2.0;
-    let (a, table) = match (&sight, &prep.table) {
-        (Sight::Horizons(_, a) | Sight::Rays(_, _, a), _) => (*a, &prep.table),
-        (Sight::Open, _) => (a_open, &prep.table),
+    let a = match sight {
+        Sight::Horizons(_, a) | Sight::Rays(_, _, a) => a,
+        Sight::Open => a_open,
     };
-    let sky_share = (a / a_open).min(1.0);
-    let exact = matches!(p.method, Method::Exact(_));
-    if let (false, Some(table)) = (exact, table) {
-        let bins = table.bins.len();
-        let mut acc: Share = [0.0; 10];
-        for b in 0..bins {
-            let phi = prep.bins[b].0;
-            let gamma = match &sight {
-                Sight::Horizons(g, _) => g[b],
-                _ => 0.0,
-            };
-            let along = n.x as f64 * phi.cos() + n.z as f64 * phi.sin();
-            let tangent = if along < 0.0 {
-                (-along).atan2(n.y as f64)
-            } else {
-                0.0
-            };
-            table.above(b, gamma.max(tangent).max(0.0), z, &mut acc);
-        }
-        let nd = n.as_dvec3();
-        let beam = (nd.x * acc[0] + nd.y * acc[1] + nd.z * acc[2]).max(0.0);
-        let (diffuse, reflected) = if slope.plane {
-            (prep.dh_total, 0.0)
-        } else {
-            let d = prep.dh_total * (slope.r_sky + slope.fg * N_SHADOWED)
-                + slope.fg * acc[4]
-                + slope.r_sky * acc[5]
-                + nd.x * acc[6]
-                + nd.y * acc[7]
-                + nd.z * acc[8];
-            let r = p.albedo * (prep.dh_total + acc[9]) * (1.0 - slope.cos) / 2.0;
-            (d.max(0.0), r)
+    let mut e = match &prep.table {
+        Some(table) => by_table(prep, table, p, n, z, &sight),
+        None => by_samples(prep, p, n, z, &sight, rays),
+    };
+    e[1] *= (a / a_open).min(1.0);
+    e
+}
+
+/// [`evaluate`] from the table: each bin's samples above max(its horizon, the tangent
+/// plane), their shares summed and dotted with what the point brings.
+fn by_table(
+    prep: &Prepared,
+    table: &SunTable,
+    p: &Params,
+    n: Vec3,
+    z: f64,
+    sight: &Sight,
+) -> [f64; 4] {
+    let mut acc: Share = [0.0; 10];
+    for (b, &(_, c, s)) in prep.bins.iter().enumerate() {
+        let gamma = match sight {
+            Sight::Horizons(g, _) => g[b],
+            _ => 0.0,
         };
-        return [beam, diffuse * sky_share, reflected, acc[3]];
+        let along = (n.x * c + n.z * s) as f64;
+        let tangent = if along < 0.0 {
+            (-along).atan2(n.y as f64)
+        } else {
+            0.0
+        };
+        table.above(b, gamma.max(tangent).max(0.0), z, &mut acc);
     }
+    let slope = Slope::of(n);
+    let nd = n.as_dvec3();
+    let beam = (nd.x * acc[0] + nd.y * acc[1] + nd.z * acc[2]).max(0.0);
+    let (diffuse, reflected) = if slope.plane {
+        (prep.dh_total, 0.0)
+    } else {
+        let d = prep.dh_total * (slope.r_sky + slope.fg * N_SHADOWED)
+            + slope.fg * acc[4]
+            + slope.r_sky * acc[5]
+            + nd.x * acc[6]
+            + nd.y * acc[7]
+            + nd.z * acc[8];
+        let r = p.albedo * (prep.dh_total + acc[9]) * (1.0 - slope.cos) / 2.0;
+        (d.max(0.0), r)
+    };
+    [beam, diffuse, reflected, acc[3]]
+}
+
+/// [`evaluate`] sample by sample, r.sun's `brad`/`drad` for each (a shadow ray each when
+/// `sight` is rays).
+fn by_samples(
+    prep: &Prepared,
+    p: &Params,
+    n: Vec3,
+    z: f64,
+    sight: &Sight,
+    rays: &mut u64,
+) -> [f64; 4] {
+    let slope = Slope::of(n);
     let mut acc = [0.0; 4];
     for s in prep.samples {
         let cos = n.dot(s.toward) as f64;
         let lit = cos > 0.0
-            && match &sight {
+            && match sight {
                 Sight::Rays(scene, origin, _) => {
                     *rays += 1;
                     !scene.occluded(*origin, s.toward)
                 }
                 _ => true,
             };
-        let h = glam::DVec2::new(s.toward.x as f64, s.toward.z as f64);
-        let along = (n.x as f64 * h.x + n.z as f64 * h.y) / h.length().max(1e-12);
+        let along = n.as_dvec3().dot(s.horizontal);
         let r = model::irradiance(&s.sky, &slope, lit, cos, s.kb(z), along, p.albedo);
         acc[0] += s.hours * r.beam;
         acc[1] += s.hours * r.diffuse;
         acc[2] += s.hours * r.reflected;
         acc[3] += if lit { s.hours } else { 0.0 };
     }
-    acc[1] *= sky_share;
     acc
 }
 

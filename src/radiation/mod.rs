@@ -47,6 +47,38 @@ pub fn albedo(scene: &Scene) -> f64 {
     })
 }
 
+/// The host memory a radiation bake holds: five bands and the patch pieces a lumel, the
+/// terrain and its max-mip, the meshes' BVH, the samples and (horizons) their table.
+pub fn estimate(
+    scene: &Scene,
+    opts: &BakeOptions,
+    samples: usize,
+    sectors: Option<usize>,
+) -> memory::Estimate {
+    let lumels = opts.size.0 as u64 * opts.size.1 as u64;
+    let hm = &scene.terrain.heightmap;
+    let vertices = hm.width as u64 * hm.height as u64;
+    let triangles: u64 = scene
+        .meshes
+        .iter()
+        .map(|m| m.mesh.triangles.len() as u64)
+        .sum();
+    let (lo, hi) = hm
+        .values
+        .iter()
+        .fold((f32::MAX, f32::MIN), |(a, b), &v| (a.min(v), b.max(v)));
+    let span = ((hi - lo).max(0.0) * scene.terrain.height) as f64;
+    let table = sectors.map_or(0, |k| crate::cpu::radiation::table_bytes(samples, k, span));
+    memory::Estimate {
+        host: lumels * (5 * 4 + 8 * 20)
+            + vertices * 4 * 6
+            + triangles * 100
+            + samples as u64 * 128
+            + table,
+        device: 0,
+    }
+}
+
 /// Bakes `scene`'s radiation with `opts` on the cpu.
 pub fn bake(
     scene: &Scene,
@@ -55,16 +87,16 @@ pub fn bake(
     progress: &dyn Progress,
 ) -> crate::Result<RadiationOutput> {
     let start = Instant::now();
-    let need = memory::estimate(scene, opts, false, 0, None);
+    let t = Instant::now();
+    let samples = period::samples(&scene.lights);
+    let (points, sectors) = sampling(opts.quality);
+    let need = estimate(scene, opts, samples.len(), sectors);
     memory::check(need.host, memory::host_limit()?, "host")?;
     let mut phases = Phases::default();
     phases.set(Phase::Load, load_ms);
-    let t = Instant::now();
     let cpu_scene =
         CpuScene::with_meshes(Terrain::from_spec(&scene.terrain), &scene.mesh_triangles());
-    let samples = period::samples(&scene.lights);
     phases.set(Phase::Prepare, crate::bake::ms_since(t));
-    let (points, sectors) = sampling(opts.quality);
     let points = opts.supersample.unwrap_or(points);
     let method = match sectors {
         Some(k) => Method::Horizons(k),
@@ -114,5 +146,9 @@ pub fn bake(
     }
     .stats(opts, scene, backend);
     stats.sun_samples = samples.len();
+    stats.sky = match sectors {
+        Some(k) => format!("r.sun's diffuse times A(p)/A_open from horizons in {k} sectors"),
+        None => "r.sun's diffuse times A(p)/A_open from the reference's horizon sky".into(),
+    };
     Ok(RadiationOutput { bands, stats })
 }

@@ -4,7 +4,7 @@
 
 use super::model::{self, SampleSky, SunAt};
 use crate::scene::lighting::{Light, LightKind, SunPath};
-use glam::Vec3;
+use glam::{DVec3, Vec3};
 
 /// The days of the non-leap months, for a monthly `linke`.
 const MONTH_DAYS: [u32; 12] = [31, 28, 31, 30, 31, 30, 31, 31, 30, 31, 30, 31];
@@ -28,6 +28,8 @@ pub struct Sample {
     pub sun: SunAt,
     /// The unit vector toward it.
     pub toward: Vec3,
+    /// The unit horizontal vector toward it (its azimuth in lumel's frame).
+    pub horizontal: DVec3,
     /// Hours it weighs: Δ times the days it stands for.
     pub hours: f64,
     /// What the diffuse needs (G0, h0, D_hc).
@@ -39,6 +41,15 @@ pub struct Sample {
 }
 
 impl Sample {
+    /// Its azimuth φ in the x, z plane (radians from +x toward +z, in [0, 2π)), the
+    /// angle the horizon sectors use.
+    pub fn phi(&self) -> f64 {
+        self.horizontal
+            .z
+            .atan2(self.horizontal.x)
+            .rem_euclid(std::f64::consts::TAU)
+    }
+
     /// The beam transmittance at height `z` metres.
     #[inline]
     pub fn kb(&self, z: f64) -> f64 {
@@ -84,9 +95,11 @@ pub fn samples(lights: &[Light]) -> Vec<Sample> {
                     continue;
                 }
                 let sin_h0 = sun.altitude.sin();
+                let (se, ce) = sun.azimuth.sin_cos();
                 out.push(Sample {
                     sun,
                     toward: sun.toward(),
+                    horizontal: DVec3::new(se, 0.0, -ce),
                     hours: dt * weight,
                     sky: SampleSky {
                         g0,

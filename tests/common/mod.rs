@@ -87,7 +87,7 @@ pub fn write_scene(dir: &Path, name: &str, terrain: &str, rest: &str) -> PathBuf
 }
 
 /// Runs `lumel bake scene -o out --quiet` with `extra` flags.
-fn bake_into(scene: &Path, out: &Path, extra: &[&str]) {
+pub fn bake_into(scene: &Path, out: &Path, extra: &[&str]) {
     let mut args = vec![
         "bake",
         scene.to_str().unwrap(),
@@ -224,4 +224,27 @@ pub fn test_backends() -> Vec<lumel::bake::Backend> {
         b.push(lumel::bake::Backend::Vulkan);
     }
     b
+}
+
+/// Whether the command-line tool `tool` is on PATH.
+pub fn have(tool: &str) -> bool {
+    Command::new("sh")
+        .args(["-c", &format!("command -v {tool}")])
+        .output()
+        .is_ok_and(|o| o.status.success())
+}
+
+/// Whether every one of `tools` (real clients the tests run) is installed: outside CI a
+/// missing one is said and the test skips; with `CI=true` it fails (`.ci/setup-tests`
+/// installs them; `install` says how by hand).
+pub fn tools_present(tools: &[&str], install: &str) -> bool {
+    let missing: Vec<&str> = tools.iter().copied().filter(|t| !have(t)).collect();
+    if missing.is_empty() {
+        return true;
+    }
+    if std::env::var("CI").is_ok_and(|v| v == "true") {
+        panic!("CI=true but {missing:?} missing: run .ci/setup-tests");
+    }
+    eprintln!("skipping: {missing:?} not installed ({install})");
+    false
 }
