@@ -529,3 +529,96 @@ fn radiation_scenes_bake_their_five_bands() {
         assert!(s["sun_samples"].as_u64().unwrap() > 800, "{name}");
     }
 }
+
+/// The sky-view factor (`output = svf`) against GRASS `r.horizon`'s angles on the UTM
+/// DEM: svf = 1 − Σ sin max(γ_i, 0)/36 over its 36 directions (every 10°, out to 50 km,
+/// r.mapcalc in degrees), a lumel against the mean of the four cells at its corners,
+/// 20 cells in from the edge. r.horizon samples the nearest cell centre along each ray
+/// and always bends the Earth (far terrain lower: more sky), so the two part a little
+/// both ways (measured: r 0.981, lumel 0.006 below r.horizon in the mean); lumel's cpu
+/// at `normal` must correlate ≥ 0.97 with the means within 0.02. Negative control:
+/// r.horizon's grid one cell east.
+#[test]
+fn the_sky_view_factor_agrees_with_r_horizon() {
+    if !grass_present() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let d = |f: &str| dir.path().join(f);
+    let dem = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/jacksboro.tif");
+    sh(Command::new("gdalwarp")
+        .args([
+            "-q",
+            "-t_srs",
+            "EPSG:32616",
+            "-tr",
+            "80",
+            "80",
+            "-r",
+            "bilinear",
+            "-dstnodata",
+            "-9999",
+        ])
+        .args([dem.to_str().unwrap(), d("utm.tif").to_str().unwrap()]));
+    let sines: Vec<String> = (0..36)
+        .map(|i| format!("sin(max(hz_{:03}, 0))", i * 10))
+        .collect();
+    grass(
+        dir.path(),
+        32616,
+        &format!(
+            "r.in.gdal input=utm.tif output=dem --q\n\
+             g.region raster=dem\n\
+             r.horizon -d elevation=dem step=10 output=hz maxdistance=50000 --q\n\
+             r.mapcalc 'svf = 1 - ({}) / 36.0' --q\n\
+             r.out.gdal input=svf output=svf.asc format=AAIGrid --q",
+            sines.join(" + ")
+        ),
+    );
+    let (cols, rows, svf) = read_ascii_grid(&d("svf.asc"));
+    let (w, h) = (cols - 1, rows - 1);
+    let scene = write_scene(
+        dir.path(),
+        "utm",
+        &format!(
+            "size = {}, {}\nheightmap = utm.tif\nnodata = fill\nlightmapsize = {w}x{h}",
+            w * 80,
+            h * 80
+        ),
+        "[bake]\noutput = svf\n",
+    );
+    let lm = bake_exr(&scene, &["--backend", "cpu", "--quality", "normal"]);
+    let compare = |shift: usize| {
+        let mut pairs = Vec::new();
+        for v in 20..rows - 21 {
+            for u in 20..cols - 21 {
+                let r = [(u, v), (u + 1, v), (u, v + 1), (u + 1, v + 1)]
+                    .map(|(i, j)| svf[j * cols + (i + shift).min(cols - 1)])
+                    .iter()
+                    .sum::<f64>()
+                    / 4.0;
+                if r.is_finite() {
+                    pairs.push((lm.get(u as u32, v as u32)[0] as f64, r));
+                }
+            }
+        }
+        let n = pairs.len() as f64;
+        let (ma, mb) = (
+            pairs.iter().map(|p| p.0).sum::<f64>() / n,
+            pairs.iter().map(|p| p.1).sum::<f64>() / n,
+        );
+        let cov: f64 = pairs.iter().map(|(a, b)| (a - ma) * (b - mb)).sum();
+        let va: f64 = pairs.iter().map(|(a, _)| (a - ma).powi(2)).sum();
+        let vb: f64 = pairs.iter().map(|(_, b)| (b - mb).powi(2)).sum();
+        (cov / (va * vb).sqrt(), ma - mb, pairs.len())
+    };
+    let (r, bias, n) = compare(0);
+    eprintln!("svf against r.horizon: r {r:.4}, lumel − r.horizon {bias:+.4} over {n} lumels");
+    assert!(
+        n > 100_000 && r >= 0.97 && bias.abs() <= 0.02,
+        "r {r} bias {bias}"
+    );
+    let (rs, _, _) = compare(1);
+    eprintln!("r.horizon one cell east: r {rs:.4}");
+    assert!(rs < 0.97, "shifted: r {rs}");
+}
