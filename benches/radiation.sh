@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Solar radiation (docs/gis.md, SPEC §11) beside GRASS r.sun on the same machine and rasters,
-# one run each, side by side: the shipped DEM warped to UTM 16 N at 80 m (313×350) and to
+# one run each, side by side: the shipped DEM warped to UTM 16 N at 80 m (387×408 cells; SIZES=313x350 picks it) and to
 # 1024² (gdalwarp -ts), one day (21 June) and one year (365 days), 15-minute steps, Linke
 # turbidity 3.0, albedo 0.2. lumel: the cpu at `normal`, a lumel a DEM cell; r.sun:
 # nprocs=2, its shadows on. r.sun has no period: its year is 365 runs (RSUN_YEAR=1 runs
