@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Solar radiation (docs/gis.md, SPEC §11) beside GRASS r.sun on the same machine and rasters,
-# one run each, side by side: the shipped DEM warped to UTM 16 N at 80 m (387×408 cells; SIZES=313x350 picks it) and to
+# one run each, side by side: the shipped DEM warped to UTM 16 N at 80 m (387×408 cells, SIZES=80m) and to
 # 1024² (gdalwarp -ts), one day (21 June) and one year (365 days), 15-minute steps, Linke
 # turbidity 3.0, albedo 0.2. lumel: the cpu at `normal`, a lumel a DEM cell; r.sun:
 # nprocs=2, its shadows on. r.sun has no period: its year is 365 runs (RSUN_YEAR=1 runs
@@ -8,7 +8,7 @@
 # `normal` is tests/radiation.rs's against the cpu `reference` (radiation is not baked in
 # parts yet, so a window of the reference cannot be baked here). PICTURES=1 writes the
 # docs/gis.md pictures (scenes/previews/jacksboro-radiation-{year,june}.png).
-#   SIZES="313x350 1024x1024" RSUN_YEAR=0 PICTURES=0 bash benches/radiation.sh
+#   SIZES="80m 1024x1024" RSUN_YEAR=0 PICTURES=0 bash benches/radiation.sh
 # needs gdal-bin and grass-core (bash .ci/setup-tests)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -35,8 +35,8 @@ fi
 
 echo "| raster | lumel cpu day s | lumel cpu year s | year / day | r.sun day s | r.sun year s | r.sun year / lumel year | lumel error (global) |"
 echo "|---|---|---|---|---|---|---|---|"
-for size in ${SIZES:-313x350 1024x1024}; do
-  if [ "$size" = 313x350 ]; then res=(-tr 80 80); else res=(-ts "${size%x*}" "${size#*x}"); fi
+for size in ${SIZES:-80m 1024x1024}; do
+  if [ "$size" = 80m ]; then res=(-tr 80 80); else res=(-ts "${size%x*}" "${size#*x}"); fi
   gdalwarp -q -overwrite -t_srs EPSG:32616 "${res[@]}" -r bilinear -dstnodata -9999 scenes/jacksboro.tif "$T/dem.tif"
   read -r cols rows < <(gdalinfo "$T/dem.tif" | sed -n 's/^Size is \([0-9]*\), \([0-9]*\)/\1 \2/p')
   xs=$(gdalinfo "$T/dem.tif" | sed -n 's/^Pixel Size = (\([0-9.]*\),.*/\1/p')
