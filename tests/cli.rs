@@ -362,65 +362,55 @@ fn usage_errors_exit_2_and_write_nothing() {
 fn every_shipped_scene_bakes_with_stats() {
     let dir = tempfile::tempdir().unwrap();
     let mut n = 0;
-    for entry in std::fs::read_dir(scenes_dir()).unwrap() {
-        let p = entry.unwrap().path();
-        let radiation = p
-            .file_stem()
-            .is_some_and(|n| n.to_string_lossy().starts_with("jacksboro-radiation"));
-        if radiation {
-            // Five bands, not a lightmap: radiation_scenes_bake_their_five_bands.
-            continue;
+    for p in light_scenes() {
+        let name = p.file_stem().unwrap().to_string_lossy().to_string();
+        // GIS outputs (svf, insolation in Wh/m²) as float TIFFs, the rest as PNG.
+        let gis = lumel::scene::Scene::load(&p).unwrap().bake.output.is_some();
+        let out = dir
+            .path()
+            .join(format!("{name}.{}", if gis { "tif" } else { "png" }));
+        let stats = dir.path().join(format!("{name}.json"));
+        run_ok(&[
+            "bake",
+            p.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--backend",
+            "cpu",
+            // The default size with the cheapest quality: what is checked here is
+            // the size, the output and the stats; the bounds are tests/quality.rs's.
+            "--quality",
+            "draft",
+            "--stats",
+            stats.to_str().unwrap(),
+            "--quiet",
+        ]);
+        let lm = lumel::lightmap::files::read(&out).unwrap();
+        // 256 along the longer side, the other in proportion (jacksboro: 242 × 256).
+        assert_eq!(lm.width.max(lm.height), 256, "{name}");
+        // Shadows and light: not a constant image.
+        let (lo, hi) = lm
+            .data
+            .iter()
+            .fold((f32::MAX, 0.0f32), |(a, b), p| (a.min(p[0]), b.max(p[0])));
+        // Relative to the largest lumel (insolation is in Wh/m²: jacksboro's June
+        // day spans 5400..7100); an svf of real relief spans 0.7..0.99.
+        assert!((hi - lo) / hi.max(1.0) > 0.2, "{name}: range {lo}..{hi}");
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+        assert_eq!(s["backend"], "cpu");
+        assert_eq!(s["device"], serde_json::Value::Null);
+        assert_eq!(s["lightmap"], serde_json::json!([lm.width, lm.height]));
+        // Rays, or for a sky alone (the svf) horizon walks.
+        let work = s["rays"].as_u64().unwrap() + s["horizon_walks"].as_u64().unwrap_or(0);
+        assert!(work > 256 * 256, "{name}: {work}");
+        let phases = s["phases_ms"].as_object().unwrap();
+        for ph in ["load", "prepare", "trace", "blur", "write"] {
+            assert!(phases[ph].as_f64().unwrap() >= 0.0, "{name}: {ph}");
         }
-        if p.extension().is_some_and(|e| e == "ini") {
-            let name = p.file_stem().unwrap().to_string_lossy().to_string();
-            // GIS outputs (svf, insolation in Wh/m²) as float TIFFs, the rest as PNG.
-            let gis = lumel::scene::Scene::load(&p).unwrap().bake.output.is_some();
-            let out = dir
-                .path()
-                .join(format!("{name}.{}", if gis { "tif" } else { "png" }));
-            let stats = dir.path().join(format!("{name}.json"));
-            run_ok(&[
-                "bake",
-                p.to_str().unwrap(),
-                "-o",
-                out.to_str().unwrap(),
-                "--backend",
-                "cpu",
-                // The default size with the cheapest quality: what is checked here is
-                // the size, the output and the stats; the bounds are tests/quality.rs's.
-                "--quality",
-                "draft",
-                "--stats",
-                stats.to_str().unwrap(),
-                "--quiet",
-            ]);
-            let lm = lumel::lightmap::files::read(&out).unwrap();
-            // 256 along the longer side, the other in proportion (jacksboro: 242 × 256).
-            assert_eq!(lm.width.max(lm.height), 256, "{name}");
-            // Shadows and light: not a constant image.
-            let (lo, hi) = lm
-                .data
-                .iter()
-                .fold((f32::MAX, 0.0f32), |(a, b), p| (a.min(p[0]), b.max(p[0])));
-            // Relative to the largest lumel (insolation is in Wh/m²: jacksboro's June
-            // day spans 5400..7100); an svf of real relief spans 0.7..0.99.
-            assert!((hi - lo) / hi.max(1.0) > 0.2, "{name}: range {lo}..{hi}");
-            let s: serde_json::Value =
-                serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
-            assert_eq!(s["backend"], "cpu");
-            assert_eq!(s["device"], serde_json::Value::Null);
-            assert_eq!(s["lightmap"], serde_json::json!([lm.width, lm.height]));
-            // Rays, or for a sky alone (the svf) horizon walks.
-            let work = s["rays"].as_u64().unwrap() + s["horizon_walks"].as_u64().unwrap_or(0);
-            assert!(work > 256 * 256, "{name}: {work}");
-            let phases = s["phases_ms"].as_object().unwrap();
-            for ph in ["load", "prepare", "trace", "blur", "write"] {
-                assert!(phases[ph].as_f64().unwrap() >= 0.0, "{name}: {ph}");
-            }
-            let sum: f64 = phases.values().map(|v| v.as_f64().unwrap()).sum();
-            assert!(sum <= s["total_ms"].as_f64().unwrap() + 1e-6);
-            n += 1;
-        }
+        let sum: f64 = phases.values().map(|v| v.as_f64().unwrap()).sum();
+        assert!(sum <= s["total_ms"].as_f64().unwrap() + 1e-6);
+        n += 1;
     }
     assert!(n >= 3, "only {n} scenes");
 }

@@ -4,7 +4,7 @@
 
 use crate::common::*;
 use lumel::preview::{decode_srgb, encode_srgb, SKY};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 fn backends() -> Vec<&'static str> {
     if have_device() {
@@ -42,14 +42,7 @@ fn is_sky(p: &image::Rgb<u8>) -> bool {
 #[test]
 fn the_default_camera_sees_the_terrain_of_every_shipped_scene() {
     let dir = tempfile::tempdir().unwrap();
-    let scenes: Vec<PathBuf> =
-        std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes"))
-            .unwrap()
-            .map(|e| e.unwrap().path())
-            .filter(|p| p.extension().is_some_and(|e| e == "ini"))
-            // Radiation's bands are no lightmap to preview.
-            .filter(|p| !p.to_string_lossy().contains("jacksboro-radiation"))
-            .collect();
+    let scenes = light_scenes();
     assert!(scenes.len() >= 5);
     for scene in scenes {
         let name = scene.file_stem().unwrap().to_string_lossy().to_string();

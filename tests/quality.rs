@@ -53,15 +53,11 @@ fn scene_path(name: &str) -> PathBuf {
 
 #[test]
 fn every_shipped_scene_has_its_quality_test_and_stored_reference() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
-    let mut shipped: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "ini"))
+    // Radiation's five bands have their own quality test against the cpu reference
+    // (radiation::radiation_keeps_the_quality_bounds_against_the_reference).
+    let mut shipped: Vec<String> = light_scenes()
+        .iter()
         .map(|p| p.file_stem().unwrap().to_string_lossy().to_string())
-        // Radiation's five bands have their own quality test against the cpu reference
-        // (radiation::radiation_keeps_the_quality_bounds_against_the_reference).
-        .filter(|n| !n.starts_with("jacksboro-radiation"))
         .collect();
     shipped.sort();
     assert_eq!(

@@ -10,13 +10,7 @@ use lumel::tools::compare::{compare, AGREEMENT_MAE, AGREEMENT_P99};
 use std::path::{Path, PathBuf};
 
 fn scenes() -> Vec<PathBuf> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
-    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "ini"))
-        .collect();
-    v.sort();
+    let v = light_scenes();
     assert!(v.len() >= 3);
     v
 }

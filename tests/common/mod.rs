@@ -248,3 +248,23 @@ pub fn tools_present(tools: &[&str], install: &str) -> bool {
     eprintln!("skipping: {missing:?} not installed ({install})");
     false
 }
+
+/// The shipped scenes (`scenes/*.ini`, sorted) whose bake is a lightmap: every one but
+/// those of `output = radiation`, whose five bands tests/radiation.rs bakes and checks.
+pub fn light_scenes() -> Vec<PathBuf> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "ini"))
+        .filter(|p| {
+            let output = lumel::scene::Scene::load(p).unwrap().bake.output;
+            !matches!(
+                output,
+                Some((lumel::scene::quantity::Quantity::Radiation, _))
+            )
+        })
+        .collect();
+    v.sort();
+    v
+}
