@@ -372,6 +372,22 @@ fn bad_object_settings_are_refused_with_file_and_line() {
         ("objects = yes\ntexel = -1", "expected a texel size > 0"),
         ("objects = yes\ntexel = nan", "expected a texel size > 0"),
         (
+            "objects = yes\npadding = 1",
+            "expected a whole number from 2 to 32",
+        ),
+        (
+            "objects = yes\npadding = 4.5",
+            "expected a whole number from 2 to 32",
+        ),
+        (
+            "objects = yes\ncrease = 181",
+            "expected a crease angle in degrees from 0 to 180",
+        ),
+        (
+            "objects = yes\ncrease = -1",
+            "expected a crease angle in degrees from 0 to 180",
+        ),
+        (
             "objects = yes\ntexel = 0.0001",
             "the object atlas would need at least",
         ),
@@ -394,7 +410,7 @@ fn bad_object_settings_are_refused_with_file_and_line() {
             // The atlas names the first [mesh]'s line.
             text.lines().position(|l| l == "[mesh]").unwrap() + 1
         } else {
-            line + usize::from(bad.contains("texel"))
+            line + usize::from(bad.contains('\n'))
         };
         assert!(err.contains(&format!("bad.ini:{at}:")), "{bad}: {err}");
         assert!(!out.exists() && !dir.path().join("bad-objects.png").exists());
@@ -554,7 +570,8 @@ fn yard(dir: &Path, name: &str, pitch: f64) -> PathBuf {
         name,
         "size = 24\nheightmap = yard.png\nheight = 2\nlightmapsize = 48\n",
         &format!(
-            "{}{}{meshes}[bake]\nobjects = yes\n",
+            // The rock is a faceted blob: see forest.ini's `crease`.
+            "{}{}{meshes}[bake]\nobjects = yes\ncrease = 180\n",
             sun(pitch, 30.0, [255, 240, 220]),
             sky([80, 90, 110])
         ),
@@ -1058,4 +1075,144 @@ impl MeshCover {
         }
         meshes as f64 / drawn.max(1) as f64
     }
+}
+
+/// The atlas's texels whose pieces come from faces more than `deg` apart (a texel that
+/// averages a roof with its wall), and the pairs of mapped texels of different charts
+/// that are `padding` texels or fewer apart (Chebyshev: fewer than `padding` unmapped
+/// texels between them).
+fn crease_and_gap_faults(
+    atlas: &lumel::geometry::objects::ObjectAtlas,
+    deg: f32,
+) -> (usize, usize) {
+    let cos = deg.to_radians().cos();
+    let n = atlas.texel_count();
+    let spanning = (0..n)
+        .filter(|&t| {
+            let normals: Vec<Vec3> = atlas
+                .texels
+                .of(t)
+                .iter()
+                .map(|p| atlas.triangles[p.triangle as usize].normal)
+                .collect();
+            normals
+                .iter()
+                .any(|a| normals.iter().any(|b| a.dot(*b) < cos - 1e-4))
+        })
+        .count();
+    let [w, h] = atlas.size.map(|s| s as usize);
+    let mapped: Vec<bool> = (0..n).map(|t| atlas.texels.is_mapped(t)).collect();
+    let chart = lumel::geometry::objects::texels::charts(&mapped, w, h);
+    let p = atlas.padding as i64;
+    let mut close = 0;
+    for y in 0..h as i64 {
+        for x in 0..w as i64 {
+            let c = chart[y as usize * w + x as usize];
+            if c == u32::MAX {
+                continue;
+            }
+            for dy in -p..=p {
+                for dx in -p..=p {
+                    let (u, v) = (x + dx, y + dy);
+                    if u < 0 || v < 0 || u >= w as i64 || v >= h as i64 {
+                        continue;
+                    }
+                    let d = chart[v as usize * w + u as usize];
+                    close += usize::from(d != u32::MAX && d != c);
+                }
+            }
+        }
+    }
+    (spanning, close)
+}
+
+#[test]
+fn generated_charts_stop_at_creases_and_keep_their_padding() {
+    // The village's houses (house.obj: walls and a gable roof, every edge between them
+    // at least 60° sharp): no texel averages faces more than `crease` apart, and charts
+    // keep `padding` texels between them, at the default 4 and at 8 texels.
+    let (scene, opts) = shipped("village");
+    let atlas = |s: &Scene| lumel::bake::objects::atlas(s, &opts).unwrap().unwrap().0;
+    let a = atlas(&scene);
+    assert_eq!((a.padding, scene.bake.crease_deg), (4, 30.0));
+    let (spanning, close) = crease_and_gap_faults(&a, 30.0);
+    assert_eq!((spanning, close), (0, 0), "atlas {:?}", a.size);
+    let mut wide = scene.clone();
+    wide.bake.padding = 8;
+    let b = atlas(&wide);
+    assert_eq!(
+        crease_and_gap_faults(&b, 30.0),
+        (0, 0),
+        "atlas {:?}",
+        b.size
+    );
+    assert!(b.texel_count() > a.texel_count());
+    // The controls: with the crease at 180° (never split) xatlas joins a roof and a
+    // wall in one chart and texels span the eave; the gap check at the wide atlas's
+    // padding fails on the default atlas.
+    let mut joined = scene.clone();
+    joined.bake.crease_deg = 180.0;
+    let (spanning, _) = crease_and_gap_faults(&atlas(&joined), 30.0);
+    assert!(
+        spanning > 20,
+        "{spanning} texels span a crease with crease = 180"
+    );
+    let mut narrow = a.clone();
+    narrow.padding = 8;
+    assert!(crease_and_gap_faults(&narrow, 30.0).1 > 0);
+    eprintln!(
+        "village atlas at 64²: {:?} (padding 4), {:?} (padding 8), texels spanning a crease without the split: {spanning}",
+        a.size, b.size
+    );
+}
+
+#[test]
+fn own_uvs_across_a_crease_are_kept_with_a_warning_naming_the_mesh() {
+    // A wall and a floor meeting at 90° along a shared edge. The file's TEXCOORD_1
+    // runs on across the edge (the wall in v 0–½, the floor in ½–1, the edge's two
+    // vertices shared): kept, with a warning naming the mesh. Control: the same set
+    // split at the edge (the floor's own copies of the edge's vertices, v from 0.55)
+    // gives none.
+    let dir = tempfile::tempdir().unwrap();
+    let lift = |p: Vec3| p + Vec3::Y * 0.5;
+    let mut at: Vec<Vec3> = standing_quad(0.0, 2.0).to_vec();
+    at.extend([Vec3::new(-2.0, 0.0, 1.0), Vec3::new(-2.0, 0.0, -1.0)]);
+    let uvs = |edge_v: f32| {
+        vec![
+            Vec2::new(0.0, 0.5),
+            Vec2::new(1.0, 0.5),
+            Vec2::new(1.0, 0.0),
+            Vec2::new(0.0, 0.0),
+            Vec2::new(1.0, 1.0),
+            Vec2::new(0.0, 1.0),
+            Vec2::new(0.0, edge_v),
+            Vec2::new(1.0, edge_v),
+        ]
+    };
+    let mut positions: Vec<Vec3> = at.iter().copied().map(lift).collect();
+    positions.extend([lift(at[0]), lift(at[1])]);
+    let warnings = |floor: [[u32; 3]; 2], edge_v: f32| {
+        let mut m = MeshData::new(
+            positions.clone(),
+            vec![[0, 2, 1], [0, 3, 2], floor[0], floor[1]],
+        );
+        m.lightmap_uvs = Some(FileUvs {
+            uvs: uvs(edge_v),
+            set: "TEXCOORD_1",
+        });
+        std::fs::write(dir.path().join("fold.glb"), write::to_glb(&m)).unwrap();
+        let scene = one_glb_under_the_sky(dir.path(), "fold");
+        let o = bake(&scene, Backend::Cpu, Quality::Draft).objects.unwrap();
+        assert_eq!(o.atlas.instances[0].uv, "TEXCOORD_1");
+        o.atlas.warnings
+    };
+    let joined = warnings([[0, 4, 1], [0, 5, 4]], 0.5);
+    assert_eq!(joined.len(), 1, "{joined:?}");
+    let w = &joined[0];
+    assert!(
+        w.contains("fold.glb") && w.contains("runs on across 1 crease edge") && w.contains("30°"),
+        "{w}"
+    );
+    let split = warnings([[6, 4, 7], [6, 5, 4]], 0.55);
+    assert!(split.is_empty(), "{split:?}");
 }

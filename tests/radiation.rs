@@ -622,3 +622,112 @@ fn the_sky_view_factor_agrees_with_r_horizon() {
     eprintln!("r.horizon one cell east: r {rs:.4}");
     assert!(rs < 0.97, "shifted: r {rs}");
 }
+
+/// Parts (`--tiles`, `--region`) of a radiation bake merge into the whole bake's bytes,
+/// as EXR and as GeoTIFF (the DEM's georeferencing carried by the parts); a part's
+/// bands changed after the bake are refused by merge, and a light part beside
+/// radiation parts too.
+#[test]
+fn radiation_parts_merge_into_the_whole_bakes_bytes() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/jacksboro-radiation-june.ini");
+    let flags = ["--quality", "draft", "--size", "40"];
+    let path = |n: &str| dir.path().join(n);
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    for ext in ["exr", "tif"] {
+        bake_into(&scene, &path(&format!("whole.{ext}")), &flags);
+    }
+    let mut parts = Vec::new();
+    for i in 0..3 {
+        let p = path(&format!("part-{i}.exr"));
+        bake_into(
+            &scene,
+            &p,
+            &[
+                &flags[..],
+                &["--tiles", "3", "--tile-index", &i.to_string()],
+            ]
+            .concat(),
+        );
+        parts.push(s(&p));
+    }
+    for ext in ["exr", "tif"] {
+        let merged = path(&format!("merged.{ext}"));
+        let out = run_ok(
+            &[
+                &["merge"],
+                &parts.iter().map(String::as_str).collect::<Vec<_>>()[..],
+                &["-o", &s(&merged)],
+            ]
+            .concat(),
+        );
+        assert!(String::from_utf8_lossy(&out.stdout).contains("from 3 parts"));
+        let whole = std::fs::read(path(&format!("whole.{ext}"))).unwrap();
+        assert_eq!(std::fs::read(&merged).unwrap(), whole, "{ext}");
+    }
+    // The bands are what a whole bake holds, not zeros.
+    let merged = read_exr(&path("merged.exr"), BANDS).unwrap();
+    assert!(mean(&merged, 0, 0, 0) > 1000.0);
+    // A region part's window lands where it belongs.
+    let r = path("region.exr");
+    bake_into(
+        &scene,
+        &r,
+        &[&flags[..], &["--region", "5,7,10,6"]].concat(),
+    );
+    let part = lumel::lightmap::part::read(&r).unwrap();
+    let lumel::lightmap::part::Lumels::Bands(b) = &part.lumels else {
+        panic!("a radiation part holds bands");
+    };
+    for (u, v, k) in [(0, 0, 0), (9, 5, 1), (3, 2, 4)] {
+        assert_eq!(
+            b.get(u, v, k),
+            merged.get(5 + u, 7 + v, k),
+            "({u}, {v}) band {k}"
+        );
+    }
+    // Controls: a part's bytes changed after the bake; a light part among them.
+    let changed = path("changed.exr");
+    let mut bytes = std::fs::read(&r).unwrap();
+    let last = bytes.len() - 9;
+    bytes[last] ^= 0x5a;
+    std::fs::write(&changed, &bytes).unwrap();
+    let o = run(&["merge", &s(&changed), "-o", &s(&path("bad.exr"))]);
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(!path("bad.exr").exists());
+    let light = path("light.exr");
+    let village = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/hills.ini");
+    bake_into(
+        &village,
+        &light,
+        &[
+            "--quality",
+            "draft",
+            "--size",
+            "40",
+            "--tiles",
+            "3",
+            "--tile-index",
+            "2",
+            "--backend",
+            "cpu",
+        ],
+    );
+    let o = run(&[
+        "merge",
+        &parts[0],
+        &parts[1],
+        &s(&light),
+        "-o",
+        &s(&path("mixed.exr")),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("another scene or other flags"), "{err}");
+    assert!(!path("mixed.exr").exists());
+}

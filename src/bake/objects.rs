@@ -6,7 +6,7 @@ use super::quality::Quality;
 use super::{ms_since, BakeOptions, ObjectStats};
 use crate::cpu::objects::TexelGrid;
 use crate::error::Result;
-use crate::geometry::objects::{texels, unwrap::PADDING, ObjectAtlas};
+use crate::geometry::objects::{texels, ObjectAtlas};
 use crate::lightmap::Lightmap;
 use crate::scene::Scene;
 use std::path::{Path, PathBuf};
@@ -116,7 +116,8 @@ pub fn finish(atlas: ObjectAtlas, data: Vec<[f32; 3]>, atlas_ms: f64) -> BakedOb
         .map(|t| atlas.texels.is_mapped(t))
         .collect();
     let mut data = data;
-    texels::dilate(&mut data, atlas.size, &mapped, PADDING);
+    let rings = atlas.padding;
+    texels::dilate(&mut data, atlas.size, &mapped, rings);
     BakedObjects {
         lightmap: Lightmap {
             width: atlas.size[0],

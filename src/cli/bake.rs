@@ -11,7 +11,7 @@ use lumel::bake::{ms_since, Backend, BakeOptions, BakeOutput, BakeStats, Phase, 
 use lumel::lightmap::files::{self, Format};
 use lumel::lightmap::meta::FileMeta;
 use lumel::lightmap::output::Outputs;
-use lumel::lightmap::part::{crop, Part, PartHeader, PartMeta};
+use lumel::lightmap::part::{crop, Lumels, Part, PartHeader, PartMeta};
 use lumel::scene::quantity::Quantity;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -175,7 +175,7 @@ pub fn run(args: BakeArgs) -> Result<bool> {
             exr: format == Format::Exr,
             meta: &meta,
             stats: args.stats.as_deref(),
-            part: window.is_some(),
+            part: window.map(|r| (r, blur)),
             quiet: args.quiet,
             verbose: args.verbose,
         };
@@ -223,7 +223,7 @@ pub fn run(args: BakeArgs) -> Result<bool> {
                 blur,
                 meta: PartMeta::of(&meta, opts.size.0, r),
             },
-            lumels: crop(&lightmap, r),
+            lumels: Lumels::Light(crop(&lightmap, r)),
         };
         let mut outputs = Outputs::new();
         outputs

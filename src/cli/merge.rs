@@ -54,11 +54,32 @@ pub fn run(args: MergeArgs) -> Result<bool> {
     for p in &given {
         parts.push((p.clone(), part::read(p).context("reading a part")?));
     }
-    let (mut lm, blur, meta) = part::assemble(&parts).context("merging")?;
-    lm.blur(blur);
+    let (lumels, blur, meta) = part::assemble(&parts).context("merging")?;
     let atlas = carried_atlas(&given)?;
     let mut outputs = Outputs::new();
-    files::stage(&mut outputs, &lm, &args.output, format, &meta).context("writing the lightmap")?;
+    let (width, height) = lumels.size();
+    match lumels {
+        part::Lumels::Light(mut lm) => {
+            lm.blur(blur);
+            files::stage(&mut outputs, &lm, &args.output, format, &meta)
+                .context("writing the lightmap")?;
+        }
+        part::Lumels::Bands(b) => {
+            let exr = match format {
+                Format::Exr => true,
+                Format::Tiff => false,
+                _ => {
+                    return Err(lumel::Error::Usage(format!(
+                        "{}: the parts hold radiation in Wh/m², beyond what a PNG holds; expected an .exr or .tif output",
+                        args.output.display()
+                    ))
+                    .into())
+                }
+            };
+            lumel::lightmap::bands::stage(&mut outputs, &b, &args.output, exr, &meta)
+                .context("writing the radiation")?;
+        }
+    }
     if let Some((image, json)) = &atlas {
         super::stage_atlas(&mut outputs, image.as_ref(), json, &args.output, format)?;
     }
@@ -66,8 +87,8 @@ pub fn run(args: MergeArgs) -> Result<bool> {
     outln!(
         "{}: {}x{} lumels from {} parts{}",
         args.output.display(),
-        lm.width,
-        lm.height,
+        width,
+        height,
         parts.len(),
         if atlas.is_some() {
             ", with the object atlas"

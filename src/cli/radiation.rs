@@ -3,9 +3,11 @@
 
 use super::bake::{print_phases, progress_bar, stage_stats};
 use anyhow::{Context, Result};
+use lumel::bake::region::{part_hash, Region};
 use lumel::bake::{ms_since, Backend, BakeOptions, Phase};
 use lumel::lightmap::meta::FileMeta;
 use lumel::lightmap::output::Outputs;
+use lumel::lightmap::part::{crop_bands, Lumels, Part, PartHeader, PartMeta};
 use lumel::scene::Scene;
 use std::path::Path;
 use std::time::Instant;
@@ -20,8 +22,8 @@ pub struct Job<'a> {
     /// The bands' georeferencing and nodata.
     pub meta: &'a FileMeta,
     pub stats: Option<&'a Path>,
-    /// `--region` or `--tiles` asked for a part.
-    pub part: bool,
+    /// `--region` or `--tiles` asked for a part: its window and the blur merge applies.
+    pub part: Option<(Region, f32)>,
     pub quiet: bool,
     pub verbose: bool,
 }
@@ -37,12 +39,6 @@ impl Job<'_> {
                 self.scene.path.display()
             ));
         }
-        if self.part {
-            return refuse(format!(
-                "{}: `output = radiation` is not baked in parts (--region, --tiles) in this version; expected a whole bake",
-                self.scene.path.display()
-            ));
-        }
         let bar = progress_bar(self.quiet, o.size.1 as u64);
         if o.backend == Backend::Auto && !self.quiet {
             bar.suspend(|| eprintln!("note: auto: cpu baker (radiation is the cpu's alone)"));
@@ -54,14 +50,49 @@ impl Job<'_> {
         bar.finish_and_clear();
         let t = Instant::now();
         let mut outputs = Outputs::new();
-        lumel::lightmap::bands::stage(&mut outputs, &out.bands, self.out, self.exr, self.meta)
-            .context("writing the radiation")?;
+        match self.part {
+            Some((r, blur)) => {
+                let part = Part {
+                    header: PartHeader {
+                        window: r,
+                        full: o.size,
+                        hash: part_hash(self.scene, o, out.stats.backend_name()),
+                        blur,
+                        meta: PartMeta::of(self.meta, o.size.0, r),
+                    },
+                    lumels: Lumels::Bands(crop_bands(&out.bands, r)),
+                };
+                outputs
+                    .stage(self.out, |tmp| lumel::lightmap::part::encode(&part, tmp))
+                    .context("writing the part")?;
+            }
+            None => lumel::lightmap::bands::stage(
+                &mut outputs,
+                &out.bands,
+                self.out,
+                self.exr,
+                self.meta,
+            )
+            .context("writing the radiation")?,
+        }
         out.stats.phases_ms.set(Phase::Write, ms_since(t));
         out.stats.total_ms = ms_since(start);
         stage_stats(&mut outputs, self.stats, &out.stats)?;
         outputs.commit().context("writing the radiation")?;
         if self.verbose {
             print_phases(&out.stats);
+        }
+        if let Some((r, _)) = self.part {
+            outln!(
+                "{}: part {} of a {}x{} radiation bake, cpu backend, {:.0} ms, {} sun samples",
+                self.out.display(),
+                r.text(),
+                o.size.0,
+                o.size.1,
+                out.stats.total_ms,
+                out.stats.sun_samples
+            );
+            return Ok(true);
         }
         let mean = |b: usize| {
             let v = out.bands.band(b);

@@ -29,7 +29,7 @@ use rayon::prelude::*;
 use std::f64::consts::{FRAC_PI_2, TAU};
 
 /// The bands, in the order SPEC §11 gives.
-pub const BANDS: &[&str] = &["global", "beam", "diffuse", "reflected", "hours"];
+pub const BANDS: &[&str] = crate::lightmap::bands::RADIATION;
 
 /// r.sun's Muneer `N` for a shadowed surface.
 const N_SHADOWED: f64 = 0.252271;

@@ -10,6 +10,9 @@ use tiff::encoder::colortype::ColorType;
 use tiff::encoder::{Compression, DeflateLevel, TiffEncoder};
 use tiff::tags::{PhotometricInterpretation, SampleFormat, Tag};
 
+/// `output = radiation`'s bands, in order (SPEC §11).
+pub const RADIATION: &[&str] = &["global", "beam", "diffuse", "reflected", "hours"];
+
 /// W×H lumels of `names.len()` bands, band-interleaved (lumel k's band b at k·B + b).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Bands {

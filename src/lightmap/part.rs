@@ -3,6 +3,7 @@
 //! from what (`lumel.hash`, the scene's and flags' hash) and what merge then applies
 //! (`lumel.blur`, σ). Blur is not applied to parts.
 
+use super::bands::Bands;
 use super::region::Region;
 use crate::error::{Error, Result};
 use crate::lightmap::meta::{FileMeta, NodataLumels};
@@ -60,7 +61,111 @@ pub struct Part {
     /// The header.
     pub header: PartHeader,
     /// The window's lumels.
-    pub lumels: Lightmap,
+    pub lumels: Lumels,
+}
+
+/// What a part's lumels hold: light (RGB) or named bands (`output = radiation`'s five,
+/// stored as channels of those names, the band list in `lumel.bands`).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Lumels {
+    /// RGB light (every output but radiation).
+    Light(Lightmap),
+    /// Named float bands.
+    Bands(Bands),
+}
+
+impl Lumels {
+    /// Width and height.
+    pub fn size(&self) -> (u32, u32) {
+        match self {
+            Lumels::Light(l) => (l.width, l.height),
+            Lumels::Bands(b) => (b.width, b.height),
+        }
+    }
+
+    /// What the lumels are, for messages: "RGB light" or the band names.
+    fn kind(&self) -> String {
+        match self {
+            Lumels::Light(_) => "RGB light".into(),
+            Lumels::Bands(b) => format!("the bands {}", b.names.join(", ")),
+        }
+    }
+
+    /// Every value, lumel after lumel (a lumel's channels or bands in order).
+    fn values(&self) -> Box<dyn Iterator<Item = f32> + '_> {
+        match self {
+            Lumels::Light(l) => Box::new(l.data.iter().flatten().copied()),
+            Lumels::Bands(b) => Box::new(b.data.iter().copied()),
+        }
+    }
+
+    /// Values a lumel.
+    fn per_lumel(&self) -> usize {
+        match self {
+            Lumels::Light(_) => 3,
+            Lumels::Bands(b) => b.names.len(),
+        }
+    }
+
+    /// An all-zero map of `w`×`h` lumels of the same kind.
+    fn zeros_like(&self, w: u32, h: u32) -> Lumels {
+        match self {
+            Lumels::Light(_) => Lumels::Light(Lightmap::filled(w, h, [0.0; 3])),
+            Lumels::Bands(b) => Lumels::Bands(Bands::zeros(w, h, b.names)),
+        }
+    }
+
+    /// Whether `other` holds the same kind (light, or the same bands).
+    fn same_kind(&self, other: &Lumels) -> bool {
+        match (self, other) {
+            (Lumels::Light(_), Lumels::Light(_)) => true,
+            (Lumels::Bands(a), Lumels::Bands(b)) => a.names == b.names,
+            _ => false,
+        }
+    }
+
+    /// Copies lumel (su, sv) of `src` (the same kind) to (u, v).
+    fn copy_lumel(&mut self, src: &Lumels, (su, sv): (u32, u32), (u, v): (u32, u32)) {
+        match (self, src) {
+            (Lumels::Light(d), Lumels::Light(s)) => {
+                let i = (v * d.width + u) as usize;
+                d.data[i] = s.get(su, sv);
+            }
+            (Lumels::Bands(d), Lumels::Bands(s)) => {
+                let n = d.names.len();
+                let i = (v * d.width + u) as usize * n;
+                let j = (sv * s.width + su) as usize * n;
+                d.data[i..i + n].copy_from_slice(&s.data[j..j + n]);
+            }
+            _ => {}
+        }
+    }
+
+    /// Refuses a non-finite value (a bug in lumel: nothing written).
+    fn check_finite(&self) -> Result<()> {
+        match self {
+            Lumels::Light(l) => l.check_finite(),
+            Lumels::Bands(b) => b.check_finite(),
+        }
+    }
+}
+
+/// The window of `whole` (a full-size radiation bake) as bands of its own.
+pub fn crop_bands(whole: &Bands, r: Region) -> Bands {
+    let n = whole.names.len();
+    let data = (r.v0..r.v0 + r.h)
+        .flat_map(|v| (r.u0..r.u0 + r.w).map(move |u| (u, v)))
+        .flat_map(|(u, v)| {
+            let i = (v * whole.width + u) as usize * n;
+            whole.data[i..i + n].iter().copied()
+        })
+        .collect();
+    Bands {
+        width: r.w,
+        height: r.h,
+        names: whole.names,
+        data,
+    }
 }
 
 /// The window of `whole` (a full-size bake) as a lightmap of its own.
@@ -84,45 +189,77 @@ fn text(s: &str) -> AttributeValue {
 /// part holding a non-finite lumel is refused ([`Lightmap::check_finite`]) like every
 /// lightmap.
 pub fn encode(part: &Part, path: &Path) -> Result<()> {
-    let lm = &part.lumels;
-    lm.check_finite()?;
-    let (w, h) = (lm.width as usize, lm.height as usize);
+    part.lumels.check_finite()?;
+    let (w, h) = part.lumels.size();
+    let (w, h) = (w as usize, h as usize);
     let holes = &part.header.meta.holes;
-    let pixels = SpecificChannels::rgba(|Vec2(x, y): Vec2<usize>| {
-        let p = lm.data[y * w + x];
-        let a = if holes.get(y * w + x).copied().unwrap_or(false) {
-            0.0f32
-        } else {
-            1.0
-        };
-        (p[0], p[1], p[2], a)
-    });
-    let layer = Layer::new(
-        (w, h),
-        LayerAttributes::default(),
-        Encoding::FAST_LOSSLESS,
-        pixels,
-    );
-    let mut image = Image::from_layer(layer);
-    let hd = &part.header;
-    let other = &mut image.attributes.other;
-    other.insert(Text::from("lumel.window"), text(&hd.window.text()));
-    other.insert(
-        Text::from("lumel.full"),
-        text(&format!("{},{}", hd.full.0, hd.full.1)),
-    );
-    other.insert(Text::from("lumel.hash"), text(&hd.hash));
-    other.insert(Text::from("lumel.blur"), text(&format!("{:?}", hd.blur)));
-    let meta = serde_json::to_string(&hd.meta).map_err(|e| Error::Internal(e.to_string()))?;
-    other.insert(Text::from("lumel.meta"), text(&meta));
-    other.insert(
-        Text::from("lumel.check"),
-        text(&checksum(&fields(hd, &meta), lm, holes)),
-    );
-    image.write().to_file(path).map_err(|e| Error::Io {
+    let alpha = |i: usize| match holes.get(i).copied().unwrap_or(false) {
+        true => 0.0f32,
+        false => 1.0,
+    };
+    let attributes = header_attributes(part)?;
+    let written = match &part.lumels {
+        Lumels::Light(lm) => {
+            let pixels = SpecificChannels::rgba(|Vec2(x, y): Vec2<usize>| {
+                let p = lm.data[y * w + x];
+                (p[0], p[1], p[2], alpha(y * w + x))
+            });
+            let mut image = Image::from_layer(Layer::new(
+                (w, h),
+                LayerAttributes::default(),
+                Encoding::FAST_LOSSLESS,
+                pixels,
+            ));
+            image.attributes.other.extend(attributes);
+            image.write().to_file(path)
+        }
+        Lumels::Bands(b) => {
+            let mut image = bands_image(b, (0..w * h).map(alpha).collect());
+            image.attributes.other.extend(attributes);
+            image.write().to_file(path)
+        }
+    };
+    written.map_err(|e| Error::Io {
         context: format!("writing part {}", path.display()),
         cause: std::io::Error::other(e.to_string()),
     })
+}
+
+/// The header attributes of `part`: window, whole size, hash, blur, meta, (bands) and
+/// the checksum over them and its lumels.
+fn header_attributes(part: &Part) -> Result<Vec<(Text, AttributeValue)>> {
+    let hd = &part.header;
+    let meta = serde_json::to_string(&hd.meta).map_err(|e| Error::Internal(e.to_string()))?;
+    let mut out = vec![
+        (Text::from("lumel.window"), text(&hd.window.text())),
+        (
+            Text::from("lumel.full"),
+            text(&format!("{},{}", hd.full.0, hd.full.1)),
+        ),
+        (Text::from("lumel.hash"), text(&hd.hash)),
+        (Text::from("lumel.blur"), text(&format!("{:?}", hd.blur))),
+    ];
+    if let Lumels::Bands(b) = &part.lumels {
+        out.push((Text::from("lumel.bands"), text(&b.names.join(","))));
+    }
+    let check = checksum(&fields(hd, &meta), &part.lumels, &hd.meta.holes);
+    out.push((Text::from("lumel.meta"), text(&meta)));
+    out.push((Text::from("lumel.check"), text(&check)));
+    Ok(out)
+}
+
+/// A part's image of named bands: a 32-bit float channel a band and `A` (0 = nodata).
+fn bands_image(b: &Bands, alpha: Vec<f32>) -> Image<Layer<AnyChannels<FlatSamples>>> {
+    let mut channels: SmallVec<[AnyChannel<FlatSamples>; 4]> = (0..b.names.len())
+        .map(|k| AnyChannel::new(b.names[k], FlatSamples::F32(b.band(k))))
+        .collect();
+    channels.push(AnyChannel::new("A", FlatSamples::F32(alpha)));
+    Image::from_layer(Layer::new(
+        (b.width as usize, b.height as usize),
+        LayerAttributes::default(),
+        Encoding::FAST_LOSSLESS,
+        AnyChannels::sort(channels),
+    ))
 }
 
 /// The header fields merge uses, as the text [`checksum`] covers: the window, the
@@ -141,7 +278,7 @@ fn fields(hd: &PartHeader, meta_json: &str) -> String {
 /// FNV-1a over `fields` and every lumel's bits and nodata flag: what `lumel.check`
 /// holds, so that a part changed after the bake (its lumels, its `lumel.full`, …) is
 /// told from one the bake wrote. An integrity check, not a signature.
-fn checksum(fields: &str, lm: &Lightmap, holes: &[bool]) -> String {
+fn checksum(fields: &str, lm: &Lumels, holes: &[bool]) -> String {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     let mut eat = |bytes: &[u8]| {
         for b in bytes {
@@ -150,11 +287,15 @@ fn checksum(fields: &str, lm: &Lightmap, holes: &[bool]) -> String {
         }
     };
     eat(fields.as_bytes());
-    for (i, p) in lm.data.iter().enumerate() {
-        for c in p {
-            eat(&c.to_bits().to_le_bytes());
+    if let Lumels::Bands(b) = lm {
+        eat(b.names.join(",").as_bytes());
+    }
+    let n = lm.per_lumel();
+    for (k, c) in lm.values().enumerate() {
+        eat(&c.to_bits().to_le_bytes());
+        if k % n == n - 1 {
+            eat(&[holes.get(k / n).copied().unwrap_or(false) as u8]);
         }
-        eat(&[holes.get(i).copied().unwrap_or(false) as u8]);
     }
     format!("{h:016x}")
 }
@@ -175,37 +316,34 @@ fn full_size(s: &str) -> Option<(u32, u32)> {
 pub fn read(path: &Path) -> Result<Part> {
     let bad = |what: String| Error::input(path, 0, what);
     crate::scene::inputs::regular(path).map_err(|m| bad(format!("{m}; expected a part")))?;
-    let image = read_first_rgba_layer_from_file(
-        path,
-        |res, _| {
-            let n = res.width() * res.height();
-            (res.width(), vec![[0.0f32; 3]; n], vec![false; n])
-        },
-        |(w, px, holes): &mut (usize, Vec<[f32; 3]>, Vec<bool>),
-         pos,
-         (r, g, b, a): (f32, f32, f32, f32)| {
-            px[pos.y() * *w + pos.x()] = [r, g, b];
-            holes[pos.y() * *w + pos.x()] = a == 0.0;
-        },
-    )
-    .map_err(|e| {
+    let cannot = |e: String| {
         bad(format!(
             "cannot read part: {e}; expected an EXR part of `lumel bake --region`"
         ))
-    })?;
+    };
+    let header = exr::meta::MetaData::read_from_file(path, false)
+        .map_err(|e| cannot(e.to_string()))?
+        .headers
+        .into_iter()
+        .next()
+        .ok_or_else(|| cannot("no header".into()))?;
     // A single-part file keeps custom attributes in its one header, which the reader
     // may hand back as image or as layer attributes: look in both.
     let attr = |k: &str| -> Option<String> {
         let key = Text::from(k);
-        let v = image
-            .attributes
+        let v = header
+            .shared_attributes
             .other
             .get(&key)
-            .or_else(|| image.layer_data.attributes.other.get(&key));
+            .or_else(|| header.own_attributes.other.get(&key));
         match v {
             Some(AttributeValue::Text(t)) => Some(t.to_string()),
             _ => None,
         }
+    };
+    let (lumels, holes) = match attr("lumel.bands") {
+        None => read_light(path).map_err(cannot)?,
+        Some(names) => read_bands(path, &names).map_err(cannot)?,
     };
     let missing = |k: &str| {
         bad(format!(
@@ -244,22 +382,16 @@ pub fn read(path: &Path) -> Result<Part> {
     let meta: PartMeta = serde_json::from_str(&meta_json)
         .map_err(|e| bad(format!("lumel.meta is not what `lumel bake` writes: {e}")))?;
     let check = attr("lumel.check").ok_or_else(|| missing("lumel.check"))?;
-    let (w, px, holes) = image.layer_data.channel_data.pixels;
-    if w != window.w as usize || px.len() != (window.w * window.h) as usize {
+    if lumels.size() != (window.w, window.h) {
+        let (w, h) = lumels.size();
         return Err(bad(format!(
-            "{}x{} lumels for a {}x{} window",
-            w,
-            px.len() / w.max(1),
-            window.w,
-            window.h
+            "{w}x{h} lumels for a {}x{} window",
+            window.w, window.h
         )));
     }
-    let lumels = Lightmap {
-        width: window.w,
-        height: window.h,
-        data: px,
-    };
-    if let Some((u, v, value)) = lumels.first_non_finite() {
+    if let Some((k, value)) = lumels.values().enumerate().find(|(_, v)| !v.is_finite()) {
+        let at = k / lumels.per_lumel();
+        let (u, v) = (at as u32 % window.w, at as u32 / window.w);
         return Err(bad(format!(
             "lumel ({u}, {v}) of the part is {value:?}; expected finite values (a bake writes no other)"
         )));
@@ -289,6 +421,67 @@ pub fn read(path: &Path) -> Result<Part> {
     Ok(Part { header, lumels })
 }
 
+/// A light part's RGB lumels and nodata flags (alpha 0).
+fn read_light(path: &Path) -> std::result::Result<(Lumels, Vec<bool>), String> {
+    let image = read_first_rgba_layer_from_file(
+        path,
+        |res, _| {
+            let n = res.width() * res.height();
+            (res.width(), vec![[0.0f32; 3]; n], vec![false; n])
+        },
+        |(w, px, holes): &mut (usize, Vec<[f32; 3]>, Vec<bool>),
+         pos,
+         (r, g, b, a): (f32, f32, f32, f32)| {
+            px[pos.y() * *w + pos.x()] = [r, g, b];
+            holes[pos.y() * *w + pos.x()] = a == 0.0;
+        },
+    )
+    .map_err(|e| e.to_string())?;
+    let size = image.layer_data.size;
+    let (_, px, holes) = image.layer_data.channel_data.pixels;
+    let lm = Lightmap {
+        width: size.width() as u32,
+        height: size.height() as u32,
+        data: px,
+    };
+    Ok((Lumels::Light(lm), holes))
+}
+
+/// A bands part's lumels (`names`, from `lumel.bands`: radiation's five) and nodata
+/// flags (its `A` channel 0).
+fn read_bands(path: &Path, names: &str) -> std::result::Result<(Lumels, Vec<bool>), String> {
+    let known = super::bands::RADIATION;
+    if names != known.join(",") {
+        return Err(format!(
+            "lumel.bands is {names:?}; expected {:?} (radiation's bands)",
+            known.join(",")
+        ));
+    }
+    let image = exr::prelude::read_all_flat_layers_from_file(path).map_err(|e| e.to_string())?;
+    let layer = image.layer_data.first().ok_or("no layer")?;
+    let (w, h) = (layer.size.width(), layer.size.height());
+    let channel = |name: &str| {
+        layer
+            .channel_data
+            .list
+            .iter()
+            .find(|c| c.name.to_string() == name)
+            .ok_or_else(|| format!("no channel `{name}`"))
+    };
+    let mut bands = Bands::zeros(w as u32, h as u32, known);
+    for (b, name) in known.iter().enumerate() {
+        let ch = channel(name)?;
+        for k in 0..w * h {
+            bands.data[k * known.len() + b] = ch.sample_data.value_by_flat_index(k).to_f32();
+        }
+    }
+    let a = channel("A")?;
+    let holes = (0..w * h)
+        .map(|k| a.sample_data.value_by_flat_index(k).to_f32() == 0.0)
+        .collect();
+    Ok((Lumels::Bands(bands), holes))
+}
+
 /// The largest blur σ in lumels, for `--blur`, `[bake] blur` and a part's header.
 pub const MAX_BLUR: f32 = 256.0;
 
@@ -296,7 +489,7 @@ pub const MAX_BLUR: f32 = 256.0;
 /// size and cover every lumel exactly once (else bad input naming the first file that
 /// differs, or the gap's or overlap's lumel rectangle). Returns it with the blur σ and
 /// what the whole file carries.
-pub fn assemble(parts: &[(std::path::PathBuf, Part)]) -> Result<(Lightmap, f32, FileMeta)> {
+pub fn assemble(parts: &[(std::path::PathBuf, Part)]) -> Result<(Lumels, f32, FileMeta)> {
     let Some((first_path, first)) = parts.first() else {
         return Err(Error::Usage("merge needs at least one part".into()));
     };
@@ -312,6 +505,18 @@ pub fn assemble(parts: &[(std::path::PathBuf, Part)]) -> Result<(Lightmap, f32, 
                     h.hash,
                     hd.hash,
                     first_path.display()
+                ),
+            ));
+        }
+        if !part.lumels.same_kind(&first.lumels) {
+            return Err(Error::input(
+                p,
+                0,
+                format!(
+                    "part holds {} but {} holds {}; expected parts of one bake",
+                    part.lumels.kind(),
+                    first_path.display(),
+                    first.lumels.kind()
                 ),
             ));
         }
@@ -344,7 +549,7 @@ pub fn assemble(parts: &[(std::path::PathBuf, Part)]) -> Result<(Lightmap, f32, 
     }
     let (w, h) = hd.full;
     let mut owner: Vec<u32> = vec![u32::MAX; w as usize * h as usize];
-    let mut out = Lightmap::filled(w, h, [0.0; 3]);
+    let mut out = first.lumels.zeros_like(w, h);
     let mut holes = vec![false; w as usize * h as usize];
     for (k, (p, part)) in parts.iter().enumerate() {
         let r = part.header.window;
@@ -372,7 +577,7 @@ pub fn assemble(parts: &[(std::path::PathBuf, Part)]) -> Result<(Lightmap, f32, 
                     ));
                 }
                 owner[i] = k as u32;
-                out.data[i] = part.lumels.get(u - r.u0, v - r.v0);
+                out.copy_lumel(&part.lumels, (u - r.u0, v - r.v0), (u, v));
                 let j = ((v - r.v0) * r.w + u - r.u0) as usize;
                 holes[i] = part.header.meta.holes.get(j).copied().unwrap_or(false);
             }

@@ -152,6 +152,8 @@ pub const BAKE_KEYS: &[&str] = &[
     "output",
     "objects",
     "texel",
+    "padding",
+    "crease",
     "bounces",
 ];
 
@@ -240,7 +242,23 @@ pub struct BakeSettings {
     pub texel: Option<f32>,
     /// `bounces` (default 0): diffuse bounces of light (docs/bounces.md).
     pub bounces: u32,
+    /// `padding` (default [`DEFAULT_PADDING`]): texels between the object atlas's charts
+    /// and instances (SPEC §8).
+    pub padding: u32,
+    /// `crease` (default [`DEFAULT_CREASE_DEG`]): degrees between two faces' normals
+    /// above which a generated chart does not cross their edge (SPEC §8).
+    pub crease_deg: f32,
 }
+
+/// `[bake] padding`'s default: bilinear filtering down to the second mip level (SPEC §8).
+pub const DEFAULT_PADDING: u32 = 4;
+/// The least `[bake] padding` lumel takes: charts closer than 2 texels would touch
+/// through a corner (each chart is its 8-connected texels).
+pub const MIN_PADDING: u32 = 2;
+/// The most `[bake] padding` lumel takes.
+pub const MAX_PADDING: u32 = 32;
+/// `[bake] crease`'s default, in degrees (SPEC §8).
+pub const DEFAULT_CREASE_DEG: f32 = 30.0;
 
 impl Default for BakeSettings {
     fn default() -> Self {
@@ -254,6 +272,8 @@ impl Default for BakeSettings {
             objects: false,
             texel: None,
             bounces: 0,
+            padding: DEFAULT_PADDING,
+            crease_deg: DEFAULT_CREASE_DEG,
         }
     }
 }
@@ -1151,6 +1171,17 @@ impl Cx<'_> {
         }
         if let Some(e) = keys.get("bounces") {
             b.bounces = self.integer(e, 0, MAX_BOUNCES as u64)? as u32;
+        }
+        if let Some(e) = keys.get("padding") {
+            b.padding = self.integer(e, MIN_PADDING as u64, MAX_PADDING as u64)? as u32;
+        }
+        if let Some(e) = keys.get("crease") {
+            let what = "a crease angle in degrees from 0 to 180";
+            let v = self.number(e, what)?;
+            if !(0.0..=180.0).contains(&v) {
+                return Err(self.err(e.line, format!("`crease = {}`: expected {what}", e.value)));
+            }
+            b.crease_deg = v as f32;
         }
         Ok(b)
     }

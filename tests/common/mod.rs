@@ -122,12 +122,15 @@ pub fn bake_window(scene: &Path, extra: &[&str], window: [u32; 4]) -> lumel::lig
         &[&["--region", region.as_str()], extra].concat(),
     );
     let part = lumel::lightmap::part::read(&out).unwrap();
+    let lumel::lightmap::part::Lumels::Light(lumels) = &part.lumels else {
+        panic!("{}: not a light part", out.display());
+    };
     let (fw, fh) = part.header.full;
     let mut lm = lumel::lightmap::Lightmap::filled(fw, fh, [f32::NAN; 3]);
     let [u0, v0, w, h] = window;
     for v in 0..h {
         for u in 0..w {
-            lm.data[((v0 + v) * fw + u0 + u) as usize] = part.lumels.get(u, v);
+            lm.data[((v0 + v) * fw + u0 + u) as usize] = lumels.get(u, v);
         }
     }
     lm

@@ -5,6 +5,7 @@
 //! them, the Vulkan baker draws the triangles with the texels' indices and takes each
 //! texel's facing term from its pieces.
 
+pub mod creases;
 pub mod ground;
 pub mod pack;
 pub mod texels;
@@ -87,6 +88,8 @@ pub struct ObjectAtlas {
     pub texels: texels::TexelPieces,
     /// Milliseconds xatlas took over all files.
     pub unwrap_ms: f64,
+    /// `[bake] padding`: texels between charts, filled from the nearest chart.
+    pub padding: u32,
     /// Messages for stderr (a file's own UVs replaced, every mesh opted out).
     pub warnings: Vec<String>,
 }
@@ -175,6 +178,7 @@ impl ObjectAtlas {
             triangles,
             texels,
             unwrap_ms,
+            padding: scene.bake.padding,
             warnings,
         })
     }
@@ -234,7 +238,12 @@ fn file_layouts(
         for p in &mut shaped.positions {
             *p *= shape;
         }
-        let (layout, warning) = unwrap::layout(&shaped, stretch / texel).map_err(|e| {
+        let charting = unwrap::Charting {
+            texels_per_unit: stretch / texel,
+            padding: scene.bake.padding,
+            crease_deg: scene.bake.crease_deg,
+        };
+        let (layout, warning) = unwrap::layout(&shaped, charting).map_err(|e| {
             Error::input(
                 &scene.path,
                 m.line,

@@ -227,46 +227,77 @@ fn area_centroid(poly: &[Vec2]) -> (f32, Vec2) {
     ((a2 * 0.5).abs(), c / (3.0 * a2))
 }
 
-/// Fills unmapped texels from their mapped or already filled 8-neighbours (their
-/// mean), ring after ring, `rings` times: bilinear sampling near a chart's edge then
-/// reads the chart's own values, not black.
+/// Fills the unmapped texels within `rings` of a chart, ring by ring, from their
+/// chart's texels alone (SPEC §8: every padding texel holds its chart's nearest value):
+/// a texel of the next ring takes the mean of its 8 neighbours already filled from the
+/// chart nearest to it (the lowest-numbered of those touching it, charts being numbered
+/// in texel order), so two charts' light is never mixed in a padding texel.
 pub fn dilate(data: &mut [[f32; 3]], size: [u32; 2], mapped: &[bool], rings: u32) {
     let (w, h) = (size[0] as usize, size[1] as usize);
-    let mut filled = mapped.to_vec();
+    let mut chart = charts(mapped, w, h);
     for _ in 0..rings {
-        let before = filled.clone();
+        let before = chart.clone();
         let snapshot = data.to_vec();
         for y in 0..h {
             for x in 0..w {
                 let i = y * w + x;
-                if before[i] {
+                if before[i] != u32::MAX {
                     continue;
                 }
+                let near = neighbours(x, y, w, h).map(|j| before[j]).min();
+                let Some(c) = near.filter(|&c| c != u32::MAX) else {
+                    continue;
+                };
                 let (mut sum, mut n) = ([0.0f32; 3], 0);
-                for ny in y.saturating_sub(1)..(y + 2).min(h) {
-                    for nx in x.saturating_sub(1)..(x + 2).min(w) {
-                        let j = ny * w + nx;
-                        if before[j] {
-                            for (s, v) in sum.iter_mut().zip(snapshot[j]) {
-                                *s += v;
-                            }
-                            n += 1;
-                        }
+                for j in neighbours(x, y, w, h).filter(|&j| before[j] == c) {
+                    for (s, v) in sum.iter_mut().zip(snapshot[j]) {
+                        *s += v;
                     }
+                    n += 1;
                 }
-                if n > 0 {
-                    data[i] = sum.map(|s| s / n as f32);
-                    filled[i] = true;
-                }
+                data[i] = sum.map(|s| s / n as f32);
+                chart[i] = c;
             }
         }
     }
 }
 
+/// The texel indices of (x, y)'s 8 neighbours inside a w×h grid.
+fn neighbours(x: usize, y: usize, w: usize, h: usize) -> impl Iterator<Item = usize> {
+    (y.saturating_sub(1)..(y + 2).min(h))
+        .flat_map(move |ny| (x.saturating_sub(1)..(x + 2).min(w)).map(move |nx| ny * w + nx))
+        .filter(move |&j| j != y * w + x)
+}
+
+/// Each mapped texel's chart (its 8-connected set of mapped texels), numbered in texel
+/// order; unmapped texels u32::MAX.
+pub fn charts(mapped: &[bool], w: usize, h: usize) -> Vec<u32> {
+    let mut chart = vec![u32::MAX; mapped.len()];
+    let mut next = 0u32;
+    let mut stack = Vec::new();
+    for start in 0..mapped.len() {
+        if !mapped[start] || chart[start] != u32::MAX {
+            continue;
+        }
+        chart[start] = next;
+        stack.push(start);
+        while let Some(i) = stack.pop() {
+            for j in neighbours(i % w, i / w, w, h) {
+                if mapped[j] && chart[j] == u32::MAX {
+                    chart[j] = next;
+                    stack.push(j);
+                }
+            }
+        }
+        next += 1;
+    }
+    chart
+}
+
 /// Each atlas texel's chart and instance, for the Vulkan baker's fallback when a texel
 /// and its 3×3 neighbours get no pixel in a direction: it takes its chart's lit
 /// fraction, else its instance's (docs/objects.md). A chart is a set of mapped texels
-/// connected through their 8 neighbours (charts are at least [`super::unwrap::PADDING`]
+/// connected through their 8 neighbours (charts are at least `[bake] padding` ≥ 2
 /// texels apart, so two never join); groups are numbered charts first, then instances
 /// (`charts + k`), each texel holding [chart, charts + instance] (unmapped: u32::MAX).
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -410,6 +441,22 @@ mod tests {
         dilate(&mut far, [5, 1], &m, 2);
         assert_eq!(far[2], [1.0; 3]);
         assert_eq!(far[3], [0.0; 3]);
+        // Two charts a texel apart: the texel between them takes one chart's value (the
+        // lower-numbered), never the mean of both (0.5).
+        let (w, h) = (5usize, 3usize);
+        let mut two = vec![[0.0f32; 3]; w * h];
+        let mut m = vec![false; w * h];
+        for y in 0..h {
+            for (x, v) in [(0usize, 0.0f32), (1, 0.0), (3, 1.0), (4, 1.0)] {
+                two[y * w + x] = [v; 3];
+                m[y * w + x] = true;
+            }
+        }
+        dilate(&mut two, [w as u32, h as u32], &m, 4);
+        for y in 0..h {
+            let row: Vec<f32> = (0..w).map(|x| two[y * w + x][0]).collect();
+            assert_eq!(row, [0.0, 0.0, 0.0, 1.0, 1.0], "row {y}");
+        }
     }
 
     #[test]
