@@ -547,6 +547,8 @@ fn gather_bake(
     opts.bounces = 1;
     opts.bounce_gather = Some(gather);
     opts.cell_map = Some(cells);
+    // `reference`'s first bounce takes the suns at its hits.
+    opts.suns_at_hits = Some(true);
     opts.last_bounce = rows.map(|rows| Scope {
         rows,
         texels: false,
@@ -641,5 +643,218 @@ fn write_gather_pair() {
         let t = std::time::Instant::now();
         crate::quality::write_exr(&gather_bake(&scene, gather, cells, None), &path);
         eprintln!("{}: {:.0} s", path.display(), t.elapsed().as_secs_f64());
+    }
+}
+
+/// Cycles' bake (tests/tools/cycles-bounce.py) of `scene`'s `glb` at `res`² texels,
+/// `bounces` diffuse bounces, `samples` a texel, `seed`: the indirect light (direct and
+/// indirect less direct: Cycles' INDIRECT filter alone gave 0.38 of it here) as lumel
+/// means over the `w`×`h` lightmap, each texel weighing the surface area it stands for
+/// (1/N.y of its facet on `terrain`, SPEC §2's mean).
+fn cycles_indirect(
+    glb: &Path,
+    terrain: &lumel::geometry::terrain::Terrain,
+    (res, samples, bounces, seed): (u32, u32, u32, u32),
+    (w, h): (u32, u32),
+) -> lumel::lightmap::Lightmap {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("cycles");
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/tools/cycles-bounce.py");
+    let args: Vec<String> = [res, samples, bounces, seed]
+        .iter()
+        .map(u32::to_string)
+        .chain(RIDGE_LIGHTS.iter().map(|v| v.to_string()))
+        .collect();
+    let o = std::process::Command::new("blender")
+        .args(["-b", "--python", script.to_str().unwrap(), "--"])
+        .args([glb.to_str().unwrap(), out.to_str().unwrap()])
+        .args(&args)
+        .output()
+        .expect("blender runs");
+    let log = String::from_utf8_lossy(&o.stdout);
+    assert!(log.contains("LUMEL baked direct"), "{log}");
+    let read = |tag: &str| -> Vec<f32> {
+        std::fs::read(format!("{}-{tag}.f32", out.display()))
+            .unwrap()
+            .chunks_exact(4)
+            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+            .collect()
+    };
+    let (both, direct) = (read("both"), read("direct"));
+    assert_eq!(both.len(), (res * res * 3) as usize);
+    let mut sum = vec![[0.0f64; 3]; (w * h) as usize];
+    let mut weight = vec![0.0f64; (w * h) as usize];
+    for j in 0..res {
+        for i in 0..res {
+            let (x, z) = (
+                (i as f32 + 0.5) / res as f32 * terrain.sx,
+                (j as f32 + 0.5) / res as f32 * terrain.sz,
+            );
+            let mut a = 0.0f64;
+            terrain.for_each_piece(x, z, |sp, share| a += (share / sp.normal.y) as f64);
+            let k = ((j * h / res) * w + i * w / res) as usize;
+            let p = ((j * res + i) * 3) as usize;
+            for c in 0..3 {
+                sum[k][c] += a * (both[p + c] - direct[p + c]) as f64;
+            }
+            weight[k] += a;
+        }
+    }
+    lumel::lightmap::Lightmap {
+        width: w,
+        height: h,
+        data: sum
+            .iter()
+            .zip(&weight)
+            .map(|(s, a)| s.map(|v| (v / a) as f32))
+            .collect(),
+    }
+}
+
+/// The sun (pitch, yaw, colour) and sky colour of the rough terrain, and its albedo,
+/// as tests/tools/cycles-bounce.py takes them.
+const RIDGE_LIGHTS: [f64; 9] = [35.0, 200.0, 230.0, 220.0, 200.0, 60.0, 70.0, 90.0, 0.5];
+
+/// `a − b` per lumel and channel.
+fn minus(
+    a: &lumel::lightmap::Lightmap,
+    b: &lumel::lightmap::Lightmap,
+) -> lumel::lightmap::Lightmap {
+    let mut d = a.clone();
+    for (x, y) in d.data.iter_mut().zip(&b.data) {
+        for c in 0..3 {
+            x[c] -= y[c];
+        }
+    }
+    d
+}
+
+/// The mean of every lumel and channel.
+fn mean_of(lm: &lumel::lightmap::Lightmap) -> f64 {
+    lm.data.iter().flatten().map(|&v| v as f64).sum::<f64>() / (lm.data.len() * 3) as f64
+}
+
+#[test]
+fn the_bounce_on_rough_ground_agrees_with_cycles() {
+    // issue 48: sharp ridges (`lumel generate --style ridged --seed 3`, 129², 512 wide,
+    // 160 high, 64² lumels: two cells a lumel), a strong sun, one and two bounces.
+    // lumel's indirect light (the bake with N bounces less the bake without) against
+    // Cycles' (16×16 texels a lumel, 16 samples each, two seeds averaged), lumel means
+    // by surface area. Cycles is itself noisy: each quality's bound holds against the
+    // truth when it holds against the seeds' mean within the bound plus that mean's own
+    // error (half the seeds' difference, mean and p99).
+    if !tools_present(&["blender"], "apt-get install blender python3-numpy") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    run_ok(&[
+        "generate",
+        "-o",
+        d.join("ridge.png").to_str().unwrap(),
+        "--size",
+        "129",
+        "--seed",
+        "3",
+        "--style",
+        "ridged",
+    ]);
+    let scene = write_scene(
+        d,
+        "ridge",
+        "size = 512\nheight = 160\nheightmap = ridge.png\nlightmapsize = 64\nalbedo = 0.5\n",
+        &format!("{}{}", sun(35.0, 200.0, [230, 220, 200]), sky([60, 70, 90])),
+    );
+    let lm = d.join("ridge.exr");
+    bake_into(&scene, &lm, &["--backend", "cpu", "--quality", "draft"]);
+    let glb = d.join("ridge.glb");
+    run_ok(&[
+        "export",
+        scene.to_str().unwrap(),
+        "-o",
+        glb.to_str().unwrap(),
+        "--lightmap",
+        lm.to_str().unwrap(),
+        "-q",
+    ]);
+    let spec = Scene::load(&scene).unwrap();
+    let terrain = lumel::geometry::terrain::Terrain::from_spec(&spec.terrain);
+    let compare = |a: &lumel::lightmap::Lightmap, b: &lumel::lightmap::Lightmap| {
+        let m = lumel::tools::compare::compare(a, b, "lumel", "cycles").unwrap();
+        (m.all.mae, m.all.p99)
+    };
+    let mut bakers = vec!["cpu"];
+    if have_device() {
+        bakers.push("vulkan");
+    }
+    // Cycles' indirect light at one and two bounces, and how far each seeds' mean is off.
+    let truths: Vec<_> = [1u32, 2]
+        .map(|bounces| {
+            let seeds =
+                [0, 1].map(|s| cycles_indirect(&glb, &terrain, (1024, 16, bounces, s), (64, 64)));
+            let mut truth = seeds[0].clone();
+            for (t, b) in truth.data.iter_mut().zip(&seeds[1].data) {
+                for c in 0..3 {
+                    t[c] = 0.5 * (t[c] + b[c]);
+                }
+            }
+            let spread = compare(&seeds[0], &seeds[1]);
+            let noise = (spread.0 / 2.0, spread.1 / 2.0);
+            eprintln!(
+                "ridge, {bounces} bounce(s): Cycles {:.5}, its seeds' mean off by about {:.5} / {:.4}",
+                mean_of(&truth),
+                noise.0,
+                noise.1
+            );
+            (bounces, truth, noise)
+        })
+        .into_iter()
+        .collect();
+    for baker in &bakers {
+        for q in [Quality::Normal, Quality::High] {
+            let at = |n: u32| {
+                let n = n.to_string();
+                bake_exr(
+                    &scene,
+                    &["--backend", baker, "--quality", q.name(), "--bounces", &n],
+                )
+            };
+            let direct = at(0);
+            for (bounces, truth, (noise_mae, noise_p99)) in &truths {
+                let indirect = minus(&at(*bounces), &direct);
+                let (mae, p99) = compare(&indirect, truth);
+                let ratio = mean_of(&indirect) / mean_of(truth);
+                eprintln!(
+                    "  {baker} {q}, {bounces} bounce(s): mean {:.5} ({ratio:.4} of Cycles'), mean |Δ| {mae:.5}, p99 {p99:.4}",
+                    mean_of(&indirect)
+                );
+                assert!(
+                    (ratio - 1.0).abs() <= 0.02,
+                    "{baker} {q} {bounces}: {ratio}"
+                );
+                // The Vulkan baker reads E_0 from the lightmap's own map at every hit
+                // (docs/bounces.md): it holds `normal`'s bound, not yet `high`'s.
+                let b = match (*baker, q) {
+                    ("vulkan", Quality::High) => Quality::Normal.bound(),
+                    _ => q.bound(),
+                };
+                assert!(
+                    mae <= b.mae + noise_mae && p99 <= b.p99 + noise_p99,
+                    "{baker} {q}, {bounces} bounce(s): {mae} / {p99}"
+                );
+                if q == Quality::Normal && *baker == "cpu" {
+                    // The control: a bounce 20 % short misses `normal`'s bound.
+                    let mut short = indirect.clone();
+                    for p in &mut short.data {
+                        *p = p.map(|v| 0.8 * v);
+                    }
+                    let (short_mae, _) = compare(&short, truth);
+                    assert!(
+                        short_mae > b.mae + noise_mae,
+                        "the 20 % short bounce: {short_mae}"
+                    );
+                }
+            }
+        }
     }
 }

@@ -168,13 +168,59 @@ pub struct MeshLight {
     pub hidden: bool,
 }
 
-/// The cpu baker's bounces over E_0 (`lightmap`, `mesh.atlas`'s texels).
+/// Whether the first bounce takes the suns at the hit point ([`first_light`]): at
+/// `high` and `reference`. Against Cycles on a ridged terrain (docs/bounces.md) it took
+/// `high` from 0.00219 to 0.00160 and left `normal` where its own gather's sampling keeps
+/// it (0.00332 against 0.00323), at a quarter more time a bounce: `normal` keeps the map.
+pub fn suns_at_hits(q: Quality) -> bool {
+    matches!(q, Quality::High | Quality::Reference)
+}
+
+/// What the first bounce reads at a terrain hit ([`bounce::FirstLight`]): the scene's
+/// suns (`type = 2` above the horizon) at the hit itself, E_0 less their own bake
+/// (`suns`, the same sampling over the suns alone) from the map, and the rays that bake
+/// took. None without a sun.
+pub fn first_light(
+    scene: &Scene,
+    cpu_scene: &CpuScene,
+    params: &crate::cpu::CpuParams,
+    lightmap: &Lightmap,
+) -> Option<(bounce::FirstLight, u64)> {
+    let suns: Vec<crate::scene::lighting::Light> = scene
+        .lights
+        .iter()
+        .filter(|l| l.toward_light().is_some())
+        .cloned()
+        .collect();
+    if suns.is_empty() {
+        return None;
+    }
+    let own = crate::cpu::bake(cpu_scene, &suns, params, &crate::progress::NoProgress);
+    let mut rest = lightmap.clone();
+    for (r, s) in rest.data.iter_mut().zip(&own.lightmap.data) {
+        for c in 0..3 {
+            r[c] -= s[c];
+        }
+    }
+    let first = bounce::FirstLight {
+        rest,
+        suns: suns
+            .iter()
+            .filter_map(|l| l.toward_light().map(|s| (s, l.color)))
+            .collect(),
+    };
+    Some((first, own.rays))
+}
+
+/// The cpu baker's bounces over E_0 (`lightmap`, `mesh.atlas`'s texels; `first`: the
+/// first bounce's E_0 at terrain hits, [`first_light`]).
 pub fn cpu(
     scene: &Scene,
     cpu_scene: &CpuScene,
     opts: &BakeOptions,
     lightmap: &Lightmap,
     mesh: &MeshLight,
+    first: Option<&bounce::FirstLight>,
     progress: &dyn Progress,
 ) -> Result<WithBounces> {
     let terrain = terrain_albedo(scene, opts.size)?;
@@ -194,6 +240,7 @@ pub fn cpu(
             gather: g,
             last: last_scope(opts, mesh.hidden),
         },
+        first,
         progress,
     );
     let hidden_texels = match (&mesh.atlas, mesh.hidden) {

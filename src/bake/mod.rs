@@ -96,6 +96,9 @@ pub struct BakeOptions {
     /// cpu with bounces over a lightmap coarser than its heightmap: bake at a lumel a
     /// cell and average each patch's cells ([`bounce::cell_map`]; None: at `reference`).
     pub cell_map: Option<bool>,
+    /// cpu: whether the first bounce takes the suns at each hit point
+    /// ([`bounce::suns_at_hits`]; None: at `high` and `reference`).
+    pub suns_at_hits: Option<bool>,
     /// cpu, a part with bounces (docs/cluster.md "Bounces in parts"): what the last
     /// bounce gathers. E_0 and every earlier bounce cover the whole map, which the next
     /// bounce reads; None: the last bounce covers it too.
@@ -174,6 +177,7 @@ impl BakeOptions {
             bounce_directions: None,
             bounce_gather: None,
             cell_map: None,
+            suns_at_hits: None,
             last_bounce: None,
         }
     }
@@ -263,7 +267,27 @@ pub fn bake_cpu(
     let mut lightmap = baked.lightmap;
     let mut bounce_stats = None;
     if run.bounces > 0 {
-        let b = bounce::cpu(scene, &cpu_scene, run, &lightmap, &mesh_light, progress)?;
+        // The suns' own bake for the first bounce's E_0 at a hit counts as bounce 1's.
+        let t = Instant::now();
+        let first = run
+            .suns_at_hits
+            .unwrap_or_else(|| bounce::suns_at_hits(run.quality))
+            .then(|| bounce::first_light(scene, &cpu_scene, &params, &lightmap))
+            .flatten();
+        let suns_ms = ms_since(t);
+        let mut b = bounce::cpu(
+            scene,
+            &cpu_scene,
+            run,
+            &lightmap,
+            &mesh_light,
+            first.as_ref().map(|(f, _)| f),
+            progress,
+        )?;
+        if let (Some(ms), Some((_, r))) = (b.stats.bounce_ms.first_mut(), &first) {
+            *ms += suns_ms;
+            rays += r;
+        }
         for (k, ms) in b.stats.bounce_ms.iter().enumerate() {
             phases.set(Phase::Bounce(k as u8 + 1), *ms);
         }

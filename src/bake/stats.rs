@@ -453,6 +453,7 @@ mod tests {
             bounce_directions: None,
             bounce_gather: None,
             cell_map: None,
+            suns_at_hits: None,
             last_bounce: None,
         }
     }

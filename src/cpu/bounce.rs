@@ -82,6 +82,19 @@ impl<'a> Reflectors<'a> {
     }
 }
 
+/// E_0 as the first bounce reads it at a hit (docs/bounces.md, "E_0 at the hit"): the
+/// suns (`type = 2`) evaluated at the hit point itself — its facet's normal, a shadow
+/// ray — and the rest of E_0 (sky, lamps, sun paths: E_0 less the suns' own bake)
+/// bilinearly from the map. A lumel's mean blends a ridge's sunlit and shadowed faces;
+/// the face a ray meets is one of them.
+#[derive(Debug, Clone)]
+pub struct FirstLight {
+    /// E_0 less the suns' part, per lumel.
+    pub rest: Lightmap,
+    /// Each sun above the horizon: (unit direction toward it, linear colour).
+    pub suns: Vec<(Vec3, [f32; 3])>,
+}
+
 /// E_0 + … + E_N and what it took.
 #[derive(Debug, Clone)]
 pub struct Bounced {
@@ -108,6 +121,7 @@ pub fn bounce(
     texels: Option<&[[f32; 3]]>,
     refl: &Reflectors,
     steps: Steps,
+    first: Option<&FirstLight>,
     progress: &dyn Progress,
 ) -> Bounced {
     let Steps {
@@ -139,6 +153,7 @@ pub fn bounce(
             refl,
             prev: &prev,
             bounce: k,
+            first: first.filter(|_| k == 1),
             eps: lift(&scene.terrain),
             scope: if k == bounces { last } else { whole },
         };
@@ -194,6 +209,8 @@ struct Tracer<'s> {
     refl: &'s Reflectors<'s>,
     prev: &'s Light,
     bounce: u32,
+    /// The first bounce's E_0 at a terrain hit (None: the map alone).
+    first: Option<&'s FirstLight>,
     eps: f32,
     scope: Scope,
 }
@@ -318,7 +335,7 @@ impl Tracer<'_> {
                 let (s, c) = phi.sin_cos();
                 let d = (tx * (r * c) + tz * (r * s) + n * (1.0 - r2).max(0.0).sqrt()).normalize();
                 *rays += 1;
-                add(&mut acc, self.seen(origin, d));
+                add(&mut acc, self.seen(origin, d, rays));
             }
         }
         acc.map(|a| a / (m * m) as f32)
@@ -326,7 +343,7 @@ impl Tracer<'_> {
 
     /// ρ(q)·E_{k−1}(q) at the first surface q along the ray, 0 where it meets nothing or
     /// a mesh's back.
-    fn seen(&self, origin: Vec3, d: Vec3) -> [f32; 3] {
+    fn seen(&self, origin: Vec3, d: Vec3, rays: &mut u64) -> [f32; 3] {
         let sc = self.scene;
         let ground = sc.mip.first_hit(&sc.terrain, origin, d);
         let mesh = sc.meshes.closest(origin, d);
@@ -334,22 +351,51 @@ impl Tracer<'_> {
             (g, Some((tm, tri))) if g.is_none_or(|tg| tm < tg) => {
                 self.mesh_light(origin + d * tm, d, tri)
             }
-            (Some(tg), _) => self.terrain_light(origin + d * tg),
+            (Some(tg), _) => self.terrain_light(origin + d * tg, rays),
             _ => [0.0; 3],
         }
     }
 
-    fn terrain_light(&self, q: Vec3) -> [f32; 3] {
+    /// ρ(q)·E_{k−1}(q) at terrain point q: bilinearly between lumel centres, the first
+    /// bounce's suns at q itself ([`FirstLight`]).
+    fn terrain_light(&self, q: Vec3, rays: &mut u64) -> [f32; 3] {
         let t = &self.scene.terrain;
-        let lm = &self.prev.terrain;
+        let lm = self.first.map_or(&self.prev.terrain, |f| &f.rest);
         let (w, h) = (lm.width as usize, lm.height as usize);
         let fu = q.x / t.sx * w as f32;
         let fv = q.z / t.sz * h as f32;
         let k =
             (fv.clamp(0.0, h as f32 - 1.0) as usize) * w + fu.clamp(0.0, w as f32 - 1.0) as usize;
         let rho = self.refl.terrain[k];
-        let e = bilinear(lm, fu - 0.5, fv - 0.5);
+        let mut e = bilinear(lm, fu - 0.5, fv - 0.5);
+        if let Some(f) = self.first {
+            add(&mut e, self.suns_at(q, &f.suns, rays));
+        }
         [rho[0] * e[0], rho[1] * e[1], rho[2] * e[2]]
+    }
+
+    /// The suns' E at terrain point q: c·max(0, N·s)·V over the facets q lies on,
+    /// weighted by their shares (an edge's two sides half each), as the direct light
+    /// takes a sample point.
+    fn suns_at(&self, q: Vec3, suns: &[(Vec3, [f32; 3])], rays: &mut u64) -> [f32; 3] {
+        let mut e = [0.0f32; 3];
+        let mut weight = 0.0f32;
+        self.scene.terrain.for_each_piece(q.x, q.z, |sp, share| {
+            weight += share;
+            for &(s, c) in suns {
+                let cos = sp.normal.dot(s);
+                if cos <= 0.0 {
+                    continue;
+                }
+                *rays += 1;
+                if !self.scene.occluded(sp.position + sp.normal * self.eps, s) {
+                    for ch in 0..3 {
+                        e[ch] += share * c[ch] * cos;
+                    }
+                }
+            }
+        });
+        e.map(|v| v / weight.max(f32::MIN_POSITIVE))
     }
 
     fn mesh_light(&self, q: Vec3, d: Vec3, tri: usize) -> [f32; 3] {
