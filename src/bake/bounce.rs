@@ -170,8 +170,8 @@ pub struct MeshLight {
 
 /// Whether the first bounce takes the suns at the hit point ([`first_light`]): at
 /// `high` and `reference`. Against Cycles on a ridged terrain (docs/bounces.md) it took
-/// `high` from 0.00219 to 0.00160 and left `normal` where its own gather's sampling keeps
-/// it (0.00332 against 0.00323), at a quarter more time a bounce: `normal` keeps the map.
+/// `high` from 0.00217 to 0.00160 and left `normal` where its own gather's sampling keeps
+/// it (0.00331 against 0.00323), at a quarter more time a bounce: `normal` keeps the map.
 pub fn suns_at_hits(q: Quality) -> bool {
     matches!(q, Quality::High | Quality::Reference)
 }
