@@ -731,3 +731,46 @@ fn radiation_parts_merge_into_the_whole_bakes_bytes() {
     assert!(err.contains("another scene or other flags"), "{err}");
     assert!(!path("mixed.exr").exists());
 }
+
+/// The keys only radiation reads (`days`, `day_step`, `linke`, `[terrain] elevation`)
+/// draw a warning naming their line from a bake of another output, and none from a
+/// radiation bake.
+#[test]
+fn radiation_keys_in_another_output_are_warned_of() {
+    let dir = tempfile::tempdir().unwrap();
+    write_heightmap(&dir.path().join("h.png"), 9, 9, |i, j| {
+        (i + j) as f64 / 16.0
+    });
+    let scene = write_scene(
+        dir.path(),
+        "w",
+        "size = 64\nheight = 10\nheightmap = h.png\nlightmapsize = 8\nelevation = 300\n",
+        "[light]\ntype = 4\nlatitude = 40\ndays = 1-31\nday_step = 5\nlinke = 3.5\n",
+    );
+    let text = std::fs::read_to_string(&scene).unwrap();
+    let line = |k: &str| text.lines().position(|l| l.starts_with(k)).unwrap() + 1;
+    let bake = |output: &str| {
+        let out = dir.path().join(format!("{output}.exr"));
+        let o = run(&[
+            "bake",
+            scene.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--output",
+            output,
+            "--quality",
+            "draft",
+        ]);
+        assert_eq!(o.status.code(), Some(0), "{output}");
+        String::from_utf8_lossy(&o.stderr).to_string()
+    };
+    let err = bake("insolation");
+    for k in ["elevation", "days", "day_step", "linke"] {
+        let want = format!(
+            "w.ini:{}: `{k}` is read by `output = radiation` alone",
+            line(k)
+        );
+        assert!(err.contains(&want), "{want}\n{err}");
+    }
+    assert!(!bake("radiation").contains("is read by `output = radiation` alone"));
+}

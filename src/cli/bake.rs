@@ -143,6 +143,15 @@ pub fn run(args: BakeArgs) -> Result<bool> {
         for w in inapplicable_flags(&opts, args.tile_max.is_some()) {
             eprintln!("warning: {w}");
         }
+        if opts.output != Quantity::Radiation {
+            for (key, line) in &scene.radiation_keys {
+                eprintln!(
+                    "warning: {}:{line}: `{key}` is read by `output = radiation` alone; this bake of {} ignores it",
+                    scene.path.display(),
+                    opts.output.name()
+                );
+            }
+        }
     }
     let out = output_path(&args, &scene)?;
     let format = output_format(&args, &out)?;

@@ -293,6 +293,10 @@ pub struct Scene {
     pub bake: BakeSettings,
     /// Warnings (unknown keys, colour heightmaps), each starting with `file:line:`.
     pub warnings: Vec<String>,
+    /// The keys only `output = radiation` reads (a sun path's `days`, `day_step`,
+    /// `linke`; `[terrain] elevation`) where the file gives them, with their lines: a
+    /// bake of another output warns that it ignores them.
+    pub radiation_keys: Vec<(&'static str, usize)>,
     /// Values worked out from the scene once and kept (see [`Memo`]).
     pub memo: Memo,
     /// Every file the scene made lumel read, with its role (the heightmap, a mesh's
@@ -386,6 +390,7 @@ impl Scene {
             warnings: Vec::new(),
             mesh_files: HashMap::new(),
             missing_latitude: Vec::new(),
+            radiation_keys: Vec::new(),
         };
         let mut terrain: Option<TerrainSpec> = None;
         let mut terrain_line = 0;
@@ -474,6 +479,7 @@ impl Scene {
             meshes,
             bake: bake.unwrap_or_default(),
             warnings: cx.warnings,
+            radiation_keys: cx.radiation_keys,
             memo: Memo::default(),
             inputs: cx.confinement.read.with(&[("the scene", path)]),
         })
@@ -525,6 +531,8 @@ struct Cx<'a> {
     mesh_files: HashMap<PathBuf, Arc<MeshData>>,
     /// The section lines of sun paths without `latitude`, in file order.
     missing_latitude: Vec<usize>,
+    /// See [`Scene::radiation_keys`].
+    radiation_keys: Vec<(&'static str, usize)>,
 }
 
 impl Cx<'_> {
@@ -829,7 +837,10 @@ impl Cx<'_> {
             ground,
             albedo: keys.get("albedo").map(|e| self.albedo(e)).transpose()?,
             elevation: match keys.get("elevation") {
-                Some(e) => self.number(e, "the elevation of height 0 in metres")?,
+                Some(e) => {
+                    self.radiation_keys.push(("elevation", e.line));
+                    self.number(e, "the elevation of height 0 in metres")?
+                }
                 None => 0.0,
             },
         })
@@ -978,6 +989,11 @@ impl Cx<'_> {
                 let path = self.sun_path(s.line, &keys)?;
                 if path.latitude.is_nan() {
                     self.missing_latitude.push(s.line);
+                }
+                for k in ["days", "day_step", "linke"] {
+                    if let Some(e) = keys.get(k) {
+                        self.radiation_keys.push((k, e.line));
+                    }
                 }
                 LightKind::SunPath(path)
             }
