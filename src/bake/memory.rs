@@ -28,6 +28,34 @@ pub struct Estimate {
     pub device: u64,
 }
 
+/// What a bake's memory grows with: its lumels, the heightmap's vertices, the meshes'
+/// triangles.
+#[derive(Debug, Clone, Copy)]
+pub struct Sizes {
+    /// Lumels of the lightmap.
+    pub lumels: u64,
+    /// Heightmap vertices.
+    pub vertices: u64,
+    /// Mesh triangles, every placement counted.
+    pub triangles: u64,
+}
+
+impl Sizes {
+    /// The sizes of a bake of `scene` with `opts`.
+    pub fn of(scene: &Scene, opts: &BakeOptions) -> Self {
+        let hm = &scene.terrain.heightmap;
+        Sizes {
+            lumels: opts.size.0 as u64 * opts.size.1 as u64,
+            vertices: hm.width as u64 * hm.height as u64,
+            triangles: scene
+                .meshes
+                .iter()
+                .map(|m| m.mesh.triangles.len() as u64)
+                .sum(),
+        }
+    }
+}
+
 /// The estimate for `opts` on `scene`; `framebuffer` is the Vulkan tile's pixels (0 for
 /// the cpu); `atlas` the object atlas where the bake has one (laid out before the check:
 /// it takes milliseconds, and its texels can be most of a bake's memory).
@@ -38,14 +66,11 @@ pub fn estimate(
     framebuffer: u64,
     atlas: Option<&ObjectAtlas>,
 ) -> Estimate {
-    let lumels = opts.size.0 as u64 * opts.size.1 as u64;
-    let hm = &scene.terrain.heightmap;
-    let vertices = hm.width as u64 * hm.height as u64;
-    let triangles: u64 = scene
-        .meshes
-        .iter()
-        .map(|m| m.mesh.triangles.len() as u64)
-        .sum();
+    let Sizes {
+        lumels,
+        vertices,
+        triangles,
+    } = Sizes::of(scene, opts);
     let set = crate::scene::lighting::LightSet::new(&scene.lights);
     let directions = (set.suns.len() + set.lamps.len()) as u64 + opts.sky_directions(scene) as u64;
     // Each light direction is held a few times (its light, the baker's plan or class:

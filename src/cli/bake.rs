@@ -107,6 +107,24 @@ fn whole_for_bounces(opts: &mut BakeOptions, r: Region) {
     });
 }
 
+/// The header of the part of window `r` (merge blurs the whole by `blur`) of a bake of
+/// `scene` with `opts` by `backend`.
+pub(super) fn part_header(
+    scene: &lumel::scene::Scene,
+    opts: &BakeOptions,
+    backend: &str,
+    (r, blur): (Region, f32),
+    meta: &FileMeta,
+) -> PartHeader {
+    PartHeader {
+        window: r,
+        full: opts.size,
+        hash: part_hash(scene, opts, backend),
+        blur,
+        meta: PartMeta::of(meta, opts.size.0, r),
+    }
+}
+
 /// Bakes, writes the lightmap (and stats) and prints a one-line summary.
 pub fn run(args: BakeArgs) -> Result<bool> {
     let start = Instant::now();
@@ -225,13 +243,7 @@ pub fn run(args: BakeArgs) -> Result<bool> {
     let t = Instant::now();
     if let Some(r) = window {
         let part = Part {
-            header: PartHeader {
-                window: r,
-                full: opts.size,
-                hash: part_hash(&scene, &opts, stats.backend_name()),
-                blur,
-                meta: PartMeta::of(&meta, opts.size.0, r),
-            },
+            header: part_header(&scene, &opts, stats.backend_name(), (r, blur), &meta),
             lumels: Lumels::Light(crop(&lightmap, r)),
         };
         let mut outputs = Outputs::new();

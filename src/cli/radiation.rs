@@ -3,11 +3,11 @@
 
 use super::bake::{print_phases, progress_bar, stage_stats};
 use anyhow::{Context, Result};
-use lumel::bake::region::{part_hash, Region};
+use lumel::bake::region::Region;
 use lumel::bake::{ms_since, Backend, BakeOptions, Phase};
 use lumel::lightmap::meta::FileMeta;
 use lumel::lightmap::output::Outputs;
-use lumel::lightmap::part::{crop_bands, Lumels, Part, PartHeader, PartMeta};
+use lumel::lightmap::part::{crop_bands, Lumels, Part};
 use lumel::scene::Scene;
 use std::path::Path;
 use std::time::Instant;
@@ -52,14 +52,15 @@ impl Job<'_> {
         let mut outputs = Outputs::new();
         match self.part {
             Some((r, blur)) => {
+                let header = super::bake::part_header(
+                    self.scene,
+                    o,
+                    out.stats.backend_name(),
+                    (r, blur),
+                    self.meta,
+                );
                 let part = Part {
-                    header: PartHeader {
-                        window: r,
-                        full: o.size,
-                        hash: part_hash(self.scene, o, out.stats.backend_name()),
-                        blur,
-                        meta: PartMeta::of(self.meta, o.size.0, r),
-                    },
+                    header,
                     lumels: Lumels::Bands(crop_bands(&out.bands, r)),
                 };
                 outputs

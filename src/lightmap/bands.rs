@@ -37,6 +37,23 @@ impl Bands {
         }
     }
 
+    /// A W×H map of `names` bands from one row-major channel a band (the first
+    /// `names.len()` of `channels`).
+    pub(crate) fn interleaved(
+        width: u32,
+        height: u32,
+        names: &'static [&'static str],
+        channels: &[Vec<f32>],
+    ) -> Self {
+        let mut out = Bands::zeros(width, height, names);
+        for (b, ch) in channels.iter().take(names.len()).enumerate() {
+            for (k, v) in ch.iter().enumerate() {
+                out.data[k * names.len() + b] = *v;
+            }
+        }
+        out
+    }
+
     /// Band `b` of lumel (u, v).
     pub fn get(&self, u: u32, v: u32, b: usize) -> f32 {
         self.data[(v as usize * self.width as usize + u as usize) * self.names.len() + b]
@@ -180,28 +197,35 @@ fn encode_tiff(bands: &Bands, path: &Path, meta: &FileMeta) -> Result<()> {
 
 /// Reads an EXR of named float channels as the bands `names` (each must be there).
 pub fn read_exr(path: &Path, names: &'static [&'static str]) -> Result<Bands> {
-    use exr::prelude::read_all_flat_layers_from_file;
-    let bad = |why: String| Error::Io {
+    let (w, h, channels) = read_channels(path, names).map_err(|why| Error::Io {
         context: format!("reading {}", path.display()),
         cause: std::io::Error::other(why),
-    };
-    let image = read_all_flat_layers_from_file(path).map_err(|e| bad(e.to_string()))?;
-    let layer = image
-        .layer_data
-        .first()
-        .ok_or_else(|| bad("no layer".into()))?;
+    })?;
+    Ok(Bands::interleaved(w as u32, h as u32, names, &channels))
+}
+
+/// The channels `names` of an EXR's first layer, each row-major: its width, height and
+/// each channel's values (a missing channel is an error naming it).
+pub(crate) fn read_channels(
+    path: &Path,
+    names: &[&str],
+) -> std::result::Result<(usize, usize, Vec<Vec<f32>>), String> {
+    let image = exr::prelude::read_all_flat_layers_from_file(path).map_err(|e| e.to_string())?;
+    let layer = image.layer_data.first().ok_or("no layer")?;
     let (w, h) = (layer.size.width(), layer.size.height());
-    let mut out = Bands::zeros(w as u32, h as u32, names);
-    for (b, name) in names.iter().enumerate() {
-        let ch = layer
-            .channel_data
-            .list
-            .iter()
-            .find(|c| c.name.to_string() == *name)
-            .ok_or_else(|| bad(format!("no channel `{name}`")))?;
-        for k in 0..w * h {
-            out.data[k * names.len() + b] = ch.sample_data.value_by_flat_index(k).to_f32();
-        }
-    }
-    Ok(out)
+    let channels = names
+        .iter()
+        .map(|name| {
+            let ch = layer
+                .channel_data
+                .list
+                .iter()
+                .find(|c| c.name.to_string() == *name)
+                .ok_or_else(|| format!("no channel `{name}`"))?;
+            Ok((0..w * h)
+                .map(|k| ch.sample_data.value_by_flat_index(k).to_f32())
+                .collect())
+        })
+        .collect::<std::result::Result<Vec<Vec<f32>>, String>>()?;
+    Ok((w, h, channels))
 }

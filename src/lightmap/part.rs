@@ -457,28 +457,11 @@ fn read_bands(path: &Path, names: &str) -> std::result::Result<(Lumels, Vec<bool
             known.join(",")
         ));
     }
-    let image = exr::prelude::read_all_flat_layers_from_file(path).map_err(|e| e.to_string())?;
-    let layer = image.layer_data.first().ok_or("no layer")?;
-    let (w, h) = (layer.size.width(), layer.size.height());
-    let channel = |name: &str| {
-        layer
-            .channel_data
-            .list
-            .iter()
-            .find(|c| c.name.to_string() == name)
-            .ok_or_else(|| format!("no channel `{name}`"))
-    };
-    let mut bands = Bands::zeros(w as u32, h as u32, known);
-    for (b, name) in known.iter().enumerate() {
-        let ch = channel(name)?;
-        for k in 0..w * h {
-            bands.data[k * known.len() + b] = ch.sample_data.value_by_flat_index(k).to_f32();
-        }
-    }
-    let a = channel("A")?;
-    let holes = (0..w * h)
-        .map(|k| a.sample_data.value_by_flat_index(k).to_f32() == 0.0)
-        .collect();
+    let mut wanted = known.to_vec();
+    wanted.push("A");
+    let (w, h, channels) = super::bands::read_channels(path, &wanted)?;
+    let bands = Bands::interleaved(w as u32, h as u32, known, &channels);
+    let holes = channels[known.len()].iter().map(|&a| a == 0.0).collect();
     Ok((Lumels::Bands(bands), holes))
 }
 

@@ -55,15 +55,14 @@ pub fn estimate(
     samples: usize,
     sectors: Option<usize>,
 ) -> memory::Estimate {
-    let lumels = opts.size.0 as u64 * opts.size.1 as u64;
-    let hm = &scene.terrain.heightmap;
-    let vertices = hm.width as u64 * hm.height as u64;
-    let triangles: u64 = scene
-        .meshes
-        .iter()
-        .map(|m| m.mesh.triangles.len() as u64)
-        .sum();
-    let (lo, hi) = hm
+    let memory::Sizes {
+        lumels,
+        vertices,
+        triangles,
+    } = memory::Sizes::of(scene, opts);
+    let (lo, hi) = scene
+        .terrain
+        .heightmap
         .values
         .iter()
         .fold((f32::MAX, f32::MIN), |(a, b), &v| (a.min(v), b.max(v)));

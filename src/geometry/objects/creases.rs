@@ -71,31 +71,37 @@ fn sharp(a: Vec3, b: Vec3, cos_max: f32) -> bool {
     a != Vec3::ZERO && b != Vec3::ZERO && a.dot(b) < cos_max
 }
 
-/// Every pair of faces that meets at an edge sharper than `crease_deg`.
-pub fn creases(mesh: &MeshData, crease_deg: f32) -> Vec<Crease> {
+/// Every pair of faces sharing an edge, with their ends of it and whether the edge is
+/// sharper than `crease_deg`.
+fn adjacent(mesh: &MeshData, crease_deg: f32) -> Vec<(Side, Side, bool)> {
     let cos_max = crease_deg.to_radians().cos();
     let normals: Vec<Vec3> = mesh.triangles.iter().map(|t| normal(mesh, t)).collect();
     let mut out = Vec::new();
     for faces in shared_edges(mesh) {
-        for (x, &(fa, ea)) in faces.iter().enumerate() {
-            for &(fb, eb) in &faces[x + 1..] {
-                if fa != fb && sharp(normals[fa], normals[fb], cos_max) {
-                    out.push(Crease {
-                        faces: [fa, fb],
-                        ends: [ea, eb],
-                    });
-                }
+        for (x, &a) in faces.iter().enumerate() {
+            for &b in faces[x + 1..].iter().filter(|b| b.0 != a.0) {
+                out.push((a, b, sharp(normals[a.0], normals[b.0], cos_max)));
             }
         }
     }
     out
 }
 
+/// Every pair of faces that meets at an edge sharper than `crease_deg`.
+pub fn creases(mesh: &MeshData, crease_deg: f32) -> Vec<Crease> {
+    adjacent(mesh, crease_deg)
+        .into_iter()
+        .filter(|p| p.2)
+        .map(|((fa, ea), (fb, eb), _)| Crease {
+            faces: [fa, fb],
+            ends: [ea, eb],
+        })
+        .collect()
+}
+
 /// Each face's smooth group, numbered by their first faces in file order: faces joined
 /// through edges no sharper than `crease_deg`.
 pub fn groups(mesh: &MeshData, crease_deg: f32) -> Vec<u32> {
-    let cos_max = crease_deg.to_radians().cos();
-    let normals: Vec<Vec3> = mesh.triangles.iter().map(|t| normal(mesh, t)).collect();
     let mut parent: Vec<usize> = (0..mesh.triangles.len()).collect();
     fn root(parent: &mut [usize], mut i: usize) -> usize {
         while parent[i] != i {
@@ -104,15 +110,9 @@ pub fn groups(mesh: &MeshData, crease_deg: f32) -> Vec<u32> {
         }
         i
     }
-    for faces in shared_edges(mesh) {
-        for (x, &(fa, _)) in faces.iter().enumerate() {
-            for &(fb, _) in &faces[x + 1..] {
-                if !sharp(normals[fa], normals[fb], cos_max) {
-                    let (ra, rb) = (root(&mut parent, fa), root(&mut parent, fb));
-                    parent[ra.max(rb)] = ra.min(rb);
-                }
-            }
-        }
+    for ((fa, _), (fb, _), _) in adjacent(mesh, crease_deg).into_iter().filter(|p| !p.2) {
+        let (ra, rb) = (root(&mut parent, fa), root(&mut parent, fb));
+        parent[ra.max(rb)] = ra.min(rb);
     }
     let mut number: HashMap<usize, u32> = HashMap::new();
     (0..parent.len())

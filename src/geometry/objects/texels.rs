@@ -315,29 +315,13 @@ impl TexelGroups {
     /// instances' rectangles `[u0, v0, w, h]`.
     pub fn new(size: [u32; 2], mapped: impl Fn(usize) -> bool, rects: &[[u32; 4]]) -> Self {
         let (w, h) = (size[0] as usize, size[1] as usize);
-        let mut chart = vec![u32::MAX; w * h];
-        let mut charts = 0u32;
-        let mut stack = Vec::new();
-        for start in 0..w * h {
-            if chart[start] != u32::MAX || !mapped(start) {
-                continue;
-            }
-            chart[start] = charts;
-            stack.push(start);
-            while let Some(t) = stack.pop() {
-                let (x, y) = (t % w, t / w);
-                for ny in y.saturating_sub(1)..(y + 2).min(h) {
-                    for nx in x.saturating_sub(1)..(x + 2).min(w) {
-                        let n = ny * w + nx;
-                        if chart[n] == u32::MAX && mapped(n) {
-                            chart[n] = charts;
-                            stack.push(n);
-                        }
-                    }
-                }
-            }
-            charts += 1;
-        }
+        let mapped: Vec<bool> = (0..w * h).map(mapped).collect();
+        let chart = charts(&mapped, w, h);
+        let charts = chart
+            .iter()
+            .filter(|&&c| c != u32::MAX)
+            .max()
+            .map_or(0, |c| c + 1);
         let mut of: Vec<[u32; 2]> = chart.iter().map(|&c| [c, u32::MAX]).collect();
         for (k, &[u0, v0, rw, rh]) in rects.iter().enumerate() {
             for y in v0..(v0 + rh).min(size[1]) {

@@ -131,12 +131,12 @@ pub fn needs_unwrap(mesh: &MeshData) -> bool {
     })
 }
 
-/// One smooth group as a mesh of its own: its vertices (the file's, renumbered) and
-/// triangles, with the file's index of each.
+/// One smooth group as a mesh of its own: its vertices' positions (x, y, z each; the
+/// file's vertices renumbered), its triangles' indices into them, and each triangle's
+/// index in the file.
 struct Group {
     positions: Vec<f32>,
     indices: Vec<u32>,
-    vertex_of: Vec<u32>,
     faces: Vec<usize>,
 }
 
@@ -148,23 +148,19 @@ fn split(mesh: &MeshData, crease_deg: f32) -> Vec<Group> {
         .map(|_| Group {
             positions: Vec::new(),
             indices: Vec::new(),
-            vertex_of: Vec::new(),
             faces: Vec::new(),
         })
         .collect();
-    let mut local = vec![u32::MAX; mesh.positions.len()];
-    let mut owner = vec![u32::MAX; mesh.positions.len()];
+    // Each file vertex once per group it is used in.
+    let mut local: std::collections::HashMap<(u32, u32), u32> = std::collections::HashMap::new();
     for (f, t) in mesh.triangles.iter().enumerate() {
         let g = &mut groups[of[f] as usize];
         for &i in t {
-            let i = i as usize;
-            if owner[i] != of[f] {
-                owner[i] = of[f];
-                local[i] = g.vertex_of.len() as u32;
-                g.vertex_of.push(i as u32);
-                g.positions.extend(mesh.positions[i].to_array());
-            }
-            g.indices.push(local[i]);
+            let k = *local.entry((of[f], i)).or_insert_with(|| {
+                g.positions.extend(mesh.positions[i as usize].to_array());
+                (g.positions.len() / 3) as u32 - 1
+            });
+            g.indices.push(k);
         }
         g.faces.push(f);
     }
@@ -181,7 +177,7 @@ fn generated(mesh: &MeshData, c: Charting) -> Result<Layout, String> {
     let mut atlas = xatlas::Xatlas::new();
     for g in &groups {
         atlas.add_mesh(&xatlas::MeshDecl {
-            vertex_count: g.vertex_of.len() as u32,
+            vertex_count: (g.positions.len() / 3) as u32,
             vertex_position_data: bytemuck::cast_slice(&g.positions),
             vertex_position_stride: 12,
             index_count: g.indices.len() as u32,
