@@ -22,10 +22,14 @@ layout(set = 0, binding = 4) readonly buffer Prev { vec4 prev[]; };
 layout(set = 0, binding = 5) readonly buffer Albedo { vec4 albedo[]; };
 // Per id: for +v then −v, three channels' (low, high) words, then the two counts.
 layout(set = 0, binding = 6) buffer Sums { uint sums[]; };
+// The first bounce's suns over a map F times finer than the lightmap (view.w = F; 0:
+// none, E_{k-1} is prev's alone): the suns read at a terrain hit there, the rest of E_0
+// from prev (src/gpu/bake/bundles.rs, SunMap).
+layout(set = 0, binding = 11) readonly buffer Suns { vec4 suns[]; };
 
 layout(push_constant) uniform Push {
     uvec4 grid;  // lightmap W, H, lumels W·H, framebuffer width
-    uvec4 view;  // this direction's pixels along x and y, node capacity, unused
+    uvec4 view;  // this direction's pixels along x and y, node capacity, sun map F
 } pc;
 
 const uint BLOCKER = 0x3FFFFFFFu;
@@ -34,28 +38,42 @@ const uint MAX_LIST = 64u;
 const float UNIT = 1048576.0;
 const uint WORDS = 14u;
 
+// Bilinear between the centres of a W×H map (prev's lumels, or the sun map when
+// `fine`) at `at`, clamped to them. Written out and `precise` (no fused multiply-adds,
+// no reassociation) so that the host's pairing under --reduce readback
+// (src/gpu/bake/bundle_host.rs) computes the same bits.
+vec3 bilinear(bool fine, uvec2 size, vec2 at) {
+    vec2 s = clamp(at, vec2(0.0), vec2(size) - 1.0);
+    ivec2 c = ivec2(floor(s));
+    ivec2 d = min(c + 1, ivec2(size) - 1);
+    vec2 f = s - vec2(c);
+    uint w = size.x;
+    uvec4 k = uvec4(uint(c.y) * w + uint(c.x), uint(c.y) * w + uint(d.x),
+                    uint(d.y) * w + uint(c.x), uint(d.y) * w + uint(d.x));
+    vec3 a = fine ? suns[k.x].rgb : prev[k.x].rgb;
+    vec3 b = fine ? suns[k.y].rgb : prev[k.y].rgb;
+    vec3 e = fine ? suns[k.z].rgb : prev[k.z].rgb;
+    vec3 g = fine ? suns[k.w].rgb : prev[k.w].rgb;
+    precise vec3 top = a * (1.0 - f.x) + b * f.x;
+    precise vec3 bottom = e * (1.0 - f.x) + g * f.x;
+    precise vec3 r = top * (1.0 - f.y) + bottom * f.y;
+    return r;
+}
+
 vec3 light_at(uvec4 n) {
     uint id = n.y & ~FRONT;
     if (id >= pc.grid.z) {
         return prev[id].rgb;
     }
-    vec2 s = clamp(vec2(uintBitsToFloat(n.z), uintBitsToFloat(n.w)), vec2(0.0),
-                   vec2(pc.grid.xy) - 1.0);
-    ivec2 c = ivec2(floor(s));
-    ivec2 d = min(c + 1, ivec2(pc.grid.xy) - 1);
-    vec2 f = s - vec2(c);
-    uint w = pc.grid.x;
-    vec3 a = prev[uint(c.y) * w + uint(c.x)].rgb;
-    vec3 b = prev[uint(c.y) * w + uint(d.x)].rgb;
-    vec3 e = prev[uint(d.y) * w + uint(c.x)].rgb;
-    vec3 g = prev[uint(d.y) * w + uint(d.x)].rgb;
-    // Written out and `precise` (no fused multiply-adds, no reassociation) so that the
-    // host's pairing under --reduce readback (src/gpu/bake/bundle_host.rs) computes
-    // the same bits.
-    precise vec3 top = a * (1.0 - f.x) + b * f.x;
-    precise vec3 bottom = e * (1.0 - f.x) + g * f.x;
-    precise vec3 r = top * (1.0 - f.y) + bottom * f.y;
-    return r;
+    vec2 at = vec2(uintBitsToFloat(n.z), uintBitsToFloat(n.w));
+    precise vec3 r = bilinear(false, pc.grid.xy, at);
+    if (pc.view.w == 0u) {
+        return r;
+    }
+    precise float k = float(pc.view.w);
+    precise vec2 fine_at = (at + 0.5) * k - 0.5;
+    precise vec3 sum = r + bilinear(true, pc.grid.xy * pc.view.w, fine_at);
+    return sum;
 }
 
 // Counts one fragment of `to` for `sign` (0: +v, 1: −v) and adds what it sees.

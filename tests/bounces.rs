@@ -529,6 +529,58 @@ fn gpu_and_readback_reductions_give_identical_bounces() {
     }
 }
 
+#[test]
+fn the_sun_map_pairs_the_same_on_device_and_host() {
+    // `high`'s first bounce on the Vulkan baker reads the suns from a map F times finer
+    // than the lightmap (docs/bounces.md, "E_0 at the hit"): the host's pairing under
+    // `--reduce readback` reads it as the shader does, bit for bit, and it does change
+    // the bounce (canyon as shipped at 48², draft's directions, two bounces, the suns at
+    // the hit turned on; 5.3 cells a lumel: F = 4).
+    if !have_device() {
+        return;
+    }
+    let scene = Scene::load(&shipped("canyon")).unwrap();
+    // Two sun-map lumels a heightmap cell (255 cells), at most 4, none where the
+    // lightmap is that fine itself.
+    let factor = |n| lumel::bake::vulkan::sun_map_factor(&scene, (n, n));
+    assert_eq!(
+        [factor(48), factor(200), factor(256), factor(512)],
+        [Some(4), Some(3), Some(2), None]
+    );
+    let bake = |reduce, at_hits: bool| {
+        let mut opts = BakeOptions::from_scene(&scene);
+        opts.size = (48, 48);
+        opts.quality = Quality::Draft;
+        opts.backend = Backend::Vulkan;
+        opts.bounces = 2;
+        opts.reduce = reduce;
+        opts.suns_at_hits = Some(at_hits);
+        bake_with_options(&scene, opts)
+    };
+    let gpu = bake(lumel::gpu::Reduce::Gpu, true);
+    let host = bake(lumel::gpu::Reduce::Readback, true);
+    let plain = bake(lumel::gpu::Reduce::Gpu, false);
+    let sun_map = |b: &BakeOutput| b.stats.bounce.as_ref().and_then(|s| s.sun_map);
+    assert_eq!(sun_map(&gpu), Some(4));
+    assert_eq!(sun_map(&host), Some(4));
+    assert_eq!(sun_map(&plain), None);
+    assert!(
+        gpu.lightmap.data == host.lightmap.data,
+        "device and host differ"
+    );
+    let changed = gpu
+        .lightmap
+        .data
+        .iter()
+        .zip(&plain.lightmap.data)
+        .filter(|(a, b)| (a[1] - b[1]).abs() > 1e-4)
+        .count();
+    assert!(
+        changed > 48 * 48 / 4,
+        "the sun map changed {changed} lumels"
+    );
+}
+
 /// The gather pair of the convergence test: hills at 64² (a lumel 4 heightmap cells a
 /// side), one bounce, over the same E_0 (draft's: the direct light's convergence is
 /// tests/quality.rs's pairs), `gather` its gather over the map of cells (or the
@@ -832,12 +884,10 @@ fn the_bounce_on_rough_ground_agrees_with_cycles() {
                     (ratio - 1.0).abs() <= 0.02,
                     "{baker} {q} {bounces}: {ratio}"
                 );
-                // The Vulkan baker reads E_0 from the lightmap's own map at every hit
-                // (docs/bounces.md): it holds `normal`'s bound, not yet `high`'s.
-                let b = match (*baker, q) {
-                    ("vulkan", Quality::High) => Quality::Normal.bound(),
-                    _ => q.bound(),
-                };
+                // Both bakers at `high` take the suns at the hit (the cpu by a shadow
+                // ray, the Vulkan baker from its sun map): without, the Vulkan baker's
+                // `high` missed this bound (0.00239 / 0.0091 at one bounce).
+                let b = q.bound();
                 assert!(
                     mae <= b.mae + noise_mae && p99 <= b.p99 + noise_p99,
                     "{baker} {q}, {bounces} bounce(s): {mae} / {p99}"

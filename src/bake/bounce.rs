@@ -179,12 +179,15 @@ pub fn suns_at_hits(q: Quality) -> bool {
 /// What the first bounce reads at a terrain hit ([`bounce::FirstLight`]): the scene's
 /// suns (`type = 2` above the horizon) at the hit itself, E_0 less their own bake
 /// (`suns`, the same sampling over the suns alone) from the map, and the rays that bake
-/// took. None without a sun.
+/// took. None without a sun. `classify`: each lumel's [`bounce::SunSeen`] from that
+/// bake, so that hits in lumels seen all lit or all dark trace no shadow ray (`high`);
+/// else every hit traces (`reference`, and a forced `suns_at_hits` below `high`).
 pub fn first_light(
     scene: &Scene,
     cpu_scene: &CpuScene,
     params: &crate::cpu::CpuParams,
     lightmap: &Lightmap,
+    classify: bool,
 ) -> Option<(bounce::FirstLight, u64)> {
     let suns: Vec<crate::scene::lighting::Light> = scene
         .lights
@@ -202,14 +205,40 @@ pub fn first_light(
             r[c] -= s[c];
         }
     }
-    let first = bounce::FirstLight {
-        rest,
-        suns: suns
-            .iter()
-            .filter_map(|l| l.toward_light().map(|s| (s, l.color)))
-            .collect(),
+    let suns: Vec<(glam::Vec3, [f32; 3])> = suns
+        .iter()
+        .filter_map(|l| l.toward_light().map(|s| (s, l.color)))
+        .collect();
+    let seen = match classify {
+        true => sun_seen(&cpu_scene.terrain, &suns, &own.lightmap),
+        false => Vec::new(),
     };
+    let first = bounce::FirstLight { rest, suns, seen };
     Some((first, own.rays))
+}
+
+/// Each lumel's [`bounce::SunSeen`]: the suns' own bake (`own`) against their
+/// unshadowed value over its patch's facets (exact areas, [`PatchFacets`]).
+fn sun_seen(
+    terrain: &crate::geometry::terrain::Terrain,
+    suns: &[(glam::Vec3, [f32; 3])],
+    own: &Lightmap,
+) -> Vec<bounce::SunSeen> {
+    let facets = crate::geometry::terrain::PatchFacets::new(terrain, own.width, own.height);
+    own.data
+        .iter()
+        .enumerate()
+        .map(|(k, e)| {
+            let unshadowed: f32 = suns
+                .iter()
+                .map(|(s, c)| {
+                    let f = facets.facing(k, *s, crate::scene::lighting::Measure::Cosine);
+                    f * (c[0] + c[1] + c[2])
+                })
+                .sum();
+            bounce::SunSeen::classify(e[0] + e[1] + e[2], unshadowed)
+        })
+        .collect()
 }
 
 /// The cpu baker's bounces over E_0 (`lightmap`, `mesh.atlas`'s texels; `first`: the
@@ -258,6 +287,8 @@ pub fn cpu(
             hidden_texels,
             framebuffer: None,
             long_lists: None,
+            sun_map: None,
+            sun_map_ms: None,
             pairs: None,
         },
     })
@@ -387,5 +418,6 @@ pub fn vulkan_input<'a>(
             .unwrap_or_else(|| vulkan_directions(opts.quality)),
         pitch: 0.5 * side as f64,
         on_host: opts.reduce == crate::gpu::Reduce::Readback,
+        sun_map: None,
     })
 }

@@ -272,7 +272,10 @@ pub fn bake_cpu(
         let first = run
             .suns_at_hits
             .unwrap_or_else(|| bounce::suns_at_hits(run.quality))
-            .then(|| bounce::first_light(scene, &cpu_scene, &params, &lightmap))
+            .then(|| {
+                let classify = run.quality == Quality::High;
+                bounce::first_light(scene, &cpu_scene, &params, &lightmap, classify)
+            })
             .flatten();
         let suns_ms = ms_since(t);
         let mut b = bounce::cpu(

@@ -197,6 +197,11 @@ pub struct BounceStats {
     /// Vulkan: pixel-list fragments that received from a facing neighbour, over every
     /// direction and bounce (the cpu's gathers are `rays`).
     pub pairs: Option<u64>,
+    /// Vulkan: F of the sun map the first bounce reads the suns from at a hit, F times
+    /// finer than the lightmap (null: E_0 from the lightmap's own map).
+    pub sun_map: Option<u32>,
+    /// Vulkan: milliseconds the sun map's two bakes took (counted in the first bounce's).
+    pub sun_map_ms: Option<f64>,
 }
 
 /// The object atlas of a bake with objects on (docs/objects.md).

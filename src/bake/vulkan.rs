@@ -144,8 +144,19 @@ fn bounce_on(
     baked: &mut crate::gpu::VulkanBaked,
 ) -> Result<BounceStats> {
     let terrain = crate::geometry::terrain::Terrain::from_spec(&scene.terrain);
-    let input = bounce::vulkan_input(scene, opts, &terrain, atlas, &baked.lumels, &baked.texels)?;
-    let out = crate::gpu::bounce(ctx, &input)?;
+    let mut input =
+        bounce::vulkan_input(scene, opts, &terrain, atlas, &baked.lumels, &baked.texels)?;
+    let (sun_map, sun_ms) = match sun_map(ctx, scene, opts, &baked.lumels)? {
+        Some((m, ms)) => (Some(m), ms),
+        None => (None, 0.0),
+    };
+    let sun_factor = sun_map.as_ref().map(|m| m.factor);
+    input.sun_map = sun_map;
+    let mut out = crate::gpu::bounce(ctx, &input)?;
+    // The suns' bakes are the first bounce's (the cpu counts its suns' bake there too).
+    if let Some(first) = out.bounce_ms.first_mut() {
+        *first += sun_ms;
+    }
     // `--reduce readback`: the lists each direction read back count with the rest.
     baked.stats.bytes_read_back += out.bytes_read_back;
     let mut light = out.light;
@@ -166,7 +177,93 @@ fn bounce_on(
         framebuffer: Some(out.framebuffer),
         long_lists: Some(out.long_lists),
         pairs: Some(out.pairs),
+        sun_map: sun_factor,
+        sun_map_ms: sun_factor.map(|_| sun_ms),
     })
+}
+
+/// How much finer than the lightmap the first bounce's sun map is: two of its lumels
+/// along a heightmap cell, at most 4 (None below 2: the lightmap is that fine itself).
+pub fn sun_map_factor(scene: &Scene, size: (u32, u32)) -> Option<u32> {
+    let hm = &scene.terrain.heightmap;
+    let x = (hm.width as f64 - 1.0) / size.0 as f64;
+    let z = (hm.height as f64 - 1.0) / size.1 as f64;
+    let f = (2.0 * x.max(z)).ceil().clamp(1.0, 4.0) as u32;
+    (f >= 2).then_some(f)
+}
+
+/// The first bounce's sun map (docs/bounces.md, "E_0 at the hit") where `opts` takes
+/// the suns at the hit ([`bounce::suns_at_hits`]), the scene has a sun and the
+/// lightmap is coarser than half a heightmap cell: the suns baked alone by texel
+/// mapping at the lightmap's size (taken out of `lumels`, E_0) and at F times it, and
+/// the milliseconds both took.
+fn sun_map(
+    ctx: &Context,
+    scene: &Scene,
+    opts: &BakeOptions,
+    lumels: &[[f32; 3]],
+) -> Result<Option<(crate::gpu::SunMap, f64)>> {
+    let on = opts
+        .suns_at_hits
+        .unwrap_or_else(|| bounce::suns_at_hits(opts.quality));
+    let factor = sun_map_factor(scene, opts.size);
+    let Some(factor) = factor.filter(|_| on) else {
+        return Ok(None);
+    };
+    let mut suns = scene.clone();
+    suns.lights.retain(|l| l.toward_light().is_some());
+    if suns.lights.is_empty() {
+        return Ok(None);
+    }
+    let t = Instant::now();
+    let own = suns_alone(ctx, &suns, opts, opts.size)?;
+    let fine_size = (opts.size.0 * factor, opts.size.1 * factor);
+    let fine = suns_alone(ctx, &suns, opts, fine_size)?;
+    let rest = lumels
+        .iter()
+        .zip(&own)
+        .map(|(e, s)| [e[0] - s[0], e[1] - s[1], e[2] - s[2]])
+        .collect();
+    let map = crate::gpu::SunMap { rest, fine, factor };
+    Ok(Some((map, ms_since(t))))
+}
+
+/// `suns` (a scene whose lights are its suns) baked by texel mapping over the terrain
+/// at `size` with `opts`' sampling, every mesh an occluder: the lumels before blur.
+fn suns_alone(
+    ctx: &Context,
+    suns: &Scene,
+    opts: &BakeOptions,
+    size: (u32, u32),
+) -> Result<Vec<[f32; 3]>> {
+    let opts = BakeOptions {
+        size,
+        objects: false,
+        region: None,
+        ..opts.clone()
+    };
+    let memory_check = |framebuffer: u64| {
+        let need = memory::estimate(suns, &opts, true, framebuffer, None);
+        memory::check(need.host, memory::host_limit()?, "host")?;
+        memory::check(
+            need.device,
+            memory::device_limit(ctx.device_memory())?,
+            "device",
+        )
+    };
+    let params = VulkanParams {
+        size: [size.0, size.1],
+        sampling: vulkan_sampling(&opts, suns)?,
+        sky_directions: 0,
+        sky_measure: opts.sky_measure(),
+        tile_max: opts.tile_max,
+        reduce: opts.reduce,
+        region: None,
+        atlas: None,
+        memory_check: &memory_check,
+    };
+    let baked = crate::gpu::bake(ctx, suns, &params, &crate::progress::NoProgress)?;
+    Ok(baked.lumels)
 }
 
 /// The resolution and passes for `opts` on `scene`: the quality's, with explicit flags

@@ -93,6 +93,41 @@ pub struct FirstLight {
     pub rest: Lightmap,
     /// Each sun above the horizon: (unit direction toward it, linear colour).
     pub suns: Vec<(Vec3, [f32; 3])>,
+    /// Per lumel, what the suns' own bake saw there (empty: trace at every hit).
+    pub seen: Vec<SunSeen>,
+}
+
+/// What the suns' own bake saw over a lumel's patch, so that a hit there needs no
+/// shadow ray where the answer is known ([`SunSeen::classify`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SunSeen {
+    /// Every sample lit: the suns' bake is its unshadowed value (within
+    /// [`SunSeen::LIT_WITHIN`]); a hit takes c·max(0, N·s) unshadowed.
+    Lit,
+    /// No sample lit: a hit takes nothing from the suns.
+    Dark,
+    /// Some lit, some not: a hit traces its shadow ray.
+    Mixed,
+}
+
+impl SunSeen {
+    /// How near its unshadowed value a lumel's suns' bake must be to count as lit:
+    /// the samples' quadrature of the facets is within it on fully lit patches (on
+    /// canyon at 256², 52 % of the lumels are within 0.1 %, 30 % within 0.01 %), so a
+    /// shadow it hides holds under 0.1 % of the lumel's sun light.
+    pub const LIT_WITHIN: f32 = 1e-3;
+
+    /// A lumel's class from its suns' bake `own` and their unshadowed value
+    /// `unshadowed` (both summed over the channels).
+    pub fn classify(own: f32, unshadowed: f32) -> Self {
+        if own <= 0.0 {
+            SunSeen::Dark
+        } else if (own - unshadowed).abs() <= Self::LIT_WITHIN * unshadowed {
+            SunSeen::Lit
+        } else {
+            SunSeen::Mixed
+        }
+    }
 }
 
 /// E_0 + … + E_N and what it took.
@@ -369,15 +404,25 @@ impl Tracer<'_> {
         let rho = self.refl.terrain[k];
         let mut e = bilinear(lm, fu - 0.5, fv - 0.5);
         if let Some(f) = self.first {
-            add(&mut e, self.suns_at(q, &f.suns, rays));
+            let seen = f.seen.get(k).copied().unwrap_or(SunSeen::Mixed);
+            add(&mut e, self.suns_at(q, &f.suns, seen, rays));
         }
         [rho[0] * e[0], rho[1] * e[1], rho[2] * e[2]]
     }
 
     /// The suns' E at terrain point q: c·max(0, N·s)·V over the facets q lies on,
     /// weighted by their shares (an edge's two sides half each), as the direct light
-    /// takes a sample point.
-    fn suns_at(&self, q: Vec3, suns: &[(Vec3, [f32; 3])], rays: &mut u64) -> [f32; 3] {
+    /// takes a sample point; V traced only where its lumel was `Mixed`.
+    fn suns_at(
+        &self,
+        q: Vec3,
+        suns: &[(Vec3, [f32; 3])],
+        seen: SunSeen,
+        rays: &mut u64,
+    ) -> [f32; 3] {
+        if seen == SunSeen::Dark {
+            return [0.0; 3];
+        }
         let mut e = [0.0f32; 3];
         let mut weight = 0.0f32;
         self.scene.terrain.for_each_piece(q.x, q.z, |sp, share| {
@@ -387,8 +432,11 @@ impl Tracer<'_> {
                 if cos <= 0.0 {
                     continue;
                 }
-                *rays += 1;
-                if !self.scene.occluded(sp.position + sp.normal * self.eps, s) {
+                let lit = seen == SunSeen::Lit || {
+                    *rays += 1;
+                    !self.scene.occluded(sp.position + sp.normal * self.eps, s)
+                };
+                if lit {
                     for ch in 0..3 {
                         e[ch] += share * c[ch] * cos;
                     }
@@ -460,6 +508,19 @@ pub fn bilinear(lm: &Lightmap, x: f32, y: f32) -> [f32; 3] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_lumel_is_lit_only_within_a_thousandth_of_its_unshadowed_light() {
+        assert_eq!(SunSeen::classify(0.0, 2.0), SunSeen::Dark);
+        assert_eq!(SunSeen::classify(2.0, 2.0), SunSeen::Lit);
+        assert_eq!(SunSeen::classify(1.9985, 2.0), SunSeen::Lit);
+        assert_eq!(SunSeen::classify(2.0015, 2.0), SunSeen::Lit);
+        // A shadow over a percent of its light, or samples brighter than the facets.
+        assert_eq!(SunSeen::classify(1.98, 2.0), SunSeen::Mixed);
+        assert_eq!(SunSeen::classify(1.995, 2.0), SunSeen::Mixed);
+        assert_eq!(SunSeen::classify(2.005, 2.0), SunSeen::Mixed);
+        assert_eq!(SunSeen::classify(1e-6, 2.0), SunSeen::Mixed);
+    }
 
     #[test]
     fn frame_is_orthonormal() {

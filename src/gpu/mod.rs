@@ -23,7 +23,7 @@ mod resources;
 pub mod shaders;
 mod staging;
 
-pub use bake::bundles::{bounce, BounceInput, Bounced};
+pub use bake::bundles::{bounce, BounceInput, Bounced, SunMap};
 pub use bake::{
     bake, Reduce, VulkanBaked, VulkanParams, VulkanPhases, VulkanSampling, VulkanStats,
     SUN_RESOLUTION_FACTOR,

@@ -36,6 +36,8 @@ pub struct Surfaces<'a> {
     pub albedo: &'a [[f32; 4]],
     /// Lightmap W, H.
     pub grid: [u32; 2],
+    /// The first bounce's sun map over (F·W)×(F·H) and F (`glsl/bundle_pairs.comp`).
+    pub suns: Option<(&'a [[f32; 4]], u32)>,
 }
 
 /// What one direction's pairing counted.
@@ -122,7 +124,7 @@ fn receive(to: usize, sign: usize, from: Option<&[u32; 4]>, s: &Surfaces, sums: 
 }
 
 /// E_{k−1} where node `n` lies: a texel's own, a terrain point's bilinear between
-/// lumel centres.
+/// lumel centres (plus, with a sun map, the suns bilinear between its finer centres).
 fn light_at(n: &[u32; 4], s: &Surfaces) -> [f32; 3] {
     let id = (n[1] & !FRONT) as usize;
     let [w, h] = s.grid;
@@ -130,12 +132,28 @@ fn light_at(n: &[u32; 4], s: &Surfaces) -> [f32; 3] {
         let p = s.prev[id];
         return [p[0], p[1], p[2]];
     }
-    let sx = f32::from_bits(n[2]).max(0.0).min(w as f32 - 1.0);
-    let sy = f32::from_bits(n[3]).max(0.0).min(h as f32 - 1.0);
+    let at = [f32::from_bits(n[2]), f32::from_bits(n[3])];
+    let out = bilinear(s.prev, [w, h], at);
+    let Some((suns, f)) = s.suns else {
+        return out;
+    };
+    let k = f as f32;
+    let fine = bilinear(
+        suns,
+        [w * f, h * f],
+        [(at[0] + 0.5) * k - 0.5, (at[1] + 0.5) * k - 0.5],
+    );
+    [out[0] + fine[0], out[1] + fine[1], out[2] + fine[2]]
+}
+
+/// `map` (W×H, row-major) bilinear between its centres at `at` (clamped to them).
+fn bilinear(map: &[[f32; 4]], [w, h]: [u32; 2], at: [f32; 2]) -> [f32; 3] {
+    let sx = at[0].max(0.0).min(w as f32 - 1.0);
+    let sy = at[1].max(0.0).min(h as f32 - 1.0);
     let (cx, cy) = (sx.floor() as i32, sy.floor() as i32);
     let (dx, dy) = ((cx + 1).min(w as i32 - 1), (cy + 1).min(h as i32 - 1));
     let (fx, fy) = (sx - cx as f32, sy - cy as f32);
-    let at = |x: i32, y: i32| s.prev[y as usize * w as usize + x as usize];
+    let at = |x: i32, y: i32| map[y as usize * w as usize + x as usize];
     let (a, b, e, g) = (at(cx, cy), at(dx, cy), at(cx, dy), at(dx, dy));
     let mut out = [0.0; 3];
     for c in 0..3 {

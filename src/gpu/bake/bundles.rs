@@ -51,6 +51,22 @@ pub struct BounceInput<'a> {
     /// `--reduce readback`: each direction's lists read back and paired on the host
     /// ([`super::bundle_host`]); else paired on the device.
     pub on_host: bool,
+    /// The first bounce's suns read at the hit from a finer map (None: E_0 from the
+    /// lightmap's own map at every hit).
+    pub sun_map: Option<SunMap>,
+}
+
+/// What the first bounce reads at a terrain hit (docs/bounces.md, "E_0 at the hit"):
+/// E_0 less the suns' own bake from the lightmap's map, plus the suns alone from a map
+/// `factor` times finer along each axis (bilinear between its lumel centres), so that
+/// a ridge's sunlit and shadowed faces are not averaged before they reflect.
+pub struct SunMap {
+    /// E_0 less the suns' part, per terrain lumel (W×H).
+    pub rest: Vec<[f32; 3]>,
+    /// The suns alone over a (F·W)×(F·H) map.
+    pub fine: Vec<[f32; 3]>,
+    /// F, at least 2.
+    pub factor: u32,
 }
 
 /// E_0 + … + E_N per id, and what it took.
@@ -100,9 +116,9 @@ pub fn bounce(ctx: &Context, input: &BounceInput) -> Result<Bounced> {
         match &mut host {
             None => shots.run(ctx, |c| {
                 // SAFETY: recording, outside a render pass; every handle lives in `pass`.
-                unsafe { pass.record_bounce(ctx, c, dirs) }
+                unsafe { pass.record_bounce(ctx, c, dirs, k == 0) }
             })?,
-            Some(h) => h.bounce(ctx, &shots, &pass, dirs)?,
+            Some(h) => h.bounce(ctx, &shots, &pass, dirs, k == 0)?,
         }
         bounce_ms.push(ms_since(t));
     }
@@ -134,6 +150,8 @@ pub fn bounce(ctx: &Context, input: &BounceInput) -> Result<Bounced> {
 struct HostPairs {
     albedo: Vec<[f32; 4]>,
     grid: [u32; 2],
+    /// The sun map and its F.
+    suns: Option<(Vec<[f32; 4]>, u32)>,
     long_lists: u32,
     pairs: u64,
     bytes: u64,
@@ -144,6 +162,7 @@ impl HostPairs {
         HostPairs {
             albedo: vec4s(&input.albedo),
             grid: input.size,
+            suns: input.sun_map.as_ref().map(|m| (vec4s(&m.fine), m.factor)),
             long_lists: 0,
             pairs: 0,
             bytes: 0,
@@ -151,13 +170,15 @@ impl HostPairs {
     }
 
     /// One bounce: E_{k−1} read back once, then per direction the raster, its lists
-    /// read back and paired here, the sums sent back for the direction step.
+    /// read back and paired here, the sums sent back for the direction step; `first`
+    /// reads the suns from the sun map.
     fn bounce(
         &mut self,
         ctx: &Context,
         shots: &OneShot,
         pass: &BundlePass,
         dirs: &[BundleView],
+        first: bool,
     ) -> Result<()> {
         let prev: Vec<[f32; 4]> = pass
             .copy_out(ctx, shots, &[(&pass.buffers[PREV], pass.ids as u64 * 16)])?
@@ -169,6 +190,11 @@ impl HostPairs {
             prev: &prev,
             albedo: &self.albedo,
             grid: self.grid,
+            suns: self
+                .suns
+                .as_ref()
+                .filter(|_| first)
+                .map(|(m, f)| (m.as_slice(), *f)),
         };
         for d in dirs {
             shots.run(ctx, |c| {
@@ -314,6 +340,8 @@ struct BundlePass<'c> {
     capacity: u64,
     ids: u32,
     size: [u32; 2],
+    /// The sun map's F (0: none).
+    sun_factor: u32,
     atlas: [u32; 2],
     inv_size: [f32; 2],
     weight: f32,
@@ -333,7 +361,7 @@ struct BundlePass<'c> {
 
 /// Indices into `BundlePass::buffers`, in binding order after heads (0) and the
 /// counter (3): nodes 1, next 2, prev 4, albedo 5, sums 6, total 7, facets 8,
-/// offsets 9, the bounce's light 10.
+/// offsets 9, the bounce's light 10, the sun map 11.
 const NODES: usize = 0;
 const NEXT: usize = 1;
 const PREV: usize = 2;
@@ -343,6 +371,7 @@ const TOTAL: usize = 5;
 const FACETS: usize = 6;
 const OFFSETS: usize = 7;
 const ACC: usize = 8;
+const SUNS: usize = 9;
 
 /// The counter: nodes, overflowing fragments, long lists, pairs (low, high), padding.
 const COUNTER_BYTES: u64 = 32;
@@ -422,19 +451,28 @@ impl<'c> BundlePass<'c> {
             )?,
             gpu("bundle offsets", input.offsets.len() as u64 * 4, storage)?,
             gpu("bundle bounce light", ids * 16, storage)?,
+            gpu(
+                "bundle sun map",
+                input.sun_map.as_ref().map_or(1, |m| m.fine.len().max(1)) as u64 * 16,
+                storage,
+            )?,
         ];
         let light = vec4s(&input.light);
+        let (first, fine) = first_light(input);
         let albedo = vec4s(&input.albedo);
         let parts: Vec<(&[u8], &Buffer)> = vec![
             (bytemuck::cast_slice(&terrain_v), &terrain),
             (bytemuck::cast_slice(&index_data), &indices),
-            (bytemuck::cast_slice(&light), &buffers[PREV]),
+            (bytemuck::cast_slice(&first), &buffers[PREV]),
             (bytemuck::cast_slice(&light), &buffers[TOTAL]),
             (bytemuck::cast_slice(&albedo), &buffers[ALBEDO]),
             (bytemuck::cast_slice(&input.facets), &buffers[FACETS]),
             (bytemuck::cast_slice(&input.offsets), &buffers[OFFSETS]),
         ];
         let mut parts = parts;
+        if let Some(fine) = &fine {
+            parts.push((bytemuck::cast_slice(fine), &buffers[SUNS]));
+        }
         if let Some((b, _)) = &meshes {
             parts.push((bytemuck::cast_slice(&mesh_v), b));
         }
@@ -464,7 +502,7 @@ impl<'c> BundlePass<'c> {
                 .layers(1),
         )?;
         let stages = vk::ShaderStageFlags::FRAGMENT | vk::ShaderStageFlags::COMPUTE;
-        let set = DescriptorSet::new(ctx, &[(vk::DescriptorType::STORAGE_BUFFER, stages); 11])?;
+        let set = DescriptorSet::new(ctx, &[(vk::DescriptorType::STORAGE_BUFFER, stages); 12])?;
         let b = &buffers;
         set.write_storage_buffers(
             ctx,
@@ -481,6 +519,7 @@ impl<'c> BundlePass<'c> {
                 &b[FACETS],
                 &b[OFFSETS],
                 &b[ACC],
+                &b[SUNS],
             ],
         );
         let draw_stages = vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT;
@@ -521,6 +560,7 @@ impl<'c> BundlePass<'c> {
             capacity,
             ids: ids as u32,
             size: input.size,
+            sun_factor: input.sun_map.as_ref().map_or(0, |m| m.factor),
             atlas: input.atlas.map_or([1, 1], |a| a.size),
             inv_size: [1.0 / input.terrain.sx, 1.0 / input.terrain.sz],
             weight: 2.0 / input.directions.max(1) as f32,
@@ -543,12 +583,18 @@ impl<'c> BundlePass<'c> {
     ///
     /// # Safety
     /// `c` is recording outside a render pass; nothing else uses the pass's buffers.
-    unsafe fn record_bounce(&self, ctx: &Context, c: vk::CommandBuffer, dirs: &[BundleView]) {
+    unsafe fn record_bounce(
+        &self,
+        ctx: &Context,
+        c: vk::CommandBuffer,
+        dirs: &[BundleView],
+        first: bool,
+    ) {
         // SAFETY: per the function's contract.
         unsafe {
             for d in dirs {
                 self.record_raster_step(ctx, c, d);
-                self.record_pairs_step(ctx, c, d);
+                self.record_pairs_step(ctx, c, d, first);
                 self.record_direction_step(ctx, c, d);
             }
             self.record_finish(ctx, c);
@@ -575,7 +621,14 @@ impl<'c> BundlePass<'c> {
     ///
     /// # Safety
     /// As [`BundlePass::record_bounce`].
-    unsafe fn record_pairs_step(&self, ctx: &Context, c: vk::CommandBuffer, d: &BundleView) {
+    /// `first`: the first bounce, which reads the suns from the sun map (if any).
+    unsafe fn record_pairs_step(
+        &self,
+        ctx: &Context,
+        c: vk::CommandBuffer,
+        d: &BundleView,
+        first: bool,
+    ) {
         let dev = &ctx.device;
         // SAFETY: per the function's contract.
         unsafe {
@@ -586,7 +639,12 @@ impl<'c> BundlePass<'c> {
                     self.size[0] * self.size[1],
                     self.target.extent[0],
                 ],
-                view: [d.view.extent[0], d.view.extent[1], self.capacity as u32, 0],
+                view: [
+                    d.view.extent[0],
+                    d.view.extent[1],
+                    self.capacity as u32,
+                    if first { self.sun_factor } else { 0 },
+                ],
             };
             dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::COMPUTE, self.pairs.raw);
             self.bind(dev, c, vk::PipelineBindPoint::COMPUTE, &self.pairs_layout);
@@ -804,6 +862,19 @@ impl<'c> BundlePass<'c> {
         let light = total.iter().map(|c| [c[0], c[1], c[2]]).collect();
         Ok((light, bytemuck::pod_read_unaligned(&out[1])))
     }
+}
+
+/// The first bounce's source per id (E_0, with the terrain's suns taken out where a
+/// sun map holds them) and the sun map as vec4s.
+fn first_light(input: &BounceInput) -> (Vec<[f32; 4]>, Option<Vec<[f32; 4]>>) {
+    let mut first = vec4s(&input.light);
+    let Some(m) = &input.sun_map else {
+        return (first, None);
+    };
+    for (f, r) in first.iter_mut().zip(&m.rest) {
+        *f = [r[0], r[1], r[2], 0.0];
+    }
+    (first, Some(vec4s(&m.fine)))
 }
 
 /// RGB values as the shaders' vec4s (w unused).
