@@ -8,8 +8,8 @@ use crate::common::*;
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
-const SUBCOMMANDS: [&str; 7] = [
-    "bake", "merge", "compare", "generate", "devices", "profile", "preview",
+const SUBCOMMANDS: [&str; 8] = [
+    "bake", "merge", "compare", "generate", "devices", "profile", "preview", "sky",
 ];
 
 /// Flags other programs take, named in the docs' shell lines (cargo, gdal, kubectl, …).
@@ -99,6 +99,9 @@ fn every_flag_in_help_is_documented_and_every_documented_flag_exists() {
     let mut docs = vec![("README.md".to_string(), read("README.md"))];
     for e in std::fs::read_dir(root().join("docs")).unwrap() {
         let p = e.unwrap().path();
+        if p.is_dir() {
+            continue; // docs/skies/: pictures
+        }
         let rel = format!("docs/{}", p.file_name().unwrap().to_string_lossy());
         docs.push((rel.clone(), read(&rel)));
     }
@@ -211,7 +214,10 @@ fn every_link_resolves_inside_the_repository() {
     let root = root().canonicalize().unwrap();
     let mut files = vec![root.join("README.md")];
     for e in std::fs::read_dir(root.join("docs")).unwrap() {
-        files.push(e.unwrap().path());
+        let p = e.unwrap().path();
+        if !p.is_dir() {
+            files.push(p);
+        }
     }
     let mut checked = 0;
     for f in &files {

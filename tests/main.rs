@@ -29,5 +29,6 @@ mod rasters;
 mod regions;
 mod saga;
 mod sky;
+mod sky_maps;
 mod sun_path;
 mod vulkan;

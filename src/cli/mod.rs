@@ -29,6 +29,7 @@ mod options;
 mod preview;
 mod profile;
 mod radiation;
+mod sky;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
@@ -71,6 +72,8 @@ enum Command {
     Merge(merge::MergeArgs),
     /// Write the baked scene as one binary glTF (.glb): terrain and meshes, lit.
     Export(export::ExportArgs),
+    /// Write a Preetham clear sky as an equirectangular map (.exr) for `type = 5`.
+    Sky(sky::SkyArgs),
 }
 
 /// On SIGINT or SIGTERM: remove any half-written output and exit 128 + the signal
@@ -162,6 +165,7 @@ fn command_name(c: &Command) -> &'static str {
         Command::Preview(_) => "preview",
         Command::Merge(_) => "merge",
         Command::Export(_) => "export",
+        Command::Sky(_) => "sky",
     }
 }
 
@@ -181,6 +185,7 @@ fn run(command: Command) -> Result<bool> {
         Command::Preview(args) => preview::run(args),
         Command::Merge(args) => merge::run(args),
         Command::Export(args) => export::run(args),
+        Command::Sky(args) => sky::run(args),
     }
 }
 

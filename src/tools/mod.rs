@@ -10,3 +10,4 @@ pub mod heatmap;
 pub mod material;
 pub mod profile;
 pub mod quality_sweep;
+pub mod sky;
