@@ -144,6 +144,111 @@ fn mutate(seed: &[u8], text: bool, rng: &mut Rng) -> Vec<u8> {
 
 /// What one target reads: seeds, whether they are text, the file extension, and the
 /// call on a file holding the input.
+/// Every target with its seeds: the shipped scenes (with absolute paths) and their
+/// keys, meshes, colours, GeoTIFFs and heightmaps (written under `dir`).
+fn targets(dir: &Path) -> Vec<Target> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    // Scenes with absolute paths, so a mutated scene still finds its files.
+    let scenes: Vec<Vec<u8>> = seeds_from(&root, "ini")
+        .into_iter()
+        .map(|b| {
+            let t = String::from_utf8_lossy(&b).into_owned();
+            t.lines()
+                .map(|l| match l.split_once('=') {
+                    Some((k, v)) if ["heightmap", "material", "file"].contains(&k.trim()) => {
+                        format!("{} = {}", k.trim(), root.join(v.trim()).display())
+                    }
+                    _ => l.to_string(),
+                })
+                .collect::<Vec<_>>()
+                .join("\n")
+                .into_bytes()
+        })
+        .collect();
+    let hm = heightmap_seeds(dir);
+    let mut targets = vec![
+        Target {
+            name: "scene",
+            seeds: scenes,
+            text: true,
+            ext: "ini",
+            run: scene_run,
+        },
+        Target {
+            name: "keys",
+            seeds: key_seeds(dir, &root),
+            text: true,
+            ext: "ini",
+            run: keys_run,
+        },
+        Target {
+            name: "obj",
+            seeds: seeds_from(&root, "obj"),
+            text: true,
+            ext: "obj",
+            run: mesh_run,
+        },
+        Target {
+            name: "gltf",
+            seeds: seeds_from(&root, "glb"),
+            text: false,
+            ext: "glb",
+            run: mesh_run,
+        },
+        Target {
+            name: "b3d",
+            seeds: seeds_from(&root, "b3d"),
+            text: false,
+            ext: "b3d",
+            run: mesh_run,
+        },
+    ];
+    let colours = colour_seeds();
+    for ext in ["gltf", "mtl"] {
+        targets.push(Target {
+            name: "colours",
+            seeds: colours
+                .iter()
+                .filter(|(_, e)| *e == ext)
+                .map(|(b, _)| b.clone())
+                .collect(),
+            text: true,
+            ext,
+            run: colours_run,
+        });
+    }
+    targets.push(Target {
+        name: "geotiff",
+        seeds: geotiff_seeds(dir),
+        text: false,
+        ext: "tif",
+        run: geotiff_run,
+    });
+    for ext in ["png", "bmp", "pgm", "tif"] {
+        let seeds: Vec<Vec<u8>> = hm
+            .iter()
+            .filter(|(_, e)| *e == ext)
+            .map(|(b, _)| b.clone())
+            .collect();
+        let seeds = if ext == "png" {
+            seeds
+                .into_iter()
+                .chain(seeds_from(&root, "png").into_iter().take(1))
+                .collect()
+        } else {
+            seeds
+        };
+        targets.push(Target {
+            name: "heightmap",
+            seeds,
+            text: false,
+            ext,
+            run: heightmap_run,
+        });
+    }
+    targets
+}
+
 struct Target {
     name: &'static str,
     seeds: Vec<Vec<u8>>,
@@ -412,107 +517,9 @@ fn main() {
         None => (Budget::Seconds(60.0), &args[..]),
     };
     let wanted: Vec<&str> = rest.iter().map(String::as_str).collect();
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
     let dir = std::env::temp_dir().join(format!("lumel-fuzz-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("a temporary folder");
-    // Scenes with absolute paths, so a mutated scene still finds its files.
-    let scenes: Vec<Vec<u8>> = seeds_from(&root, "ini")
-        .into_iter()
-        .map(|b| {
-            let t = String::from_utf8_lossy(&b).into_owned();
-            t.lines()
-                .map(|l| match l.split_once('=') {
-                    Some((k, v)) if ["heightmap", "material", "file"].contains(&k.trim()) => {
-                        format!("{} = {}", k.trim(), root.join(v.trim()).display())
-                    }
-                    _ => l.to_string(),
-                })
-                .collect::<Vec<_>>()
-                .join("\n")
-                .into_bytes()
-        })
-        .collect();
-    let hm = heightmap_seeds(&dir);
-    let mut targets = vec![
-        Target {
-            name: "scene",
-            seeds: scenes,
-            text: true,
-            ext: "ini",
-            run: scene_run,
-        },
-        Target {
-            name: "keys",
-            seeds: key_seeds(&dir, &root),
-            text: true,
-            ext: "ini",
-            run: keys_run,
-        },
-        Target {
-            name: "obj",
-            seeds: seeds_from(&root, "obj"),
-            text: true,
-            ext: "obj",
-            run: mesh_run,
-        },
-        Target {
-            name: "gltf",
-            seeds: seeds_from(&root, "glb"),
-            text: false,
-            ext: "glb",
-            run: mesh_run,
-        },
-        Target {
-            name: "b3d",
-            seeds: seeds_from(&root, "b3d"),
-            text: false,
-            ext: "b3d",
-            run: mesh_run,
-        },
-    ];
-    let colours = colour_seeds();
-    for ext in ["gltf", "mtl"] {
-        targets.push(Target {
-            name: "colours",
-            seeds: colours
-                .iter()
-                .filter(|(_, e)| *e == ext)
-                .map(|(b, _)| b.clone())
-                .collect(),
-            text: true,
-            ext,
-            run: colours_run,
-        });
-    }
-    targets.push(Target {
-        name: "geotiff",
-        seeds: geotiff_seeds(&dir),
-        text: false,
-        ext: "tif",
-        run: geotiff_run,
-    });
-    for ext in ["png", "bmp", "pgm", "tif"] {
-        let seeds: Vec<Vec<u8>> = hm
-            .iter()
-            .filter(|(_, e)| *e == ext)
-            .map(|(b, _)| b.clone())
-            .collect();
-        let seeds = if ext == "png" {
-            seeds
-                .into_iter()
-                .chain(seeds_from(&root, "png").into_iter().take(1))
-                .collect()
-        } else {
-            seeds
-        };
-        targets.push(Target {
-            name: "heightmap",
-            seeds,
-            text: false,
-            ext,
-            run: heightmap_run,
-        });
-    }
+    let mut targets = targets(&dir);
     targets.retain(|t| (wanted.is_empty() || wanted.contains(&t.name)) && !t.seeds.is_empty());
     std::panic::set_hook(Box::new(|_| {}));
     let share = targets.len().max(1) as f64;

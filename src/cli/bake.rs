@@ -140,22 +140,7 @@ pub fn run(args: BakeArgs) -> Result<bool> {
     let window = part_window(&args, &scene, &opts)?;
     let blur = opts.blur;
     if let Some(r) = window {
-        // A part is not blurred (merge blurs the whole) and bakes only its rows.
-        opts.blur = 0.0;
-        opts.rows = Some([r.v0, r.v0 + r.h]);
-        opts.region = Some([r.u0, r.v0, r.w, r.h]);
-        // docs/cluster.md: with objects on, the part holding lumel (0, 0) bakes the
-        // whole atlas too — the cpu beside its rows, Vulkan by counting every pixel (a
-        // whole bake, cropped) — and the others bake terrain alone.
-        if opts.objects {
-            opts.keep_objects = carries_atlas(r);
-            if opts.keep_objects {
-                opts.region = None;
-            }
-        }
-        if opts.bounces > 0 {
-            whole_for_bounces(&mut opts, r);
-        }
+        as_part(&mut opts, r);
     }
     if !args.quiet {
         for w in inapplicable_flags(&opts, args.tile_max.is_some()) {
@@ -242,38 +227,19 @@ pub fn run(args: BakeArgs) -> Result<bool> {
 
     let t = Instant::now();
     if let Some(r) = window {
-        let part = Part {
-            header: part_header(&scene, &opts, stats.backend_name(), (r, blur), &meta),
-            lumels: Lumels::Light(crop(&lightmap, r)),
+        let baked = BakeOutput {
+            lightmap,
+            stats,
+            objects,
         };
-        let mut outputs = Outputs::new();
-        outputs
-            .stage(&out, |tmp| lumel::lightmap::part::encode(&part, tmp))
-            .context("writing the part")?;
-        // With bounces every part lights the atlas; the one holding lumel (0, 0) keeps it.
-        let objects = objects.filter(|_| carries_atlas(r));
-        if let Some(o) = &objects {
-            stage_objects(&mut outputs, o, &out, Format::Exr, args.quiet)?;
-        }
-        stats.phases_ms.set(Phase::Write, ms_since(t));
-        stats.total_ms = ms_since(start);
-        stage_stats(&mut outputs, args.stats.as_deref(), &stats)?;
-        outputs.commit().context("writing the part")?;
-        outln!(
-            "{}: part {} of a {}x{} lightmap, {} backend, {:.0} ms{}",
-            out.display(),
-            r.text(),
-            opts.size.0,
-            opts.size.1,
-            stats.backend_name(),
-            stats.total_ms,
-            if objects.is_some() {
-                ", with the object atlas"
-            } else {
-                ""
-            }
-        );
-        return Ok(true);
+        let part = PartJob {
+            scene: &scene,
+            opts: &opts,
+            out: &out,
+            meta: &meta,
+            window: (r, blur),
+        };
+        return part.write(baked, &args, [start, t]);
     }
     let mut outputs = Outputs::new();
     files::stage(&mut outputs, &lightmap, &out, format, &meta).context("writing the lightmap")?;
@@ -297,6 +263,81 @@ pub fn run(args: BakeArgs) -> Result<bool> {
         summary(&stats)
     );
     Ok(true)
+}
+
+/// `opts` for a part of window `r`: no blur (merge blurs the whole), only its rows.
+fn as_part(opts: &mut BakeOptions, r: Region) {
+    opts.blur = 0.0;
+    opts.rows = Some([r.v0, r.v0 + r.h]);
+    opts.region = Some([r.u0, r.v0, r.w, r.h]);
+    // docs/cluster.md: with objects on, the part holding lumel (0, 0) bakes the whole
+    // atlas too — the cpu beside its rows, Vulkan by counting every pixel (a whole
+    // bake, cropped) — and the others bake terrain alone.
+    if opts.objects {
+        opts.keep_objects = carries_atlas(r);
+        if opts.keep_objects {
+            opts.region = None;
+        }
+    }
+    if opts.bounces > 0 {
+        whole_for_bounces(opts, r);
+    }
+}
+
+/// A light part's bake, to be written as its part file (and the atlas, and stats).
+struct PartJob<'a> {
+    scene: &'a lumel::scene::Scene,
+    opts: &'a BakeOptions,
+    out: &'a Path,
+    meta: &'a FileMeta,
+    /// The part's window and the blur the merge applies.
+    window: (Region, f32),
+}
+
+impl PartJob<'_> {
+    /// Writes the part cropped from `baked`; `[start, t]`: when the command and the
+    /// writing began.
+    fn write(self, baked: BakeOutput, args: &BakeArgs, [start, t]: [Instant; 2]) -> Result<bool> {
+        let BakeOutput {
+            lightmap,
+            mut stats,
+            objects,
+        } = baked;
+        let (r, blur) = self.window;
+        let (out, opts) = (self.out, self.opts);
+        let part = Part {
+            header: part_header(self.scene, opts, stats.backend_name(), (r, blur), self.meta),
+            lumels: Lumels::Light(crop(&lightmap, r)),
+        };
+        let mut outputs = Outputs::new();
+        outputs
+            .stage(out, |tmp| lumel::lightmap::part::encode(&part, tmp))
+            .context("writing the part")?;
+        // With bounces every part lights the atlas; the one holding lumel (0, 0) keeps it.
+        let objects = objects.filter(|_| carries_atlas(r));
+        if let Some(o) = &objects {
+            stage_objects(&mut outputs, o, out, Format::Exr, args.quiet)?;
+        }
+        stats.phases_ms.set(Phase::Write, ms_since(t));
+        stats.total_ms = ms_since(start);
+        stage_stats(&mut outputs, args.stats.as_deref(), &stats)?;
+        outputs.commit().context("writing the part")?;
+        outln!(
+            "{}: part {} of a {}x{} lightmap, {} backend, {:.0} ms{}",
+            out.display(),
+            r.text(),
+            opts.size.0,
+            opts.size.1,
+            stats.backend_name(),
+            stats.total_ms,
+            if objects.is_some() {
+                ", with the object atlas"
+            } else {
+                ""
+            }
+        );
+        Ok(true)
+    }
 }
 
 /// Refuses, before the work, any output of the bake — the lightmap, `--stats`, the

@@ -722,6 +722,58 @@ impl Cx<'_> {
             (None, SampleKind::Grey) => size[0].max(size[1]),
             (None, SampleKind::Elevation) => 1.0,
         };
+        self.check_relief(s, &keys, hm.line, &heightmap, size, height)?;
+        let material = self.material(&keys)?;
+        let material_scale = match keys.get("materialscale") {
+            Some(e) => self.positive(e)? as f32,
+            None => 1.0,
+        };
+        let lightmap = match keys.get("lightmap") {
+            Some(e) if e.value.is_empty() => {
+                return Err(self.err(e.line, "`lightmap` is empty; expected an output path"))
+            }
+            Some(e) => {
+                let p = self.dir.join(&e.value);
+                self.confinement
+                    .check(&e.value, &p)
+                    .map_err(|m| self.err(e.line, m))?;
+                Some(p)
+            }
+            None => None,
+        };
+        let lightmap_size = self.lightmap_size(&keys, size)?;
+        Ok(TerrainSpec {
+            size: [size[0] as f32, size[1] as f32],
+            height: height as f32,
+            heightmap_path,
+            heightmap,
+            material,
+            material_scale,
+            lightmap,
+            lightmap_size,
+            ground,
+            albedo: keys.get("albedo").map(|e| self.albedo(e)).transpose()?,
+            elevation: match keys.get("elevation") {
+                Some(e) => {
+                    self.radiation_keys.push(("elevation", e.line));
+                    self.number(e, "the elevation of height 0 in metres")?
+                }
+                None => 0.0,
+            },
+        })
+    }
+
+    /// Heights finite in f32 once scaled, cells not too small, relief not too many
+    /// cells high (lumel computes in f32).
+    fn check_relief(
+        &self,
+        s: &Section,
+        keys: &Keys,
+        hm_line: usize,
+        heightmap: &Heightmap,
+        size: [f64; 2],
+        height: f64,
+    ) -> Result<()> {
         // Heights must stay finite in f32 once scaled.
         let top = heightmap
             .values
@@ -729,7 +781,7 @@ impl Cx<'_> {
             .fold(0f64, |m, v| m.max(v.abs() as f64))
             * height;
         if top > MAX_COORDINATE {
-            let line = keys.get("height").map_or(hm.line, |e| e.line);
+            let line = keys.get("height").map_or(hm_line, |e| e.line);
             return Err(self.err(
                 line,
                 format!("heights reach {top:e} (height × the largest value); expected at most {MAX_COORDINATE:e}"),
@@ -747,13 +799,18 @@ impl Cx<'_> {
             ));
         }
         if top > MAX_RELIEF * cell {
-            let line = keys.get("height").map_or(hm.line, |e| e.line);
+            let line = keys.get("height").map_or(hm_line, |e| e.line);
             return Err(self.err(
                 line,
                 format!("heights reach {top:e}, {:.3e} cells of {cell:e}; expected at most {MAX_RELIEF:e} cells (lumel computes in f32)", top / cell),
             ));
         }
-        let material = match keys.get("material") {
+        Ok(())
+    }
+
+    /// `material`: the image's path, its header read (exit 2 naming it when broken).
+    fn material(&self, keys: &Keys) -> Result<Option<PathBuf>> {
+        Ok(match keys.get("material") {
             Some(e) => {
                 let p = self.file(e, "a material image")?;
                 image::ImageReader::open(&p)
@@ -781,25 +838,13 @@ impl Cx<'_> {
                 Some(p)
             }
             None => None,
-        };
-        let material_scale = match keys.get("materialscale") {
-            Some(e) => self.positive(e)? as f32,
-            None => 1.0,
-        };
-        let lightmap = match keys.get("lightmap") {
-            Some(e) if e.value.is_empty() => {
-                return Err(self.err(e.line, "`lightmap` is empty; expected an output path"))
-            }
-            Some(e) => {
-                let p = self.dir.join(&e.value);
-                self.confinement
-                    .check(&e.value, &p)
-                    .map_err(|m| self.err(e.line, m))?;
-                Some(p)
-            }
-            None => None,
-        };
-        let lightmap_size = match keys.get("lightmapsize") {
+        })
+    }
+
+    /// `lightmapsize`: N (along the longer side) or WxH; by default 256 along the
+    /// longer side.
+    fn lightmap_size(&self, keys: &Keys, size: [f64; 2]) -> Result<(u32, u32)> {
+        Ok(match keys.get("lightmapsize") {
             // N alone: N along the longer side, as the default 256 (a square terrain:
             // N×N); WxH as written.
             Some(e) if !e.value.contains(['x', 'X']) => {
@@ -824,25 +869,6 @@ impl Cx<'_> {
                 )
             })?,
             None => default_lightmap_size([size[0] as f32, size[1] as f32]),
-        };
-        Ok(TerrainSpec {
-            size: [size[0] as f32, size[1] as f32],
-            height: height as f32,
-            heightmap_path,
-            heightmap,
-            material,
-            material_scale,
-            lightmap,
-            lightmap_size,
-            ground,
-            albedo: keys.get("albedo").map(|e| self.albedo(e)).transpose()?,
-            elevation: match keys.get("elevation") {
-                Some(e) => {
-                    self.radiation_keys.push(("elevation", e.line));
-                    self.number(e, "the elevation of height 0 in metres")?
-                }
-                None => 0.0,
-            },
         })
     }
 

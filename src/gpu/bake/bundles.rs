@@ -349,6 +349,11 @@ struct BundlePass<'c> {
     render_pass: RenderPass<'c>,
     framebuffer: Framebuffer<'c>,
     set: DescriptorSet<'c>,
+    p: BundlePipelines<'c>,
+}
+
+/// The raster's and the three compute shaders' layouts and pipelines over one set.
+struct BundlePipelines<'c> {
     draw_layout: PipelineLayout<'c>,
     pairs_layout: PipelineLayout<'c>,
     direction_layout: PipelineLayout<'c>,
@@ -357,6 +362,159 @@ struct BundlePass<'c> {
     pairs: Pipeline<'c>,
     direction: Pipeline<'c>,
     finish: Pipeline<'c>,
+}
+
+impl<'c> BundlePipelines<'c> {
+    fn new(ctx: &'c Context, render_pass: &RenderPass, set: &DescriptorSet) -> Result<Self> {
+        let draw_stages = vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT;
+        let compute = vk::ShaderStageFlags::COMPUTE;
+        let draw_layout = pipeline_layout::<BundlePush>(ctx, &set.layout, draw_stages)?;
+        let pairs_layout = pipeline_layout::<BundlePairsPush>(ctx, &set.layout, compute)?;
+        let direction_layout = pipeline_layout::<BundleDirectionPush>(ctx, &set.layout, compute)?;
+        let finish_layout = pipeline_layout::<BundleFinishPush>(ctx, &set.layout, compute)?;
+        let draw = graphics_pipeline(
+            ctx,
+            render_pass,
+            &draw_layout,
+            [&shaders::BUNDLE_VERT, &shaders::BUNDLE_FRAG],
+            &GraphicsDesc {
+                instanced: false,
+                uv: true,
+                cull: vk::CullModeFlags::NONE,
+                samples: vk::SampleCountFlags::TYPE_1,
+                color_mask: vk::ColorComponentFlags::empty(),
+            },
+        )?;
+        let pairs = compute_pipeline(ctx, &shaders::BUNDLE_PAIRS, &pairs_layout)?;
+        let direction = compute_pipeline(ctx, &shaders::BUNDLE_DIRECTION, &direction_layout)?;
+        let finish = compute_pipeline(ctx, &shaders::BUNDLE_FINISH, &finish_layout)?;
+        Ok(BundlePipelines {
+            draw_layout,
+            pairs_layout,
+            direction_layout,
+            finish_layout,
+            draw,
+            pairs,
+            direction,
+            finish,
+        })
+    }
+}
+
+/// The storage buffers: heads, the counter, then `BundlePass::buffers` in its order.
+struct Storage<'c> {
+    heads: Buffer<'c>,
+    counter: Buffer<'c>,
+    buffers: Vec<Buffer<'c>>,
+}
+
+impl<'c> Storage<'c> {
+    /// Refuses what exceeds the device's storage range, then allocates.
+    fn new(ctx: &'c Context, input: &BounceInput, capacity: u64, fb: [u32; 2]) -> Result<Self> {
+        let ids = input.light.len() as u64;
+        for (what, bytes) in [
+            ("lists", capacity * 16),
+            ("sums", ids * SUM_WORDS * 4),
+            ("light", ids * 16),
+            ("facets", input.facets.len() as u64 * 16),
+        ] {
+            if bytes > MAX_STORAGE.min(ctx.info.max_storage_buffer_range as u64) {
+                return Err(unsupported(
+                    ctx,
+                    &format!("ray-bundle {what} of {bytes} bytes exceed maxStorageBufferRange"),
+                ));
+            }
+        }
+        let storage = vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST;
+        // Heads, nodes, next and the previous bounce are read back under
+        // `--reduce readback` (the host pairs them).
+        let src = vk::BufferUsageFlags::TRANSFER_SRC;
+        let gpu = |name: &str, bytes: u64, usage: vk::BufferUsageFlags| {
+            Buffer::new(ctx, name, bytes, usage, MemoryLocation::GpuOnly)
+        };
+        let heads = gpu(
+            "bundle heads",
+            fb[0] as u64 * fb[1] as u64 * 4,
+            storage | src,
+        )?;
+        let counter = gpu("bundle counter", COUNTER_BYTES, storage | src)?;
+        let sun_map = input.sun_map.as_ref().map_or(1, |m| m.fine.len().max(1)) as u64;
+        let buffers = vec![
+            gpu("bundle nodes", capacity * 16, storage | src)?,
+            gpu("bundle next", capacity * 4, storage | src)?,
+            gpu("bundle previous bounce", ids * 16, storage | src)?,
+            gpu("bundle albedo", ids * 16, storage)?,
+            gpu("bundle sums", ids * SUM_WORDS * 4, storage)?,
+            gpu("bundle total", ids * 16, storage | src)?,
+            gpu(
+                "bundle facets",
+                input.facets.len().max(1) as u64 * 16,
+                storage,
+            )?,
+            gpu("bundle offsets", input.offsets.len() as u64 * 4, storage)?,
+            gpu("bundle bounce light", ids * 16, storage)?,
+            gpu("bundle sun map", sun_map * 16, storage)?,
+        ];
+        Ok(Storage {
+            heads,
+            counter,
+            buffers,
+        })
+    }
+
+    /// One descriptor set over every buffer, in binding order (0–11).
+    fn descriptor_set(&self, ctx: &'c Context) -> Result<DescriptorSet<'c>> {
+        let stages = vk::ShaderStageFlags::FRAGMENT | vk::ShaderStageFlags::COMPUTE;
+        let set = DescriptorSet::new(ctx, &[(vk::DescriptorType::STORAGE_BUFFER, stages); 12])?;
+        let b = &self.buffers;
+        set.write_storage_buffers(
+            ctx,
+            0,
+            &[
+                &self.heads,
+                &b[NODES],
+                &b[NEXT],
+                &self.counter,
+                &b[PREV],
+                &b[ALBEDO],
+                &b[SUMS],
+                &b[TOTAL],
+                &b[FACETS],
+                &b[OFFSETS],
+                &b[ACC],
+                &b[SUNS],
+            ],
+        );
+        Ok(set)
+    }
+}
+
+/// The lists' render target: an R32 image nothing is written to, its pass and
+/// framebuffer.
+fn list_target(
+    ctx: &Context,
+    fb: [u32; 2],
+) -> Result<(Image<'_>, RenderPass<'_>, Framebuffer<'_>)> {
+    let image = Image::new(
+        ctx,
+        "bundle target",
+        fb,
+        vk::Format::R32_UINT,
+        vk::ImageUsageFlags::COLOR_ATTACHMENT,
+        vk::ImageAspectFlags::COLOR,
+    )?;
+    let render_pass = render_pass(ctx)?;
+    let views = [image.view];
+    let framebuffer = Framebuffer::create(
+        ctx,
+        &vk::FramebufferCreateInfo::default()
+            .render_pass(render_pass.raw)
+            .attachments(&views)
+            .width(fb[0])
+            .height(fb[1])
+            .layers(1),
+    )?;
+    Ok((image, render_pass, framebuffer))
 }
 
 /// Indices into `BundlePass::buffers`, in binding order after heads (0) and the
@@ -383,22 +541,10 @@ impl<'c> BundlePass<'c> {
     fn new(ctx: &'c Context, shots: &OneShot, input: &BounceInput, fb: [u32; 2]) -> Result<Self> {
         let ids = input.light.len() as u64;
         let capacity = node_capacity(input);
-        for (what, bytes) in [
-            ("lists", capacity * 16),
-            ("sums", ids * SUM_WORDS * 4),
-            ("light", ids * 16),
-            ("facets", input.facets.len() as u64 * 16),
-        ] {
-            if bytes > MAX_STORAGE.min(ctx.info.max_storage_buffer_range as u64) {
-                return Err(unsupported(
-                    ctx,
-                    &format!("ray-bundle {what} of {bytes} bytes exceed maxStorageBufferRange"),
-                ));
-            }
-        }
+        let storage = Storage::new(ctx, input, capacity, fb)?;
+        let buffers = &storage.buffers;
         let (terrain_v, index_data) = terrain_vertices(input.terrain);
         let mesh_v = mesh_vertices(input);
-        let storage = vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST;
         let gpu = |name: &str, bytes: u64, usage: vk::BufferUsageFlags| {
             Buffer::new(
                 ctx,
@@ -422,45 +568,10 @@ impl<'c> BundlePass<'c> {
                 (mesh_v.len() / 5) as u32,
             )),
         };
-        // Heads, nodes, next and the previous bounce are read back under
-        // `--reduce readback` (the host pairs them).
-        let src = vk::BufferUsageFlags::TRANSFER_SRC;
-        let heads = gpu(
-            "bundle heads",
-            fb[0] as u64 * fb[1] as u64 * 4,
-            storage | src,
-        )?;
-        let counter = Buffer::new(
-            ctx,
-            "bundle counter",
-            COUNTER_BYTES,
-            storage | vk::BufferUsageFlags::TRANSFER_SRC,
-            MemoryLocation::GpuOnly,
-        )?;
-        let buffers = vec![
-            gpu("bundle nodes", capacity * 16, storage | src)?,
-            gpu("bundle next", capacity * 4, storage | src)?,
-            gpu("bundle previous bounce", ids * 16, storage | src)?,
-            gpu("bundle albedo", ids * 16, storage)?,
-            gpu("bundle sums", ids * SUM_WORDS * 4, storage)?,
-            gpu("bundle total", ids * 16, storage | src)?,
-            gpu(
-                "bundle facets",
-                input.facets.len().max(1) as u64 * 16,
-                storage,
-            )?,
-            gpu("bundle offsets", input.offsets.len() as u64 * 4, storage)?,
-            gpu("bundle bounce light", ids * 16, storage)?,
-            gpu(
-                "bundle sun map",
-                input.sun_map.as_ref().map_or(1, |m| m.fine.len().max(1)) as u64 * 16,
-                storage,
-            )?,
-        ];
         let light = vec4s(&input.light);
         let (first, fine) = first_light(input);
         let albedo = vec4s(&input.albedo);
-        let parts: Vec<(&[u8], &Buffer)> = vec![
+        let mut parts: Vec<(&[u8], &Buffer)> = vec![
             (bytemuck::cast_slice(&terrain_v), &terrain),
             (bytemuck::cast_slice(&index_data), &indices),
             (bytemuck::cast_slice(&first), &buffers[PREV]),
@@ -469,7 +580,6 @@ impl<'c> BundlePass<'c> {
             (bytemuck::cast_slice(&input.facets), &buffers[FACETS]),
             (bytemuck::cast_slice(&input.offsets), &buffers[OFFSETS]),
         ];
-        let mut parts = parts;
         if let Some(fine) = &fine {
             parts.push((bytemuck::cast_slice(fine), &buffers[SUNS]));
         }
@@ -480,75 +590,16 @@ impl<'c> BundlePass<'c> {
             ctx,
             shots,
             &parts,
-            &[&buffers[SUMS], &buffers[ACC], &counter],
+            &[&buffers[SUMS], &buffers[ACC], &storage.counter],
         )?;
-        let image = Image::new(
-            ctx,
-            "bundle target",
-            fb,
-            vk::Format::R32_UINT,
-            vk::ImageUsageFlags::COLOR_ATTACHMENT,
-            vk::ImageAspectFlags::COLOR,
-        )?;
-        let render_pass = render_pass(ctx)?;
-        let views = [image.view];
-        let framebuffer = Framebuffer::create(
-            ctx,
-            &vk::FramebufferCreateInfo::default()
-                .render_pass(render_pass.raw)
-                .attachments(&views)
-                .width(fb[0])
-                .height(fb[1])
-                .layers(1),
-        )?;
-        let stages = vk::ShaderStageFlags::FRAGMENT | vk::ShaderStageFlags::COMPUTE;
-        let set = DescriptorSet::new(ctx, &[(vk::DescriptorType::STORAGE_BUFFER, stages); 12])?;
-        let b = &buffers;
-        set.write_storage_buffers(
-            ctx,
-            0,
-            &[
-                &heads,
-                &b[NODES],
-                &b[NEXT],
-                &counter,
-                &b[PREV],
-                &b[ALBEDO],
-                &b[SUMS],
-                &b[TOTAL],
-                &b[FACETS],
-                &b[OFFSETS],
-                &b[ACC],
-                &b[SUNS],
-            ],
-        );
-        let draw_stages = vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT;
-        let draw_layout = pipeline_layout::<BundlePush>(ctx, &set.layout, draw_stages)?;
-        let pairs_layout =
-            pipeline_layout::<BundlePairsPush>(ctx, &set.layout, vk::ShaderStageFlags::COMPUTE)?;
-        let direction_layout = pipeline_layout::<BundleDirectionPush>(
-            ctx,
-            &set.layout,
-            vk::ShaderStageFlags::COMPUTE,
-        )?;
-        let finish_layout =
-            pipeline_layout::<BundleFinishPush>(ctx, &set.layout, vk::ShaderStageFlags::COMPUTE)?;
-        let draw = graphics_pipeline(
-            ctx,
-            &render_pass,
-            &draw_layout,
-            [&shaders::BUNDLE_VERT, &shaders::BUNDLE_FRAG],
-            &GraphicsDesc {
-                instanced: false,
-                uv: true,
-                cull: vk::CullModeFlags::NONE,
-                samples: vk::SampleCountFlags::TYPE_1,
-                color_mask: vk::ColorComponentFlags::empty(),
-            },
-        )?;
-        let pairs = compute_pipeline(ctx, &shaders::BUNDLE_PAIRS, &pairs_layout)?;
-        let direction = compute_pipeline(ctx, &shaders::BUNDLE_DIRECTION, &direction_layout)?;
-        let finish = compute_pipeline(ctx, &shaders::BUNDLE_FINISH, &finish_layout)?;
+        let (image, render_pass, framebuffer) = list_target(ctx, fb)?;
+        let set = storage.descriptor_set(ctx)?;
+        let Storage {
+            heads,
+            counter,
+            buffers,
+        } = storage;
+        let p = BundlePipelines::new(ctx, &render_pass, &set)?;
         Ok(BundlePass {
             terrain,
             indices,
@@ -568,14 +619,7 @@ impl<'c> BundlePass<'c> {
             render_pass,
             framebuffer,
             set,
-            draw_layout,
-            pairs_layout,
-            direction_layout,
-            finish_layout,
-            draw,
-            pairs,
-            direction,
-            finish,
+            p,
         })
     }
 
@@ -646,11 +690,11 @@ impl<'c> BundlePass<'c> {
                     if first { self.sun_factor } else { 0 },
                 ],
             };
-            dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::COMPUTE, self.pairs.raw);
-            self.bind(dev, c, vk::PipelineBindPoint::COMPUTE, &self.pairs_layout);
+            dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::COMPUTE, self.p.pairs.raw);
+            self.bind(dev, c, vk::PipelineBindPoint::COMPUTE, &self.p.pairs_layout);
             dev.cmd_push_constants(
                 c,
-                self.pairs_layout.raw,
+                self.p.pairs_layout.raw,
                 vk::ShaderStageFlags::COMPUTE,
                 0,
                 bytemuck::bytes_of(&push),
@@ -673,16 +717,16 @@ impl<'c> BundlePass<'c> {
                 grid: [self.ids, self.size[0], self.size[1], 0],
                 atlas: [self.atlas[0], self.atlas[1], 0, 0],
             };
-            dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::COMPUTE, self.direction.raw);
+            dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::COMPUTE, self.p.direction.raw);
             self.bind(
                 dev,
                 c,
                 vk::PipelineBindPoint::COMPUTE,
-                &self.direction_layout,
+                &self.p.direction_layout,
             );
             dev.cmd_push_constants(
                 c,
-                self.direction_layout.raw,
+                self.p.direction_layout.raw,
                 vk::ShaderStageFlags::COMPUTE,
                 0,
                 bytemuck::bytes_of(&push),
@@ -703,11 +747,16 @@ impl<'c> BundlePass<'c> {
         unsafe {
             global_barrier(dev, c);
             let push = BundleFinishPush { ids: self.ids };
-            dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::COMPUTE, self.finish.raw);
-            self.bind(dev, c, vk::PipelineBindPoint::COMPUTE, &self.finish_layout);
+            dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::COMPUTE, self.p.finish.raw);
+            self.bind(
+                dev,
+                c,
+                vk::PipelineBindPoint::COMPUTE,
+                &self.p.finish_layout,
+            );
             dev.cmd_push_constants(
                 c,
-                self.finish_layout.raw,
+                self.p.finish_layout.raw,
                 vk::ShaderStageFlags::COMPUTE,
                 0,
                 bytemuck::bytes_of(&push),
@@ -780,11 +829,11 @@ impl<'c> BundlePass<'c> {
             dev.cmd_begin_render_pass(c, &begin, vk::SubpassContents::INLINE);
             dev.cmd_set_viewport(c, 0, &[viewport]);
             dev.cmd_set_scissor(c, 0, &[scissor]);
-            dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::GRAPHICS, self.draw.raw);
-            self.bind(dev, c, vk::PipelineBindPoint::GRAPHICS, &self.draw_layout);
+            dev.cmd_bind_pipeline(c, vk::PipelineBindPoint::GRAPHICS, self.p.draw.raw);
+            self.bind(dev, c, vk::PipelineBindPoint::GRAPHICS, &self.p.draw_layout);
             dev.cmd_push_constants(
                 c,
-                self.draw_layout.raw,
+                self.p.draw_layout.raw,
                 stages,
                 0,
                 bytemuck::bytes_of(&push),

@@ -57,6 +57,78 @@ struct ObjectDraw<'c> {
     atlas: [u32; 4],
 }
 
+/// The pass's index image (R32, what the reductions read), depth, render pass and
+/// framebuffer for a `framebuffer`-sized tile.
+struct Attachments<'c> {
+    color: Image<'c>,
+    depth: Image<'c>,
+    render_pass: RenderPass<'c>,
+    framebuffer: Framebuffer<'c>,
+}
+
+impl<'c> Attachments<'c> {
+    fn new(ctx: &'c Context, framebuffer: [u32; 2]) -> Result<Self> {
+        let color = Image::new(
+            ctx,
+            "index image",
+            framebuffer,
+            vk::Format::R32_UINT,
+            vk::ImageUsageFlags::COLOR_ATTACHMENT
+                | vk::ImageUsageFlags::STORAGE
+                | vk::ImageUsageFlags::TRANSFER_SRC,
+            vk::ImageAspectFlags::COLOR,
+        )?;
+        let depth = Image::new(
+            ctx,
+            "depth",
+            framebuffer,
+            vk::Format::D32_SFLOAT,
+            vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT,
+            vk::ImageAspectFlags::DEPTH,
+        )?;
+        let render_pass = create_render_pass(ctx)?;
+        let attachments = [color.view, depth.view];
+        let fb_info = vk::FramebufferCreateInfo::default()
+            .render_pass(render_pass.raw)
+            .attachments(&attachments)
+            .width(framebuffer[0])
+            .height(framebuffer[1])
+            .layers(1);
+        let framebuffer = Framebuffer::create(ctx, &fb_info)?;
+        Ok(Attachments {
+            color,
+            depth,
+            render_pass,
+            framebuffer,
+        })
+    }
+}
+
+/// The light shaders' set: the lumel index texture (nearest) and the counts.
+fn index_set<'c>(
+    ctx: &'c Context,
+    sampler: &Sampler,
+    index_texture: &Image,
+    all_counts: &Buffer,
+) -> Result<DescriptorSet<'c>> {
+    let set = DescriptorSet::new(
+        ctx,
+        &[
+            (
+                vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+                vk::ShaderStageFlags::FRAGMENT,
+            ),
+            (
+                vk::DescriptorType::STORAGE_BUFFER,
+                vk::ShaderStageFlags::FRAGMENT,
+            ),
+        ],
+    )?;
+    set.write_sampled_image(ctx, 0, sampler.raw, index_texture.view);
+    set.write_storage_buffers(ctx, 1, &[all_counts]);
+    Ok(set)
+}
+
 /// Vertex data for `atlas`'s triangles: x, y, z, u, v per corner, each triangle wound
 /// as the terrain's are for the same front (its (b − a) × (c − a) points to the back).
 pub(super) fn object_vertices(atlas: &ObjectAtlas) -> Vec<f32> {
@@ -143,49 +215,14 @@ impl<'c> LightPass<'c> {
             &mesh_buffers,
             (bytemuck::cast_slice(&index_texels), &index_texture),
         )?;
-        let color = Image::new(
-            ctx,
-            "index image",
-            framebuffer,
-            vk::Format::R32_UINT,
-            vk::ImageUsageFlags::COLOR_ATTACHMENT
-                | vk::ImageUsageFlags::STORAGE
-                | vk::ImageUsageFlags::TRANSFER_SRC,
-            vk::ImageAspectFlags::COLOR,
-        )?;
-        let depth = Image::new(
-            ctx,
-            "depth",
-            framebuffer,
-            vk::Format::D32_SFLOAT,
-            vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT,
-            vk::ImageAspectFlags::DEPTH,
-        )?;
-        let render_pass = create_render_pass(ctx)?;
-        let attachments = [color.view, depth.view];
-        let fb_info = vk::FramebufferCreateInfo::default()
-            .render_pass(render_pass.raw)
-            .attachments(&attachments)
-            .width(framebuffer[0])
-            .height(framebuffer[1])
-            .layers(1);
-        let fb = Framebuffer::create(ctx, &fb_info)?;
+        let Attachments {
+            color,
+            depth,
+            render_pass,
+            framebuffer: fb,
+        } = Attachments::new(ctx, framebuffer)?;
         let sampler = Sampler::create(ctx, &nearest_sampler())?;
-        let set = DescriptorSet::new(
-            ctx,
-            &[
-                (
-                    vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
-                    vk::ShaderStageFlags::FRAGMENT,
-                ),
-                (
-                    vk::DescriptorType::STORAGE_BUFFER,
-                    vk::ShaderStageFlags::FRAGMENT,
-                ),
-            ],
-        )?;
-        set.write_sampled_image(ctx, 0, sampler.raw, index_texture.view);
-        set.write_storage_buffers(ctx, 1, &[all_counts]);
+        let set = index_set(ctx, &sampler, &index_texture, all_counts)?;
         let layout = pipeline_layout::<LightPush>(ctx, &set.layout, vk::ShaderStageFlags::VERTEX)?;
         let pipeline = |sources, geometry| {
             create_light_pipeline(ctx, &render_pass, &layout, sources, geometry)

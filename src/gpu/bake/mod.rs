@@ -117,23 +117,16 @@ fn injected_fault(stage: &str) -> Result<()> {
     .into())
 }
 
-fn run(
+/// The bake's plan over the points its views must hold: the terrain's, and each lit
+/// mesh's corners (refused where the atlas exceeds the device's images).
+fn fitted_plan(
     ctx: &Context,
     scene: &Scene,
     params: &VulkanParams,
-    progress: &dyn Progress,
-) -> Result<VulkanBaked> {
-    let t_prepare = Instant::now();
-    let [w, h] = params.size;
+    terrain: &Terrain,
+    geometry: &TerrainGeometry,
+) -> Result<Plan> {
     let max_dim = ctx.info.max_image_dimension_2d;
-    if w > max_dim || h > max_dim {
-        return Err(unsupported(
-            ctx,
-            &format!("a {w}x{h} index texture exceeds maxImageDimension2D {max_dim}"),
-        ));
-    }
-    let terrain = Terrain::from_spec(&scene.terrain);
-    let geometry = TerrainGeometry::new(&terrain);
     let atlas = params.atlas;
     if let Some(a) = atlas {
         if a.size[0] > max_dim || a.size[1] > max_dim {
@@ -146,10 +139,6 @@ fn run(
             ));
         }
     }
-    // With objects on, the meshes with texels are drawn by the object pipeline; the
-    // others stay occluders.
-    let in_atlas = |i: usize| atlas.is_some_and(|a| a.instances.iter().any(|inst| inst.mesh == i));
-    let meshes = MeshGeometry::of(scene, |i| !in_atlas(i));
     let corners: Vec<glam::Vec3> = scene
         .meshes
         .iter()
@@ -171,7 +160,32 @@ fn run(
     let groups: Vec<&[glam::Vec3]> = std::iter::once(&geometry.points[..])
         .chain(lit.iter().map(|c| &c[..]))
         .collect();
-    let plan = Plan::new(scene, params, &terrain, &fitted, &corners, &groups, max_dim)?;
+    Plan::new(scene, params, terrain, &fitted, &corners, &groups, max_dim)
+}
+
+fn run(
+    ctx: &Context,
+    scene: &Scene,
+    params: &VulkanParams,
+    progress: &dyn Progress,
+) -> Result<VulkanBaked> {
+    let t_prepare = Instant::now();
+    let [w, h] = params.size;
+    let max_dim = ctx.info.max_image_dimension_2d;
+    if w > max_dim || h > max_dim {
+        return Err(unsupported(
+            ctx,
+            &format!("a {w}x{h} index texture exceeds maxImageDimension2D {max_dim}"),
+        ));
+    }
+    let terrain = Terrain::from_spec(&scene.terrain);
+    let geometry = TerrainGeometry::new(&terrain);
+    let atlas = params.atlas;
+    let plan = fitted_plan(ctx, scene, params, &terrain, &geometry)?;
+    // With objects on, the meshes with texels are drawn by the object pipeline; the
+    // others stay occluders.
+    let in_atlas = |i: usize| atlas.is_some_and(|a| a.instances.iter().any(|inst| inst.mesh == i));
+    let meshes = MeshGeometry::of(scene, |i| !in_atlas(i));
     let texels = atlas.map_or(0, |a| a.texel_count());
     (params.memory_check)(plan.framebuffer[0] as u64 * plan.framebuffer[1] as u64)?;
 
