@@ -725,13 +725,7 @@ fn cycles_indirect(
         .expect("blender runs");
     let log = String::from_utf8_lossy(&o.stdout);
     assert!(log.contains("LUMEL baked direct"), "{log}");
-    let read = |tag: &str| -> Vec<f32> {
-        std::fs::read(format!("{}-{tag}.f32", out.display()))
-            .unwrap()
-            .chunks_exact(4)
-            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-            .collect()
-    };
+    let read = |tag: &str| read_f32s(&format!("{}-{tag}.f32", out.display()));
     let (both, direct) = (read("both"), read("direct"));
     assert_eq!(both.len(), (res * res * 3) as usize);
     let mut sum = vec![[0.0f64; 3]; (w * h) as usize];

@@ -51,13 +51,7 @@ fn against_blender(dir: &Path, map: &Path, t: f64, sun: [f64; 3]) -> (f64, f64) 
         .expect("blender runs");
     let log = String::from_utf8_lossy(&o.stdout);
     assert!(log.contains("LUMEL rendered mask"), "{log}");
-    let read = |tag: &str| -> Vec<f32> {
-        std::fs::read(format!("{}-{tag}.f32", out.display()))
-            .unwrap()
-            .chunks_exact(4)
-            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-            .collect()
-    };
+    let read = |tag: &str| read_f32s(&format!("{}-{tag}.f32", out.display()));
     let (sky, lumel, mask) = (read("sky"), read("map"), read("mask"));
     assert_eq!(sky.len(), 256 * 128 * 3);
     let (mut a, mut b) = (Vec::new(), Vec::new());

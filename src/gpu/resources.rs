@@ -259,6 +259,24 @@ owned_handle!(
     Framebuffer, vk::Framebuffer, vk::FramebufferCreateInfo, create_framebuffer,
     "vkCreateFramebuffer", destroy_framebuffer
 );
+impl<'c> Framebuffer<'c> {
+    /// A one-layer framebuffer of `extent` over `views` for `render_pass`.
+    pub fn of_views(
+        ctx: &'c Context,
+        render_pass: &RenderPass,
+        views: &[vk::ImageView],
+        extent: [u32; 2],
+    ) -> Result<Self, GpuError> {
+        let info = vk::FramebufferCreateInfo::default()
+            .render_pass(render_pass.raw)
+            .attachments(views)
+            .width(extent[0])
+            .height(extent[1])
+            .layers(1);
+        Self::create(ctx, &info)
+    }
+}
+
 owned_handle!(
     /// A pipeline layout.
     PipelineLayout, vk::PipelineLayout, vk::PipelineLayoutCreateInfo, create_pipeline_layout,

@@ -271,3 +271,12 @@ pub fn light_scenes() -> Vec<PathBuf> {
     v.sort();
     v
 }
+
+/// A file of little-endian f32s (what tests/tools' Blender scripts write).
+pub fn read_f32s(path: &str) -> Vec<f32> {
+    std::fs::read(path)
+        .unwrap_or_else(|e| panic!("{path}: {e}"))
+        .chunks_exact(4)
+        .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+        .collect()
+}

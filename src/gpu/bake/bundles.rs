@@ -504,16 +504,7 @@ fn list_target(
         vk::ImageAspectFlags::COLOR,
     )?;
     let render_pass = render_pass(ctx)?;
-    let views = [image.view];
-    let framebuffer = Framebuffer::create(
-        ctx,
-        &vk::FramebufferCreateInfo::default()
-            .render_pass(render_pass.raw)
-            .attachments(&views)
-            .width(fb[0])
-            .height(fb[1])
-            .layers(1),
-    )?;
+    let framebuffer = Framebuffer::of_views(ctx, &render_pass, &[image.view], fb)?;
     Ok((image, render_pass, framebuffer))
 }
 

@@ -87,14 +87,8 @@ impl<'c> Attachments<'c> {
             vk::ImageAspectFlags::DEPTH,
         )?;
         let render_pass = create_render_pass(ctx)?;
-        let attachments = [color.view, depth.view];
-        let fb_info = vk::FramebufferCreateInfo::default()
-            .render_pass(render_pass.raw)
-            .attachments(&attachments)
-            .width(framebuffer[0])
-            .height(framebuffer[1])
-            .layers(1);
-        let framebuffer = Framebuffer::create(ctx, &fb_info)?;
+        let views = [color.view, depth.view];
+        let framebuffer = Framebuffer::of_views(ctx, &render_pass, &views, framebuffer)?;
         Ok(Attachments {
             color,
             depth,

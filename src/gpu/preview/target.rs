@@ -65,13 +65,7 @@ impl<'c> Target<'c> {
         )?;
         let render_pass = create_render_pass(ctx, samples)?;
         let views = [color_ms.view, depth_ms.view, resolved.view];
-        let fb_info = vk::FramebufferCreateInfo::default()
-            .render_pass(render_pass.raw)
-            .attachments(&views)
-            .width(extent[0])
-            .height(extent[1])
-            .layers(1);
-        let framebuffer = Framebuffer::create(ctx, &fb_info)?;
+        let framebuffer = Framebuffer::of_views(ctx, &render_pass, &views, extent)?;
         Ok(Target {
             _color_ms: color_ms,
             _depth_ms: depth_ms,
