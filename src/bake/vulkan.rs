@@ -40,32 +40,18 @@ pub fn bake_on(
     start: Instant,
 ) -> Result<BakeOutput> {
     let (atlas, hidden) = bounce::atlas(scene, opts)?;
-    let sampling = vulkan_sampling(opts, scene)?;
-    let device_limit = ctx.device_memory();
+    let lit = atlas.as_ref().map(|(a, _)| a);
     // The estimate checked, kept for `--stats`.
     let estimated = std::cell::Cell::new(memory::Estimate::default());
     let memory_check = |framebuffer: u64| {
-        let need = memory::estimate(
-            scene,
-            opts,
-            true,
-            framebuffer,
-            atlas.as_ref().map(|(a, _)| a),
-        );
-        estimated.set(need);
-        memory::check(need.host, memory::host_limit()?, "host")?;
-        memory::check(need.device, memory::device_limit(device_limit)?, "device")
+        estimated.set(check_memory(ctx, scene, opts, framebuffer, lit)?);
+        Ok(())
     };
     let params = VulkanParams {
-        size: [opts.size.0, opts.size.1],
-        sampling,
         sky_directions: opts.sky_directions(scene),
-        sky_measure: opts.sky_measure(),
-        tile_max: opts.tile_max,
-        reduce: opts.reduce,
         region: opts.region,
-        atlas: atlas.as_ref().map(|(a, _)| a),
-        memory_check: &memory_check,
+        atlas: lit,
+        ..vulkan_params(scene, opts, &memory_check)?
     };
     let mut baked = crate::gpu::bake(ctx, scene, &params, progress)?;
     if let Some((a, _)) = &atlas {
@@ -242,28 +228,51 @@ fn suns_alone(
         region: None,
         ..opts.clone()
     };
-    let memory_check = |framebuffer: u64| {
-        let need = memory::estimate(suns, &opts, true, framebuffer, None);
-        memory::check(need.host, memory::host_limit()?, "host")?;
-        memory::check(
-            need.device,
-            memory::device_limit(ctx.device_memory())?,
-            "device",
-        )
-    };
-    let params = VulkanParams {
-        size: [size.0, size.1],
-        sampling: vulkan_sampling(&opts, suns)?,
+    let memory_check =
+        |framebuffer: u64| check_memory(ctx, suns, &opts, framebuffer, None).map(|_| ());
+    // No sky: the sky's directions are not drawn.
+    let params = vulkan_params(suns, &opts, &memory_check)?;
+    let baked = crate::gpu::bake(ctx, suns, &params, &crate::progress::NoProgress)?;
+    Ok(baked.lumels)
+}
+
+/// Checks the memory a bake of `scene` with `opts` needs for a `framebuffer`-pixel
+/// raster (and `atlas`) against the host's and the device's limits; the estimate.
+fn check_memory(
+    ctx: &Context,
+    scene: &Scene,
+    opts: &BakeOptions,
+    framebuffer: u64,
+    atlas: Option<&crate::geometry::objects::ObjectAtlas>,
+) -> Result<memory::Estimate> {
+    let need = memory::estimate(scene, opts, true, framebuffer, atlas);
+    memory::check(need.host, memory::host_limit()?, "host")?;
+    memory::check(
+        need.device,
+        memory::device_limit(ctx.device_memory())?,
+        "device",
+    )?;
+    Ok(need)
+}
+
+/// `opts`' device parameters for the terrain alone over the whole lightmap, no sky
+/// directions (a bake sets its sky, region and atlas on top).
+fn vulkan_params<'a>(
+    scene: &Scene,
+    opts: &BakeOptions,
+    memory_check: &'a dyn Fn(u64) -> Result<()>,
+) -> Result<VulkanParams<'a>> {
+    Ok(VulkanParams {
+        size: [opts.size.0, opts.size.1],
+        sampling: vulkan_sampling(opts, scene)?,
         sky_directions: 0,
         sky_measure: opts.sky_measure(),
         tile_max: opts.tile_max,
         reduce: opts.reduce,
         region: None,
         atlas: None,
-        memory_check: &memory_check,
-    };
-    let baked = crate::gpu::bake(ctx, suns, &params, &crate::progress::NoProgress)?;
-    Ok(baked.lumels)
+        memory_check,
+    })
 }
 
 /// The resolution and passes for `opts` on `scene`: the quality's, with explicit flags
