@@ -159,12 +159,15 @@ pub fn decide(
 /// scenes/hills.ini --backend cpu --stats S.json` gives both counts and the trace time).
 const HORIZON_WALK_RAYS: f64 = 3.0;
 
-/// Whether the scene has a sky (an ambient light).
+/// Whether the scene has a sky (an ambient light or an image sky).
 fn has_ambient(scene: &Scene) -> bool {
-    scene
-        .lights
-        .iter()
-        .any(|l| l.kind == crate::scene::lighting::LightKind::Ambient)
+    scene.lights.iter().any(|l| {
+        matches!(
+            l.kind,
+            crate::scene::lighting::LightKind::Ambient
+                | crate::scene::lighting::LightKind::Image(_)
+        )
+    })
 }
 
 /// The Vulkan baker's sky directions (its K), 0 without an ambient light.

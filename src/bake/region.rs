@@ -79,6 +79,11 @@ pub fn part_hash(scene: &Scene, opts: &BakeOptions, baker: &str) -> String {
     for m in &scene.meshes {
         eat(&std::fs::read(&m.file).unwrap_or_default());
     }
+    for l in &scene.lights {
+        if let crate::scene::lighting::LightKind::Image(m) = &l.kind {
+            eat(&std::fs::read(&m.image.path).unwrap_or_default());
+        }
+    }
     let flags = format!(
         "{baker} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} objects {:?} {:?} bounces {} {:?}",
         opts.output,

@@ -45,7 +45,7 @@ pub fn vulkan_sky_directions(scene: &Scene, quality: Quality, measure: Measure) 
         .enumerate()
         .map(|(i, &(o, n))| {
             let mut rays = 0;
-            truth.at(&cs, o, n, HorizonSky::rotation(i as u64, 0), &mut rays) as f64
+            truth.at(&cs, o, n, HorizonSky::rotation(i as u64, 0), &mut rays)[0] as f64
         })
         .collect();
     let bound = quality.bound();

@@ -197,7 +197,18 @@ fn sun_map(
         return Ok(None);
     };
     let mut suns = scene.clone();
+    // An image sky's suns (split out of its map) are suns too.
+    let split = crate::scene::lighting::LightSet::new(&scene.lights)
+        .image
+        .map(|sky| sky.suns.clone())
+        .unwrap_or_default();
     suns.lights.retain(|l| l.toward_light().is_some());
+    suns.lights
+        .extend(split.into_iter().map(|s| crate::scene::lighting::Light {
+            name: String::new(),
+            kind: crate::scene::lighting::LightKind::Directional { travel: -s.toward },
+            color: s.color,
+        }));
     if suns.lights.is_empty() {
         return Ok(None);
     }

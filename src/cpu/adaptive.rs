@@ -24,7 +24,7 @@ use super::{lift, CpuBake, CpuParams, CpuScene};
 use crate::geometry::terrain::Terrain;
 use crate::lightmap::Lightmap;
 use crate::progress::Progress;
-use crate::scene::lighting::{sky_directions, Lamp, Light, LightSet};
+use crate::scene::lighting::{fixed_sky, Lamp, Light, LightSet};
 use glam::Vec3;
 use rayon::prelude::*;
 
@@ -181,6 +181,7 @@ fn classes(
 ) -> Classes {
     let LightSet {
         ambient,
+        image,
         suns,
         lamps,
     } = LightSet::new(lights);
@@ -210,14 +211,10 @@ fn classes(
     let mut mesh_share = None;
     match (ambient, sky) {
         (None, _) => {}
-        (Some(amb), Sky::Fixed(0)) => flat = amb,
+        (Some(amb), Sky::Fixed(0)) => flat = image.as_ref().map_or(amb, |i| i.open_flat),
         (Some(amb), Sky::Fixed(k)) => {
-            let w = measure.weight(k);
-            for d in sky_directions(k) {
-                join(
-                    adaptive.sky,
-                    (Target::Toward(d, measure), amb.map(|c| c * w)),
-                );
+            for (d, col) in fixed_sky(amb, image.as_deref(), k, measure) {
+                join(adaptive.sky, (Target::Toward(d, measure), col));
             }
         }
         (
@@ -228,13 +225,15 @@ fn classes(
                 refine,
             },
         ) => {
-            let hs = HorizonSky::new(sectors, mesh_directions, refine, measure);
+            let hs =
+                HorizonSky::new(sectors, mesh_directions, refine, measure).under(image.as_ref());
             if meshes {
                 let class = |t: fn(Vec3, Measure) -> Target| Class {
                     targets: hs
                         .mesh_directions
                         .iter()
-                        .map(|d| (t(*d, measure), [hs.mesh_weight, 0.0, 0.0]))
+                        .zip(hs.mesh_colors())
+                        .map(|(d, col)| (t(*d, measure), *col))
                         .collect(),
                     grid: adaptive.sky,
                     stretch: adaptive.stretch,
@@ -314,7 +313,7 @@ pub(super) fn bake(
                 }
                 for (a, sh) in acc.iter_mut().zip(&share) {
                     for c in 0..3 {
-                        a[c] += amb[c] as f64 * sh[0];
+                        a[c] += amb[c] as f64 * sh[c];
                     }
                 }
             }
@@ -480,7 +479,7 @@ impl HorizonField {
         let mut normals = Vec::new();
         let mut walks = 0u64;
         for (u, out) in acc.iter_mut().enumerate() {
-            let (mut sum, mut weight) = (0.0f64, 0.0f64);
+            let (mut sum, mut weight) = ([0.0f64; 3], 0.0f64);
             for cb in 0..cz {
                 let row = v * cz + cb - self.row0;
                 for ca in 0..cx {
@@ -505,11 +504,12 @@ impl HorizonField {
                         origin: [a0 as f32 / cx as f32 * su, g as f32 / cz as f32 * sv],
                         side: [su / cx as f32, sv / cz as f32],
                     };
-                    sum += cell_share(scene, hs, &cell, &pieces, &normals, &mut walks);
+                    let e = cell_share(scene, hs, &cell, &pieces, &normals, &mut walks);
+                    (0..3).for_each(|ch| sum[ch] += e[ch]);
                 }
             }
-            for (o, c) in out.iter_mut().zip(amb) {
-                *o += c as f64 * sum / weight;
+            for ((o, c), s) in out.iter_mut().zip(amb).zip(sum) {
+                *o += c as f64 * s / weight;
             }
         }
         walks
@@ -544,47 +544,48 @@ fn cell_share(
     pieces: &[Piece],
     normals: &[(Vec3, f64)],
     walks: &mut u64,
-) -> f64 {
+) -> [f64; 3] {
     let mut spread = 0.0f64;
-    let mut at_corners: Vec<(Vec3, [f64; 4])> = Vec::with_capacity(normals.len());
+    let mut at_corners: Vec<(Vec3, [[f64; 3]; 4])> = Vec::with_capacity(normals.len());
     for (nrm, _) in normals {
-        let a = cell.horizons.map(|(g, r)| hs.terrain_share(*nrm, g, r));
-        let (lo, hi) = a
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| {
-                (l.min(x), h.max(x))
-            });
-        spread = spread.max(hi - lo);
+        let a = cell.horizons.map(|(g, r)| hs.terrain_light(*nrm, g, r));
+        for ch in 0..3 {
+            let (lo, hi) = a
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| {
+                    (l.min(x[ch]), h.max(x[ch]))
+                });
+            spread = spread.max((hi - lo) * hs.scale[ch]);
+        }
         at_corners.push((*nrm, a));
     }
+    let mut sum = [0.0f64; 3];
     if spread <= hs.refine as f64 {
-        return pieces
-            .iter()
-            .map(|p| {
-                let fx = ((p.position.x - cell.origin[0]) / cell.side[0]).clamp(0.0, 1.0) as f64;
-                let fz = ((p.position.z - cell.origin[1]) / cell.side[1]).clamp(0.0, 1.0) as f64;
-                let a = at_corners
-                    .iter()
-                    .find(|(n, _)| *n == p.normal)
-                    .map_or([0.0; 4], |e| e.1);
-                let top = a[0] + (a[1] - a[0]) * fx;
-                let bottom = a[2] + (a[3] - a[2]) * fx;
-                (top + (bottom - top) * fz) * p.weight as f64
-            })
-            .sum();
+        for p in pieces {
+            let fx = ((p.position.x - cell.origin[0]) / cell.side[0]).clamp(0.0, 1.0) as f64;
+            let fz = ((p.position.z - cell.origin[1]) / cell.side[1]).clamp(0.0, 1.0) as f64;
+            let a = at_corners
+                .iter()
+                .find(|(n, _)| *n == p.normal)
+                .map_or([[0.0; 3]; 4], |e| e.1);
+            for (ch, s) in sum.iter_mut().enumerate() {
+                let top = a[0][ch] + (a[1][ch] - a[0][ch]) * fx;
+                let bottom = a[2][ch] + (a[3][ch] - a[2][ch]) * fx;
+                *s += (top + (bottom - top) * fz) * p.weight as f64;
+            }
+        }
+        return sum;
     }
     let (ca, cb) = cell.index;
     let mut g = vec![0.0f32; hs.n];
-    pieces
-        .iter()
-        .enumerate()
-        .map(|(k, p)| {
-            let r = HorizonSky::rotation(ca << 12 | k as u64, cb);
-            hs.horizons(scene, p.origin, r, &mut g);
-            *walks += g.len() as u64;
-            hs.terrain_share(p.normal, &g, r) * p.weight as f64
-        })
-        .sum()
+    for (k, p) in pieces.iter().enumerate() {
+        let r = HorizonSky::rotation(ca << 12 | k as u64, cb);
+        hs.horizons(scene, p.origin, r, &mut g);
+        *walks += g.len() as u64;
+        let e = hs.terrain_light(p.normal, &g, r);
+        (0..3).for_each(|ch| sum[ch] += e[ch] * p.weight as f64);
+    }
+    sum
 }
 
 /// Takes the meshes' share from each lumel's terrain share T of the sky in row `v`
@@ -609,20 +610,22 @@ fn take_mesh_share(
     let need: Vec<bool> = hidden
         .iter()
         .zip(share.iter())
-        .map(|(h, t)| h[0] > 0.5 * t[0])
+        .map(|(h, t)| (0..3).any(|c| h[c] > 0.5 * t[c]))
         .collect();
     let mut open = vec![[0.0f64; 3]; w];
     if need.contains(&true) {
         rays += bake_row(scene, params, open_class, v, &mut open, Some(&need));
     }
     for u in 0..w {
-        share[u][0] = match need[u] {
-            true => {
-                let (h, o) = (hidden[u][0], open[u][0].max(hidden[u][0]));
-                share[u][0] * (1.0 - (h / o).min(1.0))
-            }
-            false => share[u][0] - hidden[u][0],
-        };
+        for c in 0..3 {
+            share[u][c] = match need[u] {
+                true => {
+                    let (h, o) = (hidden[u][c], open[u][c].max(hidden[u][c]));
+                    share[u][c] * (1.0 - (h / o).min(1.0))
+                }
+                false => share[u][c] - hidden[u][c],
+            };
+        }
     }
     rays
 }

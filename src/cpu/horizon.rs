@@ -169,22 +169,30 @@ fn cell_slope(
 #[inline]
 pub fn sector(n: Vec3, cos: f32, sin: f32, gamma: f32, sectors: usize) -> f64 {
     let (a, b) = ((n.x * cos + n.z * sin) as f64, n.y as f64);
+    let Some((lo, hi)) = facing_span(n, cos, sin, gamma) else {
+        return 0.0;
+    };
+    let f = |t: f64| a * (t / 2.0 + (2.0 * t).sin() / 4.0) + b * t.sin().powi(2) / 2.0;
+    (f(hi) - f(lo)) * 2.0 / sectors as f64
+}
+
+/// The elevations [lo, hi] of azimuth (cos φ, sin φ) that a surface of normal `n`
+/// under horizon `gamma` sees and faces: from max(γ, 0, its tangent plane) to the
+/// zenith, or for a face turned downward (an overhang, a mesh's underside; never the
+/// terrain) to the elevation where N·ω = 0. None where that is empty.
+#[inline]
+pub fn facing_span(n: Vec3, cos: f32, sin: f32, gamma: f32) -> Option<(f64, f64)> {
+    let (a, b) = ((n.x * cos + n.z * sin) as f64, n.y as f64);
     let lo = tangent_floor(n, cos, sin, gamma);
-    // A face turned downward (an overhang, a mesh's underside; never the terrain)
-    // faces the sky in this azimuth only below the elevation where N·ω = 0.
     let hi = if b < 0.0 {
         if a <= 0.0 {
-            return 0.0;
+            return None;
         }
         a.atan2(-b)
     } else {
         std::f64::consts::FRAC_PI_2
     };
-    if lo >= hi {
-        return 0.0;
-    }
-    let f = |t: f64| a * (t / 2.0 + (2.0 * t).sin() / 4.0) + b * t.sin().powi(2) / 2.0;
-    (f(hi) - f(lo)) * 2.0 / sectors as f64
+    (lo < hi).then_some((lo, hi))
 }
 
 /// A(p) for normal `n` from the horizon elevations `gammas` of n sectors (terrain only).

@@ -10,6 +10,7 @@ pub mod objects;
 mod plain;
 pub mod radiation;
 pub mod sky;
+pub mod sky_table;
 
 use crate::cpu::bvh::Bvh;
 use crate::cpu::maxmip::MaxMip;

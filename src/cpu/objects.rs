@@ -123,6 +123,9 @@ struct TexelLight<'s> {
     sky: Sky,
     fixed: Vec<Vec3>,
     fixed_weight: f32,
+    /// Under an image sky, the fixed set drawn by importance with its weights (used
+    /// instead of `fixed`).
+    fixed_colors: Option<Vec<(Vec3, [f32; 3])>>,
     horizon: Option<HorizonSky>,
     /// The horizon estimator of the fine sky grid: the sectors and mesh directions
     /// shared out over its (fine/coarse)² times more points.
@@ -139,6 +142,8 @@ impl<'s> TexelLight<'s> {
         grid: TexelGrid,
         seed: Option<u64>,
     ) -> Self {
+        let set = LightSet::new(lights);
+        let image = set.image.clone();
         let (fixed, horizon, horizon_fine) = match sky {
             Sky::Fixed(k) => (sky_directions(k), None, None),
             Sky::Horizon {
@@ -152,25 +157,28 @@ impl<'s> TexelLight<'s> {
                 };
                 (
                     Vec::new(),
-                    Some(HorizonSky::new(
-                        sectors,
-                        mesh_directions,
-                        refine,
-                        Measure::Cosine,
-                    )),
-                    Some(HorizonSky::new(
-                        share(sectors, FINE_SECTORS),
-                        share(mesh_directions, FINE_MESH_DIRECTIONS),
-                        refine,
-                        Measure::Cosine,
-                    )),
+                    Some(
+                        HorizonSky::new(sectors, mesh_directions, refine, Measure::Cosine)
+                            .under(image.as_ref()),
+                    ),
+                    Some(
+                        HorizonSky::new(
+                            share(sectors, FINE_SECTORS),
+                            share(mesh_directions, FINE_MESH_DIRECTIONS),
+                            refine,
+                            Measure::Cosine,
+                        )
+                        .under(image.as_ref()),
+                    ),
                 )
             }
         };
+        let k = fixed.len() as u32;
         TexelLight {
             scene,
-            set: LightSet::new(lights),
-            fixed_weight: Measure::Cosine.weight(fixed.len() as u32),
+            fixed_colors: image.as_ref().map(|i| i.directions(k)),
+            set,
+            fixed_weight: Measure::Cosine.weight(k),
             fixed,
             sky,
             horizon,
@@ -243,30 +251,48 @@ impl<'s> TexelLight<'s> {
                 HorizonSky::rotation(t as u64, k),
                 rays,
             ),
-            (None, _, Sky::Fixed(0)) => 1.0,
-            (None, _, _) => {
-                let turn = self.seed.map(|s| hash_angle(s, t as u64, u64::MAX));
+            (None, _, Sky::Fixed(0)) => self.set.image.as_ref().map_or([1.0; 3], |i| i.open_flat),
+            (None, _, _) => self.fixed_sky(origin, n, t, rays),
+        };
+        [0, 1, 2].map(|c| ambient[c] * a[c])
+    }
+
+    /// The fixed set's sky at `origin` (normal `n`) of texel `t`, turned by the seed.
+    fn fixed_sky(&self, origin: Vec3, n: Vec3, t: usize, rays: &mut u64) -> [f32; 3] {
+        let turn = self.seed.map(|s| hash_angle(s, t as u64, u64::MAX));
+        let turned = |d: Vec3| match turn {
+            Some(angle) => {
+                let (s, c) = angle.sin_cos();
+                Vec3::new(d.x * c - d.z * s, d.y, d.x * s + d.z * c)
+            }
+            None => d,
+        };
+        let mut seen = |d: Vec3| {
+            let c = n.dot(d);
+            if c > 0.0 {
+                *rays += 1;
+                if !self.scene.occluded(origin, d) {
+                    return c;
+                }
+            }
+            0.0
+        };
+        match &self.fixed_colors {
+            Some(set) => {
+                let mut e = [0.0f32; 3];
+                for (d, w) in set {
+                    add_scaled(&mut e, *w, seen(turned(*d)));
+                }
+                e
+            }
+            None => {
                 let mut sum = 0.0f32;
                 for d in &self.fixed {
-                    let d = match turn {
-                        Some(angle) => {
-                            let (s, c) = angle.sin_cos();
-                            Vec3::new(d.x * c - d.z * s, d.y, d.x * s + d.z * c)
-                        }
-                        None => *d,
-                    };
-                    let c = n.dot(d);
-                    if c > 0.0 {
-                        *rays += 1;
-                        if !self.scene.occluded(origin, d) {
-                            sum += c;
-                        }
-                    }
+                    sum += seen(turned(*d));
                 }
-                sum * self.fixed_weight
+                [sum * self.fixed_weight; 3]
             }
-        };
-        ambient.map(|c| c * a)
+        }
     }
 
     /// The suns' and lamps' terms at `p` (normal `n`).

@@ -42,9 +42,12 @@ pub(super) fn bake(
     };
     let LightSet {
         ambient,
+        image,
         suns,
         lamps,
     } = LightSet::new(lights);
+    let horizon_sky = horizon_sky.map(|hs| hs.under(image.as_ref()));
+    let image_set = image.as_ref().map(|i| i.directions(k));
     let has_ambient = ambient.is_some();
     let ambient = ambient.unwrap_or([0.0; 3]);
     progress.set_total(h as u64);
@@ -93,7 +96,19 @@ pub(super) fn bake(
                                         &mut rays,
                                     )
                                 } else if k == 0 {
-                                    1.0
+                                    image.as_ref().map_or([1.0; 3], |i| i.open_flat)
+                                } else if let Some(set) = &image_set {
+                                    let mut sum = [0.0f32; 3];
+                                    for (d, w) in set {
+                                        let c = nrm.dot(*d);
+                                        if c > 0.0 {
+                                            rays += 1;
+                                            if !scene.occluded(origin, *d) {
+                                                add_scaled(&mut sum, *w, c);
+                                            }
+                                        }
+                                    }
+                                    sum
                                 } else {
                                     let mut sum = 0.0f32;
                                     for d in &dirs {
@@ -105,9 +120,11 @@ pub(super) fn bake(
                                             }
                                         }
                                     }
-                                    sum * sky_w
+                                    [sum * sky_w; 3]
                                 };
-                                add_scaled(&mut e, ambient, a_vis);
+                                for c in 0..3 {
+                                    e[c] += ambient[c] * a_vis[c];
+                                }
                             }
                             for sun in &suns {
                                 let c = nrm.dot(sun.toward);

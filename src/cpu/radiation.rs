@@ -387,7 +387,7 @@ fn obstructed(
 ) -> [f64; 4] {
     let seen = match &p.method {
         Method::Exact(sky) => {
-            let a = sky.at(scene, origin, n, rotation, &mut counts.rays) as f64;
+            let a = sky.at(scene, origin, n, rotation, &mut counts.rays)[0] as f64;
             evaluate(
                 prep,
                 p,

@@ -19,10 +19,13 @@
 //! forms converge to the integral as K_m grows (O → A_terrain).
 
 use super::horizon::{horizon, sky_view, sky_visibility};
+use super::sky_table::RadianceTable;
 use super::CpuScene;
+use crate::scene::image_sky::ImageSky;
 use crate::scene::lighting::sky_directions;
 pub use crate::scene::lighting::Measure;
 use glam::Vec3;
+use std::sync::Arc;
 
 /// The cpu baker's sky estimator.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -106,13 +109,28 @@ pub struct HorizonSky {
     pub measure: Measure,
     /// See [`Sky::Horizon`].
     pub refine: f32,
+    /// Under an image sky: the map (its radiance along the meshes' directions) and the
+    /// sectors' moments ([`RadianceTable`]); None under a uniform sky.
+    pub image: Option<Arc<ImageSky>>,
+    radiance: Option<Arc<RadianceTable>>,
+    /// Each mesh direction's colour weight: 2/K_m in every channel, times the image
+    /// sky's radiance along it.
+    mesh_colors: Vec<[f32; 3]>,
+    /// What a difference of light counts for against `refine`: 1 per channel, under an
+    /// image sky 1/E of open flat ground (the bounds are relative to it, SPEC §12).
+    pub scale: [f64; 3],
 }
 
 impl HorizonSky {
     /// The sector and mesh directions of a [`Sky::Horizon`].
     pub fn new(sectors: u32, mesh_directions: u32, refine: f32, measure: Measure) -> Self {
         let n = sectors.max(1) as usize;
+        let mesh_weight = measure.weight(mesh_directions);
         HorizonSky {
+            image: None,
+            radiance: None,
+            mesh_colors: vec![[mesh_weight; 3]; mesh_directions as usize],
+            scale: [1.0; 3],
             refine,
             measure,
             n,
@@ -126,7 +144,33 @@ impl HorizonSky {
                 })
                 .collect(),
             mesh_directions: sky_directions(mesh_directions),
-            mesh_weight: measure.weight(mesh_directions),
+            mesh_weight,
+        }
+    }
+
+    /// The same directions under the image sky `sky` (the cosine measure; the
+    /// sky-view factor has no light to weigh): the sectors' moments tabulated, the
+    /// meshes' directions weighted by its radiance.
+    pub fn with_image(mut self, sky: &Arc<ImageSky>) -> Self {
+        if self.measure != Measure::Cosine {
+            return self;
+        }
+        self.radiance = Some(Arc::new(RadianceTable::new(sky, &self.sectors, self.n)));
+        self.mesh_colors = self
+            .mesh_directions
+            .iter()
+            .map(|d| sky.radiance(*d).map(|l| l * self.mesh_weight))
+            .collect();
+        self.scale = sky.open_flat.map(|e| 1.0 / (e as f64).max(1e-12));
+        self.image = Some(sky.clone());
+        self
+    }
+
+    /// Under `sky` when there is one, else as it is.
+    pub fn under(self, sky: Option<&Arc<ImageSky>>) -> Self {
+        match sky {
+            Some(s) => self.with_image(s),
+            None => self,
         }
     }
 
@@ -157,6 +201,20 @@ impl HorizonSky {
         }
     }
 
+    /// Each mesh direction's colour weight (see [`Self::with_image`]).
+    pub fn mesh_colors(&self) -> &[[f32; 3]] {
+        &self.mesh_colors
+    }
+
+    /// The terrain's share of the sky's light per channel: under an image sky from the
+    /// sectors' moments, else A (or the sky-view factor) in every channel.
+    pub fn terrain_light(&self, normal: Vec3, gammas: &[f32], r: usize) -> [f64; 3] {
+        match &self.radiance {
+            Some(t) => t.share(normal, gammas, self.turned(r), r),
+            None => [self.terrain_share(normal, gammas, r); 3],
+        }
+    }
+
     /// Whether the meshes hide direction `d` from `origin` where the terrain does not:
     /// the rays of the second term. Counts the rays traced into `rays`.
     #[inline]
@@ -171,6 +229,7 @@ impl HorizonSky {
     /// As [`Self::at`], with the meshes' directions turned by `turn` radians about the
     /// vertical: a texel's fine sky samples each see other directions, so that many
     /// points with few directions each integrate the sky jointly (src/cpu/objects.rs).
+    /// Per channel: under an image sky its light, else A(p) in every channel.
     pub fn at_turned(
         &self,
         scene: &CpuScene,
@@ -179,42 +238,59 @@ impl HorizonSky {
         r: usize,
         turn: f32,
         rays: &mut u64,
-    ) -> f32 {
+    ) -> [f32; 3] {
         let mut gammas = vec![0.0f32; self.n];
         self.horizons(scene, origin, r, &mut gammas);
-        let mut a = self.terrain_share(normal, &gammas, r);
+        let mut a = self.terrain_light(normal, &gammas, r);
         if scene.meshes.triangle_count() > 0 {
             let (s, c) = turn.sin_cos();
             let turned = |d: &Vec3| Vec3::new(d.x * c - d.z * s, d.y, d.x * s + d.z * c);
-            let mut hidden = 0.0f64;
-            for d in self.mesh_directions.iter().map(turned) {
+            let mut hidden = [0.0f64; 3];
+            for (i, d) in self.mesh_directions.iter().map(turned).enumerate() {
                 let cos = normal.dot(d);
                 if cos > 0.0 && Self::mesh_hides(scene, origin, d, rays) {
-                    hidden += (self.measure.facing(cos) * self.mesh_weight) as f64;
+                    let col = self.mesh_color(i, d, turn);
+                    let f = self.measure.facing(cos);
+                    (0..3).for_each(|ch| hidden[ch] += (f * col[ch]) as f64);
                 }
             }
-            a = if hidden <= 0.5 * a {
-                a - hidden
-            } else {
+            if (0..3).any(|ch| hidden[ch] > 0.5 * a[ch]) {
                 // The ratio: the fraction of the open directions the meshes hide.
-                let mut open = 0.0f64;
-                for d in self.mesh_directions.iter().map(turned) {
+                let mut open = [0.0f64; 3];
+                for (i, d) in self.mesh_directions.iter().map(turned).enumerate() {
                     let cos = normal.dot(d);
                     if cos > 0.0 {
                         *rays += 1;
                         if !scene.mip.occluded(&scene.terrain, origin, d) {
-                            open += (self.measure.facing(cos) * self.mesh_weight) as f64;
+                            let col = self.mesh_color(i, d, turn);
+                            let f = self.measure.facing(cos);
+                            (0..3).for_each(|ch| open[ch] += (f * col[ch]) as f64);
                         }
                     }
                 }
-                a * (1.0 - (hidden / open.max(hidden)).min(1.0))
-            };
+                for ch in 0..3 {
+                    a[ch] *= 1.0 - (hidden[ch] / open[ch].max(hidden[ch])).min(1.0);
+                }
+            } else {
+                (0..3).for_each(|ch| a[ch] -= hidden[ch]);
+            }
         }
-        a as f32
+        a.map(|v| v as f32)
     }
 
-    /// A(p) at one point of rotation `r`: horizons walked from `origin`, the meshes'
-    /// share by rays. (Turning by 0 leaves every direction's bits as they are.)
+    /// Mesh direction `i`'s colour weight (turned to `d` by `turn`): 2/K_m (1/K_m by
+    /// solid angle) in every channel, under an image sky times its radiance along `d`.
+    #[inline]
+    fn mesh_color(&self, i: usize, d: Vec3, turn: f32) -> [f32; 3] {
+        match &self.image {
+            Some(sky) if turn != 0.0 => sky.radiance(d).map(|l| l * self.mesh_weight),
+            _ => self.mesh_colors[i],
+        }
+    }
+
+    /// A(p) (per channel, see [`Self::at_turned`]) at one point of rotation `r`:
+    /// horizons walked from `origin`, the meshes' share by rays. (Turning by 0 leaves
+    /// every direction's bits as they are.)
     pub fn at(
         &self,
         scene: &CpuScene,
@@ -222,7 +298,7 @@ impl HorizonSky {
         normal: Vec3,
         r: usize,
         rays: &mut u64,
-    ) -> f32 {
+    ) -> [f32; 3] {
         self.at_turned(scene, origin, normal, r, 0.0, rays)
     }
 }

@@ -179,7 +179,10 @@ impl PreviewScene {
         let material = Texture::terrain(scene)?;
         let lights = LightSet::new(&scene.lights);
         let (ambient, sun) = (
-            lights.ambient.unwrap_or([0.0; 3]),
+            match &lights.image {
+                Some(sky) => sky.open_flat,
+                None => lights.ambient.unwrap_or([0.0; 3]),
+            },
             lights.suns.first().map(|s| (s.toward, s.color)),
         );
         Ok(PreviewScene {

@@ -1,9 +1,11 @@
 //! Lights (docs/lights.md) and the fixed sky-direction set (docs/lumels.md).
 
+use super::image_sky::{ImageSky, MapLight};
 use glam::Vec3;
+use std::sync::Arc;
 
 /// What a light is.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum LightKind {
     /// Sky light (`type = 1`): contributes `colour · A(p)`.
     Ambient,
@@ -22,6 +24,9 @@ pub enum LightKind {
         /// r: half strength at this distance.
         range: f32,
     },
+    /// A sky from an equirectangular map (`type = 5`, SPEC §12): radiance L(ω) times
+    /// the light's colour.
+    Image(MapLight),
 }
 
 /// A lamp as the bakers use it.
@@ -204,8 +209,13 @@ impl Light {
 /// scene's order. The one gathering of lights: both bakers and the preview use it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LightSet {
-    /// Σ of the ambient lights' colours, or None without one.
+    /// Σ of the ambient lights' colours, or None without one. With an image sky,
+    /// [1, 1, 1]: the sky's estimators then give its radiance-weighted light
+    /// themselves (from [`LightSet::image`]), and this multiplies it by one.
     pub ambient: Option<[f32; 3]>,
+    /// The image sky (every `type = 5` light with the uniform skies folded in), or
+    /// None without a `type = 5` light. Its split-out suns are among `suns`.
+    pub image: Option<Arc<ImageSky>>,
     /// Suns above the horizon, a directional light's and each sun-path sample's.
     pub suns: Vec<Sun>,
     /// Point lights.
@@ -230,9 +240,11 @@ impl LightSet {
     pub fn new(lights: &[Light]) -> Self {
         let mut set = LightSet {
             ambient: None,
+            image: None,
             suns: Vec::new(),
             lamps: Vec::new(),
         };
+        let mut maps = Vec::new();
         for l in lights {
             match &l.kind {
                 LightKind::Point { position, range } => set.lamps.push(Lamp {
@@ -277,7 +289,13 @@ impl LightSet {
                         });
                     }
                 }
+                LightKind::Image(m) => maps.push(m.clone()),
             }
+        }
+        if let Some(sky) = ImageSky::new(&maps, set.ambient.unwrap_or([0.0; 3])) {
+            set.suns.extend(sky.suns.iter().copied());
+            set.ambient = Some([1.0; 3]);
+            set.image = Some(Arc::new(sky));
         }
         set
     }
@@ -306,6 +324,28 @@ pub fn sky_directions(k: u32) -> Vec<Vec3> {
             Vec3::new((r * phi.cos()) as f32, y as f32, (r * phi.sin()) as f32)
         })
         .collect()
+}
+
+/// The fixed set of K sky directions with each one's colour weight: under a uniform
+/// sky of colour `ambient` docs/lumels.md's set, each `ambient` × 2/K (1/K by solid
+/// angle); under an image sky its directions drawn by importance with their weights
+/// ([`ImageSky::directions`]).
+pub fn fixed_sky(
+    ambient: [f32; 3],
+    image: Option<&ImageSky>,
+    k: u32,
+    measure: Measure,
+) -> Vec<(Vec3, [f32; 3])> {
+    match image {
+        Some(sky) if measure == Measure::Cosine => sky.directions(k),
+        _ => {
+            let w = measure.weight(k);
+            sky_directions(k)
+                .into_iter()
+                .map(|d| (d, ambient.map(|c| c * w)))
+                .collect()
+        }
+    }
 }
 
 /// How a sky direction counts: by its cosine with the normal (A(p), docs/lumels.md) or by

@@ -2,11 +2,13 @@
 
 pub mod ground;
 pub mod heightmap;
+pub mod image_sky;
 pub mod ini;
 pub mod inputs;
 pub mod lighting;
 pub mod paths;
 pub mod quantity;
+pub mod sky_image;
 mod sun_path_keys;
 
 use self::ini::{Entry, Section};
@@ -135,6 +137,8 @@ pub const LIGHT_KEYS: &[&str] = &[
     "days",
     "day_step",
     "linke",
+    "file",
+    "rotation",
 ];
 
 /// Every key a `[mesh]` section may hold.
@@ -935,7 +939,7 @@ impl Cx<'_> {
         let ty = keys.get("type").ok_or_else(|| {
             self.err(
                 s.line,
-                "[light] has no `type`; expected 1 (ambient), 2 (directional), 3 (point) or 4 (sun path)",
+                "[light] has no `type`; expected 1 (ambient), 2 (directional), 3 (point), 4 (sun path) or 5 (image sky)",
             )
         })?;
         // `intensity` multiplies the colour (a lamp brighter than 255 is `intensity =
@@ -1023,11 +1027,12 @@ impl Cx<'_> {
                 }
                 LightKind::SunPath(path)
             }
+            "5" => self.image_sky(s.line, &keys, color)?,
             _ => {
                 return Err(self.err(
                     ty.line,
                     format!(
-                    "`type = {}`: expected 1 (ambient), 2 (directional), 3 (point) or 4 (sun path)",
+                    "`type = {}`: expected 1 (ambient), 2 (directional), 3 (point), 4 (sun path) or 5 (image sky)",
                     ty.value
                 ),
                 ))
@@ -1041,6 +1046,37 @@ impl Cx<'_> {
             kind,
             color,
         })
+    }
+
+    /// A `type = 5` light's map (read now, so a bad file names its line), rotation and
+    /// colour.
+    fn image_sky(&mut self, line: usize, keys: &Keys, color: [f32; 3]) -> Result<LightKind> {
+        let e = keys.get("file").ok_or_else(|| {
+            self.err(
+                line,
+                "`type = 5` has no `file`; expected `file = SKY.exr` or `SKY.hdr` (an equirectangular map in the scene's folder)",
+            )
+        })?;
+        let path = self.file(e, "an equirectangular .exr or .hdr sky map")?;
+        let image = sky_image::SkyImage::load(&path).map_err(|m| self.err(e.line, m))?;
+        let rotation = match keys.get("rotation") {
+            Some(r) => {
+                let v = self.number(r, "an angle in degrees")?;
+                if !v.is_finite() || v.abs() > 1e6 {
+                    return Err(self.err(
+                        r.line,
+                        format!("`rotation = {}`: expected an angle in degrees", r.value),
+                    ));
+                }
+                v
+            }
+            None => 0.0,
+        };
+        Ok(LightKind::Image(image_sky::MapLight {
+            image: Arc::new(image),
+            rotation,
+            color,
+        }))
     }
 
     fn mesh(&mut self, s: &Section) -> Result<MeshSpec> {

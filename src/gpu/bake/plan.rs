@@ -10,7 +10,7 @@ use crate::geometry::light_view::{cube_face_clip, jitter, LightView};
 use crate::geometry::terrain::Terrain;
 use crate::geometry::terrain_mesh::{terrain_indices, terrain_points, terrain_skirts};
 use crate::scene::lighting::Measure;
-use crate::scene::lighting::{sky_directions, Lamp, LightSet};
+use crate::scene::lighting::{fixed_sky, Lamp, LightSet};
 use crate::scene::Scene;
 use glam::Vec3;
 
@@ -388,9 +388,8 @@ fn directions(
         return (out, [0.0; 3]);
     };
     if k == 0 {
-        return (out, ambient);
+        return (out, lights.image.as_ref().map_or(ambient, |i| i.open_flat));
     }
-    let sw = measure.weight(k);
     // A direction's counting error per lumel goes as weight / (pixels per side)² and the
     // weight as 1/K: resolution ∝ √(32/K) keeps the sky's error and its pixel count
     // about the same for any K (clamped to ½..4 times the base).
@@ -404,13 +403,17 @@ fn directions(
         // 512 at 2 px, 0.0030, 32 s (`benches/gis.sh`).
         Measure::SolidAngle => sky_pixels(sampling, k).max(sampling.sky_pixels_per_lumel * 0.75),
     };
-    out.extend(sky_directions(k).into_iter().map(|omega| Direction {
-        travel: -omega,
-        weight: ambient.map(|c| c * sw),
-        pixels_per_lumel: sky_ppl,
-        budget: SKY_VIEW_BUDGET,
-        measure,
-    }));
+    out.extend(
+        fixed_sky(ambient, lights.image.as_deref(), k, measure)
+            .into_iter()
+            .map(|(omega, weight)| Direction {
+                travel: -omega,
+                weight,
+                pixels_per_lumel: sky_ppl,
+                budget: SKY_VIEW_BUDGET,
+                measure,
+            }),
+    );
     (out, [0.0; 3])
 }
 
