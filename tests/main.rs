@@ -17,6 +17,7 @@ mod generate;
 mod gis;
 mod hardening;
 mod hardening_three;
+mod image_sky;
 mod lamps;
 mod layering;
 mod meshes;

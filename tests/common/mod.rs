@@ -280,3 +280,41 @@ pub fn read_f32s(path: &str) -> Vec<f32> {
         .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
         .collect()
 }
+
+/// Texels of a `res`² bake over the terrain's lightmap UVs (RGB f32s, rows from z = 0)
+/// as lumel means over a `w`×`h` lightmap, each texel weighing the surface area it
+/// stands for (1/N.y of its facet on `terrain`, SPEC §2's mean).
+pub fn texel_means(
+    texels: &[f32],
+    res: u32,
+    terrain: &lumel::geometry::terrain::Terrain,
+    (w, h): (u32, u32),
+) -> lumel::lightmap::Lightmap {
+    let mut sum = vec![[0.0f64; 3]; (w * h) as usize];
+    let mut weight = vec![0.0f64; (w * h) as usize];
+    for j in 0..res {
+        for i in 0..res {
+            let (x, z) = (
+                (i as f32 + 0.5) / res as f32 * terrain.sx,
+                (j as f32 + 0.5) / res as f32 * terrain.sz,
+            );
+            let mut a = 0.0f64;
+            terrain.for_each_piece(x, z, |sp, share| a += (share / sp.normal.y) as f64);
+            let k = ((j * h / res) * w + i * w / res) as usize;
+            let p = ((j * res + i) * 3) as usize;
+            for c in 0..3 {
+                sum[k][c] += a * texels[p + c] as f64;
+            }
+            weight[k] += a;
+        }
+    }
+    lumel::lightmap::Lightmap {
+        width: w,
+        height: h,
+        data: sum
+            .iter()
+            .zip(&weight)
+            .map(|(s, a)| s.map(|v| (v / a) as f32))
+            .collect(),
+    }
+}
