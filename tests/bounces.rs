@@ -342,7 +342,12 @@ fn bounces_are_the_same_bytes_on_any_thread_count() {
 
 /// The shipped scenes the bounce bounds are held on, their bounces, at 64².
 /// (canyon and village-summer ship with two; hills with none, checked at one.)
-const AGAINST_REFERENCE: [(&str, u32); 3] = [("hills", 1), ("canyon", 2), ("village-summer", 2)];
+const AGAINST_REFERENCE: [(&str, u32); 4] = [
+    ("hills", 1),
+    ("canyon", 2),
+    ("village-summer", 2),
+    ("village-sky", 1),
+];
 
 fn shipped(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -381,10 +386,13 @@ fn bake_at_64(
 #[test]
 fn both_bakers_keep_the_bound_with_bounces() {
     for (name, bounces) in AGAINST_REFERENCE {
-        let reference = stored_reference(name, bounces);
+        // Under an image sky (village-sky) the bounds are relative to the E of open
+        // flat ground under its map, per channel (SPEC §12).
+        let unit = image_sky_unit(&shipped(name));
+        let reference = per_channel(&stored_reference(name, bounces), unit);
         for backend in backends() {
             for q in [Quality::Draft, Quality::Normal] {
-                let lm = bake_at_64(&shipped(name), backend, q, bounces);
+                let lm = per_channel(&bake_at_64(&shipped(name), backend, q, bounces), unit);
                 let m =
                     lumel::tools::compare::compare(&reference, &lm, "reference", "bake").unwrap();
                 let b = q.bound();

@@ -240,31 +240,57 @@ fn an_image_sky_lights_as_cycles_lights_it_on_a_plane_a_tilted_plane_and_a_valle
         "--size",
         "512",
     ]);
-    let flat = flat_light(&sky);
+    // The same sky holding a sun: 2×2 pixels at the sun's place 10⁴× as bright
+    // (SPEC §12: 0.003 % of the pixels, about two thirds of the light on flat ground).
+    let mut with_sun = lumel::lightmap::files::read(&sky).unwrap();
+    let (mw, mh) = (with_sun.width, with_sun.height);
+    // Toward (cos 30°, sin 30°, 0): u = ½, v = ½ + 30/180 (rows from the top here).
+    for (i, jt) in [(mw / 2 - 1, 0), (mw / 2, 0), (mw / 2 - 1, 1), (mw / 2, 1)] {
+        let jt = mh - 1 - (mh * 2 / 3) + jt;
+        let p = &mut with_sun.data[(jt * mw + i) as usize];
+        *p = p.map(|v| v * 1e4);
+    }
+    let sun_sky = d.join("sun.exr");
+    lumel::lightmap::files::write(&with_sun, &sun_sky, lumel::lightmap::files::Format::Exr)
+        .unwrap();
     let n = 33;
     let tan = |deg: f64| deg.to_radians().tan();
-    // (name, heights 0..1 over the 33² grid, height scale): the face of the tilted
-    // plane descends toward +x, so it faces the bright side.
-    let cases: [(&str, fn(u32, u32) -> f64, f64); 3] = [
-        ("plane", |_, _| 0.0, 1.0),
-        ("tilted", |i, _| 1.0 - i as f64 / 32.0, 64.0 * tan(30.0)),
+    // (name, heightmap, heights 0..1 over the 33² grid, height scale, sky): the face
+    // of the tilted plane descends toward +x, so it faces the bright side; in the
+    // valley under the sun the far face shades the floor of the face turned to it.
+    type Case = (
+        &'static str,
+        &'static str,
+        fn(u32, u32) -> f64,
+        f64,
+        &'static str,
+    );
+    let valley: fn(u32, u32) -> f64 = |i, _| (i as f64 - 16.0).abs() / 16.0;
+    let cases: [Case; 4] = [
+        ("plane", "plane", |_, _| 0.0, 1.0, "sky.exr"),
         (
-            "valley",
-            |i, _| (i as f64 - 16.0).abs() / 16.0,
-            32.0 * tan(35.0),
+            "tilted",
+            "tilted",
+            |i, _| 1.0 - i as f64 / 32.0,
+            64.0 * tan(30.0),
+            "sky.exr",
         ),
+        ("valley", "valley", valley, 32.0 * tan(35.0), "sky.exr"),
+        ("valley-sun", "valley", valley, 32.0 * tan(35.0), "sun.exr"),
     ];
     let mut bakers = vec!["cpu"];
     if have_device() {
         bakers.push("vulkan");
     }
-    for (name, height, rise) in cases {
-        write_heightmap(&d.join(format!("{name}.png")), n, n, height);
+    for (name, hm, height, rise, sky_file) in cases {
+        let sky = d.join(sky_file);
+        let flat = flat_light(&sky);
+        write_heightmap(&d.join(format!("{hm}.png")), n, n, height);
         let scene = write_scene(
             d,
             name,
-            &format!("size = 64\nheight = {rise}\nheightmap = {name}.png\nlightmapsize = 16\n"),
-            &image_light("sky.exr", ""),
+            &format!("size = 64\nheight = {rise}\nheightmap = {hm}.png\nlightmapsize = 16\n"),
+            &image_light(sky_file, ""),
         );
         let lm = d.join(format!("{name}.exr"));
         bake_into(&scene, &lm, &["--backend", "cpu", "--quality", "normal"]);
@@ -280,6 +306,18 @@ fn an_image_sky_lights_as_cycles_lights_it_on_a_plane_a_tilted_plane_and_a_valle
         ]);
         let spec = lumel::scene::Scene::load(&scene).unwrap();
         let terrain = lumel::geometry::terrain::Terrain::from_spec(&spec.terrain);
+        let split = lumel::scene::lighting::LightSet::new(&spec.lights)
+            .image
+            .map(|i| i.suns.clone())
+            .unwrap_or_default();
+        if sky_file == "sun.exr" {
+            // Split out as one sun toward it (docs/skies.md).
+            let want = glam::Vec3::new(30f32.to_radians().cos(), 0.5, 0.0);
+            assert_eq!(split.len(), 1, "{split:?}");
+            assert!(split[0].toward.angle_between(want) < 0.01, "{split:?}");
+        } else {
+            assert!(split.is_empty(), "{split:?}");
+        }
         let seeds = [0, 1].map(|s| cycles_sky(&glb, &sky, &terrain, (128, 96, s), (16, 16)));
         let mut truth = seeds[0].clone();
         for (t, b) in truth.data.iter_mut().zip(&seeds[1].data) {
@@ -332,7 +370,7 @@ fn an_image_sky_lights_as_cycles_lights_it_on_a_plane_a_tilted_plane_and_a_valle
             let turned = write_scene(
                 d,
                 "tilted-turned",
-                &format!("size = 64\nheight = {rise}\nheightmap = {name}.png\nlightmapsize = 16\n"),
+                &format!("size = 64\nheight = {rise}\nheightmap = {hm}.png\nlightmapsize = 16\n"),
                 &image_light("sky.exr", "rotation = 90"),
             );
             let wrong = bake_exr(&turned, &["--backend", "cpu", "--quality", "normal"]);

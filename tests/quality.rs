@@ -32,8 +32,9 @@ const MATRIX: [&str; 7] = [
 ];
 
 /// The shipped scenes, each checked by its own test below (cargo runs two at a time).
-const SCENES: [&str; 10] = [
+const SCENES: [&str; 12] = [
     "canyon",
+    "canyon-dusk",
     "forest",
     "hills",
     "jacksboro",
@@ -42,6 +43,7 @@ const SCENES: [&str; 10] = [
     "terraces",
     "village",
     "village-night",
+    "village-sky",
     "village-summer",
 ];
 
@@ -176,6 +178,10 @@ fn moved_lights(scene: &Path, dir: &Path) -> PathBuf {
             Some((k, v)) if light && k.trim() == "pitch" => format!("pitch = {}", shifted(v, 3.0)),
             Some((k, v)) if light && k.trim() == "x" => format!("x = {}", shifted(v, 3.0)),
             Some((k, v)) if light && k.trim() == "day" => format!("day = {}", shifted(v, -30.0)),
+            // An image sky turned by 15°.
+            Some((k, v)) if light && k.trim() == "type" && v.trim() == "5" => {
+                "type = 5\nrotation = 15".to_string()
+            }
             Some((k, v)) if ["heightmap", "material", "file"].contains(&k.trim()) => {
                 format!("{} = {}", k.trim(), base.join(v.trim()).display())
             }
@@ -202,10 +208,15 @@ fn output(scene: &Path) -> Quantity {
 
 /// docs/gis.md: insolation's bounds are relative to the scene's maximum, so its lightmaps
 /// are compared divided by the reference's largest lumel; light and the sky-view
-/// factor (0 to 1) as they are.
-fn scaled(lm: &Lightmap, by: f32) -> Lightmap {
+/// factor (0 to 1) as they are, but under an image sky divided per channel by the E of
+/// open flat ground under its map (SPEC §12, its suns split out included).
+fn scaled(lm: &Lightmap, by: [f32; 3]) -> Lightmap {
     Lightmap {
-        data: lm.data.iter().map(|p| p.map(|c| c / by)).collect(),
+        data: lm
+            .data
+            .iter()
+            .map(|p| [0, 1, 2].map(|c| p[c] / by[c]))
+            .collect(),
         ..lm.clone()
     }
 }
@@ -244,6 +255,7 @@ macro_rules! quality_tests {
 
 quality_tests! {
     canyon_keeps_every_quality_bound: "canyon",
+    canyon_dusk_keeps_every_quality_bound: "canyon-dusk",
     forest_keeps_every_quality_bound: "forest",
     hills_keeps_every_quality_bound: "hills",
     jacksboro_keeps_every_quality_bound: "jacksboro",
@@ -252,6 +264,7 @@ quality_tests! {
     terraces_keeps_every_quality_bound: "terraces",
     village_keeps_every_quality_bound: "village",
     village_night_keeps_every_quality_bound: "village-night",
+    village_sky_keeps_every_quality_bound: "village-sky",
     village_summer_keeps_every_quality_bound: "village-summer",
 }
 
@@ -266,8 +279,8 @@ fn every_quality_keeps_its_bound_and_the_check_can_fail(name: &str) {
         let p = |s: &str| dir.path().join(format!("{name}-{s}.exr"));
         let stored = stored_reference(name);
         let unit = match output(&scene) {
-            Quantity::Insolation => stored.data.iter().fold(0.0f32, |m, p| m.max(p[0])),
-            _ => 1.0,
+            Quantity::Insolation => [stored.data.iter().fold(0.0f32, |m, p| m.max(p[0])); 3],
+            _ => image_sky_unit(&scene),
         };
         let reference = scaled(&stored, unit);
         for q in [Quality::Draft, Quality::Normal, Quality::High] {
@@ -421,7 +434,7 @@ fn doubled_paths(name: &str, size: u32) -> [PathBuf; 2] {
 fn relative(scene: &Scene, lm: Lightmap) -> Lightmap {
     if scene.bake.output.map(|o| o.0) == Some(Quantity::Insolation) {
         let max = lm.data.iter().fold(0.0f32, |m, p| m.max(p[0]));
-        scaled(&lm, max)
+        scaled(&lm, [max; 3])
     } else {
         lm
     }

@@ -240,6 +240,21 @@ fn parts_with_bounces_merge_to_the_whole_bake_byte_for_byte() {
             3,
             "slurm",
         ),
+        // An image sky (SPEC §12) with objects and a bounce, both bakers.
+        (
+            village().with_file_name("village-sky.ini"),
+            "cpu",
+            &["--size", "32", "--quality", "normal", "--bounces", "1"][..],
+            3,
+            "flag",
+        ),
+        (
+            village().with_file_name("village-sky.ini"),
+            "vulkan",
+            &["--size", "32", "--quality", "draft", "--bounces", "1"][..],
+            2,
+            "k8s",
+        ),
     ];
     for (scene, backend, rest, n, how) in cases {
         if backend == "vulkan" && !have_device() {
@@ -250,7 +265,7 @@ fn parts_with_bounces_merge_to_the_whole_bake_byte_for_byte() {
         let w = whole(d, &scene, &flags);
         assert!(
             lumel::bake::objects::paths(&d.join("whole.exr")).0.exists()
-                == scene.ends_with("village.ini"),
+                != scene.ends_with("canyon.ini"),
             "{}",
             scene.display()
         );

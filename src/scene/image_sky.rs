@@ -503,13 +503,9 @@ mod tests {
             e
         };
         let flat = e(Vec3::Y);
-        for c in 0..3 {
+        for (c, got) in flat.iter().enumerate() {
             let want = g.open_flat[c] as f64;
-            assert!(
-                (flat[c] - want).abs() < 0.01 * want,
-                "{c}: {} vs {want}",
-                flat[c]
-            );
+            assert!((got - want).abs() < 0.01 * want, "{c}: {got} vs {want}");
         }
         // A plane tilted 60° toward +x against the pixels summed directly.
         let n = Vec3::new(60f32.to_radians().sin(), 60f32.to_radians().cos(), 0.0);

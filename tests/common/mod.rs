@@ -318,3 +318,32 @@ pub fn texel_means(
             .collect(),
     }
 }
+
+/// What a light scene's quality bounds are relative to, per channel: 1, but under an
+/// image sky the E of open flat ground under its map, its split-out suns included
+/// (SPEC §12).
+pub fn image_sky_unit(scene: &Path) -> [f32; 3] {
+    let s = lumel::scene::Scene::load(scene).unwrap();
+    match lumel::scene::lighting::LightSet::new(&s.lights).image {
+        Some(sky) => {
+            let mut e = sky.open_flat;
+            for sun in &sky.suns {
+                (0..3).for_each(|c| e[c] += sun.color[c] * sun.toward.y);
+            }
+            e
+        }
+        None => [1.0; 3],
+    }
+}
+
+/// `lm` with each channel divided by `by`'s.
+pub fn per_channel(lm: &lumel::lightmap::Lightmap, by: [f32; 3]) -> lumel::lightmap::Lightmap {
+    lumel::lightmap::Lightmap {
+        data: lm
+            .data
+            .iter()
+            .map(|p| [0, 1, 2].map(|c| p[c] / by[c]))
+            .collect(),
+        ..lm.clone()
+    }
+}
