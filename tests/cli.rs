@@ -116,7 +116,7 @@ fn every_bad_input_class_exits_2_naming_file_and_line() {
             "light-type",
             format!("[terrain]\n{good}\n[light]\ntype = 9\n"),
             ":5:",
-            "expected 1 (ambient), 2 (directional), 3 (point) or 4 (sun path)",
+            "expected 1 (ambient), 2 (directional), 3 (point), 4 (sun path) or 5 (image sky)",
         ),
         (
             "point-light-range",

@@ -380,3 +380,79 @@ fn an_image_sky_lights_as_cycles_lights_it_on_a_plane_a_tilted_plane_and_a_valle
         }
     }
 }
+
+#[test]
+fn a_radiance_hdr_map_lights_flat_ground_with_its_value_and_bad_maps_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // A constant map of 0.5, 0.75, 1.25 as Radiance RGBE (exact in its 8-bit mantissas):
+    // E on open flat ground is the value itself (SPEC §12), as a type = 1 sky's.
+    let px = vec![image::Rgb([0.5f32, 0.75, 1.25]); 64 * 32];
+    let f = std::fs::File::create(d.join("sky.hdr")).unwrap();
+    image::codecs::hdr::HdrEncoder::new(std::io::BufWriter::new(f))
+        .encode(&px, 64, 32)
+        .unwrap();
+    write_heightmap(&d.join("flat.png"), 9, 9, |_, _| 0.0);
+    let terrain = "size = 8\nheight = 1\nheightmap = flat.png\nlightmapsize = 8\n";
+    let scene = write_scene(d, "hdr", terrain, &image_light("sky.hdr", ""));
+    let mut backends = vec!["cpu"];
+    if have_device() {
+        backends.push("vulkan");
+    }
+    for b in backends {
+        let lm = bake_exr(&scene, &["--backend", b, "--quality", "draft"]);
+        // The Vulkan baker's counts at `draft` on this 8 × 8 plane come out a few parts
+        // in a thousand short under any sky (a uniform white sky gives 0.99902).
+        let tolerance = if b == "cpu" { 1e-3 } else { 5e-3 };
+        for p in &lm.data {
+            for (c, want) in [0.5f32, 0.75, 1.25].iter().enumerate() {
+                assert!((p[c] - want).abs() < tolerance * want, "{b}: {p:?}");
+            }
+        }
+    }
+    // Bad maps: exit 2, the scene's line named, nothing written.
+    std::fs::write(
+        d.join("grey.png"),
+        std::fs::read(d.join("flat.png")).unwrap(),
+    )
+    .unwrap();
+    let mut nan = lumel::lightmap::Lightmap::filled(8, 4, [0.5; 3]);
+    nan.data[5] = [-1.0, 0.0, 0.0];
+    lumel::lightmap::files::write(
+        &nan,
+        &d.join("nan.exr"),
+        lumel::lightmap::files::Format::Exr,
+    )
+    .unwrap();
+    std::fs::write(d.join("broken.exr"), b"not an exr").unwrap();
+    for (light, want) in [
+        ("[light]\ntype = 5\n", "has no `file`"),
+        (
+            &image_light("grey.png", "") as &str,
+            "neither .exr nor .hdr",
+        ),
+        (&image_light("missing.exr", ""), "missing.exr"),
+        (&image_light("broken.exr", ""), "cannot be decoded"),
+        (&image_light("nan.exr", ""), "pixel (5, 0)"),
+        (&image_light("sky.hdr", "rotation = x"), "rotation"),
+        (&image_light("../sky.hdr", ""), "outside"),
+    ] {
+        let scene = write_scene(d, "bad", terrain, light);
+        let out = d.join("bad-out.exr");
+        let o = run(&[
+            "bake",
+            scene.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--backend",
+            "cpu",
+        ]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{light}: {err}");
+        assert!(
+            err.contains("bad.ini:") && err.contains(want),
+            "{light}: {err}"
+        );
+        assert!(!out.exists(), "{light}: wrote {}", out.display());
+    }
+}

@@ -77,6 +77,13 @@ impl Sky {
     }
 }
 
+/// How many times the quality's sectors an image sky's horizons walk (docs/skies.md):
+/// its light varies with azimuth, and where it lies low (a band over the horizon) so
+/// does what a horizon hides of it, so each point's sum over its sectors varies more
+/// than under a uniform sky. Measured on canyon-dusk at 128² against the cpu
+/// `reference`, mean |Δ|/E in red: `normal` 0.0052 at 16 sectors.
+pub const IMAGE_SECTORS: u32 = 2;
+
 /// How many turnings of the sector set a horizon sky uses (see [`HorizonSky`]).
 pub const ROTATIONS: usize = 16;
 
@@ -155,6 +162,9 @@ impl HorizonSky {
         if self.measure != Measure::Cosine {
             return self;
         }
+        let sectors = (self.n as u32) * IMAGE_SECTORS;
+        let mesh = self.mesh_directions.len() as u32;
+        self = HorizonSky::new(sectors, mesh, self.refine, self.measure);
         self.radiance = Some(Arc::new(RadianceTable::new(sky, &self.sectors, self.n)));
         self.mesh_colors = self
             .mesh_directions

@@ -8,16 +8,23 @@
 //!
 //! with N·ω = a cos θ + b sin θ taken at the sector's centre azimuth as the closed
 //! form takes it (a = N's horizontal part along it, b = N_y): linear in (a, b), so two
-//! moments of L per channel, M_a = ∫∫ L cos²θ and M_b = ∫∫ L sin θ cos θ over the
-//! sector's width, each summed from θ to the zenith and tabulated at E elevations. A
+//! moments of L per channel, M_a = ∫∫ L cos²θ and M_b = ∫∫ L sin θ cos θ, each summed
+//! from θ to the zenith and tabulated at E elevations. A
 //! point's sector then costs two lookups per moment, as many operations as the
 //! closed form, and a constant map gives the closed form itself. (Taking a's
 //! variation across the sector into the moments instead counted the sliver between
 //! the tangent plane at the centre and at the sector's edges as negative light: on
-//! hills at 128² the bake came out 0.27 % of E low against `reference`.) The moments
-//! are integrated over cells of about one map pixel in azimuth and half a row in
-//! elevation, the radiance at each cell's centre (bilinear, as the SPEC reads a map)
-//! and the weights exact over the cell.
+//! hills at 128² the bake came out 0.27 % of E low against `reference`.)
+//!
+//! The radiance is taken along the sector's centre azimuth, where its horizon is
+//! walked, times the sector's width: each point turns its sectors by an offset of its
+//! own (`HorizonSky`'s rotations), so over the points the sum is a stratified estimate
+//! of the azimuth integral of L·V with no bias. Integrating the map over the sector's
+//! width instead blurred it by that width against the horizon taken at the centre (45°
+//! at `draft`): canyon-dusk at `draft` came out 0.0199 of E from its `reference`
+//! (mean |Δ|, bound 0.01), village-sky 0.0153. The moments are integrated over elevation
+//! cells of half a map row, the radiance at each cell's centre (bilinear, as the SPEC
+//! reads a map) and the weights exact over the cell.
 
 use crate::scene::image_sky::ImageSky;
 use glam::Vec3;
@@ -43,15 +50,12 @@ impl RadianceTable {
     /// sector centres, rotation after rotation) under `sky`.
     pub fn new(sky: &ImageSky, sectors: &[(f32, f32)], n: usize) -> Self {
         let e = sky.elevation_steps();
-        let (w, _) = sky.size();
-        // Azimuth cells per sector: about one map pixel each, at least 4.
-        let sub = (w.div_ceil(n)).max(4);
         let width = TAU / n as f64;
         let cum: Vec<Moments> = sectors
             .par_iter()
             .flat_map_iter(|&(c, s)| {
                 let centre = (s as f64).atan2(c as f64);
-                sector_table(sky, centre, width, sub, e)
+                sector_table(sky, centre, width, e)
             })
             .collect();
         RadianceTable { n, e, cum }
@@ -97,18 +101,15 @@ impl RadianceTable {
     }
 }
 
-/// One sector's summed moments at the E + 1 nodes: azimuth cells of `width / sub`
-/// around `centre`, elevation cells between the nodes.
-fn sector_table(sky: &ImageSky, centre: f64, width: f64, sub: usize, e: usize) -> Vec<Moments> {
+/// One sector's summed moments at the E + 1 nodes: the radiance along its centre
+/// azimuth `centre` (where its horizon is walked) times its `width`, elevation cells
+/// between the nodes.
+fn sector_table(sky: &ImageSky, centre: f64, width: f64, e: usize) -> Vec<Moments> {
     let mut cells = vec![[[0.0f64; 3]; 2]; e];
-    let dphi = width / sub as f64;
+    let dphi = width;
     let dtheta = FRAC_PI_2 / e as f64;
-    for q in 0..sub {
-        let (p0, p1) = (
-            centre - width / 2.0 + q as f64 * dphi,
-            centre - width / 2.0 + (q + 1) as f64 * dphi,
-        );
-        let pm = (p0 + p1) / 2.0;
+    {
+        let pm = centre;
         for (k, cell) in cells.iter_mut().enumerate() {
             let (t0, t1) = (k as f64 * dtheta, (k + 1) as f64 * dtheta);
             let tm = (t0 + t1) / 2.0;

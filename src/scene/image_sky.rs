@@ -481,6 +481,16 @@ mod tests {
             assert!((e - want).abs() < 1e-5, "{e} vs {want}");
         }
         assert!(sky.suns.is_empty());
+        // Its directions light flat ground with that value (a constant map draws them
+        // evenly in solid angle, stratified in height: Σ w·cos θ is exact).
+        for k in [64, 512] {
+            let e: f64 = sky
+                .directions(k)
+                .iter()
+                .map(|(d, w)| w[1] as f64 * d.y.max(0.0) as f64)
+                .sum();
+            assert!((e - 1.0).abs() < 1e-4, "K = {k}: {e}");
+        }
         // The uniform sky adds to it.
         let both = ImageSky::new(&[light(map(64, 32, |_| [0.5; 3]), 0.0)], [0.25; 3]).unwrap();
         assert!((both.open_flat[0] - 0.75).abs() < 1e-5);
