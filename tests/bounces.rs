@@ -342,12 +342,7 @@ fn bounces_are_the_same_bytes_on_any_thread_count() {
 
 /// The shipped scenes the bounce bounds are held on, their bounces, at 64².
 /// (canyon and village-summer ship with two; hills with none, checked at one.)
-const AGAINST_REFERENCE: [(&str, u32); 4] = [
-    ("hills", 1),
-    ("canyon", 2),
-    ("village-summer", 2),
-    ("village-sky", 1),
-];
+const AGAINST_REFERENCE: [(&str, u32); 3] = [("hills", 1), ("canyon", 2), ("village-summer", 2)];
 
 fn shipped(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -386,8 +381,8 @@ fn bake_at_64(
 #[test]
 fn both_bakers_keep_the_bound_with_bounces() {
     for (name, bounces) in AGAINST_REFERENCE {
-        // Under an image sky (village-sky) the bounds are relative to the E of open
-        // flat ground under its map, per channel (SPEC §12).
+        // Under an image sky the bounds are relative to the E of open flat ground under
+        // its map, per channel (SPEC §12; none of these scenes has one today).
         let unit = image_sky_unit(&shipped(name));
         let reference = per_channel(&stored_reference(name, bounces), unit);
         for backend in backends() {

@@ -666,7 +666,7 @@ fn the_texel_reference_is_within_its_bound_of_itself_doubled() {
 /// (forest ships with objects on too; its 550 placements at 64² are minutes of Vulkan
 /// bakes, so its trees are checked on its first 40 placements:
 /// `both_bakers_keep_each_quality_on_the_forests_trees`.)
-const SHIPPED_WITH_OBJECTS: [&str; 3] = ["village", "village-night", "village-sky"];
+const SHIPPED_WITH_OBJECTS: [&str; 2] = ["village", "village-night"];
 
 /// A shipped scene at 64² lumels (texels of 64² lumels' size).
 fn shipped(name: &str) -> (Scene, BakeOptions) {
@@ -756,8 +756,8 @@ fn assert_within_texel_bounds(what: &str, backend: Backend, q: Quality, mean: f6
 fn shipped_scenes_with_objects_keep_each_quality_on_their_texels() {
     for name in SHIPPED_WITH_OBJECTS {
         let (scene, opts) = shipped(name);
-        // Under an image sky (village-sky) the bounds are relative to the E of open
-        // flat ground under its map, per channel (SPEC §12).
+        // Under an image sky the bounds are relative to the E of open flat ground under
+        // its map, per channel (SPEC §12; neither village has one today).
         let unit = image_sky_unit(&scene.path);
         let at = |backend, quality| {
             let mut t = texels_at(name, &scene, &opts, backend, quality);

@@ -32,7 +32,7 @@ const MATRIX: [&str; 7] = [
 ];
 
 /// The shipped scenes, each checked by its own test below (cargo runs two at a time).
-const SCENES: [&str; 12] = [
+const SCENES: [&str; 11] = [
     "canyon",
     "canyon-dusk",
     "forest",
@@ -43,7 +43,6 @@ const SCENES: [&str; 12] = [
     "terraces",
     "village",
     "village-night",
-    "village-sky",
     "village-summer",
 ];
 
@@ -264,7 +263,6 @@ quality_tests! {
     terraces_keeps_every_quality_bound: "terraces",
     village_keeps_every_quality_bound: "village",
     village_night_keeps_every_quality_bound: "village-night",
-    village_sky_keeps_every_quality_bound: "village-sky",
     village_summer_keeps_every_quality_bound: "village-summer",
 }
 

@@ -25,13 +25,23 @@ use rayon::prelude::*;
 const SIDE: usize = 24;
 /// The largest K the pilot picks.
 pub const MAX_K: u32 = 1024;
+/// The largest K the pilot picks under an image sky.
+pub const IMAGE_MAX_K: u32 = 2048;
 
 /// The Vulkan baker's K for `quality` on `scene` (the quality's own K without ambient
 /// light, or for `reference`, which only the cpu bakes).
 pub fn vulkan_sky_directions(scene: &Scene, quality: Quality, measure: Measure) -> u32 {
     let base = quality.vulkan_sky_directions();
-    let Some(ambient) = LightSet::new(&scene.lights).ambient else {
+    let lights = LightSet::new(&scene.lights);
+    let Some(ambient) = lights.ambient else {
         return base;
+    };
+    // An image sky's bounds are relative to its E (SPEC §12), 1 here: on canyon-dusk
+    // at `high` K = 1024 left mean |Δ|/E 0.0022 (bound 0.0015), 2048 at 1024's pixels
+    // 0.0013 (docs/skies.md).
+    let cap = match lights.image {
+        Some(_) => IMAGE_MAX_K,
+        None => MAX_K,
     };
     if quality == Quality::Reference {
         return base;
@@ -50,7 +60,7 @@ pub fn vulkan_sky_directions(scene: &Scene, quality: Quality, measure: Measure) 
         .collect();
     let bound = quality.bound();
     let mut k = base;
-    while k < MAX_K {
+    while k < cap {
         let dirs = sky_directions(k);
         let w = measure.weight(k) as f64;
         let mut err: Vec<f64> = points
@@ -73,7 +83,7 @@ pub fn vulkan_sky_directions(scene: &Scene, quality: Quality, measure: Measure) 
         }
         k *= 2;
     }
-    k.min(MAX_K)
+    k.min(cap)
 }
 
 /// Surface points (lifted ray origins) and their normals on a jittered grid.

@@ -77,11 +77,13 @@ impl Sky {
     }
 }
 
-/// How many times the quality's sectors an image sky's horizons walk (docs/skies.md):
+/// How many times the quality's sectors an image sky's horizons walk, and its meshes'
+/// share its directions (docs/skies.md):
 /// its light varies with azimuth, and where it lies low (a band over the horizon) so
 /// does what a horizon hides of it, so each point's sum over its sectors varies more
 /// than under a uniform sky. Measured on canyon-dusk at 128² against the cpu
-/// `reference`, mean |Δ|/E in red: `normal` 0.0052 at 16 sectors.
+/// `reference`, mean |Δ|/E in red: `normal` 0.0052 at 16 sectors, 0.0026 at 32;
+/// `draft` 0.0125 at 8, 0.0069 at 16.
 pub const IMAGE_SECTORS: u32 = 2;
 
 /// How many turnings of the sector set a horizon sky uses (see [`HorizonSky`]).
@@ -163,7 +165,7 @@ impl HorizonSky {
             return self;
         }
         let sectors = (self.n as u32) * IMAGE_SECTORS;
-        let mesh = self.mesh_directions.len() as u32;
+        let mesh = self.mesh_directions.len() as u32 * IMAGE_SECTORS;
         self = HorizonSky::new(sectors, mesh, self.refine, self.measure);
         self.radiance = Some(Arc::new(RadianceTable::new(sky, &self.sectors, self.n)));
         self.mesh_colors = self

@@ -20,9 +20,10 @@
 //! walked, times the sector's width: each point turns its sectors by an offset of its
 //! own (`HorizonSky`'s rotations), so over the points the sum is a stratified estimate
 //! of the azimuth integral of L·V with no bias. Integrating the map over the sector's
-//! width instead blurred it by that width against the horizon taken at the centre (45°
-//! at `draft`): canyon-dusk at `draft` came out 0.0199 of E from its `reference`
-//! (mean |Δ|, bound 0.01), village-sky 0.0153. The moments are integrated over elevation
+//! width instead blurs it by that width against the horizon taken at the centre (45°
+//! at `draft`), a bias the offsets do not average out (small where measured:
+//! canyon-dusk at 64², `draft`, 0.0110 of E in red against 0.0107). The moments are
+//! integrated over elevation
 //! cells of half a map row, the radiance at each cell's centre (bilinear, as the SPEC
 //! reads a map) and the weights exact over the cell.
 

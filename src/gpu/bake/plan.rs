@@ -393,8 +393,15 @@ fn directions(
     // A direction's counting error per lumel goes as weight / (pixels per side)² and the
     // weight as 1/K: resolution ∝ √(32/K) keeps the sky's error and its pixel count
     // about the same for any K (clamped to ½..4 times the base).
+    // Under an image sky the pilot may take K = 2048 (src/bake/sky_pilot.rs); its
+    // directions keep K = 1024's pixels (1/8 of the base would lose what the extra
+    // directions gain).
+    let k_pixels = match lights.image {
+        Some(_) => k.min(1024),
+        None => k,
+    };
     let sky_ppl = match measure {
-        Measure::Cosine => sky_pixels(sampling, k),
+        Measure::Cosine => sky_pixels(sampling, k_pixels),
         // By solid angle the grazing directions weigh as much as the steep ones, and
         // seen at a grazing angle a lumel covers few pixels: below a pixel or two a
         // side, most lumels borrow their neighbours' lit fraction (the 3×3 fallback of
