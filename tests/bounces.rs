@@ -731,33 +731,8 @@ fn cycles_indirect(
     let read = |tag: &str| read_f32s(&format!("{}-{tag}.f32", out.display()));
     let (both, direct) = (read("both"), read("direct"));
     assert_eq!(both.len(), (res * res * 3) as usize);
-    let mut sum = vec![[0.0f64; 3]; (w * h) as usize];
-    let mut weight = vec![0.0f64; (w * h) as usize];
-    for j in 0..res {
-        for i in 0..res {
-            let (x, z) = (
-                (i as f32 + 0.5) / res as f32 * terrain.sx,
-                (j as f32 + 0.5) / res as f32 * terrain.sz,
-            );
-            let mut a = 0.0f64;
-            terrain.for_each_piece(x, z, |sp, share| a += (share / sp.normal.y) as f64);
-            let k = ((j * h / res) * w + i * w / res) as usize;
-            let p = ((j * res + i) * 3) as usize;
-            for c in 0..3 {
-                sum[k][c] += a * (both[p + c] - direct[p + c]) as f64;
-            }
-            weight[k] += a;
-        }
-    }
-    lumel::lightmap::Lightmap {
-        width: w,
-        height: h,
-        data: sum
-            .iter()
-            .zip(&weight)
-            .map(|(s, a)| s.map(|v| (v / a) as f32))
-            .collect(),
-    }
+    let indirect: Vec<f32> = both.iter().zip(&direct).map(|(b, d)| b - d).collect();
+    texel_means(&indirect, res, terrain, (w, h))
 }
 
 /// The sun (pitch, yaw, colour) and sky colour of the rough terrain, and its albedo,
