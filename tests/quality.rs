@@ -205,20 +205,10 @@ fn output(scene: &Path) -> Quantity {
         .map_or(Quantity::Light, |o| o.0)
 }
 
-/// docs/gis.md: insolation's bounds are relative to the scene's maximum, so its lightmaps
-/// are compared divided by the reference's largest lumel; light and the sky-view
-/// factor (0 to 1) as they are, but under an image sky divided per channel by the E of
-/// open flat ground under its map (SPEC §12, its suns split out included).
-fn scaled(lm: &Lightmap, by: [f32; 3]) -> Lightmap {
-    Lightmap {
-        data: lm
-            .data
-            .iter()
-            .map(|p| [0, 1, 2].map(|c| p[c] / by[c]))
-            .collect(),
-        ..lm.clone()
-    }
-}
+// docs/gis.md: insolation's bounds are relative to the scene's maximum, so its lightmaps
+// are compared divided by the reference's largest lumel; light and the sky-view factor
+// (0 to 1) as they are, but under an image sky divided per channel by the E of open
+// flat ground under its map (SPEC §12): `per_channel` by `image_sky_unit`.
 
 /// Every lumel of `lm` (a bake of `quantity`) is ≥ 0, and ≤ 1 for the sky-view factor;
 /// the message names `what` and the first lumel outside.
@@ -280,7 +270,7 @@ fn every_quality_keeps_its_bound_and_the_check_can_fail(name: &str) {
             Quantity::Insolation => [stored.data.iter().fold(0.0f32, |m, p| m.max(p[0])); 3],
             _ => image_sky_unit(&scene),
         };
-        let reference = scaled(&stored, unit);
+        let reference = per_channel(&stored, unit);
         for q in [Quality::Draft, Quality::Normal, Quality::High] {
             let b = q.bound();
             let cpu = match q {
@@ -308,7 +298,7 @@ fn every_quality_keeps_its_bound_and_the_check_can_fail(name: &str) {
                 // Light is never negative and the sky-view factor lies in [0, 1]
                 // (issue 44: the cpu's mesh share took both below 0 under houses).
                 in_range(&lm, output(&scene), &format!("{name} {backend} {q}"));
-                let m = compare(&reference, &scaled(&lm, unit), "reference", backend).unwrap();
+                let m = compare(&reference, &per_channel(&lm, unit), "reference", backend).unwrap();
                 eprintln!(
                     "{name} {backend} {q}: mae {:.5} p99 {:.5} (bound {} / {})",
                     m.all.mae, m.all.p99, b.mae, b.p99
@@ -339,7 +329,7 @@ fn every_quality_keeps_its_bound_and_the_check_can_fail(name: &str) {
         let lm = bake_window(&moved, &[&MATRIX[..], &cpu].concat(), window);
         let m = compare(
             &rows_of(&reference, rows.clone()),
-            &scaled(&rows_of(&lm, rows), unit),
+            &per_channel(&rows_of(&lm, rows), unit),
             "reference",
             "moved",
         )
@@ -432,7 +422,7 @@ fn doubled_paths(name: &str, size: u32) -> [PathBuf; 2] {
 fn relative(scene: &Scene, lm: Lightmap) -> Lightmap {
     if scene.bake.output.map(|o| o.0) == Some(Quantity::Insolation) {
         let max = lm.data.iter().fold(0.0f32, |m, p| m.max(p[0]));
-        scaled(&lm, [max; 3])
+        per_channel(&lm, [max; 3])
     } else {
         lm
     }

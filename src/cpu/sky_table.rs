@@ -107,27 +107,23 @@ impl RadianceTable {
 /// between the nodes.
 fn sector_table(sky: &ImageSky, centre: f64, width: f64, e: usize) -> Vec<Moments> {
     let mut cells = vec![[[0.0f64; 3]; 2]; e];
-    let dphi = width;
     let dtheta = FRAC_PI_2 / e as f64;
-    {
-        let pm = centre;
-        for (k, cell) in cells.iter_mut().enumerate() {
-            let (t0, t1) = (k as f64 * dtheta, (k + 1) as f64 * dtheta);
-            let tm = (t0 + t1) / 2.0;
-            let d = Vec3::new(
-                (tm.cos() * pm.cos()) as f32,
-                tm.sin() as f32,
-                (tm.cos() * pm.sin()) as f32,
-            );
-            let l = sky.radiance(d);
-            // ∫ cos²θ and ∫ sin θ cos θ over the cell's elevations.
-            let jc = (t1 - t0) / 2.0 + ((2.0 * t1).sin() - (2.0 * t0).sin()) / 4.0;
-            let js = (t1.sin().powi(2) - t0.sin().powi(2)) / 2.0;
-            for ch in 0..3 {
-                let lv = l[ch] as f64 / PI;
-                cell[0][ch] += lv * dphi * jc;
-                cell[1][ch] += lv * dphi * js;
-            }
+    for (k, cell) in cells.iter_mut().enumerate() {
+        let (t0, t1) = (k as f64 * dtheta, (k + 1) as f64 * dtheta);
+        let tm = (t0 + t1) / 2.0;
+        let d = Vec3::new(
+            (tm.cos() * centre.cos()) as f32,
+            tm.sin() as f32,
+            (tm.cos() * centre.sin()) as f32,
+        );
+        let l = sky.radiance(d);
+        // ∫ cos²θ and ∫ sin θ cos θ over the cell's elevations.
+        let jc = (t1 - t0) / 2.0 + ((2.0 * t1).sin() - (2.0 * t0).sin()) / 4.0;
+        let js = (t1.sin().powi(2) - t0.sin().powi(2)) / 2.0;
+        for ch in 0..3 {
+            let lv = l[ch] as f64 / PI;
+            cell[0][ch] += lv * width * jc;
+            cell[1][ch] += lv * width * js;
         }
     }
     let mut out = vec![[[0.0f32; 3]; 2]; e + 1];

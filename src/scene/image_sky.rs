@@ -365,12 +365,9 @@ impl ImageSky {
         let pick = |cdf: &[f64], x: f64| -> (usize, f64) {
             let n = cdf.len() - 1;
             let target = x * cdf[n];
+            // The first entry above the target: rows and pixels of no weight (equal
+            // sums) are stepped past.
             let k = cdf.partition_point(|&c| c <= target).clamp(1, n) - 1;
-            // Rows and pixels of no weight are never picked: step past them.
-            let mut k = k;
-            while k + 1 < n && cdf[k + 1] <= cdf[k] {
-                k += 1;
-            }
             let span = cdf[k + 1] - cdf[k];
             let rest = if span > 0.0 {
                 ((target - cdf[k]) / span).clamp(0.0, 1.0)
