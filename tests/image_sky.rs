@@ -456,3 +456,60 @@ fn a_radiance_hdr_map_lights_flat_ground_with_its_value_and_bad_maps_exit_2() {
         assert!(!out.exists(), "{light}: wrote {}", out.display());
     }
 }
+
+/// The cpu's horizon sectors under an image sky are its pilot's (src/bake/sky_pilot.rs,
+/// docs/skies.md): twice the quality's under canyon-dusk's low glow, whose light
+/// varies with azimuth where the canyon's walls hide it; the quality's own on hills
+/// under a Preetham sky, where they keep the bound (docs/skies.md's table); a uniform
+/// sky always the quality's, `reference` always twice.
+#[test]
+fn the_cpu_sky_pilot_doubles_the_sectors_only_where_the_map_needs_them() {
+    use lumel::bake::sky_pilot::cpu_image_sectors;
+    use lumel::scene::Scene;
+    let scenes = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let canyon = Scene::load(&scenes.join("canyon-dusk.ini")).unwrap();
+    let uniform = Scene::load(&scenes.join("canyon.ini")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::copy(scenes.join("hills.png"), dir.path().join("hills.png")).unwrap();
+    let map = dir.path().join("sky.exr");
+    let m = map.to_str().unwrap();
+    run_ok(&[
+        "sky",
+        "-o",
+        m,
+        "--turbidity",
+        "3",
+        "--pitch",
+        "30",
+        "--yaw",
+        "45",
+    ]);
+    let hills = write_scene(
+        dir.path(),
+        "hills",
+        "size = 256\nheight = 48\nheightmap = hills.png\nlightmapsize = 64\n",
+        &format!(
+            "{}\n{}",
+            image_light("sky.exr", ""),
+            sun(30.0, 45.0, [255, 240, 215])
+        ),
+    );
+    let hills = Scene::load(&hills).unwrap();
+    for q in [Quality::Draft, Quality::Normal, Quality::High] {
+        let lumel::cpu::sky::Sky::Horizon { sectors: n, .. } = q.cpu_sky() else {
+            panic!("{q}: not a horizon sky");
+        };
+        assert_eq!(cpu_image_sectors(&canyon, q), 2 * n, "canyon-dusk at {q}");
+        assert_eq!(
+            cpu_image_sectors(&hills, q),
+            n,
+            "hills under Preetham at {q}"
+        );
+        assert_eq!(
+            cpu_image_sectors(&uniform, q),
+            n,
+            "canyon, uniform sky, at {q}"
+        );
+    }
+    assert_eq!(cpu_image_sectors(&hills, Quality::Reference), 128);
+}

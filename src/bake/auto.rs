@@ -349,7 +349,7 @@ fn cpu_sky_directions(scene: &Scene, opts: &BakeOptions) -> (f64, f64) {
     if !has_ambient(scene) {
         return (0.0, 0.0);
     }
-    match opts.cpu_sky() {
+    match opts.cpu_sky_on(scene) {
         crate::cpu::sky::Sky::Fixed(k) => (k as f64, 0.0),
         crate::cpu::sky::Sky::Horizon {
             sectors,
@@ -357,15 +357,6 @@ fn cpu_sky_directions(scene: &Scene, opts: &BakeOptions) -> (f64, f64) {
             ..
         } => {
             let meshes = if scene.meshes.is_empty() { 0.0 } else { 1.0 };
-            // An image sky's horizons walk more sectors (src/cpu/sky.rs).
-            let image = scene
-                .lights
-                .iter()
-                .any(|l| matches!(l.kind, crate::scene::lighting::LightKind::Image(_)));
-            let sectors = match image {
-                true => sectors * crate::cpu::sky::IMAGE_SECTORS,
-                false => sectors,
-            };
             (
                 sectors as f64 * HORIZON_WALK_RAYS,
                 meshes * mesh_directions as f64,

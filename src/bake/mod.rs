@@ -143,6 +143,27 @@ impl BakeOptions {
         }
     }
 
+    /// [`Self::cpu_sky`] for `scene`: under an image sky its horizons' sectors are the
+    /// sky pilot's ([`sky_pilot::cpu_image_sectors`]; worked out once a scene).
+    pub fn cpu_sky_on(&self, scene: &Scene) -> cpu::sky::Sky {
+        match self.cpu_sky() {
+            cpu::sky::Sky::Horizon {
+                mesh_directions,
+                refine,
+                ..
+            } if self.sky_measure() == cpu::sky::Measure::Cosine => cpu::sky::Sky::Horizon {
+                sectors: scene
+                    .memo
+                    .get_or(&format!("cpu sectors {}", self.quality), || {
+                        sky_pilot::cpu_image_sectors(scene, self.quality)
+                    }),
+                mesh_directions,
+                refine,
+            },
+            sky => sky,
+        }
+    }
+
     /// The sky in a few words for titles: "K = 32" when given, else "the quality's sky".
     pub fn sky_label(&self) -> String {
         match self.sky_samples {
@@ -237,7 +258,7 @@ pub fn bake_cpu(
     let params = CpuParams {
         width: run.size.0,
         height: run.size.1,
-        sky: run.cpu_sky(),
+        sky: run.cpu_sky_on(scene),
         measure: run.sky_measure(),
         sampling,
         seed: run.seed,

@@ -102,7 +102,7 @@ pub fn cpu_texels(
         cpu_scene,
         &scene.lights,
         atlas,
-        opts.cpu_sky(),
+        opts.cpu_sky_on(scene),
         texel_grid(opts.quality),
         opts.seed,
         progress,

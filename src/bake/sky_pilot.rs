@@ -105,3 +105,104 @@ fn points(t: &Terrain) -> Vec<(Vec3, Vec3)> {
     }
     out
 }
+
+/// The cpu's horizon sectors under an image sky for `quality` on `scene` (the
+/// quality's own without one, or with `--sky-samples`): the quality's n when the
+/// pilot's error allows it, else twice n (docs/skies.md).
+///
+/// A map's light varies with azimuth, and where it lies low so does what a horizon
+/// hides of it, so an image sky's sector sums vary more from point to point than a
+/// uniform sky's: on canyon-dusk at 128² `normal` left mean |Δ|/E 0.0052 at n = 16
+/// (bound 0.004), 0.0026 at 32; on hills under a Preetham sky n = 16 kept it. So the
+/// pilot measures it: at the pilot's points it sets the terrain's share at n sectors,
+/// averaged over [`LUMEL_ROTATIONS`] rotations as a lumel averages its corners,
+/// against [`TRUTH_SECTORS`] sectors averaged over as many rotations, relative to
+/// open flat ground's E per channel (SPEC §12), and takes n when mean and p99 are
+/// within [`SHARE`] of the quality's bound. `reference` always takes 2n.
+pub fn cpu_image_sectors(scene: &Scene, quality: Quality) -> u32 {
+    let crate::cpu::sky::Sky::Horizon { sectors: n, .. } = quality.cpu_sky() else {
+        return 0;
+    };
+    let lights = LightSet::new(&scene.lights);
+    let Some(image) = lights.image.as_ref() else {
+        return n;
+    };
+    if quality == Quality::Reference {
+        return 2 * n;
+    }
+    let cs = CpuScene::with_meshes(Terrain::from_spec(&scene.terrain), &[]);
+    let points = points(&cs.terrain);
+    let truth = share_estimates(&cs, &points, TRUTH_SECTORS, image);
+    let err = relative_errors(&share_estimates(&cs, &points, n, image), &truth, image);
+    let bound = quality.bound();
+    if std::env::var_os("LUMEL_SKY_PILOT").is_some() {
+        // The figures of docs/skies.md: both candidates' errors, on standard error.
+        let e2 = relative_errors(&share_estimates(&cs, &points, 2 * n, image), &truth, image);
+        eprintln!(
+            "cpu sky pilot, {quality}: mean / p99 |Δ|/E {:.5} / {:.4} at {n} sectors, {:.5} / {:.4} at {}",
+            err.0, err.1, e2.0, e2.1, 2 * n
+        );
+    }
+    match err.0 <= bound.mae * SHARE && err.1 <= bound.p99 * SHARE {
+        true => n,
+        false => 2 * n,
+    }
+}
+
+/// The sectors of the pilot's truth.
+const TRUTH_SECTORS: u32 = 128;
+/// How many rotations a pilot point averages (a lumel's four corners at `normal`).
+const LUMEL_ROTATIONS: usize = 4;
+/// The share of the quality's bound the pilot's error may take.
+const SHARE: f64 = 0.75;
+
+/// At each point, the terrain's share of the image sky's light at `n` sectors, the
+/// mean over [`LUMEL_ROTATIONS`] rotations starting at the point's own.
+fn share_estimates(
+    cs: &CpuScene,
+    points: &[(Vec3, Vec3)],
+    n: u32,
+    image: &std::sync::Arc<crate::scene::image_sky::ImageSky>,
+) -> Vec<[f64; 3]> {
+    let hs = HorizonSky::new(n, 0, 0.0, Measure::Cosine).with_image(image);
+    points
+        .par_iter()
+        .enumerate()
+        .map(|(i, &(o, nrm))| {
+            let mut gammas = vec![0.0f32; n as usize];
+            let mut sum = [0.0f64; 3];
+            let r0 = HorizonSky::rotation(i as u64, 0);
+            for k in 0..LUMEL_ROTATIONS {
+                let r = (r0 + k) % crate::cpu::sky::ROTATIONS;
+                hs.horizons(cs, o, r, &mut gammas);
+                let l = hs.terrain_light(nrm, &gammas, r);
+                (0..3).for_each(|c| sum[c] += l[c] / LUMEL_ROTATIONS as f64);
+            }
+            sum
+        })
+        .collect()
+}
+
+/// Mean and p99 over the points of the largest channel's |est − truth|/E.
+fn relative_errors(
+    est: &[[f64; 3]],
+    truth: &[[f64; 3]],
+    image: &crate::scene::image_sky::ImageSky,
+) -> (f64, f64) {
+    let mut err: Vec<f64> = est
+        .iter()
+        .zip(truth)
+        .map(|(a, b)| {
+            (0..3)
+                .map(|c| (a[c] - b[c]).abs() / (image.open_flat[c] as f64).max(1e-12))
+                .fold(0.0, f64::max)
+        })
+        .collect();
+    err.sort_by(f64::total_cmp);
+    let mae = err.iter().sum::<f64>() / err.len().max(1) as f64;
+    let p99 = err
+        .get((err.len() as f64 * 0.99) as usize)
+        .copied()
+        .unwrap_or(0.0);
+    (mae, p99)
+}

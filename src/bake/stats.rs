@@ -271,6 +271,9 @@ impl Tail<'_> {
         backend: BackendStats,
     ) -> BakeStats {
         let mut stats = BakeStats::new(opts, backend);
+        if let BackendStats::Cpu(_) = stats.backend {
+            stats.sky = opts.cpu_sky_on(scene).describe();
+        }
         stats.phases_ms = self.phases;
         stats.meshes = scene.meshes.len();
         stats.mesh_triangles = scene

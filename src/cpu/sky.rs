@@ -77,14 +77,15 @@ impl Sky {
     }
 }
 
-/// How many times the quality's sectors an image sky's horizons walk, and its meshes'
-/// share its directions (docs/skies.md):
-/// its light varies with azimuth, and where it lies low (a band over the horizon) so
-/// does what a horizon hides of it, so each point's sum over its sectors varies more
-/// than under a uniform sky. Measured on canyon-dusk at 128² against the cpu
-/// `reference`, mean |Δ|/E in red: `normal` 0.0052 at 16 sectors, 0.0026 at 32;
-/// `draft` 0.0125 at 8, 0.0069 at 16.
-pub const IMAGE_SECTORS: u32 = 2;
+/// How many times the quality's directions an image sky's meshes' share takes
+/// (docs/skies.md): the bounds are relative to the map's E (SPEC §12), about three
+/// times stricter near the village's houses than the uniform village's absolute bound,
+/// and the share is a fixed set's, the same directions at every point, so its error
+/// does not average out over a lumel. Measured on village-sky at 128² against the cpu
+/// `reference`, mean |Δ|/E: `draft` 0.0113 at twice the directions, 0.0086 at four
+/// times; `normal` 0.0037, 0.0028; `high` 0.0015, 0.0007. (Its horizons' sectors are
+/// the sky pilot's, `bake::sky_pilot::cpu_image_sectors`, given in [`Sky::Horizon`].)
+pub const IMAGE_MESH_DIRECTIONS: u32 = 4;
 
 /// How many turnings of the sector set a horizon sky uses (see [`HorizonSky`]).
 pub const ROTATIONS: usize = 16;
@@ -157,16 +158,15 @@ impl HorizonSky {
         }
     }
 
-    /// The same directions under the image sky `sky` (the cosine measure; the
-    /// sky-view factor has no light to weigh): the sectors' moments tabulated, the
-    /// meshes' directions weighted by its radiance.
+    /// The same sectors under the image sky `sky` (the cosine measure; the sky-view
+    /// factor has no light to weigh): their moments tabulated, the meshes' directions
+    /// [`IMAGE_MESH_DIRECTIONS`] times as many, weighted by its radiance.
     pub fn with_image(mut self, sky: &Arc<ImageSky>) -> Self {
         if self.measure != Measure::Cosine {
             return self;
         }
-        let sectors = (self.n as u32) * IMAGE_SECTORS;
-        let mesh = self.mesh_directions.len() as u32 * IMAGE_SECTORS;
-        self = HorizonSky::new(sectors, mesh, self.refine, self.measure);
+        let mesh = self.mesh_directions.len() as u32 * IMAGE_MESH_DIRECTIONS;
+        self = HorizonSky::new(self.n as u32, mesh, self.refine, self.measure);
         self.radiance = Some(Arc::new(RadianceTable::new(sky, &self.sectors, self.n)));
         self.mesh_colors = self
             .mesh_directions
@@ -222,7 +222,7 @@ impl HorizonSky {
     /// sectors' moments, else A (or the sky-view factor) in every channel.
     pub fn terrain_light(&self, normal: Vec3, gammas: &[f32], r: usize) -> [f64; 3] {
         match &self.radiance {
-            Some(t) => t.share(normal, gammas, self.turned(r), r),
+            Some(t) => t.share(normal, gammas, self.turned(r), r % ROTATIONS),
             None => [self.terrain_share(normal, gammas, r); 3],
         }
     }
