@@ -341,8 +341,14 @@ fn bounces_are_the_same_bytes_on_any_thread_count() {
 }
 
 /// The shipped scenes the bounce bounds are held on, their bounces, at 64².
-/// (canyon and village-summer ship with two; hills with none, checked at one.)
-const AGAINST_REFERENCE: [(&str, u32); 3] = [("hills", 1), ("canyon", 2), ("village-summer", 2)];
+/// (canyon and village-summer ship with two; hills with none, checked at one;
+/// canyon-dusk, with none, at two under its image sky.)
+const AGAINST_REFERENCE: [(&str, u32); 4] = [
+    ("hills", 1),
+    ("canyon", 2),
+    ("canyon-dusk", 2),
+    ("village-summer", 2),
+];
 
 fn shipped(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -382,7 +388,7 @@ fn bake_at_64(
 fn both_bakers_keep_the_bound_with_bounces() {
     for (name, bounces) in AGAINST_REFERENCE {
         // Under an image sky the bounds are relative to the E of open flat ground under
-        // its map, per channel (SPEC §12; none of these scenes has one today).
+        // its map, per channel (SPEC §12; canyon-dusk's).
         let unit = image_sky_unit(&shipped(name));
         let reference = per_channel(&stored_reference(name, bounces), unit);
         for backend in backends() {

@@ -635,8 +635,14 @@ fn the_texel_reference_is_within_its_bound_of_itself_doubled() {
     for name in SHIPPED_WITH_OBJECTS {
         let (scene, mut opts) = shipped(name);
         opts.quality = Quality::Reference;
-        let reference = cpu_objects(&scene, &opts);
-        let doubled = doubled_reference(&scene, &opts);
+        // Relative to the E of open flat ground under an image sky, per channel.
+        let unit = image_sky_unit(&scene.path);
+        let relative = |mut t: BakedObjects| {
+            t.lightmap = per_channel(&t.lightmap, unit);
+            t
+        };
+        let reference = relative(cpu_objects(&scene, &opts));
+        let doubled = relative(doubled_reference(&scene, &opts));
         let (mean, p99) = mapped_errors(&reference, &doubled);
         eprintln!("{name}: reference vs doubled mean {mean:.6} p99 {p99:.6}");
         // Not vacuous: the doubled bake samples other points and directions.
@@ -646,13 +652,13 @@ fn the_texel_reference_is_within_its_bound_of_itself_doubled() {
             "{name}: reference vs doubled mean {mean:.6} p99 {p99:.6} over {b:?}"
         );
         // Negative control: draft is far outside the reference's own bound.
-        let coarse = cpu_objects(
+        let coarse = relative(cpu_objects(
             &scene,
             &BakeOptions {
                 quality: Quality::Draft,
                 ..opts.clone()
             },
-        );
+        ));
         let (mean, p99) = mapped_errors(&coarse, &doubled);
         eprintln!("{name}: draft vs doubled mean {mean:.6} p99 {p99:.6}");
         assert!(
@@ -695,7 +701,7 @@ fn doubled_reference(scene: &Scene, opts: &BakeOptions) -> BakedObjects {
         &cs,
         &scene.lights,
         &atlas,
-        o.cpu_sky().doubled(),
+        o.cpu_sky_on(scene).doubled(),
         lumel::bake::objects::texel_grid(Quality::Reference).doubled(),
         o.seed,
         &NoProgress,

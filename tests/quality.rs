@@ -393,10 +393,20 @@ const CONVERGED: [(&str, u32); 6] = [
 /// directions (sectors and the meshes' directions: the sky is converged too, not only
 /// the lattice), at `size`², `rows` only.
 fn reference_and_doubled(scene: &Scene, size: u32, rows: std::ops::Range<u32>) -> [Lightmap; 2] {
-    let (a, sky) = (
-        Quality::Reference.cpu_sampling(),
-        Quality::Reference.cpu_sky(),
-    );
+    let a = Quality::Reference.cpu_sampling();
+    // Under an image sky `reference` walks the sky pilot's sectors (src/bake/sky_pilot.rs).
+    let sky = match Quality::Reference.cpu_sky() {
+        Sky::Horizon {
+            mesh_directions,
+            refine,
+            ..
+        } => Sky::Horizon {
+            sectors: lumel::bake::sky_pilot::cpu_image_sectors(scene, Quality::Reference),
+            mesh_directions,
+            refine,
+        },
+        fixed => fixed,
+    };
     [
         cpu_bake(scene, Sampling::Adaptive(a), sky, size, rows.clone()),
         cpu_bake(
@@ -418,13 +428,14 @@ fn doubled_paths(name: &str, size: u32) -> [PathBuf; 2] {
 }
 
 /// A lightmap divided by its largest lumel (insolation's bounds are relative to the
-/// scene's maximum); light and the sky-view factor as they are.
+/// scene's maximum), light under an image sky by the E of open flat ground under its
+/// map (SPEC §12); other light and the sky-view factor as they are.
 fn relative(scene: &Scene, lm: Lightmap) -> Lightmap {
     if scene.bake.output.map(|o| o.0) == Some(Quantity::Insolation) {
         let max = lm.data.iter().fold(0.0f32, |m, p| m.max(p[0]));
         per_channel(&lm, [max; 3])
     } else {
-        lm
+        per_channel(&lm, image_sky_unit(&scene.path))
     }
 }
 

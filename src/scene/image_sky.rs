@@ -142,6 +142,71 @@ fn row_band(j: usize, h: usize) -> (f64, f64) {
     )
 }
 
+/// The image skies built last, with what they were built from: a bake builds its
+/// [`super::lighting::LightSet`] several times (the cost model, the pilots, the memory
+/// estimate, each baker), and combining a 4096 × 2048 map, splitting its suns and
+/// summing its cumulative tables took about 0.6 s each time (a bake of 8² lumels under
+/// it: 4.0 s, against 0.3 s under a 512 × 256 map). The key holds the maps' `Arc`s, so
+/// no other map can take a kept one's address.
+static BUILT: std::sync::Mutex<Vec<(Key, Arc<ImageSky>)>> = std::sync::Mutex::new(Vec::new());
+
+/// How many built skies [`BUILT`] keeps.
+const KEPT: usize = 2;
+
+/// What an image sky is built from: each map (by identity), its rotation and colour
+/// bits, and the uniform colour's bits.
+#[derive(Debug, Clone)]
+struct Key {
+    maps: Vec<(Arc<SkyImage>, u64, [u32; 3])>,
+    uniform: [u32; 3],
+}
+
+impl Key {
+    fn of(maps: &[MapLight], uniform: [f32; 3]) -> Key {
+        Key {
+            maps: maps
+                .iter()
+                .map(|m| {
+                    (
+                        m.image.clone(),
+                        m.rotation.to_bits(),
+                        m.color.map(f32::to_bits),
+                    )
+                })
+                .collect(),
+            uniform: uniform.map(f32::to_bits),
+        }
+    }
+
+    fn same(&self, o: &Key) -> bool {
+        self.uniform == o.uniform
+            && self.maps.len() == o.maps.len()
+            && self
+                .maps
+                .iter()
+                .zip(&o.maps)
+                .all(|(a, b)| Arc::ptr_eq(&a.0, &b.0) && a.1 == b.1 && a.2 == b.2)
+    }
+}
+
+/// [`ImageSky::new`], or the same sky built from the same maps before (see [`BUILT`]).
+pub fn shared(maps: &[MapLight], uniform: [f32; 3]) -> Option<Arc<ImageSky>> {
+    maps.first()?;
+    let key = Key::of(maps, uniform);
+    // A panic while the lock was held leaves whole entries: the data is still good.
+    let lock = || BUILT.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some((_, sky)) = lock().iter().find(|(k, _)| k.same(&key)) {
+        return Some(sky.clone());
+    }
+    let sky = Arc::new(ImageSky::new(maps, uniform)?);
+    let mut built = lock();
+    if built.len() >= KEPT {
+        built.remove(0);
+    }
+    built.push((key, sky.clone()));
+    Some(sky)
+}
+
 impl ImageSky {
     /// The sky of `maps` and the uniform colour `uniform` (Σ of the `type = 1` lights),
     /// None without a map.
@@ -442,6 +507,38 @@ mod tests {
             rotation,
             color: [1.0; 3],
         }
+    }
+
+    #[test]
+    fn the_same_maps_share_one_built_sky_and_others_get_their_own() {
+        let a = map(16, 8, |d| [1.0 + d.x.max(0.0), 1.0, 1.0]);
+        let b = map(16, 8, |d| [1.0 + d.x.max(0.0), 1.0, 1.0]);
+        let first = shared(&[light(a.clone(), 0.0)], [0.0; 3]).unwrap();
+        let again = shared(&[light(a.clone(), 0.0)], [0.0; 3]).unwrap();
+        assert!(Arc::ptr_eq(&first, &again), "built twice");
+        // Any change of what it is built from is another sky: the map (the same pixels
+        // in another file), its rotation, its colour, the uniform colour.
+        let others = [
+            shared(&[light(b, 0.0)], [0.0; 3]),
+            shared(&[light(a.clone(), 90.0)], [0.0; 3]),
+            shared(
+                &[MapLight {
+                    color: [2.0, 1.0, 1.0],
+                    ..light(a.clone(), 0.0)
+                }],
+                [0.0; 3],
+            ),
+            shared(&[light(a.clone(), 0.0)], [0.5; 3]),
+        ];
+        for (i, o) in others.iter().enumerate() {
+            assert!(!Arc::ptr_eq(&first, o.as_ref().unwrap()), "case {i}");
+        }
+        let turned = others[1].as_ref().unwrap();
+        let east = Vec3::new(1.0, 0.3, 0.0).normalize();
+        assert_ne!(turned.radiance(east), first.radiance(east));
+        let bright = others[2].as_ref().unwrap();
+        assert!((bright.open_flat[0] - 2.0 * first.open_flat[0]).abs() < 1e-4);
+        assert!(shared(&[], [1.0; 3]).is_none());
     }
 
     #[test]

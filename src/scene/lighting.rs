@@ -292,10 +292,10 @@ impl LightSet {
                 LightKind::Image(m) => maps.push(m.clone()),
             }
         }
-        if let Some(sky) = ImageSky::new(&maps, set.ambient.unwrap_or([0.0; 3])) {
+        if let Some(sky) = crate::scene::image_sky::shared(&maps, set.ambient.unwrap_or([0.0; 3])) {
             set.suns.extend(sky.suns.iter().copied());
             set.ambient = Some([1.0; 3]);
-            set.image = Some(Arc::new(sky));
+            set.image = Some(sky);
         }
         set
     }

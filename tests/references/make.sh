@@ -16,7 +16,7 @@ if [ "${LUMEL_BOUNCE_REFERENCES:-1}" = 1 ]; then
   # The gather pair of its convergence test (hills, 64²: about 5 minutes).
   LUMEL_WRITE_REFERENCES=1 cargo test --release --test suite -- --ignored --exact bounces::write_gather_pair --nocapture
   cargo build --release
-  for sb in "hills 1" "canyon 2" "village-summer 2"; do
+  for sb in "hills 1" "canyon 2" "canyon-dusk 2" "village-summer 2"; do
     set -- $sb
     ./target/release/lumel bake "scenes/$1.ini" --backend cpu --quality reference --bounces "$2" \
       --size 64 -o "tests/references/$1-64-bounces$2.exr" --quiet
