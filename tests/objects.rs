@@ -763,7 +763,8 @@ fn shipped_scenes_with_objects_keep_each_quality_on_their_texels() {
     for name in SHIPPED_WITH_OBJECTS {
         let (scene, opts) = shipped(name);
         // Under an image sky the bounds are relative to the E of open flat ground under
-        // its map, per channel (SPEC §12; neither village has one today).
+        // its map, per channel (SPEC §12; neither village with objects has one: under
+        // one the Vulkan baker's texels miss, docs/skies.md).
         let unit = image_sky_unit(&scene.path);
         let at = |backend, quality| {
             let mut t = texels_at(name, &scene, &opts, backend, quality);

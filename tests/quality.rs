@@ -32,7 +32,7 @@ const MATRIX: [&str; 7] = [
 ];
 
 /// The shipped scenes, each checked by its own test below (cargo runs two at a time).
-const SCENES: [&str; 11] = [
+const SCENES: [&str; 12] = [
     "canyon",
     "canyon-dusk",
     "forest",
@@ -43,6 +43,7 @@ const SCENES: [&str; 11] = [
     "terraces",
     "village",
     "village-night",
+    "village-sky",
     "village-summer",
 ];
 
@@ -253,6 +254,7 @@ quality_tests! {
     terraces_keeps_every_quality_bound: "terraces",
     village_keeps_every_quality_bound: "village",
     village_night_keeps_every_quality_bound: "village-night",
+    village_sky_keeps_every_quality_bound: "village-sky",
     village_summer_keeps_every_quality_bound: "village-summer",
 }
 
@@ -375,15 +377,16 @@ fn cpu_bake(
 }
 
 /// The scenes `reference`'s convergence is checked on, and at how many lumels a side:
-/// the sharpest shadow edges (terraces), meshes (village), lamps (village-night) and a
-/// sun path (village-summer), all 128² heightmaps, at 128²: a lumel a cell, as at 256²
+/// the sharpest shadow edges (terraces), meshes (village; under an image sky,
+/// village-sky), lamps (village-night) and a sun path (village-summer), all 128² heightmaps, at 128²: a lumel a cell, as at 256²
 /// over 256² heightmaps; and the sky-view factor and insolation of the DEM at 64² (a
 /// lumel 5–6 cells, so the lattice is as fine a cell as at 256²; 128² would be 20
 /// minutes more of tests/references/make.sh).
-const CONVERGED: [(&str, u32); 6] = [
+const CONVERGED: [(&str, u32); 7] = [
     ("terraces", 128),
     ("village", 128),
     ("village-night", 128),
+    ("village-sky", 128),
     ("village-summer", 128),
     ("jacksboro-svf", 64),
     ("jacksboro-insolation", 64),

@@ -120,6 +120,34 @@ impl MeshDetail {
     }
 }
 
+/// How many times the quality's sun pixels along a lumel's side the Vulkan baker gives
+/// the suns under an image sky: the bounds are then relative to the map's E per channel
+/// (SPEC §12; its split-out suns included), so a sun brighter than that E weighs more
+/// against them than under a uniform sky's absolute bound, and so does its raster's
+/// edge error, which goes as 1/(pixels per side). The largest sun's brightness against
+/// E in any channel (a sun path's whole colour), 1 to 4; 1 without an image sky.
+/// Measured on the village under a Preetham map (the sun 1.0 against E = 0.36 in red:
+/// 2.75) at 256² against the cpu `reference`, p99 of |Δ|/E: `normal` 0.041 at 1×, 0.021
+/// at 2.75×; `draft` 0.068, 0.038 (docs/skies.md).
+pub fn image_sun_scale(scene: &crate::scene::Scene) -> f64 {
+    let lights = crate::scene::lighting::LightSet::new(&scene.lights);
+    let Some(sky) = lights.image.as_ref() else {
+        return 1.0;
+    };
+    let mut unit = sky.open_flat.map(f64::from);
+    for sun in &sky.suns {
+        (0..3).for_each(|c| unit[c] += (sun.color[c] * sun.toward.y) as f64);
+    }
+    let brightest = lights
+        .suns
+        .iter()
+        .flat_map(|sun| {
+            (0..3).map(move |c| sun.color[c] as f64 * sun.of.max(1) as f64 / unit[c].max(1e-12))
+        })
+        .fold(1.0, f64::max);
+    brightest.min(4.0)
+}
+
 /// Heightmap cells along a lumel's x side and z side, each at least 1.
 pub fn cells_per_lumel_axes(scene: &crate::scene::Scene, size: (u32, u32)) -> [f64; 2] {
     let hm = &scene.terrain.heightmap;

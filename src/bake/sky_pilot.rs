@@ -16,6 +16,7 @@ use crate::bake::quality::Quality;
 use crate::cpu::sky::{HorizonSky, Measure};
 use crate::cpu::CpuScene;
 use crate::geometry::terrain::Terrain;
+use crate::scene::image_sky::ImageSky;
 use crate::scene::lighting::{sky_directions, LightSet};
 use crate::scene::Scene;
 use glam::Vec3;
@@ -79,6 +80,74 @@ pub fn vulkan_sky_directions(scene: &Scene, quality: Quality, measure: Measure) 
         let mae = err.iter().sum::<f64>() / err.len() as f64;
         let p99 = err[(err.len() as f64 * 0.99) as usize];
         if mae <= bound.mae * 0.75 && p99 <= bound.p99 * 0.75 {
+            break;
+        }
+        k *= 2;
+    }
+    // Under an image sky the importance set's own error too, from that K on: the
+    // larger K of the two measures.
+    match lights.image.as_ref().filter(|_| measure == Measure::Cosine) {
+        Some(image) => image_k(&cs, &points, image, quality, k.min(cap), cap),
+        None => k.min(cap),
+    }
+}
+
+/// The Vulkan pilot under an image sky: the importance-drawn set of K directions with
+/// its weights ([`ImageSky::directions`]), per channel, against the cpu's horizon sky
+/// under the same map (128 sectors, the mean of two rotations; the meshes by its
+/// directions), relative to open flat ground's E per channel (SPEC §12), the largest
+/// channel a point. The set's directions crowd where the map is bright, so its error
+/// depends on the map as well as the terrain, and the uniform set's error (what the
+/// pilot measured alone before) does not tell it: on village-sky at 256², `high`, that
+/// picked K = 256, which left mean |Δ|/E 0.0033 against the bound's 0.0015 (512:
+/// 0.0016, 1024: 0.0011); this picks 1024 there, and on canyon-dusk the same K as
+/// the uniform measure (512, 1536, 2048). The pilot takes the larger of the two.
+fn image_k(
+    cs: &CpuScene,
+    points: &[(Vec3, Vec3)],
+    image: &std::sync::Arc<ImageSky>,
+    quality: Quality,
+    from: u32,
+    cap: u32,
+) -> u32 {
+    let truth = HorizonSky::new(TRUTH_SECTORS, 256, 0.0, Measure::Cosine).with_image(image);
+    let half = crate::cpu::sky::ROTATIONS / 2;
+    let exact: Vec<[f64; 3]> = points
+        .par_iter()
+        .enumerate()
+        .map(|(i, &(o, n))| {
+            let mut rays = 0;
+            let r = HorizonSky::rotation(i as u64, 0);
+            let a = truth.at(cs, o, n, r, &mut rays);
+            let b = truth.at(cs, o, n, (r + half) % crate::cpu::sky::ROTATIONS, &mut rays);
+            [0, 1, 2].map(|c| (a[c] as f64 + b[c] as f64) / 2.0)
+        })
+        .collect();
+    let bound = quality.bound();
+    let mut k = from;
+    while k < cap {
+        let dirs = image.directions(k);
+        let est: Vec<[f64; 3]> = points
+            .par_iter()
+            .map(|&(o, n)| {
+                let mut e = [0.0f64; 3];
+                let seen = dirs
+                    .iter()
+                    .filter(|(d, _)| n.dot(*d) > 0.0 && !cs.occluded(o, *d));
+                for (d, col) in seen {
+                    let f = n.dot(*d) as f64;
+                    (0..3).for_each(|c| e[c] += f * col[c] as f64);
+                }
+                e
+            })
+            .collect();
+        let (mae, p99) = relative_errors(&est, &exact, image);
+        if std::env::var_os("LUMEL_SKY_PILOT").is_some() {
+            eprintln!(
+                "vulkan sky pilot, {quality}: mean / p99 |Δ|/E {mae:.5} / {p99:.4} at K = {k}"
+            );
+        }
+        if mae <= bound.mae * SHARE && p99 <= bound.p99 * SHARE {
             break;
         }
         k *= 2;

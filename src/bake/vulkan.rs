@@ -308,6 +308,7 @@ pub fn vulkan_sampling(opts: &BakeOptions, scene: &Scene) -> Result<VulkanSampli
             "--output svf at --quality high: the Vulkan baker's fixed sky set does not yet keep high's bound for the sky-view factor (mean 0.0021 against 0.0015 on jacksboro-svf); use --backend cpu (or auto), or --quality normal".into(),
         ));
     }
+    s.sun_pixels_per_lumel *= crate::bake::quality::image_sun_scale(scene);
     if let Some(p) = opts.pixels_per_lumel {
         s.sky_pixels_per_lumel = p;
         s.sun_pixels_per_lumel = p * SUN_RESOLUTION_FACTOR;
