@@ -231,16 +231,7 @@ fn every_bad_input_class_exits_2_naming_file_and_line() {
         let scene = d.join(format!("{name}.ini"));
         std::fs::write(&scene, text).unwrap();
         let out_path = d.join(format!("{name}.png"));
-        let out = run(&[
-            "bake",
-            scene.to_str().unwrap(),
-            "-o",
-            out_path.to_str().unwrap(),
-            "--backend",
-            "cpu",
-        ]);
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+        let err = bake_refused(&scene, &out_path, name);
         assert!(
             err.contains(&format!("{name}.ini")),
             "{name}: no file name in {err}"

@@ -225,21 +225,8 @@ fn an_image_sky_lights_as_cycles_lights_it_on_a_plane_a_tilted_plane_and_a_valle
     }
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let sky = d.join("sky.exr");
     // The sun at pitch 30, yaw 90 (toward +x): the sky's brightest region.
-    run_ok(&[
-        "sky",
-        "-o",
-        sky.to_str().unwrap(),
-        "--turbidity",
-        "3",
-        "--pitch",
-        "30",
-        "--yaw",
-        "90",
-        "--size",
-        "512",
-    ]);
+    let sky = lumel_sky(d, "sky", 3.0, 30.0, 90.0, 512);
     // The same sky holding a sun: 2×2 pixels at the sun's place 10⁴× as bright
     // (SPEC §12: 0.003 % of the pixels, about two thirds of the light on flat ground).
     let mut with_sun = lumel::lightmap::files::read(&sky).unwrap();
@@ -439,16 +426,7 @@ fn a_radiance_hdr_map_lights_flat_ground_with_its_value_and_bad_maps_exit_2() {
     ] {
         let scene = write_scene(d, "bad", terrain, light);
         let out = d.join("bad-out.exr");
-        let o = run(&[
-            "bake",
-            scene.to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-            "--backend",
-            "cpu",
-        ]);
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{light}: {err}");
+        let err = bake_refused(&scene, &out, light);
         assert!(
             err.contains("bad.ini:") && err.contains(want),
             "{light}: {err}"
@@ -471,19 +449,7 @@ fn the_cpu_sky_pilot_doubles_the_sectors_only_where_the_map_needs_them() {
     let uniform = Scene::load(&scenes.join("canyon.ini")).unwrap();
     let dir = tempfile::tempdir().unwrap();
     std::fs::copy(scenes.join("hills.png"), dir.path().join("hills.png")).unwrap();
-    let map = dir.path().join("sky.exr");
-    let m = map.to_str().unwrap();
-    run_ok(&[
-        "sky",
-        "-o",
-        m,
-        "--turbidity",
-        "3",
-        "--pitch",
-        "30",
-        "--yaw",
-        "45",
-    ]);
+    lumel_sky(dir.path(), "sky", 3.0, 30.0, 45.0, 512);
     let hills = write_scene(
         dir.path(),
         "hills",
@@ -499,17 +465,21 @@ fn the_cpu_sky_pilot_doubles_the_sectors_only_where_the_map_needs_them() {
         let lumel::cpu::sky::Sky::Horizon { sectors: n, .. } = q.cpu_sky() else {
             panic!("{q}: not a horizon sky");
         };
-        assert_eq!(cpu_image_sectors(&canyon, q), 2 * n, "canyon-dusk at {q}");
         assert_eq!(
-            cpu_image_sectors(&hills, q),
+            cpu_image_sectors(&canyon, q, n),
+            2 * n,
+            "canyon-dusk at {q}"
+        );
+        assert_eq!(
+            cpu_image_sectors(&hills, q, n),
             n,
             "hills under Preetham at {q}"
         );
         assert_eq!(
-            cpu_image_sectors(&uniform, q),
+            cpu_image_sectors(&uniform, q, n),
             n,
             "canyon, uniform sky, at {q}"
         );
     }
-    assert_eq!(cpu_image_sectors(&hills, Quality::Reference), 128);
+    assert_eq!(cpu_image_sectors(&hills, Quality::Reference, 64), 128);
 }

@@ -286,16 +286,7 @@ fn malformed_mesh_files_exit_2_naming_the_file() {
                 mesh_section(file, [10.0, 0.0, 10.0], [0.0; 3], "2")
             ),
         );
-        let o = run(&[
-            "bake",
-            scene.to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-            "--backend",
-            "cpu",
-        ]);
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{file}: {err}");
+        let err = bake_refused(&scene, &out, file);
         assert!(
             err.contains(file),
             "{file}: message does not name the file: {err}"

@@ -395,16 +395,7 @@ fn bad_object_settings_are_refused_with_file_and_line() {
         let path = dir.path().join("bad.ini");
         std::fs::write(&path, text.replace("objects = yes", bad)).unwrap();
         let out = dir.path().join("bad.png");
-        let o = run(&[
-            "bake",
-            path.to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-            "--backend",
-            "cpu",
-        ]);
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{bad}: {err}");
+        let err = bake_refused(&path, &out, bad);
         assert!(err.contains(want), "{bad}: {err}");
         let at = if bad.contains("0.0001") {
             // The atlas names the first [mesh]'s line.

@@ -400,11 +400,11 @@ fn reference_and_doubled(scene: &Scene, size: u32, rows: std::ops::Range<u32>) -
     // Under an image sky `reference` walks the sky pilot's sectors (src/bake/sky_pilot.rs).
     let sky = match Quality::Reference.cpu_sky() {
         Sky::Horizon {
+            sectors,
             mesh_directions,
             refine,
-            ..
         } => Sky::Horizon {
-            sectors: lumel::bake::sky_pilot::cpu_image_sectors(scene, Quality::Reference),
+            sectors: lumel::bake::sky_pilot::cpu_image_sectors(scene, Quality::Reference, sectors),
             mesh_directions,
             refine,
         },

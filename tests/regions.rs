@@ -209,49 +209,6 @@ fn rays_of(dir: &Path, scene: &Path, flags: &[&str]) -> u64 {
         .unwrap()
 }
 
-/// The shipped village with its sky a `lumel sky` map (`type = 5`), written into `dir`
-/// with its files named by absolute paths (bake it with `--allow-outside`).
-fn village_under_an_image_sky(dir: &Path) -> PathBuf {
-    let sky = dir.join("village-sky.exr");
-    if !sky.exists() {
-        run_ok(&[
-            "sky",
-            "-o",
-            sky.to_str().unwrap(),
-            "--turbidity",
-            "3",
-            "--pitch",
-            "35",
-            "--yaw",
-            "120",
-            "--size",
-            "256",
-        ]);
-    }
-    let base = village().parent().unwrap().to_path_buf();
-    let text = std::fs::read_to_string(village()).unwrap();
-    let text = text.replace(
-        "type = 1\nred = 75\ngreen = 85\nblue = 105",
-        &format!("type = 5\nfile = {}", sky.display()),
-    );
-    assert!(text.contains("type = 5"), "village.ini's sky changed");
-    let lines: Vec<String> = text
-        .lines()
-        .map(|l| match l.split_once('=') {
-            Some((k, v))
-                if ["heightmap", "material"].contains(&k.trim())
-                    || (k.trim() == "file" && !v.contains(".exr")) =>
-            {
-                format!("{} = {}", k.trim(), base.join(v.trim()).display())
-            }
-            _ => l.to_string(),
-        })
-        .collect();
-    let p = dir.join("village-image-sky.ini");
-    std::fs::write(&p, lines.join("\n")).unwrap();
-    p
-}
-
 #[test]
 fn parts_with_bounces_merge_to_the_whole_bake_byte_for_byte() {
     // docs/cluster.md "Bounces in parts": every part lights the whole map up to the
@@ -283,10 +240,10 @@ fn parts_with_bounces_merge_to_the_whole_bake_byte_for_byte() {
             3,
             "slurm",
         ),
-        // The village under an image sky (SPEC §12) with objects and a bounce, both
-        // bakers.
+        // The village under an image sky (village-sky, SPEC §12) with objects and a
+        // bounce, both bakers.
         (
-            village_under_an_image_sky(d),
+            village().with_file_name("village-sky.ini"),
             "cpu",
             &[
                 "--size",
@@ -295,13 +252,13 @@ fn parts_with_bounces_merge_to_the_whole_bake_byte_for_byte() {
                 "normal",
                 "--bounces",
                 "1",
-                "--allow-outside",
+                "--objects",
             ][..],
             3,
             "flag",
         ),
         (
-            village_under_an_image_sky(d),
+            village().with_file_name("village-sky.ini"),
             "vulkan",
             &[
                 "--size",
@@ -310,7 +267,7 @@ fn parts_with_bounces_merge_to_the_whole_bake_byte_for_byte() {
                 "draft",
                 "--bounces",
                 "1",
-                "--allow-outside",
+                "--objects",
             ][..],
             2,
             "k8s",

@@ -11,25 +11,6 @@ fn toward_sun(pitch: f64, yaw: f64) -> [f64; 3] {
     [-t.x as f64, -t.y as f64, -t.z as f64]
 }
 
-/// `lumel sky` of turbidity `t`, sun at `pitch`, `yaw`, into `dir/name.exr` at 256².
-fn lumel_sky(dir: &Path, name: &str, t: f64, pitch: f64, yaw: f64) -> std::path::PathBuf {
-    let out = dir.join(format!("{name}.exr"));
-    run_ok(&[
-        "sky",
-        "-o",
-        out.to_str().unwrap(),
-        "--turbidity",
-        &t.to_string(),
-        "--pitch",
-        &pitch.to_string(),
-        "--yaw",
-        &yaw.to_string(),
-        "--size",
-        "256",
-    ]);
-    out
-}
-
 /// Cycles' renders (tests/tools/blender-sky.py) of Blender's Preetham sky for `t` and a
 /// sun toward `sun` (lumel's frame) and of `map` as an Environment Texture, through the
 /// same panoramic camera: (correlation, mean of the map's render over the sky's) over
@@ -80,7 +61,7 @@ fn lumel_sky_is_blenders_preetham_sky() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     for (t, pitch, yaw) in [(3.0, 30.0, 45.0), (6.0, 60.0, -120.0), (2.5, 8.0, 200.0)] {
-        let map = lumel_sky(d, &format!("t{t}-p{pitch}"), t, pitch, yaw);
+        let map = lumel_sky(d, &format!("t{t}-p{pitch}"), t, pitch, yaw, 256);
         let (r, ratio) = against_blender(d, &map, t, toward_sun(pitch, yaw));
         eprintln!(
             "T {t}, sun pitch {pitch} yaw {yaw}: correlation {r:.6}, mean {ratio:.5} of Blender's"
@@ -93,11 +74,11 @@ fn lumel_sky_is_blenders_preetham_sky() {
     }
     // Controls: turbidity 2 against Blender's 6, and the sun turned 90° in yaw, must
     // fail the correlation.
-    let clear = lumel_sky(d, "clear", 2.0, 30.0, 45.0);
+    let clear = lumel_sky(d, "clear", 2.0, 30.0, 45.0, 256);
     let (r, ratio) = against_blender(d, &clear, 6.0, toward_sun(30.0, 45.0));
     eprintln!("T 2 against Blender's T 6: correlation {r:.4}, mean {ratio:.4}");
     assert!(r < 0.99, "turbidity 2 against 6: correlation {r}");
-    let turned = lumel_sky(d, "turned", 3.0, 30.0, 135.0);
+    let turned = lumel_sky(d, "turned", 3.0, 30.0, 135.0, 256);
     let (r, _) = against_blender(d, &turned, 3.0, toward_sun(30.0, 45.0));
     eprintln!("the sun turned 90°: correlation {r:.4}");
     assert!(r < 0.99, "the sun turned 90°: correlation {r}");
@@ -117,7 +98,7 @@ fn the_zenith_is_the_papers_at_two_turbidities() {
     let mut zeniths = Vec::new();
     for t in [2.0, 6.0] {
         let pitch = 40.0f64;
-        let map = lumel_sky(dir.path(), &format!("z{t}"), t, pitch, 10.0);
+        let map = lumel_sky(dir.path(), &format!("z{t}"), t, pitch, 10.0, 256);
         let lm = lumel::lightmap::files::read(&map).unwrap();
         assert_eq!((lm.width, lm.height), (256, 128));
         let top: f64 = lm.data[..256]

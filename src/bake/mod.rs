@@ -148,14 +148,14 @@ impl BakeOptions {
     pub fn cpu_sky_on(&self, scene: &Scene) -> cpu::sky::Sky {
         match self.cpu_sky() {
             cpu::sky::Sky::Horizon {
+                sectors,
                 mesh_directions,
                 refine,
-                ..
             } if self.sky_measure() == cpu::sky::Measure::Cosine => cpu::sky::Sky::Horizon {
                 sectors: scene
                     .memo
                     .get_or(&format!("cpu sectors {}", self.quality), || {
-                        sky_pilot::cpu_image_sectors(scene, self.quality)
+                        sky_pilot::cpu_image_sectors(scene, self.quality, sectors)
                     }),
                 mesh_directions,
                 refine,

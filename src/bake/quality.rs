@@ -134,10 +134,7 @@ pub fn image_sun_scale(scene: &crate::scene::Scene) -> f64 {
     let Some(sky) = lights.image.as_ref() else {
         return 1.0;
     };
-    let mut unit = sky.open_flat.map(f64::from);
-    for sun in &sky.suns {
-        (0..3).for_each(|c| unit[c] += (sun.color[c] * sun.toward.y) as f64);
-    }
+    let unit = sky.bound_unit();
     let brightest = lights
         .suns
         .iter()

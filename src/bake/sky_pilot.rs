@@ -21,6 +21,7 @@ use crate::scene::lighting::{sky_directions, LightSet};
 use crate::scene::Scene;
 use glam::Vec3;
 use rayon::prelude::*;
+use std::sync::Arc;
 
 /// The pilot's points: a jittered 24 × 24 grid over the terrain.
 const SIDE: usize = 24;
@@ -59,12 +60,10 @@ pub fn vulkan_sky_directions(scene: &Scene, quality: Quality, measure: Measure) 
             truth.at(&cs, o, n, HorizonSky::rotation(i as u64, 0), &mut rays)[0] as f64
         })
         .collect();
-    let bound = quality.bound();
-    let mut k = base;
-    while k < cap {
+    let k = smallest_k(base, cap, quality, None, |k| {
         let dirs = sky_directions(k);
         let w = measure.weight(k) as f64;
-        let mut err: Vec<f64> = points
+        points
             .par_iter()
             .zip(&exact)
             .map(|(&(o, n), a)| {
@@ -75,21 +74,40 @@ pub fn vulkan_sky_directions(scene: &Scene, quality: Quality, measure: Measure) 
                     .sum();
                 (est - a).abs() * scale
             })
-            .collect();
-        err.sort_by(f64::total_cmp);
-        let mae = err.iter().sum::<f64>() / err.len() as f64;
-        let p99 = err[(err.len() as f64 * 0.99) as usize];
-        if mae <= bound.mae * 0.75 && p99 <= bound.p99 * 0.75 {
+            .collect()
+    });
+    // Under an image sky the importance set's own error too, from that K on: the
+    // larger K of the two measures.
+    match lights.image.as_ref().filter(|_| measure == Measure::Cosine) {
+        Some(image) => image_k(&cs, &points, image, quality, k, cap),
+        None => k,
+    }
+}
+
+/// The smallest K among `from`, 2·`from`, 4·`from` … below `cap` whose points' errors
+/// (`errors(K)`) keep their mean and p99 within [`SHARE`] of `quality`'s bound, else
+/// `cap`. With `trace` (and `LUMEL_SKY_PILOT` set) each K's errors go to standard
+/// error under that name.
+fn smallest_k(
+    from: u32,
+    cap: u32,
+    quality: Quality,
+    trace: Option<&str>,
+    mut errors: impl FnMut(u32) -> Vec<f64>,
+) -> u32 {
+    let bound = quality.bound();
+    let mut k = from;
+    while k < cap {
+        let (mae, p99) = mae_p99(errors(k));
+        if let Some(name) = trace.filter(|_| std::env::var_os("LUMEL_SKY_PILOT").is_some()) {
+            eprintln!("{name}, {quality}: mean / p99 |Δ|/E {mae:.5} / {p99:.4} at K = {k}");
+        }
+        if mae <= bound.mae * SHARE && p99 <= bound.p99 * SHARE {
             break;
         }
         k *= 2;
     }
-    // Under an image sky the importance set's own error too, from that K on: the
-    // larger K of the two measures.
-    match lights.image.as_ref().filter(|_| measure == Measure::Cosine) {
-        Some(image) => image_k(&cs, &points, image, quality, k.min(cap), cap),
-        None => k.min(cap),
-    }
+    k.min(cap)
 }
 
 /// The Vulkan pilot under an image sky: the importance-drawn set of K directions with
@@ -105,7 +123,7 @@ pub fn vulkan_sky_directions(scene: &Scene, quality: Quality, measure: Measure) 
 fn image_k(
     cs: &CpuScene,
     points: &[(Vec3, Vec3)],
-    image: &std::sync::Arc<ImageSky>,
+    image: &Arc<ImageSky>,
     quality: Quality,
     from: u32,
     cap: u32,
@@ -123,9 +141,7 @@ fn image_k(
             [0, 1, 2].map(|c| (a[c] as f64 + b[c] as f64) / 2.0)
         })
         .collect();
-    let bound = quality.bound();
-    let mut k = from;
-    while k < cap {
+    smallest_k(from, cap, quality, Some("vulkan sky pilot"), |k| {
         let dirs = image.directions(k);
         let est: Vec<[f64; 3]> = points
             .par_iter()
@@ -141,18 +157,8 @@ fn image_k(
                 e
             })
             .collect();
-        let (mae, p99) = relative_errors(&est, &exact, image);
-        if std::env::var_os("LUMEL_SKY_PILOT").is_some() {
-            eprintln!(
-                "vulkan sky pilot, {quality}: mean / p99 |Δ|/E {mae:.5} / {p99:.4} at K = {k}"
-            );
-        }
-        if mae <= bound.mae * SHARE && p99 <= bound.p99 * SHARE {
-            break;
-        }
-        k *= 2;
-    }
-    k.min(cap)
+        relative_errors(&est, &exact, image)
+    })
 }
 
 /// Surface points (lifted ray origins) and their normals on a jittered grid.
@@ -188,10 +194,7 @@ fn points(t: &Terrain) -> Vec<(Vec3, Vec3)> {
 /// against [`TRUTH_SECTORS`] sectors averaged over as many rotations, relative to
 /// open flat ground's E per channel (SPEC §12), and takes n when mean and p99 are
 /// within [`SHARE`] of the quality's bound. `reference` always takes 2n.
-pub fn cpu_image_sectors(scene: &Scene, quality: Quality) -> u32 {
-    let crate::cpu::sky::Sky::Horizon { sectors: n, .. } = quality.cpu_sky() else {
-        return 0;
-    };
+pub fn cpu_image_sectors(scene: &Scene, quality: Quality, n: u32) -> u32 {
     let lights = LightSet::new(&scene.lights);
     let Some(image) = lights.image.as_ref() else {
         return n;
@@ -202,11 +205,18 @@ pub fn cpu_image_sectors(scene: &Scene, quality: Quality) -> u32 {
     let cs = CpuScene::with_meshes(Terrain::from_spec(&scene.terrain), &[]);
     let points = points(&cs.terrain);
     let truth = share_estimates(&cs, &points, TRUTH_SECTORS, image);
-    let err = relative_errors(&share_estimates(&cs, &points, n, image), &truth, image);
+    let errors = |n| {
+        mae_p99(relative_errors(
+            &share_estimates(&cs, &points, n, image),
+            &truth,
+            image,
+        ))
+    };
+    let err = errors(n);
     let bound = quality.bound();
     if std::env::var_os("LUMEL_SKY_PILOT").is_some() {
         // The figures of docs/skies.md: both candidates' errors, on standard error.
-        let e2 = relative_errors(&share_estimates(&cs, &points, 2 * n, image), &truth, image);
+        let e2 = errors(2 * n);
         eprintln!(
             "cpu sky pilot, {quality}: mean / p99 |Δ|/E {:.5} / {:.4} at {n} sectors, {:.5} / {:.4} at {}",
             err.0, err.1, e2.0, e2.1, 2 * n
@@ -231,7 +241,7 @@ fn share_estimates(
     cs: &CpuScene,
     points: &[(Vec3, Vec3)],
     n: u32,
-    image: &std::sync::Arc<crate::scene::image_sky::ImageSky>,
+    image: &Arc<ImageSky>,
 ) -> Vec<[f64; 3]> {
     let hs = HorizonSky::new(n, 0, 0.0, Measure::Cosine).with_image(image);
     points
@@ -252,21 +262,21 @@ fn share_estimates(
         .collect()
 }
 
-/// Mean and p99 over the points of the largest channel's |est − truth|/E.
-fn relative_errors(
-    est: &[[f64; 3]],
-    truth: &[[f64; 3]],
-    image: &crate::scene::image_sky::ImageSky,
-) -> (f64, f64) {
-    let mut err: Vec<f64> = est
-        .iter()
+/// Each point's |est − truth|/E in its largest channel (E of open flat ground under
+/// what stays in the map).
+fn relative_errors(est: &[[f64; 3]], truth: &[[f64; 3]], image: &ImageSky) -> Vec<f64> {
+    est.iter()
         .zip(truth)
         .map(|(a, b)| {
             (0..3)
                 .map(|c| (a[c] - b[c]).abs() / (image.open_flat[c] as f64).max(1e-12))
                 .fold(0.0, f64::max)
         })
-        .collect();
+        .collect()
+}
+
+/// The mean and p99 of the points' errors.
+fn mae_p99(mut err: Vec<f64>) -> (f64, f64) {
     err.sort_by(f64::total_cmp);
     let mae = err.iter().sum::<f64>() / err.len().max(1) as f64;
     let p99 = err

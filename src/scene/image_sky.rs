@@ -257,6 +257,16 @@ impl ImageSky {
         Some(sky)
     }
 
+    /// What the quality bounds are relative to (SPEC §12): E on open flat ground under
+    /// the whole map, per channel, its split-out suns included.
+    pub fn bound_unit(&self) -> [f64; 3] {
+        let mut e = self.open_flat.map(f64::from);
+        for sun in &self.suns {
+            (0..3).for_each(|c| e[c] += (sun.color[c] * sun.toward.y) as f64);
+        }
+        e
+    }
+
     /// W, H of the grid.
     pub fn size(&self) -> (usize, usize) {
         (self.width, self.height)

@@ -52,6 +52,42 @@ pub fn bake_ok(scene: &Path, out: &Path, backend: &str, extra: &[&str]) -> Outpu
     run_ok(&args)
 }
 
+/// `lumel bake SCENE -o OUT --backend cpu`, which must exit 2 (bad input); its stderr.
+/// `what` names the case in the failure message.
+pub fn bake_refused(scene: &Path, out: &Path, what: &str) -> String {
+    let o = run(&[
+        "bake",
+        scene.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--backend",
+        "cpu",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(2), "{what}: {err}");
+    err
+}
+
+/// `lumel sky` of turbidity `t`, the sun at `pitch`, `yaw`, `size` pixels wide, into
+/// `dir/name.exr`; its path.
+pub fn lumel_sky(dir: &Path, name: &str, t: f64, pitch: f64, yaw: f64, size: u32) -> PathBuf {
+    let out = dir.join(format!("{name}.exr"));
+    run_ok(&[
+        "sky",
+        "-o",
+        out.to_str().unwrap(),
+        "--turbidity",
+        &t.to_string(),
+        "--pitch",
+        &pitch.to_string(),
+        "--yaw",
+        &yaw.to_string(),
+        "--size",
+        &size.to_string(),
+    ]);
+    out
+}
+
 /// Writes an n×m 16-bit grey PNG from `f(i, j)` in [0, 1].
 pub fn write_heightmap(path: &Path, n: u32, m: u32, f: impl Fn(u32, u32) -> f64) {
     let raw: Vec<u16> = (0..n * m)
@@ -325,13 +361,7 @@ pub fn texel_means(
 pub fn image_sky_unit(scene: &Path) -> [f32; 3] {
     let s = lumel::scene::Scene::load(scene).unwrap();
     match lumel::scene::lighting::LightSet::new(&s.lights).image {
-        Some(sky) => {
-            let mut e = sky.open_flat;
-            for sun in &sky.suns {
-                (0..3).for_each(|c| e[c] += sun.color[c] * sun.toward.y);
-            }
-            e
-        }
+        Some(sky) => sky.bound_unit().map(|e| e as f32),
         None => [1.0; 3],
     }
 }
