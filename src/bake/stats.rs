@@ -26,6 +26,8 @@ pub enum Phase {
     Transfer,
     /// Counting and accumulating (vulkan).
     Evaluate,
+    /// The terrain's sky from horizons on the device (vulkan, docs/lumels.md).
+    Sky,
     /// Laying out the object atlas: xatlas's unwrap, the packing, each texel's pieces
     /// (objects on, or bounces that reflect from the meshes).
     Atlas,
@@ -50,6 +52,7 @@ impl Phase {
             Phase::Render => "render",
             Phase::Transfer => "transfer",
             Phase::Evaluate => "evaluate",
+            Phase::Sky => "sky",
             Phase::Atlas => "atlas",
             Phase::Objects => "objects",
             Phase::Bounce(k) => BOUNCE_NAMES[(k.clamp(1, 8) - 1) as usize],
@@ -412,7 +415,9 @@ impl Serialize for BakeStats {
             reduce: v.map(|v| v.reduce),
             sky_samples: self.sky_samples,
             sky: &self.sky,
-            horizon_walks: c.map(|c| c.horizon_walks),
+            horizon_walks: c
+                .map(|c| c.horizon_walks)
+                .or(v.and_then(|v| v.horizon_walks)),
             quality: self.quality,
             output: self.output,
             sampling: c.map(|c| c.sampling.as_str()),
@@ -476,6 +481,7 @@ mod tests {
             horizon_walks: 0,
         });
         let vk = BackendStats::Vulkan(VulkanStats {
+            horizon_walks: None,
             device: "dev".into(),
             pixels: 9,
             passes: 1,

@@ -7,7 +7,9 @@ use super::quality::{MeshDetail, Quality};
 use super::stats::BounceStats;
 use super::stats::Tail;
 use super::{bounce, memory, objects, BackendStats, BakeOptions, BakeOutput, Phase, Phases};
+use crate::cpu::sky::{HorizonSky, Sky};
 use crate::error::{Error, Result};
+use crate::gpu::bake::horizon_sky::SkyByHorizons;
 use crate::gpu::{Context, VulkanParams, VulkanSampling, SUN_RESOLUTION_FACTOR};
 use crate::lightmap::Lightmap;
 use crate::progress::{ms_since, Progress};
@@ -47,10 +49,15 @@ pub fn bake_on(
         estimated.set(check_memory(ctx, scene, opts, framebuffer, lit)?);
         Ok(())
     };
+    let horizons = device_sky(scene, opts);
     let params = VulkanParams {
-        sky_directions: opts.sky_directions(scene),
+        sky_directions: match horizons {
+            Some(_) => 0,
+            None => opts.sky_directions(scene),
+        },
         region: opts.region,
         atlas: lit,
+        horizon_sky: horizons.as_ref(),
         ..vulkan_params(scene, opts, &memory_check)?
     };
     let mut baked = crate::gpu::bake(ctx, scene, &params, progress)?;
@@ -99,6 +106,9 @@ pub fn bake_on(
     ] {
         phases.set(phase, ms);
     }
+    if horizons.is_some() {
+        phases.set(Phase::Sky, baked.phases.sky);
+    }
     if let Some(b) = &bounced {
         for (k, ms) in b.bounce_ms.iter().enumerate() {
             phases.set(Phase::Bounce(k as u8 + 1), *ms);
@@ -112,6 +122,12 @@ pub fn bake_on(
         memory: estimated.get(),
     }
     .stats(opts, scene, BackendStats::Vulkan(baked.stats));
+    if let Some(h) = &horizons {
+        stats.sky = format!(
+            "horizons in {} sectors on the device (refined over {})",
+            h.sky.n, h.sky.refine
+        );
+    }
     stats.bounce = bounced;
     Ok(BakeOutput {
         lightmap,
@@ -282,7 +298,63 @@ fn vulkan_params<'a>(
         reduce: opts.reduce,
         region: None,
         atlas: None,
+        horizon_sky: None,
         memory_check,
+    })
+}
+
+/// Whether the Vulkan baker takes `scene`'s sky from horizons on the device
+/// ([`crate::gpu::bake::horizon_sky`]): a sky without `--sky-samples` (which keeps the
+/// study's fixed set by rasters) over a terrain without meshes (their share of the sky
+/// is still taken by the rasters of the fixed set).
+pub fn sky_by_horizons(scene: &Scene, opts: &BakeOptions) -> bool {
+    let lights = crate::scene::lighting::LightSet::new(&scene.lights);
+    opts.sky_samples.is_none()
+        && scene.meshes.is_empty()
+        && lights.ambient.is_some()
+        && lattice_fits(scene, opts)
+}
+
+/// Whether a lumel's coarse cells and strata stay within what one invocation of
+/// `glsl/horizon_lumels.comp` sums: lavapipe ends an invocation's loops after 65 535
+/// iterations in all (gallivm's loop limiter, `LP_MAX_TGSI_LOOP_ITERATIONS`), so a
+/// lightmap far coarser than its heightmap (a lumel over 32×32 cells at `normal`)
+/// keeps the sky's fixed set by rasters.
+fn lattice_fits(scene: &Scene, opts: &BakeOptions) -> bool {
+    let grid = opts.quality.cpu_sampling().sky;
+    let [x, z] = crate::bake::quality::cells_per_lumel_axes(scene, opts.size);
+    let strata = (grid.coarse as f64 * x.ceil())
+        * (grid.coarse as f64 * z.ceil())
+        * (grid.fine * grid.fine) as f64;
+    strata <= 16384.0 && grid.fine <= 4
+}
+
+/// The cpu's horizon sky for `scene` under `opts` (its sectors as the cpu's sky pilot
+/// chose them, the image sky's moments) on the cpu's sky lattice; None where the sky
+/// is not taken from horizons ([`sky_by_horizons`]).
+fn device_sky(scene: &Scene, opts: &BakeOptions) -> Option<SkyByHorizons> {
+    if !sky_by_horizons(scene, opts) {
+        return None;
+    }
+    let lights = crate::scene::lighting::LightSet::new(&scene.lights);
+    let Sky::Horizon {
+        sectors,
+        mesh_directions,
+        refine,
+    } = opts.cpu_sky_on(scene)
+    else {
+        return None;
+    };
+    let measure = opts.sky_measure();
+    let sky =
+        HorizonSky::new(sectors, mesh_directions, refine, measure).under(lights.image.as_ref());
+    let grid = opts.quality.cpu_sampling().sky;
+    let [x, z] = crate::bake::quality::cells_per_lumel_axes(scene, opts.size);
+    Some(SkyByHorizons {
+        sky,
+        coarse: [grid.coarse * x.ceil() as u32, grid.coarse * z.ceil() as u32],
+        fine: grid.fine,
+        ambient: lights.ambient?,
     })
 }
 
@@ -300,7 +372,11 @@ pub fn vulkan_sampling(opts: &BakeOptions, scene: &Scene) -> Result<VulkanSampli
                     .into(),
             )
         })?;
-    if opts.output == Quantity::Svf && opts.quality == Quality::High && opts.sky_samples.is_none() {
+    if opts.output == Quantity::Svf
+        && opts.quality == Quality::High
+        && opts.sky_samples.is_none()
+        && !sky_by_horizons(scene, opts)
+    {
         // Measured on jacksboro-svf at 242×256 (benches/gis.sh): K = 1024 and 6 px a
         // lumel side left mean |Δ| 0.0021 against high's 0.0015, in 302 s. Refused
         // rather than baked outside the promise.

@@ -809,7 +809,7 @@ fn stratum_jitter(x: u64, z: u64) -> [f32; 2] {
 
 /// A lattice point's ray origin and the normal it faces with: the share-weighted mean
 /// of the normals of the triangles that meet there.
-fn lattice_point(t: &Terrain, x: f32, z: f32, eps: f32) -> (Vec3, Vec3) {
+pub(crate) fn lattice_point(t: &Terrain, x: f32, z: f32, eps: f32) -> (Vec3, Vec3) {
     let mut position = Vec3::ZERO;
     let mut normal = Vec3::ZERO;
     t.for_each_piece(x, z, |sp, share| {

@@ -62,6 +62,18 @@ impl MaxMip {
         }
     }
 
+    /// Every level's maxima (level 0 first) and each level's (offset into them, nodes
+    /// along x): the pyramid as the device's horizon walk reads it.
+    pub fn levels(&self) -> (&[f32], Vec<[u32; 2]>) {
+        let levels = self
+            .offsets
+            .iter()
+            .zip(&self.widths)
+            .map(|(&o, &w)| [o as u32, w as u32])
+            .collect();
+        (&self.maxima, levels)
+    }
+
     /// Number of levels (level 0 = cells; the last has one node).
     pub fn level_count(&self) -> usize {
         self.offsets.len()

@@ -213,6 +213,11 @@ impl HorizonSky {
         }
     }
 
+    /// Under an image sky, the sectors' moments ([`RadianceTable`]).
+    pub fn radiance_table(&self) -> Option<&RadianceTable> {
+        self.radiance.as_deref()
+    }
+
     /// Each mesh direction's colour weight (see [`Self::with_image`]).
     pub fn mesh_colors(&self) -> &[[f32; 3]] {
         &self.mesh_colors

@@ -62,6 +62,13 @@ impl RadianceTable {
         RadianceTable { n, e, cum }
     }
 
+    /// E and every node's moments as floats, `((r·n + j)·(E + 1) + k)·6 + m·3 + channel`
+    /// (the device's horizon sky reads them so).
+    pub fn flat(&self) -> (usize, Vec<f32>) {
+        let data = self.cum.iter().flatten().flatten().copied().collect();
+        (self.e, data)
+    }
+
     /// The moments of rotation `r`'s sector `j` from elevation θ (radians) to the
     /// zenith, linear between the nodes.
     #[inline]

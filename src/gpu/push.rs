@@ -72,11 +72,57 @@ pub struct PreviewPush {
     pub sun_color: [f32; 4],
 }
 
+/// `horizon_push.glsl`: the terrain, the sky lattice's band and the sky (the device's
+/// horizon sky, `gpu::bake::horizon_sky`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable, Default)]
+pub struct HorizonPush {
+    /// Heightmap cells along x and z, max-mip levels, sectors n.
+    pub cells: [u32; 2],
+    /// Max-mip levels.
+    pub levels: u32,
+    /// Sectors n.
+    pub n: u32,
+    /// 1/dx, 1/dz, dx, dz.
+    pub cell: [f32; 4],
+    /// Lattice points along x.
+    pub lw: u32,
+    /// The band's first lattice row, counted in the lattice buffer.
+    pub lattice_row0: u32,
+    /// The first refined cell of a round of refined walks.
+    pub chunk: u32,
+    /// Coarse cells along a lumel's x side.
+    pub cx: u32,
+    /// Along its z side.
+    pub cz: u32,
+    /// Strata along a coarse cell's side.
+    pub f: u32,
+    /// Lumels a row.
+    pub width: u32,
+    /// The band's first lumel row.
+    pub lumel_row0: u32,
+    /// Lumel rows in the band.
+    pub lumel_rows: u32,
+    /// Bit 0: the sky-view factor; bit 1: an image sky.
+    pub flags: u32,
+    /// Refined cells in a round.
+    pub chunk_cells: u32,
+    /// The moments' elevation steps E.
+    pub elev: u32,
+    /// A lumel's sides, the origins' lift, the refinement threshold.
+    pub su_sv_eps_refine: [f32; 4],
+    /// The sky's colour (w unused).
+    pub amb: [f32; 4],
+    /// What a difference of light counts for against `refine` (w unused).
+    pub scale: [f32; 4],
+}
+
 // The GLSL blocks' std430-like push layout: these sizes are what the shaders declare.
 const _: () = assert!(std::mem::size_of::<LightPush>() == 96);
 const _: () = assert!(std::mem::size_of::<CountPush>() == 12);
 const _: () = assert!(std::mem::size_of::<AccumulatePush>() == 44);
 const _: () = assert!(std::mem::size_of::<PreviewPush>() == 128);
+const _: () = assert!(std::mem::size_of::<HorizonPush>() == 128);
 
 /// `bundle_push.glsl`: one ray-bundle direction's raster (docs/bounces.md).
 #[repr(C)]

@@ -62,6 +62,33 @@ pub const ACCUMULATE: Source = Source {
     spirv: include_bytes!(concat!(env!("OUT_DIR"), "/accumulate.comp.spv")),
 };
 
+/// The horizons of a band of sky-lattice points.
+pub const HORIZONS: Source = Source {
+    name: "horizons.comp",
+    spirv: include_bytes!(concat!(env!("OUT_DIR"), "/horizons.comp.spv")),
+};
+/// The coarse cells of a band from its horizons (and which are refined).
+pub const HORIZON_CELLS: Source = Source {
+    name: "horizon_cells.comp",
+    spirv: include_bytes!(concat!(env!("OUT_DIR"), "/horizon_cells.comp.spv")),
+};
+
+/// The refined cells' own horizons, a round of them.
+pub const HORIZON_WALKS: Source = Source {
+    name: "horizon_walks.comp",
+    spirv: include_bytes!(concat!(env!("OUT_DIR"), "/horizon_walks.comp.spv")),
+};
+/// The refined strata's light from their horizons.
+pub const HORIZON_STRATA: Source = Source {
+    name: "horizon_strata.comp",
+    spirv: include_bytes!(concat!(env!("OUT_DIR"), "/horizon_strata.comp.spv")),
+};
+/// Each lumel's sky from its cells, added to the light planes.
+pub const HORIZON_LUMELS: Source = Source {
+    name: "horizon_lumels.comp",
+    spirv: include_bytes!(concat!(env!("OUT_DIR"), "/horizon_lumels.comp.spv")),
+};
+
 /// Sums a direction's counts over each atlas chart and instance.
 pub const TEXEL_GROUPS: Source = Source {
     name: "texel_groups.comp",

@@ -112,7 +112,8 @@ impl StudyPhase {
             StudyPhase::Prepare if cpu => get(Phase::Prepare) + get(Phase::Load),
             StudyPhase::Prepare => get(Phase::Prepare) + get(Phase::Load) + get(Phase::Init),
             StudyPhase::Render if cpu => get(Phase::Trace),
-            StudyPhase::Render => get(Phase::Render),
+            // The device's horizon sky is the sky's light pass.
+            StudyPhase::Render => get(Phase::Render) + get(Phase::Sky),
             StudyPhase::Transfer => get(Phase::Transfer),
             StudyPhase::Evaluate => get(Phase::Evaluate),
             StudyPhase::Write => get(Phase::Write) + get(Phase::Blur),

@@ -32,7 +32,8 @@ pub(super) struct Accumulation<'c> {
     /// Every fragment per lumel, filled by the light pass.
     pub(super) all_counts: Buffer<'c>,
     facing: Buffer<'c>,
-    light: [Buffer<'c>; 3],
+    /// The light planes, red, green, blue (the device's horizon sky adds to them too).
+    pub(super) light: [Buffer<'c>; 3],
     set: DescriptorSet<'c>,
     layout: PipelineLayout<'c>,
     pipeline: Pipeline<'c>,

@@ -8,6 +8,7 @@
 mod accumulation;
 pub mod bundle_host;
 pub mod bundles;
+pub mod horizon_sky;
 mod light_pass;
 pub mod params;
 pub mod plan;
@@ -267,10 +268,30 @@ fn run(
         )?;
         progress.inc(1);
     }
+    let horizon_walks = match params.horizon_sky {
+        Some(sky) => Some(in_stage(
+            "sky",
+            sky_by_horizons(
+                ctx,
+                &shots,
+                &mut timer,
+                &terrain,
+                sky,
+                params,
+                &accumulation,
+            ),
+        )?),
+        None => None,
+    };
+    // The sky from horizons is in the light planes: no flat ambient on top.
+    let flat = match params.horizon_sky {
+        Some(_) => [0.0; 3],
+        None => plan.flat_ambient,
+    };
     in_stage("read-back", injected_fault("read-back"))?;
     let (lumels, texel_data, bytes) = in_stage(
         "read-back",
-        accumulation.read_back(ctx, &shots, &mut timer, plan.flat_ambient),
+        accumulation.read_back(ctx, &shots, &mut timer, flat),
     )?;
     tally.bytes_read_back += bytes;
     let bake_wall_ms = ms_since(t_bake);
@@ -286,6 +307,7 @@ fn run(
             tiles: plan.max_tiles,
             directions: (plan.directions.len() + 6 * plan.lamps.len()) as u32,
             sky_directions: plan.sky_directions,
+            horizon_walks,
             bake_wall_ms,
             bytes_read_back: tally.bytes_read_back,
             reduce: params.reduce,
@@ -296,8 +318,33 @@ fn run(
             render: times.render,
             transfer: times.transfer,
             evaluate: times.evaluate,
+            sky: times.sky,
         },
     })
+}
+
+/// Adds the terrain's sky from horizons on the device to the accumulated rows'
+/// lumels ([`horizon_sky`]); the lattice's horizon walks.
+fn sky_by_horizons(
+    ctx: &Context,
+    shots: &OneShot,
+    timer: &mut Timer,
+    terrain: &Terrain,
+    sky: &horizon_sky::SkyByHorizons,
+    params: &VulkanParams,
+    accumulation: &Accumulation,
+) -> Result<u64> {
+    let rows = accumulated_rows(params.region, params.size);
+    let stage = horizon_sky::HorizonStage::new(
+        ctx,
+        shots,
+        terrain,
+        sky,
+        params.size,
+        rows,
+        &accumulation.light,
+    )?;
+    stage.run(ctx, shots, timer)
 }
 
 /// The device's phases with the host's counting added to evaluate. Without timestamps
@@ -312,6 +359,7 @@ fn device_times(ctx: &Context, mut t: DeviceTimes, tally: &Tally, wall_ms: f64) 
             render: wall_ms - tally.host_ms,
             transfer: 0.0,
             evaluate: tally.host_ms,
+            sky: 0.0,
         }
     }
 }

@@ -46,6 +46,9 @@ pub struct VulkanParams<'a> {
     pub region: Option<[u32; 4]>,
     /// With objects on: the atlas whose texels are baked beside the lumels.
     pub atlas: Option<&'a ObjectAtlas>,
+    /// The terrain's sky from horizons on the device instead of K rasterised
+    /// directions (`sky_directions` is then 0 and no flat ambient is added).
+    pub horizon_sky: Option<&'a super::horizon_sky::SkyByHorizons>,
     /// bake/'s memory policy: asked once the framebuffer's pixels are known, before
     /// anything is allocated; an error refuses the bake.
     pub memory_check: &'a dyn Fn(u64) -> crate::error::Result<()>,
@@ -62,6 +65,8 @@ pub struct VulkanPhases {
     pub transfer: f64,
     /// Counting pixels and accumulating light (the host's counting included).
     pub evaluate: f64,
+    /// The terrain's sky from horizons on the device (0 without).
+    pub sky: f64,
 }
 
 /// What one Vulkan bake gives back: lumels before blur, texels as accumulated (the
@@ -94,6 +99,8 @@ pub struct VulkanStats {
     pub directions: u32,
     /// K, the sky's directions among them.
     pub sky_directions: u32,
+    /// With the sky from horizons on the device: the lattice's horizon walks.
+    pub horizon_walks: Option<u64>,
     /// Wall time of the light passes and reduction.
     pub bake_wall_ms: f64,
     /// Bytes copied from device to host.
