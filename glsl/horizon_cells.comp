@@ -17,13 +17,28 @@ layout(local_size_x = 64) in;
 // Strata a coarse cell: F ≤ 4 (every quality the Vulkan baker bakes).
 #define MAX_STRATA 16
 
-// The light of the sky above the horizons of band lattice point (row b, column a).
+// The light of the sky above the horizons of band lattice point (row b, column a) for
+// normal `nrm` (N_y > 0, the terrain's): its sums' dot product, with the sectors where
+// the tangent plane rises above the horizon (−a > N_y·tan γ) taken from there up
+// instead (src/cpu/horizon.rs's facing_span).
 vec3 corner_light(vec3 nrm, uint b, uint a) {
+    uint point = b * pc.lw + a;
     uint r = uint(lattice[(pc.lattice_row0 + b) * pc.lw + a].w);
-    uint base = (b * pc.lw + a) * pc.n;
-    vec3 e = vec3(0.0);
+    vec4 nv = vec4(nrm.x, nrm.z, nrm.y, 1.0);
+    vec3 e = vec3(dot(nv, point_sums[point * 3u]), dot(nv, point_sums[point * 3u + 1u]),
+                  dot(nv, point_sums[point * 3u + 2u]));
+    uint base = point * pc.n;
     for (uint j = 0u; j < pc.n; j++) {
-        e += sector_light(nrm, r, j, gammas[base + j]);
+        vec2 cs = sectors[r * pc.n + j];
+        float aj = nrm.x * cs.x + nrm.z * cs.y;
+        float slope = gammas[base + j];
+        if (-aj > nrm.y * slope) {
+            float lo = atan(slope);
+            vec3 ca, cb;
+            float w;
+            open_terms(r, j, lo, ca, cb, w);
+            e += sector_light(nrm, r, j, lo) - (aj * ca + nrm.y * cb + w);
+        }
     }
     return e;
 }

@@ -1,7 +1,7 @@
 #version 450
 // The horizons of one band of sky-lattice points (src/cpu/adaptive.rs's HorizonField):
 // one invocation a point and sector walks the max-mip pyramid from the point's origin
-// along its rotation's sector (glsl/include/horizon.glsl). One walk an invocation:
+// along its rotation's sector, and keeps the horizon's slope (glsl/include/horizon.glsl). One walk an invocation:
 // lavapipe ends every loop of an invocation (of its group of SIMD lanes) once they
 // have run 65 535 iterations together (gallivm's loop limiter), so no shader here
 // walks more than one horizon.
@@ -24,5 +24,5 @@ void main() {
     vec4 p = lattice[pc.lattice_row0 * pc.lw + point];
     uint r = uint(p.w);
     vec2 cs = sectors[r * pc.n + j];
-    gammas[point * pc.n + j] = horizon(p.xyz, cs.x, cs.y);
+    gammas[point * pc.n + j] = horizon_slope(p.xyz, cs.x, cs.y);
 }

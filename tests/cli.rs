@@ -911,6 +911,7 @@ fn a_vulkan_fault_mid_bake_exits_1_naming_the_stage_and_writes_nothing() {
     for (fault, stage, says) in [
         ("prepare:oom", "prepare", "out of memory"),
         ("light pass:lost", "light pass", "device lost"),
+        ("sky:oom", "sky", "out of memory"),
         ("read-back:lost", "read-back", "device lost"),
     ] {
         let out = dir.path().join("x.exr");

@@ -556,8 +556,10 @@ fn bad_gis_input_is_refused_by_name() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     if have_device() {
-        // The Vulkan svf does not keep `high` yet: refused, not baked outside it.
-        let s = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/jacksboro-svf.ini");
+        // Beside meshes the Vulkan svf takes the fixed set by rasters, which does not
+        // keep `high`: refused, not baked outside it (over a bare terrain its sky is
+        // the horizons on the device, which keep it: tests/quality.rs).
+        let s = wall_scene(d);
         let out = d.join("svf.tif");
         refused(
             &[

@@ -726,7 +726,9 @@ fn a_panic_inside_a_bake_is_an_internal_error_naming_the_stage() {
     }
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let sc = scene(d, "s", "lightmapsize = 8", &sky([200; 3]));
+    // A sun, so that a light pass runs (the sky alone is the horizons on the device).
+    let lights = format!("{}{}", sun(40.0, 30.0, [255; 3]), sky([200; 3]));
+    let sc = scene(d, "s", "lightmapsize = 8", &lights);
     let out = d.join("o.exr");
     let o = lumel()
         .args([

@@ -284,10 +284,9 @@ fn every_quality_keeps_its_bound_and_the_check_can_fail(name: &str) {
                 ),
             };
             let mut bakes = vec![("cpu", cpu)];
-            // The Vulkan sky-view factor refuses `high` (its fixed set does not keep
-            // that bound yet: src/gpu/bake/plan.rs, checked in tests/gis.rs).
-            let svf_high = output(&scene) == Quantity::Svf && q == Quality::High;
-            if device && !svf_high {
+            // (The Vulkan sky-view factor at `high` over a bare terrain is the horizons
+            // on the device; beside meshes it is refused: tests/gis.rs.)
+            if device {
                 let gpu = p(&format!("{}-gpu", q.name()));
                 let args = ["--backend", "vulkan", "--quality", q.name(), "--validate"];
                 let lm = bake(&scene, &gpu, &[&args[..], &["--reduce", "gpu"]].concat());

@@ -113,3 +113,71 @@ fn a_v_valley_sees_the_analytic_sky_at_normal_and_high_in_both_bakers() {
         }
     }
 }
+
+/// Mean and largest |a − b| over the checked lumels' channels.
+fn agreement(a: &Lightmap, b: &Lightmap) -> (f64, f64) {
+    let d: Vec<f64> = checked()
+        .flat_map(|(u, v)| {
+            let i = (v * a.width + u) as usize;
+            (0..3).map(move |c| (a.data[i][c] as f64 - b.data[i][c] as f64).abs())
+        })
+        .collect();
+    let mean = d.iter().sum::<f64>() / d.len() as f64;
+    (mean, d.iter().copied().fold(0.0, f64::max))
+}
+
+/// The Vulkan baker's sky is the cpu's horizon estimator run on the device
+/// (src/gpu/bake/horizon_sky.rs, docs/lumels.md "The sky on the device"): the same
+/// lattice, sectors, rotations and refinement, so on the V valley both bakers' lumels
+/// agree to float rounding — under the uniform sky at `normal` and `high` (its
+/// corners' spread refines the cells along the floor), under an image sky (the
+/// sectors' moments) and for the sky-view factor (solid angle). A mutation of the
+/// shader's sector integral (a term dropped, a sign flipped), of its lattice or of its
+/// refinement moves lumels by far more (the control: the fixed set of K directions by
+/// rasters, what the Vulkan baker drew before, is 0.001–0.003 away in the mean).
+#[test]
+fn the_device_sky_is_the_cpus_horizon_sky() {
+    if !have_device() {
+        return;
+    }
+    let plain = tempfile::tempdir().unwrap();
+    let mapped = tempfile::tempdir().unwrap();
+    let uniform = v_valley(plain.path(), HALF, LENGTH, 35.0, &sky([255, 255, 255]));
+    lumel_sky(mapped.path(), "clear", 3.0, 30.0, 60.0, 256);
+    let image = v_valley(
+        mapped.path(),
+        HALF,
+        LENGTH,
+        35.0,
+        "[light]\ntype = 5\nfile = clear.exr\n",
+    );
+    let cases: [(&std::path::Path, &[&str]); 4] = [
+        (&uniform, &["--quality", "normal"]),
+        (&uniform, &["--quality", "high"]),
+        (&image, &["--quality", "normal"]),
+        (&uniform, &["--quality", "normal", "--output", "svf"]),
+    ];
+    for (scene, flags) in cases {
+        let cpu = bake_window(scene, &[&["--backend", "cpu"], flags].concat(), WINDOW);
+        let vk = bake_window(
+            scene,
+            &[&["--backend", "vulkan", "--validate"], flags].concat(),
+            WINDOW,
+        );
+        let (mean, max) = agreement(&cpu, &vk);
+        eprintln!("{flags:?}: mean |Δ| {mean:.2e}, max {max:.2e}");
+        assert!(
+            mean <= 1e-5 && max <= 2e-3,
+            "{flags:?}: mean {mean}, max {max}"
+        );
+    }
+    // The control: the fixed set by rasters at the quality's K is far from it.
+    let cpu = bake_window(&uniform, &["--backend", "cpu"], WINDOW);
+    let fixed = bake_window(
+        &uniform,
+        &["--backend", "vulkan", "--sky-samples", "96"],
+        WINDOW,
+    );
+    let (mean, _) = agreement(&cpu, &fixed);
+    assert!(mean > 2e-4, "the fixed set is {mean} from the horizons");
+}

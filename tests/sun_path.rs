@@ -83,12 +83,14 @@ fn a_day_of_samples_is_counted_and_both_bakers_agree() {
         let cpu = lumel::lightmap::files::read(&out).unwrap();
         let (vk, vs) = bake_vulkan(&scene, &d.join("vk.exr"), &[]);
         assert_eq!(vs["sun_samples"], up as u64);
-        // The sky's K is the pilot's, at least the quality's 96.
-        let k = vs["sky_directions"].as_u64().unwrap();
-        assert!(k >= 96, "{vs}");
+        // The sky is the horizons on the device (a bare terrain): no sky raster.
+        assert_eq!(vs["sky_directions"], 0, "{vs}");
+        assert!(
+            vs["sky"].as_str().unwrap().contains("on the device"),
+            "{vs}"
+        );
         assert_eq!(
-            vs["directions"],
-            up as u64 + k,
+            vs["directions"], up as u64,
             "every sample rasterised like a sun"
         );
         let mae = cpu

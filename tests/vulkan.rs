@@ -63,8 +63,11 @@ fn gpu_and_readback_reductions_give_identical_lightmaps() {
         let lm_bytes = (64 * 64 + atlas.unwrap_or(0)) * 12;
         assert_eq!(sa["bytes_read_back"], lm_bytes);
         let rb = sb["bytes_read_back"].as_u64().unwrap();
+        // (A scene without suns, lamps or meshes draws nothing: its sky is the
+        // horizons on the device, canyon-dusk's.)
+        let drawn = sb["directions"].as_u64().unwrap() > 0;
         assert!(
-            rb >= 10 * lm_bytes,
+            !drawn || rb >= 10 * lm_bytes,
             "{name}: readback moved only {rb} bytes"
         );
         assert_eq!(rb, sb["pixels"].as_u64().unwrap() * 4 + lm_bytes);

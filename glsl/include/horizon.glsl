@@ -14,7 +14,8 @@ layout(set = 0, binding = 2) readonly buffer Levels { uvec2 levels[]; };
 layout(set = 0, binding = 3) readonly buffer Sectors { vec2 sectors[]; };
 // Lattice points: the ray origin (xyz) and the rotation (w, a whole number).
 layout(set = 0, binding = 4) readonly buffer Lattice { vec4 lattice[]; };
-// The band's horizons: γ of band lattice row b, point a, sector j at (b·lw + a)·n + j.
+// The band's horizons: the slope tan γ of band lattice row b, point a, sector j at
+// (b·lw + a)·n + j.
 layout(set = 0, binding = 5) buffer Gammas { float gammas[]; };
 // Under an image sky: rotation r's sector j's moments at node k, 6 floats
 // ((r·n + j)·(E + 1) + k)·6 + m·3 + channel, m = 0 (a) and 1 (b).
@@ -68,9 +69,9 @@ float cell_slope(int i, int j, vec4 ray, float y0, float t_in, float t_out) {
     return best;
 }
 
-// The horizon's elevation (radians, ≥ 0) from `o` along (c, s) in x, z: the walk of
+// The horizon's slope tan γ (≥ 0) from `o` along (c, s) in x, z: the walk of
 // src/cpu/horizon.rs, which skips every node that cannot rise above the best slope.
-float horizon(vec3 o, float c, float s) {
+float horizon_slope(vec3 o, float c, float s) {
     float ox = o.x * pc.inv_dx, oz = o.z * pc.inv_dz;
     float rx = c * pc.inv_dx, rz = s * pc.inv_dz;
     int cx = int(pc.cells_x), cz = int(pc.cells_z);
@@ -120,7 +121,12 @@ float horizon(vec3 o, float c, float s) {
         t = t_exit;
         level = min(level + 1, int(top));
     }
-    return atan(best);
+    return best;
+}
+
+// The horizon's elevation γ (radians, ≥ 0).
+float horizon(vec3 o, float c, float s) {
+    return atan(horizon_slope(o, c, s));
 }
 
 // max(γ, 0, the elevation of the tangent plane of normal `nrm` in azimuth (c, s)).
@@ -179,6 +185,33 @@ vec3 sector_light(vec3 nrm, uint r, uint j, float gamma) {
     return vec3((fh - fl) * 2.0 / float(pc.n));
 }
 
+// Sector j of rotation r's light for normal `nrm` from the elevation `lo` up, the
+// tangent plane not counted: linear in (a, b) = (N's horizontal part along the
+// sector, N_y), so its sum over the sectors is a dot product with per-point sums
+// (horizon_sums.comp). Per channel: (coefficient of a, of b), and w a constant (the
+// sky-view factor's).
+void open_terms(uint r, uint j, float lo, out vec3 ca, out vec3 cb, out float w) {
+    ca = vec3(0.0);
+    cb = vec3(0.0);
+    w = 0.0;
+    if ((pc.flags & 1u) != 0u) {
+        w = (1.0 - min(sin(lo), 1.0)) / float(pc.n);
+        return;
+    }
+    if ((pc.flags & 2u) != 0u) {
+        for (uint ch = 0u; ch < 3u; ch++) {
+            // The moments are summed to the zenith, where they are 0.
+            ca[ch] = moment(r, j, 0u, ch, lo);
+            cb[ch] = moment(r, j, 1u, ch, lo);
+        }
+        return;
+    }
+    // (f(π/2) − f(lo))·2/n of the antiderivative a·(θ/2 + sin 2θ/4) + b·sin²θ/2.
+    float sl = sin(lo), cl = cos(lo);
+    ca = vec3((HALF_PI / 2.0 - lo / 2.0 - sl * cl / 2.0) * 2.0 / float(pc.n));
+    cb = vec3(cl * cl / 2.0 * 2.0 / float(pc.n));
+}
+
 // 64-bit words as (low, high) 32-bit halves, for SplitMix64.
 uvec2 mul64(uvec2 a, uvec2 b) {
     uint hi, lo;
@@ -216,6 +249,11 @@ layout(set = 0, binding = 12) buffer StratumLight { vec4 stratum_light[]; };
 layout(set = 0, binding = 13) buffer LightR { float light_r[]; };
 layout(set = 0, binding = 14) buffer LightG { float light_g[]; };
 layout(set = 0, binding = 15) buffer LightB { float light_b[]; };
+// Each band lattice point's sums of its sectors' open terms (open_terms), per channel
+// (x: Σ cos φ·a-coefficient, y: Σ sin φ·a-coefficient, z: Σ b-coefficient, w: Σ
+// constant) at point·3 + channel: its light for a normal N is N.x·x + N.z·y + N.y·z + w
+// less the sectors its tangent plane rises above the horizon in.
+layout(set = 0, binding = 16) buffer PointSums { vec4 point_sums[]; };
 
 // Workgroups are spread over x and y (at most 65 535 along each).
 uint invocation() {

@@ -170,9 +170,10 @@ fn has_ambient(scene: &Scene) -> bool {
     })
 }
 
-/// The Vulkan baker's sky directions (its K), 0 without an ambient light.
+/// The Vulkan baker's sky directions (its K), 0 without an ambient light or where its
+/// sky is taken from horizons on the device ([`super::vulkan::sky_by_horizons`]).
 fn vulkan_sky_directions(scene: &Scene, opts: &BakeOptions) -> f64 {
-    if has_ambient(scene) {
+    if has_ambient(scene) && !super::vulkan::sky_by_horizons(scene, opts) {
         opts.sky_directions(scene) as f64
     } else {
         0.0
@@ -260,6 +261,24 @@ fn cpu_mesh_direction(triangles: f64) -> f64 {
 /// part's rays cost, times the lumels and the heightmap's walk factor. Meshes make
 /// sun and lamp rays dearer by log2(triangles) / 16 (fitted as [`CPU_CELLS_EXPONENT`]).
 pub fn cpu_units(scene: &Scene, opts: &BakeOptions) -> f64 {
+    units(scene, opts, false)
+}
+
+/// [`cpu_units`] of the terrain's sky alone: its horizon walks (what the Vulkan
+/// baker's horizon sky makes on the device, the same lattice and sectors).
+pub fn cpu_sky_units(scene: &Scene, opts: &BakeOptions) -> f64 {
+    units(scene, opts, true)
+}
+
+/// The heightmap's walk factor: a ray or walk crosses more cells on a larger one.
+fn walk_factor(scene: &Scene) -> f64 {
+    let hm = &scene.terrain.heightmap;
+    let cells = (hm.width as f64 - 1.0).max(1.0) * (hm.height as f64 - 1.0).max(1.0);
+    CPU_AT_255_CELLS * (cells / (255.0 * 255.0)).powf(CPU_CELLS_EXPONENT)
+}
+
+/// [`cpu_units`], or with `sky_only` its terrain sky's share.
+fn units(scene: &Scene, opts: &BakeOptions, sky_only: bool) -> f64 {
     let w = cpu_work(scene, opts);
     // Object texels are sampled as lumels are (docs/objects.md), but a small mesh's
     // texel (a tree's) refines nearly everywhere: [`CPU_SMALL_MESH_TEXEL`].
@@ -274,6 +293,15 @@ pub fn cpu_units(scene: &Scene, opts: &BakeOptions) -> f64 {
             + w.mesh_directions * cpu_mesh_direction(w.triangles)
     };
     let per_lumel = per_point(&w);
+    if sky_only {
+        let w = CpuWork {
+            suns: 0.0,
+            lamps: 0.0,
+            mesh_directions: 0.0,
+            ..w
+        };
+        return opts.size.0 as f64 * opts.size.1 as f64 * per_point(&w) * walk_factor(scene);
+    }
     // A texel's grid is its quality's alone (`bake::objects::texel_grid`), while a
     // lumel's lattice grows with the heightmap cells it spans: a texel costs what a
     // lumel of one cell does (the forest at 64², cpu: 22.5 s measured, 296 s
@@ -294,10 +322,7 @@ pub fn cpu_units(scene: &Scene, opts: &BakeOptions) -> f64 {
     } else {
         0.0
     };
-    let hm = &scene.terrain.heightmap;
-    let cells = (hm.width as f64 - 1.0).max(1.0) * (hm.height as f64 - 1.0).max(1.0);
-    let walk = CPU_AT_255_CELLS * (cells / (255.0 * 255.0)).powf(CPU_CELLS_EXPONENT);
-    (lumels * (per_lumel + bounces) + texels * (per_texel + bounces)) * walk
+    (lumels * (per_lumel + bounces) + texels * (per_texel + bounces)) * walk_factor(scene)
 }
 
 /// `opts` on a lightmap at least as fine as the heightmap's cells (a lumel spans one
@@ -383,6 +408,9 @@ pub struct VulkanUnits {
     /// Views × lumels: each view's facing term on the host, and what else grows with
     /// the lightmap per view (the fit in [`Coefficients::DEVELOPMENT`]).
     pub view_lumels: f64,
+    /// The terrain's sky from horizons on the device, in the cpu's units
+    /// ([`cpu_sky_units`]; 0 where the sky is drawn by rasters).
+    pub horizon_sky: f64,
 }
 
 /// The Vulkan baker's units for `opts`; None where it cannot bake them (`reference`).
@@ -411,7 +439,10 @@ pub fn vulkan_units(scene: &Scene, opts: &BakeOptions) -> Option<VulkanUnits> {
         .iter()
         .map(|sun| sun_path_pixels(&s, sun.of).powi(2))
         .sum::<f64>()
-        + sky * sky_pixels(&s, opts.sky_directions(scene)).powi(2);
+        + match sky > 0.0 {
+            true => sky * sky_pixels(&s, opts.sky_directions(scene)).powi(2),
+            false => 0.0,
+        };
     let texels = super::objects::estimated_texels(scene, opts);
     let pixels = (lumels + texels) * (su * sv / (side * side)) * passes * per_lumel;
     // A lamp: six cube faces drawn, and its term G on the host at every lumel.
@@ -431,8 +462,17 @@ pub fn vulkan_units(scene: &Scene, opts: &BakeOptions) -> Option<VulkanUnits> {
         pixels: pixels + bundles * 4.0 * (surface + texels) * VULKAN_BUNDLE_PIXEL,
         lamp_lumels: lamps * lumels,
         view_lumels: views * (lumels + texels),
+        horizon_sky: match has_ambient(scene) && super::vulkan::sky_by_horizons(scene, opts) {
+            true => cpu_sky_units(scene, opts),
+            false => 0.0,
+        },
     })
 }
+
+/// The device's horizon sky on a software device (lavapipe on the same cores) against
+/// the cpu baker's own horizon walks, unit for unit: the sky-only hills at 256²
+/// (`scenes/hills.ini` without its sun), `normal`, this VM (2 cores), 2026-12-25.
+const LAVAPIPE_HORIZON_FACTOR: f64 = 1.4;
 
 /// The terrain's surface area in lumels of a `size` map (its horizontal area is
 /// `size`'s lumels).
@@ -469,6 +509,8 @@ pub fn predict_vulkan_ms(scene: &Scene, opts: &BakeOptions, c: &Coefficients) ->
         + u.pixels * c.vulkan_ms_per_pixel
         + u.view_lumels * c.vulkan_ms_per_view_lumel
         + u.lamp_lumels * VULKAN_MS_PER_LAMP_LUMEL * c.host_scale()
+        + u.horizon_sky * c.cpu_ms_per_point * LAVAPIPE_HORIZON_FACTOR
+            / rayon::current_num_threads().max(1) as f64
 }
 
 #[cfg(test)]

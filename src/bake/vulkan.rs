@@ -310,9 +310,44 @@ fn vulkan_params<'a>(
 pub fn sky_by_horizons(scene: &Scene, opts: &BakeOptions) -> bool {
     let lights = crate::scene::lighting::LightSet::new(&scene.lights);
     opts.sky_samples.is_none()
-        && scene.meshes.is_empty()
+        && !scene.meshes.iter().any(|m| above_ground(scene, m))
         && lights.ambient.is_some()
         && lattice_fits(scene, opts)
+}
+
+/// Whether placed mesh `m` can hide sky from the terrain: the top of its bounds at or
+/// above the lowest heightmap vertex under them (where they reach beyond the terrain,
+/// its lowest vertex of all: below it a mesh is under every point's horizontal). A
+/// mesh wholly below the ground hides no sky, so it leaves the sky to the horizons (it
+/// still occludes the suns' rasters, where it changes nothing either).
+fn above_ground(scene: &Scene, m: &crate::scene::MeshSpec) -> bool {
+    let (lo, hi) = m.world_corners().iter().fold(
+        (
+            glam::Vec3::splat(f32::INFINITY),
+            glam::Vec3::splat(f32::NEG_INFINITY),
+        ),
+        |(lo, hi), c| (lo.min(*c), hi.max(*c)),
+    );
+    let t = &scene.terrain;
+    let hm = &t.heightmap;
+    let (w, h) = (hm.width.max(2), hm.height.max(2));
+    let beyond = lo.x < 0.0 || lo.z < 0.0 || hi.x > t.size[0] || hi.z > t.size[1];
+    let index =
+        |v: f32, side: f32, n: usize| ((v / side * (n - 1) as f32).max(0.0) as usize).min(n - 1);
+    let (i0, i1, j0, j1) = match beyond {
+        true => (0, w - 1, 0, h - 1),
+        false => (
+            index(lo.x, t.size[0], w),
+            (index(hi.x, t.size[0], w) + 1).min(w - 1),
+            index(lo.z, t.size[1], h),
+            (index(hi.z, t.size[1], h) + 1).min(h - 1),
+        ),
+    };
+    let lowest = (j0..=j1)
+        .flat_map(|j| (i0..=i1).map(move |i| hm.values[j * hm.width + i]))
+        .fold(f32::INFINITY, f32::min)
+        * t.height;
+    hi.y >= lowest
 }
 
 /// Whether a lumel's coarse cells and strata stay within what one invocation of
@@ -385,6 +420,19 @@ pub fn vulkan_sampling(opts: &BakeOptions, scene: &Scene) -> Result<VulkanSampli
         ));
     }
     s.sun_pixels_per_lumel *= crate::bake::quality::image_sun_scale(scene);
+    // Under an image sky whose sky is the horizons on the device only the suns and
+    // lamps are drawn, and their shadow edges weigh against the map's E (SPEC §12): a
+    // second jittered pass keeps an edge that runs along the raster's rows from
+    // rounding the same way all along it. Measured on the valley under a Preetham map
+    // with its sun split out (tests/image_sky.rs's `valley-sun`, 16², `normal`, against
+    // the cpu `reference`, red): one pass mean / p99 |Δ| 0.0108 / 0.0507 (the floor's
+    // lumel 0.05 dark), two 0.0080 / 0.0304, the cpu's own 0.0079 / 0.0304.
+    let image = crate::scene::lighting::LightSet::new(&scene.lights)
+        .image
+        .is_some();
+    if image && sky_by_horizons(scene, opts) {
+        s.passes = s.passes.max(2);
+    }
     if let Some(p) = opts.pixels_per_lumel {
         s.sky_pixels_per_lumel = p;
         s.sun_pixels_per_lumel = p * SUN_RESOLUTION_FACTOR;

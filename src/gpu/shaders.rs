@@ -67,6 +67,11 @@ pub const HORIZONS: Source = Source {
     name: "horizons.comp",
     spirv: include_bytes!(concat!(env!("OUT_DIR"), "/horizons.comp.spv")),
 };
+/// Each lattice point's sums of its sectors' open terms.
+pub const HORIZON_SUMS: Source = Source {
+    name: "horizon_sums.comp",
+    spirv: include_bytes!(concat!(env!("OUT_DIR"), "/horizon_sums.comp.spv")),
+};
 /// The coarse cells of a band from its horizons (and which are refined).
 pub const HORIZON_CELLS: Source = Source {
     name: "horizon_cells.comp",

@@ -52,8 +52,9 @@ const BAND_BYTES: u64 = 64 << 20;
 const ROUND_WALKS: u64 = 4 << 20;
 
 /// The shaders in the order a band runs them.
-const SHADERS: [&shaders::Source; 5] = [
+const SHADERS: [&shaders::Source; 6] = [
     &shaders::HORIZONS,
+    &shaders::HORIZON_SUMS,
     &shaders::HORIZON_CELLS,
     &shaders::HORIZON_WALKS,
     &shaders::HORIZON_STRATA,
@@ -86,7 +87,7 @@ pub(super) struct HorizonStage<'c> {
 fn row_bytes(width: u32, [cx, cz]: [u32; 2], f: u32, n: u32) -> u64 {
     let lw = (width * cx + 1) as u64;
     let cells = (width * cx * cz) as u64;
-    cz as u64 * lw * n as u64 * 4 + cells * (16 + 4 + 4 + (f * f) as u64 * 16)
+    cz as u64 * lw * (n as u64 * 4 + 48) + cells * (16 + 4 + 4 + (f * f) as u64 * 16)
 }
 
 impl<'c> HorizonStage<'c> {
@@ -137,7 +138,7 @@ impl<'c> HorizonStage<'c> {
             "sky lattice",
             "sky moments",
         ];
-        let mut b = Vec::with_capacity(11);
+        let mut b = Vec::with_capacity(13);
         for (name, part) in names.iter().zip(parts) {
             b.push(make(name, part.len() as u64)?);
         }
@@ -160,15 +161,16 @@ impl<'c> HorizonStage<'c> {
             round as u64 * (f * f * n) as u64 * 4,
         )?);
         b.push(make("refined strata", cells * (f * f) as u64 * 16)?);
+        b.push(make("point sums", gammas / (n as u64 * 4) * 48)?);
         let refined_count = Buffer::new(ctx, "refined count", 16, usage, MemoryLocation::GpuToCpu)?;
         let stage = vk::ShaderStageFlags::COMPUTE;
-        let set = DescriptorSet::new(ctx, &[(vk::DescriptorType::STORAGE_BUFFER, stage); 16])?;
+        let set = DescriptorSet::new(ctx, &[(vk::DescriptorType::STORAGE_BUFFER, stage); 17])?;
         // Bindings 0–6: the uploads (moments last) with the horizons at 5; 7–12 the
-        // cells and strata; 13–15 the light planes.
+        // cells and strata; 13–15 the light planes; 16 the points' sums.
         let order = [0, 1, 2, 3, 4, 6, 5, 7, 8, 9];
         let mut bound: Vec<&Buffer> = order.iter().map(|&k| &b[k]).collect();
         bound.push(&refined_count);
-        bound.extend([&b[10], &b[11], &light[0], &light[1], &light[2]]);
+        bound.extend([&b[10], &b[11], &light[0], &light[1], &light[2], &b[12]]);
         set.write_storage_buffers(ctx, 0, &bound);
         let layout = pipeline_layout::<HorizonPush>(ctx, &set.layout, stage)?;
         let pipelines = SHADERS
@@ -255,7 +257,9 @@ impl<'c> HorizonStage<'c> {
                 timer.span(ctx, c, DevicePhase::Sky, || {
                     self.dispatch(ctx, c, 0, push, points * push.n);
                     global_barrier(dev, c);
-                    self.dispatch(ctx, c, 1, push, cells);
+                    self.dispatch(ctx, c, 1, push, points);
+                    global_barrier(dev, c);
+                    self.dispatch(ctx, c, 2, push, cells);
                 });
                 host_barrier(dev, c);
             }
@@ -295,13 +299,13 @@ impl<'c> HorizonStage<'c> {
                             chunk_cells: self.round.min(refined - chunk),
                             ..*push
                         };
-                        self.dispatch(ctx, c, 2, &round, round.chunk_cells * strata * push.n);
+                        self.dispatch(ctx, c, 3, &round, round.chunk_cells * strata * push.n);
                         global_barrier(dev, c);
-                        self.dispatch(ctx, c, 3, &round, round.chunk_cells * strata);
+                        self.dispatch(ctx, c, 4, &round, round.chunk_cells * strata);
                         global_barrier(dev, c);
                         chunk += round.chunk_cells;
                     }
-                    self.dispatch(ctx, c, 4, push, push.lumel_rows * push.width);
+                    self.dispatch(ctx, c, 5, push, push.lumel_rows * push.width);
                 });
                 global_barrier(dev, c);
             }

@@ -82,14 +82,14 @@ fn in_stage<T>(stage: &'static str, r: Result<T>) -> Result<T> {
 }
 
 /// The test hook for faults: `LUMEL_FAULT=STAGE:lost` (or `:oom`) makes the bake fail
-/// at `STAGE` (prepare, light pass, read-back) as a device loss (or an out-of-device-
+/// at `STAGE` (prepare, light pass, sky, read-back) as a device loss (or an out-of-device-
 /// memory error) would, so that what a user sees then can be tested without a broken
 /// device.
 fn injected_fault(stage: &str) -> Result<()> {
-    const STAGES: [&str; 3] = ["prepare", "light pass", "read-back"];
+    const STAGES: [&str; 4] = ["prepare", "light pass", "sky", "read-back"];
     let fault = crate::env::parsed(
         "LUMEL_FAULT",
-        "STAGE or STAGE:lost, STAGE:oom or STAGE:panic, STAGE one of prepare, light pass, read-back",
+        "STAGE or STAGE:lost, STAGE:oom or STAGE:panic, STAGE one of prepare, light pass, sky, read-back",
         |v| {
             let (at, kind) = v.split_once(':').unwrap_or((v, "lost"));
             let result = match kind {
@@ -269,9 +269,9 @@ fn run(
         progress.inc(1);
     }
     let horizon_walks = match params.horizon_sky {
-        Some(sky) => Some(in_stage(
-            "sky",
-            sky_by_horizons(
+        Some(sky) => {
+            in_stage("sky", injected_fault("sky"))?;
+            let walks = sky_by_horizons(
                 ctx,
                 &shots,
                 &mut timer,
@@ -279,8 +279,9 @@ fn run(
                 sky,
                 params,
                 &accumulation,
-            ),
-        )?),
+            );
+            Some(in_stage("sky", walks)?)
+        }
         None => None,
     };
     // The sky from horizons is in the light planes: no flat ambient on top.
