@@ -582,11 +582,21 @@ mod tests {
             decide(&scene, &opts, Some(&sw), development).choice,
             Choice::Cpu
         );
-        // hills at 1024², `draft` (docs/bounces.md): Vulkan 7.0 s, the cpu's trace 8.6 s.
+        // hills at 1024², `draft`: since its sky is the horizons on the device, the
+        // Vulkan baker's sky costs about the cpu's walks again, and on lavapipe (the
+        // same two cores) the cpu wins: Vulkan 11.0 s, cpu 7.4 s (2026-12-25, this VM,
+        // `lumel bake scenes/hills.ini --size 1024 --quality draft --stats`; it was
+        // Vulkan 7.0 s, the cpu's trace 8.6 s with the sky by rasters). The prediction
+        // picks the cpu and sees Vulkan about that much slower.
         opts.size = (1024, 1024);
         opts.quality = Quality::Draft;
         let d = decide(&scene, &opts, Some(&sw), development);
-        assert_eq!(d.choice, Choice::Vulkan, "{}", d.reason);
+        assert_eq!(d.choice, Choice::Cpu, "{}", d.reason);
+        let ratio = predict_vulkan_ms(&scene, &opts, &dev) / predict_cpu_ms(&scene, &opts, &dev);
+        assert!(
+            (1.0..2.2).contains(&ratio),
+            "predicted Vulkan / cpu {ratio}"
+        );
         opts.quality = Quality::Normal;
         // More sky directions cost both more.
         opts.size = (256, 256);

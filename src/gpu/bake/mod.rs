@@ -268,6 +268,9 @@ fn run(
         )?;
         progress.inc(1);
     }
+    // The sky stage's wall time: lavapipe stamps a compute dispatch's end before it
+    // has run (the horizons of terraces at 8² lumels: 333 ms stamped, 1 240 ms wall).
+    let t_sky = Instant::now();
     let horizon_walks = match params.horizon_sky {
         Some(sky) => {
             in_stage("sky", injected_fault("sky"))?;
@@ -285,6 +288,7 @@ fn run(
         None => None,
     };
     // The sky from horizons is in the light planes: no flat ambient on top.
+    let sky_ms = ms_since(t_sky);
     let flat = match params.horizon_sky {
         Some(_) => [0.0; 3],
         None => plan.flat_ambient,
@@ -319,7 +323,10 @@ fn run(
             render: times.render,
             transfer: times.transfer,
             evaluate: times.evaluate,
-            sky: times.sky,
+            sky: match horizon_walks {
+                Some(_) => sky_ms,
+                None => 0.0,
+            },
         },
     })
 }
