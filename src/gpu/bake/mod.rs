@@ -268,28 +268,10 @@ fn run(
         )?;
         progress.inc(1);
     }
-    // The sky stage's wall time: lavapipe stamps a compute dispatch's end before it
-    // has run (the horizons of terraces at 8² lumels: 333 ms stamped, 1 240 ms wall).
-    let t_sky = Instant::now();
-    let horizon_walks = match params.horizon_sky {
-        Some(sky) => {
-            in_stage("sky", injected_fault("sky"))?;
-            let walks = sky_by_horizons(
-                ctx,
-                &shots,
-                &mut timer,
-                &terrain,
-                sky,
-                params,
-                &accumulation,
-            );
-            Some(in_stage("sky", walks)?)
-        }
-        None => None,
-    };
+    let (horizon_walks, sky_ms) =
+        sky_stage(ctx, &shots, &mut timer, &terrain, params, &accumulation)?;
     // The sky from horizons is in the light planes: no flat ambient on top.
-    let sky_ms = ms_since(t_sky);
-    let flat = match params.horizon_sky {
+    let flat = match horizon_walks {
         Some(_) => [0.0; 3],
         None => plan.flat_ambient,
     };
@@ -323,36 +305,44 @@ fn run(
             render: times.render,
             transfer: times.transfer,
             evaluate: times.evaluate,
-            sky: match horizon_walks {
-                Some(_) => sky_ms,
-                None => 0.0,
-            },
+            sky: sky_ms,
         },
     })
 }
 
 /// Adds the terrain's sky from horizons on the device to the accumulated rows'
-/// lumels ([`horizon_sky`]); the lattice's horizon walks.
-fn sky_by_horizons(
+/// lumels where `params` takes it so ([`horizon_sky`]): the lattice's horizon walks
+/// (None without) and the stage's wall time, ms (lavapipe stamps a compute dispatch's
+/// end before it has run: terraces' horizons at 8² lumels 333 ms stamped, 1 240 ms
+/// wall).
+fn sky_stage(
     ctx: &Context,
     shots: &OneShot,
     timer: &mut Timer,
     terrain: &Terrain,
-    sky: &horizon_sky::SkyByHorizons,
     params: &VulkanParams,
     accumulation: &Accumulation,
-) -> Result<u64> {
+) -> Result<(Option<u64>, f64)> {
+    let Some(sky) = params.horizon_sky else {
+        return Ok((None, 0.0));
+    };
+    let t = Instant::now();
+    in_stage("sky", injected_fault("sky"))?;
     let rows = accumulated_rows(params.region, params.size);
-    let stage = horizon_sky::HorizonStage::new(
-        ctx,
-        shots,
-        terrain,
-        sky,
-        params.size,
-        rows,
-        &accumulation.light,
+    let walks = in_stage(
+        "sky",
+        horizon_sky::HorizonStage::new(
+            ctx,
+            shots,
+            terrain,
+            sky,
+            params.size,
+            rows,
+            &accumulation.light,
+        )
+        .and_then(|stage| stage.run(ctx, shots, timer)),
     )?;
-    stage.run(ctx, shots, timer)
+    Ok((Some(walks), ms_since(t)))
 }
 
 /// The device's phases with the host's counting added to evaluate. Without timestamps
