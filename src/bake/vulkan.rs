@@ -308,11 +308,23 @@ fn vulkan_params<'a>(
 /// study's fixed set by rasters) over a terrain without meshes (their share of the sky
 /// is still taken by the rasters of the fixed set).
 pub fn sky_by_horizons(scene: &Scene, opts: &BakeOptions) -> bool {
-    let lights = crate::scene::lighting::LightSet::new(&scene.lights);
+    takes_horizons(
+        scene,
+        opts,
+        &crate::scene::lighting::LightSet::new(&scene.lights),
+    )
+}
+
+/// [`sky_by_horizons`] with the scene's `lights` already gathered.
+fn takes_horizons(
+    scene: &Scene,
+    opts: &BakeOptions,
+    lights: &crate::scene::lighting::LightSet,
+) -> bool {
     opts.sky_samples.is_none()
         && !scene.meshes.iter().any(|m| above_ground(scene, m))
         && lights.ambient.is_some()
-        && lattice_fits(scene, opts)
+        && lattice_fits(sky_lattice(scene, opts))
 }
 
 /// Whether placed mesh `m` can hide sky from the terrain: the top of its bounds at or
@@ -350,28 +362,33 @@ fn above_ground(scene: &Scene, m: &crate::scene::MeshSpec) -> bool {
     hi.y >= lowest
 }
 
+/// The cpu's sky lattice for `opts` on `scene`: coarse cells along a lumel's x and z
+/// sides (the quality's C times the heightmap cells a lumel spans), strata along a
+/// coarse cell's side (its F).
+fn sky_lattice(scene: &Scene, opts: &BakeOptions) -> ([u32; 2], u32) {
+    let grid = opts.quality.cpu_sampling().sky;
+    let [x, z] = crate::bake::quality::cells_per_lumel_axes(scene, opts.size);
+    let coarse = [x, z].map(|c| grid.coarse * c.ceil() as u32);
+    (coarse, grid.fine)
+}
+
 /// Whether a lumel's coarse cells and strata stay within what one invocation of
 /// `glsl/horizon_lumels.comp` sums: lavapipe ends an invocation's loops after 65 535
 /// iterations in all (gallivm's loop limiter, `LP_MAX_TGSI_LOOP_ITERATIONS`), so a
 /// lightmap far coarser than its heightmap (a lumel over 32×32 cells at `normal`)
 /// keeps the sky's fixed set by rasters.
-fn lattice_fits(scene: &Scene, opts: &BakeOptions) -> bool {
-    let grid = opts.quality.cpu_sampling().sky;
-    let [x, z] = crate::bake::quality::cells_per_lumel_axes(scene, opts.size);
-    let strata = (grid.coarse as f64 * x.ceil())
-        * (grid.coarse as f64 * z.ceil())
-        * (grid.fine * grid.fine) as f64;
-    strata <= 16384.0 && grid.fine <= 4
+fn lattice_fits(([cx, cz], f): ([u32; 2], u32)) -> bool {
+    cx as u64 * cz as u64 * (f * f) as u64 <= 16384 && f <= 4
 }
 
 /// The cpu's horizon sky for `scene` under `opts` (its sectors as the cpu's sky pilot
 /// chose them, the image sky's moments) on the cpu's sky lattice; None where the sky
 /// is not taken from horizons ([`sky_by_horizons`]).
 fn device_sky(scene: &Scene, opts: &BakeOptions) -> Option<SkyByHorizons> {
-    if !sky_by_horizons(scene, opts) {
+    let lights = crate::scene::lighting::LightSet::new(&scene.lights);
+    if !takes_horizons(scene, opts, &lights) {
         return None;
     }
-    let lights = crate::scene::lighting::LightSet::new(&scene.lights);
     let Sky::Horizon {
         sectors,
         mesh_directions,
@@ -383,12 +400,11 @@ fn device_sky(scene: &Scene, opts: &BakeOptions) -> Option<SkyByHorizons> {
     let measure = opts.sky_measure();
     let sky =
         HorizonSky::new(sectors, mesh_directions, refine, measure).under(lights.image.as_ref());
-    let grid = opts.quality.cpu_sampling().sky;
-    let [x, z] = crate::bake::quality::cells_per_lumel_axes(scene, opts.size);
+    let (coarse, fine) = sky_lattice(scene, opts);
     Some(SkyByHorizons {
         sky,
-        coarse: [grid.coarse * x.ceil() as u32, grid.coarse * z.ceil() as u32],
-        fine: grid.fine,
+        coarse,
+        fine,
         ambient: lights.ambient?,
     })
 }
@@ -407,10 +423,12 @@ pub fn vulkan_sampling(opts: &BakeOptions, scene: &Scene) -> Result<VulkanSampli
                     .into(),
             )
         })?;
+    let lights = crate::scene::lighting::LightSet::new(&scene.lights);
+    let horizons = takes_horizons(scene, opts, &lights);
     if opts.output == Quantity::Svf
         && opts.quality == Quality::High
         && opts.sky_samples.is_none()
-        && !sky_by_horizons(scene, opts)
+        && !horizons
     {
         // Measured on jacksboro-svf at 242×256 (benches/gis.sh): K = 1024 and 6 px a
         // lumel side left mean |Δ| 0.0021 against high's 0.0015, in 302 s. Refused
@@ -427,10 +445,7 @@ pub fn vulkan_sampling(opts: &BakeOptions, scene: &Scene) -> Result<VulkanSampli
     // with its sun split out (tests/image_sky.rs's `valley-sun`, 16², `normal`, against
     // the cpu `reference`, red): one pass mean / p99 |Δ| 0.0108 / 0.0507 (the floor's
     // lumel 0.05 dark), two 0.0080 / 0.0304, the cpu's own 0.0079 / 0.0304.
-    let image = crate::scene::lighting::LightSet::new(&scene.lights)
-        .image
-        .is_some();
-    if image && sky_by_horizons(scene, opts) {
+    if lights.image.is_some() && horizons {
         s.passes = s.passes.max(2);
     }
     if let Some(p) = opts.pixels_per_lumel {

@@ -53,6 +53,15 @@ pub(crate) fn submit_and_wait(
     }
 }
 
+/// Workgroups of `local` invocations for `invocations` of a compute shader, spread over
+/// x and y so that neither exceeds the 65 535 every device supports (the shaders fold
+/// `gl_WorkGroupID.y` back into one index).
+pub(crate) fn workgroups(invocations: u32, local: u32) -> (u32, u32) {
+    let groups = invocations.div_ceil(local).max(1);
+    let gx = groups.min(32768);
+    (gx, groups.div_ceil(gx))
+}
+
 /// Makes every earlier write visible to every later access (between submissions and
 /// between the count and accumulate dispatches).
 ///

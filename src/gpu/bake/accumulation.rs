@@ -12,7 +12,7 @@ use crate::geometry::objects::ground::wholly_buried;
 use crate::geometry::objects::texels::{NormalShares, TexelGroups};
 use crate::geometry::objects::ObjectAtlas;
 use crate::geometry::terrain::{PatchFacets, Terrain};
-use crate::gpu::commands::{global_barrier, host_barrier, OneShot};
+use crate::gpu::commands::{global_barrier, host_barrier, workgroups, OneShot};
 use crate::gpu::descriptors::DescriptorSet;
 use crate::gpu::pipelines::{compute_pipeline, pipeline_layout};
 use crate::gpu::push::AccumulatePush;
@@ -427,7 +427,7 @@ impl<'c> Accumulation<'c> {
     /// `c` is recording outside a render pass, with one of this stage's pipelines and
     /// its set bound.
     unsafe fn dispatch(&self, ctx: &Context, c: vk::CommandBuffer, push: &AccumulatePush) {
-        let (gx, gy) = accumulate_groups(push.count);
+        let (gx, gy) = workgroups(push.count, 256);
         // SAFETY: per the function's contract.
         unsafe {
             ctx.device.cmd_push_constants(
@@ -512,8 +512,6 @@ impl<'c> Accumulation<'c> {
 /// objects), the bytes copied.
 pub(super) type ReadBack = (Vec<[f32; 3]>, Vec<[f32; 3]>, u64);
 
-/// Workgroups for the accumulate shader (256 lumels each), spread over x and y so that
-/// neither exceeds the 65 535 every device supports.
 /// The mapped facing bytes of the lumels in `range`, with the first one's index.
 fn facing_in_range<'a>(
     ctx: &Context,
@@ -525,12 +523,6 @@ fn facing_in_range<'a>(
         .mapped_mut()
         .ok_or_else(|| unsupported(ctx, "upload memory is not host-visible"))?;
     Ok((r.start, &mut bytes[r.start * 4..r.end * 4]))
-}
-
-fn accumulate_groups(lumels: u32) -> (u32, u32) {
-    let groups = lumels.div_ceil(256);
-    let gx = groups.min(32768);
-    (gx, groups.div_ceil(gx))
 }
 
 /// The atlas's normal shares, without the texels wholly under the ground (the cpu's

@@ -11,13 +11,12 @@
 //! point each); the strata's jitter and the refined strata's rotations are its
 //! SplitMix64 hashes, on 32-bit words in the shader.
 
-use super::timer::{DevicePhase, Timer};
 use crate::cpu::adaptive::lattice_point;
 use crate::cpu::maxmip::MaxMip;
 use crate::cpu::sky::{HorizonSky, Measure};
 use crate::error::Result;
 use crate::geometry::terrain::Terrain;
-use crate::gpu::commands::{global_barrier, host_barrier, OneShot};
+use crate::gpu::commands::{global_barrier, host_barrier, workgroups, OneShot};
 use crate::gpu::descriptors::DescriptorSet;
 use crate::gpu::pipelines::{compute_pipeline, pipeline_layout};
 use crate::gpu::push::HorizonPush;
@@ -217,8 +216,8 @@ impl<'c> HorizonStage<'c> {
 
     /// Adds the sky to every lumel of the stage's rows, band by band: the lattice's
     /// horizons and the cells in one submission, then the refined cells' rounds and the
-    /// lumels in another (each timed as the device's sky phase). The horizon walks made.
-    pub(super) fn run(&self, ctx: &Context, shots: &OneShot, timer: &mut Timer) -> Result<u64> {
+    /// lumels in another (the stage's wall time is the bake's `sky` phase). The horizon walks made.
+    pub(super) fn run(&self, ctx: &Context, shots: &OneShot) -> Result<u64> {
         let mut walks = 0u64;
         let mut v0 = self.rows.start;
         while v0 < self.rows.end {
@@ -229,38 +228,30 @@ impl<'c> HorizonStage<'c> {
                 lumel_rows: rows,
                 ..self.push
             };
-            walks += self.band_cells(ctx, shots, timer, &push)?;
+            walks += self.band_cells(ctx, shots, &push)?;
             let refined = self.refined(ctx)?;
-            walks += self.band_refined(ctx, shots, timer, &push, refined)?;
+            walks += self.band_refined(ctx, shots, &push, refined)?;
             v0 += rows;
         }
         Ok(walks)
     }
 
     /// The band's lattice horizons and its cells; the walks made.
-    fn band_cells(
-        &self,
-        ctx: &Context,
-        shots: &OneShot,
-        timer: &mut Timer,
-        push: &HorizonPush,
-    ) -> Result<u64> {
+    fn band_cells(&self, ctx: &Context, shots: &OneShot, push: &HorizonPush) -> Result<u64> {
         let points = (push.lumel_rows * push.cz + 1) * push.lw;
         let cells = push.width * push.cx * push.lumel_rows * push.cz;
-        timer.submit(ctx, shots, |c, timer| {
+        shots.run(ctx, |c| {
             let dev = &ctx.device;
             // SAFETY: recording outside a render pass; the set's buffers are live and
             // the light planes were made visible by the caller's barrier.
             unsafe {
                 dev.cmd_fill_buffer(c, self.refined_count.buffer, 0, vk::WHOLE_SIZE, 0);
                 global_barrier(dev, c);
-                timer.span(ctx, c, DevicePhase::Sky, || {
-                    self.dispatch(ctx, c, 0, push, points * push.n);
-                    global_barrier(dev, c);
-                    self.dispatch(ctx, c, 1, push, points);
-                    global_barrier(dev, c);
-                    self.dispatch(ctx, c, 2, push, cells);
-                });
+                self.dispatch(ctx, c, 0, push, points * push.n);
+                global_barrier(dev, c);
+                self.dispatch(ctx, c, 1, push, points);
+                global_barrier(dev, c);
+                self.dispatch(ctx, c, 2, push, cells);
                 host_barrier(dev, c);
             }
         })?;
@@ -282,31 +273,28 @@ impl<'c> HorizonStage<'c> {
         &self,
         ctx: &Context,
         shots: &OneShot,
-        timer: &mut Timer,
         push: &HorizonPush,
         refined: u32,
     ) -> Result<u64> {
         let strata = push.f * push.f;
-        timer.submit(ctx, shots, |c, timer| {
+        shots.run(ctx, |c| {
             let dev = &ctx.device;
             // SAFETY: as in `band_cells`.
             unsafe {
-                timer.span(ctx, c, DevicePhase::Sky, || {
-                    let mut chunk = 0;
-                    while chunk < refined {
-                        let round = HorizonPush {
-                            chunk,
-                            chunk_cells: self.round.min(refined - chunk),
-                            ..*push
-                        };
-                        self.dispatch(ctx, c, 3, &round, round.chunk_cells * strata * push.n);
-                        global_barrier(dev, c);
-                        self.dispatch(ctx, c, 4, &round, round.chunk_cells * strata);
-                        global_barrier(dev, c);
-                        chunk += round.chunk_cells;
-                    }
-                    self.dispatch(ctx, c, 5, push, push.lumel_rows * push.width);
-                });
+                let mut chunk = 0;
+                while chunk < refined {
+                    let round = HorizonPush {
+                        chunk,
+                        chunk_cells: self.round.min(refined - chunk),
+                        ..*push
+                    };
+                    self.dispatch(ctx, c, 3, &round, round.chunk_cells * strata * push.n);
+                    global_barrier(dev, c);
+                    self.dispatch(ctx, c, 4, &round, round.chunk_cells * strata);
+                    global_barrier(dev, c);
+                    chunk += round.chunk_cells;
+                }
+                self.dispatch(ctx, c, 5, push, push.lumel_rows * push.width);
                 global_barrier(dev, c);
             }
         })?;
@@ -325,8 +313,7 @@ impl<'c> HorizonStage<'c> {
         push: &HorizonPush,
         count: u32,
     ) {
-        let groups = count.div_ceil(64);
-        let gx = groups.clamp(1, 32768);
+        let (gx, gy) = workgroups(count, 64);
         let dev = &ctx.device;
         // SAFETY: per the function's contract; handles live.
         unsafe {
@@ -346,7 +333,7 @@ impl<'c> HorizonStage<'c> {
                 0,
                 bytemuck::bytes_of(push),
             );
-            dev.cmd_dispatch(c, gx, groups.div_ceil(gx), 1);
+            dev.cmd_dispatch(c, gx, gy, 1);
         }
     }
 }

@@ -268,8 +268,7 @@ fn run(
         )?;
         progress.inc(1);
     }
-    let (horizon_walks, sky_ms) =
-        sky_stage(ctx, &shots, &mut timer, &terrain, params, &accumulation)?;
+    let (horizon_walks, sky_ms) = sky_stage(ctx, &shots, &terrain, params, &accumulation)?;
     // The sky from horizons is in the light planes: no flat ambient on top.
     let flat = match horizon_walks {
         Some(_) => [0.0; 3],
@@ -318,7 +317,6 @@ fn run(
 fn sky_stage(
     ctx: &Context,
     shots: &OneShot,
-    timer: &mut Timer,
     terrain: &Terrain,
     params: &VulkanParams,
     accumulation: &Accumulation,
@@ -340,7 +338,7 @@ fn sky_stage(
             rows,
             &accumulation.light,
         )
-        .and_then(|stage| stage.run(ctx, shots, timer)),
+        .and_then(|stage| stage.run(ctx, shots)),
     )?;
     Ok((Some(walks), ms_since(t)))
 }
@@ -357,7 +355,6 @@ fn device_times(ctx: &Context, mut t: DeviceTimes, tally: &Tally, wall_ms: f64) 
             render: wall_ms - tally.host_ms,
             transfer: 0.0,
             evaluate: tally.host_ms,
-            sky: 0.0,
         }
     }
 }

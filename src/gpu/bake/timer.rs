@@ -11,7 +11,6 @@ pub(super) struct DeviceTimes {
     pub(super) render: f64,
     pub(super) transfer: f64,
     pub(super) evaluate: f64,
-    pub(super) sky: f64,
 }
 
 /// Which device phase a timestamp pair measures.
@@ -20,8 +19,6 @@ pub(super) enum DevicePhase {
     Render,
     Transfer,
     Evaluate,
-    /// The terrain's sky from horizons (`horizon_sky`).
-    Sky,
 }
 
 /// Writes timestamp pairs into a query pool (when the queue has timestamps) and sums
@@ -148,7 +145,6 @@ impl<'c> Timer<'c> {
                 DevicePhase::Render => into.render += dt,
                 DevicePhase::Transfer => into.transfer += dt,
                 DevicePhase::Evaluate => into.evaluate += dt,
-                DevicePhase::Sky => into.sky += dt,
             }
         }
         Ok(())
