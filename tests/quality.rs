@@ -370,9 +370,15 @@ fn cpu_bake(
         },
         sampling,
         seed: None,
-        rows,
+        rows: rows.clone(),
     };
-    cpu::bake(&cs, &scene.lights, &params, &lumel::progress::NoProgress).lightmap
+    let mut lm = cpu::bake(&cs, &scene.lights, &params, &lumel::progress::NoProgress).lightmap;
+    // SPEC §2: the exposed mean, as every bake gives it.
+    if let Some(shares) = lumel::cpu::cover::exposed_shares(&cs, size, size, rows.clone()) {
+        let data = bytemuck::cast_slice_mut(&mut lm.data);
+        lumel::cpu::cover::expose(data, 3, &shares, size as usize, rows, false);
+    }
+    lm
 }
 
 /// The scenes `reference`'s convergence is checked on, and at how many lumels a side:

@@ -4,6 +4,7 @@ pub mod auto;
 pub mod backend;
 pub mod bounce;
 pub mod calibration;
+pub mod cover;
 pub mod memory;
 pub mod objects;
 pub mod quality;
@@ -327,9 +328,14 @@ pub fn bake_cpu(
         lightmap = lightmap.area_mean(&areas, *f);
     }
     let objects = match mesh_light.atlas {
-        Some((atlas, data)) if !hidden => Some(objects::finish(atlas, data, atlas_ms)),
+        Some((atlas, data)) if !hidden => {
+            Some(objects::finish(atlas, data, atlas_ms, &cpu_scene.terrain))
+        }
         _ => None,
     };
+    let t = Instant::now();
+    let covered_lumels = cover::expose(&cpu_scene, opts, &mut lightmap);
+    phases.add(Phase::Prepare, ms_since(t));
     let t = Instant::now();
     lightmap.blur(opts.blur);
     phases.set(Phase::Blur, ms_since(t));
@@ -351,6 +357,8 @@ pub fn bake_cpu(
     }
     .stats(opts, scene, backend);
     stats.bounce = bounce_stats;
+    stats.covered_lumels = covered_lumels;
+    stats.covered_texels = objects.as_ref().map(|o| o.covered);
     Ok(BakeOutput {
         lightmap,
         stats,

@@ -23,6 +23,8 @@ pub struct BakedObjects {
     pub mapped: Vec<bool>,
     /// What laying out the atlas took.
     pub atlas_ms: f64,
+    /// Mapped texels with no exposed part (SPEC §2), filled from their chart.
+    pub covered: u64,
 }
 
 /// The atlas of `scene` when `opts` has objects on, and the milliseconds it took.
@@ -109,13 +111,36 @@ pub fn cpu_texels(
     )
 }
 
-/// The texels baked (`data`, 0 where unmapped) with the unmapped ones filled from
-/// their neighbours over the padding's width.
-pub fn finish(atlas: ObjectAtlas, data: Vec<[f32; 3]>, atlas_ms: f64) -> BakedObjects {
+/// The texels baked (`data`: patch means, 0 where unmapped) turned into exposed means
+/// (SPEC §2: divided by their share above `terrain`; those with none filled from their
+/// chart's texels), then the unmapped ones filled from their neighbours over the
+/// padding's width.
+pub fn finish(
+    atlas: ObjectAtlas,
+    data: Vec<[f32; 3]>,
+    atlas_ms: f64,
+    terrain: &crate::geometry::terrain::Terrain,
+) -> BakedObjects {
     let mapped: Vec<bool> = (0..atlas.texel_count())
         .map(|t| atlas.texels.is_mapped(t))
         .collect();
     let mut data = data;
+    let shares = crate::geometry::objects::ground::texel_shares(terrain, &atlas);
+    let mut covered = 0;
+    for ((e, s), m) in data.iter_mut().zip(&shares).zip(&mapped) {
+        match (*m, *s > 0.0) {
+            (false, _) => {}
+            (true, true) => *e = e.map(|c| c / s),
+            (true, false) => {
+                *e = [f32::NAN; 3];
+                covered += 1;
+            }
+        }
+    }
+    if covered > 0 {
+        let flat = bytemuck::cast_slice_mut(&mut data);
+        crate::cpu::cover::fill_covered(flat, 3, atlas.size[0] as usize, Some(&mapped));
+    }
     let rings = atlas.padding;
     texels::dilate(&mut data, atlas.size, &mapped, rings);
     BakedObjects {
@@ -127,6 +152,7 @@ pub fn finish(atlas: ObjectAtlas, data: Vec<[f32; 3]>, atlas_ms: f64) -> BakedOb
         atlas,
         mapped,
         atlas_ms,
+        covered,
     }
 }
 

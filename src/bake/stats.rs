@@ -80,6 +80,12 @@ impl Phases {
         }
     }
 
+    /// Adds `ms` to `phase` (starting it at 0 when it has not run).
+    pub fn add(&mut self, phase: Phase, ms: f64) {
+        let before = self.get(phase).unwrap_or(0.0);
+        self.set(phase, before + ms);
+    }
+
     /// The milliseconds of `phase`, if it ran.
     pub fn get(&self, phase: Phase) -> Option<f64> {
         self.0.iter().find(|(p, _)| *p == phase).map(|e| e.1)
@@ -163,6 +169,12 @@ pub struct BakeStats {
     /// The memory the bake was estimated to need before it started, and the most the
     /// process held.
     pub memory: MemoryStats,
+    /// Lumels with no exposed part (SPEC §2: inside meshes), filled from their
+    /// neighbours.
+    pub covered_lumels: u64,
+    /// With objects on: mapped texels with no exposed part (under the ground or inside
+    /// a mesh), filled from their chart.
+    pub covered_texels: Option<u64>,
 }
 
 /// The memory estimate a bake was checked against before it started (src/bake/memory.rs)
@@ -325,6 +337,8 @@ impl BakeStats {
             bounces: opts.bounces,
             bounce: None,
             memory: MemoryStats::default(),
+            covered_lumels: 0,
+            covered_texels: None,
         }
     }
 
@@ -386,6 +400,8 @@ struct Flat<'a> {
     sun_samples: usize,
     auto: Option<&'a AutoStats>,
     object_texels: Option<u64>,
+    covered_lumels: u64,
+    covered_texels: Option<u64>,
     objects: Option<&'a ObjectStats>,
     bounces: u32,
     bounce: Option<&'a BounceStats>,
@@ -428,6 +444,8 @@ impl Serialize for BakeStats {
             sun_samples: self.sun_samples,
             auto: self.auto.as_ref(),
             object_texels: self.objects.as_ref().map(|o| o.mapped_texels),
+            covered_lumels: self.covered_lumels,
+            covered_texels: self.covered_texels,
             objects: self.objects.as_ref(),
             bounces: self.bounces,
             bounce: self.bounce.as_ref(),

@@ -81,17 +81,33 @@ pub fn bake_on(
         )?),
     };
     let atlas_ms = atlas.as_ref().map_or(0.0, |(_, ms)| *ms);
-    let objects = match atlas {
-        Some((a, atlas_ms)) if !hidden && opts.keep_objects => {
-            Some(objects::finish(a, baked.texels, atlas_ms))
-        }
-        _ => None,
-    };
     let mut lightmap = Lightmap {
         width: opts.size.0,
         height: opts.size.1,
         data: baked.lumels,
     };
+    let t_cover = Instant::now();
+    let (covered_lumels, objects) = match scene.meshes.is_empty() {
+        true => (0, None),
+        false => {
+            let cpu_scene = crate::cpu::CpuScene::with_meshes(
+                crate::geometry::terrain::Terrain::from_spec(&scene.terrain),
+                &scene.mesh_triangles(),
+            );
+            let covered = super::cover::expose(&cpu_scene, opts, &mut lightmap);
+            let objects = match atlas {
+                Some((a, atlas_ms)) if !hidden && opts.keep_objects => Some(objects::finish(
+                    a,
+                    baked.texels,
+                    atlas_ms,
+                    &cpu_scene.terrain,
+                )),
+                _ => None,
+            };
+            (covered, objects)
+        }
+    };
+    let cover_ms = ms_since(t_cover);
     let t_blur = Instant::now();
     lightmap.blur(opts.blur);
     let mut phases = Phases::default();
@@ -99,7 +115,7 @@ pub fn bake_on(
         (Phase::Load, ms[0]),
         (Phase::Init, ms[1]),
         (Phase::Atlas, atlas_ms),
-        (Phase::Prepare, baked.phases.prepare),
+        (Phase::Prepare, baked.phases.prepare + cover_ms),
         (Phase::Render, baked.phases.render),
         (Phase::Transfer, baked.phases.transfer),
         (Phase::Evaluate, baked.phases.evaluate),
@@ -129,6 +145,8 @@ pub fn bake_on(
         );
     }
     stats.bounce = bounced;
+    stats.covered_lumels = covered_lumels;
+    stats.covered_texels = objects.as_ref().map(|o| o.covered);
     Ok(BakeOutput {
         lightmap,
         stats,

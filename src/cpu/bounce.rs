@@ -464,7 +464,7 @@ impl Tracer<'_> {
 }
 
 /// Two unit tangents completing `n` to an orthonormal frame (Duff et al. 2017).
-fn frame(n: Vec3) -> (Vec3, Vec3) {
+pub(crate) fn frame(n: Vec3) -> (Vec3, Vec3) {
     let s = 1.0f32.copysign(n.z);
     let a = -1.0 / (s + n.z);
     let b = n.x * n.y * a;

@@ -61,6 +61,12 @@ impl Bvh {
         self.tris.len()
     }
 
+    /// Triangle `i` of the order given to [`Bvh::build`], its corners as given.
+    pub fn triangle(&self, i: usize) -> [Vec3; 3] {
+        let t = &self.tris[i];
+        [t.v0, t.v1, t.v2].map(Vec3::from)
+    }
+
     /// True when the ray `origin + t·dir`, t ≥ 0, hits any triangle (either side).
     ///
     /// The answer is whether some triangle's own ray test hits, so it does not depend on

@@ -3,6 +3,7 @@
 pub mod adaptive;
 pub mod bounce;
 pub mod bvh;
+pub mod cover;
 pub mod horizon;
 pub(crate) mod lamps;
 pub mod maxmip;

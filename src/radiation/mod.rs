@@ -125,6 +125,15 @@ pub fn bake(
     };
     let t = Instant::now();
     let (bands, counts) = radiation::bake(&cpu_scene, &samples, &params, progress);
+    let mut bands = bands;
+    let size = [bands.width, bands.height];
+    let covered_lumels = crate::bake::cover::expose_bands(
+        &cpu_scene,
+        opts,
+        &mut bands.data,
+        bands.names.len(),
+        size,
+    );
     let trace_ms = crate::bake::ms_since(t);
     phases.set(Phase::Trace, trace_ms);
     let backend = BackendStats::Cpu(CpuStats {
@@ -145,6 +154,7 @@ pub fn bake(
     }
     .stats(opts, scene, backend);
     stats.sun_samples = samples.len();
+    stats.covered_lumels = covered_lumels;
     stats.sky = match sectors {
         Some(k) => format!("r.sun's diffuse times A(p)/A_open from horizons in {k} sectors"),
         None => "r.sun's diffuse times A(p)/A_open from the reference's horizon sky".into(),

@@ -38,6 +38,50 @@ pub fn exposed(terrain: &Terrain, tris: &[AtlasTriangle], pieces: &[Piece], corn
     (up / all) as f32
 }
 
+/// Whether the triangle lies wholly above the terrain: its lowest corner at or above
+/// the highest grid vertex of the cells its horizontal bounds touch (the surface's
+/// highest point over a region is one of them), so none of it can be buried.
+pub fn above_ground(terrain: &Terrain, tri: &AtlasTriangle) -> bool {
+    let [a, b, c] = tri.world;
+    let (lo, hi) = (a.min(b).min(c), a.max(b).max(c));
+    if hi.x < 0.0 || hi.z < 0.0 || lo.x > terrain.sx || lo.z > terrain.sz {
+        return true;
+    }
+    let cell = |v: f32, inv: f32, n: usize| ((v.max(0.0) * inv) as usize).min(n);
+    let (i0, i1) = (cell(lo.x, terrain.inv_dx, terrain.cells_x()), cell(hi.x, terrain.inv_dx, terrain.cells_x()) + 1);
+    let (j0, j1) = (cell(lo.z, terrain.inv_dz, terrain.cells_z()), cell(hi.z, terrain.inv_dz, terrain.cells_z()) + 1);
+    let mut top = f32::NEG_INFINITY;
+    for j in j0..=j1.min(terrain.cells_z()) {
+        for i in i0..=i1.min(terrain.cells_x()) {
+            top = top.max(terrain.h(i, j));
+        }
+    }
+    lo.y >= top
+}
+
+/// Every texel's share above the ground ([`exposed`]; 1 for an unmapped texel and
+/// where all its triangles are [`above_ground`]).
+pub fn texel_shares(terrain: &Terrain, atlas: &super::ObjectAtlas) -> Vec<f32> {
+    use rayon::prelude::*;
+    let above: Vec<bool> = atlas
+        .triangles
+        .par_iter()
+        .map(|t| above_ground(terrain, t))
+        .collect();
+    let w = atlas.size[0] as usize;
+    (0..atlas.texel_count())
+        .into_par_iter()
+        .map(|t| {
+            let pieces = atlas.texels.of(t);
+            if pieces.iter().all(|p| above[p.triangle as usize]) {
+                return 1.0;
+            }
+            let corner = Vec2::new((t % w) as f32, (t / w) as f32);
+            exposed(terrain, &atlas.triangles, pieces, corner)
+        })
+        .collect()
+}
+
 /// Whether [`exposed`] is 0 (the texel wholly under the ground), stopping at the first
 /// point above it: the Vulkan baker asks this of every texel, and on the forest's atlas
 /// the whole share took about 1–2 s of a bake's preparation.

@@ -1,0 +1,242 @@
+//! SPEC §2's exposed mean: which surface points lie inside a mesh. A point is *covered*
+//! when more than half of a fixed cosine-weighted set of directions about its normal
+//! first meet the back of a mesh triangle (the ground under a house, a wall's foot in a
+//! rock). A lumel's exposed share is the share of its surface's sample points that are
+//! not covered; both bakers divide their patch mean by it (covered points get no light:
+//! every ray from inside a closed mesh meets it), and a lumel with no exposed point is
+//! filled from its exposed neighbours ([`fill_covered`]).
+
+use super::{bounce::frame, lift, CpuScene};
+use glam::Vec3;
+use rayon::prelude::*;
+
+/// The least exposed share a lumel's own light is kept at: below it the lumel is
+/// filled as a covered one. A sliver's exposed mean is its patch mean divided by the
+/// share, and so are both bakers' errors: on the village at 256² lumels exposed on 1
+/// or 2 of 36 points came out 20–35× apart between the bakers (cpu 0.020 against
+/// Vulkan 0.077 at share 0.056), and a covered lumel filled from them carried it on.
+pub const MIN_SHARE: f32 = 0.5;
+
+/// Points along each side of a lumel the cover is classified at (the share's steps are
+/// 1/G², area-weighted).
+pub const GRID: u32 = 6;
+
+/// Directions a point is classified by: rings × azimuths, cosine-weighted strata.
+const RINGS: u32 = 4;
+const AZIMUTHS: u32 = 8;
+
+/// Whether the point `p` with normal `n` lies inside a mesh (see the module).
+pub fn covered(scene: &CpuScene, p: Vec3, n: Vec3) -> bool {
+    let m = RINGS * AZIMUTHS;
+    let (tx, tz) = frame(n);
+    let origin = p + n * lift(&scene.terrain);
+    let (mut back, mut other) = (0, 0);
+    for k in 0..m {
+        let (i, j) = (k % RINGS, k / RINGS);
+        let r2 = (i as f32 + 0.5) / RINGS as f32;
+        let phi = (j as f32 + 0.5) / AZIMUTHS as f32 * std::f32::consts::TAU;
+        let r = r2.sqrt();
+        let (s, c) = phi.sin_cos();
+        let d = (tx * (r * c) + tz * (r * s) + n * (1.0 - r2).max(0.0).sqrt()).normalize();
+        if meets_a_back(scene, origin, d) {
+            back += 1;
+        } else {
+            other += 1;
+        }
+        // Decided: more than half, or no longer reachable.
+        if 2 * back > m {
+            return true;
+        }
+        if 2 * other >= m {
+            return false;
+        }
+    }
+    false
+}
+
+/// Whether the first surface along the ray is the back of a mesh triangle.
+fn meets_a_back(scene: &CpuScene, origin: Vec3, d: Vec3) -> bool {
+    let Some((tm, tri)) = scene.meshes.closest(origin, d) else {
+        return false;
+    };
+    let [a, b, c] = scene.meshes.triangle(tri);
+    let back = (b - a).cross(c - a).dot(d) > 0.0;
+    back && !scene.mip.occluded_within(&scene.terrain, origin, d, tm)
+}
+
+/// Each lumel's exposed share of a `w`×`h` lightmap over `rows` (1 outside them and
+/// wherever no mesh lies over the lumel), or None when the scene has no meshes.
+pub fn exposed_shares(
+    scene: &CpuScene,
+    w: u32,
+    h: u32,
+    rows: std::ops::Range<u32>,
+) -> Option<Vec<f32>> {
+    if scene.meshes.triangle_count() == 0 {
+        return None;
+    }
+    let (w, h) = (w as usize, h as usize);
+    let near = near_meshes(scene, w, h);
+    let mut shares = vec![1.0f32; w * h];
+    shares
+        .par_chunks_mut(w)
+        .enumerate()
+        .filter(|(v, _)| rows.contains(&(*v as u32)))
+        .for_each(|(v, row)| {
+            for (u, s) in row.iter_mut().enumerate() {
+                if near[v * w + u] {
+                    *s = lumel_share(scene, (u, v), (w, h));
+                }
+            }
+        });
+    Some(shares)
+}
+
+/// The exposed share of lumel (u, v): its G×G points' surface weights (share / N.y,
+/// as the bakers weigh their samples) summed where not covered, over all.
+fn lumel_share(scene: &CpuScene, (u, v): (usize, usize), (w, h): (usize, usize)) -> f32 {
+    let t = &scene.terrain;
+    let (su, sv) = (t.sx / w as f32, t.sz / h as f32);
+    let (mut open, mut all) = (0.0f64, 0.0f64);
+    for b in 0..GRID {
+        for a in 0..GRID {
+            let x = (u as f32 + (a as f32 + 0.5) / GRID as f32) * su;
+            let z = (v as f32 + (b as f32 + 0.5) / GRID as f32) * sv;
+            t.for_each_piece(x, z, |sp, share| {
+                let wgt = (share / sp.normal.y) as f64;
+                all += wgt;
+                if !covered(scene, sp.position, sp.normal) {
+                    open += wgt;
+                }
+            });
+        }
+    }
+    (open / all) as f32
+}
+
+/// The lumels some mesh triangle's horizontal bounds overlap (one lumel of margin):
+/// only there can a point be covered.
+fn near_meshes(scene: &CpuScene, w: usize, h: usize) -> Vec<bool> {
+    let t = &scene.terrain;
+    let mut near = vec![false; w * h];
+    let to_u = |x: f32| (x / t.sx * w as f32).floor() as i64;
+    let to_v = |z: f32| (z / t.sz * h as f32).floor() as i64;
+    for k in 0..scene.meshes.triangle_count() {
+        let tri = scene.meshes.triangle(k);
+        let (lo, hi) = (
+            tri[0].min(tri[1]).min(tri[2]),
+            tri[0].max(tri[1]).max(tri[2]),
+        );
+        let (u0, u1) = ((to_u(lo.x) - 1).max(0), (to_u(hi.x) + 1).min(w as i64 - 1));
+        let (v0, v1) = ((to_v(lo.z) - 1).max(0), (to_v(hi.z) + 1).min(h as i64 - 1));
+        for v in v0..=v1 {
+            for u in u0..=u1 {
+                near[v as usize * w + u as usize] = true;
+            }
+        }
+    }
+    near
+}
+
+/// A map's patch means turned into exposed means: `data` holds `bands` values a lumel
+/// (`w` lumels a row); each lumel of `rows` is divided by its exposed share; those with
+/// none are filled ([`fill_covered`]), or marked [`COVERED_IN_PART`] when `part` (a
+/// part's neighbours may lie in another part, so `lumel merge` fills them). Returns how many lumels had no
+/// exposed part.
+pub fn expose(
+    data: &mut [f32],
+    bands: usize,
+    shares: &[f32],
+    w: usize,
+    rows: std::ops::Range<u32>,
+    part: bool,
+) -> u64 {
+    let mut covered = 0;
+    for (k, (e, s)) in data.chunks_exact_mut(bands).zip(shares).enumerate() {
+        if !rows.contains(&((k / w) as u32)) {
+            continue;
+        }
+        if *s >= MIN_SHARE {
+            e.iter_mut().for_each(|c| *c /= s);
+        } else {
+            e.fill(f32::NAN);
+            covered += 1;
+        }
+    }
+    match (part, covered > 0) {
+        (_, false) => {}
+        (false, true) => fill_covered(data, bands, w, None),
+        (true, true) => data
+            .iter_mut()
+            .filter(|v| v.is_nan())
+            .for_each(|v| *v = COVERED_IN_PART),
+    }
+    covered
+}
+
+/// What a part holds in every band of a lumel with no exposed part (parts refuse NaN;
+/// no light, sky-view factor or radiation is negative): `lumel merge` fills it.
+pub const COVERED_IN_PART: f32 = -1.0;
+
+/// A merged map's lumels marked [`COVERED_IN_PART`] filled from their neighbours, as a
+/// whole bake fills them.
+pub fn fill_merged(data: &mut [f32], bands: usize, w: usize) {
+    let mut any = false;
+    for e in data.chunks_exact_mut(bands) {
+        if e.iter().all(|v| *v == COVERED_IN_PART) {
+            e.fill(f32::NAN);
+            any = true;
+        }
+    }
+    if any {
+        fill_covered(data, bands, w, None);
+    }
+}
+
+/// Fills the NaN lumels of a `w`-wide map of `bands` values a lumel, ring by ring,
+/// with the mean of their 8 neighbours that held a value before the ring (those
+/// `within` marks, when given: an atlas's mapped texels); what no ring reaches gets 0.
+pub fn fill_covered(data: &mut [f32], bands: usize, w: usize, within: Option<&[bool]>) {
+    let h = data.len() / (w * bands).max(1);
+    let mut sum = vec![0.0f32; bands];
+    loop {
+        let before = data.to_vec();
+        let (mut open, mut changed) = (false, false);
+        for y in 0..h {
+            for x in 0..w {
+                let i = y * w + x;
+                if !before[i * bands].is_nan() {
+                    continue;
+                }
+                sum.fill(0.0);
+                let mut n = 0;
+                for ny in y.saturating_sub(1)..(y + 2).min(h) {
+                    for nx in x.saturating_sub(1)..(x + 2).min(w) {
+                        let j = ny * w + nx;
+                        let e = &before[j * bands..(j + 1) * bands];
+                        if within.is_none_or(|m| m[j]) && !e[0].is_nan() {
+                            sum.iter_mut().zip(e).for_each(|(s, v)| *s += v);
+                            n += 1;
+                        }
+                    }
+                }
+                if n > 0 {
+                    let out = &mut data[i * bands..(i + 1) * bands];
+                    out.iter_mut()
+                        .zip(&sum)
+                        .for_each(|(o, s)| *o = s / n as f32);
+                    changed = true;
+                } else {
+                    open = true;
+                }
+            }
+        }
+        if !open {
+            return;
+        }
+        if !changed {
+            data.iter_mut().filter(|v| v.is_nan()).for_each(|v| *v = 0.0);
+            return;
+        }
+    }
+}
