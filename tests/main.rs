@@ -12,6 +12,7 @@ mod cpu_analytic;
 mod deploy;
 mod docs;
 mod export;
+mod exposed;
 mod fuzz;
 mod generate;
 mod gis;

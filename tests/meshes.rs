@@ -126,10 +126,14 @@ fn a_box_shadow_has_length_h_over_tan_e_and_turns_with_its_yaw() {
             ),
         );
         for (name, lm) in bake_both(&scene) {
-            // Along the column through the box's centre: the ground under the box
-            // and the shadow behind it, from z = 22 − depth/2 to that + depth + L.
-            let col: f64 = (0..128).map(|v| shadow(&lm, 64, v, sin_e) * LUMEL).sum();
-            let want = depth + length;
+            // Along the column through the box's centre behind the box: the shadow,
+            // from z = 22 + depth/2 to that + L (the ground under the box is covered,
+            // SPEC §2, and holds its neighbours' light: tests/exposed.rs).
+            let behind = ((22.0 + depth / 2.0) / LUMEL) as usize;
+            let col: f64 = (behind..128)
+                .map(|v| shadow(&lm, 64, v, sin_e) * LUMEL)
+                .sum();
+            let want = length;
             // Across the row at z = 22 + depth/2 + L/2 (inside the cast shadow).
             let z = 22.0 + depth / 2.0 + length / 2.0;
             let row: f64 = (0..128)

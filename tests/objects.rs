@@ -284,14 +284,16 @@ fn a_gltf_keeps_its_own_lightmap_uvs() {
     }
 }
 
-/// A sliver texel wholly under the ground holds no light in either baker. The wall
-/// (2 × 2, facing −x, TEXCOORD_1 rows 0 to ⅞) stands on the ground; a strip 0.001
-/// high, 0.3 under it, is mapped to the set's last thousandth, alone in the rect's top
-/// row. No pixel falls on the strip, so the Vulkan count's fallback took its lit wall
-/// neighbours' fraction (on the forest's trees six such texels held 0.06–0.89 against
-/// the cpu's 0). Control: the wall's own texels beside them are lit.
+/// A sliver texel wholly under the ground has no exposed part (SPEC §2): in either
+/// baker it holds the mean of its chart's exposed neighbours, not 0 and not its own
+/// count's fallback. The wall (2 × 2, facing −x, TEXCOORD_1 rows 0 to ⅞) stands on the
+/// ground; a strip 0.001 high, 0.3 under it, is mapped to the set's last thousandth,
+/// alone in the rect's top row. No pixel falls on the strip, so the Vulkan count's
+/// fallback once took its lit wall neighbours' fraction while the cpu gave 0 (on the
+/// forest's trees six such texels held 0.06–0.89 against the cpu's 0); both bakers now
+/// fill it from the same neighbours. Control: the wall's own texels beside them are lit.
 #[test]
-fn a_buried_sliver_texel_stays_dark() {
+fn a_buried_sliver_texel_holds_its_neighbours_light() {
     let dir = tempfile::tempdir().unwrap();
     let (y0, y1) = (-0.301, -0.3);
     let mut wall = MeshData::new(
@@ -314,6 +316,7 @@ fn a_buried_sliver_texel_stays_dark() {
     });
     std::fs::write(dir.path().join("wall.glb"), write::to_glb(&wall)).unwrap();
     let scene = one_glb_under_the_sky(dir.path(), "wall");
+    let mut fills = Vec::new();
     for backend in backends() {
         let o = bake(&scene, backend, Quality::Draft).objects.unwrap();
         assert_eq!(o.atlas.instances[0].uv, "TEXCOORD_1");
@@ -342,16 +345,24 @@ fn a_buried_sliver_texel_stays_dark() {
             "{backend:?}: {} strip texels",
             buried.len()
         );
+        // Filled from the wall's top row, which sees about half the sky.
         assert!(
-            buried.iter().all(|&e| e == 0.0),
+            buried.iter().all(|&e| e > 0.3),
             "{backend:?}: buried texels hold {buried:?}"
         );
+        fills.push(buried);
         // An open wall sees half the sky (§4); its upper texels a little less than that
         // but far from 0.
         assert!(
             lit.len() >= 16 && lit.iter().all(|&e| e > 0.3),
             "{backend:?}: the wall's upper texels hold {lit:?}"
         );
+    }
+    // The bakers fill the same texels from the same neighbours: within draft's bound.
+    if let [a, b] = &fills[..] {
+        for (x, y) in a.iter().zip(b) {
+            assert!((x - y).abs() < 0.06, "cpu {a:?} against Vulkan {b:?}");
+        }
     }
 }
 
@@ -697,7 +708,7 @@ fn doubled_reference(scene: &Scene, opts: &BakeOptions) -> BakedObjects {
         o.seed,
         &NoProgress,
     );
-    lumel::bake::objects::finish(atlas, data, ms)
+    lumel::bake::objects::finish(atlas, data, ms, &cs.terrain)
 }
 
 /// One baker's texels of `scene` at `quality`, its time on stderr.
@@ -731,7 +742,7 @@ fn cpu_objects(scene: &Scene, opts: &BakeOptions) -> BakedObjects {
     let terrain = lumel::geometry::terrain::Terrain::from_spec(&scene.terrain);
     let cs = lumel::cpu::CpuScene::with_meshes(terrain, &scene.mesh_triangles());
     let (data, _) = lumel::bake::objects::cpu_texels(&cs, scene, &atlas, opts, &NoProgress);
-    lumel::bake::objects::finish(atlas, data, ms)
+    lumel::bake::objects::finish(atlas, data, ms, &cs.terrain)
 }
 
 /// A baker's errors on mapped texels within `q`'s bound, printed either way. (Before
@@ -949,7 +960,7 @@ fn texel_reference_grids_against_the_doubled_bake() {
             let t = std::time::Instant::now();
             let (data, _) =
                 lumel::cpu::objects::bake(&cs, &lights, &atlas, sky, grid, o.seed, &NoProgress);
-            let baked = lumel::bake::objects::finish(atlas.clone(), data, ms);
+            let baked = lumel::bake::objects::finish(atlas.clone(), data, ms, &cs.terrain);
             (baked, t.elapsed().as_secs_f64())
         };
         let reference = lumel::bake::objects::texel_grid(Quality::Reference);

@@ -22,11 +22,24 @@ pub fn is_part(opts: &BakeOptions) -> bool {
     opts.rows.is_some() || opts.region.is_some()
 }
 
+/// Whether `LUMEL_PATCH_MEAN=1` asks for the patch mean of before SPEC §2's change
+/// (covered points counted, nothing filled): the negative control of the renderer test
+/// (`exposed::the_engine_view_matches_a_path_traced_truth`), not a user setting.
+pub fn patch_mean_control() -> bool {
+    std::env::var("LUMEL_PATCH_MEAN").is_ok_and(|v| v == "1")
+}
+
 /// Turns `lm`'s patch means into exposed means; returns the covered lumels (0 without
 /// meshes).
 pub fn expose(scene: &CpuScene, opts: &BakeOptions, lm: &mut Lightmap) -> u64 {
     let (w, h) = (lm.width, lm.height);
-    expose_bands(scene, opts, bytemuck::cast_slice_mut(&mut lm.data), 3, [w, h])
+    expose_bands(
+        scene,
+        opts,
+        bytemuck::cast_slice_mut(&mut lm.data),
+        3,
+        [w, h],
+    )
 }
 
 /// [`expose`] for `bands` values a lumel of a `size` map (radiation's bands).
@@ -37,6 +50,9 @@ pub fn expose_bands(
     bands: usize,
     size: [u32; 2],
 ) -> u64 {
+    if patch_mean_control() {
+        return 0;
+    }
     let rows = baked_rows(opts);
     let Some(shares) = cover::exposed_shares(scene, size[0], size[1], rows.clone()) else {
         return 0;

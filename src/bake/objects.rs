@@ -125,7 +125,10 @@ pub fn finish(
         .map(|t| atlas.texels.is_mapped(t))
         .collect();
     let mut data = data;
-    let shares = crate::geometry::objects::ground::texel_shares(terrain, &atlas);
+    let shares = match super::cover::patch_mean_control() {
+        true => vec![1.0; atlas.texel_count()],
+        false => crate::geometry::objects::ground::texel_shares(terrain, &atlas),
+    };
     let mut covered = 0;
     for ((e, s), m) in data.iter_mut().zip(&shares).zip(&mapped) {
         match (*m, *s > 0.0) {

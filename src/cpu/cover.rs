@@ -235,8 +235,105 @@ pub fn fill_covered(data: &mut [f32], bands: usize, w: usize, within: Option<&[b
             return;
         }
         if !changed {
-            data.iter_mut().filter(|v| v.is_nan()).for_each(|v| *v = 0.0);
+            data.iter_mut()
+                .filter(|v| v.is_nan())
+                .for_each(|v| *v = 0.0);
             return;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::mesh::shapes::cuboid;
+    use crate::geometry::terrain::Terrain;
+
+    /// A flat 16×16 terrain at y = 0 with a 4×2×4 box standing at (8, 0, 8), its
+    /// triangles as the file gives them or each turned inside out.
+    fn boxed(inside_out: bool) -> CpuScene {
+        let m = cuboid(Vec3::new(4.0, 2.0, 4.0));
+        let at = Vec3::new(8.0, 0.0, 8.0);
+        let tris: Vec<[Vec3; 3]> = m
+            .triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| m.positions[i as usize] + at);
+                if inside_out {
+                    [a, c, b]
+                } else {
+                    [a, b, c]
+                }
+            })
+            .collect();
+        CpuScene::with_meshes(
+            Terrain::from_heights(17, 17, 16.0, vec![0.0; 17 * 17]),
+            &tris,
+        )
+    }
+
+    #[test]
+    fn ground_inside_a_box_is_covered_and_beside_it_is_not() {
+        let s = boxed(false);
+        let up = Vec3::Y;
+        assert!(covered(&s, Vec3::new(8.0, 0.0, 8.0), up));
+        assert!(covered(&s, Vec3::new(6.2, 0.0, 9.7), up));
+        assert!(!covered(&s, Vec3::new(5.8, 0.0, 8.0), up));
+        assert!(!covered(&s, Vec3::new(1.0, 0.0, 1.0), up));
+        // Turned inside out, the box shows its fronts to the inside: nothing covered
+        // (the back-face rule, not "any mesh above").
+        let flipped = boxed(true);
+        assert!(!covered(&flipped, Vec3::new(8.0, 0.0, 8.0), up));
+    }
+
+    #[test]
+    fn a_lumels_share_is_the_part_of_it_outside_the_box() {
+        // 8×8 lumels of 2 units: the box spans x, z ∈ [6, 10], lumels 3 and 4 whole,
+        // lumels 2 and 5 not at all (their edges at 4–6 and 10–12).
+        let s = boxed(false);
+        let shares = exposed_shares(&s, 8, 8, 0..8).unwrap();
+        assert_eq!(shares[3 * 8 + 3], 0.0);
+        assert_eq!(shares[4 * 8 + 4], 0.0);
+        assert_eq!(shares[3 * 8 + 2], 1.0);
+        assert_eq!(shares[0], 1.0);
+        // 16×16 lumels of 1 unit: lumel 6 is inside (6–7), lumel 5 outside.
+        let fine = exposed_shares(&s, 16, 16, 0..16).unwrap();
+        assert_eq!(fine[7 * 16 + 6], 0.0);
+        assert_eq!(fine[7 * 16 + 5], 1.0);
+        // No meshes: no shares.
+        let bare = CpuScene::new(Terrain::from_heights(3, 3, 2.0, vec![0.0; 9]));
+        assert!(exposed_shares(&bare, 2, 2, 0..2).is_none());
+    }
+
+    #[test]
+    fn exposing_divides_by_the_share_and_fills_the_covered_from_neighbours() {
+        // A 3×1 map: a whole lumel, a half-exposed one, a covered one.
+        let mut data = vec![0.8, 0.4, 0.0];
+        let covered = expose(&mut data, 1, &[1.0, 0.5, 0.0], 3, 0..1, false);
+        assert_eq!(covered, 1);
+        assert_eq!(data, vec![0.8, 0.8, 0.8]);
+        // A sliver under MIN_SHARE is filled, not divided.
+        let mut data = vec![0.8, 0.04, 0.6];
+        expose(&mut data, 1, &[1.0, 0.05, 1.0], 3, 0..1, false);
+        assert!((data[1] - 0.7).abs() < 1e-6, "{data:?}");
+        // In a part the covered lumel is marked for the merge, which fills it.
+        let mut data = vec![0.8, 0.4, 0.0];
+        expose(&mut data, 1, &[1.0, 0.5, 0.0], 3, 0..1, true);
+        assert_eq!(data[2], COVERED_IN_PART);
+        fill_merged(&mut data, 1, 3);
+        assert_eq!(data, vec![0.8, 0.8, 0.8]);
+    }
+
+    #[test]
+    fn filling_goes_ring_by_ring_and_stays_within_the_mask() {
+        // 5×1: a value at each end, three NaN between: the ends' neighbours first.
+        let n = f32::NAN;
+        let mut data = vec![1.0, n, n, n, 3.0];
+        fill_covered(&mut data, 1, 5, None);
+        assert_eq!(data, vec![1.0, 1.0, 2.0, 3.0, 3.0]);
+        // Only marked sources count: the unmarked 9.0 is not read.
+        let mut data = vec![9.0, n, 2.0];
+        fill_covered(&mut data, 1, 3, Some(&[false, true, true]));
+        assert_eq!(data, vec![9.0, 2.0, 2.0]);
     }
 }

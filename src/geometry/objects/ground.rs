@@ -48,8 +48,14 @@ pub fn above_ground(terrain: &Terrain, tri: &AtlasTriangle) -> bool {
         return true;
     }
     let cell = |v: f32, inv: f32, n: usize| ((v.max(0.0) * inv) as usize).min(n);
-    let (i0, i1) = (cell(lo.x, terrain.inv_dx, terrain.cells_x()), cell(hi.x, terrain.inv_dx, terrain.cells_x()) + 1);
-    let (j0, j1) = (cell(lo.z, terrain.inv_dz, terrain.cells_z()), cell(hi.z, terrain.inv_dz, terrain.cells_z()) + 1);
+    let (i0, i1) = (
+        cell(lo.x, terrain.inv_dx, terrain.cells_x()),
+        cell(hi.x, terrain.inv_dx, terrain.cells_x()) + 1,
+    );
+    let (j0, j1) = (
+        cell(lo.z, terrain.inv_dz, terrain.cells_z()),
+        cell(hi.z, terrain.inv_dz, terrain.cells_z()) + 1,
+    );
     let mut top = f32::NEG_INFINITY;
     for j in j0..=j1.min(terrain.cells_z()) {
         for i in i0..=i1.min(terrain.cells_x()) {
