@@ -13,7 +13,8 @@ const SUBCOMMANDS: [&str; 8] = [
 ];
 
 /// Flags other programs take, named in the docs' shell lines (cargo, gdal, kubectl, …).
-const NOT_LUMELS: [&str; 19] = [
+const NOT_LUMELS: [&str; 20] = [
+    "--python", // blender's (docs/objects.sh)
     "--ignored",
     "--lib",
     "--report-time",

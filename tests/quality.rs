@@ -372,9 +372,11 @@ fn cpu_bake(
         seed: None,
         rows: rows.clone(),
     };
-    let mut lm = cpu::bake(&cs, &scene.lights, &params, &lumel::progress::NoProgress).lightmap;
-    // SPEC §2: the exposed mean, as every bake gives it.
-    if let Some(shares) = lumel::cpu::cover::exposed_shares(&cs, size, size, rows.clone()) {
+    let baked = cpu::bake(&cs, &scene.lights, &params, &lumel::progress::NoProgress);
+    let mut lm = baked.lightmap;
+    // SPEC §2: the exposed mean, as every bake gives it (the cpu left its covered
+    // samples out; the lumels under half exposed are filled).
+    if let Some(shares) = baked.exposed {
         let data = bytemuck::cast_slice_mut(&mut lm.data);
         lumel::cpu::cover::expose(data, 3, &shares, size as usize, rows, false);
     }

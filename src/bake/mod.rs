@@ -334,7 +334,9 @@ pub fn bake_cpu(
         _ => None,
     };
     let t = Instant::now();
-    let covered_lumels = cover::expose(&cpu_scene, opts, &mut lightmap);
+    // The bake's own shares where it baked at the output's size.
+    let shares = baked.exposed.filter(|_| at_cells.is_none());
+    let covered_lumels = cover::expose_with(&cpu_scene, opts, &mut lightmap, shares);
     phases.add(Phase::Prepare, ms_since(t));
     let t = Instant::now();
     lightmap.blur(opts.blur);

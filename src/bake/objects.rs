@@ -112,9 +112,10 @@ pub fn cpu_texels(
 }
 
 /// The texels baked (`data`: patch means, 0 where unmapped) turned into exposed means
-/// (SPEC §2: divided by their share above `terrain`; those with none filled from their
-/// chart's texels), then the unmapped ones filled from their neighbours over the
-/// padding's width.
+/// (SPEC §2: divided by their share above `terrain`; those with less than half above
+/// it filled from their chart's texels, as lumels are: a sliver's few samples divided
+/// by its small share put the yard's `draft` texels at p99 0.18), then the unmapped
+/// ones filled from their neighbours over the padding's width.
 pub fn finish(
     atlas: ObjectAtlas,
     data: Vec<[f32; 3]>,
@@ -131,7 +132,7 @@ pub fn finish(
     };
     let mut covered = 0;
     for ((e, s), m) in data.iter_mut().zip(&shares).zip(&mapped) {
-        match (*m, *s > 0.0) {
+        match (*m, *s >= crate::cpu::cover::MIN_SHARE) {
             (false, _) => {}
             (true, true) => *e = e.map(|c| c / s),
             (true, false) => {
@@ -141,8 +142,18 @@ pub fn finish(
         }
     }
     if covered > 0 {
+        // As for lumels: from the wholly exposed texels first, then any of the chart.
+        let w = atlas.size[0] as usize;
+        let whole: Vec<bool> = (0..data.len())
+            .map(|t| mapped[t] && (shares[t] >= 1.0 || data[t][0].is_nan()))
+            .collect();
         let flat = bytemuck::cast_slice_mut(&mut data);
-        crate::cpu::cover::fill_covered(flat, 3, atlas.size[0] as usize, Some(&mapped));
+        crate::cpu::cover::fill_covered(flat, 3, w, Some(&whole));
+        crate::cpu::cover::fill_covered(flat, 3, w, Some(&mapped));
+        // A chart with no exposed texel: dark.
+        flat.iter_mut()
+            .filter(|v| v.is_nan())
+            .for_each(|v| *v = 0.0);
     }
     let rings = atlas.padding;
     texels::dilate(&mut data, atlas.size, &mapped, rings);

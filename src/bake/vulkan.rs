@@ -87,25 +87,21 @@ pub fn bake_on(
         data: baked.lumels,
     };
     let t_cover = Instant::now();
-    let (covered_lumels, objects) =
-        match scene.meshes.is_empty() {
-            true => (0, None),
-            false => {
-                let cpu_scene = crate::cpu::CpuScene::with_meshes(
-                    crate::geometry::terrain::Terrain::from_spec(&scene.terrain),
-                    &scene.mesh_triangles(),
-                );
-                let covered = super::cover::expose(&cpu_scene, opts, &mut lightmap);
-                let objects =
-                    match atlas {
-                        Some((a, atlas_ms)) if !hidden && opts.keep_objects => Some(
-                            objects::finish(a, baked.texels, atlas_ms, &cpu_scene.terrain),
-                        ),
-                        _ => None,
-                    };
-                (covered, objects)
-            }
-        };
+    let terrain = crate::geometry::terrain::Terrain::from_spec(&scene.terrain);
+    let covered_lumels = match scene.meshes.is_empty() {
+        true => 0,
+        false => {
+            let cpu_scene =
+                crate::cpu::CpuScene::with_meshes(terrain.clone(), &scene.mesh_triangles());
+            super::cover::expose(&cpu_scene, opts, &mut lightmap)
+        }
+    };
+    let objects = match atlas {
+        Some((a, atlas_ms)) if !hidden && opts.keep_objects => {
+            Some(objects::finish(a, baked.texels, atlas_ms, &terrain))
+        }
+        _ => None,
+    };
     let cover_ms = ms_since(t_cover);
     let t_blur = Instant::now();
     lightmap.blur(opts.blur);

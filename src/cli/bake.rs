@@ -141,6 +141,8 @@ pub fn run(args: BakeArgs) -> Result<bool> {
     let blur = opts.blur;
     if let Some(r) = window {
         as_part(&mut opts, r);
+        // SPEC §2: the rows its covered lumels' fill reaches, cropped when written.
+        lumel::bake::cover::widen_part(&scene, &mut opts);
     }
     if !args.quiet {
         for w in inapplicable_flags(&opts, args.tile_max.is_some()) {

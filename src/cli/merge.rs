@@ -60,17 +60,11 @@ pub fn run(args: MergeArgs) -> Result<bool> {
     let (width, height) = lumels.size();
     match lumels {
         part::Lumels::Light(mut lm) => {
-            // SPEC §2: the lumels a part marked covered (no exposed part) take their
-            // neighbours' light, as a whole bake fills them.
-            let w = lm.width as usize;
-            lumel::cpu::cover::fill_merged(bytemuck::cast_slice_mut(&mut lm.data), 3, w);
             lm.blur(blur);
             files::stage(&mut outputs, &lm, &args.output, format, &meta)
                 .context("writing the lightmap")?;
         }
-        part::Lumels::Bands(mut b) => {
-            let (w, n) = (b.width as usize, b.names.len());
-            lumel::cpu::cover::fill_merged(&mut b.data, n, w);
+        part::Lumels::Bands(b) => {
             let exr = match format {
                 Format::Exr => true,
                 Format::Tiff => false,

@@ -18,6 +18,7 @@
 //! narrower than a coarse cell; the quality levels choose C for that (see
 //! [`crate::bake::quality`]).
 
+use super::cover::Exposure;
 use super::lamps::{lamp_light, lamp_unshadowed};
 use super::sky::{HorizonSky, Measure, Sky};
 use super::{lift, CpuBake, CpuParams, CpuScene};
@@ -286,6 +287,10 @@ pub(super) fn bake(
         mesh_share,
     } = classes(lights, params.sky, params.measure, adaptive, meshes);
     let (w, h) = (params.width as usize, params.height as usize);
+    // SPEC §2: lumels partly inside a mesh trace every stratum (below).
+    let exposed =
+        super::cover::exposed_shares(scene, params.width, params.height, params.rows.clone());
+    let partial = exposed.as_deref();
     let field = horizon
         .as_ref()
         .map(|(_, hs)| HorizonField::new(scene, params, adaptive, hs));
@@ -303,13 +308,13 @@ pub(super) fn bake(
             let mut rays = 0;
             let mut walks = 0;
             for class in &classes {
-                rays += bake_row(scene, params, class, v, &mut acc, None);
+                rays += bake_row(scene, params, class, v, &mut acc, None, partial);
             }
             if let (Some((amb, hs)), Some(field)) = (&horizon, &field) {
                 let mut share = vec![[0.0f64; 3]; w];
-                walks += field.add_row(scene, hs, [1.0; 3], v, &mut share);
+                walks += field.add_row(scene, hs, [1.0; 3], v, &mut share, partial);
                 if let Some(ms) = &mesh_share {
-                    rays += take_mesh_share(scene, params, ms, v, &mut share);
+                    rays += take_mesh_share(scene, params, ms, v, &mut share, partial);
                 }
                 for (a, sh) in acc.iter_mut().zip(&share) {
                     for c in 0..3 {
@@ -332,6 +337,7 @@ pub(super) fn bake(
         },
         rays,
         horizon_walks: field.map_or(0, |f| f.walks) + refined,
+        exposed,
     }
 }
 
@@ -376,6 +382,7 @@ impl Layout {
         (u, v): (usize, usize),
         (ca, cb): (usize, usize),
         eps: f32,
+        exposure: Exposure,
         pieces: &mut Vec<Piece>,
         normals: &mut Vec<(Vec3, f64)>,
     ) {
@@ -391,6 +398,9 @@ impl Layout {
                 let x = (u as f32 + (ca as f32 + (fa as f32 + jx) / f as f32) / cx as f32) * su;
                 let z = (v as f32 + (cb as f32 + (fb as f32 + jz) / f as f32) / cz as f32) * sv;
                 t.for_each_piece(x, z, |sp, share| {
+                    if !exposure.keeps(sp.position, sp.normal) {
+                        return;
+                    }
                     let wgt = share / sp.normal.y;
                     pieces.push(Piece {
                         position: sp.position,
@@ -470,6 +480,7 @@ impl HorizonField {
         amb: [f32; 3],
         v: usize,
         acc: &mut [[f64; 3]],
+        shares: Option<&[f32]>,
     ) -> u64 {
         let t = &scene.terrain;
         let Layout { su, sv, cx, cz, .. } = self.layout;
@@ -478,13 +489,22 @@ impl HorizonField {
         let mut pieces = Vec::new();
         let mut normals = Vec::new();
         let mut walks = 0u64;
+        let acc_w = acc.len();
         for (u, out) in acc.iter_mut().enumerate() {
             let (mut sum, mut weight) = ([0.0f64; 3], 0.0f64);
+            let exposure = Exposure::of(scene, shares, v * acc_w + u);
             for cb in 0..cz {
                 let row = v * cz + cb - self.row0;
                 for ca in 0..cx {
-                    self.layout
-                        .strata(t, (u, v), (ca, cb), eps, &mut pieces, &mut normals);
+                    self.layout.strata(
+                        t,
+                        (u, v),
+                        (ca, cb),
+                        eps,
+                        exposure,
+                        &mut pieces,
+                        &mut normals,
+                    );
                     weight += pieces.iter().map(|p| p.weight as f64).sum::<f64>();
                     let a0 = u * cx + ca;
                     let at = |r: usize, a: usize| {
@@ -509,7 +529,11 @@ impl HorizonField {
                 }
             }
             for ((o, c), s) in out.iter_mut().zip(amb).zip(sum) {
-                *o += c as f64 * s / weight;
+                *o += if weight > 0.0 {
+                    c as f64 * s / weight
+                } else {
+                    0.0
+                };
             }
         }
         walks
@@ -600,10 +624,11 @@ fn take_mesh_share(
     (hidden_class, open_class): &(Class, Class),
     v: usize,
     share: &mut [[f64; 3]],
+    partial: Option<&[f32]>,
 ) -> u64 {
     let w = share.len();
     let mut hidden = vec![[0.0f64; 3]; w];
-    let mut rays = bake_row(scene, params, hidden_class, v, &mut hidden, None);
+    let mut rays = bake_row(scene, params, hidden_class, v, &mut hidden, None, partial);
     // Where the meshes hide at most half the terrain's share, T − H ≥ T/2 is the same
     // estimate (O → T as the directions grow) and costs no open rays; above, the
     // ratio keeps it in [0, T].
@@ -614,7 +639,15 @@ fn take_mesh_share(
         .collect();
     let mut open = vec![[0.0f64; 3]; w];
     if need.contains(&true) {
-        rays += bake_row(scene, params, open_class, v, &mut open, Some(&need));
+        rays += bake_row(
+            scene,
+            params,
+            open_class,
+            v,
+            &mut open,
+            Some(&need),
+            partial,
+        );
     }
     for u in 0..w {
         for c in 0..3 {
@@ -631,7 +664,10 @@ fn take_mesh_share(
 }
 
 /// Adds one class's light to every lumel of row `v` (only to those `mask` marks, when
-/// given; the others' lattice points are not traced); returns the rays traced.
+/// given; the others' lattice points are not traced); returns the rays traced. Over
+/// the lumels `partial` (their exposed shares, SPEC §2) gives under 1, the strata
+/// inside a mesh are left out ([`Exposure`]) and every other stratum is traced: the
+/// corners, some inside the mesh, say nothing of the strata beside it.
 fn bake_row(
     scene: &CpuScene,
     params: &CpuParams,
@@ -639,6 +675,7 @@ fn bake_row(
     v: usize,
     acc: &mut [[f64; 3]],
     mask: Option<&[bool]>,
+    partial: Option<&[f32]>,
 ) -> u64 {
     let t = &scene.terrain;
     let w = params.width as usize;
@@ -680,9 +717,18 @@ fn bake_row(
         }
         let mut sum = [0.0f64; 3];
         let mut weight = 0.0f64;
+        let exposure = Exposure::of(scene, partial, v * w + u);
         for cb in 0..cz {
             for ca in 0..cx {
-                layout.strata(t, (u, v), (ca, cb), eps, &mut pieces, &mut normals);
+                layout.strata(
+                    t,
+                    (u, v),
+                    (ca, cb),
+                    eps,
+                    exposure,
+                    &mut pieces,
+                    &mut normals,
+                );
                 weight += pieces.iter().map(|p| p.weight as f64).sum::<f64>();
                 let a0 = u * cx + ca;
                 let corners = [
@@ -695,6 +741,7 @@ fn bake_row(
                     pieces: &pieces,
                     normals: &normals,
                     eps,
+                    trace_all: partial.is_some_and(|p| p[v * w + u] < 1.0),
                 };
                 for (i, (target, col)) in class.targets.iter().enumerate() {
                     let e = cell.light(scene, target, corners.map(|k| seen[k + i]), &mut rays);
@@ -704,8 +751,9 @@ fn bake_row(
                 }
             }
         }
+        // A lumel with no kept stratum (one to be filled) holds 0 until it is.
         for (o, s) in out.iter_mut().zip(sum) {
-            *o += s / weight;
+            *o += if weight > 0.0 { s / weight } else { 0.0 };
         }
     }
     rays
@@ -716,6 +764,8 @@ struct Cell<'a> {
     pieces: &'a [Piece],
     normals: &'a [(Vec3, f64)],
     eps: f32,
+    /// Trace every stratum whatever the corners see (a lumel partly inside a mesh).
+    trace_all: bool,
 }
 
 impl Cell<'_> {
@@ -724,8 +774,8 @@ impl Cell<'_> {
     /// they all see light (back-facing corners say nothing), else every stratum traced
     /// (counted into `rays`).
     fn light(&self, scene: &CpuScene, target: &Target, corners: [Seen; 4], rays: &mut u64) -> f64 {
-        let lit = corners.contains(&Seen::Lit);
-        let shadow = corners.contains(&Seen::Shadow);
+        let lit = self.trace_all || corners.contains(&Seen::Lit);
+        let shadow = self.trace_all || corners.contains(&Seen::Shadow);
         match (lit, shadow, target) {
             (false, true, _) => 0.0,
             (true, false, Target::Toward(s, m) | Target::MeshSky(s, m) | Target::OpenSky(s, m)) => {

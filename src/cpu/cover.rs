@@ -92,26 +92,101 @@ pub fn exposed_shares(
     Some(shares)
 }
 
-/// The exposed share of lumel (u, v): its G×G points' surface weights (share / N.y,
-/// as the bakers weigh their samples) summed where not covered, over all.
+/// The exposed share of lumel (u, v): its surface weights (share / N.y, as the bakers
+/// weigh their samples) summed where not covered, over all, at the centres of a G×G
+/// grid; where a point's class differs from a neighbour's (the mesh's outline crosses
+/// there), its cell is split into 4×4 points. A Vulkan lumel is divided by it, so its
+/// steps are the Vulkan baker's error at a mesh's foot: at G alone a lumel half under
+/// a wall could be 0.5 or 0.56.
 fn lumel_share(scene: &CpuScene, (u, v): (usize, usize), (w, h): (usize, usize)) -> f32 {
     let t = &scene.terrain;
     let (su, sv) = (t.sx / w as f32, t.sz / h as f32);
+    let g = GRID as usize;
+    // The share of the area around (x, z) that is open, and its weight.
+    let at = |fx: f32, fz: f32| {
+        let (mut open, mut all) = (0.0f64, 0.0f64);
+        t.for_each_piece((u as f32 + fx) * su, (v as f32 + fz) * sv, |sp, share| {
+            let wgt = (share / sp.normal.y) as f64;
+            all += wgt;
+            if !covered(scene, sp.position, sp.normal) {
+                open += wgt;
+            }
+        });
+        (open, all)
+    };
+    let cells: Vec<(f64, f64)> = (0..g * g)
+        .map(|k| {
+            at(
+                ((k % g) as f32 + 0.5) / g as f32,
+                ((k / g) as f32 + 0.5) / g as f32,
+            )
+        })
+        .collect();
+    let open_of = |c: (f64, f64)| c.0 * 2.0 > c.1;
     let (mut open, mut all) = (0.0f64, 0.0f64);
-    for b in 0..GRID {
-        for a in 0..GRID {
-            let x = (u as f32 + (a as f32 + 0.5) / GRID as f32) * su;
-            let z = (v as f32 + (b as f32 + 0.5) / GRID as f32) * sv;
-            t.for_each_piece(x, z, |sp, share| {
-                let wgt = (share / sp.normal.y) as f64;
-                all += wgt;
-                if !covered(scene, sp.position, sp.normal) {
-                    open += wgt;
-                }
+    for k in 0..g * g {
+        let (a, b) = (k % g, k / g);
+        let edge = [(0i64, 1i64), (1, 0), (0, -1), (-1, 0)]
+            .iter()
+            .any(|(da, db)| {
+                let (na, nb) = (a as i64 + da, b as i64 + db);
+                (0..g as i64).contains(&na)
+                    && (0..g as i64).contains(&nb)
+                    && open_of(cells[nb as usize * g + na as usize]) != open_of(cells[k])
             });
+        if !edge {
+            open += cells[k].0;
+            all += cells[k].1;
+            continue;
+        }
+        // 4×4 points over the cell, each standing for a 16th of it.
+        for s in 0..16 {
+            let fx = (a as f32 + ((s % 4) as f32 + 0.5) / 4.0) / g as f32;
+            let fz = (b as f32 + ((s / 4) as f32 + 0.5) / 4.0) / g as f32;
+            let (o, w) = at(fx, fz);
+            open += o / 16.0;
+            all += w / 16.0;
         }
     }
     (open / all) as f32
+}
+
+/// Which of a lumel's sample points the cpu baker keeps (SPEC §2): all of a lumel no
+/// mesh reaches, none of one that will be filled (share under [`MIN_SHARE`]), and of
+/// the others those not [`covered`]. The cpu's lumel is then the mean over its kept
+/// samples, the exposed mean itself; dividing its patch mean by the share instead put
+/// the samples' own exposed fraction against the share's points (a lumel whose 4×4
+/// samples were 12 of 16 open and whose share was ½ came out at 1.5× its light: the
+/// sky-view factor of a sunk house's edge at 1.21).
+#[derive(Clone, Copy)]
+pub enum Exposure<'a> {
+    /// Every point is kept.
+    Open,
+    /// No point is kept.
+    Filled,
+    /// Each point is classified.
+    Partly(&'a CpuScene),
+}
+
+impl<'a> Exposure<'a> {
+    /// Lumel `k`'s, from the bake's shares (None: no meshes).
+    pub fn of(scene: &'a CpuScene, shares: Option<&[f32]>, k: usize) -> Self {
+        match shares.map(|s| s[k]) {
+            None => Exposure::Open,
+            Some(f) if f >= 1.0 => Exposure::Open,
+            Some(f) if f < MIN_SHARE => Exposure::Filled,
+            Some(_) => Exposure::Partly(scene),
+        }
+    }
+
+    /// Whether the point `p` with normal `n` is kept.
+    pub fn keeps(self, p: Vec3, n: Vec3) -> bool {
+        match self {
+            Exposure::Open => true,
+            Exposure::Filled => false,
+            Exposure::Partly(s) => !covered(s, p, n),
+        }
+    }
 }
 
 /// The lumels some mesh triangle's horizontal bounds overlap (one lumel of margin):
@@ -139,17 +214,17 @@ fn near_meshes(scene: &CpuScene, w: usize, h: usize) -> Vec<bool> {
 }
 
 /// A map's patch means turned into exposed means: `data` holds `bands` values a lumel
-/// (`w` lumels a row); each lumel of `rows` is divided by its exposed share; those with
-/// none are filled ([`fill_covered`]), or marked [`COVERED_IN_PART`] when `part` (a
-/// part's neighbours may lie in another part, so `lumel merge` fills them). Returns how many lumels had no
-/// exposed part.
+/// (`w` lumels a row); each lumel of `rows` is divided by its exposed share (with
+/// `divide`; without, the baker left its covered samples out itself, [`Exposure`]);
+/// those under [`MIN_SHARE`] are filled ([`fill_covered`]). Returns how many were
+/// filled.
 pub fn expose(
     data: &mut [f32],
     bands: usize,
     shares: &[f32],
     w: usize,
     rows: std::ops::Range<u32>,
-    part: bool,
+    divide: bool,
 ) -> u64 {
     let mut covered = 0;
     for (k, (e, s)) in data.chunks_exact_mut(bands).zip(shares).enumerate() {
@@ -157,45 +232,75 @@ pub fn expose(
             continue;
         }
         if *s >= MIN_SHARE {
-            e.iter_mut().for_each(|c| *c /= s);
+            if divide {
+                e.iter_mut().for_each(|c| *c /= s);
+            }
         } else {
             e.fill(f32::NAN);
             covered += 1;
         }
     }
-    match (part, covered > 0) {
-        (_, false) => {}
-        (false, true) => fill_covered(data, bands, w, None),
-        (true, true) => data
-            .iter_mut()
-            .filter(|v| v.is_nan())
-            .for_each(|v| *v = COVERED_IN_PART),
+    if covered > 0 {
+        // From the wholly exposed lumels first: a partly exposed one's light is its
+        // baker's least certain (Vulkan's divided by its share: on the village at 256²
+        // the covered lumels filled from them were 0.014 from the reference in mean
+        // against 0.002 elsewhere, and held the `normal` p99 at 0.0254 over its bound).
+        let sources: Vec<bool> = data
+            .chunks_exact(bands)
+            .zip(shares)
+            .map(|(e, s)| *s >= 1.0 || e[0].is_nan())
+            .collect();
+        fill_covered(data, bands, w, Some(&sources));
+        fill_covered(data, bands, w, None);
     }
     covered
 }
 
-/// What a part holds in every band of a lumel with no exposed part (parts refuse NaN;
-/// no light, sky-view factor or radiation is negative): `lumel merge` fills it.
-pub const COVERED_IN_PART: f32 = -1.0;
-
-/// A merged map's lumels marked [`COVERED_IN_PART`] filled from their neighbours, as a
-/// whole bake fills them.
-pub fn fill_merged(data: &mut [f32], bands: usize, w: usize) {
-    let mut any = false;
-    for e in data.chunks_exact_mut(bands) {
-        if e.iter().all(|v| *v == COVERED_IN_PART) {
-            e.fill(f32::NAN);
-            any = true;
+/// The window [u0, v0, u1, v1) (ends exclusive) holding the window `[cols, rows]` of a
+/// `w`-wide map, every 8-connected group of `covered` lumels it meets, and one lumel
+/// round each such group (clipped to the map).
+pub fn groups_reach(
+    covered: &[bool],
+    w: usize,
+    [cols, rows]: [std::ops::Range<u32>; 2],
+) -> [u32; 4] {
+    let h = covered.len() / w.max(1);
+    let mut out = [cols.start, rows.start, cols.end, rows.end];
+    let mut seen = vec![false; covered.len()];
+    for v in rows.clone() {
+        for u in cols.clone() {
+            let k = v as usize * w + u as usize;
+            if !covered[k] || seen[k] {
+                continue;
+            }
+            // The group's bounds, by a flood fill.
+            let mut stack = vec![k];
+            seen[k] = true;
+            while let Some(i) = stack.pop() {
+                let (x, y) = (i % w, i / w);
+                out[0] = out[0].min(x.saturating_sub(1) as u32);
+                out[1] = out[1].min(y.saturating_sub(1) as u32);
+                out[2] = out[2].max((x + 2).min(w) as u32);
+                out[3] = out[3].max((y + 2).min(h) as u32);
+                for ny in y.saturating_sub(1)..(y + 2).min(h) {
+                    for nx in x.saturating_sub(1)..(x + 2).min(w) {
+                        let j = ny * w + nx;
+                        if covered[j] && !seen[j] {
+                            seen[j] = true;
+                            stack.push(j);
+                        }
+                    }
+                }
+            }
         }
     }
-    if any {
-        fill_covered(data, bands, w, None);
-    }
+    out
 }
 
 /// Fills the NaN lumels of a `w`-wide map of `bands` values a lumel, ring by ring,
 /// with the mean of their 8 neighbours that held a value before the ring (those
-/// `within` marks, when given: an atlas's mapped texels); what no ring reaches gets 0.
+/// `within` marks, when given: an atlas's mapped texels, the lumels a fill starts from;
+/// what no ring reaches then stays NaN), else what no ring reaches gets 0.
 pub fn fill_covered(data: &mut [f32], bands: usize, w: usize, within: Option<&[bool]>) {
     let h = data.len() / (w * bands).max(1);
     let mut sum = vec![0.0f32; bands];
@@ -235,9 +340,12 @@ pub fn fill_covered(data: &mut [f32], bands: usize, w: usize, within: Option<&[b
             return;
         }
         if !changed {
-            data.iter_mut()
-                .filter(|v| v.is_nan())
-                .for_each(|v| *v = 0.0);
+            // What no ring reaches: 0 where nothing else can fill it.
+            if within.is_none() {
+                data.iter_mut()
+                    .filter(|v| v.is_nan())
+                    .for_each(|v| *v = 0.0);
+            }
             return;
         }
     }
@@ -309,19 +417,29 @@ mod tests {
     fn exposing_divides_by_the_share_and_fills_the_covered_from_neighbours() {
         // A 3×1 map: a whole lumel, a half-exposed one, a covered one.
         let mut data = vec![0.8, 0.4, 0.0];
-        let covered = expose(&mut data, 1, &[1.0, 0.5, 0.0], 3, 0..1, false);
+        let covered = expose(&mut data, 1, &[1.0, 0.5, 0.0], 3, 0..1, true);
         assert_eq!(covered, 1);
         assert_eq!(data, vec![0.8, 0.8, 0.8]);
         // A sliver under MIN_SHARE is filled, not divided.
         let mut data = vec![0.8, 0.04, 0.6];
-        expose(&mut data, 1, &[1.0, 0.05, 1.0], 3, 0..1, false);
+        expose(&mut data, 1, &[1.0, 0.05, 1.0], 3, 0..1, true);
         assert!((data[1] - 0.7).abs() < 1e-6, "{data:?}");
-        // In a part the covered lumel is marked for the merge, which fills it.
-        let mut data = vec![0.8, 0.4, 0.0];
-        expose(&mut data, 1, &[1.0, 0.5, 0.0], 3, 0..1, true);
-        assert_eq!(data[2], COVERED_IN_PART);
-        fill_merged(&mut data, 1, 3);
-        assert_eq!(data, vec![0.8, 0.8, 0.8]);
+    }
+
+    #[test]
+    fn a_parts_window_reaches_round_the_covered_groups_it_meets() {
+        // 6×4: a group at (1..3, 1) and a lone one at (5, 3).
+        let mut c = vec![false; 24];
+        c[6 + 1] = true;
+        c[6 + 2] = true;
+        c[3 * 6 + 5] = true;
+        // Row 1 alone meets the first group: rows 0..3, columns 0..4.
+        assert_eq!(groups_reach(&c, 6, [0..6, 1..2]), [0, 0, 6, 3]);
+        assert_eq!(groups_reach(&c, 6, [2..3, 1..2]), [0, 0, 4, 3]);
+        // Row 0 meets none: unchanged.
+        assert_eq!(groups_reach(&c, 6, [0..6, 0..1]), [0, 0, 6, 1]);
+        // Row 3 meets the lone one: from row 2.
+        assert_eq!(groups_reach(&c, 6, [0..6, 3..4]), [0, 2, 6, 4]);
     }
 
     #[test]

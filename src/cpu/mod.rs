@@ -85,6 +85,9 @@ pub struct CpuBake {
     pub rays: u64,
     /// Horizon walks (a horizon sky: one per lattice point and sector).
     pub horizon_walks: u64,
+    /// Each lumel's exposed share (SPEC §2) when the baker classified them (the
+    /// adaptive baker over meshes), for the exposed mean to reuse.
+    pub exposed: Option<Vec<f32>>,
 }
 
 /// The distance a ray's origin is lifted off the surface along its normal, so it cannot

@@ -1,6 +1,7 @@
 //! docs/lumels.md's plain N×N stratified sampling: every sample traces every light direction
 //! and a shadow segment to every lamp.
 
+use super::cover::Exposure;
 use super::lamps::lamp_light;
 use super::sky::{HorizonSky, Sky};
 use super::{add_scaled, hash_angle, lift, CpuBake, CpuParams, CpuScene};
@@ -54,6 +55,9 @@ pub(super) fn bake(
     let t = &scene.terrain;
     let eps = lift(t);
     let (su, sv) = (t.sx / w as f32, t.sz / h as f32);
+    // SPEC §2: samples inside a mesh are left out (cover::Exposure).
+    let exposed =
+        super::cover::exposed_shares(scene, params.width, params.height, params.rows.clone());
     let mut data = vec![[0.0f32; 3]; w * h];
     let rays: u64 = data
         .par_chunks_mut(w)
@@ -75,11 +79,15 @@ pub(super) fn bake(
                 }
                 let mut acc = [0.0f64; 3];
                 let mut weight = 0.0f64;
+                let exposure = Exposure::of(scene, exposed.as_deref(), v * w + u);
                 for b in 0..n {
                     for a in 0..n {
                         let x = (u as f32 + (a as f32 + 0.5) / n as f32) * su;
                         let z = (v as f32 + (b as f32 + 0.5) / n as f32) * sv;
                         t.for_each_piece(x, z, |sp, share| {
+                            if !exposure.keeps(sp.position, sp.normal) {
+                                return;
+                            }
                             let nrm = sp.normal;
                             let origin = sp.position + nrm * eps;
                             let mut e = [0.0f32; 3];
@@ -150,7 +158,14 @@ pub(super) fn bake(
                         });
                     }
                 }
-                *out = acc.map(|a| (a / weight) as f32);
+                // A lumel with no kept sample (one to be filled) holds 0 until it is.
+                *out = acc.map(|a| {
+                    if weight > 0.0 {
+                        (a / weight) as f32
+                    } else {
+                        0.0
+                    }
+                });
             }
             progress.inc(1);
             rays
@@ -164,5 +179,6 @@ pub(super) fn bake(
         },
         rays,
         horizon_walks: 0,
+        exposed,
     }
 }
