@@ -6,10 +6,13 @@
 # (tests/tools/engine-view.py: all, crease, interior, rim, foot). The village without
 # its terrain material (albedo 0.3 everywhere on the ground, 0.5 on the houses), so
 # the truth's diffuse surfaces have the export's albedos. Needs blender and
-# python3-pil (.ci/setup-tests); about 2 minutes.
+# python3-pil; about 2 minutes. LUMEL=path uses that binary instead of building one.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo build --release -q
+if [ -z "${LUMEL:-}" ]; then
+  cargo build --release -q
+  LUMEL=target/release/lumel
+fi
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 cp scenes/village.png scenes/house.obj "$tmp/"
@@ -20,8 +23,8 @@ view="400 300 128 35 120 255 245 225 75 85 105 0.3 0.5 14 20 70 34 5 96"
 for tag in before after; do
   env=()
   [ "$tag" = before ] && env=(LUMEL_PATCH_MEAN=1)
-  env "${env[@]}" ./target/release/lumel bake "$tmp/$tag.ini" -o "$tmp/$tag.exr" --backend cpu --quiet > /dev/null
-  ./target/release/lumel export "$tmp/$tag.ini" --lightmap "$tmp/$tag.exr" -o "$tmp/$tag.glb" --quiet
+  env "${env[@]}" "$LUMEL" bake "$tmp/$tag.ini" -o "$tmp/$tag.exr" --backend cpu --quiet > /dev/null
+  "$LUMEL" export "$tmp/$tag.ini" --lightmap "$tmp/$tag.exr" -o "$tmp/$tag.glb" --quiet
   blender -b --python tests/tools/engine-view.py -- "$tmp/$tag.glb" "$tmp/$tag" $view 2>/dev/null \
     | grep '^LUMEL' | sed "s/^LUMEL/$tag:/"
 done

@@ -112,10 +112,14 @@ pub fn cpu_texels(
 }
 
 /// The texels baked (`data`: patch means, 0 where unmapped) turned into exposed means
-/// (SPEC §2: divided by their share above `terrain`; those with less than half above
-/// it filled from their chart's texels, as lumels are: a sliver's few samples divided
-/// by its small share put the yard's `draft` texels at p99 0.18), then the unmapped
-/// ones filled from their neighbours over the padding's width.
+/// (SPEC §2): a texel the ground line crosses or buries takes the light of its chart's
+/// texels wholly above `terrain` (ring by ring, [`crate::cpu::cover::fill_covered`]),
+/// the others are kept; then the unmapped ones are filled from their neighbours over
+/// the padding's width. Dividing a crossed texel's patch mean by its share above
+/// instead multiplied each baker's error by up to 1/share: with shares under ½ filled
+/// and the rest divided, the Vulkan texels of the yard at `high` reached p99 0.0108
+/// and the night village's at `normal` 0.0265 (over their bounds); slivers divided
+/// put the yard's cpu `draft` at p99 0.18.
 pub fn finish(
     atlas: ObjectAtlas,
     data: Vec<[f32; 3]>,
@@ -132,9 +136,8 @@ pub fn finish(
     };
     let mut covered = 0;
     for ((e, s), m) in data.iter_mut().zip(&shares).zip(&mapped) {
-        match (*m, *s >= crate::cpu::cover::MIN_SHARE) {
-            (false, _) => {}
-            (true, true) => *e = e.map(|c| c / s),
+        match (*m, *s >= 1.0) {
+            (false, _) | (true, true) => {}
             (true, false) => {
                 *e = [f32::NAN; 3];
                 covered += 1;

@@ -18,7 +18,7 @@
 //! narrower than a coarse cell; the quality levels choose C for that (see
 //! [`crate::bake::quality`]).
 
-use super::cover::Exposure;
+use super::cover::{CoverMap, Exposure};
 use super::lamps::{lamp_light, lamp_unshadowed};
 use super::sky::{HorizonSky, Measure, Sky};
 use super::{lift, CpuBake, CpuParams, CpuScene};
@@ -288,9 +288,9 @@ pub(super) fn bake(
     } = classes(lights, params.sky, params.measure, adaptive, meshes);
     let (w, h) = (params.width as usize, params.height as usize);
     // SPEC §2: lumels partly inside a mesh trace every stratum (below).
-    let exposed =
-        super::cover::exposed_shares(scene, params.width, params.height, params.rows.clone());
-    let partial = exposed.as_deref();
+    let cover =
+        super::cover::CoverMap::new(scene, params.width, params.height, params.rows.clone());
+    let partial = cover.as_ref();
     let field = horizon
         .as_ref()
         .map(|(_, hs)| HorizonField::new(scene, params, adaptive, hs));
@@ -337,7 +337,7 @@ pub(super) fn bake(
         },
         rays,
         horizon_walks: field.map_or(0, |f| f.walks) + refined,
-        exposed,
+        exposed: cover.map(|c| c.shares),
     }
 }
 
@@ -398,7 +398,7 @@ impl Layout {
                 let x = (u as f32 + (ca as f32 + (fa as f32 + jx) / f as f32) / cx as f32) * su;
                 let z = (v as f32 + (cb as f32 + (fb as f32 + jz) / f as f32) / cz as f32) * sv;
                 t.for_each_piece(x, z, |sp, share| {
-                    if !exposure.keeps(sp.position, sp.normal) {
+                    if !exposure.keeps(sp.position) {
                         return;
                     }
                     let wgt = share / sp.normal.y;
@@ -480,7 +480,7 @@ impl HorizonField {
         amb: [f32; 3],
         v: usize,
         acc: &mut [[f64; 3]],
-        shares: Option<&[f32]>,
+        shares: Option<&CoverMap>,
     ) -> u64 {
         let t = &scene.terrain;
         let Layout { su, sv, cx, cz, .. } = self.layout;
@@ -492,7 +492,7 @@ impl HorizonField {
         let acc_w = acc.len();
         for (u, out) in acc.iter_mut().enumerate() {
             let (mut sum, mut weight) = ([0.0f64; 3], 0.0f64);
-            let exposure = Exposure::of(scene, shares, v * acc_w + u);
+            let exposure = Exposure::of(shares, v * acc_w + u);
             for cb in 0..cz {
                 let row = v * cz + cb - self.row0;
                 for ca in 0..cx {
@@ -624,7 +624,7 @@ fn take_mesh_share(
     (hidden_class, open_class): &(Class, Class),
     v: usize,
     share: &mut [[f64; 3]],
-    partial: Option<&[f32]>,
+    partial: Option<&CoverMap>,
 ) -> u64 {
     let w = share.len();
     let mut hidden = vec![[0.0f64; 3]; w];
@@ -664,10 +664,9 @@ fn take_mesh_share(
 }
 
 /// Adds one class's light to every lumel of row `v` (only to those `mask` marks, when
-/// given; the others' lattice points are not traced); returns the rays traced. Over
-/// the lumels `partial` (their exposed shares, SPEC §2) gives under 1, the strata
-/// inside a mesh are left out ([`Exposure`]) and every other stratum is traced: the
-/// corners, some inside the mesh, say nothing of the strata beside it.
+/// given; the others' lattice points are not traced); returns the rays traced. In
+/// the lumels `partial` (the cover map, SPEC §2) gives a share under 1, the strata
+/// inside a mesh are left out ([`Exposure`]).
 fn bake_row(
     scene: &CpuScene,
     params: &CpuParams,
@@ -675,7 +674,7 @@ fn bake_row(
     v: usize,
     acc: &mut [[f64; 3]],
     mask: Option<&[bool]>,
-    partial: Option<&[f32]>,
+    partial: Option<&CoverMap>,
 ) -> u64 {
     let t = &scene.terrain;
     let w = params.width as usize;
@@ -717,7 +716,7 @@ fn bake_row(
         }
         let mut sum = [0.0f64; 3];
         let mut weight = 0.0f64;
-        let exposure = Exposure::of(scene, partial, v * w + u);
+        let exposure = Exposure::of(partial, v * w + u);
         for cb in 0..cz {
             for ca in 0..cx {
                 layout.strata(
@@ -741,7 +740,6 @@ fn bake_row(
                     pieces: &pieces,
                     normals: &normals,
                     eps,
-                    trace_all: partial.is_some_and(|p| p[v * w + u] < 1.0),
                 };
                 for (i, (target, col)) in class.targets.iter().enumerate() {
                     let e = cell.light(scene, target, corners.map(|k| seen[k + i]), &mut rays);
@@ -764,8 +762,6 @@ struct Cell<'a> {
     pieces: &'a [Piece],
     normals: &'a [(Vec3, f64)],
     eps: f32,
-    /// Trace every stratum whatever the corners see (a lumel partly inside a mesh).
-    trace_all: bool,
 }
 
 impl Cell<'_> {
@@ -774,8 +770,8 @@ impl Cell<'_> {
     /// they all see light (back-facing corners say nothing), else every stratum traced
     /// (counted into `rays`).
     fn light(&self, scene: &CpuScene, target: &Target, corners: [Seen; 4], rays: &mut u64) -> f64 {
-        let lit = self.trace_all || corners.contains(&Seen::Lit);
-        let shadow = self.trace_all || corners.contains(&Seen::Shadow);
+        let lit = corners.contains(&Seen::Lit);
+        let shadow = corners.contains(&Seen::Shadow);
         match (lit, shadow, target) {
             (false, true, _) => 0.0,
             (true, false, Target::Toward(s, m) | Target::MeshSky(s, m) | Target::OpenSky(s, m)) => {

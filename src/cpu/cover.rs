@@ -72,33 +72,81 @@ pub fn exposed_shares(
     h: u32,
     rows: std::ops::Range<u32>,
 ) -> Option<Vec<f32>> {
-    if scene.meshes.triangle_count() == 0 {
-        return None;
-    }
-    let (w, h) = (w as usize, h as usize);
-    let near = near_meshes(scene, w, h);
-    let mut shares = vec![1.0f32; w * h];
-    shares
-        .par_chunks_mut(w)
-        .enumerate()
-        .filter(|(v, _)| rows.contains(&(*v as u32)))
-        .for_each(|(v, row)| {
-            for (u, s) in row.iter_mut().enumerate() {
-                if near[v * w + u] {
-                    *s = lumel_share(scene, (u, v), (w, h));
-                }
-            }
-        });
-    Some(shares)
+    CoverMap::new(scene, w, h, rows).map(|c| c.shares)
 }
 
-/// The exposed share of lumel (u, v): its surface weights (share / N.y, as the bakers
-/// weigh their samples) summed where not covered, over all, at the centres of a G×G
-/// grid; where a point's class differs from a neighbour's (the mesh's outline crosses
-/// there), its cell is split into 4×4 points. A Vulkan lumel is divided by it, so its
-/// steps are the Vulkan baker's error at a mesh's foot: at G alone a lumel half under
-/// a wall could be 0.5 or 0.56.
-fn lumel_share(scene: &CpuScene, (u, v): (usize, usize), (w, h): (usize, usize)) -> f32 {
+/// Points along each side of a lumel in a [`CoverMap`]'s masks: G cells of 4×4.
+const MASK: usize = GRID as usize * 4;
+
+/// Which parts of each lumel are exposed: its share, and for a lumel partly covered
+/// the open points of a (4G)² grid over it (a cell of the G×G grid that no outline
+/// crosses takes its centre's class), which the cpu baker's samples look up.
+#[derive(Debug, Clone)]
+pub struct CoverMap {
+    /// Each lumel's exposed share.
+    pub shares: Vec<f32>,
+    /// A partly covered lumel's open points, row-major; empty for the others.
+    masks: Vec<Vec<bool>>,
+    width: usize,
+    /// A lumel's sides in world units.
+    side: [f32; 2],
+}
+
+impl CoverMap {
+    /// The map of a `w`×`h` lightmap over `rows`; None without meshes.
+    pub fn new(scene: &CpuScene, w: u32, h: u32, rows: std::ops::Range<u32>) -> Option<Self> {
+        if scene.meshes.triangle_count() == 0 {
+            return None;
+        }
+        let (w, h) = (w as usize, h as usize);
+        let near = near_meshes(scene, w, h);
+        let lumels: Vec<(f32, Vec<bool>)> = (0..w * h)
+            .into_par_iter()
+            .map(|k| {
+                let (u, v) = (k % w, k / w);
+                match near[k] && rows.contains(&(v as u32)) {
+                    true => lumel_share(scene, (u, v), (w, h)),
+                    false => (1.0, Vec::new()),
+                }
+            })
+            .collect();
+        let (shares, masks) = lumels.into_iter().unzip();
+        let t = &scene.terrain;
+        Some(CoverMap {
+            shares,
+            masks,
+            width: w,
+            side: [t.sx / w as f32, t.sz / h as f32],
+        })
+    }
+
+    /// Whether the point (x, z) of lumel `k` is exposed (by its mask; a lumel without
+    /// one is wholly exposed or wholly covered as its share says).
+    pub fn open_at(&self, k: usize, x: f32, z: f32) -> bool {
+        let mask = &self.masks[k];
+        if mask.is_empty() {
+            return self.shares[k] > 0.0;
+        }
+        let (u, v) = (k % self.width, k / self.width);
+        let cell = |p: f32, o: usize, side: f32| {
+            (((p / side - o as f32) * MASK as f32).floor().max(0.0) as usize).min(MASK - 1)
+        };
+        mask[cell(z, v, self.side[1]) * MASK + cell(x, u, self.side[0])]
+    }
+}
+
+/// Lumel (u, v)'s exposed share and, when partly covered, its open points (see
+/// [`CoverMap`]): surface weights (share / N.y, as the bakers weigh their samples)
+/// summed where not covered, over all, at the centres of a G×G grid; where a point's
+/// class differs from a neighbour's (the mesh's outline crosses there), its cell is
+/// split into 4×4 points. A Vulkan lumel is divided by the share, so its steps are
+/// the Vulkan baker's error at a mesh's foot: at G alone a lumel half under a wall
+/// could be 0.5 or 0.56.
+fn lumel_share(
+    scene: &CpuScene,
+    (u, v): (usize, usize),
+    (w, h): (usize, usize),
+) -> (f32, Vec<bool>) {
     let t = &scene.terrain;
     let (su, sv) = (t.sx / w as f32, t.sz / h as f32);
     let g = GRID as usize;
@@ -123,6 +171,7 @@ fn lumel_share(scene: &CpuScene, (u, v): (usize, usize), (w, h): (usize, usize))
         })
         .collect();
     let open_of = |c: (f64, f64)| c.0 * 2.0 > c.1;
+    let mut mask = vec![false; MASK * MASK];
     let (mut open, mut all) = (0.0f64, 0.0f64);
     for k in 0..g * g {
         let (a, b) = (k % g, k / g);
@@ -134,57 +183,68 @@ fn lumel_share(scene: &CpuScene, (u, v): (usize, usize), (w, h): (usize, usize))
                     && (0..g as i64).contains(&nb)
                     && open_of(cells[nb as usize * g + na as usize]) != open_of(cells[k])
             });
+        for s in 0..16 {
+            let (i, j) = (a * 4 + s % 4, b * 4 + s / 4);
+            if !edge {
+                mask[j * MASK + i] = open_of(cells[k]);
+                continue;
+            }
+            // 4×4 points over the cell, each standing for a 16th of it.
+            let (o, wt) = at(
+                (i as f32 + 0.5) / MASK as f32,
+                (j as f32 + 0.5) / MASK as f32,
+            );
+            mask[j * MASK + i] = open_of((o, wt));
+            open += o / 16.0;
+            all += wt / 16.0;
+        }
         if !edge {
             open += cells[k].0;
             all += cells[k].1;
-            continue;
-        }
-        // 4×4 points over the cell, each standing for a 16th of it.
-        for s in 0..16 {
-            let fx = (a as f32 + ((s % 4) as f32 + 0.5) / 4.0) / g as f32;
-            let fz = (b as f32 + ((s / 4) as f32 + 0.5) / 4.0) / g as f32;
-            let (o, w) = at(fx, fz);
-            open += o / 16.0;
-            all += w / 16.0;
         }
     }
-    (open / all) as f32
+    let share = (open / all) as f32;
+    match share > 0.0 && share < 1.0 {
+        true => (share, mask),
+        false => (share, Vec::new()),
+    }
 }
 
 /// Which of a lumel's sample points the cpu baker keeps (SPEC §2): all of a lumel no
 /// mesh reaches, none of one that will be filled (share under [`MIN_SHARE`]), and of
-/// the others those not [`covered`]. The cpu's lumel is then the mean over its kept
-/// samples, the exposed mean itself; dividing its patch mean by the share instead put
-/// the samples' own exposed fraction against the share's points (a lumel whose 4×4
-/// samples were 12 of 16 open and whose share was ½ came out at 1.5× its light: the
-/// sky-view factor of a sunk house's edge at 1.21).
+/// the others those its [`CoverMap`] mask marks open. The cpu's lumel is then the mean
+/// over its kept samples, the exposed mean itself; dividing its patch mean by the
+/// share instead put the samples' own exposed fraction against the share's points (a
+/// lumel whose 4×4 samples were 12 of 16 open and whose share was ½ came out at 1.5×
+/// its light: the sky-view factor of a sunk house's edge at 1.21). Classifying every
+/// sample by [`covered`] itself made the forest's `reference` 2.5× slower.
 #[derive(Clone, Copy)]
 pub enum Exposure<'a> {
     /// Every point is kept.
     Open,
     /// No point is kept.
     Filled,
-    /// Each point is classified.
-    Partly(&'a CpuScene),
+    /// Each point is looked up in lumel `.1`'s mask.
+    Partly(&'a CoverMap, usize),
 }
 
 impl<'a> Exposure<'a> {
-    /// Lumel `k`'s, from the bake's shares (None: no meshes).
-    pub fn of(scene: &'a CpuScene, shares: Option<&[f32]>, k: usize) -> Self {
-        match shares.map(|s| s[k]) {
+    /// Lumel `k`'s (None: no meshes).
+    pub fn of(cover: Option<&'a CoverMap>, k: usize) -> Self {
+        match cover.map(|c| c.shares[k]) {
             None => Exposure::Open,
             Some(f) if f >= 1.0 => Exposure::Open,
             Some(f) if f < MIN_SHARE => Exposure::Filled,
-            Some(_) => Exposure::Partly(scene),
+            Some(_) => Exposure::Partly(cover.expect("a share"), k),
         }
     }
 
-    /// Whether the point `p` with normal `n` is kept.
-    pub fn keeps(self, p: Vec3, n: Vec3) -> bool {
+    /// Whether the point `p` is kept.
+    pub fn keeps(self, p: Vec3) -> bool {
         match self {
             Exposure::Open => true,
             Exposure::Filled => false,
-            Exposure::Partly(s) => !covered(s, p, n),
+            Exposure::Partly(c, k) => c.open_at(k, p.x, p.z),
         }
     }
 }

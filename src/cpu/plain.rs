@@ -56,8 +56,8 @@ pub(super) fn bake(
     let eps = lift(t);
     let (su, sv) = (t.sx / w as f32, t.sz / h as f32);
     // SPEC §2: samples inside a mesh are left out (cover::Exposure).
-    let exposed =
-        super::cover::exposed_shares(scene, params.width, params.height, params.rows.clone());
+    let cover =
+        super::cover::CoverMap::new(scene, params.width, params.height, params.rows.clone());
     let mut data = vec![[0.0f32; 3]; w * h];
     let rays: u64 = data
         .par_chunks_mut(w)
@@ -79,13 +79,13 @@ pub(super) fn bake(
                 }
                 let mut acc = [0.0f64; 3];
                 let mut weight = 0.0f64;
-                let exposure = Exposure::of(scene, exposed.as_deref(), v * w + u);
+                let exposure = Exposure::of(cover.as_ref(), v * w + u);
                 for b in 0..n {
                     for a in 0..n {
                         let x = (u as f32 + (a as f32 + 0.5) / n as f32) * su;
                         let z = (v as f32 + (b as f32 + 0.5) / n as f32) * sv;
                         t.for_each_piece(x, z, |sp, share| {
-                            if !exposure.keeps(sp.position, sp.normal) {
+                            if !exposure.keeps(sp.position) {
                                 return;
                             }
                             let nrm = sp.normal;
@@ -179,6 +179,6 @@ pub(super) fn bake(
         },
         rays,
         horizon_walks: 0,
-        exposed,
+        exposed: cover.map(|c| c.shares),
     }
 }
