@@ -291,11 +291,11 @@ pub fn expose(
         if !rows.contains(&((k / w) as u32)) {
             continue;
         }
-        if *s >= MIN_SHARE {
-            if divide {
-                e.iter_mut().for_each(|c| *c /= s);
-            }
-        } else {
+        // A baker that divides (Vulkan) fills every lumel an outline crosses: its
+        // raster's error divided by the share came out 0.10 at the p99 on village-sky
+        // at `draft` (bound 0.06).
+        let keep = if divide { *s >= 1.0 } else { *s >= MIN_SHARE };
+        if !keep {
             e.fill(f32::NAN);
             covered += 1;
         }
@@ -476,13 +476,18 @@ mod tests {
     #[test]
     fn exposing_divides_by_the_share_and_fills_the_covered_from_neighbours() {
         // A 3×1 map: a whole lumel, a half-exposed one, a covered one.
+        let mut data = vec![0.8, 0.8, 0.0];
+        let covered = expose(&mut data, 1, &[1.0, 0.5, 0.0], 3, 0..1, false);
+        assert_eq!(covered, 1);
+        assert_eq!(data, vec![0.8, 0.8, 0.8]);
+        // A dividing baker fills every lumel an outline crosses.
         let mut data = vec![0.8, 0.4, 0.0];
         let covered = expose(&mut data, 1, &[1.0, 0.5, 0.0], 3, 0..1, true);
-        assert_eq!(covered, 1);
+        assert_eq!(covered, 2);
         assert_eq!(data, vec![0.8, 0.8, 0.8]);
         // A sliver under MIN_SHARE is filled, not divided.
         let mut data = vec![0.8, 0.04, 0.6];
-        expose(&mut data, 1, &[1.0, 0.05, 1.0], 3, 0..1, true);
+        expose(&mut data, 1, &[1.0, 0.05, 1.0], 3, 0..1, false);
         assert!((data[1] - 0.7).abs() < 1e-6, "{data:?}");
     }
 
