@@ -25,6 +25,9 @@ layout(set = 0, binding = 7) readonly buffer GroupCounts { uint group_counts[]; 
 // The atlas texels facing the direction (indices in the atlas), written by the host:
 // the texel dispatch runs over these alone (pc.count of them).
 layout(set = 0, binding = 8) readonly buffer FacingTexels { uint facing_texels[]; };
+// 1 where a lumel (or texel) may lend its counts to a neighbour without pixels: every
+// one but the terrain's lumels a mesh covers part of (SPEC §2; written once).
+layout(set = 0, binding = 9) readonly buffer Lenders { uint lenders[]; };
 
 #include "accumulate_push.glsl"
 
@@ -50,16 +53,28 @@ void main() {
     // 3×3 neighbourhood, whose neighbours lie in the same face; losing its share biased
     // the sky-view factor, where such directions weigh 1/K each and not N·s/K, by
     // −0.004 in a V valley (tests/gis.rs). Light keeps 3×3 (its bakes are unchanged).
+    // Only lumels wholly exposed lend their counts (SPEC §2): a covered one's fragments
+    // are all hidden by the mesh over it, and beside a wall at `draft` (0.75 pixels a
+    // lumel side, so about half the lumels borrow each direction) lending them took
+    // 25–30 % off its neighbours' sky on village-sky (tests/exposed.rs). A ring with no
+    // lender's pixel takes every neighbour's, as before.
     uint u = (i - pc.base) % pc.width;
     uint v = (i - pc.base) / pc.width;
     uint rows = pc.lumels / pc.width;
     for (uint r = 1u; a == 0u && r <= pc.reach; r *= 2u) {
+        uvec2 lent = uvec2(0u);
+        uvec2 any = uvec2(0u);
         for (uint y = max(v, r) - r; y <= min(v + r, rows - 1u); y++) {
             for (uint x = max(u, r) - r; x <= min(u + r, pc.width - 1u); x++) {
-                c += counts[pc.base + y * pc.width + x];
-                a += all_counts[pc.base + y * pc.width + x];
+                uint j = pc.base + y * pc.width + x;
+                uvec2 n = uvec2(counts[j], all_counts[j]);
+                any += n;
+                lent += n * lenders[j];
             }
         }
+        uvec2 took = lent.y > 0u ? lent : any;
+        c += took.x;
+        a += took.y;
     }
     // A texel whose 3×3 neighbourhood got no pixel (a face seen almost edge-on: a box's
     // top under a low sky direction has none in its whole chart) takes its chart's lit

@@ -708,7 +708,8 @@ fn doubled_reference(scene: &Scene, opts: &BakeOptions) -> BakedObjects {
         o.seed,
         &NoProgress,
     );
-    lumel::bake::objects::finish(atlas, data, ms, &cs.terrain)
+    let shares = lumel::bake::objects::texel_shares(&atlas, &cs.terrain);
+    lumel::bake::objects::finish(atlas, data, ms, &shares)
 }
 
 /// One baker's texels of `scene` at `quality`, its time on stderr.
@@ -742,7 +743,8 @@ fn cpu_objects(scene: &Scene, opts: &BakeOptions) -> BakedObjects {
     let terrain = lumel::geometry::terrain::Terrain::from_spec(&scene.terrain);
     let cs = lumel::cpu::CpuScene::with_meshes(terrain, &scene.mesh_triangles());
     let (data, _) = lumel::bake::objects::cpu_texels(&cs, scene, &atlas, opts, &NoProgress);
-    lumel::bake::objects::finish(atlas, data, ms, &cs.terrain)
+    let shares = lumel::bake::objects::texel_shares(&atlas, &cs.terrain);
+    lumel::bake::objects::finish(atlas, data, ms, &shares)
 }
 
 /// A baker's errors on mapped texels within `q`'s bound, printed either way. (Before
@@ -960,7 +962,8 @@ fn texel_reference_grids_against_the_doubled_bake() {
             let t = std::time::Instant::now();
             let (data, _) =
                 lumel::cpu::objects::bake(&cs, &lights, &atlas, sky, grid, o.seed, &NoProgress);
-            let baked = lumel::bake::objects::finish(atlas.clone(), data, ms, &cs.terrain);
+            let shares = lumel::bake::objects::texel_shares(&atlas, &cs.terrain);
+            let baked = lumel::bake::objects::finish(atlas.clone(), data, ms, &shares);
             (baked, t.elapsed().as_secs_f64())
         };
         let reference = lumel::bake::objects::texel_grid(Quality::Reference);

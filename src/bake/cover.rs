@@ -40,13 +40,35 @@ pub fn expose_with(
     if patch_mean_control() {
         return 0;
     }
-    let (w, h) = (lm.width, lm.height);
-    let data = bytemuck::cast_slice_mut(&mut lm.data);
     match shares {
         // The adaptive cpu baker left its covered samples out: fill, do not divide.
-        Some(s) => cover::expose(data, 3, &s, w as usize, baked_rows(opts), false),
-        None => expose_bands(scene, opts, data, 3, [w, h]),
+        Some(s) => expose_by(opts, lm, &s, false),
+        None => {
+            let size = [lm.width, lm.height];
+            expose_bands(scene, opts, bytemuck::cast_slice_mut(&mut lm.data), 3, size)
+        }
     }
+}
+
+/// [`expose`] with shares from [`lumel_shares`]; `divide`: the baker's means are patch
+/// means (Vulkan: only its wholly exposed lumels are kept).
+pub fn expose_by(opts: &BakeOptions, lm: &mut Lightmap, shares: &[f32], divide: bool) -> u64 {
+    let w = lm.width as usize;
+    let data = bytemuck::cast_slice_mut(&mut lm.data);
+    cover::expose(data, 3, shares, w, baked_rows(opts), divide)
+}
+
+/// Each lumel's exposed share over the rows a bake computes and one more on each side
+/// (a lumel's neighbours, which the Vulkan baker's lumels without pixels borrow from),
+/// or None where nothing is covered (no meshes, or `LUMEL_PATCH_MEAN=1`).
+pub fn lumel_shares(scene: &CpuScene, opts: &BakeOptions) -> Option<Vec<f32>> {
+    if patch_mean_control() {
+        return None;
+    }
+    let (w, h) = opts.size;
+    let rows = baked_rows(opts);
+    let rows = rows.start.saturating_sub(1)..(rows.end + 1).min(h);
+    cover::exposed_shares(scene, w, h, rows)
 }
 
 /// [`expose`] for `bands` values a lumel of a `size` map (radiation's bands).

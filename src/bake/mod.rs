@@ -329,7 +329,8 @@ pub fn bake_cpu(
     }
     let objects = match mesh_light.atlas {
         Some((atlas, data)) if !hidden => {
-            Some(objects::finish(atlas, data, atlas_ms, &cpu_scene.terrain))
+            let shares = objects::texel_shares(&atlas, &cpu_scene.terrain);
+            Some(objects::finish(atlas, data, atlas_ms, &shares))
         }
         _ => None,
     };

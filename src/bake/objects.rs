@@ -111,7 +111,16 @@ pub fn cpu_texels(
     )
 }
 
-/// The texels baked (`data`: patch means, 0 where unmapped) turned into exposed means
+/// Each texel's share above the ground (1 for all under `LUMEL_PATCH_MEAN=1`, the
+/// renderer test's control): what [`finish`] fills by and the Vulkan baker's lenders.
+pub fn texel_shares(atlas: &ObjectAtlas, terrain: &crate::geometry::terrain::Terrain) -> Vec<f32> {
+    match super::cover::patch_mean_control() {
+        true => vec![1.0; atlas.texel_count()],
+        false => crate::geometry::objects::ground::texel_shares(terrain, atlas),
+    }
+}
+
+/// The texels baked (`data`: patch means, 0 where unmapped) (`shares`: [`texel_shares`]) turned into exposed means
 /// (SPEC §2): a texel the ground line crosses or buries takes the light of its chart's
 /// texels wholly above `terrain` (ring by ring, [`crate::cpu::cover::fill_covered`]),
 /// the others are kept; then the unmapped ones are filled from their neighbours over
@@ -124,18 +133,14 @@ pub fn finish(
     atlas: ObjectAtlas,
     data: Vec<[f32; 3]>,
     atlas_ms: f64,
-    terrain: &crate::geometry::terrain::Terrain,
+    shares: &[f32],
 ) -> BakedObjects {
     let mapped: Vec<bool> = (0..atlas.texel_count())
         .map(|t| atlas.texels.is_mapped(t))
         .collect();
     let mut data = data;
-    let shares = match super::cover::patch_mean_control() {
-        true => vec![1.0; atlas.texel_count()],
-        false => crate::geometry::objects::ground::texel_shares(terrain, &atlas),
-    };
     let mut covered = 0;
-    for ((e, s), m) in data.iter_mut().zip(&shares).zip(&mapped) {
+    for ((e, s), m) in data.iter_mut().zip(shares).zip(&mapped) {
         match (*m, *s >= 1.0) {
             (false, _) | (true, true) => {}
             (true, false) => {

@@ -50,6 +50,21 @@ pub fn bake_on(
         Ok(())
     };
     let horizons = device_sky(scene, opts);
+    // SPEC §2's exposed shares, from the geometry on the host: the device's lumels
+    // borrow only wholly exposed neighbours' counts, and the rest are filled after.
+    let t_cover = Instant::now();
+    let terrain = crate::geometry::terrain::Terrain::from_spec(&scene.terrain);
+    let shares = match scene.meshes.is_empty() {
+        true => None,
+        false => {
+            let cpu_scene =
+                crate::cpu::CpuScene::with_meshes(terrain.clone(), &scene.mesh_triangles());
+            super::cover::lumel_shares(&cpu_scene, opts)
+        }
+    };
+    // And the texels': those partly under the ground lend nothing either.
+    let texel_shares = lit.map(|a| objects::texel_shares(a, &terrain));
+    let shares_ms = ms_since(t_cover);
     let params = VulkanParams {
         sky_directions: match horizons {
             Some(_) => 0,
@@ -58,6 +73,8 @@ pub fn bake_on(
         region: opts.region,
         atlas: lit,
         horizon_sky: horizons.as_ref(),
+        exposed: shares.as_deref(),
+        texel_exposed: texel_shares.as_deref(),
         ..vulkan_params(scene, opts, &memory_check)?
     };
     let mut baked = crate::gpu::bake(ctx, scene, &params, progress)?;
@@ -87,22 +104,16 @@ pub fn bake_on(
         data: baked.lumels,
     };
     let t_cover = Instant::now();
-    let terrain = crate::geometry::terrain::Terrain::from_spec(&scene.terrain);
-    let covered_lumels = match scene.meshes.is_empty() {
-        true => 0,
-        false => {
-            let cpu_scene =
-                crate::cpu::CpuScene::with_meshes(terrain.clone(), &scene.mesh_triangles());
-            super::cover::expose(&cpu_scene, opts, &mut lightmap)
-        }
-    };
-    let objects = match atlas {
-        Some((a, atlas_ms)) if !hidden && opts.keep_objects => {
-            Some(objects::finish(a, baked.texels, atlas_ms, &terrain))
+    let covered_lumels = shares
+        .as_ref()
+        .map_or(0, |s| super::cover::expose_by(opts, &mut lightmap, s, true));
+    let objects = match (atlas, texel_shares) {
+        (Some((a, atlas_ms)), Some(shares)) if !hidden && opts.keep_objects => {
+            Some(objects::finish(a, baked.texels, atlas_ms, &shares))
         }
         _ => None,
     };
-    let cover_ms = ms_since(t_cover);
+    let cover_ms = shares_ms + ms_since(t_cover);
     let t_blur = Instant::now();
     lightmap.blur(opts.blur);
     let mut phases = Phases::default();
@@ -312,6 +323,8 @@ fn vulkan_params<'a>(
         region: None,
         atlas: None,
         horizon_sky: None,
+        exposed: None,
+        texel_exposed: None,
         memory_check,
     })
 }

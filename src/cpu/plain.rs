@@ -3,10 +3,11 @@
 
 use super::cover::Exposure;
 use super::lamps::lamp_light;
-use super::sky::{HorizonSky, Sky};
+use super::sky::{HorizonSky, Measure, Sky};
 use super::{add_scaled, hash_angle, lift, CpuBake, CpuParams, CpuScene};
 use crate::lightmap::Lightmap;
 use crate::progress::Progress;
+use crate::scene::image_sky::ImageSky;
 use crate::scene::lighting::LightSet;
 use crate::scene::lighting::{sky_directions, Light};
 use glam::Vec3;
@@ -49,6 +50,14 @@ pub(super) fn bake(
     } = LightSet::new(lights);
     let horizon_sky = horizon_sky.map(|hs| hs.under(image.as_ref()));
     let image_set = image.as_ref().map(|i| i.directions(k));
+    let open_sky = OpenSky {
+        horizon: horizon_sky.as_ref(),
+        image: image.as_deref(),
+        image_set: image_set.as_deref(),
+        k,
+        measure: params.measure,
+        weight: sky_w,
+    };
     let has_ambient = ambient.is_some();
     let ambient = ambient.unwrap_or([0.0; 3]);
     progress.set_total(h as u64);
@@ -92,44 +101,12 @@ pub(super) fn bake(
                             let origin = sp.position + nrm * eps;
                             let mut e = [0.0f32; 3];
                             if has_ambient {
-                                let a_vis = if let Some(hs) = &horizon_sky {
-                                    hs.at(
-                                        scene,
-                                        origin,
-                                        nrm,
-                                        HorizonSky::rotation(
-                                            (u as u64) * n as u64 + a as u64,
-                                            (v as u64) * n as u64 + b as u64,
-                                        ),
-                                        &mut rays,
-                                    )
-                                } else if k == 0 {
-                                    image.as_ref().map_or([1.0; 3], |i| i.open_flat)
-                                } else if let Some(set) = &image_set {
-                                    let mut sum = [0.0f32; 3];
-                                    for (d, w) in set {
-                                        let c = nrm.dot(*d);
-                                        if c > 0.0 {
-                                            rays += 1;
-                                            if !scene.occluded(origin, *d) {
-                                                add_scaled(&mut sum, *w, c);
-                                            }
-                                        }
-                                    }
-                                    sum
-                                } else {
-                                    let mut sum = 0.0f32;
-                                    for d in &dirs {
-                                        let c = nrm.dot(*d);
-                                        if c > 0.0 {
-                                            rays += 1;
-                                            if !scene.occluded(origin, *d) {
-                                                sum += params.measure.facing(c);
-                                            }
-                                        }
-                                    }
-                                    [sum * sky_w; 3]
-                                };
+                                let rotation = HorizonSky::rotation(
+                                    (u as u64) * n as u64 + a as u64,
+                                    (v as u64) * n as u64 + b as u64,
+                                );
+                                let a_vis =
+                                    open_sky.at(scene, origin, nrm, &dirs, rotation, &mut rays);
                                 for c in 0..3 {
                                     e[c] += ambient[c] * a_vis[c];
                                 }
@@ -180,5 +157,61 @@ pub(super) fn bake(
         rays,
         horizon_walks: 0,
         exposed: cover.map(|c| c.shares),
+    }
+}
+
+/// A sample's open sky: the horizon estimator's, an image sky's by its K directions or
+/// flat, or the uniform sky's K directions (`dirs`, the lumel's rotation of them).
+struct OpenSky<'a> {
+    horizon: Option<&'a HorizonSky>,
+    image: Option<&'a ImageSky>,
+    image_set: Option<&'a [(Vec3, [f32; 3])]>,
+    k: u32,
+    measure: Measure,
+    /// A uniform sky direction's weight.
+    weight: f32,
+}
+
+impl OpenSky<'_> {
+    /// The open sky at `origin` with normal `nrm`, counting the rays traced.
+    fn at(
+        &self,
+        scene: &CpuScene,
+        origin: Vec3,
+        nrm: Vec3,
+        dirs: &[Vec3],
+        rotation: usize,
+        rays: &mut u64,
+    ) -> [f32; 3] {
+        if let Some(hs) = self.horizon {
+            return hs.at(scene, origin, nrm, rotation, rays);
+        }
+        if self.k == 0 {
+            return self.image.map_or([1.0; 3], |i| i.open_flat);
+        }
+        if let Some(set) = self.image_set {
+            let mut sum = [0.0f32; 3];
+            for (d, w) in set {
+                let c = nrm.dot(*d);
+                if c > 0.0 {
+                    *rays += 1;
+                    if !scene.occluded(origin, *d) {
+                        add_scaled(&mut sum, *w, c);
+                    }
+                }
+            }
+            return sum;
+        }
+        let mut sum = 0.0f32;
+        for d in dirs {
+            let c = nrm.dot(*d);
+            if c > 0.0 {
+                *rays += 1;
+                if !scene.occluded(origin, *d) {
+                    sum += self.measure.facing(c);
+                }
+            }
+        }
+        [sum * self.weight; 3]
     }
 }

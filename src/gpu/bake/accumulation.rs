@@ -39,6 +39,8 @@ pub(super) struct Accumulation<'c> {
     pipeline: Pipeline<'c>,
     /// Each atlas texel's [chart, charts + instance] (16 bytes without an atlas).
     _groups: Buffer<'c>,
+    /// 1 for each lumel and texel that lends its counts to neighbours without pixels.
+    _lenders: Buffer<'c>,
     /// Each group's [visible, all] counts of the direction, cleared with the counts.
     group_counts: Buffer<'c>,
     group_pipeline: Pipeline<'c>,
@@ -66,7 +68,9 @@ pub(super) struct Accumulation<'c> {
 
 impl<'c> Accumulation<'c> {
     /// Buffers for a `size` lightmap over `terrain`, cleared on the device; light is
-    /// accumulated for the lumels of `rows` only.
+    /// accumulated for the lumels of `rows` only. `shares`: each lumel's exposed share
+    /// (SPEC §2) where meshes cover some, and each texel's above the ground: only the
+    /// wholly exposed lend their counts.
     pub(super) fn new(
         ctx: &'c Context,
         shots: &OneShot,
@@ -74,6 +78,7 @@ impl<'c> Accumulation<'c> {
         size: [u32; 2],
         rows: std::ops::Range<u32>,
         objects: Option<ObjectAtlas>,
+        shares: [Option<&[f32]>; 2],
     ) -> Result<Self> {
         let texels = objects.as_ref().map_or(0, |a| a.texel_count() as u64);
         let lumels = size[0] as u64 * size[1] as u64 + texels;
@@ -131,6 +136,22 @@ impl<'c> Accumulation<'c> {
             MemoryLocation::CpuToGpu,
         )?;
         let group_counts = device_sized("texel group counts", group_counts_bytes, storage)?;
+        let lenders = device("lenders", storage)?;
+        let lend = |s: Option<&[f32]>, n: u64| -> Vec<u32> {
+            (0..n as usize)
+                .map(|i| s.and_then(|s| s.get(i)).map_or(1, |s| u32::from(*s >= 1.0)))
+                .collect()
+        };
+        let mut lends = lend(shares[0], size[0] as u64 * size[1] as u64);
+        lends.extend(lend(shares[1], texels));
+        let staging = Staging::new(ctx, &[bytemuck::cast_slice(&lends)])?;
+        shots.run(ctx, |c| {
+            // SAFETY: recording, outside a render pass; the lenders fit the buffer.
+            unsafe {
+                staging.copy_to_buffer(&ctx.device, c, 0, &lenders);
+                global_barrier(&ctx.device, c);
+            }
+        })?;
         if let Some(g) = &groups {
             let part: &[u8] = bytemuck::cast_slice(&g.of);
             let staging = Staging::new(ctx, &[part])?;
@@ -144,8 +165,9 @@ impl<'c> Accumulation<'c> {
         }
         let stage = vk::ShaderStageFlags::COMPUTE;
         // counts, all-fragment counts, facing fractions, light red, green, blue, the
-        // texels' groups, the groups' counts and the texels facing the direction.
-        let set = DescriptorSet::new(ctx, &[(vk::DescriptorType::STORAGE_BUFFER, stage); 9])?;
+        // texels' groups, the groups' counts, the texels facing the direction and the
+        // lenders.
+        let set = DescriptorSet::new(ctx, &[(vk::DescriptorType::STORAGE_BUFFER, stage); 10])?;
         set.write_storage_buffers(
             ctx,
             0,
@@ -159,6 +181,7 @@ impl<'c> Accumulation<'c> {
                 &groups_buffer,
                 &group_counts,
                 &facing_texels,
+                &lenders,
             ],
         );
         let layout = pipeline_layout::<AccumulatePush>(ctx, &set.layout, stage)?;
@@ -174,6 +197,7 @@ impl<'c> Accumulation<'c> {
             layout,
             pipeline,
             _groups: groups_buffer,
+            _lenders: lenders,
             group_counts,
             group_pipeline,
             facets: PatchFacets::new(terrain, size[0], size[1]),

@@ -201,6 +201,7 @@ fn run(
             plan.size,
             accumulated_rows(params.region, plan.size),
             atlas.cloned(),
+            [params.exposed, params.texel_exposed],
         ),
     )?;
     let light = LightPass::new(

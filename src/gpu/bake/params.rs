@@ -49,6 +49,10 @@ pub struct VulkanParams<'a> {
     /// The terrain's sky from horizons on the device instead of K rasterised
     /// directions (`sky_directions` is then 0 and no flat ambient is added).
     pub horizon_sky: Option<&'a super::horizon_sky::SkyByHorizons>,
+    /// Each terrain lumel's exposed share (SPEC §2) where meshes cover some, else None.
+    pub exposed: Option<&'a [f32]>,
+    /// With objects: each atlas texel's share above the ground.
+    pub texel_exposed: Option<&'a [f32]>,
     /// bake/'s memory policy: asked once the framebuffer's pixels are known, before
     /// anything is allocated; an error refuses the bake.
     pub memory_check: &'a dyn Fn(u64) -> crate::error::Result<()>,
