@@ -4,12 +4,16 @@
 # build of be0de10, before the exposed mean), runs alternated, medians of RUNS, side by
 # side in one run: total ms, the `prepare` phase (where the exposed shares are
 # classified and the texels divided), the atlas's mapped texels and covered lumels.
+# OLD_ROOT: the older checkout whose scenes/ the older binary bakes (its scene files,
+# which may lack keys this build added, such as `crease`); default this one.
 #   OLD=/tmp/old/lumel bash benches/exposed.sh            # RUNS=3 SCENES="village forest"
+#   OLD=/tmp/before-tgt/release/lumel OLD_ROOT=/tmp/before bash benches/exposed.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release --quiet
 NEW=target/release/lumel
 OLD=${OLD:?set OLD to an older lumel binary}
+OLD_ROOT=${OLD_ROOT:-.}
 RUNS=${RUNS:-3}
 SCENES=${SCENES:-village forest}
 out=$(mktemp -d)
@@ -20,9 +24,10 @@ for scene in $SCENES; do
   for backend in cpu vulkan; do
     for i in $(seq "$RUNS"); do
       for which in old new; do
-        bin=$OLD; [ "$which" = new ] && bin=$NEW
-        "$bin" bake "scenes/$scene.ini" --backend "$backend" --objects -o "$out/$which.exr" --quiet \
-          --stats "$out/$scene-$backend-$which-$i.json" > /dev/null
+        bin=$OLD; root=$OLD_ROOT
+        [ "$which" = new ] && bin=$PWD/$NEW && root=.
+        (cd "$root" && "$bin" bake "scenes/$scene.ini" --backend "$backend" --objects -o "$out/$which.exr" --quiet \
+          --stats "$out/$scene-$backend-$which-$i.json" > /dev/null)
       done
     done
     python3 - "$out" "$scene" "$backend" "$RUNS" <<'PY'

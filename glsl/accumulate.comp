@@ -25,9 +25,9 @@ layout(set = 0, binding = 7) readonly buffer GroupCounts { uint group_counts[]; 
 // The atlas texels facing the direction (indices in the atlas), written by the host:
 // the texel dispatch runs over these alone (pc.count of them).
 layout(set = 0, binding = 8) readonly buffer FacingTexels { uint facing_texels[]; };
-// 1 where a lumel (or texel) may lend its counts to a neighbour without pixels: every
-// one but the terrain's lumels a mesh covers part of (SPEC §2; written once).
-layout(set = 0, binding = 9) readonly buffer Lenders { uint lenders[]; };
+// Each lumel's exposed share (SPEC §2; a texel's above the ground), written once: only
+// the wholly exposed (1) lend their counts to a neighbour without pixels.
+layout(set = 0, binding = 9) readonly buffer Shares { float shares[]; };
 
 #include "accumulate_push.glsl"
 
@@ -56,11 +56,14 @@ void main() {
     // Only lumels wholly exposed lend their counts (SPEC §2): a covered one's fragments
     // are all hidden by the mesh over it, and beside a wall at `draft` (0.75 pixels a
     // lumel side, so about half the lumels borrow each direction) lending them took
-    // 25–30 % off its neighbours' sky on village-sky (tests/exposed.rs). A ring with no
-    // lender's pixel takes every neighbour's, as before.
+    // 25–30 % off its neighbours' sky on village-sky (docs/lumels.md). A ring with no
+    // lender's pixel takes every neighbour's, as before. A lit fraction borrowed from
+    // lenders is their exposed part's: times the lumel's own share it is a patch
+    // fraction like its own pixels' (the host divides every patch mean by the share).
     uint u = (i - pc.base) % pc.width;
     uint v = (i - pc.base) / pc.width;
     uint rows = pc.lumels / pc.width;
+    float scale = 1.0;
     for (uint r = 1u; a == 0u && r <= pc.reach; r *= 2u) {
         uvec2 lent = uvec2(0u);
         uvec2 any = uvec2(0u);
@@ -69,10 +72,12 @@ void main() {
                 uint j = pc.base + y * pc.width + x;
                 uvec2 n = uvec2(counts[j], all_counts[j]);
                 any += n;
-                lent += n * lenders[j];
+                lent += shares[j] >= 1.0 ? n : uvec2(0u);
             }
         }
-        uvec2 took = lent.y > 0u ? lent : any;
+        bool lenders = lent.y > 0u;
+        scale = lenders ? shares[i] : 1.0;
+        uvec2 took = lenders ? lent : any;
         c += took.x;
         a += took.y;
     }
@@ -94,7 +99,7 @@ void main() {
     if (c == 0u || a == 0u) {
         return;
     }
-    precise float f = facing[i] * (float(c) / float(a));
+    precise float f = facing[i] * scale * (float(c) / float(a));
     precise float r = pc.weight.r * f;
     precise float g = pc.weight.g * f;
     precise float b = pc.weight.b * f;

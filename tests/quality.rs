@@ -359,6 +359,21 @@ fn cpu_bake(
     let q = scene.bake.output.map_or(Quantity::Light, |o| o.0);
     let scene = &scene.for_quantity(q);
     let cs = CpuScene::with_meshes(Terrain::from_spec(&scene.terrain), &scene.mesh_triangles());
+    // As a part does (`lumel::bake::cover::widen_part`): the rows widened over the groups
+    // of covered lumels they meet, so their fill reads what the whole map's does.
+    let asked = rows.clone();
+    let rows = match lumel::cpu::cover::exposed_shares(&cs, size, size, 0..size) {
+        Some(shares) => {
+            let covered: Vec<bool> = shares
+                .iter()
+                .map(|s| *s < lumel::cpu::cover::MIN_SHARE)
+                .collect();
+            let [_, v0, _, v1] =
+                lumel::cpu::cover::groups_reach(&covered, size as usize, [0..size, rows]);
+            v0..v1
+        }
+        None => rows,
+    };
     let params = CpuParams {
         width: size,
         height: size,
@@ -378,7 +393,13 @@ fn cpu_bake(
     // samples out; the lumels under half exposed are filled).
     if let Some(shares) = baked.exposed {
         let data = bytemuck::cast_slice_mut(&mut lm.data);
-        lumel::cpu::cover::expose(data, 3, &shares, size as usize, rows, false);
+        lumel::cpu::cover::expose(data, 3, &shares, size as usize, rows.clone(), false);
+    }
+    // Only the rows asked for, as a part's window is cropped.
+    for v in (0..size).filter(|v| !asked.contains(v)) {
+        for u in 0..size {
+            lm.data[(v * size + u) as usize] = [0.0; 3];
+        }
     }
     lm
 }

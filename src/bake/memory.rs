@@ -92,9 +92,41 @@ pub fn estimate(
         0 => Estimate::default(),
         _ => bounces(lumels, texels, vulkan),
     };
+    let cover = cover(scene, opts, vulkan, texels.all);
     Estimate {
-        host: common + baker.host + texels.host(vulkan) + bounces.host,
-        device: baker.device + texels.device(vulkan) + bounces.device,
+        host: common + baker.host + texels.host(vulkan) + bounces.host + cover.host,
+        device: baker.device + texels.device(vulkan) + bounces.device + cover.device,
+    }
+}
+
+/// SPEC §2's cover map (`cpu::cover::CoverMap`), with meshes: a share and an empty mask
+/// a lumel (28 bytes), and a 24×24 mask (576 bytes) for each lumel a mesh's outline
+/// crosses, at most the ring round each instance's horizontal bounds; Vulkan also holds
+/// the lenders (4 bytes a lumel and texel) on the device.
+fn cover(scene: &Scene, opts: &BakeOptions, vulkan: bool, texels: u64) -> Estimate {
+    if scene.meshes.is_empty() {
+        return Estimate::default();
+    }
+    let lumels = opts.size.0 as u64 * opts.size.1 as u64;
+    let (lu, lv) = (
+        opts.size.0 as f32 / scene.terrain.size[0],
+        opts.size.1 as f32 / scene.terrain.size[1],
+    );
+    let rings: u64 = scene
+        .meshes
+        .iter()
+        .map(|m| {
+            let c = m.world_corners();
+            let (lo, hi) = c
+                .iter()
+                .fold((c[0], c[0]), |(a, b), p| (a.min(*p), b.max(*p)));
+            let (du, dv) = ((hi.x - lo.x) * lu, (hi.z - lo.z) * lv);
+            2 * (du.ceil() as u64 + dv.ceil() as u64 + 4)
+        })
+        .sum();
+    Estimate {
+        host: 28 * lumels + 576 * rings.min(lumels),
+        device: if vulkan { 4 * (lumels + texels) } else { 0 },
     }
 }
 

@@ -99,14 +99,15 @@ impl CoverMap {
             return None;
         }
         let (w, h) = (w as usize, h as usize);
-        let near = near_meshes(scene, w, h);
+        let parts = Parts::of(scene);
+        let near = near_meshes(scene, &parts, w, h);
         let lumels: Vec<(f32, Vec<bool>)> = (0..w * h)
             .into_par_iter()
             .map(|k| {
                 let (u, v) = (k % w, k / w);
-                match near[k] && rows.contains(&(v as u32)) {
-                    true => lumel_share(scene, (u, v), (w, h)),
-                    false => (1.0, Vec::new()),
+                match (&near[k], rows.contains(&(v as u32))) {
+                    (Some(n), true) => lumel_share(scene, n.filter(&parts), (u, v), (w, h)),
+                    _ => (1.0, Vec::new()),
                 }
             })
             .collect();
@@ -144,6 +145,7 @@ impl CoverMap {
 /// could be 0.5 or 0.56.
 fn lumel_share(
     scene: &CpuScene,
+    maybe: impl Fn(Vec3) -> bool,
     (u, v): (usize, usize),
     (w, h): (usize, usize),
 ) -> (f32, Vec<bool>) {
@@ -156,7 +158,7 @@ fn lumel_share(
         t.for_each_piece((u as f32 + fx) * su, (v as f32 + fz) * sv, |sp, share| {
             let wgt = (share / sp.normal.y) as f64;
             all += wgt;
-            if !covered(scene, sp.position, sp.normal) {
+            if !maybe(sp.position) || !covered(scene, sp.position, sp.normal) {
                 open += wgt;
             }
         });
@@ -249,11 +251,111 @@ impl<'a> Exposure<'a> {
     }
 }
 
-/// The lumels some mesh triangle's horizontal bounds overlap (one lumel of margin):
-/// only there can a point be covered.
-fn near_meshes(scene: &CpuScene, w: usize, h: usize) -> Vec<bool> {
+/// What may cover a lumel's points: the lumels no mesh triangle's horizontal bounds
+/// overlap (one lumel of margin) have None, and no point of theirs can be covered.
+#[derive(Debug, Clone, Default)]
+struct Near {
+    /// An open part's triangle reaches it: every point is classified.
+    open: bool,
+    /// The closed parts whose bounds reach it.
+    closed: Vec<u32>,
+}
+
+impl Near {
+    /// Whether a point at `p` may be covered: beside an open part, or inside a closed
+    /// part's bounds (with the rays' lift of margin). A ray from outside every closed
+    /// part first meets a front face, so the vote ([`covered`]) of a point outside all
+    /// their bounds is "open": skipping it changes no share (the same bytes on the
+    /// village and the forest). On the forest at 256² it took the cover map from 11.3 s
+    /// to 9.7 s only: its trees are sunk 0.9 units, so the hillsides reach into their
+    /// crowns' bounds.
+    fn filter<'a>(&'a self, parts: &'a Parts) -> impl Fn(Vec3) -> bool + 'a {
+        move |p| {
+            self.open
+                || self.closed.iter().any(|&c| {
+                    let (lo, hi) = parts.bounds[c as usize];
+                    p.cmpge(lo - parts.margin).all() && p.cmple(hi + parts.margin).all()
+                })
+        }
+    }
+}
+
+/// The meshes' parts: triangles joined by shared corners (equal positions).
+struct Parts {
+    /// Each triangle's part.
+    of: Vec<u32>,
+    /// Each part's bounds.
+    bounds: Vec<(Vec3, Vec3)>,
+    /// Whether each part is closed: every edge shared by exactly two of its triangles.
+    closed: Vec<bool>,
+    /// The rays' lift ([`lift`]) along each axis.
+    margin: Vec3,
+}
+
+impl Parts {
+    fn of(scene: &CpuScene) -> Parts {
+        let n = scene.meshes.triangle_count();
+        let key = |p: Vec3| p.to_array().map(f32::to_bits);
+        let edge = |p: [u32; 3], q: [u32; 3]| (p.min(q), p.max(q));
+        let mut parent: Vec<usize> = (0..n).collect();
+        let mut first = std::collections::HashMap::new();
+        let mut edges = std::collections::HashMap::<_, u32>::new();
+        for k in 0..n {
+            let tri = scene.meshes.triangle(k).map(key);
+            for (i, p) in tri.iter().enumerate() {
+                let j = *first.entry(*p).or_insert(k);
+                let (a, b) = (root(&mut parent, j), root(&mut parent, k));
+                parent[a.max(b)] = a.min(b);
+                *edges.entry(edge(*p, tri[(i + 1) % 3])).or_default() += 1;
+            }
+        }
+        let mut ids = std::collections::HashMap::new();
+        let of: Vec<u32> = (0..n)
+            .map(|k| {
+                let r = root(&mut parent, k);
+                let next = ids.len() as u32;
+                *ids.entry(r).or_insert(next)
+            })
+            .collect();
+        let mut bounds = vec![(Vec3::INFINITY, Vec3::NEG_INFINITY); ids.len()];
+        for (k, &c) in of.iter().enumerate() {
+            for p in scene.meshes.triangle(k) {
+                let b = &mut bounds[c as usize];
+                *b = (b.0.min(p), b.1.max(p));
+            }
+        }
+        let mut closed = vec![true; ids.len()];
+        for (k, &c) in of.iter().enumerate() {
+            let tri = scene.meshes.triangle(k).map(key);
+            for i in 0..3 {
+                if edges.get(&edge(tri[i], tri[(i + 1) % 3])) != Some(&2) {
+                    closed[c as usize] = false;
+                }
+            }
+        }
+        Parts {
+            of,
+            bounds,
+            closed,
+            margin: Vec3::splat(2.0 * lift(&scene.terrain)),
+        }
+    }
+}
+
+/// The root of `k`'s set in a union-find forest, halving the path.
+fn root(parent: &mut [usize], mut k: usize) -> usize {
+    while parent[k] != k {
+        parent[k] = parent[parent[k]];
+        k = parent[k];
+    }
+    k
+}
+
+/// Each lumel's [`Near`]: what some mesh triangle's horizontal bounds reach (one lumel
+/// of margin).
+fn near_meshes(scene: &CpuScene, parts: &Parts, w: usize, h: usize) -> Vec<Option<Near>> {
     let t = &scene.terrain;
-    let mut near = vec![false; w * h];
+    let mut near: Vec<Option<Near>> = vec![None; w * h];
     let to_u = |x: f32| (x / t.sx * w as f32).floor() as i64;
     let to_v = |z: f32| (z / t.sz * h as f32).floor() as i64;
     for k in 0..scene.meshes.triangle_count() {
@@ -262,11 +364,17 @@ fn near_meshes(scene: &CpuScene, w: usize, h: usize) -> Vec<bool> {
             tri[0].min(tri[1]).min(tri[2]),
             tri[0].max(tri[1]).max(tri[2]),
         );
+        let c = parts.of[k];
         let (u0, u1) = ((to_u(lo.x) - 1).max(0), (to_u(hi.x) + 1).min(w as i64 - 1));
         let (v0, v1) = ((to_v(lo.z) - 1).max(0), (to_v(hi.z) + 1).min(h as i64 - 1));
         for v in v0..=v1 {
             for u in u0..=u1 {
-                near[v as usize * w + u as usize] = true;
+                let n = near[v as usize * w + u as usize].get_or_insert_with(Near::default);
+                match parts.closed[c as usize] {
+                    false => n.open = true,
+                    true if !n.closed.contains(&c) => n.closed.push(c),
+                    true => {}
+                }
             }
         }
     }
@@ -291,13 +399,11 @@ pub fn expose(
         if !rows.contains(&((k / w) as u32)) {
             continue;
         }
-        // A baker that divides (Vulkan) fills every lumel an outline crosses: its
-        // raster's error divided by the share came out 0.10 at the p99 on village-sky
-        // at `draft` (bound 0.06).
-        let keep = if divide { *s >= 1.0 } else { *s >= MIN_SHARE };
-        if !keep {
+        if *s < MIN_SHARE {
             e.fill(f32::NAN);
             covered += 1;
+        } else if divide && *s < 1.0 {
+            e.iter_mut().for_each(|v| *v /= *s);
         }
     }
     if covered > 0 {

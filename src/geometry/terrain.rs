@@ -149,6 +149,25 @@ impl Terrain {
         self.nz - 1
     }
 
+    /// The highest grid vertex of the cells the horizontal bounds [lo, hi] touch (the
+    /// surface's highest point over them is one of them); None off the terrain.
+    pub fn highest_vertex_under(&self, lo: Vec3, hi: Vec3) -> Option<f32> {
+        if hi.x < 0.0 || hi.z < 0.0 || lo.x > self.sx || lo.z > self.sz {
+            return None;
+        }
+        let cell = |v: f32, inv: f32, n: usize| ((v.max(0.0) * inv) as usize).min(n);
+        let (nx, nz) = (self.cells_x(), self.cells_z());
+        let (i0, i1) = (cell(lo.x, self.inv_dx, nx), cell(hi.x, self.inv_dx, nx) + 1);
+        let (j0, j1) = (cell(lo.z, self.inv_dz, nz), cell(hi.z, self.inv_dz, nz) + 1);
+        let mut top = f32::NEG_INFINITY;
+        for j in j0..=j1.min(nz) {
+            for i in i0..=i1.min(nx) {
+                top = top.max(self.h(i, j));
+            }
+        }
+        Some(top)
+    }
+
     /// Height of vertex (i, j).
     #[inline]
     pub fn h(&self, i: usize, j: usize) -> f32 {

@@ -44,25 +44,9 @@ pub fn exposed(terrain: &Terrain, tris: &[AtlasTriangle], pieces: &[Piece], corn
 pub fn above_ground(terrain: &Terrain, tri: &AtlasTriangle) -> bool {
     let [a, b, c] = tri.world;
     let (lo, hi) = (a.min(b).min(c), a.max(b).max(c));
-    if hi.x < 0.0 || hi.z < 0.0 || lo.x > terrain.sx || lo.z > terrain.sz {
-        return true;
-    }
-    let cell = |v: f32, inv: f32, n: usize| ((v.max(0.0) * inv) as usize).min(n);
-    let (i0, i1) = (
-        cell(lo.x, terrain.inv_dx, terrain.cells_x()),
-        cell(hi.x, terrain.inv_dx, terrain.cells_x()) + 1,
-    );
-    let (j0, j1) = (
-        cell(lo.z, terrain.inv_dz, terrain.cells_z()),
-        cell(hi.z, terrain.inv_dz, terrain.cells_z()) + 1,
-    );
-    let mut top = f32::NEG_INFINITY;
-    for j in j0..=j1.min(terrain.cells_z()) {
-        for i in i0..=i1.min(terrain.cells_x()) {
-            top = top.max(terrain.h(i, j));
-        }
-    }
-    lo.y >= top
+    terrain
+        .highest_vertex_under(lo, hi)
+        .is_none_or(|top| lo.y >= top)
 }
 
 /// Every texel's share above the ground ([`exposed`]; 1 for an unmapped texel and

@@ -39,7 +39,8 @@ pub(super) struct Accumulation<'c> {
     pipeline: Pipeline<'c>,
     /// Each atlas texel's [chart, charts + instance] (16 bytes without an atlas).
     _groups: Buffer<'c>,
-    /// 1 for each lumel and texel that lends its counts to neighbours without pixels.
+    /// Each lumel's exposed share and texel's above the ground: the wholly exposed
+    /// lend their counts to neighbours without pixels.
     _lenders: Buffer<'c>,
     /// Each group's [visible, all] counts of the direction, cleared with the counts.
     group_counts: Buffer<'c>,
@@ -136,14 +137,14 @@ impl<'c> Accumulation<'c> {
             MemoryLocation::CpuToGpu,
         )?;
         let group_counts = device_sized("texel group counts", group_counts_bytes, storage)?;
-        let lenders = device("lenders", storage)?;
-        let lend = |s: Option<&[f32]>, n: u64| -> Vec<u32> {
+        let lenders = device("exposed shares", storage)?;
+        let share = |s: Option<&[f32]>, n: u64| -> Vec<f32> {
             (0..n as usize)
-                .map(|i| s.and_then(|s| s.get(i)).map_or(1, |s| u32::from(*s >= 1.0)))
+                .map(|i| s.and_then(|s| s.get(i)).copied().unwrap_or(1.0))
                 .collect()
         };
-        let mut lends = lend(shares[0], size[0] as u64 * size[1] as u64);
-        lends.extend(lend(shares[1], texels));
+        let mut lends = share(shares[0], size[0] as u64 * size[1] as u64);
+        lends.extend(share(shares[1], texels));
         let staging = Staging::new(ctx, &[bytemuck::cast_slice(&lends)])?;
         shots.run(ctx, |c| {
             // SAFETY: recording, outside a render pass; the lenders fit the buffer.
@@ -166,7 +167,7 @@ impl<'c> Accumulation<'c> {
         let stage = vk::ShaderStageFlags::COMPUTE;
         // counts, all-fragment counts, facing fractions, light red, green, blue, the
         // texels' groups, the groups' counts, the texels facing the direction and the
-        // lenders.
+        // exposed shares.
         let set = DescriptorSet::new(ctx, &[(vk::DescriptorType::STORAGE_BUFFER, stage); 10])?;
         set.write_storage_buffers(
             ctx,
