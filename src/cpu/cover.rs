@@ -586,11 +586,18 @@ mod tests {
         let covered = expose(&mut data, 1, &[1.0, 0.5, 0.0], 3, 0..1, false);
         assert_eq!(covered, 1);
         assert_eq!(data, vec![0.8, 0.8, 0.8]);
-        // A dividing baker fills every lumel an outline crosses.
+        // A dividing baker's half-exposed patch mean is divided by its share.
         let mut data = vec![0.8, 0.4, 0.0];
         let covered = expose(&mut data, 1, &[1.0, 0.5, 0.0], 3, 0..1, true);
-        assert_eq!(covered, 2);
+        assert_eq!(covered, 1);
         assert_eq!(data, vec![0.8, 0.8, 0.8]);
+        let mut data = vec![0.8, 0.3, 0.0];
+        expose(&mut data, 1, &[1.0, 0.75, 0.0], 3, 0..1, true);
+        // No wholly exposed lumel beside the covered one: it takes the divided one's.
+        assert!(
+            (data[1] - 0.4).abs() < 1e-6 && (data[2] - 0.4).abs() < 1e-6,
+            "{data:?}"
+        );
         // A sliver under MIN_SHARE is filled, not divided.
         let mut data = vec![0.8, 0.04, 0.6];
         expose(&mut data, 1, &[1.0, 0.05, 1.0], 3, 0..1, false);
