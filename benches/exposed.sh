@@ -40,7 +40,8 @@ med = lambda xs, f: statistics.median(f(x) for x in xs)
 om, nm = med(o, lambda s: s["total_ms"]), med(n, lambda s: s["total_ms"])
 op, np_ = med(o, lambda s: s["phases_ms"]["prepare"]), med(n, lambda s: s["phases_ms"]["prepare"])
 tex = n[0]["objects"]["mapped_texels"], o[0]["objects"]["mapped_texels"]
-print(f"{scene:<9} {backend:<7} {om:>10.0f} {nm:>10.0f} {nm/om:>8.2f} {op:>10.0f} {np_:>10.0f} {tex[0]:>8} (old {tex[1]}), covered lumels {n[0].get('covered_lumels')}, texels {n[0].get('covered_texels')}")
+area = lambda s: s["objects"]["atlas"][0] * s["objects"]["atlas"][1]
+print(f"{scene:<9} {backend:<7} {om:>10.0f} {nm:>10.0f} {nm/om:>8.2f} {op:>10.0f} {np_:>10.0f} {tex[0]:>8} (old {tex[1]}), atlas {area(n[0])} texels (old {area(o[0])}, {area(n[0])/area(o[0]):.2f}x), covered lumels {n[0].get('covered_lumels')}, texels {n[0].get('covered_texels')}")
 PY
   done
 done
