@@ -811,6 +811,56 @@ fn shipped_scenes_with_objects_keep_each_quality_on_their_texels() {
     }
 }
 
+/// docs/skies.md: under an image sky (village-sky's map, objects on: the scene ships
+/// with them off) both bakers keep each quality's bound on the houses' texels at 64²,
+/// relative to the map's E per channel. Before the Vulkan baker's lumels and texels
+/// borrowed counts from wholly exposed neighbours only (docs/lumels.md) its texels were
+/// outside all three (`draft` p99 0.092). Negative control: the sun 3° higher is
+/// outside `normal`.
+#[test]
+fn village_sky_texels_keep_each_quality_under_its_image_sky() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/village-sky.ini");
+    let scene = Scene::load(&path).unwrap();
+    let mut opts = BakeOptions::from_scene(&scene);
+    opts.size = (64, 64);
+    opts.blur = 0.0;
+    opts.objects = true;
+    let unit = image_sky_unit(&scene.path);
+    let relative = |mut t: BakedObjects| {
+        t.lightmap = per_channel(&t.lightmap, unit);
+        t
+    };
+    let at = |backend, quality| relative(texels_at("village-sky", &scene, &opts, backend, quality));
+    let reference = at(Backend::Cpu, Quality::Reference);
+    assert!(reference.mapped.iter().filter(|m| **m).count() > 500);
+    for backend in backends() {
+        for q in [Quality::Draft, Quality::Normal, Quality::High] {
+            let (mean, p99) = mapped_errors(&at(backend, q), &reference);
+            assert_within_texel_bounds("village-sky", backend, q, mean, p99);
+        }
+    }
+    let mut moved = scene.clone();
+    moved.memo = Default::default();
+    for l in &mut moved.lights {
+        if let lumel::scene::lighting::LightKind::Directional { travel } = &mut l.kind {
+            let toward = -*travel;
+            let axis = toward.cross(Vec3::Y).normalize();
+            *travel = -(glam::Quat::from_axis_angle(axis, 3f32.to_radians()) * toward);
+        }
+    }
+    let o = BakeOptions {
+        backend: Backend::Cpu,
+        ..opts.clone()
+    };
+    let (mean, p99) = mapped_errors(&relative(cpu_objects(&moved, &o)), &reference);
+    eprintln!("village-sky, the sun 3° higher: mean {mean:.5} p99 {p99:.5}");
+    let b = Quality::Normal.bound();
+    assert!(
+        mean > b.mae || p99 > b.p99,
+        "moved sun: mean {mean:.5} p99 {p99:.5}"
+    );
+}
+
 /// docs/objects.md: both bakers keep each quality on trees, whose texels hold many
 /// triangles far smaller than a texel and shadows and sky of their own branches (the
 /// cpu: a texel whose samples disagree is sampled again, its sky too; Vulkan: the sky
