@@ -785,15 +785,7 @@ fn shipped_scenes_with_objects_keep_each_quality_on_their_texels() {
         }
         if name == "village" {
             // Negative control: the sun 3° higher.
-            let mut moved = scene.clone();
-            moved.memo = Default::default();
-            for l in &mut moved.lights {
-                if let lumel::scene::lighting::LightKind::Directional { travel } = &mut l.kind {
-                    let toward = -*travel;
-                    let axis = toward.cross(Vec3::Y).normalize();
-                    *travel = -(glam::Quat::from_axis_angle(axis, 3f32.to_radians()) * toward);
-                }
-            }
+            let moved = sun_raised(&scene, 3.0);
             let out = bake_with_options(
                 &moved,
                 BakeOptions {
@@ -809,6 +801,20 @@ fn shipped_scenes_with_objects_keep_each_quality_on_their_texels() {
             );
         }
     }
+}
+
+/// `scene` with every sun `degrees` higher: the negative controls' moved light.
+fn sun_raised(scene: &Scene, degrees: f32) -> Scene {
+    let mut moved = scene.clone();
+    moved.memo = Default::default();
+    for l in &mut moved.lights {
+        if let lumel::scene::lighting::LightKind::Directional { travel } = &mut l.kind {
+            let toward = -*travel;
+            let axis = toward.cross(Vec3::Y).normalize();
+            *travel = -(glam::Quat::from_axis_angle(axis, degrees.to_radians()) * toward);
+        }
+    }
+    moved
 }
 
 /// docs/skies.md: under an image sky (village-sky's map, objects on: the scene ships
@@ -839,15 +845,7 @@ fn village_sky_texels_keep_each_quality_under_its_image_sky() {
             assert_within_texel_bounds("village-sky", backend, q, mean, p99);
         }
     }
-    let mut moved = scene.clone();
-    moved.memo = Default::default();
-    for l in &mut moved.lights {
-        if let lumel::scene::lighting::LightKind::Directional { travel } = &mut l.kind {
-            let toward = -*travel;
-            let axis = toward.cross(Vec3::Y).normalize();
-            *travel = -(glam::Quat::from_axis_angle(axis, 3f32.to_radians()) * toward);
-        }
-    }
+    let moved = sun_raised(&scene, 3.0);
     let o = BakeOptions {
         backend: Backend::Cpu,
         ..opts.clone()
